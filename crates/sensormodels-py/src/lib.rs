@@ -1,0 +1,154 @@
+//! PyO3 glue for the sensormodels core: validate, borrow, release the GIL, call the core, wrap.
+//! Python defaults, file formats and messages live in the `sensormodels` package; nothing here
+//! holds a model of its own.
+
+use numpy::{IntoPyArray, PyArray3, PyArrayMethods, PyUntypedArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArrayDyn, PyReadwriteArray2};
+use pyo3::prelude::*;
+use pyo3::sync::GILOnceCell;
+use pyo3::types::PyType;
+use sensormodels::grid::GridSpec;
+use sensormodels::mapping::{self, InverseSensorModel, ScanBatch};
+use sensormodels::{Error, Frame, Pose2};
+
+/// The exception class of `sensormodels.errors` named `name`.
+fn error_class<'py>(py: Python<'py>, cell: &'static GILOnceCell<Py<PyType>>, name: &str) -> PyResult<Bound<'py, PyType>> {
+    Ok(cell.import(py, "sensormodels.errors", name)?.clone())
+}
+
+/// The one conversion of core errors (and caught panics) into Python exceptions.
+fn to_py_err(py: Python<'_>, err: Result<Error, String>) -> PyErr {
+    static INVALID: GILOnceCell<Py<PyType>> = GILOnceCell::new();
+    static SHAPE: GILOnceCell<Py<PyType>> = GILOnceCell::new();
+    static INTERNAL: GILOnceCell<Py<PyType>> = GILOnceCell::new();
+    let (class, message) = match err {
+        Ok(e @ Error::InvalidArgument { .. }) => (error_class(py, &INVALID, "InvalidArgumentError"), e.to_string()),
+        Ok(e @ Error::Shape { .. }) => (error_class(py, &SHAPE, "ShapeError"), e.to_string()),
+        Err(panic) => (error_class(py, &INTERNAL, "InternalError"), format!("internal error in the Rust core: {panic}")),
+    };
+    match class {
+        Ok(class) => PyErr::from_type(class, message),
+        Err(import_error) => import_error,
+    }
+}
+
+/// Runs `f` without the GIL; core errors and panics come back as exceptions, never as a crash.
+fn run<T: Send>(py: Python<'_>, f: impl FnOnce() -> sensormodels::Result<T> + Send) -> PyResult<T> {
+    let outcome = py.allow_threads(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)));
+    match outcome {
+        Ok(Ok(value)) => Ok(value),
+        Ok(Err(e)) => Err(to_py_err(py, Ok(e))),
+        Err(payload) => {
+            let text = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".to_string());
+            Err(to_py_err(py, Err(text)))
+        }
+    }
+}
+
+fn frame_from_name(name: &str) -> sensormodels::Result<Frame> {
+    match name {
+        "sensor" => Ok(Frame::Sensor),
+        "robot" => Ok(Frame::Robot),
+        "world" => Ok(Frame::World),
+        other => Err(Error::invalid("frame", format!("{other:?}; expected 'sensor', 'robot' or 'world'"))),
+    }
+}
+
+/// End points `(N, K, 2)` of K beams from N poses; see `sensormodels.geometry.end_points`.
+#[pyfunction]
+fn end_points<'py>(
+    py: Python<'py>,
+    poses: PyReadonlyArray2<'py, f64>,
+    sensor_pose: [f64; 3],
+    angles: PyReadonlyArray1<'py, f64>,
+    ranges: PyReadonlyArrayDyn<'py, f64>,
+    frame: &str,
+) -> PyResult<Bound<'py, PyArray3<f64>>> {
+    let (n, k) = (poses.shape()[0], angles.len());
+    let (p, a, r) = (poses.as_slice()?, angles.as_slice()?, ranges.as_slice()?);
+    let flat = run(py, || {
+        let frame = frame_from_name(frame)?;
+        sensormodels::geometry::end_points(p, Pose2::new(sensor_pose[0], sensor_pose[1], sensor_pose[2]), a, r, frame)
+    })?;
+    flat.into_pyarray(py).reshape([n, k, 2])
+}
+
+/// Adds the inverse-sensor-model log-odds of M scans to `log_odds` in place ([PR] Table 9.1).
+/// Returns (hits, cleared, skipped, off_grid_updates).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn accumulate_scans<'py>(
+    py: Python<'py>,
+    mut log_odds: PyReadwriteArray2<'py, f32>,
+    resolution: f64,
+    origin: [f64; 2],
+    ranges: PyReadonlyArray2<'py, f64>,
+    angles: PyReadonlyArray1<'py, f64>,
+    poses: PyReadonlyArray2<'py, f64>,
+    sensor_pose: [f64; 3],
+    model: [f64; 5],
+) -> PyResult<(usize, usize, usize, usize)> {
+    let (height, width) = (log_odds.shape()[0], log_odds.shape()[1]);
+    let cells = log_odds.as_slice_mut()?;
+    let batch = ScanBatch {
+        ranges: ranges.as_slice()?,
+        angles: angles.as_slice()?,
+        poses: poses.as_slice()?,
+        sensor_pose: Pose2::new(sensor_pose[0], sensor_pose[1], sensor_pose[2]),
+    };
+    let model = InverseSensorModel {
+        log_odds_occupied: model[0] as f32,
+        log_odds_free: model[1] as f32,
+        range_min: model[2],
+        range_max: model[3],
+        clear_range: model[4],
+    };
+    let counts = run(py, || {
+        let spec = GridSpec::new(width, height, resolution, origin[0], origin[1])?;
+        mapping::accumulate_scans(cells, &spec, &batch, &model)
+    })?;
+    Ok((counts.hits, counts.cleared, counts.skipped, counts.off_grid_updates))
+}
+
+/// The core's occupancy grid of cell states (0 free, 1 occupied, 2 unknown), rows from the bottom.
+#[pyclass(frozen, module = "sensormodels._core")]
+struct Grid {
+    inner: sensormodels::Grid,
+}
+
+#[pymethods]
+impl Grid {
+    #[new]
+    fn new(py: Python<'_>, states: PyReadonlyArray2<'_, u8>, resolution: f64, origin: [f64; 2]) -> PyResult<Self> {
+        let (height, width) = (states.shape()[0], states.shape()[1]);
+        let codes = states.as_slice()?;
+        let inner = run(py, || {
+            let spec = GridSpec::new(width, height, resolution, origin[0], origin[1])?;
+            sensormodels::Grid::from_codes(spec, codes)
+        })?;
+        Ok(Grid { inner })
+    }
+
+    /// Cell counts (free, occupied, unknown).
+    fn counts(&self) -> (usize, usize, usize) {
+        let [f, o, u] = self.inner.counts();
+        (f, o, u)
+    }
+
+    /// (width, height) in cells.
+    #[getter]
+    fn size(&self) -> (usize, usize) {
+        (self.inner.spec().width, self.inner.spec().height)
+    }
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(end_points, m)?)?;
+    m.add_function(wrap_pyfunction!(accumulate_scans, m)?)?;
+    m.add_class::<Grid>()?;
+    Ok(())
+}

@@ -1,0 +1,19 @@
+//! sensormodels: probabilistic measurement models of mobile robots, p(z | x, m).
+//!
+//! This is the pure Rust core: no Python, no I/O of file formats. It holds the geometry of
+//! range finders ([`geometry`]), the occupancy grid ([`grid`]), exact grid traversal
+//! ([`raycast::traversal`]) and occupancy grid mapping with known poses ([`mapping`]).
+//! Units are SI (m, rad); poses are `[x, y, theta]` with theta counter-clockwise (ROS REP-103).
+//!
+//! The reference for every model is Thrun, Burgard & Fox, *Probabilistic Robotics*, MIT Press
+//! 2005, cited as [PR] with the table or equation.
+
+pub mod error;
+pub mod geometry;
+pub mod grid;
+pub mod mapping;
+pub mod raycast;
+
+pub use error::{Error, Result};
+pub use geometry::{Frame, Pose2};
+pub use grid::{CellState, Grid};

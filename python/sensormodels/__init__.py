@@ -1,0 +1,42 @@
+"""sensormodels: probabilistic measurement models of mobile robots, p(z | x, m).
+
+The reference is Thrun, Burgard & Fox, *Probabilistic Robotics* (2005), chapter 6, cited as
+[PR]. Units are SI; poses are ``(N, 3)`` arrays ``[x, y, theta]`` (ROS REP-103).
+"""
+
+from .errors import (
+    FileFormatError,
+    InternalError,
+    InvalidArgumentError,
+    SensorModelsError,
+    ShapeError,
+)
+from .geometry import compose, end_points, inverse, relative, wrap_angle
+from .grid import CellState, OccupancyGrid
+from .io.log import ScanLog, read_log
+from .mapping import MapResult, build_map
+from .scan import BeamClass, LaserScan, classify
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "BeamClass",
+    "CellState",
+    "FileFormatError",
+    "InternalError",
+    "InvalidArgumentError",
+    "LaserScan",
+    "MapResult",
+    "OccupancyGrid",
+    "ScanLog",
+    "SensorModelsError",
+    "ShapeError",
+    "build_map",
+    "classify",
+    "compose",
+    "end_points",
+    "inverse",
+    "read_log",
+    "relative",
+    "wrap_angle",
+]

@@ -1,0 +1,248 @@
+"""CARMEN logs (plain or gzip): FLASER, RLASER, ROBOTLASER1/2, ODOM and PARAM records.
+
+Record layouts (CARMEN's logger):
+
+- ``FLASER n r1 .. rn x y theta odom_x odom_y odom_theta ipc_timestamp hostname logger_timestamp``
+  (``RLASER`` the same for the rear laser). No field of view is given: it is inferred as 180 deg
+  from -90 deg, with ``n`` beams at ``pi / n`` (180, 360 beams) or ``pi / (n - 1)`` (181, 361:
+  both ends included); pass ``field_of_view`` to override.
+- ``ROBOTLASER1 type start_angle fov resolution max_range accuracy remission_mode n r1 .. rn
+  m e1 .. em laser_x laser_y laser_theta robot_x robot_y robot_theta tv rv forward_safety
+  side_safety turn_axis ipc_timestamp hostname logger_timestamp``.
+- ``ODOM x y theta tv rv accel ipc_timestamp hostname logger_timestamp``.
+- ``PARAM name value ...``: ``robot_frontlaser_offset`` / ``robot_rearlaser_offset`` give the
+  laser's forward offset on the robot.
+
+Lasers report "no return" as a magic reading (SICK LMS: 81.83 or 81.91 m; some logs cap at
+50.0 m). Readings at or above that code become +inf (REP-117). By default the code is the most
+frequent reading of 20 m or more (it must occur at least 10 times); ``no_return_range`` sets it.
+
+"Corrected" logs (the Radish / Freiburg ones in ``data/``) keep the SLAM-corrected pose in the
+FLASER pose fields; the ODOM just before a FLASER holds the odometry-propagated pose, and an ODOM
+with timestamp 0 right after it re-anchors odometry at the corrected pose. So the raw odometry
+motion into scan t runs from that anchor (after scan t-1) to the ODOM just before scan t. Where a
+log has no such anchors, the motion runs between the ODOMs just before consecutive scans.
+Records are taken in file order (timestamps are neither monotonic nor unique in these logs).
+"""
+
+from __future__ import annotations
+
+import gzip
+from collections import Counter
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import FileFormatError
+from .log import ScanLog
+
+LASER_MESSAGES = ("FLASER", "RLASER", "ROBOTLASER1", "ROBOTLASER2")
+#: Minimum number of repetitions for a reading to be taken as the no-return code.
+NO_RETURN_MIN_COUNT = 10
+NO_RETURN_MIN_RANGE = 20.0
+
+
+def _lines(path: Path) -> Iterator[tuple[int, list[str]]]:
+    opener = gzip.open if path.suffix == ".gz" else open
+    try:
+        with opener(path, "rt", errors="replace") as f:  # type: ignore[operator]
+            for number, line in enumerate(f, start=1):
+                fields = line.split()
+                if fields and not fields[0].startswith("#"):
+                    yield number, fields
+    except (OSError, EOFError) as exc:
+        raise FileFormatError(path, f"cannot read ({exc})") from None
+
+
+def _floats(path: Path, number: int, fields: list[str], what: str) -> np.ndarray:
+    try:
+        return np.array(fields, dtype=np.float64)
+    except ValueError:
+        raise FileFormatError(path, f"{what}: expected numbers, got {fields}", number) from None
+
+
+def _need(path: Path, number: int, fields: list[str], count: int, what: str) -> None:
+    if len(fields) < count:
+        raise FileFormatError(
+            path, f"{fields[0]} record {what} needs at least {count} fields, got {len(fields)}", number
+        )
+
+
+class _Laser:
+    """One parsed laser record."""
+
+    def __init__(self, ranges: np.ndarray, pose: np.ndarray, stamp: float,
+                 mount: np.ndarray | None = None, geometry: tuple[float, float] | None = None,
+                 max_range: float | None = None) -> None:
+        self.ranges, self.pose, self.stamp = ranges, pose, stamp
+        self.mount, self.geometry, self.max_range = mount, geometry, max_range
+
+
+def _parse_flaser(path: Path, number: int, f: list[str]) -> _Laser:
+    _need(path, number, f, 2, "")
+    try:
+        n = int(f[1])
+    except ValueError:
+        raise FileFormatError(path, f"beam count {f[1]!r}: expected an integer", number) from None
+    _need(path, number, f, 2 + n + 7, f"with {n} readings")
+    values = _floats(path, number, f[2 : 2 + n + 7], f[0])
+    return _Laser(values[:n], values[n : n + 3], float(values[n + 6]))
+
+
+def _parse_robotlaser(path: Path, number: int, f: list[str]) -> _Laser:
+    _need(path, number, f, 9, "")
+    head = _floats(path, number, f[2:6], f[0])
+    n = int(f[8])
+    _need(path, number, f, 9 + n + 1, f"with {n} readings")
+    m = int(f[9 + n])
+    tail_start = 10 + n + m
+    _need(path, number, f, tail_start + 12, f"with {n} readings and {m} remissions")
+    ranges = _floats(path, number, f[9 : 9 + n], f[0])
+    tail = _floats(path, number, f[tail_start : tail_start + 12], f[0])
+    laser, robot = tail[0:3], tail[3:6]
+    c, s = np.cos(robot[2]), np.sin(robot[2])
+    d = laser[:2] - robot[:2]
+    mount = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], laser[2] - robot[2]])
+    start, fov, resolution = head[0], head[1], head[2]
+    increment = resolution if n < 2 else fov / (n - 1)
+    return _Laser(ranges, robot, float(tail[11]), mount, (float(start), float(increment)), float(head[3]))
+
+
+def infer_geometry(beams: int, field_of_view: float = np.pi) -> tuple[float, float]:
+    """(angle_min, angle_increment) of a FLASER scan of ``beams`` beams over ``field_of_view``.
+
+    An odd beam count includes both ends (181 beams = 1 deg), an even one does not (180 = 1 deg).
+    """
+    if beams < 2:
+        return (-field_of_view / 2, 0.0)
+    increment = field_of_view / (beams - 1) if beams % 2 else field_of_view / beams
+    return (-field_of_view / 2, increment)
+
+
+def infer_no_return_code(ranges: np.ndarray) -> float | None:
+    """The most frequent reading of at least 20 m, if it repeats 10 times or more."""
+    long = ranges[np.isfinite(ranges) & (ranges >= NO_RETURN_MIN_RANGE)]
+    if long.size == 0:
+        return None
+    values, counts = np.unique(long, return_counts=True)
+    best = int(np.argmax(counts))
+    return float(values[best]) if counts[best] >= NO_RETURN_MIN_COUNT else None
+
+
+def read_carmen(
+    path: str | Path,
+    message: str | None = None,
+    field_of_view: float | None = None,
+    no_return_range: float | None = None,
+    laser_offset: float | None = None,
+) -> ScanLog:
+    """Read the laser scans, poses and raw odometry of a CARMEN log.
+
+    Parameters
+    ----------
+    path : path of a ``.log``, ``.clf`` or ``.gz`` file.
+    message : which laser records to read; default the first of FLASER, ROBOTLASER1 present.
+    field_of_view : radians, for FLASER / RLASER (default pi).
+    no_return_range : readings at or above it become +inf; default inferred (module docs).
+    laser_offset : forward mounting offset, metres; default the log's PARAM
+        ``robot_frontlaser_offset`` (``robot_rearlaser_offset`` for RLASER, facing backwards).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: CARMEN log not found")
+    if message is not None and message not in LASER_MESSAGES:
+        raise FileFormatError(path, f"message {message!r}: expected one of {LASER_MESSAGES}")
+    lasers: dict[str, list[_Laser]] = {m: [] for m in LASER_MESSAGES}
+    # Per laser kind: odometry (start, end) of each scan.
+    odom: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {m: [] for m in LASER_MESSAGES}
+    anchor: dict[str, np.ndarray] = {}
+    params: dict[str, str] = {}
+    skipped: Counter[str] = Counter()
+    nan3 = np.full(3, np.nan)
+    last_odom, after_laser, anchors = nan3, None, 0
+    for number, f in _lines(path):
+        kind = f[0]
+        if kind == "ODOM":
+            _need(path, number, f, 8, "")
+            values = _floats(path, number, f[1:8], kind)
+            last_odom = values[:3]
+            if after_laser is not None and values[6] == 0.0:
+                anchor[after_laser] = last_odom  # re-anchored at the corrected pose
+                anchors += 1
+            after_laser = None
+        elif kind in ("FLASER", "RLASER"):
+            lasers[kind].append(_parse_flaser(path, number, f))
+        elif kind in ("ROBOTLASER1", "ROBOTLASER2"):
+            lasers[kind].append(_parse_robotlaser(path, number, f))
+        elif kind == "PARAM":
+            _need(path, number, f, 3, "")
+            params[f[1]] = f[2]
+            continue
+        else:
+            skipped[kind] += 1
+            continue
+        if kind in lasers:
+            odom[kind].append((anchor.get(kind, nan3), last_odom))
+            anchor[kind] = last_odom  # replaced if a timestamp-0 ODOM follows
+            after_laser = kind
+    chosen = message or next((m for m in ("FLASER", "ROBOTLASER1") if lasers[m]), None)
+    for m in LASER_MESSAGES:
+        if m != chosen and lasers[m]:
+            skipped[m] += len(lasers[m])
+    if chosen is None or not lasers[chosen]:
+        raise FileFormatError(path, f"no {chosen or 'FLASER or ROBOTLASER1'} records")
+    return _assemble(path, chosen, lasers[chosen], odom[chosen], params, dict(skipped),
+                     anchors, field_of_view, no_return_range, laser_offset)
+
+
+def _assemble(
+    path: Path, message: str, records: list[_Laser], odom: list[tuple[np.ndarray, np.ndarray]],
+    params: dict[str, str], skipped: dict[str, int], anchors: int,
+    field_of_view: float | None, no_return_range: float | None, laser_offset: float | None,
+) -> ScanLog:
+    beams = records[0].ranges.shape[0]
+    notes = []
+    if any(r.ranges.shape[0] != beams for r in records):
+        kept = [i for i, r in enumerate(records) if r.ranges.shape[0] == beams]
+        skipped[f"{message} with a beam count other than {beams}"] = len(records) - len(kept)
+        records, odom = [records[i] for i in kept], [odom[i] for i in kept]
+    ranges = np.stack([r.ranges for r in records])
+    code = no_return_range if no_return_range is not None else infer_no_return_code(ranges)
+    if code is None and records[0].max_range is not None:
+        code = records[0].max_range
+    if code is not None:
+        ranges[ranges >= code] = np.inf
+        range_max = float(code)
+        notes.append(f"readings >= {code} m mapped to +inf (no return)")
+    else:
+        range_max = float(np.nextafter(np.nanmax(ranges), np.inf))
+        notes.append("no no-return code found; range_max is just above the longest reading")
+    if records[0].geometry is not None:
+        angle_min, increment = records[0].geometry
+    else:
+        angle_min, increment = infer_geometry(beams, np.pi if field_of_view is None else field_of_view)
+    mount = records[0].mount if records[0].mount is not None else _mount(message, params, laser_offset)
+    return ScanLog(
+        ranges=ranges,
+        angle_min=angle_min,
+        angle_increment=increment,
+        range_min=0.0,
+        range_max=range_max,
+        stamps=np.array([r.stamp for r in records]),
+        poses=np.stack([r.pose for r in records]),
+        odometry_start=np.stack([o[0] for o in odom]),
+        odometry_end=np.stack([o[1] for o in odom]),
+        sensor_pose=mount,
+        pose_kind="corrected" if anchors >= len(records) // 2 else "odometry",
+        source=str(path),
+        skipped=skipped,
+        notes=tuple(notes),
+    )
+
+
+def _mount(message: str, params: dict[str, str], laser_offset: float | None) -> np.ndarray:
+    rear = message == "RLASER"
+    key = "robot_rearlaser_offset" if rear else "robot_frontlaser_offset"
+    offset = laser_offset if laser_offset is not None else float(params.get(key, 0.0))
+    return np.array([-offset, 0.0, np.pi]) if rear else np.array([offset, 0.0, 0.0])

@@ -1,0 +1,121 @@
+"""Laser scans after sensor_msgs/LaserScan, with the REP-117 meaning of readings."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from ._validation import as_vector
+from .errors import InvalidArgumentError, ShapeError
+
+
+class BeamClass(enum.IntEnum):
+    """What a reading means (ROS REP-117), as returned by :func:`classify`."""
+
+    VALID = 0
+    """A finite reading in [range_min, range_max)."""
+    INVALID = 1
+    """NaN, or a finite reading below range_min: an erroneous measurement."""
+    NO_RETURN = 2
+    """+inf, or a finite reading at or beyond range_max: nothing returned within range."""
+    TOO_CLOSE = 3
+    """-inf: a detection too close to the sensor to measure."""
+
+
+def classify(ranges: npt.ArrayLike, range_min: float, range_max: float) -> np.ndarray:
+    """Classify readings per REP-117; returns an int8 array of :class:`BeamClass` codes.
+
+    Drivers that predate REP-117 report "no return" as a reading at ``range_max`` (or a magic
+    number above it, like CARMEN's 81.83 m) and errors as a reading below ``range_min`` (often
+    0.0), so finite readings outside the interval take those meanings.
+    """
+    r = np.asarray(ranges, dtype=np.float64)
+    out = np.full(r.shape, BeamClass.VALID, dtype=np.int8)
+    with np.errstate(invalid="ignore"):
+        out[np.isnan(r) | (np.isfinite(r) & (r < range_min))] = BeamClass.INVALID
+        out[r >= range_max] = BeamClass.NO_RETURN
+    out[r == -np.inf] = BeamClass.TOO_CLOSE
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class LaserScan:
+    """One planar laser scan, field for field as sensor_msgs/LaserScan (SI units).
+
+    Parameters
+    ----------
+    ranges : (K,) array, metres
+        REP-117 readings: NaN invalid, +inf no return, -inf too close.
+    angle_min : float
+        Bearing of the first beam in the sensor frame, radians (counter-clockwise, 0 ahead).
+    angle_increment : float
+        Angle between consecutive beams, radians (non-zero).
+    range_min, range_max : float
+        The sensor's valid interval, metres.
+    intensities : (K,) array, optional
+    stamp : float, optional
+        Time of the first beam, seconds.
+    """
+
+    ranges: np.ndarray
+    angle_min: float
+    angle_increment: float
+    range_min: float = 0.0
+    range_max: float = np.inf
+    intensities: np.ndarray | None = None
+    stamp: float | None = None
+    angles: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        ranges = as_vector("ranges", self.ranges, finite=False)
+        ranges.setflags(write=False)
+        object.__setattr__(self, "ranges", ranges)
+        for name in ("angle_min", "angle_increment", "range_min"):
+            if not np.isfinite(getattr(self, name)):
+                raise InvalidArgumentError(f"{name}: {getattr(self, name)}; expected a finite number")
+        if self.angle_increment == 0 and ranges.size > 1:
+            raise InvalidArgumentError("angle_increment: 0 for several beams; expected non-zero")
+        if not (0 <= self.range_min < self.range_max):
+            raise InvalidArgumentError(
+                f"range_min, range_max: ({self.range_min}, {self.range_max}); "
+                "expected 0 <= range_min < range_max"
+            )
+        if self.intensities is not None:
+            intensities = as_vector("intensities", self.intensities, finite=False)
+            if intensities.shape != ranges.shape:
+                raise ShapeError(
+                    f"intensities: {intensities.shape[0]} values for {ranges.shape[0]} ranges"
+                )
+            object.__setattr__(self, "intensities", intensities)
+        angles = self.angle_min + self.angle_increment * np.arange(ranges.shape[0])
+        angles.setflags(write=False)
+        object.__setattr__(self, "angles", angles)
+
+    @classmethod
+    def from_angles(
+        cls, ranges: npt.ArrayLike, angles: npt.ArrayLike, **kwargs: float | None
+    ) -> LaserScan:
+        """A scan from ranges and evenly spaced bearings; refuses mismatched lengths."""
+        r = as_vector("ranges", ranges, finite=False)
+        a = as_vector("angles", angles)
+        if a.shape != r.shape:
+            raise ShapeError(f"ranges: {r.shape[0]} ranges for {a.shape[0]} angles")
+        increment = float(a[1] - a[0]) if a.size > 1 else 0.0
+        if a.size > 2 and not np.allclose(np.diff(a), increment, rtol=0, atol=1e-9):
+            raise InvalidArgumentError("angles: expected evenly spaced bearings (LaserScan)")
+        return cls(ranges=r, angle_min=float(a[0]), angle_increment=increment, **kwargs)  # type: ignore[arg-type]
+
+    @property
+    def angle_max(self) -> float:
+        """Bearing of the last beam, radians."""
+        return float(self.angle_min + self.angle_increment * max(self.ranges.shape[0] - 1, 0))
+
+    def __len__(self) -> int:
+        return int(self.ranges.shape[0])
+
+    def classify(self) -> np.ndarray:
+        """:class:`BeamClass` code of every beam."""
+        return classify(self.ranges, self.range_min, self.range_max)
