@@ -1,0 +1,134 @@
+"""The ``sensormodels`` command line: ``demo``, ``map build``, ``map info``, ``log info``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.progress import Progress
+from rich.table import Table
+
+from .errors import SensorModelsError
+from .grid import OccupancyGrid
+from .io.log import ScanLog, read_log
+from .mapping import build_map
+
+console = Console(stderr=True)
+
+
+def _log_info(log: ScanLog) -> dict[str, Any]:
+    return {
+        "scans": len(log),
+        "beams": log.beams,
+        "angle_min": log.angle_min,
+        "angle_increment": log.angle_increment,
+        "range_max": log.range_max,
+        "odometry": log.odometry_end is not None,
+        "poses": log.pose_kind,
+        "sensor_pose": [float(v) for v in log.sensor_pose],
+        "skipped": log.skipped,
+        "notes": list(log.notes),
+    }
+
+
+def _map_info(grid: OccupancyGrid) -> dict[str, Any]:
+    return {
+        "width": grid.width,
+        "height": grid.height,
+        "resolution": grid.resolution,
+        "origin": list(grid.origin),
+        **grid.counts(),
+    }
+
+
+def _print(info: dict[str, Any], as_json: bool, title: str) -> None:
+    if as_json:
+        print(json.dumps(info))
+        return
+    table = Table(title=title, show_header=False)
+    for key, value in info.items():
+        table.add_row(key, str(value))
+    Console().print(table)
+
+
+def cmd_log_info(args: argparse.Namespace) -> int:
+    _print(_log_info(read_log(args.log)), args.json, str(args.log))
+    return 0
+
+
+def cmd_map_info(args: argparse.Namespace) -> int:
+    _print(_map_info(OccupancyGrid.from_yaml(args.map)), args.json, str(args.map))
+    return 0
+
+
+def cmd_map_build(args: argparse.Namespace) -> int:
+    log = read_log(args.log)
+    with Progress(console=console, transient=True) as bar:
+        task = bar.add_task("mapping", total=len(log))
+        result = build_map(
+            log,
+            args.resolution,
+            clear_range=args.clear_range,
+            progress=lambda done, total: bar.update(task, completed=done),
+        )
+    path = result.grid.to_yaml(args.out)
+    console.print(
+        f"wrote {path} ({result.grid.width} x {result.grid.height} cells): "
+        f"{result.hits} hits, {result.cleared} clearing beams, {result.skipped} skipped"
+    )
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from .demo import run_demo
+
+    return run_demo(out=Path(args.out), data=Path(args.data) if args.data else None)
+
+
+def parser() -> argparse.ArgumentParser:
+    """The argument parser of ``sensormodels``."""
+    p = argparse.ArgumentParser(prog="sensormodels", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    demo = sub.add_parser("demo", help="run the whole chain on the embedded real data")
+    demo.add_argument("--out", default="sensormodels-demo", help="output directory")
+    demo.add_argument("--data", default=None, help="data directory (default: the repo's data/)")
+    demo.set_defaults(func=cmd_demo)
+
+    map_cmd = sub.add_parser("map", help="occupancy grid maps").add_subparsers(dest="action", required=True)
+    build = map_cmd.add_parser("build", help="map a log with known (corrected) poses")
+    build.add_argument("log")
+    build.add_argument("--resolution", type=float, default=0.05, help="cell side, m")
+    build.add_argument("--clear-range", type=float, default=None, help="no-return clearing range, m")
+    build.add_argument("--out", required=True, help="output MAP.yaml")
+    build.set_defaults(func=cmd_map_build)
+    info = map_cmd.add_parser("info", help="size and cell counts of a map_server map")
+    info.add_argument("map")
+    info.add_argument("--json", action="store_true")
+    info.set_defaults(func=cmd_map_info)
+
+    log_cmd = sub.add_parser("log", help="laser logs").add_subparsers(dest="action", required=True)
+    log_info = log_cmd.add_parser("info", help="scans, beams and geometry of a log")
+    log_info.add_argument("log")
+    log_info.add_argument("--json", action="store_true")
+    log_info.set_defaults(func=cmd_log_info)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; errors are printed as one line naming what was wrong (exit status 2)."""
+    args = parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except (SensorModelsError, OSError) as exc:
+        console.print(f"error: {exc}", style="red", markup=False, highlight=False)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
