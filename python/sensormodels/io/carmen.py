@@ -19,9 +19,11 @@ frequent reading of 20 m or more (it must occur at least 10 times); ``no_return_
 
 "Corrected" logs (the Radish / Freiburg ones in ``data/``) keep the SLAM-corrected pose in the
 FLASER pose fields; the ODOM just before a FLASER holds the odometry-propagated pose, and an ODOM
-with timestamp 0 right after it re-anchors odometry at the corrected pose. So the raw odometry
-motion into scan t runs from that anchor (after scan t-1) to the ODOM just before scan t. Where a
-log has no such anchors, the motion runs between the ODOMs just before consecutive scans.
+right after it re-anchors odometry at the corrected pose. That anchor is recognised by its pose,
+equal to the FLASER's: its timestamp is 0 in most records but not all (69 of the 910 anchors of
+the Intel log carry garbage such as 1.08499e-42 or 81.83). The raw odometry motion into scan t
+runs from the anchor after scan t-1 to the ODOM just before scan t. Where a log has no anchors,
+the motion runs between the ODOMs just before consecutive scans.
 Records are taken in file order (timestamps are neither monotonic nor unique in these logs).
 """
 
@@ -79,12 +81,16 @@ class _Laser:
         self.mount, self.geometry, self.max_range = mount, geometry, max_range
 
 
+def _count(path: Path, number: int, text: str, what: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise FileFormatError(path, f"{what} {text!r}: expected an integer", number) from None
+
+
 def _parse_flaser(path: Path, number: int, f: list[str]) -> _Laser:
     _need(path, number, f, 2, "")
-    try:
-        n = int(f[1])
-    except ValueError:
-        raise FileFormatError(path, f"beam count {f[1]!r}: expected an integer", number) from None
+    n = _count(path, number, f[1], "beam count")
     _need(path, number, f, 2 + n + 7, f"with {n} readings")
     values = _floats(path, number, f[2 : 2 + n + 7], f[0])
     return _Laser(values[:n], values[n : n + 3], float(values[n + 6]))
@@ -93,9 +99,9 @@ def _parse_flaser(path: Path, number: int, f: list[str]) -> _Laser:
 def _parse_robotlaser(path: Path, number: int, f: list[str]) -> _Laser:
     _need(path, number, f, 9, "")
     head = _floats(path, number, f[2:6], f[0])
-    n = int(f[8])
+    n = _count(path, number, f[8], "beam count")
     _need(path, number, f, 9 + n + 1, f"with {n} readings")
-    m = int(f[9 + n])
+    m = _count(path, number, f[9 + n], "remission count")
     tail_start = 10 + n + m
     _need(path, number, f, tail_start + 12, f"with {n} readings and {m} remissions")
     ranges = _floats(path, number, f[9 : 9 + n], f[0])
@@ -142,7 +148,8 @@ def read_carmen(
     Parameters
     ----------
     path : path of a ``.log``, ``.clf`` or ``.gz`` file.
-    message : which laser records to read; default the first of FLASER, ROBOTLASER1 present.
+    message : which laser records to read; default ROBOTLASER1 (it states its field of view and
+        laser pose) if present, else FLASER.
     field_of_view : radians, for FLASER / RLASER (default pi).
     no_return_range : readings at or above it become +inf; default inferred (module docs).
     laser_offset : forward mounting offset, metres; default the log's PARAM
@@ -160,15 +167,16 @@ def read_carmen(
     params: dict[str, str] = {}
     skipped: Counter[str] = Counter()
     nan3 = np.full(3, np.nan)
-    last_odom, after_laser, anchors = nan3, None, 0
+    last_odom, anchors = nan3, 0
+    after_laser: tuple[str, np.ndarray] | None = None  # the laser record just read, and its pose
     for number, f in _lines(path):
         kind = f[0]
         if kind == "ODOM":
             _need(path, number, f, 8, "")
             values = _floats(path, number, f[1:8], kind)
             last_odom = values[:3]
-            if after_laser is not None and values[6] == 0.0:
-                anchor[after_laser] = last_odom  # re-anchored at the corrected pose
+            if after_laser is not None and np.array_equal(last_odom, after_laser[1]):
+                anchor[after_laser[0]] = last_odom  # re-anchored at the corrected pose
                 anchors += 1
             after_laser = None
         elif kind in ("FLASER", "RLASER"):
@@ -184,14 +192,14 @@ def read_carmen(
             continue
         if kind in lasers:
             odom[kind].append((anchor.get(kind, nan3), last_odom))
-            anchor[kind] = last_odom  # replaced if a timestamp-0 ODOM follows
-            after_laser = kind
-    chosen = message or next((m for m in ("FLASER", "ROBOTLASER1") if lasers[m]), None)
+            anchor[kind] = last_odom  # replaced if an anchoring ODOM follows
+            after_laser = (kind, lasers[kind][-1].pose)
+    chosen = message or next((m for m in ("ROBOTLASER1", "FLASER") if lasers[m]), None)
     for m in LASER_MESSAGES:
         if m != chosen and lasers[m]:
             skipped[m] += len(lasers[m])
     if chosen is None or not lasers[chosen]:
-        raise FileFormatError(path, f"no {chosen or 'FLASER or ROBOTLASER1'} records")
+        raise FileFormatError(path, f"no {chosen or 'ROBOTLASER1 or FLASER'} records")
     return _assemble(path, chosen, lasers[chosen], odom[chosen], params, dict(skipped),
                      anchors, field_of_view, no_return_range, laser_offset)
 
@@ -234,7 +242,7 @@ def _assemble(
         odometry_start=np.stack([o[0] for o in odom]),
         odometry_end=np.stack([o[1] for o in odom]),
         sensor_pose=mount,
-        pose_kind="corrected" if anchors >= len(records) // 2 else "odometry",
+        pose_kind="corrected" if anchors and anchors >= len(records) // 2 else "odometry",
         source=str(path),
         skipped=skipped,
         notes=tuple(notes),

@@ -1,0 +1,143 @@
+"""CARMEN logs: counts, geometry, no-return codes, corrected poses and raw odometry."""
+
+from __future__ import annotations
+
+import gzip
+
+import numpy as np
+import pytest
+from conftest import DATA, shared
+
+import sensormodels as sm
+from sensormodels.io.carmen import infer_geometry
+
+# (file, scans, beams, no-return code, degrees per beam) from ../shared/data/SOURCES.md.
+LOGS = [
+    ("intel-corrected.log.gz", 910, 180, 81.83, 1.0),
+    ("freiburg-079-corrected.log.gz", 4791, 360, 81.91, 0.5),
+    ("aces-corrected.log.gz", 440, 180, 50.0, 1.0),
+    ("csail-corrected.log.gz", 406, 361, 81.91, 0.5),
+]
+
+
+@pytest.mark.parametrize(("name", "scans", "beams", "code", "step"), LOGS)
+def test_every_shared_log_reads_with_the_right_counts(name, scans, beams, code, step):
+    log = sm.read_log(shared("carmen", name))
+    assert (len(log), log.beams) == (scans, beams)
+    assert log.range_max == code
+    assert np.degrees(log.angle_increment) == pytest.approx(step)
+    assert np.degrees(log.angle_min) == pytest.approx(-90.0)
+    assert np.degrees(log.angles[-1]) == pytest.approx(90.0 if beams % 2 else 90.0 - step)
+    assert not (log.ranges >= code).any() or np.isinf(log.ranges[log.ranges >= code]).all()
+    assert log.pose_kind == "corrected"
+    assert log.skipped == {"NEFF": scans}
+
+
+def test_embedded_intel_log(intel_log):
+    assert (len(intel_log), intel_log.beams) == (910, 180)
+    raw = np.concatenate([np.array(line.split()[2:182], dtype=float)
+                          for line in gzip.open(DATA / "carmen" / "intel-corrected.log.gz", "rt")
+                          if line.startswith("FLASER")])
+    # Exactly the readings at the 81.83 m code became +inf; nothing else changed.
+    assert np.isinf(intel_log.ranges).sum() == (raw == 81.83).sum() > 0
+    finite = np.isfinite(intel_log.ranges.ravel())
+    np.testing.assert_array_equal(intel_log.ranges.ravel()[finite], raw[finite])
+
+
+def _records(path):
+    """(kind, fields) of the FLASER and ODOM lines, in file order: an independent parse."""
+    with gzip.open(path, "rt") as f:
+        return [line.split() for line in f if line.split()[:1] in (["FLASER"], ["ODOM"])]
+
+
+def test_corrected_poses_and_raw_odometry_on_the_data(intel_log):
+    records = _records(DATA / "carmen" / "intel-corrected.log.gz")
+    lasers = [i for i, r in enumerate(records) if r[0] == "FLASER"]
+    zero_stamps = 0
+    for t, i in enumerate(lasers):
+        flaser = records[i]
+        n = int(flaser[1])
+        corrected = np.array(flaser[2 + n : 5 + n], dtype=float)
+        np.testing.assert_array_equal(intel_log.poses[t], corrected)
+        before, after = records[i - 1], records[i + 1]
+        # The ODOM just before shares the scan's timestamp and is the motion's end.
+        assert before[0] == "ODOM" and before[7] == flaser[2 + n + 6]
+        np.testing.assert_array_equal(intel_log.odometry_end[t], np.array(before[1:4], dtype=float))
+        # An ODOM right after re-anchors odometry at the corrected pose ...
+        assert after[0] == "ODOM"
+        np.testing.assert_array_equal(np.array(after[1:4], dtype=float), corrected)
+        zero_stamps += float(after[7]) == 0.0
+        # ... and is where the next scan's raw motion starts.
+        if t + 1 < len(lasers):
+            np.testing.assert_array_equal(intel_log.odometry_start[t + 1], corrected)
+    # ... with timestamp 0, except for 69 anchors whose timestamps are garbage (1.08499e-42, ...).
+    assert zero_stamps == 910 - 69
+    assert np.isnan(intel_log.odometry_start[0]).all()
+    raw = intel_log.odometry_motion()[1:]
+    corrected_motion = sm.relative(intel_log.poses[:-1], intel_log.poses[1:])
+    # The raw motion is odometry, not the corrected motion in disguise: close, never equal.
+    differs = np.abs(raw - corrected_motion).max(axis=1) > 1e-6
+    assert differs.mean() > 0.95
+    assert np.median(np.abs(raw[:, :2] - corrected_motion[:, :2])) < 0.1
+
+
+def test_fov_inference_and_override(tmp_path):
+    assert infer_geometry(180) == pytest.approx((-np.pi / 2, np.pi / 180))
+    assert infer_geometry(181) == pytest.approx((-np.pi / 2, np.pi / 180))
+    assert infer_geometry(361) == pytest.approx((-np.pi / 2, np.pi / 360))
+    assert infer_geometry(360) == pytest.approx((-np.pi / 2, np.pi / 360))
+    path = tmp_path / "a.log"
+    path.write_text("FLASER 3 1.0 2.0 3.0 0 0 0 0 0 0 1.5 host 1.5\n")
+    log = sm.read_log(path, field_of_view=np.pi / 2)
+    assert log.angle_increment == pytest.approx(np.pi / 4) and log.angle_min == pytest.approx(-np.pi / 4)
+
+
+def test_no_return_threshold_option(tmp_path):
+    path = tmp_path / "a.log"
+    path.write_text("".join(f"FLASER 2 1.0 {7.5 + i} 0 0 0 0 0 0 {i} h {i}\n" for i in range(3)))
+    log = sm.read_log(path, no_return_range=8.0)
+    assert np.isinf(log.ranges[:, 1]).tolist() == [False, True, True]
+    assert log.range_max == 8.0
+
+
+def test_param_offset_robotlaser_and_skipped_records(tmp_path):
+    path = tmp_path / "b.log"
+    ranges = " ".join(["2.0"] * 5)
+    path.write_text(
+        "PARAM robot_frontlaser_offset 0.25 host 0\n"
+        "SYNC 1 2 3\n"
+        f"ROBOTLASER1 0 -1.0 2.0 0.5 8.0 0.01 0 5 {ranges} 0 1.1 0.1 0.5 1.0 0.0 0.5 0 0 0 0 0 3.5 host 3.5\n"
+        "FLASER 2 1.0 1.0 0 0 0 0 0 0 4.0 host 4.0\n"
+    )
+    log = sm.read_log(path)  # ROBOTLASER1 has a field of view and a laser pose: preferred
+    assert log.beams == 5 and log.angle_min == -1.0 and log.angle_increment == pytest.approx(0.5)
+    # Laser at (1.1, 0.1, 0.5) on a robot at (1.0, 0.0, 0.5): mounting pose in the robot frame.
+    c, s = np.cos(0.5), np.sin(0.5)
+    np.testing.assert_allclose(log.sensor_pose, [c * 0.1 + s * 0.1, -s * 0.1 + c * 0.1, 0.0], atol=1e-12)
+    assert log.skipped == {"SYNC": 1, "FLASER": 1}
+    flaser = sm.read_log(path, message="FLASER")
+    np.testing.assert_allclose(flaser.sensor_pose, [0.25, 0.0, 0.0])
+    assert flaser.pose_kind == "odometry"
+
+
+@pytest.mark.parametrize(
+    ("line", "match"),
+    [
+        ("FLASER 180 1.0 2.0 3.0\n", r"a.log, line 2: FLASER record with 180 readings needs at least 189 fields, got 5"),
+        ("FLASER x 1.0\n", r"line 2: beam count 'x'"),
+        ("FLASER 1 abc 0 0 0 0 0 0 1 h 1\n", "line 2: FLASER: expected numbers"),
+        ("ODOM 1 2\n", r"line 2: ODOM record  needs at least 8 fields, got 3"),
+    ],
+)
+def test_bad_lines_name_file_and_line(tmp_path, line, match):
+    path = tmp_path / "a.log"
+    path.write_text("# comment\n" + line)
+    with pytest.raises(sm.FileFormatError, match=match):
+        sm.read_log(path)
+
+
+def test_log_without_lasers(tmp_path):
+    path = tmp_path / "a.log"
+    path.write_text("ODOM 0 0 0 0 0 0 1 h 1\n")
+    with pytest.raises(sm.FileFormatError, match="no ROBOTLASER1 or FLASER records"):
+        sm.read_log(path)
