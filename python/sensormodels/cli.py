@@ -126,7 +126,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except (SensorModelsError, OSError) as exc:
-        console.print(f"error: {exc}", style="red", markup=False, highlight=False)
+        # Plain print: one unwrapped line that scripts can grep.
+        print(f"error: {exc}", file=sys.stderr)
         return 2
 
 

@@ -38,7 +38,7 @@ class MapResult:
     hits: int
     """Beams that marked their end point occupied."""
     cleared: int
-    """No-returns and over-long returns that only cleared free space."""
+    """No-returns, that only cleared free space."""
     skipped: int
     """Invalid readings (NaN, -inf, below range_min) not used."""
     off_grid_updates: int
@@ -65,7 +65,7 @@ def map_extent(
     sensor position and every cell a beam updates, with one cell of margin."""
     kind = classify(ranges, range_min, range_max)
     with np.errstate(invalid="ignore"):
-        reach = np.where(kind == BeamClass.VALID, np.minimum(ranges, clear_range), np.nan)
+        reach = np.where(kind == BeamClass.VALID, ranges, np.nan)
     reach[kind == BeamClass.NO_RETURN] = clear_range
     points = end_points(reach, angles, poses, sensor_pose).reshape(-1, 2)
     sensors = end_points(np.zeros(1), np.zeros(1), poses, sensor_pose).reshape(-1, 2)
@@ -83,7 +83,7 @@ def build_map(
     poses: npt.ArrayLike | None = None,
     clear_range: float | None = None,
     p_occupied: float = 0.7,
-    p_free: float = 0.3,
+    p_free: float = 0.4,
     occupied_thresh: float = OCCUPIED_THRESH,
     free_thresh: float = FREE_THRESH,
     progress: Callable[[int, int], None] | None = None,
@@ -99,7 +99,7 @@ def build_map(
     poses : (M, 3) array, optional
         Robot poses of the scans; default ``scans.poses`` (a corrected log's reference poses).
     clear_range : float, optional
-        How far no-returns (and longer returns) clear free space; default
+        How far no-return readings clear free space; default
         ``min(scans.range_max, 20 m)``.
     p_occupied, p_free : float
         Inverse sensor model: probability of occupancy of a hit cell and of a crossed cell.

@@ -29,7 +29,7 @@ pub struct InverseSensorModel {
     pub range_min: f64,
     /// Readings at or beyond this are no-returns, metres.
     pub range_max: f64,
-    /// No-returns, and returns farther than this, clear free space up to it and mark nothing.
+    /// No-returns clear free space up to this range and mark nothing, metres.
     pub clear_range: f64,
 }
 
@@ -73,7 +73,7 @@ pub struct ScanBatch<'a> {
 pub struct MappingCounts {
     /// Returns that marked an end point occupied.
     pub hits: usize,
-    /// No-returns and over-long returns that only cleared free space.
+    /// No-returns, that only cleared free space.
     pub cleared: usize,
     /// Invalid readings (NaN, -inf, below range_min), not used.
     pub skipped: usize,
@@ -142,25 +142,23 @@ fn integrate_scan(
     let (gx, gy) = spec.world_to_grid(sensor.x, sensor.y);
     let mut counts = MappingCounts::default();
     for (&a, &z) in batch.angles.iter().zip(&batch.ranges[s * k..(s + 1) * k]) {
-        let is_return = z.is_finite() && z < model.range_max && z <= model.clear_range;
+        let is_return = z.is_finite() && z < model.range_max;
         if z.is_nan() || z < model.range_min {
             counts.skipped += 1;
             continue;
         }
         let (dx, dy) = ((sensor.theta + a).cos(), (sensor.theta + a).sin());
         let t_end = if is_return { z } else { model.clear_range } / spec.resolution;
+        // The end point's cell by the grid's own rule (floor), whichever way the ray runs.
+        let end_cell = is_return.then(|| ((gx + t_end * dx).floor() as i64, (gy + t_end * dy).floor() as i64));
         for c in Traversal::new(gx, gy, dx, dy, t_end) {
-            let hit_cell = is_return && c.t_exit >= t_end;
-            if !hit_cell && c.t_exit > t_end {
-                break; // A no-return's cut-off: the cell it ends in is not known to be free.
+            if c.t_exit > t_end || Some((c.i, c.j)) == end_cell {
+                continue; // Not crossed before the end point: a no-return's last cell is not known free.
             }
-            let inside = c.i >= 0 && c.j >= 0 && (c.i as usize) < spec.width && (c.j as usize) < spec.height;
-            if !inside {
-                counts.off_grid_updates += 1;
-                continue;
-            }
-            let cell = &mut log_odds[spec.index(c.i as usize, c.j as usize)];
-            *cell += if hit_cell { model.log_odds_occupied } else { model.log_odds_free };
+            add(log_odds, spec, c.i, c.j, model.log_odds_free, &mut counts);
+        }
+        if let Some((i, j)) = end_cell {
+            add(log_odds, spec, i, j, model.log_odds_occupied, &mut counts);
         }
         if is_return {
             counts.hits += 1;
@@ -169,6 +167,15 @@ fn integrate_scan(
         }
     }
     counts
+}
+
+/// Adds `delta` to cell (i, j), or counts the update as off the grid.
+fn add(log_odds: &mut [f32], spec: &GridSpec, i: i64, j: i64, delta: f32, counts: &mut MappingCounts) {
+    if i >= 0 && j >= 0 && (i as usize) < spec.width && (j as usize) < spec.height {
+        log_odds[spec.index(i as usize, j as usize)] += delta;
+    } else {
+        counts.off_grid_updates += 1;
+    }
 }
 
 #[cfg(test)]

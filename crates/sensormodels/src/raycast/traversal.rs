@@ -16,7 +16,8 @@ pub struct Crossing {
     pub t_exit: f64,
 }
 
-/// Iterator over the cells crossed by a ray from `start` along a unit direction, up to `t_end`.
+/// Iterator over the cells crossed by a ray from `start` along a unit direction, up to `t_end`:
+/// every cell entered at a distance `t_enter <= t_end`.
 ///
 /// Where the ray passes exactly through a cell corner, the x step is taken first and the cell
 /// beside the corner is reported with `t_enter == t_exit` (a zero-length crossing).
@@ -71,7 +72,8 @@ impl Iterator for Traversal {
     type Item = Crossing;
 
     fn next(&mut self) -> Option<Crossing> {
-        if self.t > self.t_end || (self.t == self.t_end && self.t_end > 0.0) {
+        // A cell entered exactly at t_end holds the end point (cells are half-open, [i, i + 1)).
+        if self.t > self.t_end {
             return None;
         }
         let (i, j, t_enter) = (self.i, self.j, self.t);
@@ -102,6 +104,8 @@ mod tests {
     #[test]
     fn along_x_visits_consecutive_cells() {
         assert_eq!(cells(0.5, 0.5, 0.0, 3.2), vec![(0, 0), (1, 0), (2, 0), (3, 0)]);
+        // An end exactly on a boundary belongs to the next cell.
+        assert_eq!(cells(0.5, 0.5, 0.0, 1.5), vec![(0, 0), (1, 0), (2, 0)]);
         assert_eq!(cells(3.5, 0.5, std::f64::consts::PI, 2.0), vec![(3, 0), (2, 0), (1, 0)]);
     }
 
