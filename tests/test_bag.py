@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import DATA
 
 import sensormodels as sm
+from conftest import DATA
 from sensormodels.io.ros1_records import read_raw_messages
 
 
@@ -49,7 +49,9 @@ def test_raw_records_agree_with_rosbags_on_a_standard_bag(tmp_path):
     with Writer(path) as writer:
         conn = writer.add_connection("/scan", "sensor_msgs/msg/LaserScan", typestore=store)
         for i, msg in enumerate(scans):
-            writer.write(conn, 1_000_000_000 + i, store.serialize_ros1(msg, "sensor_msgs/msg/LaserScan"))
+            writer.write(
+                conn, 1_000_000_000 + i, store.serialize_ros1(msg, "sensor_msgs/msg/LaserScan")
+            )
     log = sm.read_log(path)
     assert "read with rosbags" in log.notes
     raw = list(read_raw_messages(path))
@@ -67,7 +69,9 @@ def test_ros2_bag(tmp_path):
     with Writer(path, version=8) as writer:
         conn = writer.add_connection("/front/scan", "sensor_msgs/msg/LaserScan", typestore=store)
         for i, msg in enumerate(scans):
-            writer.write(conn, 2_000_000_000 + i, store.serialize_cdr(msg, "sensor_msgs/msg/LaserScan"))
+            writer.write(
+                conn, 2_000_000_000 + i, store.serialize_cdr(msg, "sensor_msgs/msg/LaserScan")
+            )
     log = sm.read_log(path)
     assert (len(log), log.beams) == (4, 7)
     np.testing.assert_allclose(log.ranges[2], scans[2].ranges)
@@ -94,9 +98,17 @@ def _scans(store, n):
         if "seq" in Header.__dataclass_fields__:
             header_kwargs["seq"] = i
         ranges = np.linspace(1.0, 2.0, 7, dtype=np.float32) + i
-        kwargs = {"header": Header(**header_kwargs), "angle_min": -0.3, "angle_max": 0.3,
-                  "angle_increment": 0.1, "time_increment": 0.0, "scan_time": 0.1,
-                  "range_min": 0.1, "range_max": 10.0, "ranges": ranges,
-                  "intensities": np.zeros(0, dtype=np.float32)}
+        kwargs = {
+            "header": Header(**header_kwargs),
+            "angle_min": -0.3,
+            "angle_max": 0.3,
+            "angle_increment": 0.1,
+            "time_increment": 0.0,
+            "scan_time": 0.1,
+            "range_min": 0.1,
+            "range_max": 10.0,
+            "ranges": ranges,
+            "intensities": np.zeros(0, dtype=np.float32),
+        }
         out.append(LaserScan(**{k: v for k, v in kwargs.items() if k in fields}))
     return out

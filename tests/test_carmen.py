@@ -6,9 +6,9 @@ import gzip
 
 import numpy as np
 import pytest
-from conftest import DATA, shared
 
 import sensormodels as sm
+from conftest import DATA, shared
 from sensormodels.io.carmen import infer_geometry
 
 # (file, scans, beams, no-return code, degrees per beam) from ../shared/data/SOURCES.md.
@@ -35,9 +35,13 @@ def test_every_shared_log_reads_with_the_right_counts(name, scans, beams, code, 
 
 def test_embedded_intel_log(intel_log):
     assert (len(intel_log), intel_log.beams) == (910, 180)
-    raw = np.concatenate([np.array(line.split()[2:182], dtype=float)
-                          for line in gzip.open(DATA / "carmen" / "intel-corrected.log.gz", "rt")
-                          if line.startswith("FLASER")])
+    raw = np.concatenate(
+        [
+            np.array(line.split()[2:182], dtype=float)
+            for line in gzip.open(DATA / "carmen" / "intel-corrected.log.gz", "rt")
+            if line.startswith("FLASER")
+        ]
+    )
     # Exactly the readings at the 81.83 m code became +inf; nothing else changed.
     assert np.isinf(intel_log.ranges).sum() == (raw == 81.83).sum() > 0
     finite = np.isfinite(intel_log.ranges.ravel())
@@ -89,7 +93,9 @@ def test_fov_inference_and_override(tmp_path):
     path = tmp_path / "a.log"
     path.write_text("FLASER 3 1.0 2.0 3.0 0 0 0 0 0 0 1.5 host 1.5\n")
     log = sm.read_log(path, field_of_view=np.pi / 2)
-    assert log.angle_increment == pytest.approx(np.pi / 4) and log.angle_min == pytest.approx(-np.pi / 4)
+    assert log.angle_increment == pytest.approx(np.pi / 4) and log.angle_min == pytest.approx(
+        -np.pi / 4
+    )
 
 
 def test_no_return_threshold_option(tmp_path):
@@ -106,14 +112,17 @@ def test_param_offset_robotlaser_and_skipped_records(tmp_path):
     path.write_text(
         "PARAM robot_frontlaser_offset 0.25 host 0\n"
         "SYNC 1 2 3\n"
-        f"ROBOTLASER1 0 -1.0 2.0 0.5 8.0 0.01 0 5 {ranges} 0 1.1 0.1 0.5 1.0 0.0 0.5 0 0 0 0 0 3.5 host 3.5\n"
+        f"ROBOTLASER1 0 -1.0 2.0 0.5 8.0 0.01 0 5 {ranges} 0 "
+        "1.1 0.1 0.5 1.0 0.0 0.5 0 0 0 0 0 3.5 host 3.5\n"
         "FLASER 2 1.0 1.0 0 0 0 0 0 0 4.0 host 4.0\n"
     )
     log = sm.read_log(path)  # ROBOTLASER1 has a field of view and a laser pose: preferred
     assert log.beams == 5 and log.angle_min == -1.0 and log.angle_increment == pytest.approx(0.5)
     # Laser at (1.1, 0.1, 0.5) on a robot at (1.0, 0.0, 0.5): mounting pose in the robot frame.
     c, s = np.cos(0.5), np.sin(0.5)
-    np.testing.assert_allclose(log.sensor_pose, [c * 0.1 + s * 0.1, -s * 0.1 + c * 0.1, 0.0], atol=1e-12)
+    np.testing.assert_allclose(
+        log.sensor_pose, [c * 0.1 + s * 0.1, -s * 0.1 + c * 0.1, 0.0], atol=1e-12
+    )
     assert log.skipped == {"SYNC": 1, "FLASER": 1}
     flaser = sm.read_log(path, message="FLASER")
     np.testing.assert_allclose(flaser.sensor_pose, [0.25, 0.0, 0.0])
@@ -123,7 +132,10 @@ def test_param_offset_robotlaser_and_skipped_records(tmp_path):
 @pytest.mark.parametrize(
     ("line", "match"),
     [
-        ("FLASER 180 1.0 2.0 3.0\n", r"a.log, line 2: FLASER record with 180 readings needs at least 189 fields, got 5"),
+        (
+            "FLASER 180 1.0 2.0 3.0\n",
+            r"a.log, line 2: FLASER record with 180 readings needs at least 189 fields, got 5",
+        ),
         ("FLASER x 1.0\n", r"line 2: beam count 'x'"),
         ("FLASER 1 abc 0 0 0 0 0 0 1 h 1\n", "line 2: FLASER: expected numbers"),
         ("ODOM 1 2\n", r"line 2: ODOM record  needs at least 8 fields, got 3"),

@@ -85,20 +85,30 @@ def test_pose_algebra(a, b):
 
 
 def test_wrap_angle():
-    np.testing.assert_allclose(sm.wrap_angle([np.pi, -np.pi, 3 * np.pi / 2, 0.1]),
-                               [-np.pi, -np.pi, -np.pi / 2, 0.1])
+    np.testing.assert_allclose(
+        sm.wrap_angle([np.pi, -np.pi, 3 * np.pi / 2, 0.1]), [-np.pi, -np.pi, -np.pi / 2, 0.1]
+    )
 
 
 @pytest.mark.parametrize(
     ("call", "match"),
     [
         (lambda: sm.end_points([1.0], [0.0], [[0.0, 0.0]]), r"poses: expected shape \(N, 3\)"),
-        (lambda: sm.end_points([1.0], [0.0], [[0.0, np.nan, 0.0]]), r"poses: value nan at index \(0, 1\)"),
-        (lambda: sm.end_points([1.0, 2.0, 3.0], [0.0, 1.0], [0.0, 0.0, 0.0]), r"ranges: expected shape \(2,\)"),
+        (
+            lambda: sm.end_points([1.0], [0.0], [[0.0, np.nan, 0.0]]),
+            r"poses: value nan at index \(0, 1\)",
+        ),
+        (
+            lambda: sm.end_points([1.0, 2.0, 3.0], [0.0, 1.0], [0.0, 0.0, 0.0]),
+            r"ranges: expected shape \(2,\)",
+        ),
         (lambda: sm.end_points([1.0], [0.0], [0.0, 0.0, 0.0], sensor_pose=[0, 0]), "sensor_pose"),
         (lambda: sm.end_points([1.0], [0.0], [0.0, 0.0, 0.0], frame="map"), "frame: 'map'"),
         (lambda: sm.compose([0, 0], [0, 0, 0]), r"a: expected shape"),
-        (lambda: sm.end_points([1.0], ["x"], [0.0, 0.0, 0.0]), "angles: expected an array of numbers"),
+        (
+            lambda: sm.end_points([1.0], ["x"], [0.0, 0.0, 0.0]),
+            "angles: expected an array of numbers",
+        ),
     ],
 )
 def test_bad_arguments_are_named(call, match):

@@ -6,10 +6,10 @@ import json
 
 import numpy as np
 import pytest
-from conftest import DATA, SHARED, shared
 from PIL import Image
 
 import sensormodels as sm
+from conftest import DATA, SHARED, shared
 from sensormodels.cli import main
 
 # (file, width, height) from ../shared/data/SOURCES.md.
@@ -46,18 +46,25 @@ def test_map_info_on_real_maps(name, width, height, capsys):
     assert sum(counts.values()) == width * height
 
 
-@pytest.mark.parametrize(("name", "width", "height"), [("huge_map", 4128, 10976), ("gigantic_map", 10976, 10976)])
+@pytest.mark.parametrize(
+    ("name", "width", "height"), [("huge_map", 4128, 10976), ("gigantic_map", 10976, 10976)]
+)
 def test_map_info_on_tiled_rgb_maps(name, width, height, tmp_path):
     image = shared("maps", f"{name}.png")
     yaml_path = tmp_path / f"{name}.yaml"
-    yaml_path.write_text(f"image: {image}\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\n"
-                         "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    yaml_path.write_text(
+        f"image: {image}\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
     grid = sm.OccupancyGrid.from_yaml(yaml_path)
     assert (grid.width, grid.height) == (width, height)
     assert grid.counts() == expected_counts(image)
 
 
-@pytest.mark.parametrize("name", ["lse_arena", "turtlebot3_world", "basement_hallways_5cm", "willow-full-0.05", "synthetic.map"])
+@pytest.mark.parametrize(
+    "name",
+    ["lse_arena", "turtlebot3_world", "basement_hallways_5cm", "willow-full-0.05", "synthetic.map"],
+)
 def test_yaml_round_trip_is_identical(name, tmp_path):
     grid = sm.OccupancyGrid.from_yaml(DATA / "maps" / f"{name}.yaml")
     first = grid.to_yaml(tmp_path / "a.yaml")
@@ -74,8 +81,15 @@ def write_map(tmp_path, pixels, **keys):
     array = np.asarray(pixels, dtype=np.uint8)
     name = keys.pop("image", "m.pgm" if array.ndim == 2 else "m.png")
     Image.fromarray(array).save(tmp_path / name)
-    meta = {"image": name, "resolution": 0.5, "origin": "[0.0, 0.0, 0.0]", "negate": 0,
-            "occupied_thresh": 0.65, "free_thresh": 0.196, **keys}
+    meta = {
+        "image": name,
+        "resolution": 0.5,
+        "origin": "[0.0, 0.0, 0.0]",
+        "negate": 0,
+        "occupied_thresh": 0.65,
+        "free_thresh": 0.196,
+        **keys,
+    }
     text = "".join(f"{k}: {v}\n" for k, v in meta.items() if v is not None)
     (tmp_path / "m.yaml").write_text(text)
     return tmp_path / "m.yaml"
@@ -92,7 +106,11 @@ def test_origin_convention_on_an_asymmetric_map(tmp_path):
     assert grid.world_to_cell([[-0.9, 2.9]]).tolist() == [[0, 1]]
     np.testing.assert_allclose(grid.cell_to_world([[0, 1]]), [[-0.75, 2.75]])
     np.testing.assert_allclose(grid.cell_to_world([[2, 0]]), [[0.25, 2.25]])
-    assert grid.contains(grid.world_to_cell([[-1.01, 2.0], [0.49, 2.99], [0.5, 2.0]])).tolist() == [False, True, False]
+    assert grid.contains(grid.world_to_cell([[-1.01, 2.0], [0.49, 2.99], [0.5, 2.0]])).tolist() == [
+        False,
+        True,
+        False,
+    ]
     assert grid.extent == (-1.0, 0.5, 2.0, 3.0)
 
 
@@ -135,11 +153,20 @@ def test_from_probability_thresholds():
     ("yaml_text", "match"),
     [
         ("image: m.pgm\norigin: [0, 0, 0]\n", "missing required key 'resolution'"),
-        ("image: m.pgm\nresolution: -0.05\norigin: [0, 0, 0]\n", r"m.yaml, line 2: resolution -0.05"),
-        ("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0.3]\n", r"line 3: origin yaw 0.3 is not supported"),
+        (
+            "image: m.pgm\nresolution: -0.05\norigin: [0, 0, 0]\n",
+            r"m.yaml, line 2: resolution -0.05",
+        ),
+        (
+            "image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0.3]\n",
+            r"line 3: origin yaw 0.3 is not supported",
+        ),
         ("image: m.pgm\nresolution: 0.05\norigin: [0, 0]\n", r"line 3: origin \[0, 0\]"),
         ("image: m.pgm\nresolution: abc\norigin: [0, 0, 0]\n", r"line 2: resolution 'abc'"),
-        ("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nmode: fancy\n", r"line 4: mode 'fancy'"),
+        (
+            "image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nmode: fancy\n",
+            r"line 4: mode 'fancy'",
+        ),
         ("image: [unclosed\n", "not valid yaml"),
     ],
 )

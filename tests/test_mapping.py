@@ -24,17 +24,29 @@ def brute_force_cells(start, angle, length, resolution, origin, step=1e-4):
 
 @settings(max_examples=60, deadline=None)
 @given(
-    x=st.floats(0.6, 5.4), y=st.floats(0.6, 5.4), angle=st.floats(-np.pi, np.pi),
+    x=st.floats(0.6, 5.4),
+    y=st.floats(0.6, 5.4),
+    angle=st.floats(-np.pi, np.pi),
     z=st.floats(0.05, 3.0),
 )
 def test_one_beam_updates_match_brute_force(x, y, angle, z):
     resolution, origin = 0.5, np.array([-3.0, -3.0])  # holds every end point
     size = 24
     log_odds = np.zeros((size, size), dtype=np.float32)
-    _core.accumulate_scans(log_odds, resolution, list(origin), np.array([[z]]), np.array([angle]),
-                           np.array([[x, y, 0.0]]), [0.0, 0.0, 0.0], [1.0, -0.5, 0.0, 10.0, 5.0])
+    _core.accumulate_scans(
+        log_odds,
+        resolution,
+        list(origin),
+        np.array([[z]]),
+        np.array([angle]),
+        np.array([[x, y, 0.0]]),
+        [0.0, 0.0, 0.0],
+        [1.0, -0.5, 0.0, 10.0, 5.0],
+    )
     cells = brute_force_cells((x, y), angle, z, resolution, origin)
-    end_grid = (np.array([x, y]) + z * np.array([np.cos(angle), np.sin(angle)]) - origin) / resolution
+    end_grid = (
+        np.array([x, y]) + z * np.array([np.cos(angle), np.sin(angle)]) - origin
+    ) / resolution
     # Which side of a boundary an end point exactly on it falls is a matter of rounding (1e-16).
     assume(np.all(np.abs(end_grid - np.round(end_grid)) > 1e-9))
     end = tuple(np.floor(end_grid).astype(int))
@@ -70,8 +82,15 @@ def box_log(resolution=0.1):
     ranges = np.minimum(tx, ty) - 1e-6
     ranges[::45] = np.inf  # some no-returns
     ranges[1] = np.nan  # and an invalid reading
-    return ScanLog(ranges=ranges[None, :], angle_min=-np.pi, angle_increment=2 * np.pi / 360,
-                   range_min=0.0, range_max=10.0, stamps=np.zeros(1), poses=pose[None, :])
+    return ScanLog(
+        ranges=ranges[None, :],
+        angle_min=-np.pi,
+        angle_increment=2 * np.pi / 360,
+        range_min=0.0,
+        range_max=10.0,
+        stamps=np.zeros(1),
+        poses=pose[None, :],
+    )
 
 
 def test_box_walls_are_occupied_and_inside_is_free():

@@ -13,8 +13,14 @@ def test_classify_rep117_and_legacy_codes():
     r = [1.0, np.nan, np.inf, -np.inf, 0.01, 5.6, 7.0, 0.02]
     got = sm.classify(r, range_min=0.02, range_max=5.6)
     assert list(got) == [
-        BeamClass.VALID, BeamClass.INVALID, BeamClass.NO_RETURN, BeamClass.TOO_CLOSE,
-        BeamClass.INVALID, BeamClass.NO_RETURN, BeamClass.NO_RETURN, BeamClass.VALID,
+        BeamClass.VALID,
+        BeamClass.INVALID,
+        BeamClass.NO_RETURN,
+        BeamClass.TOO_CLOSE,
+        BeamClass.INVALID,
+        BeamClass.NO_RETURN,
+        BeamClass.NO_RETURN,
+        BeamClass.VALID,
     ]
 
 

@@ -100,11 +100,15 @@ def parser() -> argparse.ArgumentParser:
     demo.add_argument("--data", default=None, help="data directory (default: the repo's data/)")
     demo.set_defaults(func=cmd_demo)
 
-    map_cmd = sub.add_parser("map", help="occupancy grid maps").add_subparsers(dest="action", required=True)
+    map_cmd = sub.add_parser("map", help="occupancy grid maps").add_subparsers(
+        dest="action", required=True
+    )
     build = map_cmd.add_parser("build", help="map a log with known (corrected) poses")
     build.add_argument("log")
     build.add_argument("--resolution", type=float, default=0.05, help="cell side, m")
-    build.add_argument("--clear-range", type=float, default=None, help="no-return clearing range, m")
+    build.add_argument(
+        "--clear-range", type=float, default=None, help="no-return clearing range, m"
+    )
     build.add_argument("--out", required=True, help="output MAP.yaml")
     build.set_defaults(func=cmd_map_build)
     info = map_cmd.add_parser("info", help="size and cell counts of a map_server map")

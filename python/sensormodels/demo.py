@@ -23,10 +23,14 @@ INTEL_LOG = Path("carmen") / "intel-corrected.log.gz"
 
 def find_data(data: Path | None) -> Path:
     """The data directory: ``data`` if given, else ``./data``, else the source checkout's."""
-    candidates = [data] if data is not None else [
-        Path.cwd() / "data",
-        Path(__file__).resolve().parents[2] / "data",
-    ]
+    candidates = (
+        [data]
+        if data is not None
+        else [
+            Path.cwd() / "data",
+            Path(__file__).resolve().parents[2] / "data",
+        ]
+    )
     for candidate in candidates:
         if candidate is not None and (candidate / INTEL_LOG).is_file():
             return candidate
@@ -45,8 +49,12 @@ def run_demo(out: Path, data: Path | None = None, resolution: float = 0.05) -> i
 
     start = time.perf_counter()
     log = read_log(data_dir / INTEL_LOG)
-    rows.append(("log", f"{log.source}: {len(log)} scans x {log.beams} beams, poses {log.pose_kind}"))
-    rows.append(("skipped records", ", ".join(f"{k}: {v}" for k, v in log.skipped.items()) or "none"))
+    rows.append(
+        ("log", f"{log.source}: {len(log)} scans x {log.beams} beams, poses {log.pose_kind}")
+    )
+    rows.append(
+        ("skipped records", ", ".join(f"{k}: {v}" for k, v in log.skipped.items()) or "none")
+    )
 
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task("mapping the Intel lab", total=len(log))
@@ -55,9 +63,18 @@ def run_demo(out: Path, data: Path | None = None, resolution: float = 0.05) -> i
         map_seconds = time.perf_counter() - t0
     grid = result.grid
     counts = grid.counts()
-    rows.append(("map", f"{grid.width} x {grid.height} cells at {resolution} m in {map_seconds:.2f} s"))
-    rows.append(("cells", f"free {counts['free']}, occupied {counts['occupied']}, unknown {counts['unknown']}"))
-    rows.append(("beams", f"{result.hits} hits, {result.cleared} clearing only, {result.skipped} skipped"))
+    rows.append(
+        ("map", f"{grid.width} x {grid.height} cells at {resolution} m in {map_seconds:.2f} s")
+    )
+    rows.append(
+        (
+            "cells",
+            f"free {counts['free']}, occupied {counts['occupied']}, unknown {counts['unknown']}",
+        )
+    )
+    rows.append(
+        ("beams", f"{result.hits} hits, {result.cleared} clearing only, {result.skipped} skipped")
+    )
 
     yaml_path = grid.to_yaml(out / "intel_map.yaml")
     rows.append(("map files", f"{yaml_path}, {yaml_path.with_suffix('.pgm')}"))

@@ -24,7 +24,9 @@ def wrap_angle(angle: npt.ArrayLike) -> np.ndarray:
 def _pose_array(name: str, value: npt.ArrayLike) -> np.ndarray:
     array = as_float_array(name, value)
     if array.shape[-1:] != (3,) or array.ndim > 2:
-        raise ShapeError(f"{name}: expected shape (3,) or (N, 3) of [x, y, theta], got {array.shape}")
+        raise ShapeError(
+            f"{name}: expected shape (3,) or (N, 3) of [x, y, theta], got {array.shape}"
+        )
     check_finite(name, array)
     return array
 

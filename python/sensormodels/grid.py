@@ -46,7 +46,7 @@ def states_from_data(data: np.ndarray) -> np.ndarray:
 def data_from_probability(
     probability: np.ndarray, occupied_thresh: float, free_thresh: float
 ) -> np.ndarray:
-    """map_server's trinary rule: 100 where p > occupied_thresh, 0 where p < free_thresh, else -1."""
+    """map_server's trinary rule: 100 where p > occupied_thresh, 0 where p < free_thresh, or -1."""
     data = np.full(probability.shape, -1, dtype=np.int8)
     with np.errstate(invalid="ignore"):
         data[probability > occupied_thresh] = 100
@@ -86,7 +86,9 @@ class OccupancyGrid:
         if array.ndim != 2 or 0 in array.shape:
             raise ShapeError(f"data: expected a non-empty (height, width) array, got {array.shape}")
         if not np.issubdtype(array.dtype, np.integer):
-            raise InvalidArgumentError(f"data: expected integer occupancy values, got {array.dtype}")
+            raise InvalidArgumentError(
+                f"data: expected integer occupancy values, got {array.dtype}"
+            )
         if array.min() < -1 or array.max() > 100:
             raise InvalidArgumentError(
                 f"data: values from {array.min()} to {array.max()}; expected -1 (unknown) or 0..100"
@@ -223,7 +225,12 @@ class OccupancyGrid:
     def contains(self, cells: npt.ArrayLike) -> np.ndarray:
         """Whether each cell ``[column, row]`` lies on the map."""
         c = np.asarray(cells)
-        return (c[..., 0] >= 0) & (c[..., 0] < self.width) & (c[..., 1] >= 0) & (c[..., 1] < self.height)
+        return (
+            (c[..., 0] >= 0)
+            & (c[..., 0] < self.width)
+            & (c[..., 1] >= 0)
+            & (c[..., 1] < self.height)
+        )
 
     def __repr__(self) -> str:
         x0, y0, _ = self._origin
@@ -249,7 +256,9 @@ class OccupancyGrid:
         else:
             p = as_float_array("probability", probability).copy()
             if p.shape != self._data.shape:
-                raise ShapeError(f"probability: shape {p.shape} for data of shape {self._data.shape}")
+                raise ShapeError(
+                    f"probability: shape {p.shape} for data of shape {self._data.shape}"
+                )
             if np.nanmin(p, initial=0.0) < 0 or np.nanmax(p, initial=1.0) > 1:
                 raise InvalidArgumentError("probability: expected values in [0, 1] or NaN")
         p.setflags(write=False)

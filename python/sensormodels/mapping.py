@@ -124,7 +124,9 @@ def build_map(
         )
     if poses is None and scans.poses is None:
         raise InvalidArgumentError(f"poses: {scans.source} has no poses; pass poses=")
-    robot_poses = as_poses("poses", scans.poses if poses is None else poses)
+    given = scans.poses if poses is None else poses
+    assert given is not None  # checked just above
+    robot_poses = as_poses("poses", given)
     if robot_poses.shape[0] != len(scans):
         raise ShapeError(f"poses: {robot_poses.shape[0]} poses for {len(scans)} scans")
     reach = min(scans.range_max, DEFAULT_CLEAR_RANGE) if clear_range is None else clear_range
@@ -143,8 +145,14 @@ def build_map(
     for first in range(0, m, batch):
         part = slice(first, min(first + batch, m))
         counts = _core.accumulate_scans(
-            log_odds, resolution, list(origin[:2]), ranges[part], angles,
-            robot_poses[part], list(mount), model,
+            log_odds,
+            resolution,
+            list(origin[:2]),
+            ranges[part],
+            angles,
+            robot_poses[part],
+            list(mount),
+            model,
         )
         totals += counts
         if progress is not None:

@@ -38,8 +38,15 @@ def plot_map(
 
     if ax is None:
         _, ax = plt.subplots(figsize=(8, 8))
-    ax.imshow(map_image(grid), origin="lower", cmap="gray", vmin=0, vmax=255, extent=grid.extent,
-              interpolation="nearest")
+    ax.imshow(
+        map_image(grid),
+        origin="lower",
+        cmap="gray",
+        vmin=0,
+        vmax=255,
+        extent=grid.extent,
+        interpolation="nearest",
+    )
     if log is not None:
         at = log.poses if poses is None else poses
         if at is not None:

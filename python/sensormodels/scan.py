@@ -75,7 +75,9 @@ class LaserScan:
         object.__setattr__(self, "ranges", ranges)
         for name in ("angle_min", "angle_increment", "range_min"):
             if not np.isfinite(getattr(self, name)):
-                raise InvalidArgumentError(f"{name}: {getattr(self, name)}; expected a finite number")
+                raise InvalidArgumentError(
+                    f"{name}: {getattr(self, name)}; expected a finite number"
+                )
         if self.angle_increment == 0 and ranges.size > 1:
             raise InvalidArgumentError("angle_increment: 0 for several beams; expected non-zero")
         if not (0 <= self.range_min < self.range_max):

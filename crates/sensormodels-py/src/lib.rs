@@ -2,7 +2,10 @@
 //! Python defaults, file formats and messages live in the `sensormodels` package; nothing here
 //! holds a model of its own.
 
-use numpy::{IntoPyArray, PyArray3, PyArrayMethods, PyUntypedArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArrayDyn, PyReadwriteArray2};
+use numpy::{
+    IntoPyArray, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArrayDyn,
+    PyReadwriteArray2, PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 use pyo3::sync::GILOnceCell;
 use pyo3::types::PyType;
@@ -11,7 +14,11 @@ use sensormodels::mapping::{self, InverseSensorModel, ScanBatch};
 use sensormodels::{Error, Frame, Pose2};
 
 /// The exception class of `sensormodels.errors` named `name`.
-fn error_class<'py>(py: Python<'py>, cell: &'static GILOnceCell<Py<PyType>>, name: &str) -> PyResult<Bound<'py, PyType>> {
+fn error_class<'py>(
+    py: Python<'py>,
+    cell: &'static GILOnceCell<Py<PyType>>,
+    name: &str,
+) -> PyResult<Bound<'py, PyType>> {
     Ok(cell.import(py, "sensormodels.errors", name)?.clone())
 }
 
@@ -21,9 +28,15 @@ fn to_py_err(py: Python<'_>, err: Result<Error, String>) -> PyErr {
     static SHAPE: GILOnceCell<Py<PyType>> = GILOnceCell::new();
     static INTERNAL: GILOnceCell<Py<PyType>> = GILOnceCell::new();
     let (class, message) = match err {
-        Ok(e @ Error::InvalidArgument { .. }) => (error_class(py, &INVALID, "InvalidArgumentError"), e.to_string()),
+        Ok(e @ Error::InvalidArgument { .. }) => (
+            error_class(py, &INVALID, "InvalidArgumentError"),
+            e.to_string(),
+        ),
         Ok(e @ Error::Shape { .. }) => (error_class(py, &SHAPE, "ShapeError"), e.to_string()),
-        Err(panic) => (error_class(py, &INTERNAL, "InternalError"), format!("internal error in the Rust core: {panic}")),
+        Err(panic) => (
+            error_class(py, &INTERNAL, "InternalError"),
+            format!("internal error in the Rust core: {panic}"),
+        ),
     };
     match class {
         Ok(class) => PyErr::from_type(class, message),
@@ -53,7 +66,10 @@ fn frame_from_name(name: &str) -> sensormodels::Result<Frame> {
         "sensor" => Ok(Frame::Sensor),
         "robot" => Ok(Frame::Robot),
         "world" => Ok(Frame::World),
-        other => Err(Error::invalid("frame", format!("{other:?}; expected 'sensor', 'robot' or 'world'"))),
+        other => Err(Error::invalid(
+            "frame",
+            format!("{other:?}; expected 'sensor', 'robot' or 'world'"),
+        )),
     }
 }
 
@@ -71,7 +87,13 @@ fn end_points<'py>(
     let (p, a, r) = (poses.as_slice()?, angles.as_slice()?, ranges.as_slice()?);
     let flat = run(py, || {
         let frame = frame_from_name(frame)?;
-        sensormodels::geometry::end_points(p, Pose2::new(sensor_pose[0], sensor_pose[1], sensor_pose[2]), a, r, frame)
+        sensormodels::geometry::end_points(
+            p,
+            Pose2::new(sensor_pose[0], sensor_pose[1], sensor_pose[2]),
+            a,
+            r,
+            frame,
+        )
     })?;
     flat.into_pyarray(py).reshape([n, k, 2])
 }
@@ -110,7 +132,12 @@ fn accumulate_scans<'py>(
         let spec = GridSpec::new(width, height, resolution, origin[0], origin[1])?;
         mapping::accumulate_scans(cells, &spec, &batch, &model)
     })?;
-    Ok((counts.hits, counts.cleared, counts.skipped, counts.off_grid_updates))
+    Ok((
+        counts.hits,
+        counts.cleared,
+        counts.skipped,
+        counts.off_grid_updates,
+    ))
 }
 
 /// The core's occupancy grid of cell states (0 free, 1 occupied, 2 unknown), rows from the bottom.
@@ -122,7 +149,12 @@ struct Grid {
 #[pymethods]
 impl Grid {
     #[new]
-    fn new(py: Python<'_>, states: PyReadonlyArray2<'_, u8>, resolution: f64, origin: [f64; 2]) -> PyResult<Self> {
+    fn new(
+        py: Python<'_>,
+        states: PyReadonlyArray2<'_, u8>,
+        resolution: f64,
+        origin: [f64; 2],
+    ) -> PyResult<Self> {
         let (height, width) = (states.shape()[0], states.shape()[1]);
         let codes = states.as_slice()?;
         let inner = run(py, || {

@@ -30,7 +30,10 @@ pub type Result<T> = std::result::Result<T, Error>;
 impl Error {
     /// An [`Error::InvalidArgument`] for `name`.
     pub fn invalid(name: &str, message: impl Into<String>) -> Self {
-        Error::InvalidArgument { name: name.to_string(), message: message.into() }
+        Error::InvalidArgument {
+            name: name.to_string(),
+            message: message.into(),
+        }
     }
 }
 
@@ -39,7 +42,11 @@ pub fn check_len<T>(name: &str, values: &[T], expected: usize) -> Result<()> {
     if values.len() == expected {
         Ok(())
     } else {
-        Err(Error::Shape { name: name.to_string(), expected, got: values.len() })
+        Err(Error::Shape {
+            name: name.to_string(),
+            expected,
+            got: values.len(),
+        })
     }
 }
 
@@ -49,7 +56,10 @@ pub fn check_finite(name: &str, values: &[f64]) -> Result<()> {
         None => Ok(()),
         Some(i) => Err(Error::invalid(
             name,
-            format!("value {} at flat index {i} is not finite; expected finite numbers", values[i]),
+            format!(
+                "value {} at flat index {i} is not finite; expected finite numbers",
+                values[i]
+            ),
         )),
     }
 }

@@ -34,7 +34,11 @@ impl Pose2 {
 
     /// The pose from a `[x, y, theta]` slice of length 3.
     pub fn from_slice(v: &[f64]) -> Self {
-        Pose2 { x: v[0], y: v[1], theta: v[2] }
+        Pose2 {
+            x: v[0],
+            y: v[1],
+            theta: v[2],
+        }
     }
 
     /// `self ∘ other`: `other` expressed in this pose's frame, taken to the parent frame.
@@ -85,7 +89,10 @@ pub fn check_poses(name: &str, poses: &[f64]) -> Result<usize> {
     if poses.len() % 3 != 0 {
         return Err(Error::invalid(
             name,
-            format!("expected an (N, 3) array of [x, y, theta], got {} values", poses.len()),
+            format!(
+                "expected an (N, 3) array of [x, y, theta], got {} values",
+                poses.len()
+            ),
         ));
     }
     check_finite(name, poses)?;
@@ -105,7 +112,10 @@ pub fn end_points(
     frame: Frame,
 ) -> Result<Vec<f64>> {
     let n = check_poses("poses", poses)?;
-    check_finite("sensor_pose", &[sensor_pose.x, sensor_pose.y, sensor_pose.theta])?;
+    check_finite(
+        "sensor_pose",
+        &[sensor_pose.x, sensor_pose.y, sensor_pose.theta],
+    )?;
     check_finite("angles", angles)?;
     let k = angles.len();
     let per_pose = ranges.len() != k || n == 1;
@@ -115,15 +125,21 @@ pub fn end_points(
     // Unit vectors of the beams in the sensor frame, computed once for all poses.
     let beams: Vec<(f64, f64)> = angles.iter().map(|a| (a.cos(), a.sin())).collect();
     let mut out = vec![0.0; n * k * 2];
-    out.par_chunks_mut((k * 2).max(1)).enumerate().for_each(|(i, row)| {
-        let frame_pose = match frame {
-            Frame::Sensor => Pose2::default(),
-            Frame::Robot => sensor_pose,
-            Frame::World => Pose2::from_slice(&poses[3 * i..3 * i + 3]).compose(&sensor_pose),
-        };
-        let scan = if per_pose { &ranges[i * k..(i + 1) * k] } else { ranges };
-        beam_end_points(&frame_pose, &beams, scan, row);
-    });
+    out.par_chunks_mut((k * 2).max(1))
+        .enumerate()
+        .for_each(|(i, row)| {
+            let frame_pose = match frame {
+                Frame::Sensor => Pose2::default(),
+                Frame::Robot => sensor_pose,
+                Frame::World => Pose2::from_slice(&poses[3 * i..3 * i + 3]).compose(&sensor_pose),
+            };
+            let scan = if per_pose {
+                &ranges[i * k..(i + 1) * k]
+            } else {
+                ranges
+            };
+            beam_end_points(&frame_pose, &beams, scan, row);
+        });
     Ok(out)
 }
 
@@ -164,8 +180,14 @@ mod tests {
     fn end_point_of_beam_to_the_left() {
         // Robot at (1, 2) facing +y; a beam at bearing -pi/2 points along +x (to the robot's right).
         let pose = [1.0, 2.0, std::f64::consts::FRAC_PI_2];
-        let out = end_points(&pose, Pose2::default(), &[-std::f64::consts::FRAC_PI_2], &[3.0], Frame::World)
-            .unwrap();
+        let out = end_points(
+            &pose,
+            Pose2::default(),
+            &[-std::f64::consts::FRAC_PI_2],
+            &[3.0],
+            Frame::World,
+        )
+        .unwrap();
         assert!((out[0] - 4.0).abs() < 1e-12 && (out[1] - 2.0).abs() < 1e-12);
     }
 
@@ -180,17 +202,37 @@ mod tests {
 
     #[test]
     fn non_finite_range_has_no_end_point() {
-        let out = end_points(&[0.0, 0.0, 0.0], Pose2::default(), &[0.0, 0.1], &[f64::INFINITY, 1.0], Frame::World)
-            .unwrap();
+        let out = end_points(
+            &[0.0, 0.0, 0.0],
+            Pose2::default(),
+            &[0.0, 0.1],
+            &[f64::INFINITY, 1.0],
+            Frame::World,
+        )
+        .unwrap();
         assert!(out[0].is_nan() && out[1].is_nan() && out[2].is_finite());
     }
 
     #[test]
     fn rejects_nan_pose_and_wrong_lengths() {
-        let err = end_points(&[0.0, f64::NAN, 0.0], Pose2::default(), &[0.0], &[1.0], Frame::World);
+        let err = end_points(
+            &[0.0, f64::NAN, 0.0],
+            Pose2::default(),
+            &[0.0],
+            &[1.0],
+            Frame::World,
+        );
         assert!(matches!(err, Err(Error::InvalidArgument { ref name, .. }) if name == "poses"));
-        let err = end_points(&[0.0; 6], Pose2::default(), &[0.0, 1.0], &[1.0; 3], Frame::World);
-        assert!(matches!(err, Err(Error::Shape { ref name, expected: 4, got: 3 }) if name == "ranges"));
+        let err = end_points(
+            &[0.0; 6],
+            Pose2::default(),
+            &[0.0, 1.0],
+            &[1.0; 3],
+            Frame::World,
+        );
+        assert!(
+            matches!(err, Err(Error::Shape { ref name, expected: 4, got: 3 }) if name == "ranges")
+        );
         let err = end_points(&[0.0; 4], Pose2::default(), &[0.0], &[1.0], Frame::World);
         assert!(matches!(err, Err(Error::InvalidArgument { ref name, .. }) if name == "poses"));
     }

@@ -48,7 +48,13 @@ pub struct GridSpec {
 
 impl GridSpec {
     /// A validated spec: positive finite resolution, finite origin, at least one cell.
-    pub fn new(width: usize, height: usize, resolution: f64, origin_x: f64, origin_y: f64) -> Result<Self> {
+    pub fn new(
+        width: usize,
+        height: usize,
+        resolution: f64,
+        origin_x: f64,
+        origin_y: f64,
+    ) -> Result<Self> {
         if !(resolution.is_finite() && resolution > 0.0) {
             return Err(Error::invalid(
                 "resolution",
@@ -56,12 +62,24 @@ impl GridSpec {
             ));
         }
         if !(origin_x.is_finite() && origin_y.is_finite()) {
-            return Err(Error::invalid("origin", format!("({origin_x}, {origin_y}); expected finite numbers")));
+            return Err(Error::invalid(
+                "origin",
+                format!("({origin_x}, {origin_y}); expected finite numbers"),
+            ));
         }
         if width == 0 || height == 0 {
-            return Err(Error::invalid("shape", format!("{width} x {height} cells; expected at least 1 x 1")));
+            return Err(Error::invalid(
+                "shape",
+                format!("{width} x {height} cells; expected at least 1 x 1"),
+            ));
         }
-        Ok(GridSpec { width, height, resolution, origin_x, origin_y })
+        Ok(GridSpec {
+            width,
+            height,
+            resolution,
+            origin_x,
+            origin_y,
+        })
     }
 
     /// Number of cells.
@@ -76,7 +94,10 @@ impl GridSpec {
 
     /// World position in grid units: cell (i, j) spans [i, i + 1) x [j, j + 1).
     pub fn world_to_grid(&self, x: f64, y: f64) -> (f64, f64) {
-        ((x - self.origin_x) / self.resolution, (y - self.origin_y) / self.resolution)
+        (
+            (x - self.origin_x) / self.resolution,
+            (y - self.origin_y) / self.resolution,
+        )
     }
 
     /// The cell containing a world position, or None off the map.
@@ -109,7 +130,10 @@ impl Grid {
             .enumerate()
             .map(|(k, &c)| {
                 CellState::from_code(c).ok_or_else(|| {
-                    Error::invalid("states", format!("code {c} at flat index {k}; expected 0, 1 or 2"))
+                    Error::invalid(
+                        "states",
+                        format!("code {c} at flat index {k}; expected 0, 1 or 2"),
+                    )
                 })
             })
             .collect::<Result<Vec<_>>>()?;
@@ -157,11 +181,23 @@ mod tests {
 
     #[test]
     fn rejects_bad_specs_and_codes() {
-        assert!(matches!(GridSpec::new(2, 2, -0.1, 0.0, 0.0), Err(Error::InvalidArgument { ref name, .. }) if name == "resolution"));
+        assert!(
+            matches!(GridSpec::new(2, 2, -0.1, 0.0, 0.0), Err(Error::InvalidArgument { ref name, .. }) if name == "resolution")
+        );
         assert!(GridSpec::new(0, 2, 0.1, 0.0, 0.0).is_err());
         let spec = GridSpec::new(2, 1, 0.1, 0.0, 0.0).unwrap();
-        assert!(matches!(Grid::from_codes(spec, &[0, 3]), Err(Error::InvalidArgument { .. })));
-        assert!(matches!(Grid::from_codes(spec, &[0]), Err(Error::Shape { expected: 2, got: 1, .. })));
+        assert!(matches!(
+            Grid::from_codes(spec, &[0, 3]),
+            Err(Error::InvalidArgument { .. })
+        ));
+        assert!(matches!(
+            Grid::from_codes(spec, &[0]),
+            Err(Error::Shape {
+                expected: 2,
+                got: 1,
+                ..
+            })
+        ));
         assert_eq!(Grid::from_codes(spec, &[0, 1]).unwrap().counts(), [1, 1, 0]);
     }
 }

@@ -36,20 +36,32 @@ pub struct InverseSensorModel {
 impl InverseSensorModel {
     /// Checks signs and ranges; each error names the offending field.
     pub fn validate(&self) -> Result<()> {
-        if !(self.log_odds_occupied > 0.0) {
-            return Err(Error::invalid("log_odds_occupied", format!("{}; expected > 0", self.log_odds_occupied)));
+        if self.log_odds_occupied.is_nan() || self.log_odds_occupied <= 0.0 {
+            return Err(Error::invalid(
+                "log_odds_occupied",
+                format!("{}; expected > 0", self.log_odds_occupied),
+            ));
         }
-        if !(self.log_odds_free < 0.0) {
-            return Err(Error::invalid("log_odds_free", format!("{}; expected < 0", self.log_odds_free)));
+        if self.log_odds_free.is_nan() || self.log_odds_free >= 0.0 {
+            return Err(Error::invalid(
+                "log_odds_free",
+                format!("{}; expected < 0", self.log_odds_free),
+            ));
         }
         if !(self.range_min >= 0.0 && self.range_min < self.range_max) {
             return Err(Error::invalid(
                 "range_min",
-                format!("{} with range_max {}; expected 0 <= range_min < range_max", self.range_min, self.range_max),
+                format!(
+                    "{} with range_max {}; expected 0 <= range_min < range_max",
+                    self.range_min, self.range_max
+                ),
             ));
         }
         if !(self.clear_range >= 0.0 && self.clear_range.is_finite()) {
-            return Err(Error::invalid("clear_range", format!("{}; expected a finite range >= 0", self.clear_range)));
+            return Err(Error::invalid(
+                "clear_range",
+                format!("{}; expected a finite range >= 0", self.clear_range),
+            ));
         }
         Ok(())
     }
@@ -150,7 +162,12 @@ fn integrate_scan(
         let (dx, dy) = ((sensor.theta + a).cos(), (sensor.theta + a).sin());
         let t_end = if is_return { z } else { model.clear_range } / spec.resolution;
         // The end point's cell by the grid's own rule (floor), whichever way the ray runs.
-        let end_cell = is_return.then(|| ((gx + t_end * dx).floor() as i64, (gy + t_end * dy).floor() as i64));
+        let end_cell = is_return.then(|| {
+            (
+                (gx + t_end * dx).floor() as i64,
+                (gy + t_end * dy).floor() as i64,
+            )
+        });
         for c in Traversal::new(gx, gy, dx, dy, t_end) {
             if c.t_exit > t_end || Some((c.i, c.j)) == end_cell {
                 continue; // Not crossed before the end point: a no-return's last cell is not known free.
@@ -170,7 +187,14 @@ fn integrate_scan(
 }
 
 /// Adds `delta` to cell (i, j), or counts the update as off the grid.
-fn add(log_odds: &mut [f32], spec: &GridSpec, i: i64, j: i64, delta: f32, counts: &mut MappingCounts) {
+fn add(
+    log_odds: &mut [f32],
+    spec: &GridSpec,
+    i: i64,
+    j: i64,
+    delta: f32,
+    counts: &mut MappingCounts,
+) {
     if i >= 0 && j >= 0 && (i as usize) < spec.width && (j as usize) < spec.height {
         log_odds[spec.index(i as usize, j as usize)] += delta;
     } else {
@@ -196,11 +220,22 @@ mod tests {
     fn one_beam_marks_free_then_occupied() {
         let spec = GridSpec::new(6, 1, 1.0, 0.0, 0.0).unwrap();
         let mut l = vec![0.0f32; 6];
-        let batch = ScanBatch { ranges: &[3.0], angles: &[0.0], poses: &[0.5, 0.5, 0.0], sensor_pose: Pose2::default() };
+        let batch = ScanBatch {
+            ranges: &[3.0],
+            angles: &[0.0],
+            poses: &[0.5, 0.5, 0.0],
+            sensor_pose: Pose2::default(),
+        };
         let counts = accumulate_scans(&mut l, &spec, &batch, &model()).unwrap();
         // Beam from x = 0.5 to 3.5: cells 0, 1, 2 free, cell 3 holds the end point.
         assert_eq!(l, vec![-0.5, -0.5, -0.5, 1.0, 0.0, 0.0]);
-        assert_eq!(counts, MappingCounts { hits: 1, ..Default::default() });
+        assert_eq!(
+            counts,
+            MappingCounts {
+                hits: 1,
+                ..Default::default()
+            }
+        );
     }
 
     #[test]
@@ -218,7 +253,14 @@ mod tests {
         let counts = accumulate_scans(&mut l, &spec, &batch, &m).unwrap();
         // Clear range 5 m from x = 0.5 ends at 5.5: cells 0..4 free, cell 5 untouched.
         assert_eq!(l, vec![-0.5, -0.5, -0.5, -0.5, -0.5, 0.0, 0.0, 0.0]);
-        assert_eq!(counts, MappingCounts { cleared: 1, skipped: 2, ..Default::default() });
+        assert_eq!(
+            counts,
+            MappingCounts {
+                cleared: 1,
+                skipped: 2,
+                ..Default::default()
+            }
+        );
     }
 
     #[test]
@@ -232,7 +274,12 @@ mod tests {
         let swapped_p = [-2.0, 1.5, -1.0, 0.0, 0.0, 0.1, 1.0, -1.0, 2.0];
         let run = |r: &[f64], p: &[f64]| {
             let mut l = vec![0.0f32; spec.len()];
-            let b = ScanBatch { ranges: r, angles: &angles, poses: p, sensor_pose: Pose2::new(0.1, 0.0, 0.0) };
+            let b = ScanBatch {
+                ranges: r,
+                angles: &angles,
+                poses: p,
+                sensor_pose: Pose2::new(0.1, 0.0, 0.0),
+            };
             accumulate_scans(&mut l, &spec, &b, &model()).unwrap();
             l
         };

@@ -83,7 +83,9 @@ def read_bag(path: str | Path, topic: str | None = None) -> ScanLog:
         raise
     except Exception as exc:
         if not is_ros1:
-            raise FileFormatError(path, f"rosbags cannot read this bag ({type(exc).__name__}: {exc})") from None
+            raise FileFormatError(
+                path, f"rosbags cannot read this bag ({type(exc).__name__}: {exc})"
+            ) from None
         why = f"{type(exc).__name__}: {exc}".rstrip(": ")
         notes.append(f"rosbags refused the bag ({why}); read from its chunk records instead")
         messages = _read_records(path, topic)

@@ -48,7 +48,7 @@ NO_RETURN_MIN_RANGE = 20.0
 def _lines(path: Path) -> Iterator[tuple[int, list[str]]]:
     opener = gzip.open if path.suffix == ".gz" else open
     try:
-        with opener(path, "rt", errors="replace") as f:  # type: ignore[operator]
+        with opener(path, "rt", errors="replace") as f:
             for number, line in enumerate(f, start=1):
                 fields = line.split()
                 if fields and not fields[0].startswith("#"):
@@ -67,16 +67,24 @@ def _floats(path: Path, number: int, fields: list[str], what: str) -> np.ndarray
 def _need(path: Path, number: int, fields: list[str], count: int, what: str) -> None:
     if len(fields) < count:
         raise FileFormatError(
-            path, f"{fields[0]} record {what} needs at least {count} fields, got {len(fields)}", number
+            path,
+            f"{fields[0]} record {what} needs at least {count} fields, got {len(fields)}",
+            number,
         )
 
 
 class _Laser:
     """One parsed laser record."""
 
-    def __init__(self, ranges: np.ndarray, pose: np.ndarray, stamp: float,
-                 mount: np.ndarray | None = None, geometry: tuple[float, float] | None = None,
-                 max_range: float | None = None) -> None:
+    def __init__(
+        self,
+        ranges: np.ndarray,
+        pose: np.ndarray,
+        stamp: float,
+        mount: np.ndarray | None = None,
+        geometry: tuple[float, float] | None = None,
+        max_range: float | None = None,
+    ) -> None:
         self.ranges, self.pose, self.stamp = ranges, pose, stamp
         self.mount, self.geometry, self.max_range = mount, geometry, max_range
 
@@ -112,7 +120,9 @@ def _parse_robotlaser(path: Path, number: int, f: list[str]) -> _Laser:
     mount = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], laser[2] - robot[2]])
     start, fov, resolution = head[0], head[1], head[2]
     increment = resolution if n < 2 else fov / (n - 1)
-    return _Laser(ranges, robot, float(tail[11]), mount, (float(start), float(increment)), float(head[3]))
+    return _Laser(
+        ranges, robot, float(tail[11]), mount, (float(start), float(increment)), float(head[3])
+    )
 
 
 def infer_geometry(beams: int, field_of_view: float = np.pi) -> tuple[float, float]:
@@ -200,14 +210,31 @@ def read_carmen(
             skipped[m] += len(lasers[m])
     if chosen is None or not lasers[chosen]:
         raise FileFormatError(path, f"no {chosen or 'ROBOTLASER1 or FLASER'} records")
-    return _assemble(path, chosen, lasers[chosen], odom[chosen], params, dict(skipped),
-                     anchors, field_of_view, no_return_range, laser_offset)
+    return _assemble(
+        path,
+        chosen,
+        lasers[chosen],
+        odom[chosen],
+        params,
+        dict(skipped),
+        anchors,
+        field_of_view,
+        no_return_range,
+        laser_offset,
+    )
 
 
 def _assemble(
-    path: Path, message: str, records: list[_Laser], odom: list[tuple[np.ndarray, np.ndarray]],
-    params: dict[str, str], skipped: dict[str, int], anchors: int,
-    field_of_view: float | None, no_return_range: float | None, laser_offset: float | None,
+    path: Path,
+    message: str,
+    records: list[_Laser],
+    odom: list[tuple[np.ndarray, np.ndarray]],
+    params: dict[str, str],
+    skipped: dict[str, int],
+    anchors: int,
+    field_of_view: float | None,
+    no_return_range: float | None,
+    laser_offset: float | None,
 ) -> ScanLog:
     beams = records[0].ranges.shape[0]
     notes = []
@@ -229,8 +256,12 @@ def _assemble(
     if records[0].geometry is not None:
         angle_min, increment = records[0].geometry
     else:
-        angle_min, increment = infer_geometry(beams, np.pi if field_of_view is None else field_of_view)
-    mount = records[0].mount if records[0].mount is not None else _mount(message, params, laser_offset)
+        angle_min, increment = infer_geometry(
+            beams, np.pi if field_of_view is None else field_of_view
+        )
+    mount = (
+        records[0].mount if records[0].mount is not None else _mount(message, params, laser_offset)
+    )
     return ScanLog(
         ranges=ranges,
         angle_min=angle_min,

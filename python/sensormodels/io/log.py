@@ -100,7 +100,9 @@ class ScanLog:
         if self.odometry_start is None or self.odometry_end is None:
             raise InvalidArgumentError(f"{self.source}: this log has no odometry")
         motion = np.full((len(self), 3), np.nan)
-        ok = np.isfinite(self.odometry_start).all(axis=1) & np.isfinite(self.odometry_end).all(axis=1)
+        ok = np.isfinite(self.odometry_start).all(axis=1) & np.isfinite(self.odometry_end).all(
+            axis=1
+        )
         if ok.any():
             motion[ok] = relative(self.odometry_start[ok], self.odometry_end[ok])
         return motion

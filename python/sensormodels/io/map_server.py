@@ -51,9 +51,7 @@ def read_map(path: str | Path) -> OccupancyGrid:
         )
     origin = meta["origin"]
     if not (isinstance(origin, list) and len(origin) == 3):
-        raise FileFormatError(
-            path, f"origin {origin!r}: expected [x, y, yaw]", lines.get("origin")
-        )
+        raise FileFormatError(path, f"origin {origin!r}: expected [x, y, yaw]", lines.get("origin"))
     if origin[2] != 0:
         raise FileFormatError(
             path,
@@ -148,14 +146,16 @@ def _read_yaml(path: Path) -> tuple[dict[str, Any], dict[str, int]]:
     lines = {k.value: k.start_mark.line + 1 for k, _ in node.value}
     for key in REQUIRED_KEYS:
         if key not in meta:
-            raise FileFormatError(path, f"missing required key {key!r} (map_server needs {REQUIRED_KEYS})")
+            raise FileFormatError(
+                path, f"missing required key {key!r} (map_server needs {REQUIRED_KEYS})"
+            )
     return meta, lines
 
 
 def _number(
     path: Path, meta: dict[str, Any], lines: dict[str, int], key: str, default: float | None = None
 ) -> float:
-    value = meta.get(key, default)
+    value: Any = meta.get(key, default)
     try:
         return float(value)
     except (TypeError, ValueError):
@@ -192,8 +192,13 @@ def _read_image(path: Path, with_alpha_in_shade: bool) -> tuple[np.ndarray, int,
 
 
 def _decode(
-    total: np.ndarray, channels: int, opaque: np.ndarray, mode: str, negate: bool,
-    occupied: float, free: float,
+    total: np.ndarray,
+    channels: int,
+    opaque: np.ndarray,
+    mode: str,
+    negate: bool,
+    occupied: float,
+    free: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """nav_msgs values and occupancy probabilities (NaN where transparent) of the pixels.
 

@@ -40,7 +40,9 @@ class RawMessage:
     data: bytes
 
 
-def _records(buf: bytes, pos: int, end: int, path: Path) -> Iterator[tuple[dict[str, bytes], int, int]]:
+def _records(
+    buf: bytes, pos: int, end: int, path: Path
+) -> Iterator[tuple[dict[str, bytes], int, int]]:
     """(header fields, data start, data end) of each record in ``buf[pos:end]``."""
     while pos < end:
         if pos + 4 > end:
@@ -48,7 +50,9 @@ def _records(buf: bytes, pos: int, end: int, path: Path) -> Iterator[tuple[dict[
         (hlen,) = struct.unpack_from("<I", buf, pos)
         header_end = pos + 4 + hlen
         if header_end + 4 > end:
-            raise FileFormatError(path, f"record at byte {pos} runs past the end ({hlen}-byte header)")
+            raise FileFormatError(
+                path, f"record at byte {pos} runs past the end ({hlen}-byte header)"
+            )
         fields = _fields(buf[pos + 4 : header_end], pos, path)
         (dlen,) = struct.unpack_from("<I", buf, header_end)
         data_start = header_end + 4
@@ -59,7 +63,9 @@ def _records(buf: bytes, pos: int, end: int, path: Path) -> Iterator[tuple[dict[
             count = struct.unpack("<I", fields["count"])[0]
             dlen = count * INDEX_ENTRY_BYTES.get(version, dlen // max(count, 1))
         if data_start + dlen > end:
-            raise FileFormatError(path, f"record at byte {pos} declares {dlen} data bytes past the end")
+            raise FileFormatError(
+                path, f"record at byte {pos} declares {dlen} data bytes past the end"
+            )
         yield fields, data_start, data_start + dlen
         pos = data_start + dlen
 

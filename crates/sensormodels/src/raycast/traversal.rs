@@ -89,7 +89,12 @@ impl Iterator for Traversal {
             t
         };
         self.t = t_exit;
-        Some(Crossing { i, j, t_enter, t_exit })
+        Some(Crossing {
+            i,
+            j,
+            t_enter,
+            t_exit,
+        })
     }
 }
 
@@ -98,15 +103,23 @@ mod tests {
     use super::*;
 
     fn cells(gx: f64, gy: f64, angle: f64, t_end: f64) -> Vec<(i64, i64)> {
-        Traversal::new(gx, gy, angle.cos(), angle.sin(), t_end).map(|c| (c.i, c.j)).collect()
+        Traversal::new(gx, gy, angle.cos(), angle.sin(), t_end)
+            .map(|c| (c.i, c.j))
+            .collect()
     }
 
     #[test]
     fn along_x_visits_consecutive_cells() {
-        assert_eq!(cells(0.5, 0.5, 0.0, 3.2), vec![(0, 0), (1, 0), (2, 0), (3, 0)]);
+        assert_eq!(
+            cells(0.5, 0.5, 0.0, 3.2),
+            vec![(0, 0), (1, 0), (2, 0), (3, 0)]
+        );
         // An end exactly on a boundary belongs to the next cell.
         assert_eq!(cells(0.5, 0.5, 0.0, 1.5), vec![(0, 0), (1, 0), (2, 0)]);
-        assert_eq!(cells(3.5, 0.5, std::f64::consts::PI, 2.0), vec![(3, 0), (2, 0), (1, 0)]);
+        assert_eq!(
+            cells(3.5, 0.5, std::f64::consts::PI, 2.0),
+            vec![(3, 0), (2, 0), (1, 0)]
+        );
     }
 
     #[test]
@@ -133,7 +146,10 @@ mod tests {
         let got: Vec<_> = Traversal::new(0.5, 0.5, s, s, 2.0).collect();
         // Through the corner (1, 1): x step first, so (1, 0) is a zero-length crossing.
         assert_eq!((got[0].i, got[0].j), (0, 0));
-        assert_eq!((got[1].i, got[1].j, got[1].t_enter == got[1].t_exit), (1, 0, true));
+        assert_eq!(
+            (got[1].i, got[1].j, got[1].t_enter == got[1].t_exit),
+            (1, 0, true)
+        );
         assert_eq!((got[2].i, got[2].j), (1, 1));
     }
 }

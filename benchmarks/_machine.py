@@ -1,0 +1,32 @@
+"""The machine a benchmark ran on, recorded next to its results."""
+
+from __future__ import annotations
+
+import os
+import platform
+import subprocess
+
+
+def machine() -> dict[str, str | int | None]:
+    """CPU model, core count, OS, Python and rustc versions."""
+    cpu = platform.processor() or None
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(
+                (line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), cpu
+            )
+    except OSError:
+        pass
+    try:
+        rustc = subprocess.run(
+            ["rustc", "--version"], capture_output=True, text=True
+        ).stdout.strip()
+    except OSError:
+        rustc = None
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "os": platform.platform(),
+        "python": platform.python_version(),
+        "rustc": rustc,
+    }
