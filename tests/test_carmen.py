@@ -138,7 +138,7 @@ def test_param_offset_robotlaser_and_skipped_records(tmp_path):
         ),
         ("FLASER x 1.0\n", r"line 2: beam count 'x'"),
         ("FLASER 1 abc 0 0 0 0 0 0 1 h 1\n", "line 2: FLASER: expected numbers"),
-        ("ODOM 1 2\n", r"line 2: ODOM record  needs at least 8 fields, got 3"),
+        ("ODOM 1 2\n", r"line 2: ODOM record needs at least 8 fields, got 3"),
     ],
 )
 def test_bad_lines_name_file_and_line(tmp_path, line, match):

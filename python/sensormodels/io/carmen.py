@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FileFormatError
+from ..errors import FileFormatError, InvalidArgumentError
 from .log import ScanLog
 
 LASER_MESSAGES = ("FLASER", "RLASER", "ROBOTLASER1", "ROBOTLASER2")
@@ -68,7 +68,7 @@ def _need(path: Path, number: int, fields: list[str], count: int, what: str) -> 
     if len(fields) < count:
         raise FileFormatError(
             path,
-            f"{fields[0]} record {what} needs at least {count} fields, got {len(fields)}",
+            f"{fields[0]} record{what} needs at least {count} fields, got {len(fields)}",
             number,
         )
 
@@ -99,7 +99,7 @@ def _count(path: Path, number: int, text: str, what: str) -> int:
 def _parse_flaser(path: Path, number: int, f: list[str]) -> _Laser:
     _need(path, number, f, 2, "")
     n = _count(path, number, f[1], "beam count")
-    _need(path, number, f, 2 + n + 7, f"with {n} readings")
+    _need(path, number, f, 2 + n + 7, f" with {n} readings")
     values = _floats(path, number, f[2 : 2 + n + 7], f[0])
     return _Laser(values[:n], values[n : n + 3], float(values[n + 6]))
 
@@ -108,10 +108,10 @@ def _parse_robotlaser(path: Path, number: int, f: list[str]) -> _Laser:
     _need(path, number, f, 9, "")
     head = _floats(path, number, f[2:6], f[0])
     n = _count(path, number, f[8], "beam count")
-    _need(path, number, f, 9 + n + 1, f"with {n} readings")
+    _need(path, number, f, 9 + n + 1, f" with {n} readings")
     m = _count(path, number, f[9 + n], "remission count")
     tail_start = 10 + n + m
-    _need(path, number, f, tail_start + 12, f"with {n} readings and {m} remissions")
+    _need(path, number, f, tail_start + 12, f" with {n} readings and {m} remissions")
     ranges = _floats(path, number, f[9 : 9 + n], f[0])
     tail = _floats(path, number, f[tail_start : tail_start + 12], f[0])
     laser, robot = tail[0:3], tail[3:6]
@@ -169,7 +169,7 @@ def read_carmen(
     if not path.is_file():
         raise FileNotFoundError(f"{path}: CARMEN log not found")
     if message is not None and message not in LASER_MESSAGES:
-        raise FileFormatError(path, f"message {message!r}: expected one of {LASER_MESSAGES}")
+        raise InvalidArgumentError(f"message: {message!r}; expected one of {LASER_MESSAGES}")
     lasers: dict[str, list[_Laser]] = {m: [] for m in LASER_MESSAGES}
     # Per laser kind: odometry (start, end) of each scan.
     odom: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {m: [] for m in LASER_MESSAGES}
@@ -189,21 +189,18 @@ def read_carmen(
                 anchor[after_laser[0]] = last_odom  # re-anchored at the corrected pose
                 anchors += 1
             after_laser = None
-        elif kind in ("FLASER", "RLASER"):
-            lasers[kind].append(_parse_flaser(path, number, f))
-        elif kind in ("ROBOTLASER1", "ROBOTLASER2"):
-            lasers[kind].append(_parse_robotlaser(path, number, f))
+        elif kind in LASER_MESSAGES:
+            parse = _parse_flaser if kind in ("FLASER", "RLASER") else _parse_robotlaser
+            record = parse(path, number, f)
+            lasers[kind].append(record)
+            odom[kind].append((anchor.get(kind, nan3), last_odom))
+            anchor[kind] = last_odom  # replaced if an anchoring ODOM follows
+            after_laser = (kind, record.pose)
         elif kind == "PARAM":
             _need(path, number, f, 3, "")
             params[f[1]] = f[2]
-            continue
         else:
             skipped[kind] += 1
-            continue
-        if kind in lasers:
-            odom[kind].append((anchor.get(kind, nan3), last_odom))
-            anchor[kind] = last_odom  # replaced if an anchoring ODOM follows
-            after_laser = (kind, lasers[kind][-1].pose)
     chosen = message or next((m for m in ("ROBOTLASER1", "FLASER") if lasers[m]), None)
     for m in LASER_MESSAGES:
         if m != chosen and lasers[m]:
