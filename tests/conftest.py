@@ -19,6 +19,12 @@ def shared(*parts: str) -> Path:
     return path
 
 
+def real(*parts: str) -> Path:
+    """A real data file: the embedded copy in data/ where there is one, else :func:`shared`."""
+    embedded = DATA.joinpath(*parts)
+    return embedded if embedded.exists() else shared(*parts)
+
+
 @pytest.fixture(scope="session")
 def intel_log():
     import sensormodels as sm

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import sensormodels as sm
-from conftest import DATA, shared
+from conftest import DATA, real
 from sensormodels.io.carmen import infer_geometry
 
 # (file, scans, beams, no-return code, degrees per beam) from ../shared/data/SOURCES.md.
@@ -22,7 +22,7 @@ LOGS = [
 
 @pytest.mark.parametrize(("name", "scans", "beams", "code", "step"), LOGS)
 def test_every_shared_log_reads_with_the_right_counts(name, scans, beams, code, step):
-    log = sm.read_log(shared("carmen", name))
+    log = sm.read_log(real("carmen", name))
     assert (len(log), log.beams) == (scans, beams)
     assert log.range_max == code
     assert np.degrees(log.angle_increment) == pytest.approx(step)

@@ -9,7 +9,7 @@ import pytest
 from PIL import Image
 
 import sensormodels as sm
-from conftest import DATA, SHARED, shared
+from conftest import DATA, SHARED, real, shared
 from sensormodels.cli import main
 
 # (file, width, height) from ../shared/data/SOURCES.md.
@@ -36,7 +36,7 @@ def expected_counts(image_path):
 
 @pytest.mark.parametrize(("name", "width", "height"), REAL_MAPS)
 def test_map_info_on_real_maps(name, width, height, capsys):
-    yaml_path = shared("maps", f"{name}.yaml")
+    yaml_path = real("maps", f"{name}.yaml")
     assert main(["map", "info", str(yaml_path), "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert (info["width"], info["height"]) == (width, height)
