@@ -15,6 +15,7 @@ from .geometry import compose, end_points, inverse, relative, wrap_angle
 from .grid import CellState, OccupancyGrid
 from .io.log import ScanLog, read_log
 from .mapping import MapResult, build_map
+from .raycast import RayCaster, distance_transform, lut_memory
 from .scan import BeamClass, LaserScan, classify
 
 __version__ = "0.1.0"
@@ -28,14 +29,17 @@ __all__ = [
     "LaserScan",
     "MapResult",
     "OccupancyGrid",
+    "RayCaster",
     "ScanLog",
     "SensorModelsError",
     "ShapeError",
     "build_map",
     "classify",
     "compose",
+    "distance_transform",
     "end_points",
     "inverse",
+    "lut_memory",
     "read_log",
     "relative",
     "wrap_angle",

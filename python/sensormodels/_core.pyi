@@ -25,3 +25,33 @@ class Grid:
     def counts(self) -> tuple[int, int, int]: ...
     @property
     def size(self) -> tuple[int, int]: ...
+
+def distance_transform(grid: Grid, unknown: str) -> np.ndarray: ...
+def lut_bytes(grid: Grid, max_range: float, unknown: str, theta_bins: int) -> int: ...
+
+class RayCaster:
+    def __init__(
+        self,
+        grid: Grid,
+        method: str,
+        max_range: float,
+        unknown: str,
+        off_map: str,
+        theta_bins: int,
+        memory_limit: int,
+    ) -> None: ...
+    @staticmethod
+    def from_lut(
+        grid: Grid,
+        max_range: float,
+        unknown: str,
+        off_map: str,
+        theta_bins: int,
+        index: np.ndarray,
+        table: np.ndarray,
+    ) -> RayCaster: ...
+    def cast(
+        self, poses: np.ndarray, angles: np.ndarray, sensor_pose: list[float]
+    ) -> np.ndarray: ...
+    def cast_rays(self, rays: np.ndarray) -> np.ndarray: ...
+    def lut_parts(self) -> tuple[int, np.ndarray, np.ndarray] | None: ...

@@ -8,6 +8,7 @@
 //! The reference for every model is Thrun, Burgard & Fox, *Probabilistic Robotics*, MIT Press
 //! 2005, cited as [PR] with the table or equation.
 
+pub mod distance;
 pub mod error;
 pub mod geometry;
 pub mod grid;

@@ -1,4 +1,216 @@
-//! Ray casting on occupancy grids. [`traversal`] is the exact cell walk every caster and the
-//! mapper build on.
+//! Ray casting on occupancy grids: the expected range z* of a beam ("Determine expected distances
+//! by ray-tracing. Expected distances can be pre-processed", lecture slide "Summary Beam-based
+//! Model"). Every method implements [`RayCast`] on an [`Obstacles`] view of a grid:
+//!
+//! - [`exact::Exact`]: Amanatides-Woo traversal, the reference;
+//! - [`bresenham::Bresenham`]: cell-centre Bresenham, as nav2_amcl's `map_calc_range`;
+//! - [`marching::Marching`]: ray marching on the exact distance transform;
+//! - [`cddt::Cddt`]: compressed directional distance transform, plain and pruned;
+//! - [`lut::Lut`]: a precomputed (x, y, theta) table.
+//!
+//! [`cast_poses`] and [`cast_rays`] run any of them over a batch, in parallel.
 
+pub mod bresenham;
+pub mod cddt;
+pub mod exact;
+pub mod lut;
+pub mod marching;
 pub mod traversal;
+
+use rayon::prelude::*;
+
+use crate::error::{check_len, Error, Result};
+use crate::geometry::{check_poses, Pose2};
+use crate::grid::{CellState, Grid, GridSpec};
+
+/// What an unknown cell is to a ray.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Unknown {
+    /// Unknown cells stop rays (nav2_amcl's choice).
+    Occupied,
+    /// Rays pass through unknown cells.
+    Free,
+}
+
+/// What leaving the map means.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OffMap {
+    /// Nothing is out there: a ray that leaves the map returns `max_range`.
+    MaxRange,
+    /// The map's border is a wall: a ray ends where it leaves the map, and starts at 0 outside.
+    Hit,
+}
+
+/// A grid as ray casters see it: which cells stop a ray, how far rays go, what the border is.
+#[derive(Debug, Clone)]
+pub struct Obstacles {
+    spec: GridSpec,
+    blocked: Vec<bool>,
+    max_range: f64,
+    off_map: OffMap,
+}
+
+impl Obstacles {
+    /// The view of `grid` under the given policies; `max_range` in metres, > 0.
+    pub fn new(grid: &Grid, max_range: f64, unknown: Unknown, off_map: OffMap) -> Result<Self> {
+        if !(max_range.is_finite() && max_range > 0.0) {
+            return Err(Error::invalid(
+                "max_range",
+                format!("{max_range}; expected a positive finite range in metres"),
+            ));
+        }
+        let blocked = grid
+            .cells()
+            .iter()
+            .map(|c| {
+                *c == CellState::Occupied
+                    || (*c == CellState::Unknown && unknown == Unknown::Occupied)
+            })
+            .collect();
+        Ok(Obstacles {
+            spec: *grid.spec(),
+            blocked,
+            max_range,
+            off_map,
+        })
+    }
+
+    /// Size and placement of the grid.
+    pub fn spec(&self) -> &GridSpec {
+        &self.spec
+    }
+
+    /// Row-major mask of the cells that stop rays.
+    pub fn blocked(&self) -> &[bool] {
+        &self.blocked
+    }
+
+    /// Longest range returned, metres.
+    pub fn max_range(&self) -> f64 {
+        self.max_range
+    }
+
+    /// The border policy.
+    pub fn off_map(&self) -> OffMap {
+        self.off_map
+    }
+
+    /// Whether cell (i, j) stops rays; cells off the map follow the border policy.
+    pub fn is_blocked(&self, i: i64, j: i64) -> bool {
+        if self.contains(i, j) {
+            self.blocked[self.spec.index(i as usize, j as usize)]
+        } else {
+            self.off_map == OffMap::Hit
+        }
+    }
+
+    /// Whether the cell holding grid position (gx, gy) is on the map and blocked: the first
+    /// check of every caster, before any trigonometry (most random whole-map rays stop here).
+    pub fn starts_blocked(&self, gx: f64, gy: f64) -> bool {
+        let (i, j) = (gx.floor(), gy.floor());
+        i >= 0.0
+            && j >= 0.0
+            && i < self.spec.width as f64
+            && j < self.spec.height as f64
+            && self.blocked[self.spec.index(i as usize, j as usize)]
+    }
+
+    /// Whether cell (i, j) lies on the map.
+    pub fn contains(&self, i: i64, j: i64) -> bool {
+        i >= 0 && j >= 0 && (i as usize) < self.spec.width && (j as usize) < self.spec.height
+    }
+
+    /// The interval `[t_in, t_out]` (grid units) in which the ray from grid position (gx, gy)
+    /// along unit (dx, dy) lies inside the map rectangle, or None if it never does (slab method).
+    pub fn clip(&self, gx: f64, gy: f64, dx: f64, dy: f64) -> Option<(f64, f64)> {
+        let (mut t_in, mut t_out) = (0.0f64, f64::INFINITY);
+        for (p, d, size) in [
+            (gx, dx, self.spec.width as f64),
+            (gy, dy, self.spec.height as f64),
+        ] {
+            if d == 0.0 {
+                if p < 0.0 || p >= size {
+                    return None;
+                }
+            } else {
+                let (a, b) = ((0.0 - p) / d, (size - p) / d);
+                t_in = t_in.max(a.min(b));
+                t_out = t_out.min(a.max(b));
+            }
+        }
+        (t_in <= t_out).then_some((t_in, t_out))
+    }
+}
+
+/// A ray-casting method.
+pub trait RayCast: Sync + Send {
+    /// Range in metres from world point (x, y) along world heading `theta` to the first blocked
+    /// cell, at most `max_range`; 0 when (x, y) is in a blocked cell; NaN for a non-finite input.
+    fn cast(&self, x: f64, y: f64, theta: f64) -> f64;
+
+    /// Casts the rays of a flat `(M, 3)` slice into `out` (M values); methods whose cost is
+    /// memory latency override it to overlap their loads.
+    fn cast_many(&self, rays: &[f64], out: &mut [f64]) {
+        for (value, ray) in out.iter_mut().zip(rays.chunks_exact(3)) {
+            *value = self.cast(ray[0], ray[1], ray[2]);
+        }
+    }
+}
+
+/// Rays in batches of this many per parallel task: large enough to amortise scheduling.
+const CHUNK: usize = 2048;
+
+/// Ranges `(N, K)` of K beams (bearings `angles` in the sensor frame) from N robot poses, the
+/// sensor's mounting pose composed first. NaN in a pose gives NaN ranges for that pose.
+pub fn cast_poses(
+    caster: &dyn RayCast,
+    poses: &[f64],
+    angles: &[f64],
+    sensor_pose: Pose2,
+    out: &mut [f64],
+) -> Result<()> {
+    if poses.len() % 3 != 0 {
+        return Err(Error::invalid(
+            "poses",
+            format!("expected an (N, 3) array, got {} values", poses.len()),
+        ));
+    }
+    let k = angles.len();
+    check_len("out", out, poses.len() / 3 * k)?;
+    if k == 0 {
+        return Ok(());
+    }
+    out.par_chunks_mut(k)
+        .enumerate()
+        .for_each_init(Vec::new, |rays, (n, row)| {
+            let sensor = Pose2::from_slice(&poses[3 * n..3 * n + 3]).compose(&sensor_pose);
+            rays.clear();
+            rays.extend(
+                angles
+                    .iter()
+                    .flat_map(|a| [sensor.x, sensor.y, sensor.theta + a]),
+            );
+            caster.cast_many(rays, row);
+        });
+    Ok(())
+}
+
+/// Ranges `(M,)` of M arbitrary rays `(x, y, theta)`; NaN in a ray gives NaN.
+pub fn cast_rays(caster: &dyn RayCast, rays: &[f64], out: &mut [f64]) -> Result<()> {
+    if rays.len() % 3 != 0 {
+        return Err(Error::invalid(
+            "rays",
+            format!("expected an (M, 3) array, got {} values", rays.len()),
+        ));
+    }
+    check_len("out", out, rays.len() / 3)?;
+    out.par_chunks_mut(CHUNK)
+        .zip(rays.par_chunks(3 * CHUNK))
+        .for_each(|(o, r)| caster.cast_many(r, o));
+    Ok(())
+}
+
+/// Checks that a pose array is well formed (for callers that want NaN rejected up front).
+pub fn check_rays(name: &str, rays: &[f64]) -> Result<usize> {
+    check_poses(name, rays)
+}

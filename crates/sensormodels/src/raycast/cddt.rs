@@ -1,0 +1,203 @@
+//! Compressed directional distance transform (Walsh & Karaman 2017, "CDDT: Fast Approximate 2D
+//! Ray Casting for Accelerated Localization"), plain and pruned.
+//!
+//! Headings are split into `bins` over [0, pi); a bin serves its heading and the opposite one.
+//! For bin angle a, the map is seen in rotated coordinates u (along a) and v (across it), and
+//! cut into slices one cell wide in v. Each slice keeps the sorted u of the centres of the blocked
+//! cells whose footprint crosses it. A ray's range is then one binary search in its slice: the
+//! first centre ahead of the origin, less half the cell's extent along the ray. Only blocked
+//! cells next to an unblocked cell (or the map border) are stored: the others can never be hit
+//! first from free space. The pruned form also drops every entry whose neighbours on both sides
+//! of its slice are within one cell's extent, i.e. inside a solid run.
+//!
+//! Deviation from exact casting: the ray runs along the bin's angle (an error of up to
+//! pi / (2 bins) in heading) and the slice model places an obstacle at its centre's projection
+//! minus half its extent, so ranges are approximate; the benchmark prints the error.
+
+use rayon::prelude::*;
+
+use super::{Obstacles, OffMap, RayCast};
+use crate::error::{Error, Result};
+
+/// One heading bin: its rotation and its slices.
+#[derive(Debug, Clone)]
+struct Bin {
+    cos: f64,
+    sin: f64,
+    /// Smallest v over the map's corners: slice s covers v in [v_min + s, v_min + s + 1).
+    v_min: f64,
+    /// Half a cell's extent along the bin's direction: (|cos| + |sin|) / 2.
+    half: f64,
+    /// Slice s holds `zs[starts[s]..starts[s + 1]]`, sorted.
+    starts: Vec<u32>,
+    zs: Vec<f32>,
+}
+
+impl Bin {
+    fn slice(&self, v: f64) -> Option<&[f32]> {
+        let s = (v - self.v_min).floor();
+        if s < 0.0 || s as usize + 1 >= self.starts.len() {
+            return None;
+        }
+        let s = s as usize;
+        Some(&self.zs[self.starts[s] as usize..self.starts[s + 1] as usize])
+    }
+}
+
+/// The CDDT of an [`Obstacles`] view.
+#[derive(Debug, Clone)]
+pub struct Cddt {
+    obstacles: Obstacles,
+    bins: Vec<Bin>,
+}
+
+/// Whether a blocked cell touches an unblocked cell or the border (4-neighbourhood).
+fn is_edge(obs: &Obstacles, i: i64, j: i64) -> bool {
+    [(1, 0), (-1, 0), (0, 1), (0, -1)].iter().any(|(di, dj)| {
+        let (a, b) = (i + di, j + dj);
+        !obs.contains(a, b) || !obs.is_blocked(a, b)
+    })
+}
+
+impl Cddt {
+    /// Builds the transform with `bins` heading bins over [0, pi); `pruned` drops run interiors.
+    pub fn new(obstacles: Obstacles, bins: usize, pruned: bool) -> Result<Self> {
+        if bins == 0 {
+            return Err(Error::invalid(
+                "theta_bins",
+                "0; expected at least 1 heading bin",
+            ));
+        }
+        let spec = *obstacles.spec();
+        let edges: Vec<(f64, f64)> = (0..spec.len())
+            .filter(|&k| obstacles.blocked()[k])
+            .map(|k| ((k % spec.width) as i64, (k / spec.width) as i64))
+            .filter(|&(i, j)| is_edge(&obstacles, i, j))
+            .map(|(i, j)| (i as f64 + 0.5, j as f64 + 0.5))
+            .collect();
+        let built = (0..bins)
+            .into_par_iter()
+            .map(|b| {
+                build_bin(
+                    b as f64 * std::f64::consts::PI / bins as f64,
+                    &edges,
+                    &spec,
+                    pruned,
+                )
+            })
+            .collect();
+        Ok(Cddt {
+            obstacles,
+            bins: built,
+        })
+    }
+
+    /// Entries stored over all bins (the transform's size).
+    pub fn entries(&self) -> usize {
+        self.bins.iter().map(|b| b.zs.len()).sum()
+    }
+
+    /// Range in cells from (gx, gy) at heading theta, or None if no stored obstacle lies ahead.
+    fn lookup(&self, gx: f64, gy: f64, theta: f64) -> Option<f64> {
+        let n = self.bins.len() as i64;
+        let k = ((theta * n as f64 / std::f64::consts::PI).round() as i64).rem_euclid(2 * n);
+        let (bin, forward) = (&self.bins[(k % n) as usize], k < n);
+        let u0 = gx * bin.cos + gy * bin.sin;
+        let zs = bin.slice(-gx * bin.sin + gy * bin.cos)?;
+        let at = zs.partition_point(|&u| f64::from(u) < u0);
+        if forward {
+            zs.get(at).map(|&u| (f64::from(u) - bin.half - u0).max(0.0))
+        } else {
+            let before = zs.partition_point(|&u| f64::from(u) <= u0);
+            before
+                .checked_sub(1)
+                .map(|i| (u0 - f64::from(zs[i]) - bin.half).max(0.0))
+        }
+    }
+}
+
+fn build_bin(angle: f64, edges: &[(f64, f64)], spec: &crate::grid::GridSpec, pruned: bool) -> Bin {
+    let (sin, cos) = angle.sin_cos();
+    let half = 0.5 * (cos.abs() + sin.abs());
+    let (w, h) = (spec.width as f64, spec.height as f64);
+    let corners_v = [0.0, w * -sin, h * cos, -w * sin + h * cos];
+    let v_min = corners_v.iter().copied().fold(f64::INFINITY, f64::min);
+    let v_max = corners_v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let slices = (v_max - v_min).ceil() as usize + 1;
+    let mut lists: Vec<Vec<f32>> = vec![Vec::new(); slices];
+    for &(x, y) in edges {
+        let (u, v) = (x * cos + y * sin, -x * sin + y * cos);
+        let first = ((v - half - v_min).floor().max(0.0)) as usize;
+        let last = ((v + half - v_min).floor() as usize).min(slices - 1);
+        for list in &mut lists[first..=last] {
+            list.push(u as f32);
+        }
+    }
+    let mut starts = Vec::with_capacity(slices + 1);
+    let mut zs = Vec::new();
+    for mut list in lists {
+        list.sort_unstable_by(f32::total_cmp);
+        starts.push(zs.len() as u32);
+        if pruned {
+            let extent = (2.0 * half) as f32 + 1e-4;
+            let n = list.len();
+            zs.extend(
+                (0..n)
+                    .filter(|&k| {
+                        let gap_before = k == 0 || list[k] - list[k - 1] > extent;
+                        let gap_after = k + 1 == n || list[k + 1] - list[k] > extent;
+                        gap_before || gap_after
+                    })
+                    .map(|k| list[k]),
+            );
+        } else {
+            zs.extend(list);
+        }
+    }
+    starts.push(zs.len() as u32);
+    Bin {
+        cos,
+        sin,
+        v_min,
+        half,
+        starts,
+        zs,
+    }
+}
+
+impl RayCast for Cddt {
+    fn cast(&self, x: f64, y: f64, theta: f64) -> f64 {
+        if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
+            return f64::NAN;
+        }
+        let obs = &self.obstacles;
+        let spec = obs.spec();
+        let (gx, gy) = spec.world_to_grid(x, y);
+        if obs.starts_blocked(gx, gy) {
+            return 0.0;
+        }
+        let max_t = obs.max_range() / spec.resolution;
+        let (dx, dy) = (theta.cos(), theta.sin());
+        let Some((t_in, t_out)) = obs.clip(gx, gy, dx, dy) else {
+            return if obs.off_map() == OffMap::Hit {
+                0.0
+            } else {
+                obs.max_range()
+            };
+        };
+        if t_in > 0.0 && obs.off_map() == OffMap::Hit {
+            return 0.0;
+        }
+        let (sx, sy) = (gx + t_in * dx, gy + t_in * dy);
+        let (i, j) = (sx.floor() as i64, sy.floor() as i64);
+        if obs.contains(i, j) && obs.is_blocked(i, j) {
+            return (t_in * spec.resolution).min(obs.max_range());
+        }
+        let cells = match self.lookup(sx, sy, theta) {
+            Some(t) if t_in + t <= t_out => t_in + t,
+            _ if obs.off_map() == OffMap::Hit => t_out,
+            _ => max_t,
+        };
+        (cells.min(max_t)) * spec.resolution
+    }
+}

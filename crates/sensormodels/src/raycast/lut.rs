@@ -1,0 +1,249 @@
+//! A precomputed table of ranges: for every unblocked cell and every one of `theta_bins`
+//! headings, the exact range from the cell's centre ([`super::exact::Exact`]), quantised to u16.
+//! A query reads the entry of the cell holding its origin and of its nearest heading.
+//!
+//! Blocked cells need no entry (their range is 0), so the table holds unblocked cells only, with
+//! a per-cell index into it. Its size is estimated before anything is allocated and refused
+//! above a memory budget. Deviation from exact casting: the origin moves to the cell centre (up to
+//! 0.71 cell) and the heading to the nearest bin (up to pi / theta_bins), so the error grows with
+//! the range; rays that start off the map are cast exactly.
+
+use rayon::prelude::*;
+
+use super::exact::Exact;
+use super::traversal::Traversal;
+use super::{Obstacles, OffMap, RayCast};
+use crate::error::{check_len, Error, Result};
+
+/// One cell of a precomputed walk: its offset from the start cell and where the ray enters it.
+#[derive(Debug, Clone, Copy)]
+struct Step {
+    di: i32,
+    dj: i32,
+    t_enter: f64,
+}
+
+/// The cells a ray from a cell's centre at heading (dx, dy) crosses, as offsets from that cell:
+/// the same for every cell (the start is always (0.5, 0.5) within it), so the table's build walks
+/// this list instead of stepping a traversal per ray: exactly [`Exact`]'s cells and distances,
+/// without its per-step floating-point decisions.
+fn centre_walk(dx: f64, dy: f64, max_t: f64) -> Vec<Step> {
+    Traversal::new(0.5, 0.5, dx, dy, max_t)
+        .map(|c| Step {
+            di: c.i as i32,
+            dj: c.j as i32,
+            t_enter: c.t_enter,
+        })
+        .collect()
+}
+
+/// Cells to the first blocked cell on `walk` from cell (i, j), with the border policy applied.
+fn walk_from(obs: &Obstacles, i: i64, j: i64, walk: &[Step], max_t: f64) -> f64 {
+    for step in walk {
+        let (ci, cj) = (i + i64::from(step.di), j + i64::from(step.dj));
+        if !obs.contains(ci, cj) {
+            return if obs.off_map() == OffMap::Hit {
+                step.t_enter.min(max_t)
+            } else {
+                max_t
+            };
+        }
+        if obs.is_blocked(ci, cj) {
+            return step.t_enter.min(max_t);
+        }
+    }
+    max_t
+}
+
+/// The index of every blocked cell: table row 0 is all zeros, so that a blocked start needs no
+/// branch (the batch query is then three branch-free gathers).
+const BLOCKED: u32 = 0;
+
+/// A (cell, heading) table of quantised ranges.
+#[derive(Debug, Clone)]
+pub struct Lut {
+    exact: Exact,
+    theta_bins: usize,
+    quantum: f64,
+    index: Vec<u32>,
+    table: Vec<u16>,
+    inv_resolution: f64,
+    bins_per_radian: f64,
+}
+
+/// Bytes a table for `obstacles` with `theta_bins` headings needs: the u16 entries of the
+/// unblocked cells and a u32 index per cell.
+pub fn estimate_bytes(obstacles: &Obstacles, theta_bins: usize) -> u64 {
+    let free = obstacles.blocked().iter().filter(|b| !**b).count() as u64;
+    (free + 1) * theta_bins as u64 * 2 + obstacles.blocked().len() as u64 * 4
+}
+
+/// Range represented by one u16 step: a millimetre where 65.535 m covers `max_range`.
+pub fn quantum_for(max_range: f64) -> f64 {
+    (max_range / f64::from(u16::MAX)).max(0.001)
+}
+
+impl Lut {
+    /// Builds the table in parallel, refusing if it would need more than `memory_limit` bytes.
+    pub fn new(obstacles: Obstacles, theta_bins: usize, memory_limit: u64) -> Result<Self> {
+        if theta_bins == 0 {
+            return Err(Error::invalid(
+                "theta_bins",
+                "0; expected at least 1 heading bin",
+            ));
+        }
+        let need = estimate_bytes(&obstacles, theta_bins);
+        if need > memory_limit {
+            return Err(Error::invalid(
+                "memory_limit",
+                format!(
+                    "the lookup table would need {:.1} MB ({} cells x {theta_bins} headings), above the limit of {:.1} MB",
+                    need as f64 / 1e6,
+                    obstacles.blocked().iter().filter(|b| !**b).count(),
+                    memory_limit as f64 / 1e6
+                ),
+            ));
+        }
+        let mut index = vec![BLOCKED; obstacles.blocked().len()];
+        let mut rows = 1u32;
+        for (slot, blocked) in index.iter_mut().zip(obstacles.blocked()) {
+            if !blocked {
+                *slot = rows;
+                rows += 1;
+            }
+        }
+        let quantum = quantum_for(obstacles.max_range());
+        let cells: Vec<usize> = (0..index.len()).filter(|&k| index[k] != BLOCKED).collect();
+        let mut table = vec![0u16; (cells.len() + 1) * theta_bins];
+        let spec = *obstacles.spec();
+        let max_t = obstacles.max_range() / spec.resolution;
+        let walks: Vec<Vec<Step>> = (0..theta_bins)
+            .map(|b| b as f64 * std::f64::consts::TAU / theta_bins as f64)
+            .map(|angle| centre_walk(angle.cos(), angle.sin(), max_t))
+            .collect();
+        table[theta_bins..]
+            .par_chunks_mut(theta_bins)
+            .zip(cells.par_iter())
+            .for_each(|(row, &k)| {
+                let (i, j) = ((k % spec.width) as i64, (k / spec.width) as i64);
+                for (entry, walk) in row.iter_mut().zip(&walks) {
+                    let cells_to_hit = walk_from(&obstacles, i, j, walk, max_t);
+                    let range = cells_to_hit * spec.resolution;
+                    *entry = (range / quantum).round().min(f64::from(u16::MAX)) as u16;
+                }
+            });
+        let exact = Exact::new(obstacles);
+        Ok(Lut::assemble(exact, theta_bins, index, table))
+    }
+
+    fn assemble(exact: Exact, theta_bins: usize, index: Vec<u32>, table: Vec<u16>) -> Self {
+        let obs = exact.obstacles();
+        Lut {
+            quantum: quantum_for(obs.max_range()),
+            inv_resolution: 1.0 / obs.spec().resolution,
+            bins_per_radian: theta_bins as f64 / std::f64::consts::TAU,
+            exact,
+            theta_bins,
+            index,
+            table,
+        }
+    }
+
+    /// A table from saved parts (see [`Lut::parts`]), checked for consistency.
+    pub fn from_parts(
+        obstacles: Obstacles,
+        theta_bins: usize,
+        index: Vec<u32>,
+        table: Vec<u16>,
+    ) -> Result<Self> {
+        check_len("index", &index, obstacles.blocked().len())?;
+        let free = obstacles.blocked().iter().filter(|b| !**b).count();
+        check_len("table", &table, (free + 1) * theta_bins)?;
+        let consistent = index
+            .iter()
+            .zip(obstacles.blocked())
+            .all(|(i, b)| (*i == BLOCKED) == *b);
+        if !consistent
+            || index.iter().any(|&i| i as usize > free)
+            || table[..theta_bins].iter().any(|&v| v != 0)
+        {
+            return Err(Error::invalid(
+                "index",
+                "does not match this grid's blocked cells (saved for another map or policy?)",
+            ));
+        }
+        Ok(Lut::assemble(
+            Exact::new(obstacles),
+            theta_bins,
+            index,
+            table,
+        ))
+    }
+
+    /// The number of heading bins, the per-cell index and the table, for saving.
+    pub fn parts(&self) -> (usize, &[u32], &[u16]) {
+        (self.theta_bins, &self.index, &self.table)
+    }
+
+    /// Bytes held by the table and its index.
+    pub fn bytes(&self) -> u64 {
+        (self.table.len() * 2 + self.index.len() * 4) as u64
+    }
+}
+
+impl Lut {
+    /// Table position of a ray (row * bins + bin, row 0 for a blocked start), or None for a ray
+    /// that needs the exact caster (non-finite, or starting off the map).
+    fn slot(&self, x: f64, y: f64, theta: f64) -> Option<usize> {
+        let spec = self.exact.obstacles().spec();
+        // Multiplications by precomputed reciprocals, and the heading bin's wrap-around in
+        // floating point: divisions and an integer modulo were most of this function's cost.
+        let i = ((x - spec.origin_x) * self.inv_resolution).floor();
+        let j = ((y - spec.origin_y) * self.inv_resolution).floor();
+        let on_map = i >= 0.0 && j >= 0.0 && i < spec.width as f64 && j < spec.height as f64;
+        if !(on_map && theta.is_finite()) {
+            return None;
+        }
+        let row = self.index[spec.index(i as usize, j as usize)] as usize;
+        let bins = self.theta_bins as f64;
+        let k = (theta * self.bins_per_radian).round();
+        let mut bin = k - bins * (k / bins).floor();
+        if bin >= bins {
+            bin -= bins;
+        }
+        Some(row * self.theta_bins + bin as usize)
+    }
+
+    fn value(&self, slot: usize) -> f64 {
+        (f64::from(self.table[slot]) * self.quantum).min(self.exact.obstacles().max_range())
+    }
+}
+
+/// A batch's table positions, gathered before the table is read (see `cast_many`).
+const NO_SLOT: usize = usize::MAX;
+
+impl RayCast for Lut {
+    fn cast(&self, x: f64, y: f64, theta: f64) -> f64 {
+        match self.slot(x, y, theta) {
+            Some(slot) => self.value(slot),
+            None => self.exact.cast(x, y, theta),
+        }
+    }
+
+    /// Two passes: every ray's table position first, then the table reads. The reads are
+    /// independent random loads from a table larger than the caches; with no branch between them
+    /// the processor keeps many in flight, where `cast` in a loop waits for each in turn.
+    fn cast_many(&self, rays: &[f64], out: &mut [f64]) {
+        let slots: Vec<usize> = rays
+            .chunks_exact(3)
+            .map(|r| self.slot(r[0], r[1], r[2]).unwrap_or(NO_SLOT))
+            .collect();
+        for ((value, &slot), ray) in out.iter_mut().zip(&slots).zip(rays.chunks_exact(3)) {
+            *value = if slot == NO_SLOT {
+                self.exact.cast(ray[0], ray[1], ray[2])
+            } else {
+                self.value(slot)
+            };
+        }
+    }
+}

@@ -1,0 +1,107 @@
+//! Ray marching on the exact distance transform ("sphere tracing" on a grid), with an exact
+//! finish: the result equals the [`super::exact::Exact`] range.
+//!
+//! The distance transform gives, for each cell, the distance d between its centre and the
+//! nearest blocked cell's centre. A point anywhere in that cell is then at least d - sqrt(2) from
+//! any point of any blocked cell, so a step of d - sqrt(2) can never skip one. Far from obstacles
+//! the ray advances by such steps; once it is within a couple of cells of an obstacle it walks
+//! cell by cell (Amanatides-Woo) for a few cells, then marches on.
+//! Deviation from range_libc's ray marching: range_libc steps by d and stops below a threshold,
+//! which can cut corners; the conservative step and exact finish trade a few steps for exactness.
+
+use super::exact::walk;
+use super::{Obstacles, OffMap, RayCast};
+use crate::distance::distance_transform;
+
+/// Distance from any point of a cell to any point of a cell whose centres are d apart: >= d - this.
+const CELL_SPAN: f64 = std::f64::consts::SQRT_2;
+/// Walk cell by cell when the safe step would be shorter than this (cells).
+const MIN_STEP: f64 = 1.0;
+/// Cells walked exactly each time the ray comes near an obstacle.
+const WALK: f64 = 3.0;
+
+/// Ray marching on the distance transform of an [`Obstacles`] view.
+#[derive(Debug, Clone)]
+pub struct Marching {
+    obstacles: Obstacles,
+    distance: Vec<f32>,
+}
+
+impl Marching {
+    /// Builds the distance transform of the blocked cells (linear time, parallel).
+    pub fn new(obstacles: Obstacles) -> Self {
+        let spec = obstacles.spec();
+        let distance = distance_transform(obstacles.blocked(), spec.width, spec.height);
+        Marching {
+            obstacles,
+            distance,
+        }
+    }
+
+    /// The distance transform it marches on, in cells.
+    pub fn distance(&self) -> &[f32] {
+        &self.distance
+    }
+
+    fn safe_step(&self, i: i64, j: i64) -> f64 {
+        let spec = self.obstacles.spec();
+        f64::from(self.distance[spec.index(i as usize, j as usize)]) - CELL_SPAN
+    }
+
+    /// Range in cells, from the clipped start `t` (on the map) to at most `end` cells.
+    fn march(&self, gx: f64, gy: f64, dx: f64, dy: f64, mut t: f64, end: f64) -> Option<f64> {
+        let obs = &self.obstacles;
+        let (w, h) = (obs.spec().width as i64 - 1, obs.spec().height as i64 - 1);
+        while t < end {
+            let (px, py) = (gx + t * dx, gy + t * dy);
+            let (i, j) = (
+                (px.floor() as i64).clamp(0, w),
+                (py.floor() as i64).clamp(0, h),
+            );
+            let step = self.safe_step(i, j);
+            if step >= MIN_STEP {
+                t += step;
+                continue;
+            }
+            // Near an obstacle: walk the next few cells exactly, then march on.
+            let window = (end - t).min(WALK);
+            if let Some(hit) = walk(obs, px, py, dx, dy, window) {
+                return Some(t + hit);
+            }
+            t += window;
+        }
+        None
+    }
+}
+
+impl RayCast for Marching {
+    fn cast(&self, x: f64, y: f64, theta: f64) -> f64 {
+        if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
+            return f64::NAN;
+        }
+        let obs = &self.obstacles;
+        let spec = obs.spec();
+        let (gx, gy) = spec.world_to_grid(x, y);
+        if obs.starts_blocked(gx, gy) {
+            return 0.0;
+        }
+        let (dx, dy) = (theta.cos(), theta.sin());
+        let max_t = obs.max_range() / spec.resolution;
+        let cells = match obs.clip(gx, gy, dx, dy) {
+            None => {
+                if obs.off_map() == OffMap::Hit {
+                    0.0
+                } else {
+                    max_t
+                }
+            }
+            Some((t_in, _)) if t_in > 0.0 && obs.off_map() == OffMap::Hit => 0.0,
+            Some((t_in, t_out)) => match self.march(gx, gy, dx, dy, t_in, t_out.min(max_t)) {
+                Some(t) => t,
+                None if obs.off_map() == OffMap::Hit => t_out,
+                None => max_t,
+            },
+        };
+        cells.min(max_t) * spec.resolution
+    }
+}

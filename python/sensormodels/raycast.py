@@ -1,0 +1,214 @@
+"""Ray casting: the expected range z* of every beam from every pose, in the Rust core.
+
+"Determine expected distances by ray-tracing. Expected distances can be pre-processed" (lecture,
+"Summary Beam-based Model"). Methods:
+
+========== ==================================================================================
+exact      Amanatides-Woo traversal: the distance to the boundary of the first blocked cell.
+           The reference for the others.
+bresenham  Cell-centre Bresenham as nav2_amcl's ``map_calc_range`` (with its half-cell shift of
+           the start cell), for parity with AMCL.
+marching   Ray marching on the exact distance transform with conservative steps and an exact
+           finish: equal to ``exact``.
+cddt       Compressed directional distance transform (Walsh & Karaman 2017), ``theta_bins``
+           heading bins over [0, pi).
+pcddt      CDDT with the interior of solid runs pruned.
+lut        A (cell, heading) table of exact ranges from cell centres, u16 in millimetres,
+           ``theta_bins`` headings over [0, 2 pi); ``save`` / ``RayCaster.load``.
+========== ==================================================================================
+
+``benchmarks/raycast.py`` prints each method's speed and its error against ``exact`` on real maps.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _core
+from ._validation import as_float_array, as_pose, as_vector, positive
+from .errors import FileFormatError, InvalidArgumentError, ShapeError
+from .grid import OccupancyGrid
+
+METHODS = ("exact", "bresenham", "marching", "cddt", "pcddt", "lut")
+DEFAULT_MEMORY_LIMIT = 2 * 1024**3
+DEFAULT_THETA_BINS = {"cddt": 180, "pcddt": 180, "lut": 120}
+LUT_FORMAT = "sensormodels-lut-1"
+
+
+def _policy(name: str, value: str, allowed: tuple[str, ...]) -> str:
+    if value not in allowed:
+        raise InvalidArgumentError(f"{name}: {value!r}; expected one of {allowed}")
+    return value
+
+
+def _rays(name: str, value: npt.ArrayLike) -> np.ndarray:
+    rays = as_float_array(name, value)
+    if rays.ndim == 1 and rays.shape == (3,):
+        rays = rays[None, :]
+    if rays.ndim != 2 or rays.shape[1] != 3:
+        raise ShapeError(f"{name}: expected shape (N, 3) of [x, y, theta], got {rays.shape}")
+    return rays
+
+
+class RayCaster:
+    """Expected ranges on an occupancy grid.
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+    method : one of ``METHODS`` (see the module docs).
+    max_range : float
+        Longest range returned, metres.
+    unknown : {"occupied", "free"}
+        Whether unknown cells stop rays ("occupied", as nav2_amcl) or not.
+    off_map : {"max_range", "hit"}
+        Whether a ray leaving the map returns ``max_range`` (nothing out there), or ends at the
+        map's border as at a wall (and a ray starting off the map has range 0).
+    theta_bins : int, optional
+        Heading bins of ``cddt`` / ``pcddt`` (over pi, default 180) and ``lut`` (over 2 pi,
+        default 120).
+    memory_limit : int
+        Bytes a ``lut`` may use; above it the constructor refuses, saying how much it needs.
+
+    Notes
+    -----
+    Poses with NaN or inf give NaN ranges for their rays (documented, not an error), so a
+    particle filter can pass every particle without filtering.
+    """
+
+    def __init__(
+        self,
+        grid: OccupancyGrid,
+        method: str = "exact",
+        max_range: float = 30.0,
+        unknown: str = "occupied",
+        off_map: str = "max_range",
+        theta_bins: int | None = None,
+        memory_limit: int = DEFAULT_MEMORY_LIMIT,
+        _lut: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        if not isinstance(grid, OccupancyGrid):
+            raise InvalidArgumentError(
+                f"grid: expected an OccupancyGrid, got {type(grid).__name__}"
+            )
+        self.grid = grid
+        self.method = _policy("method", method, METHODS)
+        self.max_range = positive("max_range", max_range)
+        self.unknown = _policy("unknown", unknown, ("occupied", "free"))
+        self.off_map = _policy("off_map", off_map, ("max_range", "hit"))
+        bins = DEFAULT_THETA_BINS.get(method, 1) if theta_bins is None else int(theta_bins)
+        if bins < 1:
+            raise InvalidArgumentError(f"theta_bins: {theta_bins}; expected a positive integer")
+        self.theta_bins = bins
+        if _lut is not None:
+            self._core = _core.RayCaster.from_lut(
+                grid.core, self.max_range, unknown, off_map, bins, _lut[0], _lut[1]
+            )
+        else:
+            self._core = _core.RayCaster(
+                grid.core, method, self.max_range, unknown, off_map, bins, int(memory_limit)
+            )
+
+    def cast(
+        self,
+        poses: npt.ArrayLike,
+        angles: npt.ArrayLike,
+        sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
+    ) -> np.ndarray:
+        """Ranges ``(N, K)`` in metres from N poses ``(N, 3)`` along K bearings ``(K,)``.
+
+        Bearings are relative to the sensor's heading; ``sensor_pose`` is its mounting pose on
+        the robot, composed first.
+        """
+        p = _rays("poses", poses)
+        a = as_vector("angles", angles)
+        mount = as_pose("sensor_pose", sensor_pose)
+        return self._core.cast(p, a, list(mount))
+
+    def cast_rays(self, rays: npt.ArrayLike) -> np.ndarray:
+        """Ranges ``(M,)`` of M rays ``(x, y, theta)`` in the world frame."""
+        return self._core.cast_rays(_rays("rays", rays))
+
+    def save(self, path: str | Path) -> Path:
+        """Save a ``lut`` caster's table (``.npz``) so the map's table is built once."""
+        parts = self._core.lut_parts()
+        if parts is None:
+            raise InvalidArgumentError(f"method: {self.method!r} has no table to save; use 'lut'")
+        bins, index, table = parts
+        path = Path(path)
+        with path.open("wb") as f:
+            np.savez(
+                f,
+                format=np.array(LUT_FORMAT),
+                theta_bins=np.array(bins),
+                max_range=np.array(self.max_range),
+                unknown=np.array(self.unknown),
+                off_map=np.array(self.off_map),
+                grid_shape=np.array(self.grid.data.shape),
+                index=index,
+                table=table,
+            )
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path, grid: OccupancyGrid) -> RayCaster:
+        """A ``lut`` caster from a table saved by :meth:`save` for this ``grid``."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: lookup table not found")
+        try:
+            with np.load(path) as saved:
+                meta = {k: saved[k] for k in saved.files}
+        except (OSError, ValueError) as exc:
+            raise FileFormatError(path, f"not a saved lookup table ({exc})") from None
+        if str(meta.get("format")) != LUT_FORMAT:
+            raise FileFormatError(path, f"not a {LUT_FORMAT} file")
+        if tuple(meta["grid_shape"]) != grid.data.shape:
+            raise FileFormatError(
+                path, f"saved for a {tuple(meta['grid_shape'])} grid, not {grid.data.shape}"
+            )
+        try:
+            return cls(
+                grid,
+                "lut",
+                float(meta["max_range"]),
+                str(meta["unknown"]),
+                str(meta["off_map"]),
+                int(meta["theta_bins"]),
+                _lut=(meta["index"], meta["table"]),
+            )
+        except InvalidArgumentError as exc:
+            raise FileFormatError(path, str(exc)) from None
+
+    def __repr__(self) -> str:
+        return (
+            f"RayCaster({self.method}, max_range={self.max_range}, unknown={self.unknown!r}, "
+            f"off_map={self.off_map!r}, theta_bins={self.theta_bins})"
+        )
+
+
+def lut_memory(grid: OccupancyGrid, unknown: str = "occupied", theta_bins: int = 120) -> int:
+    """Bytes a ``lut`` caster would need for ``grid``, without building it."""
+    return int(
+        _core.lut_bytes(
+            grid.core, 1.0, _policy("unknown", unknown, ("occupied", "free")), theta_bins
+        )
+    )
+
+
+def distance_transform(
+    grid: OccupancyGrid, unknown: str = "occupied", max_distance: float | None = None
+) -> np.ndarray:
+    """Exact Euclidean distance (metres, float32 ``(height, width)``) from each cell's centre to
+    the nearest occupied cell's centre (Felzenszwalb & Huttenlocher, linear time, in Rust).
+
+    ``unknown`` says whether unknown cells count as obstacles; cells off the map do not. Where
+    the map has no obstacle at all the distance is inf; ``max_distance`` clamps it.
+    """
+    d = _core.distance_transform(grid.core, _policy("unknown", unknown, ("occupied", "free")))
+    if max_distance is not None:
+        np.minimum(d, np.float32(positive("max_distance", max_distance)), out=d)
+    return d

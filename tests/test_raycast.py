@@ -1,0 +1,263 @@
+"""Ray casting and the distance transform: exact answers on hand-made grids, every method
+against ``exact`` on the real maps, the distance transform against brute force and scipy."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import ndimage
+
+import sensormodels as sm
+from conftest import DATA
+from sensormodels.raycast import METHODS
+
+APPROXIMATE = ("bresenham", "cddt", "pcddt", "lut")
+
+
+def box_grid() -> sm.OccupancyGrid:
+    """10 x 10 cells of 1 m, origin (-3, 2): an occupied ring, free inside, two diagonal
+    obstacles (4, 5) and (5, 4) touching at the corner (5, 5), an unknown cell at (7, 2)."""
+    data = np.zeros((10, 10), dtype=np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    data[5, 4] = data[4, 5] = 100  # data[row, col]: cells (4, 5) and (5, 4)
+    data[2, 7] = -1
+    return sm.OccupancyGrid(data, 1.0, (-3.0, 2.0, 0.0))
+
+
+def world(i: float, j: float) -> tuple[float, float]:
+    """World position of grid point (i, j) of the box grid."""
+    return (-3.0 + i, 2.0 + j)
+
+
+def cast(method, grid, x, y, theta, **kw):
+    return float(
+        sm.RayCaster(grid, method, max_range=kw.pop("max_range", 30.0), **kw).cast_rays(
+            [[x, y, theta]]
+        )[0]
+    )
+
+
+@pytest.mark.parametrize(
+    ("start", "theta", "want"),
+    [
+        ((1.5, 3.5), 0.0, 7.5),  # along +x to the ring at x = 9
+        ((1.5, 2.5), 0.0, 5.5),  # along +x: the unknown cell (7, 2) stops it at x = 7
+        ((8.5, 2.5), np.pi, 0.5),  # along -x: the same cell, from the other side, at x = 8
+        ((1.5, 1.5), np.pi / 2, 7.5),  # along +y to the ring at y = 9
+        ((1.5, 8.5), -np.pi / 2, 7.5),  # along -y to the ring at y = 1
+        ((5.5, 5.5), np.pi / 4, 3.5 * np.sqrt(2)),  # diagonal, through cell corners, to (9, 9)
+        ((5.5, 5.5), -3 * np.pi / 4, 0.5 * np.sqrt(2)),  # diagonal into the corner of (4, 5)
+        ((0.5, 5.5), 0.0, 0.0),  # starts inside the ring
+    ],
+)
+def test_exact_answers_on_axes_and_diagonals(start, theta, want):
+    x, y = world(*start)
+    assert cast("exact", box_grid(), x, y, theta) == pytest.approx(want, abs=1e-12)
+
+
+def test_ray_through_the_corner_between_two_occupied_cells():
+    # From (3.5, 3.5) at 45 deg the ray passes exactly through (5, 5), where cells (4, 5) and
+    # (5, 4) touch: it does not leak between them and stops at the corner.
+    x, y = world(3.5, 3.5)
+    for method in ("exact", "marching"):
+        assert cast(method, box_grid(), x, y, np.pi / 4) == pytest.approx(
+            1.5 * np.sqrt(2), abs=1e-12
+        )
+
+
+def test_unknown_policy():
+    x, y = world(8.5, 2.5)
+    assert cast("exact", box_grid(), x, y, np.pi, unknown="occupied") == pytest.approx(0.5)
+    assert cast("exact", box_grid(), x, y, np.pi, unknown="free") == pytest.approx(7.5)
+
+
+def open_grid() -> sm.OccupancyGrid:
+    """8 x 6 free cells of 0.5 m with origin (1, -2): nothing to hit."""
+    return sm.OccupancyGrid(np.zeros((6, 8), dtype=np.int8), 0.5, (1.0, -2.0, 0.0))
+
+
+def test_off_map_policies_and_max_range():
+    grid = open_grid()  # spans x in [1, 5], y in [-2, 1]
+    # A ray that never hits returns max_range, or the border with off_map="hit".
+    assert cast("exact", grid, 2.0, 0.0, 0.0, max_range=10.0) == 10.0
+    assert cast("exact", grid, 2.0, 0.0, 0.0, max_range=10.0, off_map="hit") == pytest.approx(3.0)
+    assert cast("exact", grid, 2.0, 0.0, 0.0, max_range=2.0, off_map="hit") == pytest.approx(2.0)
+    # Starting off the map: 0 inside the "wall", or entering the map and crossing it.
+    assert cast("exact", grid, 0.0, 0.0, 0.0, off_map="hit") == 0.0
+    assert cast("exact", grid, 0.0, 0.0, 0.0, max_range=7.0) == 7.0
+    box = box_grid()  # enters the ring's column 0 at x = -3 from x = -5: range 2
+    assert cast("exact", box, -5.0, 7.5, 0.0) == pytest.approx(2.0)
+    assert cast("exact", box, -5.0, 7.5, np.pi) == 30.0
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_every_compass_direction_in_an_open_map(method):
+    grid = open_grid()
+    x0, y0 = 2.6, -0.7
+    thetas = np.linspace(-np.pi, np.pi, 16, endpoint=False)
+    rays = np.column_stack([np.full(16, x0), np.full(16, y0), thetas])
+    got = sm.RayCaster(grid, method, max_range=10.0, off_map="hit").cast_rays(rays)
+    # Distance to the border rectangle [1, 5] x [-2, 1], by the slab formula.
+    c, s = np.cos(thetas), np.sin(thetas)
+    with np.errstate(divide="ignore"):
+        tx = np.where(c > 0, (5 - x0) / c, np.where(c < 0, (1 - x0) / c, np.inf))
+        ty = np.where(s > 0, (1 - y0) / s, np.where(s < 0, (-2 - y0) / s, np.inf))
+    want = np.minimum(tx, ty)
+    # bresenham measures between (shifted) cell centres, cddt / lut snap the heading: 2.5 cells.
+    tol = 1e-9 if method in ("exact", "marching") else 2.5 * grid.resolution
+    np.testing.assert_allclose(got, want, atol=tol)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_nan_poses_give_nan_and_bad_arguments_are_named(method):
+    rc = sm.RayCaster(box_grid(), method, max_range=5.0)
+    out = rc.cast([[np.nan, 5.0, 0.0], [0.0, 5.0, 0.0]], [0.0, 0.1])
+    assert np.isnan(out[0]).all() and np.isfinite(out[1]).all()
+    with pytest.raises(sm.ShapeError, match="angles: expected a 1-D array"):
+        rc.cast([[0.0, 5.0, 0.0]], [[0.0]])
+    with pytest.raises(sm.ShapeError, match=r"rays: expected shape \(N, 3\)"):
+        rc.cast_rays([[0.0, 1.0]])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"max_range": 0.0}, "max_range: 0.0"),
+        ({"max_range": -1.0}, "max_range: -1.0"),
+        ({"method": "magic"}, "method: 'magic'"),
+        ({"unknown": "maybe"}, "unknown: 'maybe'"),
+        ({"off_map": "wrap"}, "off_map: 'wrap'"),
+        ({"theta_bins": 0, "method": "cddt"}, "theta_bins: 0"),
+    ],
+)
+def test_bad_caster_arguments(kwargs, match):
+    with pytest.raises(sm.InvalidArgumentError, match=match):
+        sm.RayCaster(box_grid(), **kwargs)
+
+
+def test_empty_grid_is_refused():
+    with pytest.raises(sm.ShapeError, match="non-empty"):
+        sm.OccupancyGrid(np.zeros((0, 3), dtype=np.int8), 0.1)
+
+
+def test_cast_composes_the_mounting_pose():
+    grid = box_grid()
+    x, y = world(2.0, 3.5)
+    rc = sm.RayCaster(grid, "exact")
+    # Robot at (2, 3.5) facing -x, the laser 0.5 m ahead of it (at 1.5) and turned around: +x.
+    got = rc.cast([[x, y, np.pi]], [0.0, np.pi / 2], sensor_pose=[0.5, 0.0, np.pi])
+    np.testing.assert_allclose(got[0], [7.5, 5.5])  # ahead to x = 9; to its left, up to y = 9
+
+
+# --- real maps ---------------------------------------------------------------------------------
+REAL = ["basement_hallways_5cm", "willow-full-0.05", "synthetic.map"]
+#: Documented accuracy against exact, rays from random free points of the real maps, max range
+#: 200 cells: (share within one cell, mean error in cells) that every map meets. Measured
+#: (benchmarks/raycast.py prints it): bresenham 0.57-0.96 / 0.2-4.1, cddt 0.72-0.97 / 0.2-3.6,
+#: lut (120 headings) 0.74-0.96 / 0.3-3.4; willow-full is the hardest (long diagonal corridors).
+TOLERANCE = {"bresenham": (0.5, 5.0), "cddt": (0.65, 4.5), "pcddt": (0.65, 4.5), "lut": (0.65, 4.5)}
+
+
+@pytest.fixture(scope="module", params=REAL)
+def real_grid(request):
+    return sm.OccupancyGrid.from_yaml(DATA / "maps" / f"{request.param}.yaml")
+
+
+def free_rays(grid, n, seed):
+    rng = np.random.default_rng(seed)
+    free = np.argwhere(grid.state == sm.CellState.FREE)
+    pick = free[rng.integers(0, len(free), n)]
+    x0, y0, _ = grid.origin
+    return np.column_stack(
+        [
+            x0 + (pick[:, 1] + rng.uniform(0, 1, n)) * grid.resolution,
+            y0 + (pick[:, 0] + rng.uniform(0, 1, n)) * grid.resolution,
+            rng.uniform(-np.pi, np.pi, n),
+        ]
+    )
+
+
+@settings(max_examples=5, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_methods_agree_with_exact_on_real_maps(real_grid, seed):
+    rays = free_rays(real_grid, 20_000, seed)
+    max_range = 200 * real_grid.resolution
+    exact = sm.RayCaster(real_grid, "exact", max_range=max_range).cast_rays(rays)
+    marching = sm.RayCaster(real_grid, "marching", max_range=max_range).cast_rays(rays)
+    np.testing.assert_allclose(marching, exact, atol=1e-9)
+    for method, (share, mean_cells) in TOLERANCE.items():
+        got = sm.RayCaster(real_grid, method, max_range=max_range).cast_rays(rays)
+        err = np.abs(got - exact) / real_grid.resolution
+        assert np.mean(err <= 1.0) >= share, method
+        assert err.mean() <= mean_cells, method
+
+
+def test_lut_entries_are_exact_ranges_from_cell_centres(real_grid):
+    # 15 bins: no heading passes exactly through cell corners from a centre, where the world ->
+    # grid rounding of a cast from world coordinates may legitimately pick the other corner cell.
+    rc = sm.RayCaster(real_grid, "lut", max_range=10.0, theta_bins=15)
+    exact = sm.RayCaster(real_grid, "exact", max_range=10.0)
+    free = np.argwhere(real_grid.state == sm.CellState.FREE)[::211]
+    x0, y0, _ = real_grid.origin
+    for b in range(15):
+        rays = np.column_stack(
+            [
+                x0 + (free[:, 1] + 0.5) * real_grid.resolution,
+                y0 + (free[:, 0] + 0.5) * real_grid.resolution,
+                np.full(len(free), b * 2 * np.pi / 15),
+            ]
+        )
+        np.testing.assert_allclose(rc.cast_rays(rays), exact.cast_rays(rays), atol=0.0005)
+
+
+def test_lut_save_load_and_memory_limit(tmp_path):
+    grid = sm.OccupancyGrid.from_yaml(DATA / "maps" / "lse_arena.yaml")
+    rc = sm.RayCaster(grid, "lut", max_range=5.0, theta_bins=36)
+    path = rc.save(tmp_path / "arena.npz")
+    back = sm.RayCaster.load(path, grid)
+    rays = free_rays(grid, 2000, 1)
+    np.testing.assert_array_equal(back.cast_rays(rays), rc.cast_rays(rays))
+    need = sm.lut_memory(grid, theta_bins=36)
+    with pytest.raises(sm.InvalidArgumentError, match=r"memory_limit: the lookup table would need"):
+        sm.RayCaster(grid, "lut", max_range=5.0, theta_bins=36, memory_limit=need - 1)
+    other = sm.OccupancyGrid.from_yaml(DATA / "maps" / "turtlebot3_world.yaml")
+    with pytest.raises(sm.FileFormatError, match="saved for a"):
+        sm.RayCaster.load(path, other)
+    with pytest.raises(sm.InvalidArgumentError, match="has no table to save"):
+        sm.RayCaster(grid, "exact").save(tmp_path / "x.npz")
+
+
+# --- distance transform ------------------------------------------------------------------------
+@settings(max_examples=40, deadline=None)
+@given(
+    shape=st.tuples(st.integers(1, 12), st.integers(1, 12)),
+    density=st.floats(0.0, 0.6),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_distance_transform_equals_brute_force(shape, density, seed):
+    rng = np.random.default_rng(seed)
+    occupied = rng.uniform(size=shape) < density
+    data = np.where(occupied, 100, 0).astype(np.int8)
+    grid = sm.OccupancyGrid(data, 0.25)
+    got = sm.distance_transform(grid)
+    obstacles = np.argwhere(occupied)
+    cells = np.argwhere(np.ones(shape, dtype=bool))
+    if len(obstacles) == 0:
+        assert np.isinf(got).all()
+        return
+    d = np.sqrt(((cells[:, None, :] - obstacles[None, :, :]) ** 2).sum(-1)).min(axis=1)
+    np.testing.assert_allclose(got.ravel(), 0.25 * d, rtol=1e-6, atol=1e-6)
+
+
+@pytest.mark.parametrize("unknown", ["occupied", "free"])
+def test_distance_transform_equals_scipy_on_real_maps(real_grid, unknown):
+    blocked = real_grid.state == sm.CellState.OCCUPIED
+    if unknown == "occupied":
+        blocked |= real_grid.state == sm.CellState.UNKNOWN
+    want = ndimage.distance_transform_edt(~blocked) * real_grid.resolution
+    got = sm.distance_transform(real_grid, unknown=unknown)
+    np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-4)
+    clamped = sm.distance_transform(real_grid, unknown=unknown, max_distance=0.5)
+    assert clamped.max() <= 0.5 and np.array_equal(clamped < 0.5, got < 0.5)
