@@ -33,7 +33,9 @@ from .errors import FileFormatError, InvalidArgumentError, ShapeError
 from .grid import OccupancyGrid
 
 METHODS = ("exact", "bresenham", "marching", "cddt", "pcddt", "lut")
-DEFAULT_MEMORY_LIMIT = 2 * 1024**3
+#: Default budget of a ``lut`` (1 GiB): the 5 cm basement map needs 62 MB at 120 headings,
+#: range_libc's tiled huge_map about 1.9 GB, which is refused unless the caller raises it.
+DEFAULT_MEMORY_LIMIT = 1024**3
 DEFAULT_THETA_BINS = {"cddt": 180, "pcddt": 180, "lut": 120}
 LUT_FORMAT = "sensormodels-lut-1"
 
@@ -131,6 +133,11 @@ class RayCaster:
     def cast_rays(self, rays: npt.ArrayLike) -> np.ndarray:
         """Ranges ``(M,)`` of M rays ``(x, y, theta)`` in the world frame."""
         return self._core.cast_rays(_rays("rays", rays))
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes the caster holds: its view of the grid and any pre-processing."""
+        return int(self._core.bytes())
 
     def save(self, path: str | Path) -> Path:
         """Save a ``lut`` caster's table (``.npz``) so the map's table is built once."""

@@ -343,6 +343,11 @@ impl RayCaster {
         Ok(out.into_pyarray(py))
     }
 
+    /// Bytes the caster holds.
+    fn bytes(&self) -> usize {
+        self.caster().bytes()
+    }
+
     /// (theta_bins, index, table) of a `lut` caster, for saving; None for other methods.
     fn lut_parts<'py>(&self, py: Python<'py>) -> Option<LutParts<'py>> {
         match &self.caster {

@@ -166,6 +166,15 @@ fn build_bin(angle: f64, edges: &[(f64, f64)], spec: &crate::grid::GridSpec, pru
 }
 
 impl RayCast for Cddt {
+    fn bytes(&self) -> usize {
+        self.obstacles.bytes()
+            + self
+                .bins
+                .iter()
+                .map(|b| 4 * (b.zs.len() + b.starts.len()))
+                .sum::<usize>()
+    }
+
     fn cast(&self, x: f64, y: f64, theta: f64) -> f64 {
         if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
             return f64::NAN;

@@ -110,6 +110,10 @@ impl Exact {
 }
 
 impl RayCast for Exact {
+    fn bytes(&self) -> usize {
+        self.obstacles.bytes()
+    }
+
     fn cast(&self, x: f64, y: f64, theta: f64) -> f64 {
         if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
             return f64::NAN;

@@ -1,12 +1,13 @@
 //! A precomputed table of ranges: for every unblocked cell and every one of `theta_bins`
-//! headings, the exact range from the cell's centre ([`super::exact::Exact`]), quantised to u16.
-//! A query reads the entry of the cell holding its origin and of its nearest heading.
+//! headings, the exact range from the cell's centre (the cells and distances of
+//! [`super::exact::Exact`]), quantised to u16. A query reads the entry of the cell holding its
+//! origin and of its nearest heading.
 //!
-//! Blocked cells need no entry (their range is 0), so the table holds unblocked cells only, with
-//! a per-cell index into it. Its size is estimated before anything is allocated and refused
-//! above a memory budget. Deviation from exact casting: the origin moves to the cell centre (up to
-//! 0.71 cell) and the heading to the nearest bin (up to pi / theta_bins), so the error grows with
-//! the range; rays that start off the map are cast exactly.
+//! Blocked cells need no entry (their range is 0): the table holds the unblocked cells only,
+//! with a per-cell index into it, and its size is estimated before anything is allocated and
+//! refused above a memory budget. Deviation from exact casting: the origin moves to the cell
+//! centre (up to 0.71 cell) and the heading to the nearest bin (up to pi / theta_bins), so the
+//! error grows with the range; rays that start off the map are cast exactly.
 
 use rayon::prelude::*;
 
@@ -20,35 +21,39 @@ use crate::error::{check_len, Error, Result};
 struct Step {
     di: i32,
     dj: i32,
+    /// `di + dj * width`: the step's offset in the row-major blocked mask.
+    offset: i64,
     t_enter: f64,
 }
 
-/// The cells a ray from a cell's centre at heading (dx, dy) crosses, as offsets from that cell:
-/// the same for every cell (the start is always (0.5, 0.5) within it), so the table's build walks
-/// this list instead of stepping a traversal per ray: exactly [`Exact`]'s cells and distances,
-/// without its per-step floating-point decisions.
-fn centre_walk(dx: f64, dy: f64, max_t: f64) -> Vec<Step> {
-    Traversal::new(0.5, 0.5, dx, dy, max_t)
-        .map(|c| Step {
-            di: c.i as i32,
-            dj: c.j as i32,
-            t_enter: c.t_enter,
-        })
-        .collect()
+/// The cells a ray from a cell's centre at heading (dx, dy) crosses, as offsets from that cell.
+/// They are the same for every cell (the start is always (0.5, 0.5) within it), so the build
+/// walks this list instead of running a traversal per ray.
+fn centre_walk(dx: f64, dy: f64, max_t: f64, width: usize) -> Vec<Step> {
+    let step = |c: super::traversal::Crossing| Step {
+        di: c.i as i32,
+        dj: c.j as i32,
+        offset: c.i + c.j * width as i64,
+        t_enter: c.t_enter,
+    };
+    Traversal::new(0.5, 0.5, dx, dy, max_t).map(step).collect()
 }
 
 /// Cells to the first blocked cell on `walk` from cell (i, j), with the border policy applied.
+///
+/// Jumping ahead on the distance transform (as ray marching does) was tried here: it helped only
+/// on open maps and cost more than it saved in corridors (willow-full: 5.4 s against 3.0 s).
 fn walk_from(obs: &Obstacles, i: i64, j: i64, walk: &[Step], max_t: f64) -> f64 {
+    let (base, blocked) = (i + j * obs.spec().width as i64, obs.blocked());
     for step in walk {
-        let (ci, cj) = (i + i64::from(step.di), j + i64::from(step.dj));
-        if !obs.contains(ci, cj) {
+        if !obs.contains(i + i64::from(step.di), j + i64::from(step.dj)) {
             return if obs.off_map() == OffMap::Hit {
                 step.t_enter.min(max_t)
             } else {
                 max_t
             };
         }
-        if obs.is_blocked(ci, cj) {
+        if blocked[(base + step.offset) as usize] {
             return step.t_enter.min(max_t);
         }
     }
@@ -56,23 +61,26 @@ fn walk_from(obs: &Obstacles, i: i64, j: i64, walk: &[Step], max_t: f64) -> f64 
 }
 
 /// The index of every blocked cell: table row 0 is all zeros, so that a blocked start needs no
-/// branch (the batch query is then three branch-free gathers).
+/// branch.
 const BLOCKED: u32 = 0;
 
-/// A (cell, heading) table of quantised ranges.
+/// A (heading, cell) table of quantised ranges.
 #[derive(Debug, Clone)]
 pub struct Lut {
     exact: Exact,
     theta_bins: usize,
     quantum: f64,
+    /// Per cell: its row in the table (0 for blocked cells).
     index: Vec<u32>,
+    /// Heading-major: entry (bin, row) at `bin * rows + row`.
     table: Vec<u16>,
+    rows: usize,
     inv_resolution: f64,
     bins_per_radian: f64,
 }
 
 /// Bytes a table for `obstacles` with `theta_bins` headings needs: the u16 entries of the
-/// unblocked cells and a u32 index per cell.
+/// unblocked cells (and of the blocked row) and a u32 index per cell.
 pub fn estimate_bytes(obstacles: &Obstacles, theta_bins: usize) -> u64 {
     let free = obstacles.blocked().iter().filter(|b| !**b).count() as u64;
     (free + 1) * theta_bins as u64 * 2 + obstacles.blocked().len() as u64 * 4
@@ -93,47 +101,54 @@ impl Lut {
             ));
         }
         let need = estimate_bytes(&obstacles, theta_bins);
+        let free = obstacles.blocked().iter().filter(|b| !**b).count();
         if need > memory_limit {
             return Err(Error::invalid(
                 "memory_limit",
                 format!(
-                    "the lookup table would need {:.1} MB ({} cells x {theta_bins} headings), above the limit of {:.1} MB",
+                    "the lookup table would need {:.1} MB ({free} cells x {theta_bins} headings), \
+                     above the limit of {:.1} MB",
                     need as f64 / 1e6,
-                    obstacles.blocked().iter().filter(|b| !**b).count(),
                     memory_limit as f64 / 1e6
                 ),
             ));
         }
         let mut index = vec![BLOCKED; obstacles.blocked().len()];
-        let mut rows = 1u32;
-        for (slot, blocked) in index.iter_mut().zip(obstacles.blocked()) {
+        let mut cells = Vec::with_capacity(free);
+        for (k, (slot, blocked)) in index.iter_mut().zip(obstacles.blocked()).enumerate() {
             if !blocked {
-                *slot = rows;
-                rows += 1;
+                cells.push(k);
+                *slot = cells.len() as u32;
             }
         }
-        let quantum = quantum_for(obstacles.max_range());
-        let cells: Vec<usize> = (0..index.len()).filter(|&k| index[k] != BLOCKED).collect();
-        let mut table = vec![0u16; (cells.len() + 1) * theta_bins];
+        let rows = cells.len() + 1;
         let spec = *obstacles.spec();
         let max_t = obstacles.max_range() / spec.resolution;
+        let quantum = quantum_for(obstacles.max_range());
         let walks: Vec<Vec<Step>> = (0..theta_bins)
             .map(|b| b as f64 * std::f64::consts::TAU / theta_bins as f64)
-            .map(|angle| centre_walk(angle.cos(), angle.sin(), max_t))
+            .map(|angle| centre_walk(angle.cos(), angle.sin(), max_t, spec.width))
             .collect();
-        table[theta_bins..]
-            .par_chunks_mut(theta_bins)
-            .zip(cells.par_iter())
-            .for_each(|(row, &k)| {
-                let (i, j) = ((k % spec.width) as i64, (k / spec.width) as i64);
-                for (entry, walk) in row.iter_mut().zip(&walks) {
-                    let cells_to_hit = walk_from(&obstacles, i, j, walk, max_t);
-                    let range = cells_to_hit * spec.resolution;
+        let mut table = vec![0u16; rows * theta_bins];
+        // One heading at a time over all cells in map order: neighbouring cells walk overlapping
+        // cells, so the blocked mask and the heading's walk stay in cache (the cell-major order,
+        // all headings of a cell and then the next cell, was slower).
+        table
+            .par_chunks_mut(rows)
+            .zip(walks.par_iter())
+            .for_each(|(column, walk)| {
+                for (entry, &k) in column[1..].iter_mut().zip(&cells) {
+                    let (i, j) = ((k % spec.width) as i64, (k / spec.width) as i64);
+                    let range = walk_from(&obstacles, i, j, walk, max_t) * spec.resolution;
                     *entry = (range / quantum).round().min(f64::from(u16::MAX)) as u16;
                 }
             });
-        let exact = Exact::new(obstacles);
-        Ok(Lut::assemble(exact, theta_bins, index, table))
+        Ok(Lut::assemble(
+            Exact::new(obstacles),
+            theta_bins,
+            index,
+            table,
+        ))
     }
 
     fn assemble(exact: Exact, theta_bins: usize, index: Vec<u32>, table: Vec<u16>) -> Self {
@@ -142,6 +157,7 @@ impl Lut {
             quantum: quantum_for(obs.max_range()),
             inv_resolution: 1.0 / obs.spec().resolution,
             bins_per_radian: theta_bins as f64 / std::f64::consts::TAU,
+            rows: table.len() / theta_bins,
             exact,
             theta_bins,
             index,
@@ -156,17 +172,21 @@ impl Lut {
         index: Vec<u32>,
         table: Vec<u16>,
     ) -> Result<Self> {
+        if theta_bins == 0 {
+            return Err(Error::invalid(
+                "theta_bins",
+                "0; expected at least 1 heading bin",
+            ));
+        }
         check_len("index", &index, obstacles.blocked().len())?;
-        let free = obstacles.blocked().iter().filter(|b| !**b).count();
-        check_len("table", &table, (free + 1) * theta_bins)?;
+        let rows = obstacles.blocked().iter().filter(|b| !**b).count() + 1;
+        check_len("table", &table, rows * theta_bins)?;
         let consistent = index
             .iter()
             .zip(obstacles.blocked())
             .all(|(i, b)| (*i == BLOCKED) == *b);
-        if !consistent
-            || index.iter().any(|&i| i as usize > free)
-            || table[..theta_bins].iter().any(|&v| v != 0)
-        {
+        let blocked_row_zero = (0..theta_bins).all(|b| table[b * rows] == 0);
+        if !consistent || index.iter().any(|&i| i as usize >= rows) || !blocked_row_zero {
             return Err(Error::invalid(
                 "index",
                 "does not match this grid's blocked cells (saved for another map or policy?)",
@@ -186,18 +206,16 @@ impl Lut {
     }
 
     /// Bytes held by the table and its index.
-    pub fn bytes(&self) -> u64 {
+    pub fn table_bytes(&self) -> u64 {
         (self.table.len() * 2 + self.index.len() * 4) as u64
     }
-}
 
-impl Lut {
-    /// Table position of a ray (row * bins + bin, row 0 for a blocked start), or None for a ray
-    /// that needs the exact caster (non-finite, or starting off the map).
+    /// Table position of a ray, or None for a ray that needs the exact caster (non-finite, or
+    /// starting off the map).
     fn slot(&self, x: f64, y: f64, theta: f64) -> Option<usize> {
         let spec = self.exact.obstacles().spec();
         // Multiplications by precomputed reciprocals, and the heading bin's wrap-around in
-        // floating point: divisions and an integer modulo were most of this function's cost.
+        // floating point: divisions and an integer modulo were most of a query's cost.
         let i = ((x - spec.origin_x) * self.inv_resolution).floor();
         let j = ((y - spec.origin_y) * self.inv_resolution).floor();
         let on_map = i >= 0.0 && j >= 0.0 && i < spec.width as f64 && j < spec.height as f64;
@@ -211,7 +229,7 @@ impl Lut {
         if bin >= bins {
             bin -= bins;
         }
-        Some(row * self.theta_bins + bin as usize)
+        Some(bin as usize * self.rows + row)
     }
 
     fn value(&self, slot: usize) -> f64 {
@@ -219,10 +237,14 @@ impl Lut {
     }
 }
 
-/// A batch's table positions, gathered before the table is read (see `cast_many`).
+/// A ray of a batch that the table cannot answer (see `cast_many`).
 const NO_SLOT: usize = usize::MAX;
 
 impl RayCast for Lut {
+    fn bytes(&self) -> usize {
+        self.exact.obstacles().bytes() + self.table_bytes() as usize
+    }
+
     fn cast(&self, x: f64, y: f64, theta: f64) -> f64 {
         match self.slot(x, y, theta) {
             Some(slot) => self.value(slot),

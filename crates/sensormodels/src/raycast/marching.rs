@@ -75,6 +75,10 @@ impl Marching {
 }
 
 impl RayCast for Marching {
+    fn bytes(&self) -> usize {
+        self.obstacles.bytes() + 4 * self.distance.len()
+    }
+
     fn cast(&self, x: f64, y: f64, theta: f64) -> f64 {
         if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
             return f64::NAN;

@@ -90,6 +90,11 @@ impl Obstacles {
         self.max_range
     }
 
+    /// Bytes held by the view (its blocked mask).
+    pub fn bytes(&self) -> usize {
+        self.blocked.len()
+    }
+
     /// The border policy.
     pub fn off_map(&self) -> OffMap {
         self.off_map
@@ -147,6 +152,9 @@ pub trait RayCast: Sync + Send {
     /// Range in metres from world point (x, y) along world heading `theta` to the first blocked
     /// cell, at most `max_range`; 0 when (x, y) is in a blocked cell; NaN for a non-finite input.
     fn cast(&self, x: f64, y: f64, theta: f64) -> f64;
+
+    /// Bytes of memory the caster holds (its grid view and any pre-processing).
+    fn bytes(&self) -> usize;
 
     /// Casts the rays of a flat `(M, 3)` slice into `out` (M values); methods whose cost is
     /// memory latency override it to overlap their loads.
