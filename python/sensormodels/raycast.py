@@ -33,9 +33,9 @@ from .errors import FileFormatError, InvalidArgumentError, ShapeError
 from .grid import OccupancyGrid
 
 METHODS = ("exact", "bresenham", "marching", "cddt", "pcddt", "lut")
-#: Default budget of a ``lut`` (1 GiB): the 5 cm basement map needs 62 MB at 120 headings,
-#: range_libc's tiled huge_map about 1.9 GB, which is refused unless the caller raises it.
-DEFAULT_MEMORY_LIMIT = 1024**3
+#: Default budget of a ``lut`` (2 GiB): the 5 cm basement map needs 63 MB at 120 headings,
+#: range_libc's tiled huge_map 4.2 GB and gigantic_map 8.9 GB, refused unless the caller raises it.
+DEFAULT_MEMORY_LIMIT = 2 * 1024**3
 DEFAULT_THETA_BINS = {"cddt": 180, "pcddt": 180, "lut": 120}
 LUT_FORMAT = "sensormodels-lut-1"
 

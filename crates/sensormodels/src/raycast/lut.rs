@@ -210,9 +210,9 @@ impl Lut {
         (self.table.len() * 2 + self.index.len() * 4) as u64
     }
 
-    /// Table position of a ray, or None for a ray that needs the exact caster (non-finite, or
-    /// starting off the map).
-    fn slot(&self, x: f64, y: f64, theta: f64) -> Option<usize> {
+    /// (cell, heading bin) of a ray, or None for a ray that needs the exact caster
+    /// (non-finite, or starting off the map).
+    fn cell_and_bin(&self, x: f64, y: f64, theta: f64) -> Option<(usize, usize)> {
         let spec = self.exact.obstacles().spec();
         // Multiplications by precomputed reciprocals, and the heading bin's wrap-around in
         // floating point: divisions and an integer modulo were most of a query's cost.
@@ -222,14 +222,18 @@ impl Lut {
         if !(on_map && theta.is_finite()) {
             return None;
         }
-        let row = self.index[spec.index(i as usize, j as usize)] as usize;
         let bins = self.theta_bins as f64;
         let k = (theta * self.bins_per_radian).round();
         let mut bin = k - bins * (k / bins).floor();
         if bin >= bins {
             bin -= bins;
         }
-        Some(bin as usize * self.rows + row)
+        Some((spec.index(i as usize, j as usize), bin as usize))
+    }
+
+    /// Table position of (cell, bin).
+    fn slot(&self, cell: usize, bin: usize) -> usize {
+        bin * self.rows + self.index[cell] as usize
     }
 
     fn value(&self, slot: usize) -> f64 {
@@ -238,7 +242,7 @@ impl Lut {
 }
 
 /// A ray of a batch that the table cannot answer (see `cast_many`).
-const NO_SLOT: usize = usize::MAX;
+const NO_KEY: (usize, usize) = (usize::MAX, usize::MAX);
 
 impl RayCast for Lut {
     fn bytes(&self) -> usize {
@@ -246,22 +250,25 @@ impl RayCast for Lut {
     }
 
     fn cast(&self, x: f64, y: f64, theta: f64) -> f64 {
-        match self.slot(x, y, theta) {
-            Some(slot) => self.value(slot),
+        match self.cell_and_bin(x, y, theta) {
+            Some((cell, bin)) => self.value(self.slot(cell, bin)),
             None => self.exact.cast(x, y, theta),
         }
     }
 
-    /// Two passes: every ray's table position first, then the table reads. The reads are
-    /// independent random loads from a table larger than the caches; with no branch between them
-    /// the processor keeps many in flight, where `cast` in a loop waits for each in turn.
+    /// Three passes: every ray's cell and bin, then the index reads, then the table reads. Both
+    /// reads are independent random loads from arrays larger than the caches; with no branch
+    /// between them the processor keeps many in flight, where `cast` in a loop waits for each.
     fn cast_many(&self, rays: &[f64], out: &mut [f64]) {
-        let slots: Vec<usize> = rays
+        let mut keys: Vec<(usize, usize)> = rays
             .chunks_exact(3)
-            .map(|r| self.slot(r[0], r[1], r[2]).unwrap_or(NO_SLOT))
+            .map(|r| self.cell_and_bin(r[0], r[1], r[2]).unwrap_or(NO_KEY))
             .collect();
-        for ((value, &slot), ray) in out.iter_mut().zip(&slots).zip(rays.chunks_exact(3)) {
-            *value = if slot == NO_SLOT {
+        for key in keys.iter_mut().filter(|k| **k != NO_KEY) {
+            key.0 = self.slot(key.0, key.1);
+        }
+        for ((value, &(slot, _)), ray) in out.iter_mut().zip(&keys).zip(rays.chunks_exact(3)) {
+            *value = if slot == NO_KEY.0 {
                 self.exact.cast(ray[0], ray[1], ray[2])
             } else {
                 self.value(slot)
