@@ -17,7 +17,12 @@ lut        A (cell, heading) table of exact ranges from cell centres, u16 in mil
            ``theta_bins`` headings over [0, 2 pi); ``save`` / ``RayCaster.load``.
 ========== ==================================================================================
 
-``benchmarks/raycast.py`` prints each method's speed and its error against ``exact`` on real maps.
+Accuracy against ``exact`` (``benchmarks/raycast.py``, 1e6 rays from random free points, max
+range 500 cells; share within one cell, mean error in cells; basement / willow-full / synthetic):
+``marching`` 1.0 / 0 everywhere; ``bresenham`` 0.58 / 2.6, 0.57 / 4.3, 0.92 / 0.6; ``cddt`` and
+``pcddt`` (180 bins) 0.70 / 2.7, 0.72 / 3.9, 0.93 / 0.8; ``lut`` (120 headings) 0.69 / 3.4,
+0.76 / 3.9, 0.89 / 1.7. Every approximate method has rare gross errors (a ray that slips past a
+corner to max range), so the maximum error is the max range; the mean is the honest summary.
 """
 
 from __future__ import annotations
