@@ -20,7 +20,7 @@ pub mod traversal;
 use rayon::prelude::*;
 
 use crate::error::{check_len, Error, Result};
-use crate::geometry::{check_poses, Pose2};
+use crate::geometry::Pose2;
 use crate::grid::{CellState, Grid, GridSpec};
 
 /// What an unknown cell is to a ray.
@@ -216,9 +216,4 @@ pub fn cast_rays(caster: &dyn RayCast, rays: &[f64], out: &mut [f64]) -> Result<
         .zip(rays.par_chunks(3 * CHUNK))
         .for_each(|(o, r)| caster.cast_many(r, o));
     Ok(())
-}
-
-/// Checks that a pose array is well formed (for callers that want NaN rejected up front).
-pub fn check_rays(name: &str, rays: &[f64]) -> Result<usize> {
-    check_poses(name, rays)
 }
