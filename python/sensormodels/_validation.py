@@ -16,14 +16,16 @@ def as_float_array(name: str, value: npt.ArrayLike) -> np.ndarray:
         raise InvalidArgumentError(f"{name}: expected an array of numbers ({exc})") from None
 
 
-def as_poses(name: str, value: npt.ArrayLike) -> np.ndarray:
-    """An ``(N, 3)`` array of finite ``[x, y, theta]`` poses; a single pose becomes ``(1, 3)``."""
+def as_poses(name: str, value: npt.ArrayLike, finite: bool = True) -> np.ndarray:
+    """An ``(N, 3)`` array of ``[x, y, theta]`` poses (finite unless ``finite=False``); a single
+    pose becomes ``(1, 3)``."""
     poses = as_float_array(name, value)
     if poses.ndim == 1 and poses.shape == (3,):
         poses = poses[None, :]
     if poses.ndim != 2 or poses.shape[1] != 3:
         raise ShapeError(f"{name}: expected shape (N, 3) of [x, y, theta], got {poses.shape}")
-    check_finite(name, poses)
+    if finite:
+        check_finite(name, poses)
     return poses
 
 

@@ -33,8 +33,8 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._validation import as_float_array, as_pose, as_vector, positive
-from .errors import FileFormatError, InvalidArgumentError, ShapeError
+from ._validation import as_pose, as_poses, as_vector, positive
+from .errors import FileFormatError, InvalidArgumentError
 from .grid import OccupancyGrid
 
 METHODS = ("exact", "bresenham", "marching", "cddt", "pcddt", "lut")
@@ -49,15 +49,6 @@ def _policy(name: str, value: str, allowed: tuple[str, ...]) -> str:
     if value not in allowed:
         raise InvalidArgumentError(f"{name}: {value!r}; expected one of {allowed}")
     return value
-
-
-def _rays(name: str, value: npt.ArrayLike) -> np.ndarray:
-    rays = as_float_array(name, value)
-    if rays.ndim == 1 and rays.shape == (3,):
-        rays = rays[None, :]
-    if rays.ndim != 2 or rays.shape[1] != 3:
-        raise ShapeError(f"{name}: expected shape (N, 3) of [x, y, theta], got {rays.shape}")
-    return rays
 
 
 class RayCaster:
@@ -130,14 +121,14 @@ class RayCaster:
         Bearings are relative to the sensor's heading; ``sensor_pose`` is its mounting pose on
         the robot, composed first.
         """
-        p = _rays("poses", poses)
+        p = as_poses("poses", poses, finite=False)  # NaN poses give NaN ranges
         a = as_vector("angles", angles)
         mount = as_pose("sensor_pose", sensor_pose)
         return self._core.cast(p, a, list(mount))
 
     def cast_rays(self, rays: npt.ArrayLike) -> np.ndarray:
         """Ranges ``(M,)`` of M rays ``(x, y, theta)`` in the world frame."""
-        return self._core.cast_rays(_rays("rays", rays))
+        return self._core.cast_rays(as_poses("rays", rays, finite=False))
 
     @property
     def nbytes(self) -> int:

@@ -16,7 +16,7 @@
 
 use rayon::prelude::*;
 
-use super::{Obstacles, OffMap, RayCast};
+use super::{Obstacles, RayCast, Start};
 use crate::error::{Error, Result};
 
 /// One heading bin: its rotation and its slices.
@@ -176,37 +176,20 @@ impl RayCast for Cddt {
     }
 
     fn cast(&self, x: f64, y: f64, theta: f64) -> f64 {
-        if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
-            return f64::NAN;
-        }
-        let obs = &self.obstacles;
-        let spec = obs.spec();
-        let (gx, gy) = spec.world_to_grid(x, y);
-        if obs.starts_blocked(gx, gy) {
-            return 0.0;
-        }
-        let max_t = obs.max_range() / spec.resolution;
-        let (dx, dy) = (theta.cos(), theta.sin());
-        let Some((t_in, t_out)) = obs.clip(gx, gy, dx, dy) else {
-            return if obs.off_map() == OffMap::Hit {
-                0.0
-            } else {
-                obs.max_range()
-            };
+        let ray = match self.obstacles.start(x, y, theta) {
+            Start::Done(range) => return range,
+            Start::Ray(ray) => ray,
         };
-        if t_in > 0.0 && obs.off_map() == OffMap::Hit {
-            return 0.0;
-        }
-        let (sx, sy) = (gx + t_in * dx, gy + t_in * dy);
+        let (sx, sy) = (ray.gx + ray.t_in * ray.dx, ray.gy + ray.t_in * ray.dy);
         let (i, j) = (sx.floor() as i64, sy.floor() as i64);
-        if obs.contains(i, j) && obs.is_blocked(i, j) {
-            return (t_in * spec.resolution).min(obs.max_range());
-        }
-        let cells = match self.lookup(sx, sy, theta) {
-            Some(t) if t_in + t <= t_out => t_in + t,
-            _ if obs.off_map() == OffMap::Hit => t_out,
-            _ => max_t,
+        let cells = if self.obstacles.contains(i, j) && self.obstacles.is_blocked(i, j) {
+            ray.t_in // entering the map into a blocked cell
+        } else {
+            match self.lookup(sx, sy, theta) {
+                Some(t) if ray.t_in + t <= ray.t_out => ray.t_in + t,
+                _ => self.obstacles.miss(&ray),
+            }
         };
-        (cells.min(max_t)) * spec.resolution
+        cells.min(ray.max_t) * self.obstacles.spec().resolution
     }
 }

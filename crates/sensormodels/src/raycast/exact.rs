@@ -2,7 +2,7 @@
 //! distance along the ray to the boundary of the first blocked cell it enters, exact to the
 //! floating-point rounding of the traversal.
 
-use super::{Obstacles, OffMap, RayCast};
+use super::{GridRay, Obstacles, RayCast, Start};
 
 /// Distance to the first cell boundary along one axis, the distance between boundaries, and
 /// the step of the cell index.
@@ -80,31 +80,16 @@ impl Exact {
         &self.obstacles
     }
 
-    /// Range in cells from grid position (gx, gy) along unit (dx, dy), at most `max_t` cells.
-    pub fn cast_grid(&self, gx: f64, gy: f64, dx: f64, dy: f64, max_t: f64) -> f64 {
-        let obs = &self.obstacles;
-        let Some((t_in, t_out)) = obs.clip(gx, gy, dx, dy) else {
-            // The ray never meets the map.
-            return if obs.off_map() == OffMap::Hit {
-                0.0
-            } else {
-                max_t
-            };
-        };
-        if t_in > 0.0 && obs.off_map() == OffMap::Hit {
-            return 0.0; // starts outside the map, inside the "wall"
+    /// Range in cells of a ray settled by [`Obstacles::start`].
+    pub fn cast_grid(&self, ray: &GridRay) -> f64 {
+        if ray.t_in >= ray.max_t {
+            return ray.max_t;
         }
-        if t_in >= max_t {
-            return max_t;
-        }
-        let (sx, sy) = (gx + t_in * dx, gy + t_in * dy);
-        let end = (t_out - t_in).min(max_t - t_in);
-        if let Some(t) = walk(obs, sx, sy, dx, dy, end) {
-            return (t_in + t).min(max_t);
-        }
-        match obs.off_map() {
-            OffMap::Hit => t_out.min(max_t),
-            OffMap::MaxRange => max_t,
+        let (sx, sy) = (ray.gx + ray.t_in * ray.dx, ray.gy + ray.t_in * ray.dy);
+        let end = ray.t_out.min(ray.max_t) - ray.t_in;
+        match walk(&self.obstacles, sx, sy, ray.dx, ray.dy, end) {
+            Some(t) => (ray.t_in + t).min(ray.max_t),
+            None => self.obstacles.miss(ray),
         }
     }
 }
@@ -115,15 +100,9 @@ impl RayCast for Exact {
     }
 
     fn cast(&self, x: f64, y: f64, theta: f64) -> f64 {
-        if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
-            return f64::NAN;
+        match self.obstacles.start(x, y, theta) {
+            Start::Done(range) => range,
+            Start::Ray(ray) => self.cast_grid(&ray) * self.obstacles.spec().resolution,
         }
-        let spec = self.obstacles.spec();
-        let (gx, gy) = spec.world_to_grid(x, y);
-        if self.obstacles.starts_blocked(gx, gy) {
-            return 0.0;
-        }
-        let max_t = self.obstacles.max_range() / spec.resolution;
-        self.cast_grid(gx, gy, theta.cos(), theta.sin(), max_t) * spec.resolution
     }
 }

@@ -10,7 +10,7 @@
 //! which can cut corners; the conservative step and exact finish trade a few steps for exactness.
 
 use super::exact::walk;
-use super::{Obstacles, OffMap, RayCast};
+use super::{Obstacles, RayCast, Start};
 use crate::distance::distance_transform;
 
 /// Distance from any point of a cell to any point of a cell whose centres are d apart: >= d - this.
@@ -80,32 +80,15 @@ impl RayCast for Marching {
     }
 
     fn cast(&self, x: f64, y: f64, theta: f64) -> f64 {
-        if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
-            return f64::NAN;
-        }
-        let obs = &self.obstacles;
-        let spec = obs.spec();
-        let (gx, gy) = spec.world_to_grid(x, y);
-        if obs.starts_blocked(gx, gy) {
-            return 0.0;
-        }
-        let (dx, dy) = (theta.cos(), theta.sin());
-        let max_t = obs.max_range() / spec.resolution;
-        let cells = match obs.clip(gx, gy, dx, dy) {
-            None => {
-                if obs.off_map() == OffMap::Hit {
-                    0.0
-                } else {
-                    max_t
-                }
-            }
-            Some((t_in, _)) if t_in > 0.0 && obs.off_map() == OffMap::Hit => 0.0,
-            Some((t_in, t_out)) => match self.march(gx, gy, dx, dy, t_in, t_out.min(max_t)) {
-                Some(t) => t,
-                None if obs.off_map() == OffMap::Hit => t_out,
-                None => max_t,
-            },
+        let ray = match self.obstacles.start(x, y, theta) {
+            Start::Done(range) => return range,
+            Start::Ray(ray) => ray,
         };
-        cells.min(max_t) * spec.resolution
+        let end = ray.t_out.min(ray.max_t);
+        let cells = match self.march(ray.gx, ray.gy, ray.dx, ray.dy, ray.t_in, end) {
+            Some(t) => t.min(ray.max_t),
+            None => self.obstacles.miss(&ray),
+        };
+        cells * self.obstacles.spec().resolution
     }
 }

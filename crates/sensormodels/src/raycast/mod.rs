@@ -147,6 +147,77 @@ impl Obstacles {
     }
 }
 
+/// A ray on the grid, once the cases every method answers alike are settled
+/// ([`Obstacles::start`]): grid position, unit direction, the interval `[t_in, t_out]` in which it
+/// lies on the map, and the longest range, all in cells.
+#[derive(Debug, Clone, Copy)]
+pub struct GridRay {
+    /// Start, in grid units.
+    pub gx: f64,
+    /// Start, in grid units.
+    pub gy: f64,
+    /// Unit direction.
+    pub dx: f64,
+    /// Unit direction.
+    pub dy: f64,
+    /// Distance at which the ray enters the map (0 when it starts on it).
+    pub t_in: f64,
+    /// Distance at which it leaves the map.
+    pub t_out: f64,
+    /// `max_range` in cells.
+    pub max_t: f64,
+}
+
+/// How a cast begins: answered already, or a ray to follow.
+#[derive(Debug, Clone, Copy)]
+pub enum Start {
+    /// The range in metres: NaN for a non-finite input, 0 in a blocked cell or outside a walled
+    /// map, `max_range` for a ray that never meets the map.
+    Done(f64),
+    /// A ray that meets the map with its start unblocked.
+    Ray(GridRay),
+}
+
+impl Obstacles {
+    /// Settles the cases common to every method: non-finite input, a blocked start, a start off
+    /// the map (by the border policy); otherwise the ray clipped to the map.
+    pub fn start(&self, x: f64, y: f64, theta: f64) -> Start {
+        if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
+            return Start::Done(f64::NAN);
+        }
+        let (gx, gy) = self.spec.world_to_grid(x, y);
+        if self.starts_blocked(gx, gy) {
+            return Start::Done(0.0);
+        }
+        let (dx, dy) = (theta.cos(), theta.sin());
+        match (self.clip(gx, gy, dx, dy), self.off_map) {
+            (None, OffMap::Hit) => Start::Done(0.0),
+            (None, OffMap::MaxRange) => Start::Done(self.max_range),
+            (Some((t_in, _)), OffMap::Hit) if t_in > 0.0 => Start::Done(0.0),
+            (Some((t_in, t_out)), _) => {
+                let max_t = self.max_range / self.spec.resolution;
+                Start::Ray(GridRay {
+                    gx,
+                    gy,
+                    dx,
+                    dy,
+                    t_in,
+                    t_out,
+                    max_t,
+                })
+            }
+        }
+    }
+
+    /// Range in cells of a ray that met nothing on the map: the border, or `max_range`.
+    pub fn miss(&self, ray: &GridRay) -> f64 {
+        match self.off_map {
+            OffMap::Hit => ray.t_out.min(ray.max_t),
+            OffMap::MaxRange => ray.max_t,
+        }
+    }
+}
+
 /// A ray-casting method.
 pub trait RayCast: Sync + Send {
     /// Range in metres from world point (x, y) along world heading `theta` to the first blocked
