@@ -15,6 +15,7 @@ from .geometry import compose, end_points, inverse, relative, wrap_angle
 from .grid import CellState, OccupancyGrid
 from .io.log import ScanLog, read_log
 from .mapping import MapResult, build_map
+from .models.beam import BeamModel
 from .raycast import RayCaster, distance_transform, lut_memory
 from .scan import BeamClass, LaserScan, classify
 
@@ -22,6 +23,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "BeamClass",
+    "BeamModel",
     "CellState",
     "FileFormatError",
     "InternalError",

@@ -11,6 +11,7 @@ use pyo3::sync::GILOnceCell;
 use pyo3::types::PyType;
 use sensormodels::grid::GridSpec;
 use sensormodels::mapping::{self, InverseSensorModel, ScanBatch};
+use sensormodels::models::beam;
 use sensormodels::raycast::{
     self, bresenham, cddt, exact, lut, marching, Obstacles, OffMap, RayCast, Unknown,
 };
@@ -391,9 +392,60 @@ fn lut_bytes(
     })
 }
 
+fn beam_params(params: [f64; 7], z_small: Option<f64>) -> beam::BeamParams {
+    beam::BeamParams {
+        z_hit: params[0],
+        z_short: params[1],
+        z_max: params[2],
+        z_rand: params[3],
+        sigma_hit: params[4],
+        lambda_short: params[5],
+        max_range: params[6],
+        max_mode: z_small.map_or(beam::MaxRange::PointMass, beam::MaxRange::Uniform),
+    }
+}
+
+/// log p(z | z*) of [PR] Table 6.1 for paired 1-D arrays; `z_small` None = point mass.
+#[pyfunction]
+fn beam_logpdf<'py>(
+    py: Python<'py>,
+    z: PyReadonlyArray1<'py, f64>,
+    z_exp: PyReadonlyArray1<'py, f64>,
+    params: [f64; 7],
+    z_small: Option<f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (a, b) = (z.as_slice()?, z_exp.as_slice()?);
+    let out = run(py, || {
+        let mut out = vec![0.0; a.len()];
+        beam::logpdf_many(&beam_params(params, z_small), a, b, &mut out)?;
+        Ok(out)
+    })?;
+    Ok(out.into_pyarray(py))
+}
+
+/// Log densities (M, 4) of the causes hit, short, max, rand.
+#[pyfunction]
+fn beam_log_components<'py>(
+    py: Python<'py>,
+    z: PyReadonlyArray1<'py, f64>,
+    z_exp: PyReadonlyArray1<'py, f64>,
+    params: [f64; 7],
+    z_small: Option<f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let (a, b) = (z.as_slice()?, z_exp.as_slice()?);
+    let out = run(py, || {
+        let mut out = vec![0.0; 4 * a.len()];
+        beam::log_components_many(&beam_params(params, z_small), a, b, &mut out)?;
+        Ok(out)
+    })?;
+    out.into_pyarray(py).reshape([a.len(), 4])
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(distance_transform, m)?)?;
+    m.add_function(wrap_pyfunction!(beam_logpdf, m)?)?;
+    m.add_function(wrap_pyfunction!(beam_log_components, m)?)?;
     m.add_function(wrap_pyfunction!(lut_bytes, m)?)?;
     m.add_class::<RayCaster>()?;
     m.add_function(wrap_pyfunction!(end_points, m)?)?;

@@ -13,6 +13,7 @@ pub mod error;
 pub mod geometry;
 pub mod grid;
 pub mod mapping;
+pub mod models;
 pub mod raycast;
 
 pub use error::{Error, Result};

@@ -1,0 +1,3 @@
+//! Measurement models p(z | x, m), one file each, named after the model.
+
+pub mod beam;

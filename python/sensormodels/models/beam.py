@@ -1,0 +1,137 @@
+"""The beam model of range finders, [PR] Table 6.1 (``beam_range_finder_model``).
+
+A reading z of a beam whose expected range is z* is a mixture of four causes (lecture slides
+"Beam-based Proximity Model" and "Resulting Mixture Density")::
+
+    p(z | z*) = z_hit p_hit + z_short p_short + z_max p_max + z_rand p_rand
+
+with p_hit a Gaussian N(z*, sigma_hit^2) truncated to [0, max_range], p_short an exponential of
+rate lambda_short truncated to [0, z*], p_max the lecture's narrow uniform of width ``z_small`` at
+max_range (``z_small=None``: [PR]'s point mass), p_rand uniform on [0, max_range). Both truncation
+normalisers are exact, so the density integrates to 1 over [0, max_range]. Readings at or above
+max_range, and +inf (REP-117 no return), are max readings; NaN and negative readings have density
+0 (log density -inf). The densities are computed in the Rust core, in log space.
+
+Deviation from [PR]: where z* <= 0 the truncated exponential has no support and its term is 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import InitVar, dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy import special
+
+from .. import _core
+from .._validation import as_float_array
+
+CAUSES = ("hit", "short", "max", "rand")
+
+
+@dataclass(frozen=True)
+class BeamModel:
+    """Frozen beam-model parameters with their densities, after scipy.stats.
+
+    Parameters
+    ----------
+    z_hit, z_short, z_max, z_rand : float
+        Weights of the four causes: >= 0, summing to 1 within 1e-9 (or pass ``normalize=True``).
+    sigma_hit : float
+        Standard deviation of the hit Gaussian, metres (> 0).
+    lambda_short : float
+        Rate of the short-reading exponential, 1 / m (> 0).
+    max_range : float
+        The sensor's maximum range, metres (> 0).
+    z_small : float or None
+        Width of p_max's narrow uniform below max_range (the lecture's z_small), or None for a
+        point mass at max_range. Log-likelihoods under the two differ by log(z_small) per max
+        reading: compare scores under one convention only.
+
+    References
+    ----------
+    [PR] Table 6.1, equations 6.4-6.12.
+    """
+
+    z_hit: float
+    z_short: float
+    z_max: float
+    z_rand: float
+    sigma_hit: float
+    lambda_short: float
+    max_range: float
+    z_small: float | None = 0.05
+    normalize: InitVar[bool] = False
+
+    def __post_init__(self, normalize: bool) -> None:
+        weights = [float(getattr(self, n)) for n in ("z_hit", "z_short", "z_max", "z_rand")]
+        if normalize and all(np.isfinite(weights)) and min(weights) >= 0 and sum(weights) > 0:
+            weights = [w / sum(weights) for w in weights]
+        for name, w in zip(("z_hit", "z_short", "z_max", "z_rand"), weights, strict=True):
+            object.__setattr__(self, name, w)
+        for name in ("sigma_hit", "lambda_short", "max_range"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+        # Validation lives in the core (one place, messages naming the parameter).
+        _core.beam_logpdf(np.zeros(1), np.ones(1), self._params(), self.z_small)
+
+    def _params(self) -> list[float]:
+        return [
+            self.z_hit,
+            self.z_short,
+            self.z_max,
+            self.z_rand,
+            self.sigma_hit,
+            self.lambda_short,
+            self.max_range,
+        ]
+
+    @property
+    def weights(self) -> np.ndarray:
+        """(z_hit, z_short, z_max, z_rand)."""
+        return np.array([self.z_hit, self.z_short, self.z_max, self.z_rand])
+
+    def logpdf(self, z: npt.ArrayLike, z_exp: npt.ArrayLike) -> np.ndarray:
+        """log p(z | z*), broadcasting ``z`` against ``z_exp`` (metres)."""
+        a, b = np.broadcast_arrays(as_float_array("z", z), as_float_array("z_exp", z_exp))
+        flat = _core.beam_logpdf(
+            np.ascontiguousarray(a.ravel()),
+            np.ascontiguousarray(b.ravel()),
+            self._params(),
+            self.z_small,
+        )
+        return flat.reshape(a.shape)
+
+    def pdf(self, z: npt.ArrayLike, z_exp: npt.ArrayLike) -> np.ndarray:
+        """p(z | z*) = exp(logpdf)."""
+        return np.exp(self.logpdf(z, z_exp))
+
+    def components(self, z: npt.ArrayLike, z_exp: npt.ArrayLike) -> dict[str, np.ndarray]:
+        """Unweighted densities of the four causes, keyed "hit", "short", "max", "rand"."""
+        a, b = np.broadcast_arrays(as_float_array("z", z), as_float_array("z_exp", z_exp))
+        logs = _core.beam_log_components(
+            np.ascontiguousarray(a.ravel()),
+            np.ascontiguousarray(b.ravel()),
+            self._params(),
+            self.z_small,
+        )
+        return {c: np.exp(logs[:, k]).reshape(a.shape) for k, c in enumerate(CAUSES)}
+
+    def sample(
+        self, z_exp: npt.ArrayLike, rng: np.random.Generator | int | None = None
+    ) -> np.ndarray:
+        """Readings drawn from the mixture for each expected range (same shape as ``z_exp``)."""
+        rng = np.random.default_rng(rng)
+        e = np.clip(as_float_array("z_exp", z_exp), 0.0, self.max_range)
+        flat = e.ravel()
+        cause = rng.choice(4, size=flat.shape, p=self.weights)
+        u = rng.uniform(size=flat.shape)
+        r, s, lam = self.max_range, self.sigma_hit, self.lambda_short
+        # hit: inverse CDF of the Gaussian truncated to [0, max_range]
+        lo, hi = special.ndtr(-flat / s), special.ndtr((r - flat) / s)
+        hit = np.clip(flat + s * special.ndtri(lo + u * (hi - lo)), 0.0, r)
+        # short: inverse CDF of the exponential truncated to [0, z*] (0 where z* = 0)
+        short = -np.log1p(u * np.expm1(-lam * flat)) / lam
+        maximum = np.full(flat.shape, r) if self.z_small is None else r - self.z_small * u
+        rand = r * u
+        out = np.choose(cause, [hit, short, maximum, rand])
+        return out.reshape(e.shape)

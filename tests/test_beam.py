@@ -1,0 +1,158 @@
+"""The beam model's densities ([PR] Table 6.1): normalisation, log space, sampling."""
+
+from __future__ import annotations
+
+from itertools import pairwise
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import stats
+
+import sensormodels as sm
+
+
+@st.composite
+def models(draw, point_mass=None):
+    w = np.array([draw(st.floats(0.0, 1.0)) for _ in range(4)]) + 1e-3
+    max_range = draw(st.floats(2.0, 40.0))
+    z_small = (
+        None
+        if (point_mass if point_mass is not None else draw(st.booleans()))
+        else draw(st.floats(0.01, 0.5))
+    )
+    return sm.BeamModel(
+        *(w / w.sum()),
+        sigma_hit=draw(st.floats(0.02, 2.0)),
+        lambda_short=draw(st.floats(0.05, 5.0)),
+        max_range=max_range,
+        z_small=z_small,
+        normalize=True,
+    )
+
+
+def integral(model, z_exp):
+    """Integral over [0, max_range] on a grid refined around z* and the max part."""
+    r = model.max_range
+    edges = [0.0, max(z_exp - 8 * model.sigma_hit, 0.0), min(z_exp + 8 * model.sigma_hit, r), r]
+    if model.z_small is not None:
+        edges.append(r - model.z_small)
+    edges = np.unique(np.clip(edges, 0.0, r))
+    total = 0.0
+    for a, b in pairwise(edges):
+        z = np.linspace(a, b, 20_001)
+        inner = z.copy()
+        inner[-1] = np.nextafter(b, a)  # stay below max_range: the max reading is separate
+        total += np.trapezoid(model.pdf(inner, z_exp), z)
+    if model.z_small is None:
+        total += model.z_max  # the point mass at max_range
+    return total
+
+
+@settings(max_examples=40, deadline=None)
+@given(model=models(), where=st.floats(0.01, 1.0))
+def test_density_integrates_to_one(model, where):
+    z_exp = where * model.max_range
+    assert integral(model, z_exp) == pytest.approx(1.0, abs=2e-3)
+
+
+@settings(max_examples=40, deadline=None)
+@given(model=models(), z=st.floats(0.0, 60.0), where=st.floats(0.0, 1.0))
+def test_logpdf_is_log_of_pdf(model, z, where):
+    z_exp = where * model.max_range
+    logp, p = model.logpdf(z, z_exp), model.pdf(z, z_exp)
+    if p > 0:
+        assert logp == pytest.approx(np.log(p), rel=1e-12, abs=1e-12)
+    weighted = sum(
+        w * c for w, c in zip(model.weights, model.components(z, z_exp).values(), strict=True)
+    )
+    assert p == pytest.approx(weighted, rel=1e-9, abs=1e-300)
+
+
+def test_log_density_is_finite_where_the_density_underflows():
+    model = sm.BeamModel(0.9, 0.1, 0.0, 0.0, sigma_hit=0.01, lambda_short=1.0, max_range=20.0)
+    assert model.pdf(15.0, 1.0) == 0.0
+    assert np.isfinite(model.logpdf(15.0, 1.0)) and model.logpdf(15.0, 1.0) < -1e5
+
+
+def test_max_readings_and_invalid_readings():
+    model = sm.BeamModel(
+        0.6, 0.1, 0.1, 0.2, sigma_hit=0.2, lambda_short=0.5, max_range=10.0, z_small=None
+    )
+    # +inf, max_range and beyond are all max readings: the point mass plus nothing else.
+    np.testing.assert_allclose(model.pdf([np.inf, 10.0, 81.83], 4.0), 0.1 + 0.0, rtol=1e-12)
+    assert model.logpdf(np.nan, 4.0) == -np.inf and model.logpdf(-1.0, 4.0) == -np.inf
+    narrow = sm.BeamModel(
+        0.6, 0.1, 0.1, 0.2, sigma_hit=0.2, lambda_short=0.5, max_range=10.0, z_small=0.05
+    )
+    assert narrow.logpdf(np.inf, 4.0) == pytest.approx(model.logpdf(np.inf, 4.0) - np.log(0.05))
+
+
+def test_broadcasting_and_components():
+    model = sm.BeamModel(0.7, 0.1, 0.05, 0.15, sigma_hit=0.2, lambda_short=0.5, max_range=10.0)
+    z = np.linspace(0, 10, 7)[:, None]
+    z_exp = np.array([1.0, 3.0, 5.0])
+    assert model.logpdf(z, z_exp).shape == (7, 3)
+    c = model.components(2.0, 3.0)
+    # Exact values: the truncated Gaussian and exponential by hand.
+    mass = stats.norm.cdf(10, 3, 0.2) - stats.norm.cdf(0, 3, 0.2)
+    assert c["hit"] == pytest.approx(stats.norm.pdf(2.0, 3.0, 0.2) / mass, rel=1e-12)
+    assert c["short"] == pytest.approx(0.5 * np.exp(-1.0) / (1 - np.exp(-1.5)), rel=1e-12)
+    assert c["rand"] == pytest.approx(0.1) and c["max"] == 0.0
+
+
+@pytest.mark.parametrize("z_exp", [0.8, 3.0, 9.5])
+def test_samples_pass_a_ks_test_against_the_pdf(z_exp):
+    model = sm.BeamModel(
+        0.6, 0.15, 0.1, 0.15, sigma_hit=0.3, lambda_short=0.7, max_range=10.0, z_small=0.2
+    )
+    samples = model.sample(np.full(20_000, z_exp), rng=1)
+    grid = np.sort(np.concatenate([np.linspace(0, 10, 200_001), [z_exp]]))
+    dens = model.pdf(np.minimum(grid, np.nextafter(10.0, 0)), z_exp)
+    cdf = np.concatenate([[0.0], np.cumsum((dens[1:] + dens[:-1]) / 2 * np.diff(grid))])
+    cdf /= cdf[-1]
+    result = stats.kstest(samples, lambda x: np.interp(x, grid, cdf))
+    assert result.pvalue > 1e-3
+    assert (samples >= 0).all() and (samples <= 10).all()
+
+
+def test_point_mass_samples_and_causes_shares():
+    model = sm.BeamModel(
+        0.5, 0.2, 0.2, 0.1, sigma_hit=0.1, lambda_short=1.0, max_range=8.0, z_small=None
+    )
+    s = model.sample(np.full(100_000, 4.0), rng=np.random.default_rng(7))
+    assert np.mean(s == 8.0) == pytest.approx(0.2, abs=0.005)
+    assert np.mean(np.abs(s - 4.0) < 0.5) == pytest.approx(0.5 + 0.2 * 0.0 + 0.1 / 8, abs=0.02)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"sigma_hit": 0.0}, "sigma_hit: 0"),
+        ({"lambda_short": -1.0}, "lambda_short: -1"),
+        ({"max_range": 0.0}, "max_range: 0"),
+        ({"z_hit": 0.5}, "expected 1"),
+        ({"z_hit": -0.1, "z_rand": 0.55}, "z_hit: -0.1"),
+        ({"z_small": 20.0}, "z_small: 20"),
+    ],
+)
+def test_bad_parameters_are_named(kwargs, match):
+    base = {
+        "z_hit": 0.7,
+        "z_short": 0.1,
+        "z_max": 0.05,
+        "z_rand": 0.15,
+        "sigma_hit": 0.2,
+        "lambda_short": 0.5,
+        "max_range": 10.0,
+    }
+    with pytest.raises(sm.InvalidArgumentError, match=match):
+        sm.BeamModel(**{**base, **kwargs})
+
+
+def test_normalize_on_request():
+    model = sm.BeamModel(
+        7, 1, 0.5, 1.5, sigma_hit=0.2, lambda_short=0.5, max_range=10.0, normalize=True
+    )
+    np.testing.assert_allclose(model.weights, [0.7, 0.1, 0.05, 0.15])
