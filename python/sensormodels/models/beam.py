@@ -18,6 +18,7 @@ Deviation from [PR]: where z* <= 0 the truncated exponential has no support and 
 from __future__ import annotations
 
 from dataclasses import InitVar, dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -115,6 +116,16 @@ class BeamModel:
             self.z_small,
         )
         return {c: np.exp(logs[:, k]).reshape(a.shape) for k, c in enumerate(CAUSES)}
+
+    @classmethod
+    def fit(cls, z: npt.ArrayLike, z_exp: npt.ArrayLike, max_range: float, **options: Any) -> Any:
+        """EM fit to readings and their expected ranges ([PR] Table 6.2); returns a FitResult.
+
+        See :func:`sensormodels.fit.fit_beam_em` for the options and the corrections to [PR].
+        """
+        from ..fit import fit_beam_em
+
+        return fit_beam_em(z, z_exp, max_range, **options)
 
     def sample(
         self, z_exp: npt.ArrayLike, rng: np.random.Generator | int | None = None

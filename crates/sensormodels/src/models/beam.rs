@@ -6,7 +6,8 @@
 //! - p_hit: a Gaussian N(z*, sigma_hit^2) truncated to [0, max_range] (eq. 6.4-6.6);
 //! - p_short: an exponential of rate lambda_short truncated to [0, z*] (eq. 6.7-6.9);
 //! - p_max: the lecture's narrow uniform of width z_small at max_range ("Max range" slide), or a
-//!   point mass at max_range ([PR] eq. 6.10, its indicator);
+//!   point mass at max_range ([PR] eq. 6.10, its indicator); with the point mass a max reading is
+//!   a discrete event, to which the continuous causes give no probability;
 //! - p_rand: the uniform 1 / max_range on [0, max_range) (eq. 6.11).
 //!
 //! Both truncation normalisers are exact, so the mixture integrates to 1 over [0, max_range].
@@ -105,6 +106,10 @@ impl BeamParams {
             return [f64::NEG_INFINITY; 4];
         }
         let z = z.min(r);
+        if z >= r && self.max_mode == MaxRange::PointMass {
+            // A max reading is a discrete event: only the point mass gives it probability.
+            return [f64::NEG_INFINITY, f64::NEG_INFINITY, 0.0, f64::NEG_INFINITY];
+        }
         let z_exp = z_exp.clamp(0.0, r);
         let s = self.sigma_hit;
         // Gaussian truncated to [0, max_range]: divide by its mass there.

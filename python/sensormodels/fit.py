@@ -1,0 +1,222 @@
+"""Learning the beam model's parameters from readings and their expected ranges.
+
+``fit_beam_em`` is the expectation-maximisation of [PR] Table 6.2 (``learn_intrinsic_parameters``)
+with two corrections, each a ``Deviation from [PR]``:
+
+- responsibilities include the current weights (e_ik proportional to w_k p_k(z_i)); Table 6.2
+  omits them, and without them the weights do not converge to the maximum-likelihood estimate;
+- lambda_short's M-step is the exact root, by Newton's method, of
+  sum_i e_i,short (1/lambda - z_i - z*_i e^(-lambda z*_i) / (1 - e^(-lambda z*_i))) = 0:
+  Table 6.2's closed form ignores the truncated exponential's normaliser and is biased (on 1e6
+  readings sampled with lambda = 0.5 it converges to 0.70).
+
+sigma_hit's update is Table 6.2's closed form, which ignores the Gaussian's truncation to
+[0, max_range]; it is kept only when it does not lower the expected log-likelihood (otherwise the
+previous sigma stays), so the iteration never decreases the log-likelihood (generalised EM).
+``fit_beam_ml`` maximises the likelihood directly (scipy.optimize, n - 1 free weights and the last
+from the normalisation, as the lecture's "Approximation" slide says), as a cross-check.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from scipy import optimize, special
+
+from . import _core
+from ._validation import as_vector, positive
+from .errors import InvalidArgumentError
+from .models.beam import BeamModel
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """The outcome of a fit, after ``scipy.stats.fit``."""
+
+    model: BeamModel
+    converged: bool
+    iterations: int
+    log_likelihood_trace: list[float] = field(default_factory=list)
+    """Mean log-likelihood per reading after each iteration."""
+
+    @property
+    def log_likelihood_per_beam(self) -> float:
+        """Mean log-likelihood per reading of the final model."""
+        return self.log_likelihood_trace[-1] if self.log_likelihood_trace else float("nan")
+
+    def plot(self, ax: Any = None) -> Any:
+        """The log-likelihood trace (matplotlib axes)."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(5, 3))
+        ax.plot(np.arange(1, len(self.log_likelihood_trace) + 1), self.log_likelihood_trace)
+        ax.set_xlabel("EM iteration")
+        ax.set_ylabel("log-likelihood per beam")
+        return ax
+
+
+def _model(
+    weights: npt.ArrayLike, sigma: float, lam: float, max_range: float, z_small: float | None
+) -> BeamModel:
+    """A model from four weights (normalised) and the other parameters."""
+    w = [float(v) for v in np.asarray(weights)]
+    return BeamModel(
+        w[0],
+        w[1],
+        w[2],
+        w[3],
+        sigma_hit=sigma,
+        lambda_short=lam,
+        max_range=max_range,
+        z_small=z_small,
+        normalize=True,
+    )
+
+
+def _inputs(
+    z: npt.ArrayLike, z_exp: npt.ArrayLike, max_range: float
+) -> tuple[np.ndarray, np.ndarray]:
+    zz = as_vector("z", z, finite=False)
+    ee = as_vector("z_exp", z_exp)
+    if zz.shape != ee.shape:
+        raise InvalidArgumentError(f"z, z_exp: {zz.size} readings for {ee.size} expected ranges")
+    positive("max_range", max_range)
+    keep = ~np.isnan(zz) & (zz >= 0)
+    if not keep.any():
+        raise InvalidArgumentError("z: no valid readings to fit")
+    return np.minimum(zz[keep], max_range), np.clip(ee[keep], 0.0, max_range)
+
+
+def _log_components(model: BeamModel, z: np.ndarray, z_exp: np.ndarray) -> np.ndarray:
+    return _core.beam_log_components(z, z_exp, model._params(), model.z_small)
+
+
+def _mean_log_likelihood(model: BeamModel, z: np.ndarray, z_exp: np.ndarray) -> float:
+    return float(_core.beam_logpdf(z, z_exp, model._params(), model.z_small).mean())
+
+
+def _lambda_root(r: np.ndarray, z: np.ndarray, z_exp: np.ndarray, start: float) -> float:
+    """Exact M-step of lambda_short: Newton on the truncated exponential's score."""
+    lam = start
+    pos = z_exp > 0
+    r, z, e = r[pos], z[pos], z_exp[pos]
+    total = r.sum()
+    if total <= 0:
+        return start
+    for _ in range(50):
+        x = lam * e
+        # e^(-x) / (1 - e^(-x)) = 1 / expm1(x); its derivative in lambda brings e^x / expm1(x)^2.
+        inv = 1.0 / np.expm1(x)
+        score = total / lam - (r * z).sum() - (r * e * inv).sum()
+        slope = -total / lam**2 + (r * e * e * np.exp(x) * inv * inv).sum()
+        step = score / slope
+        new = lam - step
+        lam = new if new > 0 else lam / 2
+        if abs(step) < 1e-12 * lam:
+            break
+    return float(lam)
+
+
+def _sigma_q(
+    r: np.ndarray, z: np.ndarray, z_exp: np.ndarray, sigma: float, max_range: float
+) -> float:
+    """Expected complete-data log-likelihood of the hit part as a function of sigma."""
+    mass = special.ndtr((max_range - z_exp) / sigma) - special.ndtr(-z_exp / sigma)
+    u = (z - z_exp) / sigma
+    return float((r * (-0.5 * u * u - np.log(sigma) - np.log(mass))).sum())
+
+
+def fit_beam_em(
+    z: npt.ArrayLike,
+    z_exp: npt.ArrayLike,
+    max_range: float,
+    z_small: float | None = 0.05,
+    start: BeamModel | None = None,
+    max_iterations: int = 500,
+    tolerance: float = 1e-9,
+) -> FitResult:
+    """EM fit of the beam model to readings ``z`` with expected ranges ``z_exp`` (1-D, metres).
+
+    Invalid readings (NaN, negative) are dropped; +inf and readings beyond max_range are max
+    readings. Converged when the mean log-likelihood per reading improves by less than
+    ``tolerance``.
+
+    References
+    ----------
+    [PR] Table 6.2 (learn_intrinsic_parameters), with the corrections in the module docs.
+    """
+    zz, ee = _inputs(z, z_exp, max_range)
+    model = start or BeamModel(
+        0.6, 0.1, 0.1, 0.2, sigma_hit=0.5, lambda_short=1.0, max_range=max_range, z_small=z_small
+    )
+    trace = [_mean_log_likelihood(model, zz, ee)]
+    converged = False
+    iterations = 0
+    for iterations in range(1, max_iterations + 1):  # noqa: B007 (the count is reported)
+        logs = _log_components(model, zz, ee) + np.log(np.maximum(model.weights, 1e-300))
+        logs -= special.logsumexp(logs, axis=1, keepdims=True)
+        e = np.exp(logs)
+        weights = e.mean(axis=0)
+        r_hit, r_short = e[:, 0], e[:, 1]
+        sigma = model.sigma_hit
+        if r_hit.sum() > 0:
+            closed = float(np.sqrt((r_hit * (zz - ee) ** 2).sum() / r_hit.sum()))
+            if closed > 0 and _sigma_q(r_hit, zz, ee, closed, max_range) >= _sigma_q(
+                r_hit, zz, ee, sigma, max_range
+            ):
+                sigma = closed
+        lam = model.lambda_short
+        if r_short.sum() > 0:
+            closed_lam = float(r_short.sum() / max((r_short * zz).sum(), 1e-300))
+            lam = _lambda_root(r_short, zz, ee, closed_lam)
+        model = _model(weights, sigma, lam, max_range, z_small)
+        trace.append(_mean_log_likelihood(model, zz, ee))
+        if abs(trace[-1] - trace[-2]) < tolerance:
+            converged = True
+            break
+    return FitResult(model, converged, iterations, trace)
+
+
+def fit_beam_ml(
+    z: npt.ArrayLike,
+    z_exp: npt.ArrayLike,
+    max_range: float,
+    z_small: float | None = 0.05,
+    start: BeamModel | None = None,
+) -> FitResult:
+    """Direct maximum-likelihood fit (SLSQP): z_hit, z_short, z_max free in [0, 1] with their sum
+    at most 1, z_rand = 1 - their sum, log sigma_hit and log lambda_short free."""
+    zz, ee = _inputs(z, z_exp, max_range)
+    first = start or fit_beam_em(zz, ee, max_range, z_small, max_iterations=5).model
+
+    def unpack(x: np.ndarray) -> BeamModel:
+        w = np.clip(x[:3], 0.0, 1.0)
+        rest = max(1.0 - w.sum(), 0.0)
+        return _model([*w, rest], float(np.exp(x[3])), float(np.exp(x[4])), max_range, z_small)
+
+    def objective(x: np.ndarray) -> float:
+        return -_mean_log_likelihood(unpack(x), zz, ee)
+
+    x0 = np.array(
+        [
+            first.z_hit,
+            first.z_short,
+            first.z_max,
+            np.log(first.sigma_hit),
+            np.log(first.lambda_short),
+        ]
+    )
+    result = optimize.minimize(
+        objective,
+        x0,
+        method="SLSQP",
+        bounds=[(0, 1)] * 3 + [(np.log(1e-4), np.log(1e3))] * 2,
+        constraints=[{"type": "ineq", "fun": lambda x: 1.0 - x[:3].sum()}],
+        options={"ftol": 1e-12, "maxiter": 500},
+    )
+    model = unpack(result.x)
+    return FitResult(model, bool(result.success), int(result.nit), [-float(result.fun)])

@@ -1,0 +1,67 @@
+"""Learning the beam model: EM ([PR] Table 6.2, corrected) and the direct ML fit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import sensormodels as sm
+from sensormodels.fit import fit_beam_em, fit_beam_ml
+
+TRUE = sm.BeamModel(
+    0.7, 0.1, 0.05, 0.15, sigma_hit=0.2, lambda_short=0.5, max_range=25.0, z_small=0.05
+)
+
+
+@pytest.fixture(scope="module")
+def million():
+    rng = np.random.default_rng(0)
+    z_exp = rng.uniform(0.5, 20.0, 1_000_000)
+    return TRUE.sample(z_exp, rng), z_exp
+
+
+def test_em_recovers_the_parameters_it_sampled_from(million):
+    z, z_exp = million
+    result = sm.BeamModel.fit(z, z_exp, 25.0)
+    fitted = result.model
+    assert result.converged
+    np.testing.assert_allclose(fitted.weights, TRUE.weights, atol=0.01)
+    assert fitted.sigma_hit == pytest.approx(0.2, rel=0.02)
+    assert fitted.lambda_short == pytest.approx(0.5, rel=0.05)
+    # EM never decreases the log-likelihood.
+    assert np.all(np.diff(result.log_likelihood_trace) >= -1e-12)
+
+
+def test_table_6_2_closed_form_lambda_is_biased(million):
+    """The closed form of [PR] Table 6.2, sum(e_short) / sum(e_short z), on the true
+    responsibilities: biased high (0.58 for 0.5 here; iterated inside EM it drifts to 0.70)
+    because it ignores the truncation to [0, z*]. The exact root is unbiased."""
+    z, z_exp = million
+    logs = sm.fit._log_components(TRUE, *sm.fit._inputs(z, z_exp, 25.0)) + np.log(TRUE.weights)
+    zz, ee = sm.fit._inputs(z, z_exp, 25.0)
+    e = np.exp(logs - np.logaddexp.reduce(logs, axis=1, keepdims=True))
+    closed = e[:, 1].sum() / (e[:, 1] * zz).sum()
+    exact = sm.fit._lambda_root(e[:, 1], zz, ee, closed)
+    assert closed > 0.55 and exact == pytest.approx(0.5, rel=0.03)
+
+
+def test_em_and_direct_ml_agree():
+    rng = np.random.default_rng(3)
+    model = sm.BeamModel(
+        0.5, 0.2, 0.1, 0.2, sigma_hit=0.3, lambda_short=1.2, max_range=10.0, z_small=None
+    )
+    z_exp = rng.uniform(0.3, 9.0, 50_000)
+    z = model.sample(z_exp, rng)
+    em = fit_beam_em(z, z_exp, 10.0, z_small=None)
+    ml = fit_beam_ml(z, z_exp, 10.0, z_small=None)
+    np.testing.assert_allclose(em.model.weights, ml.model.weights, atol=2e-3)
+    assert em.model.sigma_hit == pytest.approx(ml.model.sigma_hit, rel=0.01)
+    assert em.model.lambda_short == pytest.approx(ml.model.lambda_short, rel=0.02)
+    assert em.log_likelihood_per_beam == pytest.approx(ml.log_likelihood_per_beam, abs=1e-4)
+
+
+def test_fit_input_errors():
+    with pytest.raises(sm.InvalidArgumentError, match="z, z_exp: 2 readings for 3"):
+        fit_beam_em([1.0, 2.0], [1.0, 2.0, 3.0], 10.0)
+    with pytest.raises(sm.InvalidArgumentError, match="no valid readings"):
+        fit_beam_em([np.nan, -1.0], [1.0, 2.0], 10.0)
