@@ -5,7 +5,7 @@ with two corrections, each a ``Deviation from [PR]``:
 
 - responsibilities include the current weights (e_ik proportional to w_k p_k(z_i)); Table 6.2
   omits them, and without them the weights do not converge to the maximum-likelihood estimate;
-- lambda_short's M-step is the exact root, by Newton's method, of
+- lambda_short's M-step is the exact root (Brent's method) of
   sum_i e_i,short (1/lambda - z_i - z*_i e^(-lambda z*_i) / (1 - e^(-lambda z*_i))) = 0:
   Table 6.2's closed form ignores the truncated exponential's normaliser and is biased (on 1e6
   readings sampled with lambda = 0.5 it converges to 0.70).
@@ -99,26 +99,36 @@ def _mean_log_likelihood(model: BeamModel, z: np.ndarray, z_exp: np.ndarray) -> 
     return float(_core.beam_logpdf(z, z_exp, model._params(), model.z_small).mean())
 
 
+#: Bracket of lambda_short's M-step (1 / m): beyond it the likelihood is flat to float precision.
+LAMBDA_RANGE = (1e-6, 1e4)
+
+
 def _lambda_root(r: np.ndarray, z: np.ndarray, z_exp: np.ndarray, start: float) -> float:
-    """Exact M-step of lambda_short: Newton on the truncated exponential's score."""
-    lam = start
-    pos = z_exp > 0
+    """Exact M-step of lambda_short: the root of the truncated exponential's weighted score
+
+    g(lambda) = sum r_i (1/lambda - z_i - z*_i / (e^(lambda z*_i) - 1)),
+
+    which decreases in lambda (the log-likelihood is concave), found by Brent's method in
+    ``LAMBDA_RANGE``; at an end of the bracket when the root lies beyond it. ``start`` is returned
+    when no reading has weight on the short cause.
+    """
+    pos = (z_exp > 0) & (r > 0)
     r, z, e = r[pos], z[pos], z_exp[pos]
     total = r.sum()
     if total <= 0:
         return start
-    for _ in range(50):
-        x = lam * e
-        # e^(-x) / (1 - e^(-x)) = 1 / expm1(x); its derivative in lambda brings e^x / expm1(x)^2.
-        inv = 1.0 / np.expm1(x)
-        score = total / lam - (r * z).sum() - (r * e * inv).sum()
-        slope = -total / lam**2 + (r * e * e * np.exp(x) * inv * inv).sum()
-        step = score / slope
-        new = lam - step
-        lam = new if new > 0 else lam / 2
-        if abs(step) < 1e-12 * lam:
-            break
-    return float(lam)
+    rz = (r * z).sum()
+
+    def score(lam: float) -> float:
+        with np.errstate(over="ignore"):
+            return float(total / lam - rz - (r * e / np.expm1(lam * e)).sum())
+
+    lo, hi = LAMBDA_RANGE
+    if score(lo) <= 0:
+        return lo
+    if score(hi) >= 0:
+        return hi
+    return float(optimize.brentq(score, lo, hi, xtol=1e-12, rtol=1e-10))
 
 
 def _sigma_q(
