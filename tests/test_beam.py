@@ -156,3 +156,44 @@ def test_normalize_on_request():
         7, 1, 0.5, 1.5, sigma_hit=0.2, lambda_short=0.5, max_range=10.0, normalize=True
     )
     np.testing.assert_allclose(model.weights, [0.7, 0.1, 0.05, 0.15])
+
+
+def test_scan_log_likelihood_fuses_ray_casting_and_the_density():
+    grid = sm.OccupancyGrid.from_yaml(
+        __import__("conftest").DATA / "maps" / "willow-full-0.05.yaml"
+    )
+    caster = sm.RayCaster(grid, "exact", max_range=12.0)
+    model = sm.BeamModel(
+        0.8, 0.05, 0.05, 0.1, sigma_hit=0.1, lambda_short=0.5, max_range=12.0, z_small=None
+    )
+    rng = np.random.default_rng(5)
+    free = np.argwhere(grid.state == sm.CellState.FREE)[rng.integers(0, 10**9, 20) % 100_000]
+    poses = np.column_stack(
+        [(free[:, 1] + 0.5) * 0.05, (free[:, 0] + 0.5) * 0.05, rng.uniform(-np.pi, np.pi, 20)]
+    )
+    angles = np.linspace(-2.0, 2.0, 61)
+    truth = caster.cast(poses[:1], angles)[0]
+    ranges = model.sample(truth, rng)
+    ranges[3], ranges[7], ranges[9] = np.nan, -np.inf, np.inf
+    scan = sm.LaserScan.from_angles(ranges, angles, range_min=0.0, range_max=12.0)
+    got = model.log_likelihood(scan, poses, caster)
+    # Reference: ray cast, then the density, summed over the scored beams.
+    keep = np.array([k not in (3, 7) for k in range(61)])
+    z_star = caster.cast(poses, angles)
+    want = model.logpdf(np.where(np.isinf(ranges), np.inf, ranges)[keep], z_star[:, keep]).sum(
+        axis=1
+    )
+    np.testing.assert_allclose(got, want, rtol=1e-12)
+    assert np.argmax(got) == 0  # the pose the scan was sampled at explains it best
+    np.testing.assert_allclose(
+        model.log_likelihood(scan, poses, caster, tempering=0.25), 0.25 * got
+    )
+    few = model.log_likelihood(scan, poses, caster, max_beams=10)
+    idx = np.flatnonzero(keep)[np.linspace(0, keep.sum() - 1, 10).round().astype(int)]
+    np.testing.assert_allclose(
+        few,
+        model.logpdf(np.where(np.isinf(ranges), np.inf, ranges)[idx], z_star[:, idx]).sum(axis=1),
+        rtol=1e-12,
+    )
+    with pytest.raises(sm.InvalidArgumentError, match="tempering"):
+        model.log_likelihood(scan, poses, caster, tempering=0.0)

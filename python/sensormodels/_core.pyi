@@ -63,3 +63,13 @@ def beam_logpdf(
 def beam_log_components(
     z: np.ndarray, z_exp: np.ndarray, params: list[float], z_small: float | None
 ) -> np.ndarray: ...
+def beam_scan_log_likelihood(
+    caster: RayCaster,
+    poses: np.ndarray,
+    sensor_pose: list[float],
+    angles: np.ndarray,
+    ranges: np.ndarray,
+    params: list[float],
+    z_small: float | None,
+    tempering: float,
+) -> np.ndarray: ...

@@ -441,11 +441,46 @@ fn beam_log_components<'py>(
     out.into_pyarray(py).reshape([a.len(), 4])
 }
 
+/// Sum over beams of log p(z | x, m) for N poses, z* cast by `caster` ([PR] Table 6.1).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn beam_scan_log_likelihood<'py>(
+    py: Python<'py>,
+    caster: PyRef<'py, RayCaster>,
+    poses: PyReadonlyArray2<'py, f64>,
+    sensor_pose: [f64; 3],
+    angles: PyReadonlyArray1<'py, f64>,
+    ranges: PyReadonlyArray1<'py, f64>,
+    params: [f64; 7],
+    z_small: Option<f64>,
+    tempering: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (p, a, r) = (poses.as_slice()?, angles.as_slice()?, ranges.as_slice()?);
+    let cast = caster.caster();
+    let out = run(py, || {
+        let mut out = vec![0.0; p.len() / 3];
+        let mount = Pose2::new(sensor_pose[0], sensor_pose[1], sensor_pose[2]);
+        beam::scan_log_likelihood(
+            &beam_params(params, z_small),
+            cast,
+            p,
+            mount,
+            a,
+            r,
+            tempering,
+            &mut out,
+        )?;
+        Ok(out)
+    })?;
+    Ok(out.into_pyarray(py))
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(distance_transform, m)?)?;
     m.add_function(wrap_pyfunction!(beam_logpdf, m)?)?;
     m.add_function(wrap_pyfunction!(beam_log_components, m)?)?;
+    m.add_function(wrap_pyfunction!(beam_scan_log_likelihood, m)?)?;
     m.add_function(wrap_pyfunction!(lut_bytes, m)?)?;
     m.add_class::<RayCaster>()?;
     m.add_function(wrap_pyfunction!(end_points, m)?)?;

@@ -25,7 +25,8 @@ import numpy.typing as npt
 from scipy import special
 
 from .. import _core
-from .._validation import as_float_array
+from .._validation import as_float_array, as_pose, as_poses
+from ..errors import InvalidArgumentError
 
 CAUSES = ("hit", "short", "max", "rand")
 
@@ -116,6 +117,53 @@ class BeamModel:
             self.z_small,
         )
         return {c: np.exp(logs[:, k]).reshape(a.shape) for k, c in enumerate(CAUSES)}
+
+    def log_likelihood(
+        self,
+        scan: Any,
+        poses: npt.ArrayLike,
+        caster: Any,
+        sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
+        tempering: float = 1.0,
+        max_beams: int | None = None,
+    ) -> np.ndarray:
+        """log p(z | x, m) of one scan from each of N poses ``(N, 3)``: the sum over beams of
+        :meth:`logpdf`, with z* ray cast by ``caster`` (a :class:`~sensormodels.RayCaster`) in the
+        same Rust call. Returns ``(N,)``.
+
+        Invalid and too-close readings (REP-117 NaN, -inf, below range_min) are not scored;
+        no-return readings are max readings. ``max_beams`` keeps that many beams evenly spread
+        over the scan (AMCL's ``max_beams``); ``tempering`` multiplies the log-likelihood (p^t).
+        Both counter the overconfidence of the independence assumption ("Summary Beam-based
+        Model": "Overconfident!"); neither is part of [PR].
+        """
+        from ..raycast import RayCaster
+        from ..scan import BeamClass, LaserScan
+
+        if not isinstance(scan, LaserScan):
+            raise InvalidArgumentError(f"scan: expected a LaserScan, got {type(scan).__name__}")
+        if not isinstance(caster, RayCaster):
+            raise InvalidArgumentError(f"caster: expected a RayCaster, got {type(caster).__name__}")
+        kind = scan.classify()
+        use = np.flatnonzero((kind == BeamClass.VALID) | (kind == BeamClass.NO_RETURN))
+        if max_beams is not None:
+            if int(max_beams) < 1:
+                raise InvalidArgumentError(f"max_beams: {max_beams}; expected at least 1")
+            if use.size > max_beams:
+                use = use[np.linspace(0, use.size - 1, int(max_beams)).round().astype(int)]
+        ranges = np.where(kind[use] == BeamClass.NO_RETURN, np.inf, scan.ranges[use])
+        p = as_poses("poses", poses, finite=False)
+        mount = as_pose("sensor_pose", sensor_pose)
+        return _core.beam_scan_log_likelihood(
+            caster._core,
+            p,
+            list(mount),
+            np.ascontiguousarray(scan.angles[use]),
+            np.ascontiguousarray(ranges),
+            self._params(),
+            self.z_small,
+            float(tempering),
+        )
 
     @classmethod
     def fit(cls, z: npt.ArrayLike, z_exp: npt.ArrayLike, max_range: float, **options: Any) -> Any:

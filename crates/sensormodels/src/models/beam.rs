@@ -18,6 +18,8 @@
 use rayon::prelude::*;
 
 use crate::error::{check_len, Error, Result};
+use crate::geometry::Pose2;
+use crate::raycast::RayCast;
 
 /// How the max-range cause is represented.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -186,6 +188,44 @@ pub fn log_components_many(
         .for_each(|(o, (&a, &b))| {
             o.copy_from_slice(&params.log_components(a, b));
         });
+    Ok(())
+}
+
+/// Sum over beams of log p(z_k | x, m) for each of N robot poses: [PR] Table 6.1's product
+/// over beams (the lecture's "Individual measurements are independent given the robot
+/// position"), in log space, with the expected ranges z* ray cast on the fly by `caster`.
+/// Every log-likelihood is multiplied by `tempering` (1 = the model as is; below 1 softens the
+/// independence assumption, an approximation, not part of [PR]). The caller passes only the
+/// beams to score (the Python layer drops invalid readings and subsamples).
+#[allow(clippy::too_many_arguments)]
+pub fn scan_log_likelihood(
+    params: &BeamParams,
+    caster: &dyn RayCast,
+    poses: &[f64],
+    sensor_pose: Pose2,
+    angles: &[f64],
+    ranges: &[f64],
+    tempering: f64,
+    out: &mut [f64],
+) -> Result<()> {
+    params.validate()?;
+    check_len("ranges", ranges, angles.len())?;
+    check_len("out", out, poses.len() / 3)?;
+    if !(tempering.is_finite() && tempering > 0.0) {
+        return Err(Error::invalid(
+            "tempering",
+            format!("{tempering}; expected a positive exponent"),
+        ));
+    }
+    out.par_iter_mut().enumerate().for_each(|(n, o)| {
+        let sensor = Pose2::from_slice(&poses[3 * n..3 * n + 3]).compose(&sensor_pose);
+        let total: f64 = angles
+            .iter()
+            .zip(ranges)
+            .map(|(a, &z)| params.logpdf(z, caster.cast(sensor.x, sensor.y, sensor.theta + a)))
+            .sum();
+        *o = tempering * total;
+    });
     Ok(())
 }
 
