@@ -197,3 +197,38 @@ def test_scan_log_likelihood_fuses_ray_casting_and_the_density():
     )
     with pytest.raises(sm.InvalidArgumentError, match="tempering"):
         model.log_likelihood(scan, poses, caster, tempering=0.0)
+
+
+def test_nav2_weights_follow_nav2_amcl_sensor_function():
+    # A corridor: free row between two occupied rows, a wall at column 10 (cells of 1 m).
+    data = np.zeros((3, 12), dtype=np.int8)
+    data[0, :] = data[2, :] = 100
+    data[:, 10:] = 100
+    grid = sm.OccupancyGrid(data, 1.0)
+    caster = sm.RayCaster(grid, "bresenham", max_range=20.0, unknown="occupied", off_map="hit")
+    model = sm.BeamModel(0.5, 0.2, 0.1, 0.2, sigma_hit=0.5, lambda_short=0.3, max_range=20.0)
+    # AMCL puts (2.0, 1.0) in cell (2, 1) (it rounds, a half-cell shift), facing +x: its
+    # cell-centre range to the wall at column 10 is 10 - 2 = 8 cells.
+    pose = [[2.0, 1.0, 0.0]]
+    assert caster.cast(pose, [0.0])[0, 0] == 8.0
+    scan = sm.LaserScan(
+        ranges=[7.0, 8.0, 9.0, 20.0, 0.01],
+        angle_min=0.0,
+        angle_increment=1e-9,
+        range_min=0.05,
+        range_max=20.0,
+    )
+    # Every beam points at the wall (a 1e-9 rad fan); max_beams=5 keeps all five.
+    got = model.nav2_weights(scan, pose, caster, max_beams=5)
+
+    def pz(z):
+        d = z - 8.0
+        p = 0.5 * np.exp(-d * d / (2 * 0.25))
+        p += 0.2 * 0.3 * np.exp(-0.3 * z) if d < 0 else 0.0
+        p += 0.1 if z == 20.0 else 0.0
+        p += 0.2 / 20.0 if z < 20.0 else 0.0
+        return p
+
+    # The 0.01 m reading is below range_min: nav2 turns it into a max reading.
+    want = 1.0 + sum(pz(z) ** 3 for z in (7.0, 8.0, 9.0, 20.0, 20.0))
+    assert got[0] == pytest.approx(want, rel=1e-12)

@@ -165,6 +165,50 @@ class BeamModel:
             float(tempering),
         )
 
+    def nav2_weights(
+        self,
+        scan: Any,
+        poses: npt.ArrayLike,
+        caster: Any,
+        max_beams: int = 60,
+        sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
+    ) -> np.ndarray:
+        """nav2_amcl's beam scoring of one scan from N poses, reproduced for comparison: the
+        factor ``p = 1 + sum_k pz_k^3`` that multiplies each particle's weight.
+
+        As ``nav2_amcl::BeamModel::sensorFunction``: every ``(K - 1) // (max_beams - 1)``-th beam;
+        ``pz = z_hit exp(-(z - z*)^2 / (2 sigma^2))``, plus ``z_short lambda exp(-lambda z)`` when
+        z < z*, plus ``z_max`` when z == range_max, plus ``z_rand / range_max`` when
+        z < range_max; readings at or below range_min become range_max first (as its laser
+        callback does). The terms are unnormalised and the cube sum has no probabilistic meaning
+        (nav2's own comment calls it ad hoc); use ``caster`` = a ``bresenham`` RayCaster with
+        ``unknown="occupied"``, ``off_map="hit"`` and ``max_range=scan.range_max`` for parity.
+        """
+        from ..raycast import RayCaster
+        from ..scan import LaserScan
+
+        if not isinstance(scan, LaserScan) or not isinstance(caster, RayCaster):
+            raise InvalidArgumentError("scan, caster: expected a LaserScan and a RayCaster")
+        if int(max_beams) < 2:
+            raise InvalidArgumentError(f"max_beams: {max_beams}; nav2 needs at least 2")
+        step = max((len(scan) - 1) // (int(max_beams) - 1), 1)
+        idx = np.arange(0, len(scan), step)
+        r_max = scan.range_max
+        z = np.where(scan.ranges[idx] <= scan.range_min, r_max, scan.ranges[idx])
+        z_star = caster.cast(poses, scan.angles[idx], sensor_pose)
+        with np.errstate(invalid="ignore", over="ignore"):
+            d = z - z_star
+            pz = self.z_hit * np.exp(-(d * d) / (2 * self.sigma_hit**2))
+            pz = pz + np.where(
+                d < 0, self.z_short * self.lambda_short * np.exp(-self.lambda_short * z), 0.0
+            )
+            pz = (
+                pz
+                + np.where(z == r_max, self.z_max, 0.0)
+                + np.where(z < r_max, self.z_rand / r_max, 0.0)
+            )
+        return 1.0 + np.nansum(pz**3, axis=1)
+
     @classmethod
     def fit(cls, z: npt.ArrayLike, z_exp: npt.ArrayLike, max_range: float, **options: Any) -> Any:
         """EM fit to readings and their expected ranges ([PR] Table 6.2); returns a FitResult.
