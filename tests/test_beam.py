@@ -35,7 +35,14 @@ def models(draw, point_mass=None):
 def integral(model, z_exp):
     """Integral over [0, max_range] on a grid refined around z* and the max part."""
     r = model.max_range
-    edges = [0.0, max(z_exp - 8 * model.sigma_hit, 0.0), min(z_exp + 8 * model.sigma_hit, r), r]
+    # Break the grid where the density jumps: z* (end of p_short) and the max part.
+    edges = [
+        0.0,
+        max(z_exp - 8 * model.sigma_hit, 0.0),
+        z_exp,
+        min(z_exp + 8 * model.sigma_hit, r),
+        r,
+    ]
     if model.z_small is not None:
         edges.append(r - model.z_small)
     edges = np.unique(np.clip(edges, 0.0, r))
@@ -43,7 +50,8 @@ def integral(model, z_exp):
     for a, b in pairwise(edges):
         z = np.linspace(a, b, 20_001)
         inner = z.copy()
-        inner[-1] = np.nextafter(b, a)  # stay below max_range: the max reading is separate
+        # Evaluate just inside each piece: the density jumps at its ends (z*, max_range).
+        inner[0], inner[-1] = np.nextafter(a, b), np.nextafter(b, a)
         total += np.trapezoid(model.pdf(inner, z_exp), z)
     if model.z_small is None:
         total += model.z_max  # the point mass at max_range
