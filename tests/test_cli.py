@@ -63,3 +63,45 @@ def test_errors_exit_2_with_a_message(tmp_path, capsys):
     bad.write_text("FLASER 3 1.0\n")
     assert main(["log", "info", str(bad)]) == 2
     assert "bad.log, line 1" in capsys.readouterr().err
+
+
+def test_fit_intel_log_against_its_own_map(tmp_path, capsys):
+    import yaml
+
+    log = DATA / "carmen" / "intel-corrected.log.gz"
+    assert (
+        main(["map", "build", str(log), "--resolution", "0.05", "--out", str(tmp_path / "m.yaml")])
+        == 0
+    )
+    capsys.readouterr()
+    nav2 = tmp_path / "amcl.yaml"
+    assert (
+        main(
+            [
+                "fit",
+                str(log),
+                "--map",
+                str(tmp_path / "m.yaml"),
+                "--json",
+                "--nav2",
+                str(nav2),
+                "--out",
+                str(tmp_path / "p.yaml"),
+            ]
+        )
+        == 0
+    )
+    info = json.loads(capsys.readouterr().out)
+    params = info["params"]
+    assert abs(sum(params[k] for k in ("z_hit", "z_short", "z_max", "z_rand")) - 1) < 1e-9
+    assert info["converged"] and info["beams"] == 910 * 180
+    # Most readings are explained by the hit cause, within a few cm of the (in-sample) map.
+    assert params["z_hit"] > 0.5 and 0.01 < params["sigma_hit"] < 0.2
+    amcl = yaml.safe_load(nav2.read_text())["amcl"]["ros__parameters"]
+    assert amcl["laser_model_type"] == "beam" and amcl["z_hit"] == params["z_hit"]
+
+
+def test_fit_refuses_a_log_without_reliable_poses(capsys):
+    bag = DATA / "bags" / "laser_scan_matcher_demo.bag"
+    assert main(["fit", str(bag), "--map", str(DATA / "maps" / "lse_arena.yaml")]) == 2
+    assert "no reliable poses" in capsys.readouterr().err

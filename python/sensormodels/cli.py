@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import yaml
 from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
@@ -84,6 +85,53 @@ def cmd_map_build(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_fit(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .models.beam import BeamModel
+    from .raycast import RayCaster
+
+    log = read_log(args.log)
+    if log.poses is None or log.pose_kind != "corrected":
+        raise SensorModelsError(
+            f"{args.log}: no reliable poses to fit against (poses: {log.pose_kind}); the fit needs "
+            "a log with a corrected reference trajectory"
+        )
+    grid = OccupancyGrid.from_yaml(args.map)
+    caster = RayCaster(grid, "exact", max_range=log.range_max)
+    z_exp = caster.cast(log.poses, log.angles, log.sensor_pose)
+    z = log.ranges.ravel()
+    keep = ~np.isnan(z) & (np.isinf(z) | (z >= log.range_min))
+    result = BeamModel.fit(z[keep], z_exp.ravel()[keep], log.range_max)
+    m = result.model
+    params = {
+        k: getattr(m, k)
+        for k in ("z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short")
+    }
+    info = {
+        "params": params,
+        "log_likelihood_per_beam": result.log_likelihood_per_beam,
+        "beams": int(keep.sum()),
+        "converged": result.converged,
+        "iterations": result.iterations,
+    }
+    if args.out:
+        Path(args.out).write_text(
+            yaml.safe_dump({**params, "max_range": m.max_range, "z_small": m.z_small})
+        )
+    if args.nav2:
+        amcl = {"laser_model_type": "beam", **params, "laser_max_range": m.max_range}
+        Path(args.nav2).write_text(yaml.safe_dump({"amcl": {"ros__parameters": amcl}}))
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        ax = result.plot()
+        ax.figure.savefig(args.plot, dpi=120, bbox_inches="tight")
+    _print(info, args.json, f"beam model fit: {args.log}")
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
@@ -115,6 +163,15 @@ def parser() -> argparse.ArgumentParser:
     info.add_argument("map")
     info.add_argument("--json", action="store_true")
     info.set_defaults(func=cmd_map_info)
+
+    fit = sub.add_parser("fit", help="learn the beam model ([PR] Table 6.2) from a log and a map")
+    fit.add_argument("log")
+    fit.add_argument("--map", required=True, help="map_server MAP.yaml of the log's environment")
+    fit.add_argument("--json", action="store_true")
+    fit.add_argument("--out", help="write the parameters (yaml)")
+    fit.add_argument("--nav2", help="write a nav2_amcl parameters file with laser_model_type: beam")
+    fit.add_argument("--plot", help="write the EM trace (PNG)")
+    fit.set_defaults(func=cmd_fit)
 
     log_cmd = sub.add_parser("log", help="laser logs").add_subparsers(dest="action", required=True)
     log_info = log_cmd.add_parser("info", help="scans, beams and geometry of a log")
