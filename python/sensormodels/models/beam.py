@@ -31,6 +31,14 @@ from ..errors import InvalidArgumentError
 CAUSES = ("hit", "short", "max", "rand")
 
 
+def _paired(
+    z: npt.ArrayLike, z_exp: npt.ArrayLike
+) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
+    """Readings and expected ranges broadcast together, flat and contiguous, and their shape."""
+    a, b = np.broadcast_arrays(as_float_array("z", z), as_float_array("z_exp", z_exp))
+    return np.ascontiguousarray(a.ravel()), np.ascontiguousarray(b.ravel()), a.shape
+
+
 @dataclass(frozen=True)
 class BeamModel:
     """Frozen beam-model parameters with their densities, after scipy.stats.
@@ -94,14 +102,8 @@ class BeamModel:
 
     def logpdf(self, z: npt.ArrayLike, z_exp: npt.ArrayLike) -> np.ndarray:
         """log p(z | z*), broadcasting ``z`` against ``z_exp`` (metres)."""
-        a, b = np.broadcast_arrays(as_float_array("z", z), as_float_array("z_exp", z_exp))
-        flat = _core.beam_logpdf(
-            np.ascontiguousarray(a.ravel()),
-            np.ascontiguousarray(b.ravel()),
-            self._params(),
-            self.z_small,
-        )
-        return flat.reshape(a.shape)
+        a, b, shape = _paired(z, z_exp)
+        return _core.beam_logpdf(a, b, self._params(), self.z_small).reshape(shape)
 
     def pdf(self, z: npt.ArrayLike, z_exp: npt.ArrayLike) -> np.ndarray:
         """p(z | z*) = exp(logpdf)."""
@@ -109,14 +111,9 @@ class BeamModel:
 
     def components(self, z: npt.ArrayLike, z_exp: npt.ArrayLike) -> dict[str, np.ndarray]:
         """Unweighted densities of the four causes, keyed "hit", "short", "max", "rand"."""
-        a, b = np.broadcast_arrays(as_float_array("z", z), as_float_array("z_exp", z_exp))
-        logs = _core.beam_log_components(
-            np.ascontiguousarray(a.ravel()),
-            np.ascontiguousarray(b.ravel()),
-            self._params(),
-            self.z_small,
-        )
-        return {c: np.exp(logs[:, k]).reshape(a.shape) for k, c in enumerate(CAUSES)}
+        a, b, shape = _paired(z, z_exp)
+        logs = _core.beam_log_components(a, b, self._params(), self.z_small)
+        return {c: np.exp(logs[:, k]).reshape(shape) for k, c in enumerate(CAUSES)}
 
     def log_likelihood(
         self,
