@@ -103,9 +103,19 @@ impl GridSpec {
     /// The cell containing a world position, or None off the map.
     pub fn cell_of(&self, x: f64, y: f64) -> Option<(usize, usize)> {
         let (gx, gy) = self.world_to_grid(x, y);
+        self.cell_at(gx, gy)
+    }
+
+    /// The cell containing grid position (gx, gy), or None off the map.
+    pub fn cell_at(&self, gx: f64, gy: f64) -> Option<(usize, usize)> {
         let (i, j) = (gx.floor(), gy.floor());
         let inside = i >= 0.0 && j >= 0.0 && i < self.width as f64 && j < self.height as f64;
         inside.then_some((i as usize, j as usize))
+    }
+
+    /// Whether cell (i, j), possibly off the map, lies on it.
+    pub fn contains(&self, i: i64, j: i64) -> bool {
+        i >= 0 && j >= 0 && (i as usize) < self.width && (j as usize) < self.height
     }
 
     /// Row-major index of cell (i, j).

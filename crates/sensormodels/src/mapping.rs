@@ -195,7 +195,7 @@ fn add(
     delta: f32,
     counts: &mut MappingCounts,
 ) {
-    if i >= 0 && j >= 0 && (i as usize) < spec.width && (j as usize) < spec.height {
+    if spec.contains(i, j) {
         log_odds[spec.index(i as usize, j as usize)] += delta;
     } else {
         counts.off_grid_updates += 1;

@@ -16,8 +16,8 @@
 
 use rayon::prelude::*;
 
-use super::{Obstacles, RayCast, Start};
-use crate::error::{Error, Result};
+use super::{check_bins, Obstacles, RayCast, Start};
+use crate::error::Result;
 
 /// One heading bin: its rotation and its slices.
 #[derive(Debug, Clone)]
@@ -62,12 +62,7 @@ fn is_edge(obs: &Obstacles, i: i64, j: i64) -> bool {
 impl Cddt {
     /// Builds the transform with `bins` heading bins over [0, pi); `pruned` drops run interiors.
     pub fn new(obstacles: Obstacles, bins: usize, pruned: bool) -> Result<Self> {
-        if bins == 0 {
-            return Err(Error::invalid(
-                "theta_bins",
-                "0; expected at least 1 heading bin",
-            ));
-        }
+        check_bins(bins)?;
         let spec = *obstacles.spec();
         let edges: Vec<(f64, f64)> = (0..spec.len())
             .filter(|&k| obstacles.blocked()[k])

@@ -13,7 +13,7 @@ use rayon::prelude::*;
 
 use super::exact::Exact;
 use super::traversal::Traversal;
-use super::{Obstacles, OffMap, RayCast};
+use super::{check_bins, Obstacles, OffMap, RayCast};
 use crate::error::{check_len, Error, Result};
 
 /// One cell of a precomputed walk: its offset from the start cell and where the ray enters it.
@@ -94,12 +94,7 @@ pub fn quantum_for(max_range: f64) -> f64 {
 impl Lut {
     /// Builds the table in parallel, refusing if it would need more than `memory_limit` bytes.
     pub fn new(obstacles: Obstacles, theta_bins: usize, memory_limit: u64) -> Result<Self> {
-        if theta_bins == 0 {
-            return Err(Error::invalid(
-                "theta_bins",
-                "0; expected at least 1 heading bin",
-            ));
-        }
+        check_bins(theta_bins)?;
         let need = estimate_bytes(&obstacles, theta_bins);
         let free = obstacles.blocked().iter().filter(|b| !**b).count();
         if need > memory_limit {
@@ -172,12 +167,7 @@ impl Lut {
         index: Vec<u32>,
         table: Vec<u16>,
     ) -> Result<Self> {
-        if theta_bins == 0 {
-            return Err(Error::invalid(
-                "theta_bins",
-                "0; expected at least 1 heading bin",
-            ));
-        }
+        check_bins(theta_bins)?;
         check_len("index", &index, obstacles.blocked().len())?;
         let rows = obstacles.blocked().iter().filter(|b| !**b).count() + 1;
         check_len("table", &table, rows * theta_bins)?;

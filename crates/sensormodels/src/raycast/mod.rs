@@ -112,17 +112,14 @@ impl Obstacles {
     /// Whether the cell holding grid position (gx, gy) is on the map and blocked: the first
     /// check of every caster, before any trigonometry (most random whole-map rays stop here).
     pub fn starts_blocked(&self, gx: f64, gy: f64) -> bool {
-        let (i, j) = (gx.floor(), gy.floor());
-        i >= 0.0
-            && j >= 0.0
-            && i < self.spec.width as f64
-            && j < self.spec.height as f64
-            && self.blocked[self.spec.index(i as usize, j as usize)]
+        self.spec
+            .cell_at(gx, gy)
+            .is_some_and(|(i, j)| self.blocked[self.spec.index(i, j)])
     }
 
     /// Whether cell (i, j) lies on the map.
     pub fn contains(&self, i: i64, j: i64) -> bool {
-        i >= 0 && j >= 0 && (i as usize) < self.spec.width && (j as usize) < self.spec.height
+        self.spec.contains(i, j)
     }
 
     /// The interval `[t_in, t_out]` (grid units) in which the ray from grid position (gx, gy)
@@ -144,6 +141,18 @@ impl Obstacles {
             }
         }
         (t_in <= t_out).then_some((t_in, t_out))
+    }
+}
+
+/// Checks a heading-bin count (cddt, pcddt, lut): at least one.
+pub fn check_bins(theta_bins: usize) -> Result<()> {
+    if theta_bins == 0 {
+        Err(Error::invalid(
+            "theta_bins",
+            "0; expected at least 1 heading bin",
+        ))
+    } else {
+        Ok(())
     }
 }
 
