@@ -42,7 +42,7 @@ METHODS = ("exact", "bresenham", "marching", "cddt", "pcddt", "lut")
 #: range_libc's tiled huge_map 4.2 GB and gigantic_map 8.9 GB, refused unless the caller raises it.
 DEFAULT_MEMORY_LIMIT = 2 * 1024**3
 DEFAULT_THETA_BINS = {"cddt": 180, "pcddt": 180, "lut": 120}
-LUT_FORMAT = "sensormodels-lut-1"
+LUT_FORMAT = "sensormodels-lut-2"  # 2: cell-major table
 
 
 def _policy(name: str, value: str, allowed: tuple[str, ...]) -> str:

@@ -16,6 +16,9 @@ use super::traversal::Traversal;
 use super::{check_bins, Obstacles, OffMap, RayCast};
 use crate::error::{check_len, Error, Result};
 
+/// Cells per parallel task of the build: a block's entries (cells x headings u16) stay in L2.
+const BUILD_BLOCK: usize = 1024;
+
 /// One cell of a precomputed walk: its offset from the start cell and where the ray enters it.
 #[derive(Debug, Clone, Copy)]
 struct Step {
@@ -72,9 +75,8 @@ pub struct Lut {
     quantum: f64,
     /// Per cell: its row in the table (0 for blocked cells).
     index: Vec<u32>,
-    /// Heading-major: entry (bin, row) at `bin * rows + row`.
+    /// Cell-major: entry (row, bin) at `row * theta_bins + bin`.
     table: Vec<u16>,
-    rows: usize,
     inv_resolution: f64,
     bins_per_radian: f64,
 }
@@ -125,17 +127,21 @@ impl Lut {
             .map(|angle| centre_walk(angle.cos(), angle.sin(), max_t, spec.width))
             .collect();
         let mut table = vec![0u16; rows * theta_bins];
-        // One heading at a time over all cells in map order: neighbouring cells walk overlapping
-        // cells, so the blocked mask and the heading's walk stay in cache (the cell-major order,
-        // all headings of a cell and then the next cell, was slower).
-        table
-            .par_chunks_mut(rows)
-            .zip(walks.par_iter())
-            .for_each(|(column, walk)| {
-                for (entry, &k) in column[1..].iter_mut().zip(&cells) {
-                    let (i, j) = ((k % spec.width) as i64, (k / spec.width) as i64);
-                    let range = walk_from(&obstacles, i, j, walk, max_t) * spec.resolution;
-                    *entry = (range / quantum).round().min(f64::from(u16::MAX)) as u16;
+        // Cell-major (all headings of a cell adjacent, so a scan from one pose reads a few cache
+        // lines), built in blocks of cells: within a block, one heading at a time over the
+        // block's cells, so that heading's walk and the blocked cells it crosses stay in cache
+        // (all headings of one cell and then the next was slower: the walks did not fit).
+        table[theta_bins..]
+            .par_chunks_mut(BUILD_BLOCK * theta_bins)
+            .zip(cells.par_chunks(BUILD_BLOCK))
+            .for_each(|(block, block_cells)| {
+                for (bin, walk) in walks.iter().enumerate() {
+                    for (row, &k) in block_cells.iter().enumerate() {
+                        let (i, j) = ((k % spec.width) as i64, (k / spec.width) as i64);
+                        let range = walk_from(&obstacles, i, j, walk, max_t) * spec.resolution;
+                        block[row * theta_bins + bin] =
+                            (range / quantum).round().min(f64::from(u16::MAX)) as u16;
+                    }
                 }
             });
         Ok(Lut::assemble(
@@ -152,7 +158,6 @@ impl Lut {
             quantum: quantum_for(obs.max_range()),
             inv_resolution: 1.0 / obs.spec().resolution,
             bins_per_radian: theta_bins as f64 / std::f64::consts::TAU,
-            rows: table.len() / theta_bins,
             exact,
             theta_bins,
             index,
@@ -175,7 +180,7 @@ impl Lut {
             .iter()
             .zip(obstacles.blocked())
             .all(|(i, b)| (*i == BLOCKED) == *b);
-        let blocked_row_zero = (0..theta_bins).all(|b| table[b * rows] == 0);
+        let blocked_row_zero = table[..theta_bins].iter().all(|&v| v == 0);
         if !consistent || index.iter().any(|&i| i as usize >= rows) || !blocked_row_zero {
             return Err(Error::invalid(
                 "index",
@@ -200,30 +205,40 @@ impl Lut {
         (self.table.len() * 2 + self.index.len() * 4) as u64
     }
 
-    /// (cell, heading bin) of a ray, or None for a ray that needs the exact caster
-    /// (non-finite, or starting off the map).
-    fn cell_and_bin(&self, x: f64, y: f64, theta: f64) -> Option<(usize, usize)> {
+    /// The cell holding world point (x, y), or None off the map or for non-finite input.
+    fn cell_of(&self, x: f64, y: f64) -> Option<usize> {
         let spec = self.exact.obstacles().spec();
-        // Multiplications by precomputed reciprocals, and the heading bin's wrap-around in
-        // floating point: divisions and an integer modulo were most of a query's cost.
+        // Multiplications by a precomputed reciprocal: divisions were most of a query's cost.
         let i = ((x - spec.origin_x) * self.inv_resolution).floor();
         let j = ((y - spec.origin_y) * self.inv_resolution).floor();
         let on_map = i >= 0.0 && j >= 0.0 && i < spec.width as f64 && j < spec.height as f64;
-        if !(on_map && theta.is_finite()) {
-            return None;
-        }
+        on_map.then(|| spec.index(i as usize, j as usize))
+    }
+
+    /// The nearest heading bin of a finite heading; the wrap-around in floating point (an
+    /// integer modulo cost more).
+    fn bin_of(&self, theta: f64) -> usize {
         let bins = self.theta_bins as f64;
         let k = (theta * self.bins_per_radian).round();
         let mut bin = k - bins * (k / bins).floor();
         if bin >= bins {
             bin -= bins;
         }
-        Some((spec.index(i as usize, j as usize), bin as usize))
+        bin as usize
+    }
+
+    /// (cell, heading bin) of a ray, or None for a ray that needs the exact caster
+    /// (non-finite, or starting off the map).
+    fn cell_and_bin(&self, x: f64, y: f64, theta: f64) -> Option<(usize, usize)> {
+        if !theta.is_finite() {
+            return None;
+        }
+        self.cell_of(x, y).map(|cell| (cell, self.bin_of(theta)))
     }
 
     /// Table position of (cell, bin).
     fn slot(&self, cell: usize, bin: usize) -> usize {
-        bin * self.rows + self.index[cell] as usize
+        self.index[cell] as usize * self.theta_bins + bin
     }
 
     fn value(&self, slot: usize) -> f64 {
@@ -235,6 +250,25 @@ impl Lut {
 const NO_KEY: (usize, usize) = (usize::MAX, usize::MAX);
 
 impl RayCast for Lut {
+    /// One pose's beams read one row of the cell-major table: a few cache lines.
+    fn cast_scan(&self, x: f64, y: f64, theta: f64, angles: &[f64], out: &mut [f64]) {
+        match self.cell_of(x, y) {
+            Some(cell) if theta.is_finite() && angles.iter().all(|a| a.is_finite()) => {
+                let row =
+                    &self.table[self.index[cell] as usize * self.theta_bins..][..self.theta_bins];
+                for (value, a) in out.iter_mut().zip(angles) {
+                    *value = (f64::from(row[self.bin_of(theta + a)]) * self.quantum)
+                        .min(self.exact.obstacles().max_range());
+                }
+            }
+            _ => {
+                for (value, a) in out.iter_mut().zip(angles) {
+                    *value = self.exact.cast(x, y, theta + a);
+                }
+            }
+        }
+    }
+
     fn bytes(&self) -> usize {
         self.exact.obstacles().bytes() + self.table_bytes() as usize
     }

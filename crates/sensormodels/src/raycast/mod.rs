@@ -243,6 +243,14 @@ pub trait RayCast: Sync + Send {
             *value = self.cast(ray[0], ray[1], ray[2]);
         }
     }
+
+    /// Casts the beams of one scan, bearings `angles` from sensor pose (x, y, theta), into
+    /// `out`; methods whose beams from one origin share work override it.
+    fn cast_scan(&self, x: f64, y: f64, theta: f64, angles: &[f64], out: &mut [f64]) {
+        for (value, a) in out.iter_mut().zip(angles) {
+            *value = self.cast(x, y, theta + a);
+        }
+    }
 }
 
 /// Rays in batches of this many per parallel task: large enough to amortise scheduling.
@@ -268,18 +276,10 @@ pub fn cast_poses(
     if k == 0 {
         return Ok(());
     }
-    out.par_chunks_mut(k)
-        .enumerate()
-        .for_each_init(Vec::new, |rays, (n, row)| {
-            let sensor = Pose2::from_slice(&poses[3 * n..3 * n + 3]).compose(&sensor_pose);
-            rays.clear();
-            rays.extend(
-                angles
-                    .iter()
-                    .flat_map(|a| [sensor.x, sensor.y, sensor.theta + a]),
-            );
-            caster.cast_many(rays, row);
-        });
+    out.par_chunks_mut(k).enumerate().for_each(|(n, row)| {
+        let sensor = Pose2::from_slice(&poses[3 * n..3 * n + 3]).compose(&sensor_pose);
+        caster.cast_scan(sensor.x, sensor.y, sensor.theta, angles, row);
+    });
     Ok(())
 }
 
