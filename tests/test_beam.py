@@ -240,3 +240,83 @@ def test_nav2_weights_follow_nav2_amcl_sensor_function():
     # The 0.01 m reading is below range_min: nav2 turns it into a max reading.
     want = 1.0 + sum(pz(z) ** 3 for z in (7.0, 8.0, 9.0, 20.0, 20.0))
     assert got[0] == pytest.approx(want, rel=1e-12)
+
+
+def _scored_world(method="exact", bins=None):
+    grid = sm.OccupancyGrid.from_yaml(
+        __import__("conftest").DATA / "maps" / "willow-full-0.05.yaml"
+    )
+    kw = {"theta_bins": bins} if bins else {}
+    caster = sm.RayCaster(grid, method, max_range=12.0, **kw)
+    model = sm.BeamModel(0.8, 0.05, 0.05, 0.1, sigma_hit=0.1, lambda_short=0.5, max_range=12.0)
+    rng = np.random.default_rng(9)
+    free = np.argwhere(grid.state == sm.CellState.FREE)[rng.integers(0, 10**9, 300) % 100_000]
+    poses = np.column_stack(
+        [
+            (free[:, 1] + rng.uniform(0, 1, 300)) * 0.05,
+            (free[:, 0] + rng.uniform(0, 1, 300)) * 0.05,
+            rng.uniform(-np.pi, np.pi, 300),
+        ]
+    )
+    poses[:100] += rng.normal(0, 3.0, (100, 3))  # some in walls, unknown space or off the map
+    angles = np.linspace(-np.pi, np.pi, 181)
+    ranges = model.sample(caster.cast(poses[-1:], angles)[0], rng)
+    scan = sm.LaserScan.from_angles(ranges, angles, range_min=0.0, range_max=12.0)
+    return grid, caster, model, poses, scan
+
+
+def test_table_mode_is_within_its_bound_of_the_exact_density():
+    _, caster, model, poses, scan = _scored_world()
+    exact = model.log_likelihood(scan, poses, caster)
+    table = model.log_likelihood(scan, poses, caster, density="table")
+    # Per beam within the hit part's delta^2 / (4 sigma^2) = 1/64, with slack for the edges
+    # (the short cause's jump, z* near 0) that a few beams of a scan straddle.
+    assert np.median(np.abs(table - exact)) / len(scan) < 1 / 64
+    assert np.max(np.abs(table - exact)) / len(scan) < 0.05
+    # The table ranks poses as the exact density does.
+    assert stats.spearmanr(table, exact).statistic > 0.999
+    assert model.table().delta == pytest.approx(0.025)
+    assert model.table() is model.table()  # cached
+
+
+def test_lut_and_table_fused_loop_agrees_with_cast_then_density():
+    _, caster, model, poses, scan = _scored_world("lut", bins=90)
+    fused = model.log_likelihood(scan, poses, caster, density="table")
+    # Reference: the lut's ranges, then the exact density beam by beam.
+    reference = model.logpdf(scan.ranges, caster.cast(poses, scan.angles)).sum(axis=1)
+    # The table's bound per beam, with slack for the f32 sums and the few beams at its edges.
+    assert np.median(np.abs(fused - reference)) / len(scan) < 1 / 64
+    assert np.max(np.abs(fused - reference)) / len(scan) < 0.05
+    assert stats.spearmanr(fused, reference).statistic > 0.999
+
+
+def test_beam_skip_follows_nav2s_rule():
+    _, caster, model, poses, scan = _scored_world()
+    cloud = poses[200:]  # free poses
+    got, counts = model.log_likelihood(scan, cloud, caster, beam_skip=True, return_counts=True)
+    z_star = caster.cast(cloud, scan.angles)
+    z = np.minimum(scan.ranges, 12.0)
+    agree = np.abs(z - z_star) <= 0.5
+    used = agree.mean(axis=0) >= 0.3
+    if (~used).sum() > 0.9 * len(scan):
+        used[:] = True
+    want = model.logpdf(scan.ranges, z_star)[:, used].sum(axis=1)
+    np.testing.assert_allclose(got, want, rtol=1e-12)
+    assert counts["beam_skip"] == (~used).sum() > 0
+    assert counts["scored"] == used.sum()
+    # All poses lost: more than 90 % of the beams would go, so none does.
+    lost = model.log_likelihood(scan, poses[:100], caster, beam_skip=(0.0, 1.0, 0.9))
+    np.testing.assert_allclose(lost, model.log_likelihood(scan, poses[:100], caster))
+    with pytest.raises(sm.InvalidArgumentError, match="beam_skip_threshold"):
+        model.log_likelihood(scan, cloud, caster, beam_skip=(0.5, 1.5, 0.9))
+    with pytest.raises(sm.InvalidArgumentError, match="density"):
+        model.log_likelihood(scan, cloud, caster, density="fast")
+
+
+def test_nan_poses_score_nan_in_every_mode():
+    _, caster, model, poses, scan = _scored_world("lut", bins=90)
+    bad = poses[:3].copy()
+    bad[1, 0] = np.nan
+    for density in ("exact", "table"):
+        got = model.log_likelihood(scan, bad, caster, density=density)
+        assert np.isnan(got[1]) and np.isfinite(got[[0, 2]]).all()

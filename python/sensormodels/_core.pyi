@@ -72,4 +72,15 @@ def beam_scan_log_likelihood(
     params: list[float],
     z_small: float | None,
     tempering: float,
-) -> np.ndarray: ...
+    table: BeamTable | None = None,
+    skip: tuple[float, ...] | None = None,
+) -> tuple[np.ndarray, int]: ...
+
+class BeamTable:
+    def __init__(
+        self, params: list[float], z_small: float | None, delta: float, memory_limit: int
+    ) -> None: ...
+    @property
+    def nbytes(self) -> int: ...
+    @property
+    def delta(self) -> float: ...

@@ -11,7 +11,7 @@ use pyo3::sync::GILOnceCell;
 use pyo3::types::PyType;
 use sensormodels::grid::GridSpec;
 use sensormodels::mapping::{self, InverseSensorModel, ScanBatch};
-use sensormodels::models::beam;
+use sensormodels::models::{beam, beam_table};
 use sensormodels::raycast::{
     self, bresenham, cddt, exact, lut, marching, Obstacles, OffMap, RayCast, Unknown,
 };
@@ -441,8 +441,46 @@ fn beam_log_components<'py>(
     out.into_pyarray(py).reshape([a.len(), 4])
 }
 
-/// Sum over beams of log p(z | x, m) for N poses, z* cast by `caster` ([PR] Table 6.1).
+/// The beam model's log p(z | z*) precomputed on a (z, z*) grid of step `delta` metres.
+#[pyclass(frozen, module = "sensormodels._core")]
+struct BeamTable {
+    table: beam_table::BeamTable,
+}
+
+#[pymethods]
+impl BeamTable {
+    #[new]
+    fn new(
+        py: Python<'_>,
+        params: [f64; 7],
+        z_small: Option<f64>,
+        delta: f64,
+        memory_limit: u64,
+    ) -> PyResult<Self> {
+        let table = run(py, || {
+            beam_table::BeamTable::new(&beam_params(params, z_small), delta, memory_limit)
+        })?;
+        Ok(BeamTable { table })
+    }
+
+    /// Bytes held by the table.
+    #[getter]
+    fn nbytes(&self) -> usize {
+        self.table.bytes()
+    }
+
+    /// The table's step, metres.
+    #[getter]
+    fn delta(&self) -> f64 {
+        self.table.delta()
+    }
+}
+
+/// Sum over beams of log p(z | x, m) for N poses, z* cast by `caster` ([PR] Table 6.1), with
+/// the exact density or `table`, optional beam skipping `(distance, threshold,
+/// error_threshold)`; returns the log-likelihoods and the number of beams used.
 #[pyfunction]
+#[pyo3(signature = (caster, poses, sensor_pose, angles, ranges, params, z_small, tempering, table=None, skip=None))]
 #[allow(clippy::too_many_arguments)]
 fn beam_scan_log_likelihood<'py>(
     py: Python<'py>,
@@ -454,25 +492,29 @@ fn beam_scan_log_likelihood<'py>(
     params: [f64; 7],
     z_small: Option<f64>,
     tempering: f64,
-) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    table: Option<PyRef<'py, BeamTable>>,
+    skip: Option<[f64; 3]>,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, usize)> {
     let (p, a, r) = (poses.as_slice()?, angles.as_slice()?, ranges.as_slice()?);
     let cast = caster.caster();
-    let out = run(py, || {
+    let params = beam_params(params, z_small);
+    let density = match &table {
+        Some(t) => beam::Density::Table(&t.table),
+        None => beam::Density::Exact(&params),
+    };
+    let skip = skip.map(|[distance, threshold, error_threshold]| beam::BeamSkip {
+        distance,
+        threshold,
+        error_threshold,
+    });
+    let (out, used) = run(py, || {
         let mut out = vec![0.0; p.len() / 3];
         let mount = Pose2::new(sensor_pose[0], sensor_pose[1], sensor_pose[2]);
-        beam::scan_log_likelihood(
-            &beam_params(params, z_small),
-            cast,
-            p,
-            mount,
-            a,
-            r,
-            tempering,
-            &mut out,
-        )?;
-        Ok(out)
+        let used =
+            beam::scan_log_likelihood(density, cast, p, mount, a, r, tempering, skip, &mut out)?;
+        Ok((out, used))
     })?;
-    Ok(out.into_pyarray(py))
+    Ok((out.into_pyarray(py), used))
 }
 
 #[pymodule]
@@ -481,6 +523,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(beam_logpdf, m)?)?;
     m.add_function(wrap_pyfunction!(beam_log_components, m)?)?;
     m.add_function(wrap_pyfunction!(beam_scan_log_likelihood, m)?)?;
+    m.add_class::<BeamTable>()?;
     m.add_function(wrap_pyfunction!(lut_bytes, m)?)?;
     m.add_class::<RayCaster>()?;
     m.add_function(wrap_pyfunction!(end_points, m)?)?;

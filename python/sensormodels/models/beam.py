@@ -17,6 +17,7 @@ Deviation from [PR]: where z* <= 0 the truncated exponential has no support and 
 
 from __future__ import annotations
 
+import functools
 from dataclasses import InitVar, dataclass
 from typing import Any
 
@@ -29,6 +30,27 @@ from .._validation import as_float_array, as_pose, as_poses
 from ..errors import InvalidArgumentError
 
 CAUSES = ("hit", "short", "max", "rand")
+
+#: nav2_amcl's defaults of beam_skip_distance, beam_skip_threshold, beam_skip_error_threshold.
+NAV2_BEAM_SKIP = (0.5, 0.3, 0.9)
+
+
+def _beam_skip(option: bool | tuple[float, float, float] | None) -> tuple[float, ...] | None:
+    if option is None or option is False:
+        return None
+    if option is True:
+        return NAV2_BEAM_SKIP
+    values = tuple(float(v) for v in option)
+    if len(values) != 3:
+        raise InvalidArgumentError(
+            f"beam_skip: {option!r}; expected True or (distance, threshold, error_threshold)"
+        )
+    return values
+
+
+@functools.lru_cache(maxsize=8)
+def _table(model: BeamModel, delta: float, memory_limit: int) -> Any:
+    return _core.BeamTable(model._params(), model.z_small, delta, memory_limit)
 
 
 def _paired(
@@ -123,16 +145,28 @@ class BeamModel:
         sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
         tempering: float = 1.0,
         max_beams: int | None = None,
-    ) -> np.ndarray:
+        density: str = "exact",
+        table_delta: float | None = None,
+        beam_skip: bool | tuple[float, float, float] | None = None,
+        return_counts: bool = False,
+    ) -> Any:
         """log p(z | x, m) of one scan from each of N poses ``(N, 3)``: the sum over beams of
         :meth:`logpdf`, with z* ray cast by ``caster`` (a :class:`~sensormodels.RayCaster`) in the
-        same Rust call. Returns ``(N,)``.
+        same Rust call. Returns ``(N,)``, and with ``return_counts`` also a dict of how many
+        beams were scored, skipped as invalid, left out by ``max_beams`` and by ``beam_skip``.
 
         Invalid and too-close readings (REP-117 NaN, -inf, below range_min) are not scored;
-        no-return readings are max readings. ``max_beams`` keeps that many beams evenly spread
-        over the scan (AMCL's ``max_beams``); ``tempering`` multiplies the log-likelihood (p^t).
-        Both counter the overconfidence of the independence assumption ("Summary Beam-based
-        Model": "Overconfident!"); neither is part of [PR].
+        no-return readings are max readings. ``density="table"`` reads log p(z | z*) from a
+        precomputed table of step ``table_delta`` (default sigma_hit / 4; see :meth:`table`).
+
+        Options against the overconfidence of the independence assumption ("Summary Beam-based
+        Model": "Overconfident!"), none of them part of [PR]: ``max_beams`` keeps that many beams
+        evenly spread over the scan (AMCL's ``max_beams``); ``tempering`` multiplies the
+        log-likelihood (p^t: as if the beams carried that fraction of independent evidence);
+        ``beam_skip`` drops the beams that fewer than a threshold of the poses explain, as
+        nav2_amcl's likelihood_field_prob model does (``True`` = nav2's defaults distance 0.5 m,
+        threshold 0.3, error threshold 0.9, or a tuple of the three): it assumes such beams hit
+        obstacles missing from the map, and is only meaningful for a cloud of poses.
         """
         from ..raycast import RayCaster
         from ..scan import BeamClass, LaserScan
@@ -141,17 +175,22 @@ class BeamModel:
             raise InvalidArgumentError(f"scan: expected a LaserScan, got {type(scan).__name__}")
         if not isinstance(caster, RayCaster):
             raise InvalidArgumentError(f"caster: expected a RayCaster, got {type(caster).__name__}")
+        if density not in ("exact", "table"):
+            raise InvalidArgumentError(f"density: {density!r}; expected 'exact' or 'table'")
         kind = scan.classify()
         use = np.flatnonzero((kind == BeamClass.VALID) | (kind == BeamClass.NO_RETURN))
+        counts = {"invalid": len(scan) - use.size, "max_beams": 0, "beam_skip": 0}
         if max_beams is not None:
             if int(max_beams) < 1:
                 raise InvalidArgumentError(f"max_beams: {max_beams}; expected at least 1")
             if use.size > max_beams:
+                counts["max_beams"] = use.size - int(max_beams)
                 use = use[np.linspace(0, use.size - 1, int(max_beams)).round().astype(int)]
         ranges = np.where(kind[use] == BeamClass.NO_RETURN, np.inf, scan.ranges[use])
         p = as_poses("poses", poses, finite=False)
         mount = as_pose("sensor_pose", sensor_pose)
-        return _core.beam_scan_log_likelihood(
+        table = self.table(table_delta) if density == "table" else None
+        values, used = _core.beam_scan_log_likelihood(
             caster._core,
             p,
             list(mount),
@@ -160,7 +199,23 @@ class BeamModel:
             self._params(),
             self.z_small,
             float(tempering),
+            table,
+            _beam_skip(beam_skip),
         )
+        counts["beam_skip"] = use.size - used
+        counts["scored"] = used
+        return (values, counts) if return_counts else values
+
+    def table(self, delta: float | None = None, memory_limit: int = 1 << 30) -> Any:
+        """The precomputed log p(z | z*) table of step ``delta`` metres (default sigma_hit / 4),
+        cached per model and step. Entries sit on a (z, z*) grid; a reading is shifted to its row
+        so that z - z* stays exact and the column is interpolated linearly: the error is at
+        most delta^2 / (8 sigma_hit^2) nats from the hit part (0.008 at the default) plus
+        lambda_short * delta / 2 from the short part, with p_max's z_small edge off by up to
+        delta / 2.
+        """
+        step = self.sigma_hit / 4 if delta is None else float(delta)
+        return _table(self, step, int(memory_limit))
 
     def nav2_weights(
         self,

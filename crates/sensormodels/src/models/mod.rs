@@ -1,3 +1,4 @@
 //! Measurement models p(z | x, m), one file each, named after the model.
 
 pub mod beam;
+pub mod beam_table;

@@ -152,7 +152,9 @@ impl Lut {
         ))
     }
 
-    fn assemble(exact: Exact, theta_bins: usize, index: Vec<u32>, table: Vec<u16>) -> Self {
+    fn assemble(exact: Exact, theta_bins: usize, index: Vec<u32>, mut table: Vec<u16>) -> Self {
+        // One entry of padding: a 32-bit gather of the last entry stays inside the allocation.
+        table.push(0);
         let obs = exact.obstacles();
         Lut {
             quantum: quantum_for(obs.max_range()),
@@ -197,7 +199,11 @@ impl Lut {
 
     /// The number of heading bins, the per-cell index and the table, for saving.
     pub fn parts(&self) -> (usize, &[u32], &[u16]) {
-        (self.theta_bins, &self.index, &self.table)
+        (
+            self.theta_bins,
+            &self.index,
+            &self.table[..self.table.len() - 1],
+        )
     }
 
     /// Bytes held by the table and its index.
@@ -236,6 +242,34 @@ impl Lut {
         self.cell_of(x, y).map(|cell| (cell, self.bin_of(theta)))
     }
 
+    /// Where the table row (one u16 per heading bin) of the cell holding (x, y) starts in
+    /// [`Lut::entries`], or None off the map and for non-finite input.
+    pub fn row_start(&self, x: f64, y: f64) -> Option<usize> {
+        self.cell_of(x, y)
+            .map(|cell| self.index[cell] as usize * self.theta_bins)
+    }
+
+    /// All entries, cell-major, followed by one u16 of padding (so a 32-bit gather of the last
+    /// entry stays in bounds).
+    pub fn entries(&self) -> &[u16] {
+        &self.table
+    }
+
+    /// The number of heading bins.
+    pub fn theta_bins(&self) -> usize {
+        self.theta_bins
+    }
+
+    /// Heading bins per radian: bin b holds heading b / bins_per_radian.
+    pub fn bins_per_radian(&self) -> f64 {
+        self.bins_per_radian
+    }
+
+    /// Metres per u16 step of the table's entries.
+    pub fn quantum(&self) -> f64 {
+        self.quantum
+    }
+
     /// Table position of (cell, bin).
     fn slot(&self, cell: usize, bin: usize) -> usize {
         self.index[cell] as usize * self.theta_bins + bin
@@ -250,6 +284,10 @@ impl Lut {
 const NO_KEY: (usize, usize) = (usize::MAX, usize::MAX);
 
 impl RayCast for Lut {
+    fn as_lut(&self) -> Option<&Lut> {
+        Some(self)
+    }
+
     /// One pose's beams read one row of the cell-major table: a few cache lines.
     fn cast_scan(&self, x: f64, y: f64, theta: f64, angles: &[f64], out: &mut [f64]) {
         match self.cell_of(x, y) {

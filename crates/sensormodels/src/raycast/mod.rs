@@ -244,6 +244,11 @@ pub trait RayCast: Sync + Send {
         }
     }
 
+    /// The lookup table, for loops fused with it (the beam model's table mode).
+    fn as_lut(&self) -> Option<&lut::Lut> {
+        None
+    }
+
     /// Casts the beams of one scan, bearings `angles` from sensor pose (x, y, theta), into
     /// `out`; methods whose beams from one origin share work override it.
     fn cast_scan(&self, x: f64, y: f64, theta: f64, angles: &[f64], out: &mut [f64]) {
