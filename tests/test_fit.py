@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import optimize
 
 import sensormodels as sm
 from sensormodels.fit import fit_beam_em, fit_beam_ml
@@ -28,21 +29,38 @@ def test_em_recovers_the_parameters_it_sampled_from(million):
     np.testing.assert_allclose(fitted.weights, TRUE.weights, atol=0.01)
     assert fitted.sigma_hit == pytest.approx(0.2, rel=0.02)
     assert fitted.lambda_short == pytest.approx(0.5, rel=0.05)
-    # EM never decreases the log-likelihood.
+    # EM never decreases the log-likelihood, accelerated or not, and both reach one fixed point.
     assert np.all(np.diff(result.log_likelihood_trace) >= -1e-12)
+    plain = sm.BeamModel.fit(z, z_exp, 25.0, accelerate=False)
+    assert plain.converged and np.all(np.diff(plain.log_likelihood_trace) >= -1e-12)
+    assert plain.iterations > 3 * result.iterations
+    np.testing.assert_allclose(plain.model.weights, fitted.weights, atol=1e-4)
+    assert plain.model.sigma_hit == pytest.approx(fitted.sigma_hit, rel=1e-3)
+    assert plain.log_likelihood_per_beam == pytest.approx(result.log_likelihood_per_beam, abs=1e-8)
 
 
 def test_table_6_2_closed_form_lambda_is_biased(million):
     """The closed form of [PR] Table 6.2, sum(e_short) / sum(e_short z), on the true
     responsibilities: biased high (0.58 for 0.5 here; iterated inside EM it drifts to 0.70)
-    because it ignores the truncation to [0, z*]. The exact root is unbiased."""
+    because it ignores the truncation to [0, z*]. The exact root, which the EM's M-step finds,
+    is unbiased."""
     z, z_exp = million
-    logs = sm.fit._log_components(TRUE, *sm.fit._inputs(z, z_exp, 25.0)) + np.log(TRUE.weights)
-    zz, ee = sm.fit._inputs(z, z_exp, 25.0)
-    e = np.exp(logs - np.logaddexp.reduce(logs, axis=1, keepdims=True))
-    closed = e[:, 1].sum() / (e[:, 1] * zz).sum()
-    exact = sm.fit._lambda_root(e[:, 1], zz, ee, closed)
+    zz, ee = np.minimum(z, 25.0), z_exp
+    parts = TRUE.components(zz, ee)
+    causes = sm.models.beam.CAUSES
+    weighted = np.column_stack([w * parts[c] for w, c in zip(TRUE.weights, causes, strict=True)])
+    e = weighted[:, 1] / weighted.sum(axis=1)
+    closed = e.sum() / (e * zz).sum()
+
+    def score(lam):
+        with np.errstate(over="ignore"):
+            return e.sum() / lam - (e * zz).sum() - (e * ee / np.expm1(lam * ee)).sum()
+
+    exact = optimize.brentq(score, 1e-3, 100.0)
     assert closed > 0.55 and exact == pytest.approx(0.5, rel=0.03)
+    one_step = sm.BeamModel.fit(z, z_exp, 25.0, start=TRUE, max_iterations=1, accelerate=False)
+    fitted = one_step.model
+    assert fitted.lambda_short == pytest.approx(exact, rel=1e-6)
 
 
 def test_em_and_direct_ml_agree():

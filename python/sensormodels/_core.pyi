@@ -84,3 +84,13 @@ class BeamTable:
     def nbytes(self) -> int: ...
     @property
     def delta(self) -> float: ...
+
+def beam_em(
+    z: np.ndarray,
+    z_exp: np.ndarray,
+    start: list[float],
+    z_small: float | None,
+    max_iterations: int,
+    tolerance: float,
+    accelerate: bool,
+) -> tuple[list[float], int, bool, list[float]]: ...

@@ -1,11 +1,11 @@
 """Learning the beam model's parameters from readings and their expected ranges.
 
-``fit_beam_em`` is the expectation-maximisation of [PR] Table 6.2 (``learn_intrinsic_parameters``)
-with two corrections, each a ``Deviation from [PR]``:
+``fit_beam_em`` is the expectation-maximisation of [PR] Table 6.2 (``learn_intrinsic_parameters``),
+run in the Rust core, with two corrections, each a ``Deviation from [PR]``:
 
 - responsibilities include the current weights (e_ik proportional to w_k p_k(z_i)); Table 6.2
   omits them, and without them the weights do not converge to the maximum-likelihood estimate;
-- lambda_short's M-step is the exact root (Brent's method) of
+- lambda_short's M-step is the exact root (safeguarded Newton) of
   sum_i e_i,short (1/lambda - z_i - z*_i e^(-lambda z*_i) / (1 - e^(-lambda z*_i))) = 0:
   Table 6.2's closed form ignores the truncated exponential's normaliser and is biased (on 1e6
   readings sampled with lambda = 0.5 it converges to 0.70).
@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy import optimize, special
+from scipy import optimize
 
 from . import _core
 from ._validation import as_vector, positive
@@ -91,53 +91,8 @@ def _inputs(
     return np.minimum(zz[keep], max_range), np.clip(ee[keep], 0.0, max_range)
 
 
-def _log_components(model: BeamModel, z: np.ndarray, z_exp: np.ndarray) -> np.ndarray:
-    return _core.beam_log_components(z, z_exp, model._params(), model.z_small)
-
-
 def _mean_log_likelihood(model: BeamModel, z: np.ndarray, z_exp: np.ndarray) -> float:
     return float(_core.beam_logpdf(z, z_exp, model._params(), model.z_small).mean())
-
-
-#: Bracket of lambda_short's M-step (1 / m): beyond it the likelihood is flat to float precision.
-LAMBDA_RANGE = (1e-6, 1e4)
-
-
-def _lambda_root(r: np.ndarray, z: np.ndarray, z_exp: np.ndarray, start: float) -> float:
-    """Exact M-step of lambda_short: the root of the truncated exponential's weighted score
-
-    g(lambda) = sum r_i (1/lambda - z_i - z*_i / (e^(lambda z*_i) - 1)),
-
-    which decreases in lambda (the log-likelihood is concave), found by Brent's method in
-    ``LAMBDA_RANGE``; at an end of the bracket when the root lies beyond it. ``start`` is returned
-    when no reading has weight on the short cause.
-    """
-    pos = (z_exp > 0) & (r > 0)
-    r, z, e = r[pos], z[pos], z_exp[pos]
-    total = r.sum()
-    if total <= 0:
-        return start
-    rz = (r * z).sum()
-
-    def score(lam: float) -> float:
-        with np.errstate(over="ignore"):
-            return float(total / lam - rz - (r * e / np.expm1(lam * e)).sum())
-
-    lo, hi = LAMBDA_RANGE
-    if score(lo) <= 0:
-        return lo
-    if score(hi) >= 0:
-        return hi
-    return float(optimize.brentq(score, lo, hi, xtol=1e-12, rtol=1e-10))
-
-
-def _sigma_q(
-    r: np.ndarray, z: np.ndarray, z_exp: np.ndarray, sigma: float, max_range: float
-) -> float:
-    """Expected complete-data log-likelihood of the hit part as a function of sigma."""
-    mass = special.ndtr((max_range - z_exp) / sigma) - special.ndtr(-z_exp / sigma)
-    u = (z - z_exp) / sigma
-    return float((r * (-0.5 * u * u - np.log(sigma) - np.log(mass))).sum())
 
 
 def fit_beam_em(
@@ -148,12 +103,16 @@ def fit_beam_em(
     start: BeamModel | None = None,
     max_iterations: int = 500,
     tolerance: float = 1e-9,
+    accelerate: bool = True,
 ) -> FitResult:
     """EM fit of the beam model to readings ``z`` with expected ranges ``z_exp`` (1-D, metres).
 
     Invalid readings (NaN, negative) are dropped; +inf and readings beyond max_range are max
     readings. Converged when the mean log-likelihood per reading improves by less than
-    ``tolerance``.
+    ``tolerance`` from one iteration to the next. With ``accelerate`` (the default) an
+    iteration is a SQUAREM cycle (Varadhan & Roland 2008: two EM steps, an extrapolation along
+    them, one EM step from there, kept only if it is no worse than the plain steps): the same
+    fixed point in a fraction of the steps, and the trace still never decreases.
 
     References
     ----------
@@ -163,32 +122,16 @@ def fit_beam_em(
     model = start or BeamModel(
         0.6, 0.1, 0.1, 0.2, sigma_hit=0.5, lambda_short=1.0, max_range=max_range, z_small=z_small
     )
-    trace = [_mean_log_likelihood(model, zz, ee)]
-    converged = False
-    iterations = 0
-    for iterations in range(1, max_iterations + 1):  # noqa: B007 (the count is reported)
-        logs = _log_components(model, zz, ee) + np.log(np.maximum(model.weights, 1e-300))
-        logs -= special.logsumexp(logs, axis=1, keepdims=True)
-        e = np.exp(logs)
-        weights = e.mean(axis=0)
-        r_hit, r_short = e[:, 0], e[:, 1]
-        sigma = model.sigma_hit
-        if r_hit.sum() > 0:
-            closed = float(np.sqrt((r_hit * (zz - ee) ** 2).sum() / r_hit.sum()))
-            if closed > 0 and _sigma_q(r_hit, zz, ee, closed, max_range) >= _sigma_q(
-                r_hit, zz, ee, sigma, max_range
-            ):
-                sigma = closed
-        lam = model.lambda_short
-        if r_short.sum() > 0:
-            closed_lam = float(r_short.sum() / max((r_short * zz).sum(), 1e-300))
-            lam = _lambda_root(r_short, zz, ee, closed_lam)
-        model = _model(weights, sigma, lam, max_range, z_small)
-        trace.append(_mean_log_likelihood(model, zz, ee))
-        if abs(trace[-1] - trace[-2]) < tolerance:
-            converged = True
-            break
-    return FitResult(model, converged, iterations, trace)
+    if model.max_range != max_range or model.z_small != z_small:
+        raise InvalidArgumentError(
+            f"start: max_range {model.max_range} and z_small {model.z_small} must be the fit's "
+            f"{max_range} and {z_small}"
+        )
+    params, iterations, converged, trace = _core.beam_em(
+        zz, ee, model._params(), z_small, int(max_iterations), float(tolerance), bool(accelerate)
+    )
+    fitted = _model(params[:4], params[4], params[5], max_range, z_small)
+    return FitResult(fitted, converged, iterations, trace)
 
 
 def fit_beam_ml(

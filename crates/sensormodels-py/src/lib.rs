@@ -11,7 +11,7 @@ use pyo3::sync::GILOnceCell;
 use pyo3::types::PyType;
 use sensormodels::grid::GridSpec;
 use sensormodels::mapping::{self, InverseSensorModel, ScanBatch};
-use sensormodels::models::{beam, beam_table};
+use sensormodels::models::{beam, beam_em as em, beam_table};
 use sensormodels::raycast::{
     self, bresenham, cddt, exact, lut, marching, Obstacles, OffMap, RayCast, Unknown,
 };
@@ -441,6 +441,47 @@ fn beam_log_components<'py>(
     out.into_pyarray(py).reshape([a.len(), 4])
 }
 
+/// EM fit of the beam model ([PR] Table 6.2, corrected; see the core's `beam_em`): returns
+/// (params, iterations, converged, trace).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn beam_em<'py>(
+    py: Python<'py>,
+    z: PyReadonlyArray1<'py, f64>,
+    z_exp: PyReadonlyArray1<'py, f64>,
+    start: [f64; 7],
+    z_small: Option<f64>,
+    max_iterations: usize,
+    tolerance: f64,
+    accelerate: bool,
+) -> PyResult<([f64; 6], usize, bool, Vec<f64>)> {
+    let (a, b) = (z.as_slice()?, z_exp.as_slice()?);
+    let fit = run(py, || {
+        em::fit(
+            a,
+            b,
+            beam_params(start, z_small),
+            max_iterations,
+            tolerance,
+            accelerate,
+        )
+    })?;
+    let p = fit.params;
+    Ok((
+        [
+            p.z_hit,
+            p.z_short,
+            p.z_max,
+            p.z_rand,
+            p.sigma_hit,
+            p.lambda_short,
+        ],
+        fit.iterations,
+        fit.converged,
+        fit.trace,
+    ))
+}
+
 /// The beam model's log p(z | z*) precomputed on a (z, z*) grid of step `delta` metres.
 #[pyclass(frozen, module = "sensormodels._core")]
 struct BeamTable {
@@ -524,6 +565,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(beam_log_components, m)?)?;
     m.add_function(wrap_pyfunction!(beam_scan_log_likelihood, m)?)?;
     m.add_class::<BeamTable>()?;
+    m.add_function(wrap_pyfunction!(beam_em, m)?)?;
     m.add_function(wrap_pyfunction!(lut_bytes, m)?)?;
     m.add_class::<RayCaster>()?;
     m.add_function(wrap_pyfunction!(end_points, m)?)?;

@@ -122,7 +122,11 @@ impl BeamTable {
     /// for a NaN z* (a NaN pose).
     pub fn lookup(&self, key: Key, z_exp: f64) -> f64 {
         if !key.valid || z_exp.is_nan() {
-            return if z_exp.is_nan() { f64::NAN } else { f64::NEG_INFINITY };
+            return if z_exp.is_nan() {
+                f64::NAN
+            } else {
+                f64::NEG_INFINITY
+            };
         }
         let t = (z_exp * self.inv_delta).clamp(0.0, (self.cols - 2) as f64);
         let j = t as usize; // t >= 0: truncation is the floor

@@ -1,4 +1,5 @@
 //! Measurement models p(z | x, m), one file each, named after the model.
 
 pub mod beam;
+pub mod beam_em;
 pub mod beam_table;

@@ -1,0 +1,565 @@
+//! Learning the beam model's parameters by expectation-maximisation: [PR] Table 6.2
+//! (`learn_intrinsic_parameters`) with two corrections, each a deviation from [PR]:
+//!
+//! - responsibilities include the current weights (e_ik proportional to w_k p_k(z_i)); Table
+//!   6.2 omits them, and without them the weights do not converge to the maximum-likelihood
+//!   estimate;
+//! - lambda_short's M-step is the exact root of the truncated exponential's weighted score
+//!   g(lambda) = sum_i e_i,short (1/lambda - z_i - z*_i / (e^(lambda z*_i) - 1)) (safeguarded
+//!   Newton): Table 6.2's closed form ignores the truncation to [0, z*] and is biased (on 1e6
+//!   readings sampled with lambda = 0.5 it converges to 0.70).
+//!
+//! sigma_hit's update is Table 6.2's closed form, which ignores the Gaussian's truncation to
+//! [0, max_range]; it is kept only when it does not lower the expected complete-data
+//! log-likelihood (otherwise sigma stays), so no iteration decreases the log-likelihood
+//! (generalised EM).
+//!
+//! Written for speed (1e6 readings in well under a second): the E-step skips the truncation
+//! normalisers where they are 1 to double precision (z* more than 8.5 sigma from both ends; the
+//! Gaussian's mass beyond 8.5 sigma is below 1e-16) and causes without support.
+
+use rayon::prelude::*;
+
+use super::beam::{BeamParams, MaxRange};
+use crate::error::{check_len, Error, Result};
+
+/// Bracket of lambda_short's M-step (1 / m): beyond it the likelihood is flat to precision.
+pub const LAMBDA_RANGE: (f64, f64) = (1e-6, 1e4);
+
+/// Standard deviations beyond which the truncated Gaussian's normaliser is 1 in f64.
+const FAR: f64 = 8.5;
+
+/// The outcome of [`fit`].
+#[derive(Debug, Clone)]
+pub struct EmFit {
+    /// The fitted parameters.
+    pub params: BeamParams,
+    /// Iterations run.
+    pub iterations: usize,
+    /// Whether the mean log-likelihood changed by less than the tolerance.
+    pub converged: bool,
+    /// Mean log-likelihood per reading of the start and after each iteration.
+    pub trace: Vec<f64>,
+}
+
+/// Sums of one E-step.
+#[derive(Debug, Clone, Copy, Default)]
+struct Stats {
+    log_likelihood: f64,
+    responsibility: [f64; 4],
+    hit_squares: f64,
+    /// sum of e_hit log(mass) at the current sigma, for the sigma step's check.
+    hit_log_mass: f64,
+    short_z: f64,
+    /// The lambda score's sums at the current lambda (see [`lambda_root`]).
+    short_score: (f64, f64),
+}
+
+impl Stats {
+    fn add(mut self, o: Stats) -> Stats {
+        self.log_likelihood += o.log_likelihood;
+        for k in 0..4 {
+            self.responsibility[k] += o.responsibility[k];
+        }
+        self.hit_squares += o.hit_squares;
+        self.hit_log_mass += o.hit_log_mass;
+        self.short_z += o.short_z;
+        self.short_score.0 += o.short_score.0;
+        self.short_score.1 += o.short_score.1;
+        self
+    }
+}
+
+extern "C" {
+    /// The C library's erfc (C99), about twice as fast here as the `libm` crate's.
+    #[link_name = "erfc"]
+    fn erfc_c(x: f64) -> f64;
+}
+
+fn c_erfc(x: f64) -> f64 {
+    // SAFETY: erfc is a pure C99 function of one double.
+    unsafe { erfc_c(x) }
+}
+
+/// The Gaussian N(z*, sigma^2)'s mass outside [0, r] (1 - its truncation normaliser), each
+/// tail computed only where it is not 0 to double precision.
+fn tails(z_exp: f64, sigma: f64, r: f64) -> f64 {
+    let tail = |d: f64| {
+        if d > FAR * sigma {
+            0.0
+        } else {
+            0.5 * c_erfc(d / (sigma * std::f64::consts::SQRT_2))
+        }
+    };
+    tail(z_exp) + tail(r - z_exp)
+}
+
+/// A product of many positive factors kept as mantissa and binary exponent, so that the sum of
+/// their logarithms costs one `ln` per chunk instead of one per reading.
+#[derive(Debug, Clone, Copy)]
+struct LogProduct {
+    mantissa: f64,
+    exponent: i64,
+}
+
+impl LogProduct {
+    fn new() -> Self {
+        LogProduct {
+            mantissa: 1.0,
+            exponent: 0,
+        }
+    }
+
+    /// Multiplies by a normal positive factor and renormalises the mantissa to [1, 2).
+    fn mul(&mut self, factor: f64) {
+        let m = self.mantissa * factor;
+        let bits = m.to_bits();
+        let e = ((bits >> 52) & 0x7ff) as i64 - 1023;
+        self.exponent += e;
+        self.mantissa = f64::from_bits((bits & !(0x7ff << 52)) | (1023 << 52));
+    }
+
+    fn ln(&self) -> f64 {
+        self.mantissa.ln() + self.exponent as f64 * std::f64::consts::LN_2
+    }
+}
+
+/// The E-step: responsibilities of hit and short per reading (into `hit`, `short`) and the sums.
+/// In linear space (three exponentials per reading); a reading whose mixture density is not a
+/// normal float (far from z* with no random or max part) is redone in log space.
+fn expectation(
+    p: &BeamParams,
+    z: &[f64],
+    z_exp: &[f64],
+    hit: &mut [f64],
+    short: &mut [f64],
+) -> Stats {
+    let r = p.max_range;
+    let hit_scale = p.z_hit / (p.sigma_hit * (2.0 * std::f64::consts::PI).sqrt());
+    let short_scale = p.z_short * p.lambda_short;
+    let rand = p.z_rand / r;
+    let (max_lo, max_density) = match p.max_mode {
+        MaxRange::Uniform(w) => (r - w, p.z_max / w),
+        MaxRange::PointMass => (r, p.z_max),
+    };
+    let point_mass = p.max_mode == MaxRange::PointMass;
+    let inv_sigma = 1.0 / p.sigma_hit;
+    let l = p.lambda_short;
+    const CHUNK: usize = 4096;
+    z.par_chunks(CHUNK)
+        .zip(z_exp.par_chunks(CHUNK))
+        .zip(hit.par_chunks_mut(CHUNK).zip(short.par_chunks_mut(CHUNK)))
+        .map(|((z, z_exp), (hit, short))| {
+            let mut s = Stats::default();
+            let mut product = LogProduct::new();
+            for i in 0..z.len() {
+                let (zi, ei) = (z[i], z_exp[i]);
+                let mut e = [0.0; 4];
+                let mut tail = 0.0;
+                // e^(-lambda z*) - 1, kept for the lambda score.
+                let mut short_m1 = 0.0;
+                if !(point_mass && zi >= r) {
+                    let u = (zi - ei) * inv_sigma;
+                    tail = tails(ei, p.sigma_hit, r);
+                    // Beyond 38.6 sigma the Gaussian is below the smallest double.
+                    if u.abs() < 38.6 {
+                        e[0] = hit_scale * (-0.5 * u * u).exp() / (1.0 - tail);
+                    }
+                    if ei > 0.0 && zi <= ei && short_scale > 0.0 {
+                        // exp is cheaper than exp_m1 and exact enough where x is not tiny.
+                        let x = l * ei;
+                        short_m1 = if x > 1e-3 {
+                            (-x).exp() - 1.0
+                        } else {
+                            (-x).exp_m1()
+                        };
+                        e[1] = short_scale * (-l * zi).exp() / -short_m1;
+                    }
+                    if zi < r {
+                        e[3] = rand;
+                    }
+                }
+                if zi >= max_lo {
+                    e[2] = max_density;
+                }
+                let mut total: f64 = e.iter().sum();
+                if total.is_normal() {
+                    product.mul(total);
+                } else {
+                    // Underflow: the log-space densities, scaled by their largest term.
+                    let logs = p.log_components(zi, ei);
+                    let w = [p.z_hit, p.z_short, p.z_max, p.z_rand];
+                    let t: [f64; 4] = std::array::from_fn(|k| {
+                        if w[k] > 0.0 {
+                            w[k].ln() + logs[k]
+                        } else {
+                            f64::NEG_INFINITY
+                        }
+                    });
+                    let m = t.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                    e = t.map(|v| (v - m).exp());
+                    total = e.iter().sum();
+                    s.log_likelihood += m + total.ln();
+                }
+                let inv = 1.0 / total;
+                for (sum, v) in s.responsibility.iter_mut().zip(e) {
+                    *sum += v * inv;
+                }
+                hit[i] = e[0] * inv;
+                short[i] = e[1] * inv;
+                s.hit_squares += hit[i] * (zi - ei) * (zi - ei);
+                if tail > 0.0 {
+                    s.hit_log_mass += hit[i] * (-tail).ln_1p();
+                }
+                s.short_z += short[i] * zi;
+                if short[i] > 0.0 && l * ei < 40.0 {
+                    // z* / (e^x - 1) and z*^2 e^x / (e^x - 1)^2 at x = lambda z*.
+                    let m = short_m1;
+                    s.short_score.0 += short[i] * ei * (1.0 + m) / -m;
+                    s.short_score.1 += short[i] * ei * ei * (1.0 + m) / (m * m);
+                }
+            }
+            s.log_likelihood += product.ln();
+            s
+        })
+        .reduce(Stats::default, Stats::add)
+}
+
+/// Expected complete-data log-likelihood of the hit part at `sigma`, up to a constant;
+/// `log_mass_sum` is sum e_hit log(mass) at that sigma.
+fn sigma_q(sigma: f64, stats: &Stats, log_mass_sum: f64) -> f64 {
+    -0.5 * stats.hit_squares / (sigma * sigma) - stats.responsibility[0] * sigma.ln() - log_mass_sum
+}
+
+/// Over the readings near an end (elsewhere the mass is 1 and its derivative 0): the sum of
+/// e_hit log(mass) and the sum T of e_hit sigma (d mass / d sigma) / mass, at `sigma`.
+fn hit_mass_sums(sigma: f64, hit: &[f64], z_exp: &[f64], r: f64) -> (f64, f64) {
+    let pdf = |x: f64| (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt();
+    hit.par_iter()
+        .zip(z_exp)
+        .filter(|(&h, &e)| h > 0.0 && (e <= FAR * sigma || r - e <= FAR * sigma))
+        .map(|(&h, &e)| {
+            let (a, b) = (e / sigma, (r - e) / sigma);
+            let mass = 1.0 - tails(e, sigma, r);
+            (h * mass.ln(), -h * (pdf(a) * a + pdf(b) * b) / mass)
+        })
+        .reduce(|| (0.0, 0.0), |x, y| (x.0 + y.0, x.1 + y.1))
+}
+
+/// The M-step of sigma_hit for the Gaussian truncated to [0, max_range]: the stationary point
+/// of the expected log-likelihood, sigma^2 = S / (n + T(sigma)) with S = sum e_hit (z - z*)^2,
+/// n = sum e_hit (Table 6.2's closed form is T = 0, the untruncated Gaussian), by fixed-point
+/// iteration from the closed form; kept only if it does not lower the expected log-likelihood.
+fn sigma_step(p: &BeamParams, stats: &Stats, hit: &[f64], z_exp: &[f64]) -> f64 {
+    let (n, squares, r) = (stats.responsibility[0], stats.hit_squares, p.max_range);
+    let mut sigma = (squares / n).sqrt();
+    if sigma.is_nan() || sigma <= 0.0 {
+        return p.sigma_hit;
+    }
+    // Secant steps on h(sigma) = sqrt(S / (n + T(sigma))) - sigma, the first a plain
+    // fixed-point step: superlinear, three or four passes over the readings near the ends.
+    let h = |sigma: f64, t: f64| {
+        let d = n + t;
+        if d > 0.0 {
+            (squares / d).sqrt() - sigma
+        } else {
+            f64::NAN
+        }
+    };
+    let mut sums = hit_mass_sums(sigma, hit, z_exp, r);
+    let mut value = h(sigma, sums.1);
+    let mut previous: Option<(f64, f64)> = None;
+    for _ in 0..12 {
+        if !value.is_finite() || value.abs() <= 1e-9 * sigma {
+            break;
+        }
+        let step = match previous {
+            Some((s0, v0)) if v0 != value => -value * (sigma - s0) / (value - v0),
+            _ => value,
+        };
+        previous = Some((sigma, value));
+        sigma = (sigma + step).max(0.5 * sigma);
+        sums = hit_mass_sums(sigma, hit, z_exp, r);
+        value = h(sigma, sums.1);
+    }
+    if sigma_q(sigma, stats, sums.0) >= sigma_q(p.sigma_hit, stats, stats.hit_log_mass) {
+        sigma
+    } else {
+        p.sigma_hit
+    }
+}
+
+/// The exact M-step of lambda_short: the root of g (decreasing: the log-likelihood is concave)
+/// by Newton's method from `start`, kept inside a bracket that shrinks with every evaluation
+/// (bisection in log lambda where Newton would leave it); an end of [`LAMBDA_RANGE`] when the
+/// root lies beyond it. The ends are evaluated only when the iteration heads for them: from a
+/// warm start (the previous EM iteration's lambda) the root takes two or three passes.
+fn lambda_root(
+    short: &[f64],
+    z_exp: &[f64],
+    total: f64,
+    short_z: f64,
+    start: (f64, Option<(f64, f64)>),
+) -> f64 {
+    // g and g' in one pass.
+    let score = |l: f64| -> (f64, f64) {
+        let (a, b) = short
+            .par_iter()
+            .zip(z_exp)
+            .filter(|(&r, &e)| r > 0.0 && e > 0.0 && l * e < 40.0)
+            .map(|(&r, &e)| {
+                let x = l * e;
+                let m = if x > 1e-3 { x.exp() - 1.0 } else { x.exp_m1() };
+                (r * e / m, r * e * e * (m + 1.0) / (m * m))
+            })
+            .reduce(|| (0.0, 0.0), |x, y| (x.0 + y.0, x.1 + y.1));
+        (total / l - short_z - a, -total / (l * l) + b)
+    };
+    let (floor, ceiling) = LAMBDA_RANGE;
+    // The bracket [lo, hi] holds the root once both ends are known to have the right sign.
+    let (mut lo, mut hi) = (floor, ceiling);
+    let (mut lo_known, mut hi_known) = (false, false);
+    // The first score, at the start, may come with the E-step's sums.
+    let (l0, sums) = start;
+    let mut l = l0.clamp(floor, ceiling);
+    let mut first = sums
+        .filter(|_| l == l0)
+        .map(|(a, b)| (total / l - short_z - a, -total / (l * l) + b));
+    for _ in 0..200 {
+        let (g, dg) = first.take().unwrap_or_else(|| score(l));
+        if g > 0.0 {
+            (lo, lo_known) = (l, true);
+        } else {
+            (hi, hi_known) = (l, true);
+        }
+        let newton = l - g / dg;
+        let next = if dg < 0.0 && newton > lo && newton < hi {
+            newton
+        } else if !hi_known {
+            // The root lies above l: check the ceiling before bisecting towards it.
+            if score(ceiling).0 >= 0.0 {
+                return ceiling;
+            }
+            hi_known = true;
+            (lo * hi).sqrt()
+        } else if !lo_known {
+            if score(floor).0 <= 0.0 {
+                return floor;
+            }
+            lo_known = true;
+            (lo * hi).sqrt()
+        } else {
+            (lo * hi).sqrt()
+        };
+        // Newton converges quadratically: a step of 1e-8 leaves an error near 1e-16.
+        if (next - l).abs() <= 1e-8 * l || hi - lo <= 1e-12 * hi {
+            return next.clamp(floor, ceiling);
+        }
+        l = next;
+    }
+    l
+}
+
+/// One E-step's outcome: the parameters it was taken at, its sums and the per-reading hit and
+/// short responsibilities the M-step needs.
+struct Expected {
+    params: BeamParams,
+    stats: Stats,
+    hit: Vec<f64>,
+    short: Vec<f64>,
+}
+
+impl Expected {
+    fn new(len: usize, params: BeamParams) -> Self {
+        Expected {
+            params,
+            stats: Stats::default(),
+            hit: vec![0.0; len],
+            short: vec![0.0; len],
+        }
+    }
+
+    /// The E-step at `params`, into this buffer.
+    fn at(&mut self, params: BeamParams, z: &[f64], z_exp: &[f64]) {
+        self.params = params;
+        self.stats = expectation(&params, z, z_exp, &mut self.hit, &mut self.short);
+    }
+
+    /// The M-step from this E-step: the EM update of its parameters.
+    fn update(&self, z_exp: &[f64]) -> BeamParams {
+        let n = self.hit.len() as f64;
+        maximisation(&self.params, &self.stats, &self.hit, &self.short, z_exp, n)
+    }
+
+    fn log_likelihood(&self) -> f64 {
+        self.stats.log_likelihood
+    }
+}
+
+/// The parameters as a vector for extrapolation: the weights, log sigma, log lambda.
+fn to_vector(p: &BeamParams) -> [f64; 6] {
+    [
+        p.z_hit,
+        p.z_short,
+        p.z_max,
+        p.z_rand,
+        p.sigma_hit.ln(),
+        p.lambda_short.ln(),
+    ]
+}
+
+/// SQUAREM's extrapolation (Varadhan & Roland 2008, scheme S3) from three successive EM
+/// iterates, or None when it gives no valid parameters (all weights clipped to 0).
+fn extrapolate(p0: &BeamParams, p1: &BeamParams, p2: &BeamParams) -> Option<BeamParams> {
+    let (x0, x1, x2) = (to_vector(p0), to_vector(p1), to_vector(p2));
+    let r: [f64; 6] = std::array::from_fn(|k| x1[k] - x0[k]);
+    let v: [f64; 6] = std::array::from_fn(|k| x2[k] - 2.0 * x1[k] + x0[k]);
+    let norm = |a: &[f64; 6]| a.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if norm(&v) == 0.0 {
+        return None;
+    }
+    // alpha = -1 is the plain second EM iterate; only steps beyond it are worth the check.
+    let alpha = (-norm(&r) / norm(&v)).min(-1.0);
+    let x: [f64; 6] = std::array::from_fn(|k| x0[k] - 2.0 * alpha * r[k] + alpha * alpha * v[k]);
+    let w: [f64; 4] = std::array::from_fn(|k| x[k].max(0.0));
+    let sum: f64 = w.iter().sum();
+    let mut p = *p0;
+    [p.z_hit, p.z_short, p.z_max, p.z_rand] = w.map(|v| v / sum);
+    p.sigma_hit = x[4].exp();
+    p.lambda_short = x[5].exp().clamp(LAMBDA_RANGE.0, LAMBDA_RANGE.1);
+    p.validate().ok().map(|_| p)
+}
+
+/// EM fit of the beam model to readings `z` (valid, clipped to max_range) with expected ranges
+/// `z_exp` (in [0, max_range]), from `start`; stops when the mean log-likelihood per reading
+/// changes by less than `tolerance` from one iteration to the next, or after `max_iterations`.
+///
+/// With `accelerate`, an iteration is a SQUAREM cycle (Varadhan & Roland 2008): two EM steps,
+/// an extrapolation along them and one more EM step from there, kept only if its
+/// log-likelihood is at least that of the first plain step (else the second plain step is
+/// taken), so the trace still never decreases; same fixed point as plain EM, in a fraction of
+/// the steps (a deviation from [PR] for speed only).
+pub fn fit(
+    z: &[f64],
+    z_exp: &[f64],
+    start: BeamParams,
+    max_iterations: usize,
+    tolerance: f64,
+    accelerate: bool,
+) -> Result<EmFit> {
+    check_inputs(z, z_exp, &start)?;
+    let n = z.len() as f64;
+    let mut current = Expected::new(z.len(), start);
+    current.at(start, z, z_exp);
+    let (mut one, mut two) = (Expected::new(z.len(), start), Expected::new(z.len(), start));
+    let mut trace = vec![current.log_likelihood() / n];
+    let mut converged = false;
+    let mut iterations = 0;
+    while iterations < max_iterations && !converged {
+        iterations += 1;
+        one.at(current.update(z_exp), z, z_exp);
+        if accelerate {
+            let base = current.params;
+            let second = one.update(z_exp);
+            let candidate = extrapolate(&base, &one.params, &second);
+            if let Some(p) = candidate {
+                // `two` takes the extrapolated point's E-step, `current` the EM step from it.
+                two.at(p, z, z_exp);
+                current.at(two.update(z_exp), z, z_exp);
+            }
+            // Kept if no worse than the first plain step (so the trace never decreases), else
+            // the second plain step. A NaN (a wild extrapolation) is rejected too.
+            let worse = current.log_likelihood() < one.log_likelihood();
+            if candidate.is_none() || worse || current.log_likelihood().is_nan() {
+                current.at(second, z, z_exp);
+            }
+        } else {
+            std::mem::swap(&mut current, &mut one);
+        }
+        trace.push(current.log_likelihood() / n);
+        converged = (trace[trace.len() - 1] - trace[trace.len() - 2]).abs() < tolerance;
+    }
+    Ok(EmFit {
+        params: current.params,
+        iterations,
+        converged,
+        trace,
+    })
+}
+
+fn check_inputs(z: &[f64], z_exp: &[f64], start: &BeamParams) -> Result<()> {
+    start.validate()?;
+    check_len("z_exp", z_exp, z.len())?;
+    if z.is_empty() {
+        return Err(Error::invalid("z", "no readings to fit"));
+    }
+    let r = start.max_range;
+    if let Some(bad) = z.iter().position(|&v| !(0.0..=r).contains(&v)) {
+        return Err(Error::invalid(
+            "z",
+            format!("reading {bad} is {}; expected 0 <= z <= max_range", z[bad]),
+        ));
+    }
+    if let Some(bad) = z_exp.iter().position(|&v| !(0.0..=r).contains(&v)) {
+        return Err(Error::invalid(
+            "z_exp",
+            format!(
+                "entry {bad} is {}; expected 0 <= z* <= max_range",
+                z_exp[bad]
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The M-step: weights from the responsibilities, sigma by the checked closed form, lambda by
+/// the exact root.
+fn maximisation(
+    p: &BeamParams,
+    stats: &Stats,
+    hit: &[f64],
+    short: &[f64],
+    z_exp: &[f64],
+    n: f64,
+) -> BeamParams {
+    let mut next = *p;
+    let w = stats.responsibility.map(|v| v / n);
+    let sum: f64 = w.iter().sum();
+    [next.z_hit, next.z_short, next.z_max, next.z_rand] = w.map(|v| v / sum);
+    if stats.responsibility[0] > 0.0 {
+        next.sigma_hit = sigma_step(p, stats, hit, z_exp);
+    }
+    let n_short = stats.responsibility[1];
+    if n_short > 0.0 {
+        let start = (p.lambda_short, Some(stats.short_score));
+        next.lambda_short = lambda_root(short, z_exp, n_short, stats.short_z, start);
+    }
+    next
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lambda_root_solves_the_score_equation() {
+        // Readings all short with weight 1: the root of the truncated exponential's score.
+        let z_exp = vec![2.0; 400];
+        let z: Vec<f64> = (0..400)
+            .map(|i| 2.0 * (i as f64 + 0.5) / 400.0 * 0.6)
+            .collect();
+        let short = vec![1.0; 400];
+        let total = 400.0;
+        let short_z: f64 = z.iter().sum();
+        let l = lambda_root(&short, &z_exp, total, short_z, (1.0, None));
+        let g = total / l - short_z - z_exp.iter().map(|e| e / (l * e).exp_m1()).sum::<f64>();
+        assert!(g.abs() < 1e-6 * total, "g({l}) = {g}");
+        // Uniform readings on [0, z*]: the likelihood grows as lambda -> 0, the bracket's floor.
+        let uniform: Vec<f64> = (0..400).map(|i| 2.0 * (i as f64 + 0.5) / 400.0).collect();
+        let sum: f64 = uniform.iter().sum();
+        assert_eq!(
+            lambda_root(&short, &z_exp, total, sum * 1.01, (1.0, None)),
+            LAMBDA_RANGE.0
+        );
+    }
+}
