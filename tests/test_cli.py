@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 import sensormodels as sm
 from conftest import DATA
 from sensormodels.cli import main
@@ -99,6 +101,24 @@ def test_fit_intel_log_against_its_own_map(tmp_path, capsys):
     assert params["z_hit"] > 0.5 and 0.01 < params["sigma_hit"] < 0.2
     amcl = yaml.safe_load(nav2.read_text())["amcl"]["ros__parameters"]
     assert amcl["laser_model_type"] == "beam" and amcl["z_hit"] == params["z_hit"]
+    # Nav2 declares these as doubles: an integer would be refused.
+    assert all(type(v) is float for k, v in amcl.items() if k != "laser_model_type")
+    assert amcl["laser_max_range"] == 81.83
+
+    # Scoring: the learned parameters (from either file) against the AMCL defaults, in-sample.
+    scores = {}
+    for params_arg in (str(tmp_path / "p.yaml"), str(nav2), "nav2-defaults", "ros1-defaults"):
+        argv = ["score", str(log), "--map", str(tmp_path / "m.yaml"), "--params", params_arg]
+        assert main([*argv, "--json"]) == 0
+        scores[params_arg] = json.loads(capsys.readouterr().out)
+    learned = scores[str(tmp_path / "p.yaml")]["log_likelihood_per_beam"]
+    assert learned == pytest.approx(info["log_likelihood_per_beam"], abs=1e-9)
+    assert scores[str(nav2)]["log_likelihood_per_beam"] == pytest.approx(learned, abs=1e-9)
+    assert learned > scores["ros1-defaults"]["log_likelihood_per_beam"]
+    assert learned > scores["nav2-defaults"]["log_likelihood_per_beam"]
+    assert scores["nav2-defaults"]["beams"] == 910 * 180
+    assert main(["score", str(log), "--map", str(tmp_path / "m.yaml"), "--params", "x"]) == 2
+    assert "--params: x: not a file" in capsys.readouterr().err
 
 
 def test_fit_refuses_a_log_without_reliable_poses(capsys):

@@ -1,4 +1,4 @@
-"""The ``sensormodels`` command line: ``demo``, ``map build``, ``map info``, ``log info``."""
+"""The ``sensormodels`` command line: demo, map build / info, log info, fit, score."""
 
 from __future__ import annotations
 
@@ -85,50 +85,66 @@ def cmd_map_build(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_fit(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from .models.beam import BeamModel
-    from .raycast import RayCaster
+def _beam_data(args: argparse.Namespace) -> Any:
+    from .learning import beam_data
 
     log = read_log(args.log)
-    if log.poses is None or log.pose_kind != "corrected":
-        raise SensorModelsError(
-            f"{args.log}: no reliable poses to fit against (poses: {log.pose_kind}); the fit needs "
-            "a log with a corrected reference trajectory"
-        )
-    grid = OccupancyGrid.from_yaml(args.map)
-    caster = RayCaster(grid, "exact", max_range=log.range_max)
-    z_exp = caster.cast(log.poses, log.angles, log.sensor_pose)
-    z = log.ranges.ravel()
-    keep = ~np.isnan(z) & (np.isinf(z) | (z >= log.range_min))
-    result = BeamModel.fit(z[keep], z_exp.ravel()[keep], log.range_max)
+    return log, beam_data(log, OccupancyGrid.from_yaml(args.map))
+
+
+def nav2_parameters(model: Any) -> dict[str, Any]:
+    """A nav2_amcl parameters document for ``model``: every value a float, as Nav2 declares
+    them (an integer where a double is declared is refused by ROS 2)."""
+    from .learning import PARAMS
+
+    amcl: dict[str, Any] = {"laser_model_type": "beam"}
+    amcl.update({k: float(getattr(model, k)) for k in PARAMS})
+    amcl["laser_max_range"] = float(model.max_range)
+    return {"amcl": {"ros__parameters": amcl}}
+
+
+def cmd_fit(args: argparse.Namespace) -> int:
+    from .learning import PARAMS
+    from .models.beam import BeamModel
+
+    _, data = _beam_data(args)
+    result = BeamModel.fit(data.z, data.z_exp, data.max_range)
     m = result.model
-    params = {
-        k: getattr(m, k)
-        for k in ("z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short")
-    }
+    params = {k: float(getattr(m, k)) for k in PARAMS}
     info = {
         "params": params,
         "log_likelihood_per_beam": result.log_likelihood_per_beam,
-        "beams": int(keep.sum()),
+        "beams": len(data),
         "converged": result.converged,
         "iterations": result.iterations,
+        "skipped": data.skipped,
     }
     if args.out:
         Path(args.out).write_text(
             yaml.safe_dump({**params, "max_range": m.max_range, "z_small": m.z_small})
         )
     if args.nav2:
-        amcl = {"laser_model_type": "beam", **params, "laser_max_range": m.max_range}
-        Path(args.nav2).write_text(yaml.safe_dump({"amcl": {"ros__parameters": amcl}}))
+        Path(args.nav2).write_text(yaml.safe_dump(nav2_parameters(m), sort_keys=False))
     if args.plot:
-        import matplotlib
+        from .plot import save_fit_pictures
 
-        matplotlib.use("Agg")
-        ax = result.plot()
-        ax.figure.savefig(args.plot, dpi=120, bbox_inches="tight")
+        save_fit_pictures(m, data.z, data.z_exp, result, args.plot)
     _print(info, args.json, f"beam model fit: {args.log}")
+    return 0
+
+
+def cmd_score(args: argparse.Namespace) -> int:
+    from .learning import load_params, mean_log_likelihood
+
+    _, data = _beam_data(args)
+    model = load_params(args.params, data.max_range)
+    info = {
+        "log_likelihood_per_beam": mean_log_likelihood(model, data),
+        "beams": len(data),
+        "params": args.params,
+        "skipped": data.skipped,
+    }
+    _print(info, args.json, f"beam model score: {args.log}")
     return 0
 
 
@@ -170,8 +186,23 @@ def parser() -> argparse.ArgumentParser:
     fit.add_argument("--json", action="store_true")
     fit.add_argument("--out", help="write the parameters (yaml)")
     fit.add_argument("--nav2", help="write a nav2_amcl parameters file with laser_model_type: beam")
-    fit.add_argument("--plot", help="write the EM trace (PNG)")
+    fit.add_argument(
+        "--plot", help="write the histograms at z* = 3 m and 4 m with the fit, and the EM trace"
+    )
     fit.set_defaults(func=cmd_fit)
+
+    score = sub.add_parser(
+        "score", help="mean log-likelihood per beam of a log under beam-model parameters"
+    )
+    score.add_argument("log")
+    score.add_argument("--map", required=True, help="map_server MAP.yaml of the log's environment")
+    score.add_argument(
+        "--params",
+        required=True,
+        help="params.yaml (from fit --out), a nav2_amcl yaml, nav2-defaults or ros1-defaults",
+    )
+    score.add_argument("--json", action="store_true")
+    score.set_defaults(func=cmd_score)
 
     log_cmd = sub.add_parser("log", help="laser logs").add_subparsers(dest="action", required=True)
     log_info = log_cmd.add_parser("info", help="scans, beams and geometry of a log")

@@ -1,8 +1,10 @@
 """``sensormodels demo``: the chain so far, on the real data embedded in the repository.
 
-Reads the Intel Research Lab corrected log, builds its occupancy grid from the corrected poses
-([PR] Table 9.1), writes the map (map_server yaml + pgm) and a picture of it with a few scans
-drawn at their poses, and prints what it did.
+Reads the Intel Research Lab corrected log and follows the held-out protocol
+(:func:`sensormodels.learning.held_out_split`): builds the occupancy grid from the even scans'
+corrected poses ([PR] Table 9.1) and writes it (map_server yaml + pgm, and a picture with a few
+scans), learns the beam model by EM on scans 1 mod 4 ([PR] Table 6.2; picture of the fit), scores
+it and the AMCL defaults on scans 3 mod 4, and prints what it did.
 """
 
 from __future__ import annotations
@@ -10,13 +12,17 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import numpy as np
 from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
-from .io.log import read_log
+from .grid import OccupancyGrid
+from .io.log import ScanLog, read_log
+from .learning import beam_data, held_out_split, load_params, mean_log_likelihood
 from .mapping import build_map
-from .plot import save_map_picture
+from .models.beam import BeamModel
+from .plot import save_fit_pictures, save_map_picture
 
 INTEL_LOG = Path("carmen") / "intel-corrected.log.gz"
 
@@ -40,6 +46,37 @@ def find_data(data: Path | None) -> Path:
     )
 
 
+def beam_model_step(
+    log: ScanLog, grid: OccupancyGrid, fit_scans: np.ndarray, score_scans: np.ndarray, out: Path
+) -> list[tuple[str, str]]:
+    """Learn the beam model on ``fit_scans`` and score it and the AMCL defaults on
+    ``score_scans``; write the fit's picture."""
+    t0 = time.perf_counter()
+    fit_data = beam_data(log, grid, fit_scans)
+    fit = BeamModel.fit(fit_data.z, fit_data.z_exp, log.range_max)
+    m = fit.model
+    score_data = beam_data(log, grid, score_scans)
+    learned = mean_log_likelihood(m, score_data)
+    nav2 = mean_log_likelihood(load_params("nav2-defaults", log.range_max), score_data)
+    ros1 = mean_log_likelihood(load_params("ros1-defaults", log.range_max), score_data)
+    picture = save_fit_pictures(m, fit_data.z, fit_data.z_exp, fit, out / "beam_fit.png")
+    return [
+        (
+            "beam model (EM)",
+            f"z_hit {m.z_hit:.3f}, z_short {m.z_short:.3f}, z_max {m.z_max:.3f}, "
+            f"z_rand {m.z_rand:.3f}, sigma_hit {m.sigma_hit:.4f} m, lambda_short "
+            f"{m.lambda_short:.3g} from {len(fit_data)} beams of scans 1 mod 4, "
+            f"{fit.iterations} iterations, {time.perf_counter() - t0:.2f} s",
+        ),
+        (
+            "held-out score",
+            f"log-likelihood per beam on scans 3 mod 4: learned {learned:.3f}, "
+            f"nav2 defaults {nav2:.3f}, ROS 1 defaults {ros1:.3f}",
+        ),
+        ("fit picture", f"{picture} (histograms at z* = 3 m and 4 m, EM trace)"),
+    ]
+
+
 def run_demo(out: Path, data: Path | None = None, resolution: float = 0.05) -> int:
     """Run the demo, writing into ``out``; returns the exit status."""
     console = Console()
@@ -56,15 +93,24 @@ def run_demo(out: Path, data: Path | None = None, resolution: float = 0.05) -> i
         ("skipped records", ", ".join(f"{k}: {v}" for k, v in log.skipped.items()) or "none")
     )
 
+    map_scans, fit_scans, score_scans = held_out_split(len(log))
     with Progress(console=console, transient=True) as bar:
-        task = bar.add_task("mapping the Intel lab", total=len(log))
+        task = bar.add_task("mapping the Intel lab", total=len(map_scans))
         t0 = time.perf_counter()
-        result = build_map(log, resolution, progress=lambda d, _t: bar.update(task, completed=d))
+        result = build_map(
+            log.select(map_scans),
+            resolution,
+            progress=lambda d, _t: bar.update(task, completed=d),
+        )
         map_seconds = time.perf_counter() - t0
     grid = result.grid
     counts = grid.counts()
     rows.append(
-        ("map", f"{grid.width} x {grid.height} cells at {resolution} m in {map_seconds:.2f} s")
+        (
+            "map",
+            f"{grid.width} x {grid.height} cells at {resolution} m from the {len(map_scans)} "
+            f"even scans in {map_seconds:.2f} s",
+        )
     )
     rows.append(
         (
@@ -80,6 +126,7 @@ def run_demo(out: Path, data: Path | None = None, resolution: float = 0.05) -> i
     rows.append(("map files", f"{yaml_path}, {yaml_path.with_suffix('.pgm')}"))
     picture = save_map_picture(grid, out / "intel_map.png", log=log, scans=[0, 300, 600, 900])
     rows.append(("picture", f"{picture} (trajectory and scans 0, 300, 600, 900)"))
+    rows += beam_model_step(log, grid, fit_scans, score_scans, out)
     rows.append(("total time", f"{time.perf_counter() - start:.2f} s"))
 
     table = Table(title="sensormodels demo", show_header=False)

@@ -53,8 +53,8 @@ class FitResult:
 
         if ax is None:
             _, ax = plt.subplots(figsize=(5, 3))
-        ax.plot(np.arange(1, len(self.log_likelihood_trace) + 1), self.log_likelihood_trace)
-        ax.set_xlabel("EM iteration")
+        ax.plot(np.arange(len(self.log_likelihood_trace)), self.log_likelihood_trace, "o-", ms=3)
+        ax.set_xlabel("iteration (0 = start)")
         ax.set_ylabel("log-likelihood per beam")
         return ax
 

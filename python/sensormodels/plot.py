@@ -74,3 +74,89 @@ def save_map_picture(grid: OccupancyGrid, path: str | Path, **kwargs: Any) -> Pa
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return Path(path)
+
+
+def plot_beam_histogram(
+    model: Any, z: np.ndarray, z_exp: np.ndarray, z_star: float, width: float = 0.05, ax: Any = None
+) -> Any:
+    """The lecture's "Approximation Results" picture: a histogram of the readings whose expected
+    range is within ``width`` of ``z_star``, with ``model``'s mixture at z* = ``z_star`` and its
+    four weighted causes overlaid (max readings drawn as the z_small uniform below max_range,
+    or as a bar of the point mass's share)."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 3.5))
+    near = np.abs(z_exp - z_star) <= width
+    readings = np.minimum(z[near], model.max_range)
+    top = min(model.max_range, 2.5 * z_star + 1.0)
+    shown = readings[readings <= top]
+    # Bins of half a sigma, so the hit peak is resolved.
+    bins = int(max(120, min(2000, top / (model.sigma_hit / 2))))
+    ax.hist(
+        shown,
+        bins=bins,
+        range=(0, top),
+        weights=np.full(shown.size, bins / top / max(readings.size, 1)),
+        color="0.75",
+        label=f"{readings.size} readings, |z* - {z_star:g}| <= {width:g} m",
+    )
+    grid = np.linspace(0, top, 2000)
+    parts = model.components(grid, z_star)
+    weights = (model.z_hit, model.z_short, model.z_rand)
+    for cause, w in zip(("hit", "short", "rand"), weights, strict=True):
+        ax.plot(grid, w * parts[cause], lw=1, label=f"{cause} ({w:.3f})")
+    ax.plot(grid, model.pdf(grid, z_star), "k", lw=1.2, label="mixture")
+    far = (readings >= model.max_range).mean() if readings.size else 0.0
+    ax.set_title(f"z* = {z_star:g} m; max readings {far:.1%} (z_max {model.z_max:.3f})")
+    ax.set_xlabel("measured range z [m]")
+    ax.set_ylabel("p(z | z*)")
+    ax.set_ylim(0, 1.15 * float(np.max(model.pdf(z_star, z_star))))
+    ax.legend(fontsize=7)
+    return ax
+
+
+def plot_angle_fits(fits: list[Any], label: str, ax: Any = None) -> Any:
+    """Per-angle parameters (:func:`sensormodels.learning.fit_by_angle`): the weights and
+    sigma_hit against the bin centre in degrees."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 3.5))
+    centre = np.degrees([(f.low + f.high) / 2 for f in fits])
+    for name in ("z_hit", "z_short", "z_max", "z_rand"):
+        ax.plot(centre, [getattr(f.fit.model, name) for f in fits], "o-", ms=3, label=name)
+    ax.set_xlabel(f"{label} [deg]")
+    ax.set_ylabel("weight")
+    ax.set_ylim(0, 1)
+    right = ax.twinx()
+    right.plot(centre, [f.fit.model.sigma_hit * 100 for f in fits], "k^--", ms=3)
+    right.set_ylabel("sigma_hit [cm] (triangles)")
+    ax.legend(fontsize=7, loc="center left")
+    return ax
+
+
+def save_fit_pictures(
+    model: Any,
+    z: np.ndarray,
+    z_exp: np.ndarray,
+    fit: Any,
+    path: str | Path,
+    where: tuple[float, float] = (3.0, 4.0),
+) -> Path:
+    """One PNG with the histograms at z* = 3 m and 4 m (the lecture's 300 cm and 400 cm) and the
+    EM trace."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4))
+    for ax, z_star in zip(axes[:2], where, strict=True):
+        plot_beam_histogram(model, z, z_exp, z_star, ax=ax)
+    fit.plot(ax=axes[2])
+    axes[2].set_title(f"EM: {fit.iterations} iterations")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)

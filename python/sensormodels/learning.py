@@ -1,0 +1,244 @@
+"""Learning the beam model from a robot's own log and map.
+
+The readings of a log are paired with their expected ranges z*, ray cast in the map from the
+log's reference poses (the corrected logs' SLAM poses), and handed to the EM fit
+(:mod:`sensormodels.fit`). Here also: the held-out protocol (map, fit and score on disjoint
+scans), per-angle fits (by beam bearing, and by angle of incidence on the wall, "different models
+should be learned for different angles at which the sensor beam hits the obstacle"), and the
+AMCL default parameters that robots run with, to compare against.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from .errors import InvalidArgumentError, SensorModelsError
+from .fit import FitResult, fit_beam_em
+from .geometry import compose
+from .grid import OccupancyGrid
+from .io.log import ScanLog
+from .models.beam import BeamModel
+from .raycast import RayCaster, distance_transform
+from .scan import BeamClass, classify
+
+PARAMS = ("z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short")
+
+#: nav2_amcl's defaults (nav2_amcl/src/amcl_node.cpp, declare_parameter): the weights sum to 1.1.
+NAV2_DEFAULTS = {
+    "z_hit": 0.5,
+    "z_short": 0.05,
+    "z_max": 0.05,
+    "z_rand": 0.5,
+    "sigma_hit": 0.2,
+    "lambda_short": 0.1,
+}
+
+#: ROS 1 amcl's defaults (amcl_node.cpp, laser_z_* parameters): the weights sum to 1.15.
+ROS1_DEFAULTS = {
+    "z_hit": 0.95,
+    "z_short": 0.1,
+    "z_max": 0.05,
+    "z_rand": 0.05,
+    "sigma_hit": 0.2,
+    "lambda_short": 0.1,
+}
+
+DEFAULTS = {"nav2-defaults": NAV2_DEFAULTS, "ros1-defaults": ROS1_DEFAULTS}
+
+
+def model_from_params(
+    params: dict[str, float], max_range: float, z_small: float | None = 0.05
+) -> BeamModel:
+    """The normalised model of AMCL-style parameters (weights rescaled to sum to 1)."""
+    missing = [k for k in PARAMS if k not in params]
+    if missing:
+        raise InvalidArgumentError(f"params: missing {', '.join(missing)}")
+    w = [float(params[k]) for k in PARAMS[:4]]
+    return BeamModel(
+        w[0],
+        w[1],
+        w[2],
+        w[3],
+        sigma_hit=float(params["sigma_hit"]),
+        lambda_short=float(params["lambda_short"]),
+        max_range=max_range,
+        z_small=z_small,
+        normalize=True,
+    )
+
+
+def load_params(spec: str | Path, max_range: float) -> BeamModel:
+    """A model from ``nav2-defaults``, ``ros1-defaults``, or a yaml file: the parameters file
+    ``sensormodels fit --out`` writes, or a nav2_amcl file (``amcl: ros__parameters: ...``).
+    Weights are normalised; the max range is the log's."""
+    if str(spec) in DEFAULTS:
+        return model_from_params(DEFAULTS[str(spec)], max_range)
+    path = Path(spec)
+    if not path.is_file():
+        raise InvalidArgumentError(
+            f"--params: {spec}: not a file, nor one of {', '.join(DEFAULTS)}"
+        )
+    doc = yaml.safe_load(path.read_text())
+    if isinstance(doc, dict) and "amcl" in doc:
+        doc = (doc["amcl"] or {}).get("ros__parameters", {})
+    if not isinstance(doc, dict):
+        raise InvalidArgumentError(f"{path}: expected a mapping of beam model parameters")
+    z_small = doc.get("z_small", 0.05)
+    return model_from_params(doc, max_range, None if z_small is None else float(z_small))
+
+
+@dataclass(frozen=True)
+class BeamData:
+    """Readings of some scans paired with their expected ranges, one entry per scored beam.
+
+    ``z`` are the readings (+inf for no return), ``z_exp`` the ray-cast expected ranges,
+    ``bearing`` the beam's angle in the sensor frame, ``scan`` the scan index in the log, and
+    ``heading`` the beam's world heading. ``skipped`` counts beams left out by their REP-117
+    class (invalid, too close).
+    """
+
+    z: np.ndarray
+    z_exp: np.ndarray
+    bearing: np.ndarray
+    heading: np.ndarray
+    scan: np.ndarray
+    max_range: float
+    skipped: dict[str, int] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.z.size)
+
+    def subset(self, keep: np.ndarray) -> BeamData:
+        return BeamData(
+            self.z[keep],
+            self.z_exp[keep],
+            self.bearing[keep],
+            self.heading[keep],
+            self.scan[keep],
+            self.max_range,
+            dict(self.skipped),
+        )
+
+
+def require_poses(log: ScanLog) -> np.ndarray:
+    """The log's reference poses, or an error saying it has none to learn or score against."""
+    if log.poses is None or log.pose_kind != "corrected":
+        raise SensorModelsError(
+            f"{log.source}: no reliable poses (poses: {log.pose_kind}); learning and scoring "
+            "need a log with a corrected reference trajectory"
+        )
+    return log.poses
+
+
+def beam_data(
+    log: ScanLog,
+    grid: OccupancyGrid,
+    scans: np.ndarray | None = None,
+    method: str = "exact",
+    **caster_options: Any,
+) -> BeamData:
+    """The readings of ``scans`` (default all) with z* ray cast by ``method`` from the log's
+    poses (the sensor's mounting pose composed), at the log's max range."""
+    poses = require_poses(log)
+    idx = np.arange(len(log)) if scans is None else np.asarray(scans, dtype=int)
+    caster = RayCaster(grid, method, max_range=log.range_max, **caster_options)
+    z_exp = caster.cast(poses[idx], log.angles, log.sensor_pose)
+    z = log.ranges[idx]
+    kind = classify(z, log.range_min, log.range_max)
+    keep = (kind == BeamClass.VALID) | (kind == BeamClass.NO_RETURN)
+    readings = np.where(kind == BeamClass.NO_RETURN, np.inf, z)
+    bearing = np.broadcast_to(log.angles, z.shape)
+    mount = log.sensor_pose
+    heading = (poses[idx, 2] + mount[2])[:, None] + bearing
+    skipped = {
+        "invalid": int((kind == BeamClass.INVALID).sum()),
+        "too_close": int((kind == BeamClass.TOO_CLOSE).sum()),
+    }
+    return BeamData(
+        readings[keep],
+        z_exp[keep],
+        bearing[keep],
+        heading[keep],
+        np.broadcast_to(idx[:, None], z.shape)[keep],
+        log.range_max,
+        skipped,
+    )
+
+
+def held_out_split(scans: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The held-out protocol's scans, interleaved so that each set covers the whole run: even
+    scans build the map, scans 1 mod 4 fit the model, scans 3 mod 4 are scored. No scan is in two
+    sets, so the score is on readings neither the map nor the fit saw."""
+    i = np.arange(scans)
+    return i[i % 2 == 0], i[i % 4 == 1], i[i % 4 == 3]
+
+
+def mean_log_likelihood(model: BeamModel, data: BeamData) -> float:
+    """Mean log p(z | z*) per beam of ``data`` under ``model``."""
+    return float(model.logpdf(data.z, data.z_exp).mean())
+
+
+def incidence_angles(
+    grid: OccupancyGrid, data: BeamData, poses: np.ndarray, sensor_pose: np.ndarray
+) -> np.ndarray:
+    """Angle between each beam and the normal of the wall it is expected to hit, in [0, pi/2]
+    (0 = head-on); NaN for beams that hit nothing (z* at max range) or where the wall's
+    direction is undefined. The normal is the gradient of the distance transform one and a half
+    cells in front of the expected end point, in free space."""
+    d = distance_transform(grid, unknown="occupied", max_distance=10 * grid.resolution)
+    gy, gx = (np.asarray(g) for g in np.gradient(d.astype(np.float64)))
+    x0, y0, _ = grid.origin
+    sensor = compose(poses[data.scan], np.asarray(sensor_pose, dtype=float))
+    sx, sy = sensor[:, 0], sensor[:, 1]
+    ux, uy = np.cos(data.heading), np.sin(data.heading)
+    back = data.z_exp - 1.5 * grid.resolution
+    px, py = sx + back * ux, sy + back * uy
+    col = np.floor((px - x0) / grid.resolution).astype(int)
+    row = np.floor((py - y0) / grid.resolution).astype(int)
+    inside = (col >= 0) & (row >= 0) & (col < grid.width) & (row < grid.height)
+    nx = np.zeros_like(px)
+    ny = np.zeros_like(py)
+    nx[inside], ny[inside] = gx[row[inside], col[inside]], gy[row[inside], col[inside]]
+    norm = np.hypot(nx, ny)
+    cos = np.abs(ux * nx + uy * ny) / np.where(norm > 0, norm, np.nan)
+    angle = np.arccos(np.clip(cos, 0.0, 1.0))
+    angle[~inside | (data.z_exp >= data.max_range) | ~(norm > 0)] = np.nan
+    return angle
+
+
+@dataclass(frozen=True)
+class AngleFit:
+    """One bin of a per-angle fit: its angle range (radians), beam count and fit."""
+
+    low: float
+    high: float
+    beams: int
+    fit: FitResult
+
+
+def fit_by_angle(
+    data: BeamData, angle: np.ndarray, bins: int | np.ndarray = 9, min_beams: int = 2000
+) -> list[AngleFit]:
+    """One EM fit per angle bin (``bins`` equal bins over the finite angles, or edges);
+    bins with fewer than ``min_beams`` beams are left out."""
+    finite = np.isfinite(angle)
+    if not finite.any():
+        raise InvalidArgumentError("angle: no finite angles to bin")
+    edges = (
+        np.linspace(angle[finite].min(), angle[finite].max() + 1e-9, int(bins) + 1)
+        if np.ndim(bins) == 0
+        else np.asarray(bins, dtype=float)
+    )
+    out = []
+    for low, high in itertools.pairwise(edges):
+        keep = finite & (angle >= low) & (angle < high)
+        if keep.sum() >= min_beams:
+            fit = fit_beam_em(data.z[keep], data.z_exp[keep], data.max_range)
+            out.append(AngleFit(float(low), float(high), int(keep.sum()), fit))
+    return out
