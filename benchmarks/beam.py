@@ -117,9 +117,7 @@ def scoring_rows(repeats: int, poses_n: int, console: Console) -> list[dict]:
                 repeats,
             )
             rate = poses_n * len(scan) / seconds / 1e6
-            rows.append(
-                {"caster": method, "density": density, "build_s": build, "m_per_s": rate}
-            )
+            rows.append({"caster": method, "density": density, "build_s": build, "m_per_s": rate})
             console.print(f"scoring {method} + {density}: {rate:.1f} M particle-beams/s")
     nav2_caster = sm.RayCaster(grid, "bresenham", max_range=r, unknown="occupied", off_map="hit")
     seconds = median_seconds(lambda: model.nav2_weights(scan, poses, nav2_caster), repeats)

@@ -70,12 +70,13 @@ def test_density_integrates_to_one(model, where):
 def test_logpdf_is_log_of_pdf(model, z, where):
     z_exp = where * model.max_range
     logp, p = model.logpdf(z, z_exp), model.pdf(z, z_exp)
-    if p > 0:
+    assert not np.isnan(logp)
+    if 0 < p < np.inf:  # the density exceeds the largest double where z* is near 0
         assert logp == pytest.approx(np.log(p), rel=1e-12, abs=1e-12)
-    weighted = sum(
-        w * c for w, c in zip(model.weights, model.components(z, z_exp).values(), strict=True)
-    )
-    assert p == pytest.approx(weighted, rel=1e-9, abs=1e-300)
+        weighted = sum(
+            w * c for w, c in zip(model.weights, model.components(z, z_exp).values(), strict=True)
+        )
+        assert p == pytest.approx(weighted, rel=1e-9, abs=1e-300)
 
 
 def test_log_density_is_finite_where_the_density_underflows():

@@ -81,5 +81,8 @@ def test_em_and_direct_ml_agree():
 def test_fit_input_errors():
     with pytest.raises(sm.InvalidArgumentError, match="z, z_exp: 2 readings for 3"):
         fit_beam_em([1.0, 2.0], [1.0, 2.0, 3.0], 10.0)
+    # Invalid readings are left out and counted; +inf is a max reading.
+    fit = fit_beam_em([1.0, np.nan, -1.0, np.inf, 2.0, 3.1], [1.0, 2.0, 3.0, 4.0, 2.0, 3.0], 10.0)
+    assert fit.skipped == 2
     with pytest.raises(sm.InvalidArgumentError, match="no valid readings"):
         fit_beam_em([np.nan, -1.0], [1.0, 2.0], 10.0)

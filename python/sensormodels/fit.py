@@ -41,6 +41,8 @@ class FitResult:
     iterations: int
     log_likelihood_trace: list[float] = field(default_factory=list)
     """Mean log-likelihood per reading after each iteration."""
+    skipped: int = 0
+    """Readings left out as invalid (NaN, negative)."""
 
     @property
     def log_likelihood_per_beam(self) -> float:
@@ -87,7 +89,7 @@ def _inputs(
     positive("max_range", max_range)
     keep = ~np.isnan(zz) & (zz >= 0)
     if not keep.any():
-        raise InvalidArgumentError("z: no valid readings to fit")
+        raise InvalidArgumentError(f"z: no valid readings to fit ({zz.size} NaN or negative)")
     return np.minimum(zz[keep], max_range), np.clip(ee[keep], 0.0, max_range)
 
 
@@ -131,7 +133,7 @@ def fit_beam_em(
         zz, ee, model._params(), z_small, int(max_iterations), float(tolerance), bool(accelerate)
     )
     fitted = _model(params[:4], params[4], params[5], max_range, z_small)
-    return FitResult(fitted, converged, iterations, trace)
+    return FitResult(fitted, converged, iterations, trace, skipped=int(np.size(z) - zz.size))
 
 
 def fit_beam_ml(
@@ -172,4 +174,10 @@ def fit_beam_ml(
         options={"ftol": 1e-12, "maxiter": 500},
     )
     model = unpack(result.x)
-    return FitResult(model, bool(result.success), int(result.nit), [-float(result.fun)])
+    return FitResult(
+        model,
+        bool(result.success),
+        int(result.nit),
+        [-float(result.fun)],
+        skipped=int(np.size(z) - zz.size),
+    )

@@ -122,8 +122,15 @@ impl BeamParams {
         let log_hit = -0.5 * u * u - (s * (2.0 * std::f64::consts::PI).sqrt()).ln() - mass.ln();
         let l = self.lambda_short;
         let log_short = if z_exp > 0.0 && z <= z_exp {
-            // Exponential truncated to [0, z*]: divide by 1 - exp(-lambda z*).
-            l.ln() - l * z - (-(-l * z_exp).exp_m1()).ln()
+            // Exponential truncated to [0, z*]: divide by 1 - exp(-lambda z*), which is
+            // lambda z* to double precision where that product is tiny (or underflows).
+            let x = l * z_exp;
+            let log_norm = if x < 1e-300 {
+                l.ln() + z_exp.ln()
+            } else {
+                (-(-x).exp_m1()).ln()
+            };
+            l.ln() - l * z - log_norm
         } else {
             f64::NEG_INFINITY
         };
@@ -277,17 +284,24 @@ pub fn scan_log_likelihood(
     let logp = density.for_readings(ranges);
     let k = angles.len();
     let Some(skip) = skip else {
+        let rows = match density {
+            Density::Table(t) => t.scan_rows(ranges).map(|rows| (t, rows)),
+            Density::Exact(_) => None,
+        };
         out.par_iter_mut().enumerate().for_each_init(
             || vec![0.0; k],
             |z_exp, (n, o)| {
                 let sensor = Pose2::from_slice(&poses[3 * n..3 * n + 3]).compose(&sensor_pose);
                 caster.cast_scan(sensor.x, sensor.y, sensor.theta, angles, z_exp);
-                *o = tempering
-                    * z_exp
+                let total = match &rows {
+                    Some((t, rows)) => t.score_ranges(rows, z_exp),
+                    None => z_exp
                         .iter()
                         .enumerate()
                         .map(|(b, &e)| logp(b, e))
-                        .sum::<f64>();
+                        .sum::<f64>(),
+                };
+                *o = tempering * total;
             },
         );
         return Ok(k);

@@ -149,14 +149,19 @@ fn reading(i: usize, delta: f64, steps: usize, max_range: f64) -> f64 {
     }
 }
 
-/// One scan prepared for [`BeamTable::score_lut_row`]: per beam its bearing in heading bins
-/// and its own row of the table, interpolated between the two rows around its reading (so the
-/// fused loop reads two entries per beam instead of four).
+/// One scan's readings, each with its own row of the table, interpolated between the two rows
+/// around its reading: scoring a beam then reads two entries instead of four.
+#[derive(Debug, Clone)]
+pub struct ScanRows {
+    starts: Vec<i32>,
+    rows: Vec<f32>,
+}
+
+/// [`ScanRows`] with each beam's bearing in heading bins, for [`BeamTable::score_lut_row`].
 #[derive(Debug, Clone)]
 pub struct ScanKeys {
     offsets: Vec<f32>,
-    starts: Vec<i32>,
-    rows: Vec<f32>,
+    rows: ScanRows,
 }
 
 /// The fused loop's constants for one lookup table.
@@ -169,23 +174,14 @@ pub struct LutShape {
 }
 
 impl BeamTable {
-    /// The keys of a scan's readings at bearings `angles`, or None when the fused loop cannot
-    /// take it (an invalid reading, a bearing beyond one turn, a table too large for 32-bit
-    /// indices).
-    pub fn scan_keys(
-        &self,
-        angles: &[f64],
-        ranges: &[f64],
-        bins_per_radian: f64,
-    ) -> Option<ScanKeys> {
+    /// The rows of a scan's readings, or None for an invalid reading or a table too large for
+    /// 32-bit indices.
+    pub fn scan_rows(&self, ranges: &[f64]) -> Option<ScanRows> {
         let keys: Vec<Key> = ranges.iter().map(|&z| self.key(z)).collect();
-        if keys.len() * self.cols >= i32::MAX as usize
-            || angles.iter().any(|a| a.abs() > std::f64::consts::TAU)
-            || keys.iter().any(|k| !k.valid)
-        {
+        let cols = self.cols;
+        if keys.len() * cols >= i32::MAX as usize || keys.iter().any(|k| !k.valid) {
             return None;
         }
-        let cols = self.cols;
         let mut rows = vec![0f32; keys.len() * cols];
         for (row, key) in rows.chunks_mut(cols).zip(&keys) {
             let below = &self.table[key.start..key.start + cols];
@@ -195,13 +191,48 @@ impl BeamTable {
                 *v = b + w * (a - b); // not mul_add: without FMA in the baseline it is a libm call
             }
         }
+        Some(ScanRows {
+            starts: (0..keys.len()).map(|k| (k * cols) as i32).collect(),
+            rows,
+        })
+    }
+
+    /// Sum over a scan's beams of log p(z_k | z*_k) for cast ranges `z_exp` (metres); NaN if
+    /// any z* is NaN (a NaN pose).
+    pub fn score_ranges(&self, rows: &ScanRows, z_exp: &[f64]) -> f64 {
+        let max_column = (self.cols - 2) as f64;
+        let mut total = 0.0;
+        for (&start, &e) in rows.starts.iter().zip(z_exp) {
+            if e.is_nan() {
+                return f64::NAN;
+            }
+            let t = (e * self.inv_delta).clamp(0.0, max_column);
+            let j = t as usize;
+            let f = t - j as f64;
+            let i = start as usize + j;
+            let (lo, hi) = (f64::from(rows.rows[i]), f64::from(rows.rows[i + 1]));
+            total += lo + f * (hi - lo);
+        }
+        total
+    }
+
+    /// The keys of a scan's readings at bearings `angles`, or None when the fused loop cannot
+    /// take it (see [`Self::scan_rows`], and a bearing beyond one turn).
+    pub fn scan_keys(
+        &self,
+        angles: &[f64],
+        ranges: &[f64],
+        bins_per_radian: f64,
+    ) -> Option<ScanKeys> {
+        if angles.iter().any(|a| a.abs() > std::f64::consts::TAU) {
+            return None;
+        }
         Some(ScanKeys {
             offsets: angles
                 .iter()
                 .map(|a| (a * bins_per_radian) as f32)
                 .collect(),
-            starts: (0..keys.len()).map(|k| (k * cols) as i32).collect(),
-            rows,
+            rows: self.scan_rows(ranges)?,
         })
     }
 
@@ -257,8 +288,8 @@ impl BeamTable {
             let t = (f32::from(row[bin]) * shape.column_scale).clamp(0.0, max_column);
             let j = t as usize;
             let f = t - j as f32;
-            let i = keys.starts[k] as usize + j;
-            let (lo, hi) = (keys.rows[i], keys.rows[i + 1]);
+            let i = keys.rows.starts[k] as usize + j;
+            let (lo, hi) = (keys.rows.rows[i], keys.rows.rows[i + 1]);
             total += f64::from(lo + f * (hi - lo));
         }
         total
@@ -292,9 +323,9 @@ impl BeamTable {
             let t = _mm256_min_ps(_mm256_max_ps(_mm256_mul_ps(z, scale), zero), max_column);
             let j = _mm256_cvttps_epi32(t);
             let f = _mm256_sub_ps(t, _mm256_cvtepi32_ps(j));
-            let starts = _mm256_loadu_si256(keys.starts.as_ptr().add(k) as *const __m256i);
+            let starts = _mm256_loadu_si256(keys.rows.starts.as_ptr().add(k) as *const __m256i);
             let i = _mm256_add_epi32(starts, j);
-            acc = _mm256_add_ps(acc, along_avx2(keys.rows.as_ptr(), i, f));
+            acc = _mm256_add_ps(acc, along_avx2(keys.rows.rows.as_ptr(), i, f));
         }
         let mut lanes = [0.0f32; 8];
         _mm256_storeu_ps(lanes.as_mut_ptr(), acc);

@@ -95,6 +95,10 @@ impl Exact {
 }
 
 impl RayCast for Exact {
+    fn standard_start(&self) -> Option<&Obstacles> {
+        Some(&self.obstacles)
+    }
+
     fn bytes(&self) -> usize {
         self.obstacles.bytes()
     }

@@ -75,6 +75,10 @@ impl Marching {
 }
 
 impl RayCast for Marching {
+    fn standard_start(&self) -> Option<&Obstacles> {
+        Some(&self.obstacles)
+    }
+
     fn bytes(&self) -> usize {
         self.obstacles.bytes() + 4 * self.distance.len()
     }

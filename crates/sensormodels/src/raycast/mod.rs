@@ -249,12 +249,45 @@ pub trait RayCast: Sync + Send {
         None
     }
 
+    /// The view whose [`Obstacles::start`] this method's `cast` begins with, if it does; a
+    /// scan from a blocked cell is then settled once instead of beam by beam.
+    fn standard_start(&self) -> Option<&Obstacles> {
+        None
+    }
+
     /// Casts the beams of one scan, bearings `angles` from sensor pose (x, y, theta), into
     /// `out`; methods whose beams from one origin share work override it.
     fn cast_scan(&self, x: f64, y: f64, theta: f64, angles: &[f64], out: &mut [f64]) {
+        if let Some(obs) = self.standard_start() {
+            if obs.blocked_scan(x, y, theta, angles, out) {
+                return;
+            }
+        }
         for (value, a) in out.iter_mut().zip(angles) {
             *value = self.cast(x, y, theta + a);
         }
+    }
+}
+
+impl Obstacles {
+    /// Settles a whole scan whose origin is in a blocked cell (every range 0, as
+    /// [`Obstacles::start`] would say beam by beam); false, leaving `out` alone, otherwise. A
+    /// cloud of poses spread over a map has most of them in walls or unknown space.
+    pub fn blocked_scan(
+        &self,
+        x: f64,
+        y: f64,
+        theta: f64,
+        angles: &[f64],
+        out: &mut [f64],
+    ) -> bool {
+        let finite = x.is_finite() && y.is_finite() && theta.is_finite();
+        let (gx, gy) = self.spec.world_to_grid(x, y);
+        if finite && self.starts_blocked(gx, gy) && angles.iter().all(|a| a.is_finite()) {
+            out.iter_mut().for_each(|v| *v = 0.0);
+            return true;
+        }
+        false
     }
 }
 
