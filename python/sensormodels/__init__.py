@@ -16,6 +16,7 @@ from .grid import CellState, OccupancyGrid
 from .io.log import ScanLog, read_log
 from .mapping import MapResult, build_map
 from .models.beam import BeamModel
+from .models.likelihood_field import LikelihoodFieldModel
 from .raycast import RayCaster, distance_transform, lut_memory
 from .scan import BeamClass, LaserScan, classify
 
@@ -29,6 +30,7 @@ __all__ = [
     "InternalError",
     "InvalidArgumentError",
     "LaserScan",
+    "LikelihoodFieldModel",
     "MapResult",
     "OccupancyGrid",
     "RayCaster",

@@ -94,3 +94,26 @@ def beam_em(
     tolerance: float,
     accelerate: bool,
 ) -> tuple[list[float], int, bool, list[float]]: ...
+
+class LikelihoodField:
+    def __init__(self, grid: Grid, params: list[float], unknown: str, off_map: str) -> None: ...
+    def table(self) -> np.ndarray: ...
+    def distance(self) -> np.ndarray: ...
+    def score(
+        self, poses: np.ndarray, sensor_pose: list[float], angles: np.ndarray, ranges: np.ndarray
+    ) -> tuple[np.ndarray, int]: ...
+    def value_gradient(
+        self,
+        robot_pose: list[float],
+        sensor_pose: list[float],
+        angles: np.ndarray,
+        ranges: np.ndarray,
+    ) -> tuple[float, list[float]]: ...
+    def nav2_weights(
+        self,
+        poses: np.ndarray,
+        sensor_pose: list[float],
+        angles: np.ndarray,
+        ranges: np.ndarray,
+        max_beams: int,
+    ) -> np.ndarray: ...

@@ -108,7 +108,8 @@ class LaserScan:
         increment = float(a[1] - a[0]) if a.size > 1 else 0.0
         if a.size > 2 and not np.allclose(np.diff(a), increment, rtol=0, atol=1e-9):
             raise InvalidArgumentError("angles: expected evenly spaced bearings (LaserScan)")
-        return cls(ranges=r, angle_min=float(a[0]), angle_increment=increment, **kwargs)  # type: ignore[arg-type]
+        start = float(a[0]) if a.size else 0.0  # an empty scan is a scan
+        return cls(ranges=r, angle_min=start, angle_increment=increment, **kwargs)  # type: ignore[arg-type]
 
     @property
     def angle_max(self) -> float:

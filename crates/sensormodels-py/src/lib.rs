@@ -17,6 +17,8 @@ use sensormodels::raycast::{
 };
 use sensormodels::{Error, Frame, Pose2};
 
+mod likelihood_field;
+
 /// The exception class of `sensormodels.errors` named `name`.
 fn error_class<'py>(
     py: Python<'py>,
@@ -571,5 +573,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(end_points, m)?)?;
     m.add_function(wrap_pyfunction!(accumulate_scans, m)?)?;
     m.add_class::<Grid>()?;
+    m.add_class::<likelihood_field::LikelihoodField>()?;
     Ok(())
 }

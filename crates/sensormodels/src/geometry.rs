@@ -86,7 +86,7 @@ pub enum Frame {
 
 /// Checks a flat `(N, 3)` pose array: length a multiple of 3, every value finite.
 pub fn check_poses(name: &str, poses: &[f64]) -> Result<usize> {
-    if poses.len() % 3 != 0 {
+    if !poses.len().is_multiple_of(3) {
         return Err(Error::invalid(
             name,
             format!(

@@ -1,5 +1,6 @@
 """Measurement models p(z | x, m): one module each, named after the model."""
 
 from .beam import BeamModel
+from .likelihood_field import LikelihoodFieldModel
 
-__all__ = ["BeamModel"]
+__all__ = ["BeamModel", "LikelihoodFieldModel"]

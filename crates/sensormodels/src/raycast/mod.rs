@@ -303,7 +303,7 @@ pub fn cast_poses(
     sensor_pose: Pose2,
     out: &mut [f64],
 ) -> Result<()> {
-    if poses.len() % 3 != 0 {
+    if !poses.len().is_multiple_of(3) {
         return Err(Error::invalid(
             "poses",
             format!("expected an (N, 3) array, got {} values", poses.len()),
@@ -323,7 +323,7 @@ pub fn cast_poses(
 
 /// Ranges `(M,)` of M arbitrary rays `(x, y, theta)`; NaN in a ray gives NaN.
 pub fn cast_rays(caster: &dyn RayCast, rays: &[f64], out: &mut [f64]) -> Result<()> {
-    if rays.len() % 3 != 0 {
+    if !rays.len().is_multiple_of(3) {
         return Err(Error::invalid(
             "rays",
             format!("expected an (M, 3) array, got {} values", rays.len()),

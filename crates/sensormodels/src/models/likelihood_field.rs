@@ -1,0 +1,595 @@
+//! The likelihood field model of range finders ([PR] Table 6.3, `likelihood_field_range_finder_
+//! model`): a reading is scored by its end point alone, by the distance d to the nearest
+//! obstacle,
+//!
+//! p(z | x, m) = z_hit prob(d, sigma_hit) + z_rand / z_max,
+//!
+//! with prob(d, sigma) the zero-mean Gaussian density and d capped at `max_distance`; max-range
+//! readings are skipped. The field is precomputed once per grid from the exact distance
+//! transform as a table of log p per cell, so scoring a beam is one table read.
+//!
+//! Choices where [PR] is silent: end points in unknown cells are scored by the field (unknown is
+//! free space) or, as Beluga's `model_unknown_space` does, by the uniform 1 / z_max; end points
+//! off the map by the field at `max_distance` (as nav2_amcl) or by 1 / z_max.
+//!
+//! Layout: the table has a one-cell border holding the off-map value, and cell indices are
+//! clamped into it, so an end point anywhere reads a valid entry with no branch.
+
+use rayon::prelude::*;
+
+use crate::distance::distance_transform;
+use crate::error::{check_len, Error, Result};
+use crate::geometry::Pose2;
+use crate::grid::{CellState, Grid, GridSpec};
+
+/// What an end point in an unknown cell scores.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UnknownSpace {
+    /// The field's value there (unknown counts as free space).
+    Free,
+    /// The uniform 1 / z_max.
+    Uniform,
+}
+
+/// What an end point off the map scores.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OffMapPoint {
+    /// The field at `max_distance` (nothing is near).
+    Far,
+    /// The uniform 1 / z_max.
+    Uniform,
+}
+
+/// The parameters of [PR] Table 6.3.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FieldParams {
+    /// Weight of the hit (Gaussian in d) part.
+    pub z_hit: f64,
+    /// Weight of the random (uniform) part.
+    pub z_rand: f64,
+    /// Standard deviation of the hit Gaussian, metres.
+    pub sigma_hit: f64,
+    /// The sensor's maximum range z_max, metres.
+    pub max_range: f64,
+    /// Largest distance looked up, metres (nav2's `laser_likelihood_max_dist`).
+    pub max_distance: f64,
+}
+
+impl FieldParams {
+    /// Checks the weights (>= 0, summing to 1 within 1e-9) and the positive scales.
+    pub fn validate(&self) -> Result<()> {
+        for (name, w) in [("z_hit", self.z_hit), ("z_rand", self.z_rand)] {
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(Error::invalid(name, format!("{w}; expected a weight >= 0")));
+            }
+        }
+        if (self.z_hit + self.z_rand - 1.0).abs() > 1e-9 {
+            return Err(Error::invalid(
+                "z_hit + z_rand",
+                format!("{}; expected 1", self.z_hit + self.z_rand),
+            ));
+        }
+        for (name, v) in [
+            ("sigma_hit", self.sigma_hit),
+            ("max_range", self.max_range),
+            ("max_distance", self.max_distance),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::invalid(
+                    name,
+                    format!("{v}; expected a positive number"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// log p of an end point at distance `d` (metres) from the nearest obstacle.
+    pub fn log_density(&self, d: f64) -> f64 {
+        let d = d.min(self.max_distance);
+        let s = self.sigma_hit;
+        let gauss = (-0.5 * (d / s) * (d / s)).exp() / (s * (2.0 * std::f64::consts::PI).sqrt());
+        (self.z_hit * gauss + self.z_rand / self.max_range).ln()
+    }
+}
+
+/// A likelihood field: the log p table of one grid, bordered.
+#[derive(Debug, Clone)]
+pub struct LikelihoodField {
+    params: FieldParams,
+    spec: GridSpec,
+    /// Width and height of the bordered table.
+    cols: usize,
+    rows: usize,
+    table: Vec<f32>,
+    /// Distance to the nearest occupied cell, metres, capped at max_distance (unbordered).
+    distance: Vec<f32>,
+}
+
+impl LikelihoodField {
+    /// The field of `grid`: the exact distance transform of its occupied cells, capped at
+    /// max_distance, turned into log p per cell.
+    pub fn new(
+        grid: &Grid,
+        params: FieldParams,
+        unknown: UnknownSpace,
+        off_map: OffMapPoint,
+    ) -> Result<Self> {
+        params.validate()?;
+        let spec = *grid.spec();
+        let occupied: Vec<bool> = grid
+            .cells()
+            .iter()
+            .map(|c| *c == CellState::Occupied)
+            .collect();
+        let cells = distance_transform(&occupied, spec.width, spec.height);
+        let cap = params.max_distance as f32;
+        let res = spec.resolution as f32;
+        let distance: Vec<f32> = cells.iter().map(|&d| (d * res).min(cap)).collect();
+        let uniform = (1.0 / params.max_range).ln() as f32;
+        let border = match off_map {
+            OffMapPoint::Far => params.log_density(params.max_distance) as f32,
+            OffMapPoint::Uniform => uniform,
+        };
+        // Squared distances between cell centres are whole numbers of cells squared, so log p
+        // is read from a table by squared distance: one exp and one ln per possible distance
+        // instead of per cell (the build is then the distance transform and one pass).
+        let cap_cells = params.max_distance / spec.resolution;
+        let by_square: Vec<f32> = (0..=(cap_cells * cap_cells).ceil() as usize + 1)
+            .map(|k| params.log_density((k as f64).sqrt() * spec.resolution) as f32)
+            .collect();
+        let far = *by_square.last().unwrap_or(&border);
+        let (cols, rows) = (spec.width + 2, spec.height + 2);
+        let mut table = vec![border; cols * rows];
+        table
+            .par_chunks_mut(cols)
+            .skip(1)
+            .take(spec.height)
+            .enumerate()
+            .for_each(|(j, line)| {
+                for i in 0..spec.width {
+                    let k = j * spec.width + i;
+                    let d = cells[k];
+                    line[i + 1] = if unknown == UnknownSpace::Uniform
+                        && grid.cells()[k] == CellState::Unknown
+                    {
+                        uniform
+                    } else {
+                        by_square
+                            .get((d * d).round() as usize)
+                            .copied()
+                            .unwrap_or(far)
+                    };
+                }
+            });
+        Ok(LikelihoodField {
+            params,
+            spec,
+            cols,
+            rows,
+            table,
+            distance,
+        })
+    }
+
+    /// The model's parameters.
+    pub fn params(&self) -> &FieldParams {
+        &self.params
+    }
+
+    /// The grid's geometry.
+    pub fn spec(&self) -> &GridSpec {
+        &self.spec
+    }
+
+    /// The log p table, bordered: (height + 2) rows of (width + 2), row 0 at the bottom.
+    pub fn table(&self) -> (&[f32], usize, usize) {
+        (&self.table, self.cols, self.rows)
+    }
+
+    /// Distance (metres, capped) from each cell's centre to the nearest occupied cell's.
+    pub fn distance(&self) -> &[f32] {
+        &self.distance
+    }
+
+    /// End points `(ex, ey)` in the sensor frame, in cells, of the readings to score: max-range
+    /// (and beyond), NaN and negative readings are left out, as [PR] Table 6.3 skips z_max.
+    pub fn scan_points(&self, angles: &[f64], ranges: &[f64]) -> Result<ScanPoints> {
+        check_len("ranges", ranges, angles.len())?;
+        let inv = 1.0 / self.spec.resolution;
+        let (mut x, mut y) = (Vec::new(), Vec::new());
+        for (&a, &z) in angles.iter().zip(ranges) {
+            if z.is_finite() && z >= 0.0 && z < self.params.max_range && a.is_finite() {
+                x.push((z * a.cos() * inv) as f32);
+                y.push((z * a.sin() * inv) as f32);
+            }
+        }
+        Ok(ScanPoints { x, y })
+    }
+
+    /// Sum of log p over a scan's end points for each robot pose `(N, 3)` (nearest cell),
+    /// `sensor_pose` composed; NaN for a non-finite pose.
+    pub fn score(&self, points: &ScanPoints, poses: &[f64], sensor_pose: Pose2, out: &mut [f64]) {
+        let kernel = Kernel::detect();
+        out.par_iter_mut().enumerate().for_each(|(n, o)| {
+            let p = Pose2::from_slice(&poses[3 * n..3 * n + 3]).compose(&sensor_pose);
+            *o = if p.x.is_finite() && p.y.is_finite() && p.theta.is_finite() {
+                self.score_one(kernel, points, &p)
+            } else {
+                f64::NAN
+            };
+        });
+    }
+
+    /// The sensor pose in the bordered table's cell units, and its rotation.
+    fn frame(&self, p: &Pose2) -> [f32; 4] {
+        let inv = 1.0 / self.spec.resolution;
+        [
+            ((p.x - self.spec.origin_x) * inv + 1.0) as f32,
+            ((p.y - self.spec.origin_y) * inv + 1.0) as f32,
+            p.theta.cos() as f32,
+            p.theta.sin() as f32,
+        ]
+    }
+
+    fn score_one(&self, kernel: Kernel, points: &ScanPoints, p: &Pose2) -> f64 {
+        let frame = self.frame(p);
+        match kernel {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: the kernel was chosen for features the processor has; every index is
+            // clamped into the table.
+            Kernel::Avx512 => unsafe { self.sum_avx512(points, frame) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            Kernel::Avx2 => unsafe { self.sum_avx2(points, frame) },
+            Kernel::Scalar => self.sum_scalar(points, frame, 0),
+        }
+    }
+
+    /// Table index of the cell holding (gx, gy) (bordered cell units), clamped into the table.
+    #[inline]
+    fn index(&self, gx: f32, gy: f32) -> usize {
+        let i = (gx.floor().max(0.0) as usize).min(self.cols - 1);
+        let j = (gy.floor().max(0.0) as usize).min(self.rows - 1);
+        j * self.cols + i
+    }
+
+    fn sum_scalar(&self, points: &ScanPoints, [px, py, c, s]: [f32; 4], first: usize) -> f64 {
+        let mut total = 0.0f32;
+        for k in first..points.x.len() {
+            let (ex, ey) = (points.x[k], points.y[k]);
+            total += self.table[self.index(px + c * ex - s * ey, py + s * ex + c * ey)];
+        }
+        f64::from(total)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn sum_avx2(&self, points: &ScanPoints, frame: [f32; 4]) -> f64 {
+        use std::arch::x86_64::*;
+        let [px, py, c, s] = frame;
+        let (px, py, c, s) = (
+            _mm256_set1_ps(px),
+            _mm256_set1_ps(py),
+            _mm256_set1_ps(c),
+            _mm256_set1_ps(s),
+        );
+        let zero = _mm256_setzero_ps();
+        let (last_i, last_j) = (
+            _mm256_set1_ps((self.cols - 1) as f32),
+            _mm256_set1_ps((self.rows - 1) as f32),
+        );
+        let cols = _mm256_set1_epi32(self.cols as i32);
+        let mut acc = _mm256_setzero_ps();
+        let n = points.x.len() / 8 * 8;
+        for k in (0..n).step_by(8) {
+            let ex = _mm256_loadu_ps(points.x.as_ptr().add(k));
+            let ey = _mm256_loadu_ps(points.y.as_ptr().add(k));
+            let gx = _mm256_fmadd_ps(c, ex, _mm256_fnmadd_ps(s, ey, px));
+            let gy = _mm256_fmadd_ps(s, ex, _mm256_fmadd_ps(c, ey, py));
+            let i = _mm256_min_ps(_mm256_max_ps(_mm256_floor_ps(gx), zero), last_i);
+            let j = _mm256_min_ps(_mm256_max_ps(_mm256_floor_ps(gy), zero), last_j);
+            let index = _mm256_add_epi32(
+                _mm256_mullo_epi32(_mm256_cvttps_epi32(j), cols),
+                _mm256_cvttps_epi32(i),
+            );
+            acc = _mm256_add_ps(acc, _mm256_i32gather_ps::<4>(self.table.as_ptr(), index));
+        }
+        let mut lanes = [0f32; 8];
+        _mm256_storeu_ps(lanes.as_mut_ptr(), acc);
+        lanes.iter().map(|&v| f64::from(v)).sum::<f64>() + self.sum_scalar(points, frame, n)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn sum_avx512(&self, points: &ScanPoints, frame: [f32; 4]) -> f64 {
+        use std::arch::x86_64::*;
+        let [px, py, c, s] = frame;
+        let (px, py, c, s) = (
+            _mm512_set1_ps(px),
+            _mm512_set1_ps(py),
+            _mm512_set1_ps(c),
+            _mm512_set1_ps(s),
+        );
+        let zero = _mm512_setzero_ps();
+        let (last_i, last_j) = (
+            _mm512_set1_ps((self.cols - 1) as f32),
+            _mm512_set1_ps((self.rows - 1) as f32),
+        );
+        let cols = _mm512_set1_epi32(self.cols as i32);
+        let mut acc = _mm512_setzero_ps();
+        let n = points.x.len() / 16 * 16;
+        for k in (0..n).step_by(16) {
+            let ex = _mm512_loadu_ps(points.x.as_ptr().add(k));
+            let ey = _mm512_loadu_ps(points.y.as_ptr().add(k));
+            let gx = _mm512_fmadd_ps(c, ex, _mm512_fnmadd_ps(s, ey, px));
+            let gy = _mm512_fmadd_ps(s, ex, _mm512_fmadd_ps(c, ey, py));
+            let floor =
+                |v| _mm512_roundscale_ps::<{ _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC }>(v);
+            let i = _mm512_min_ps(_mm512_max_ps(floor(gx), zero), last_i);
+            let j = _mm512_min_ps(_mm512_max_ps(floor(gy), zero), last_j);
+            let index = _mm512_add_epi32(
+                _mm512_mullo_epi32(_mm512_cvttps_epi32(j), cols),
+                _mm512_cvttps_epi32(i),
+            );
+            acc = _mm512_add_ps(acc, _mm512_i32gather_ps::<4>(index, self.table.as_ptr()));
+        }
+        f64::from(_mm512_reduce_add_ps(acc)) + self.sum_scalar(points, frame, n)
+    }
+
+    /// Sum of log p over a scan's end points at one robot pose with bilinear interpolation
+    /// between cell centres, and its gradient with respect to the pose (x, y, theta).
+    pub fn value_gradient(
+        &self,
+        points: &ScanPoints,
+        pose: Pose2,
+        sensor_pose: Pose2,
+    ) -> (f64, [f64; 3]) {
+        let p = pose.compose(&sensor_pose);
+        let inv = 1.0 / self.spec.resolution;
+        let (c, s) = (p.theta.cos(), p.theta.sin());
+        let (px, py) = (
+            (p.x - self.spec.origin_x) * inv + 1.0,
+            (p.y - self.spec.origin_y) * inv + 1.0,
+        );
+        // d(sensor)/d(robot theta): the mount's offset rotates with the robot.
+        let (mx, my) = (
+            -pose.theta.sin() * sensor_pose.x - pose.theta.cos() * sensor_pose.y,
+            pose.theta.cos() * sensor_pose.x - pose.theta.sin() * sensor_pose.y,
+        );
+        let (mut value, mut grad) = (0.0, [0.0; 3]);
+        for (&ex, &ey) in points.x.iter().zip(&points.y) {
+            let (ex, ey) = (f64::from(ex), f64::from(ey));
+            let (rx, ry) = (c * ex - s * ey, s * ex + c * ey);
+            let (v, du, dv) = self.bilinear(px + rx, py + ry);
+            value += v;
+            // Cells to metres: d/dx = inv d/du.
+            grad[0] += du * inv;
+            grad[1] += dv * inv;
+            grad[2] += du * (-ry + mx * inv) + dv * (rx + my * inv);
+        }
+        (value, grad)
+    }
+
+    /// Bilinear value between cell centres at (gx, gy) (bordered cell units) and its partial
+    /// derivatives in cell units.
+    pub fn bilinear(&self, gx: f64, gy: f64) -> (f64, f64, f64) {
+        let (u, v) = (gx - 0.5, gy - 0.5);
+        let max_i = (self.cols - 2) as f64;
+        let max_j = (self.rows - 2) as f64;
+        let (i0, j0) = (u.floor().clamp(0.0, max_i), v.floor().clamp(0.0, max_j));
+        let (a, b) = ((u - i0).clamp(0.0, 1.0), (v - j0).clamp(0.0, 1.0));
+        let k = j0 as usize * self.cols + i0 as usize;
+        let at = |k: usize| f64::from(self.table[k]);
+        let (f00, f10, f01, f11) = (at(k), at(k + 1), at(k + self.cols), at(k + self.cols + 1));
+        let value =
+            (1.0 - a) * (1.0 - b) * f00 + a * (1.0 - b) * f10 + (1.0 - a) * b * f01 + a * b * f11;
+        let du = (1.0 - b) * (f10 - f00) + b * (f11 - f01);
+        let dv = (1.0 - a) * (f01 - f00) + a * (f11 - f10);
+        (value, du, dv)
+    }
+}
+
+/// A scan's end points in the sensor frame, in cells, laid out for the scoring kernels.
+#[derive(Debug, Clone, Default)]
+pub struct ScanPoints {
+    /// x of each end point.
+    pub x: Vec<f32>,
+    /// y of each end point.
+    pub y: Vec<f32>,
+}
+
+impl ScanPoints {
+    /// The number of end points.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+}
+
+/// The scoring loop the processor can run, checked once per call (the wheel stays portable).
+#[derive(Debug, Clone, Copy)]
+enum Kernel {
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    Scalar,
+}
+
+impl Kernel {
+    fn detect() -> Kernel {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Kernel::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                return Kernel::Avx2;
+            }
+        }
+        Kernel::Scalar
+    }
+}
+
+/// nav2_amcl's likelihood field scoring (`LikelihoodFieldModel::sensorFunction`), reproduced
+/// for comparison: for every `step`-th beam (step = (K - 1) / (max_beams - 1)), skipping
+/// max-range and NaN readings, the end point's cell by nav2's rounding (a half-cell shift), its
+/// distance z to the nearest occupied cell capped at max_distance (max_distance off the map),
+/// pz = z_hit exp(-z^2 / (2 sigma^2)) + z_rand / max_range, and the factor p = 1 + sum pz^3
+/// that multiplies the particle's weight.
+#[allow(clippy::too_many_arguments)]
+pub fn nav2_weights(
+    field: &LikelihoodField,
+    poses: &[f64],
+    sensor_pose: Pose2,
+    angles: &[f64],
+    ranges: &[f64],
+    max_beams: usize,
+    out: &mut [f64],
+) -> Result<()> {
+    check_len("ranges", ranges, angles.len())?;
+    check_len("out", out, poses.len() / 3)?;
+    if max_beams < 2 {
+        return Err(Error::invalid(
+            "max_beams",
+            format!("{max_beams}; nav2 needs at least 2"),
+        ));
+    }
+    let prm = field.params;
+    let step = ((angles.len().max(1) - 1) / (max_beams - 1)).max(1);
+    let beams: Vec<(f64, f64)> = (0..angles.len())
+        .step_by(step)
+        .map(|k| (angles[k], ranges[k]))
+        .filter(|(_, z)| !z.is_nan() && *z < prm.max_range)
+        .collect();
+    let spec = field.spec;
+    let denominator = 2.0 * prm.sigma_hit * prm.sigma_hit;
+    out.par_iter_mut().enumerate().for_each(|(n, o)| {
+        let p = Pose2::from_slice(&poses[3 * n..3 * n + 3]).compose(&sensor_pose);
+        let mut total = 1.0;
+        for &(a, z) in &beams {
+            let (hx, hy) = (p.x + z * (p.theta + a).cos(), p.y + z * (p.theta + a).sin());
+            // nav2's MAP_GXWX: floor((x - origin) / scale + 0.5) with its centred origin.
+            let i = ((hx - spec.origin_x) / spec.resolution + 0.5).floor() as i64;
+            let j = ((hy - spec.origin_y) / spec.resolution + 0.5).floor() as i64;
+            let d = if spec.contains(i, j) {
+                f64::from(field.distance[spec.index(i as usize, j as usize)])
+            } else {
+                prm.max_distance
+            };
+            let pz = prm.z_hit * (-(d * d) / denominator).exp() + prm.z_rand / prm.max_range;
+            total += pz * pz * pz;
+        }
+        *o = total;
+    });
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn room() -> Grid {
+        // 12 x 9 cells of 0.5 m: a wall along column 10, one unknown cell at (2, 2).
+        let spec = GridSpec::new(12, 9, 0.5, -1.0, 2.0).unwrap();
+        let codes: Vec<u8> = (0..spec.len())
+            .map(|k| match (k % 12, k / 12) {
+                (10, _) => 1,
+                (2, 2) => 2,
+                _ => 0,
+            })
+            .collect();
+        Grid::from_codes(spec, &codes).unwrap()
+    }
+
+    fn params() -> FieldParams {
+        FieldParams {
+            z_hit: 0.8,
+            z_rand: 0.2,
+            sigma_hit: 0.4,
+            max_range: 10.0,
+            max_distance: 2.0,
+        }
+    }
+
+    #[test]
+    fn field_values_equal_brute_force() {
+        let grid = room();
+        for unknown in [UnknownSpace::Free, UnknownSpace::Uniform] {
+            let f = LikelihoodField::new(&grid, params(), unknown, OffMapPoint::Far).unwrap();
+            let (table, cols, _) = f.table();
+            for j in 0..9 {
+                for i in 0..12 {
+                    // Brute force: the nearest wall cell's centre is in column 10.
+                    let d = ((10.0 - i as f64).abs() * 0.5).min(2.0);
+                    let want = if unknown == UnknownSpace::Uniform && (i, j) == (2, 2) {
+                        (0.1f64).ln()
+                    } else {
+                        params().log_density(d)
+                    };
+                    let got = f64::from(table[(j + 1) * cols + i + 1]);
+                    assert!((got - want).abs() < 1e-5, "({i}, {j}): {got} vs {want}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn gradient_equals_finite_differences() {
+        let f =
+            LikelihoodField::new(&room(), params(), UnknownSpace::Free, OffMapPoint::Far).unwrap();
+        let angles: Vec<f64> = (0..20).map(|k| -1.0 + 0.1 * k as f64).collect();
+        let ranges = vec![2.3; 20];
+        let pts = f.scan_points(&angles, &ranges).unwrap();
+        let mount = Pose2::new(0.1, -0.05, 0.2);
+        let pose = Pose2::new(1.13, 3.41, 0.37);
+        let (_, g) = f.value_gradient(&pts, pose, mount);
+        let h = 1e-6;
+        for (k, d) in [[h, 0.0, 0.0], [0.0, h, 0.0], [0.0, 0.0, h]]
+            .iter()
+            .enumerate()
+        {
+            let plus = Pose2::new(pose.x + d[0], pose.y + d[1], pose.theta + d[2]);
+            let minus = Pose2::new(pose.x - d[0], pose.y - d[1], pose.theta - d[2]);
+            let fd = (f.value_gradient(&pts, plus, mount).0
+                - f.value_gradient(&pts, minus, mount).0)
+                / (2.0 * h);
+            assert!(
+                (fd - g[k]).abs() < 1e-4 * (1.0 + fd.abs()),
+                "d{k}: {fd} vs {}",
+                g[k]
+            );
+        }
+    }
+
+    #[test]
+    fn every_kernel_gives_the_scalar_sum() {
+        let f =
+            LikelihoodField::new(&room(), params(), UnknownSpace::Free, OffMapPoint::Far).unwrap();
+        let angles: Vec<f64> = (0..53).map(|k| -2.6 + 0.1 * k as f64).collect();
+        let ranges: Vec<f64> = (0..53).map(|k| 0.3 + 0.07 * k as f64).collect();
+        let pts = f.scan_points(&angles, &ranges).unwrap();
+        for pose in [Pose2::new(1.13, 3.41, 0.37), Pose2::new(-8.0, 30.0, 2.0)] {
+            let frame = f.frame(&pose);
+            let want = f.sum_scalar(&pts, frame, 0);
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    let got = unsafe { f.sum_avx2(&pts, frame) };
+                    assert!((got - want).abs() < 1e-3, "avx2 {got} vs {want}");
+                }
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    let got = unsafe { f.sum_avx512(&pts, frame) };
+                    assert!((got - want).abs() < 1e-3, "avx512 {got} vs {want}");
+                }
+            }
+        }
+    }
+}
