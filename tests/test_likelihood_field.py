@@ -164,3 +164,30 @@ def test_real_map_field_is_highest_on_walls():
     occupied = grid.state == sm.CellState.OCCUPIED
     assert np.all(model.field[occupied] == model.field.max())
     assert np.all(model.distance[occupied] == 0)
+
+
+def test_fit_recovers_the_mixture_of_distances():
+    rng = np.random.default_rng(0)
+    n = 200_000
+    d = np.where(rng.uniform(size=n) < 0.8, np.abs(rng.normal(0, 0.07, n)), rng.uniform(0, 2, n))
+    result = sm.LikelihoodFieldModel.fit(hand_made(), d, max_range=8.0, max_distance=2.0)
+    assert result.converged
+    assert result.model.z_hit == pytest.approx(0.8, abs=0.01)
+    assert result.model.sigma_hit == pytest.approx(0.07, rel=0.02)
+    assert np.all(np.diff(result.log_likelihood_trace) >= -1e-12)
+    assert isinstance(result.model, sm.LikelihoodFieldModel) and result.model.max_range == 8.0
+    with pytest.raises(sm.InvalidArgumentError, match="d: distances must be >= 0"):
+        sm.LikelihoodFieldModel.fit(hand_made(), [-1.0], max_range=8.0)
+
+
+def test_fit_on_the_embedded_log_against_a_held_out_map(intel_log):
+    from sensormodels import learning
+    from sensormodels.mapping import build_map
+
+    map_scans, fit_scans, _ = learning.held_out_split(len(intel_log))
+    grid = build_map(intel_log.select(map_scans), 0.05).grid
+    d = learning.end_point_distances(intel_log, grid, fit_scans)
+    assert d.size == (len(fit_scans) * intel_log.beams) - np.isinf(intel_log.ranges[fit_scans]).sum()
+    model = sm.LikelihoodFieldModel.fit(grid, d, intel_log.range_max).model
+    # Most end points land within a cell or two of the map's walls.
+    assert model.z_hit > 0.8 and 0.01 < model.sigma_hit < 0.1

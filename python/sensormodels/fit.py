@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy import optimize
+from scipy import optimize, special
 
 from . import _core
 from ._validation import as_vector, positive
@@ -36,7 +36,8 @@ from .models.beam import BeamModel
 class FitResult:
     """The outcome of a fit, after ``scipy.stats.fit``."""
 
-    model: BeamModel
+    model: Any
+    """The fitted model (a BeamModel, or a LikelihoodFieldModel)."""
     converged: bool
     iterations: int
     log_likelihood_trace: list[float] = field(default_factory=list)
@@ -181,3 +182,61 @@ def fit_beam_ml(
         [-float(result.fun)],
         skipped=int(np.size(z) - zz.size),
     )
+
+
+def fit_likelihood_field_em(
+    d: npt.ArrayLike,
+    max_distance: float,
+    sigma_start: float = 0.2,
+    max_iterations: int = 500,
+    tolerance: float = 1e-9,
+) -> tuple[float, float, float, bool, int, list[float]]:
+    """EM fit of [PR] Table 6.3's z_hit, z_rand and sigma_hit to end-point distances ``d``
+    (metres, each the distance from a reading's end point to the nearest obstacle, capped at
+    ``max_distance``).
+
+    The distances are modelled as a two-part mixture on [0, max_distance]: the hit part a
+    half-normal of scale sigma_hit truncated there (the distance of a Gaussian end-point error),
+    the random part uniform. Responsibilities include the weights; sigma's M-step maximises the
+    expected log-likelihood of the truncated half-normal exactly (bounded scalar search), so
+    the log-likelihood never decreases. Returns (z_hit, z_rand, sigma_hit, converged,
+    iterations, trace of the mean log-likelihood per end point).
+    """
+    dd = as_vector("d", d)
+    positive("max_distance", max_distance)
+    if dd.size == 0:
+        raise InvalidArgumentError("d: no end points to fit")
+    if (dd < 0).any():
+        raise InvalidArgumentError("d: distances must be >= 0")
+    dd = np.minimum(dd, max_distance)
+    big = max_distance
+
+    def log_half_normal(sigma: float) -> np.ndarray:
+        mass = 2 * special.ndtr(big / sigma) - 1
+        return np.log(2 / (sigma * np.sqrt(2 * np.pi)) / mass) - 0.5 * (dd / sigma) ** 2
+
+    w_hit, sigma = 0.5, float(sigma_start)
+    log_rand = -np.log(big)
+    trace: list[float] = []
+    converged = False
+    iterations = 0
+    for iterations in range(1, max_iterations + 1):  # noqa: B007 (the count is reported)
+        hit = np.log(w_hit) + log_half_normal(sigma)
+        rand = np.log1p(-w_hit) + log_rand if w_hit < 1 else np.full(dd.shape, -np.inf)
+        total = np.logaddexp(hit, rand)
+        trace.append(float(total.mean()))
+        if len(trace) > 1 and abs(trace[-1] - trace[-2]) < tolerance:
+            converged = True
+            break
+        r = np.exp(hit - total)
+        w_hit = float(np.clip(r.mean(), 1e-12, 1 - 1e-12))
+
+        def q(s: float, r: np.ndarray = r) -> float:
+            return -float((r * log_half_normal(s)).sum())
+
+        closed = float(np.sqrt((r * dd * dd).sum() / max(r.sum(), 1e-300)))
+        bound = (min(closed, sigma) / 4, max(closed, sigma) * 4)
+        best = optimize.minimize_scalar(q, bounds=bound, method="bounded", options={"xatol": 1e-10})
+        if q(float(best.x)) <= q(sigma):
+            sigma = float(best.x)
+    return w_hit, 1 - w_hit, sigma, converged, iterations, trace

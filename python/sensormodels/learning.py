@@ -242,3 +242,25 @@ def fit_by_angle(
             fit = fit_beam_em(data.z[keep], data.z_exp[keep], data.max_range)
             out.append(AngleFit(float(low), float(high), int(keep.sum()), fit))
     return out
+
+
+def end_point_distances(
+    log: ScanLog, grid: OccupancyGrid, scans: np.ndarray | None = None, max_distance: float = 2.0
+) -> np.ndarray:
+    """Distance (metres, capped) from each valid, non-max reading's end point to the nearest
+    occupied cell of ``grid``, the cell's value as the likelihood field looks it up; end points
+    off the map count as ``max_distance``. For :meth:`LikelihoodFieldModel.fit`."""
+    from .geometry import end_points
+
+    poses = require_poses(log)
+    idx = np.arange(len(log)) if scans is None else np.asarray(scans, dtype=int)
+    z = log.ranges[idx]
+    keep = classify(z, log.range_min, log.range_max) == BeamClass.VALID
+    pts = end_points(np.where(keep, z, 0.0), log.angles, poses[idx], log.sensor_pose)[keep]
+    d = distance_transform(grid, unknown="free", max_distance=max_distance).astype(np.float64)
+    col = np.floor((pts[:, 0] - grid.origin[0]) / grid.resolution).astype(int)
+    row = np.floor((pts[:, 1] - grid.origin[1]) / grid.resolution).astype(int)
+    on = (col >= 0) & (row >= 0) & (col < grid.width) & (row < grid.height)
+    out = np.full(len(pts), float(max_distance))
+    out[on] = d[row[on], col[on]]
+    return out

@@ -166,6 +166,29 @@ class LikelihoodFieldModel:
             int(max_beams),
         )
 
+    @classmethod
+    def fit(
+        cls,
+        grid: Any,
+        distances: npt.ArrayLike,
+        max_range: float,
+        max_distance: float = 2.0,
+        **options: Any,
+    ) -> Any:
+        """Learn z_hit, z_rand and sigma_hit by EM from end-point distances of a real log
+        (:func:`sensormodels.learning.end_point_distances`); returns a
+        :class:`~sensormodels.fit.FitResult` whose ``model`` is the fitted field on ``grid``.
+        ``options`` go to the model (unknown, off_map). See
+        :func:`sensormodels.fit.fit_likelihood_field_em` for the mixture the distances follow.
+        """
+        from ..fit import FitResult, fit_likelihood_field_em
+
+        z_hit, z_rand, sigma, converged, iterations, trace = fit_likelihood_field_em(
+            distances, max_distance
+        )
+        model = cls(grid, z_hit, z_rand, sigma, max_range, max_distance, normalize=True, **options)
+        return FitResult(model, converged, iterations, trace)
+
     def _beams(
         self, scan: Any, max_beams: int | None
     ) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
