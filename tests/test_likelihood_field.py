@@ -187,7 +187,8 @@ def test_fit_on_the_embedded_log_against_a_held_out_map(intel_log):
     map_scans, fit_scans, _ = learning.held_out_split(len(intel_log))
     grid = build_map(intel_log.select(map_scans), 0.05).grid
     d = learning.end_point_distances(intel_log, grid, fit_scans)
-    assert d.size == (len(fit_scans) * intel_log.beams) - np.isinf(intel_log.ranges[fit_scans]).sum()
+    no_return = np.isinf(intel_log.ranges[fit_scans]).sum()
+    assert d.size == len(fit_scans) * intel_log.beams - no_return
     model = sm.LikelihoodFieldModel.fit(grid, d, intel_log.range_max).model
     # Most end points land within a cell or two of the map's walls.
     assert model.z_hit > 0.8 and 0.01 < model.sigma_hit < 0.1
