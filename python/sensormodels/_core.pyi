@@ -117,3 +117,16 @@ class LikelihoodField:
         ranges: np.ndarray,
         max_beams: int,
     ) -> np.ndarray: ...
+
+class ScanMatcher:
+    def __init__(self, field: LikelihoodField, depth: int) -> None: ...
+    def match_scan(
+        self,
+        angles: np.ndarray,
+        ranges: np.ndarray,
+        guess: list[float],
+        sensor_pose: list[float],
+        window: list[float],
+        iterations: int,
+        exhaustive: bool,
+    ) -> tuple[list[float], float, list[list[float]], list[float], list[list[float]], int, int]: ...

@@ -148,6 +148,41 @@ def cmd_score(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_match(args: argparse.Namespace) -> int:
+    from .matching import evaluate_odometry, evaluate_scan_to_map, evaluate_scan_to_scan
+
+    log = read_log(args.log)
+    with Progress(console=console, transient=True) as bar:
+        task = bar.add_task(f"matching ({args.mode})", total=None)
+
+        def progress(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        if args.mode == "scan-to-map":
+            if not args.map:
+                raise SensorModelsError("--map: scan-to-map needs the map_server MAP.yaml")
+            try:
+                perturb = tuple(float(v) for v in args.perturb.split(","))
+            except ValueError:
+                perturb = ()
+            if len(perturb) != 2:
+                raise SensorModelsError(f"--perturb: {args.perturb!r}; expected METRES,RADIANS")
+            info = evaluate_scan_to_map(
+                log,
+                OccupancyGrid.from_yaml(args.map),
+                (perturb[0], perturb[1]),
+                scans=args.scans,
+                seed=args.seed,
+                progress=progress,
+            )
+        else:
+            info = evaluate_scan_to_scan(log, pairs=args.scans, progress=progress)
+            if args.odometry:
+                info["odometry"] = evaluate_odometry(log, progress=progress)
+    _print(info, args.json, f"scan matching ({args.mode}): {args.log}")
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
@@ -203,6 +238,19 @@ def parser() -> argparse.ArgumentParser:
     )
     score.add_argument("--json", action="store_true")
     score.set_defaults(func=cmd_score)
+
+    match = sub.add_parser("match", help="scan matching on the likelihood field, scored")
+    match.add_argument("log")
+    match.add_argument("--map", help="map_server MAP.yaml (scan-to-map)")
+    match.add_argument("--mode", choices=("scan-to-scan", "scan-to-map"), default="scan-to-scan")
+    match.add_argument("--perturb", default="0.3,0.17", help="scan-to-map start offset: m,rad")
+    match.add_argument("--scans", type=int, default=None, help="evenly spread scans (or pairs)")
+    match.add_argument("--seed", type=int, default=0)
+    match.add_argument(
+        "--odometry", action="store_true", help="also laser odometry over the log (slow)"
+    )
+    match.add_argument("--json", action="store_true")
+    match.set_defaults(func=cmd_match)
 
     log_cmd = sub.add_parser("log", help="laser logs").add_subparsers(dest="action", required=True)
     log_info = log_cmd.add_parser("info", help="scans, beams and geometry of a log")

@@ -574,5 +574,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(accumulate_scans, m)?)?;
     m.add_class::<Grid>()?;
     m.add_class::<likelihood_field::LikelihoodField>()?;
+    m.add_class::<likelihood_field::ScanMatcher>()?;
     Ok(())
 }

@@ -3,6 +3,7 @@
 
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
+use sensormodels::matching::{correlative, gauss_newton};
 use sensormodels::models::likelihood_field::{self as lf, FieldParams, OffMapPoint, UnknownSpace};
 use sensormodels::{Error, Pose2};
 
@@ -131,5 +132,109 @@ impl LikelihoodField {
             Ok(out)
         })?;
         Ok(out.into_pyarray(py))
+    }
+}
+
+/// A scan matcher on one likelihood field: the max-pooled stack built once.
+#[pyclass(frozen, module = "sensormodels._core")]
+pub struct ScanMatcher {
+    field: lf::LikelihoodField,
+    pyramid: correlative::Pyramid,
+}
+
+/// What `ScanMatcher.match_scan` returns: the correlative pose, score and covariance, the
+/// refined pose and covariance, Gauss-Newton steps, candidates scored.
+type Matched = (
+    [f64; 3],
+    f64,
+    [[f64; 3]; 3],
+    [f64; 3],
+    [[f64; 3]; 3],
+    usize,
+    usize,
+);
+
+#[pymethods]
+impl ScanMatcher {
+    #[new]
+    fn new(py: Python<'_>, field: PyRef<'_, LikelihoodField>, depth: usize) -> PyResult<Self> {
+        let field = field.field.clone();
+        let pyramid = run(py, || {
+            if depth == 0 || depth > 16 {
+                return Err(Error::invalid(
+                    "depth",
+                    format!("{depth}; expected 1 to 16 levels"),
+                ));
+            }
+            Ok(correlative::Pyramid::new(&field, depth))
+        })?;
+        Ok(ScanMatcher { field, pyramid })
+    }
+
+    /// Correlative search (branch and bound, or exhaustive) around robot pose `guess`, then
+    /// Gauss-Newton refinement (`iterations` 0 skips it).
+    #[allow(clippy::too_many_arguments)]
+    fn match_scan(
+        &self,
+        py: Python<'_>,
+        angles: PyReadonlyArray1<'_, f64>,
+        ranges: PyReadonlyArray1<'_, f64>,
+        guess: [f64; 3],
+        sensor_pose: [f64; 3],
+        window: [f64; 3],
+        iterations: usize,
+        exhaustive: bool,
+    ) -> PyResult<Matched> {
+        let (a, r) = (angles.as_slice()?, ranges.as_slice()?);
+        let (field, pyramid) = (&self.field, &self.pyramid);
+        run(py, || {
+            let points = field.scan_points(a, r)?;
+            if points.is_empty() {
+                return Err(Error::invalid(
+                    "scan",
+                    "no end points to match (all readings max-range or invalid)",
+                ));
+            }
+            let mount = pose(sensor_pose);
+            let sensor = pose(guess).compose(&mount);
+            let window = correlative::Window {
+                linear: window[0],
+                angular: window[1],
+                angular_step: window[2],
+            };
+            let scan = correlative::Discretised::new(field, &points, sensor, &window)?;
+            let (best, scored) = if exhaustive {
+                let best = scan.exhaustive(pyramid);
+                (
+                    best,
+                    scan.angle_count()
+                        * (2 * (window.linear / field.spec().resolution).round() as usize + 1)
+                            .pow(2),
+                )
+            } else {
+                scan.branch_and_bound(pyramid)
+            };
+            let cov = scan.covariance(pyramid, field, &best, 3);
+            let coarse = scan.pose(field, sensor, &best).compose(&mount.inverse());
+            let fine = if iterations > 0 {
+                gauss_newton::refine(field, &points, coarse, mount, iterations)
+            } else {
+                gauss_newton::Refined {
+                    pose: coarse,
+                    covariance: cov,
+                    iterations: 0,
+                }
+            };
+            let p = |q: Pose2| [q.x, q.y, q.theta];
+            Ok((
+                p(coarse),
+                best.score,
+                cov,
+                p(fine.pose),
+                fine.covariance,
+                fine.iterations,
+                scored,
+            ))
+        })
     }
 }

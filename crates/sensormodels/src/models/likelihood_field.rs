@@ -182,6 +182,11 @@ impl LikelihoodField {
         &self.spec
     }
 
+    /// The largest log p: an end point on an obstacle.
+    pub fn peak(&self) -> f64 {
+        self.params.log_density(0.0)
+    }
+
     /// The log p table, bordered: (height + 2) rows of (width + 2), row 0 at the bottom.
     pub fn table(&self) -> (&[f32], usize, usize) {
         (&self.table, self.cols, self.rows)

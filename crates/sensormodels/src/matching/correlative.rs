@@ -1,0 +1,466 @@
+//! Correlative scan matching on a likelihood field (Olson 2009, "Real-time correlative scan
+//! matching"), with branch and bound over a stack of max-pooled fields (Olson 2015, "M3RSM";
+//! the fast correlative matcher of Cartographer, Hess et al. 2016).
+//!
+//! A candidate is a sensor pose in a window around a guess: whole-cell translations and angles
+//! in steps of `angular_step`; its score is the sum over the scan's end points of the field's
+//! log p in the cell each falls in ([PR] Table 6.3, nearest cell). Level h of the stack holds,
+//! per cell, the largest value of the 2^h x 2^h block of cells from it, so a level-h score of
+//! an offset bounds the scores of all 2^h x 2^h offsets it covers; searching the blocks best
+//! first and dropping those whose bound does not beat the best full-resolution score found
+//! returns exactly what the exhaustive search returns.
+
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::geometry::Pose2;
+use crate::models::likelihood_field::{LikelihoodField, ScanPoints};
+
+/// The search window around the guess.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Window {
+    /// Half-width of the translation window, metres (each axis).
+    pub linear: f64,
+    /// Half-width of the rotation window, radians.
+    pub angular: f64,
+    /// Angle between candidates, radians.
+    pub angular_step: f64,
+}
+
+impl Window {
+    fn validate(&self) -> Result<()> {
+        for (name, v) in [
+            ("window linear", self.linear),
+            ("window angular", self.angular),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::invalid(
+                    name,
+                    format!("{v}; expected a half-width >= 0"),
+                ));
+            }
+        }
+        if !(self.angular_step.is_finite() && self.angular_step > 0.0) {
+            return Err(Error::invalid(
+                "angular_step",
+                format!("{}; expected a positive angle", self.angular_step),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The best candidate of a search.
+#[derive(Debug, Clone, Copy)]
+pub struct Candidate {
+    /// Angle index (0 at -angular).
+    pub angle: usize,
+    /// Translation in cells.
+    pub dx: i32,
+    /// Translation in cells.
+    pub dy: i32,
+    /// Sum of log p over the end points.
+    pub score: f64,
+}
+
+/// The max-pooled stack of a field's log p table.
+#[derive(Debug, Clone)]
+pub struct Pyramid {
+    cols: usize,
+    rows: usize,
+    levels: Vec<Vec<f32>>,
+}
+
+impl Pyramid {
+    /// Levels 0 (the table) to `depth - 1`; level h from level h - 1 by the maximum of four
+    /// cells 2^(h-1) apart (the block clipped at the table's edge).
+    pub fn new(field: &LikelihoodField, depth: usize) -> Self {
+        let (table, cols, rows) = field.table();
+        let mut levels = vec![table.to_vec()];
+        for h in 1..depth.max(1) {
+            let below = &levels[h - 1];
+            let half = 1usize << (h - 1);
+            let mut next = vec![0f32; cols * rows];
+            next.par_chunks_mut(cols).enumerate().for_each(|(j, line)| {
+                let j2 = (j + half).min(rows - 1);
+                for (i, v) in line.iter_mut().enumerate() {
+                    let i2 = (i + half).min(cols - 1);
+                    *v = below[j * cols + i]
+                        .max(below[j * cols + i2])
+                        .max(below[j2 * cols + i])
+                        .max(below[j2 * cols + i2]);
+                }
+            });
+            levels.push(next);
+        }
+        Pyramid { cols, rows, levels }
+    }
+
+    /// Number of levels.
+    pub fn depth(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// Score at `level` of the end-point cells `cells` shifted by (dx, dy), clamped into the
+    /// bordered table (whose border holds the off-map value).
+    fn score(&self, level: usize, cells: &[(i32, i32)], dx: i32, dy: i32) -> f64 {
+        let grid = &self.levels[level];
+        let (last_i, last_j) = (self.cols as i32 - 1, self.rows as i32 - 1);
+        cells
+            .iter()
+            .map(|&(i, j)| {
+                let (i, j) = ((i + dx).clamp(0, last_i), (j + dy).clamp(0, last_j));
+                f64::from(grid[j as usize * self.cols + i as usize])
+            })
+            .sum()
+    }
+}
+
+/// A scan discretised for the search: per candidate angle, the cell of each end point with the
+/// sensor at the guess.
+pub struct Discretised {
+    cells: Vec<Vec<(i32, i32)>>,
+    angles: Vec<f64>,
+    window_cells: i32,
+}
+
+impl Discretised {
+    /// The end points rotated to each angle of `window` around the sensor pose `guess`.
+    pub fn new(
+        field: &LikelihoodField,
+        points: &ScanPoints,
+        guess: Pose2,
+        window: &Window,
+    ) -> Result<Self> {
+        window.validate()?;
+        let spec = field.spec();
+        let steps = (window.angular / window.angular_step).ceil() as i64;
+        let inv = 1.0 / spec.resolution;
+        let (px, py) = (
+            (guess.x - spec.origin_x) * inv + 1.0,
+            (guess.y - spec.origin_y) * inv + 1.0,
+        );
+        if !(px.is_finite() && py.is_finite() && guess.theta.is_finite()) {
+            return Err(Error::invalid("initial pose", "expected a finite pose"));
+        }
+        let angles: Vec<f64> = (-steps..=steps)
+            .map(|k| guess.theta + k as f64 * window.angular_step)
+            .collect();
+        let cells = angles
+            .par_iter()
+            .map(|&a| {
+                let (c, s) = (a.cos(), a.sin());
+                points
+                    .x
+                    .iter()
+                    .zip(&points.y)
+                    .map(|(&ex, &ey)| {
+                        let (ex, ey) = (f64::from(ex), f64::from(ey));
+                        (
+                            (px + c * ex - s * ey).floor() as i32,
+                            (py + s * ex + c * ey).floor() as i32,
+                        )
+                    })
+                    .collect()
+            })
+            .collect();
+        Ok(Discretised {
+            cells,
+            angles,
+            window_cells: (window.linear * inv).round() as i32,
+        })
+    }
+
+    /// The sensor pose of a candidate.
+    pub fn pose(&self, field: &LikelihoodField, guess: Pose2, c: &Candidate) -> Pose2 {
+        let res = field.spec().resolution;
+        Pose2::new(
+            guess.x + f64::from(c.dx) * res,
+            guess.y + f64::from(c.dy) * res,
+            self.angles[c.angle],
+        )
+    }
+
+    /// The number of candidate angles.
+    pub fn angle_count(&self) -> usize {
+        self.angles.len()
+    }
+
+    /// Every candidate scored at full resolution: the reference branch and bound must equal.
+    pub fn exhaustive(&self, pyramid: &Pyramid) -> Candidate {
+        let w = self.window_cells;
+        (0..self.angles.len())
+            .into_par_iter()
+            .map(|a| {
+                let mut best = Candidate {
+                    angle: a,
+                    dx: 0,
+                    dy: 0,
+                    score: f64::NEG_INFINITY,
+                };
+                for dy in -w..=w {
+                    for dx in -w..=w {
+                        let score = pyramid.score(0, &self.cells[a], dx, dy);
+                        if score > best.score {
+                            best = Candidate {
+                                angle: a,
+                                dx,
+                                dy,
+                                score,
+                            };
+                        }
+                    }
+                }
+                best
+            })
+            .reduce(
+                || Candidate {
+                    angle: 0,
+                    dx: 0,
+                    dy: 0,
+                    score: f64::NEG_INFINITY,
+                },
+                |a, b| if b.score > a.score { b } else { a },
+            )
+    }
+
+    /// Branch and bound from the top level of `pyramid`: the best full-resolution candidate,
+    /// and how many candidates were scored at any level.
+    pub fn branch_and_bound(&self, pyramid: &Pyramid) -> (Candidate, usize) {
+        let top = pyramid.depth() - 1;
+        let (w, step) = (self.window_cells, 1i32 << top);
+        let mut roots = Vec::new();
+        for a in 0..self.angles.len() {
+            let mut dy = -w;
+            while dy <= w {
+                let mut dx = -w;
+                while dx <= w {
+                    roots.push(Candidate {
+                        angle: a,
+                        dx,
+                        dy,
+                        score: 0.0,
+                    });
+                    dx += step;
+                }
+                dy += step;
+            }
+        }
+        roots
+            .par_iter_mut()
+            .for_each(|c| c.score = pyramid.score(top, &self.cells[c.angle], c.dx, c.dy));
+        let mut best = Candidate {
+            angle: 0,
+            dx: 0,
+            dy: 0,
+            score: f64::NEG_INFINITY,
+        };
+        let mut scored = roots.len();
+        self.descend(pyramid, top, roots, &mut best, &mut scored);
+        (best, scored)
+    }
+
+    fn descend(
+        &self,
+        pyramid: &Pyramid,
+        level: usize,
+        mut candidates: Vec<Candidate>,
+        best: &mut Candidate,
+        scored: &mut usize,
+    ) {
+        candidates.sort_by(|a, b| b.score.total_cmp(&a.score));
+        for c in candidates {
+            // Sorted best first: once a bound does not beat the best, none after it can.
+            if c.score <= best.score {
+                return;
+            }
+            if level == 0 {
+                *best = c;
+                continue;
+            }
+            let half = 1i32 << (level - 1);
+            let mut children = Vec::with_capacity(4);
+            for (ox, oy) in [(0, 0), (half, 0), (0, half), (half, half)] {
+                let (dx, dy) = (c.dx + ox, c.dy + oy);
+                if dx <= self.window_cells && dy <= self.window_cells {
+                    let score = pyramid.score(level - 1, &self.cells[c.angle], dx, dy);
+                    children.push(Candidate {
+                        angle: c.angle,
+                        dx,
+                        dy,
+                        score,
+                    });
+                }
+            }
+            *scored += children.len();
+            self.descend(pyramid, level - 1, children, best, scored);
+        }
+    }
+
+    /// Olson's covariance from the score distribution, over the full-resolution candidates
+    /// within `radius` steps of `best` in each of x, y and angle: weights exp(score - best),
+    /// moments in metres and radians around the weighted mean, plus the variance of a uniform
+    /// step (step^2 / 12) on the diagonal, so a peak narrower than one step is not certainty.
+    pub fn covariance(
+        &self,
+        pyramid: &Pyramid,
+        field: &LikelihoodField,
+        best: &Candidate,
+        radius: i32,
+    ) -> [[f64; 3]; 3] {
+        let res = field.spec().resolution;
+        let (mut total, mut mean, mut second) = (0.0, [0.0; 3], [[0.0; 3]; 3]);
+        let last = self.angles.len() as i64 - 1;
+        for da in -radius..=radius {
+            let a = (best.angle as i64 + i64::from(da)).clamp(0, last) as usize;
+            for dy in -radius..=radius {
+                for dx in -radius..=radius {
+                    let s = pyramid.score(0, &self.cells[a], best.dx + dx, best.dy + dy);
+                    let w = (s - best.score).exp();
+                    let v = [
+                        f64::from(best.dx + dx) * res,
+                        f64::from(best.dy + dy) * res,
+                        self.angles[a],
+                    ];
+                    total += w;
+                    for r in 0..3 {
+                        mean[r] += w * v[r];
+                        for c in 0..3 {
+                            second[r][c] += w * v[r] * v[c];
+                        }
+                    }
+                }
+            }
+        }
+        let angle_step = if self.angles.len() > 1 {
+            self.angles[1] - self.angles[0]
+        } else {
+            0.0
+        };
+        let steps = [res, res, angle_step];
+        let mut cov = [[0.0; 3]; 3];
+        for r in 0..3 {
+            for c in 0..3 {
+                cov[r][c] = second[r][c] / total - mean[r] * mean[c] / (total * total);
+            }
+            cov[r][r] += steps[r] * steps[r] / 12.0;
+        }
+        cov
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::{Grid, GridSpec};
+    use crate::matching::gauss_newton::refine;
+    use crate::models::likelihood_field::{FieldParams, OffMapPoint, UnknownSpace};
+    use crate::raycast::exact::Exact;
+    use crate::raycast::{Obstacles, OffMap, RayCast, Unknown};
+
+    /// 8 m x 6 m at 0.05 m: outer walls, a pillar and an L-shaped wall (no symmetry).
+    fn world() -> Grid {
+        let spec = GridSpec::new(160, 120, 0.05, 0.0, 0.0).unwrap();
+        let codes: Vec<u8> = (0..spec.len())
+            .map(|k| {
+                let (i, j) = (k % 160, k / 160);
+                let wall = i < 2 || j < 2 || i >= 158 || j >= 118;
+                let pillar = (100..108).contains(&i) && (30..38).contains(&j);
+                let ell = ((40..44).contains(&i) && (60..110).contains(&j))
+                    || ((40..90).contains(&i) && (60..64).contains(&j));
+                u8::from(wall || pillar || ell)
+            })
+            .collect();
+        Grid::from_codes(spec, &codes).unwrap()
+    }
+
+    fn scan_at(grid: &Grid, pose: Pose2) -> (Vec<f64>, Vec<f64>) {
+        let obs = Obstacles::new(grid, 20.0, Unknown::Occupied, OffMap::MaxRange).unwrap();
+        let exact = Exact::new(obs);
+        let angles: Vec<f64> = (0..360)
+            .map(|k| -std::f64::consts::PI + k as f64 * 0.01745)
+            .collect();
+        let ranges = angles
+            .iter()
+            .map(|a| exact.cast(pose.x, pose.y, pose.theta + a))
+            .collect();
+        (angles, ranges)
+    }
+
+    fn field(grid: &Grid) -> LikelihoodField {
+        let params = FieldParams {
+            z_hit: 0.9,
+            z_rand: 0.1,
+            sigma_hit: 0.05,
+            max_range: 20.0,
+            max_distance: 1.0,
+        };
+        LikelihoodField::new(grid, params, UnknownSpace::Free, OffMapPoint::Far).unwrap()
+    }
+
+    #[test]
+    fn branch_and_bound_equals_exhaustive_search() {
+        let grid = world();
+        let f = field(&grid);
+        let truth = Pose2::new(3.02, 2.51, 0.3);
+        let (angles, ranges) = scan_at(&grid, truth);
+        let points = f.scan_points(&angles, &ranges).unwrap();
+        let window = Window {
+            linear: 0.4,
+            angular: 0.2,
+            angular_step: 0.01,
+        };
+        for depth in [1, 3, 5] {
+            let pyramid = Pyramid::new(&f, depth);
+            for guess in [Pose2::new(3.2, 2.3, 0.38), Pose2::new(2.9, 2.7, 0.15)] {
+                let scan = Discretised::new(&f, &points, guess, &window).unwrap();
+                let reference = scan.exhaustive(&pyramid);
+                let (found, scored) = scan.branch_and_bound(&pyramid);
+                assert_eq!(
+                    (found.angle, found.dx, found.dy),
+                    (reference.angle, reference.dx, reference.dy)
+                );
+                assert_eq!(found.score, reference.score);
+                let all = scan.angle_count() * 17 * 17;
+                if depth == 5 {
+                    assert!(scored < all / 4, "{scored} of {all} scored");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn matcher_recovers_a_known_offset() {
+        let grid = world();
+        let f = field(&grid);
+        let truth = Pose2::new(3.02, 2.51, 0.3);
+        let (angles, ranges) = scan_at(&grid, truth);
+        let points = f.scan_points(&angles, &ranges).unwrap();
+        let guess = Pose2::new(3.27, 2.33, 0.45);
+        let window = Window {
+            linear: 0.5,
+            angular: 0.35,
+            angular_step: 0.005,
+        };
+        let pyramid = Pyramid::new(&f, 6);
+        let scan = Discretised::new(&f, &points, guess, &window).unwrap();
+        let (best, _) = scan.branch_and_bound(&pyramid);
+        let coarse = scan.pose(&f, guess, &best);
+        assert!((coarse.x - truth.x).abs() <= 0.05 && (coarse.y - truth.y).abs() <= 0.05);
+        assert!((coarse.theta - truth.theta).abs() <= 0.01);
+        // Ray-cast end points lie on the faces of occupied cells, half a cell from the centres
+        // the field measures from: the refined pose is good to a fraction of a cell, not exact.
+        let fine = refine(&f, &points, coarse, Pose2::new(0.0, 0.0, 0.0), 30);
+        let err = ((fine.pose.x - truth.x).powi(2) + (fine.pose.y - truth.y).powi(2)).sqrt();
+        assert!(err < 0.01, "{:?}", fine.pose);
+        assert!(
+            (fine.pose.theta - truth.theta).abs() < 0.006,
+            "{:?} from {:?}",
+            fine.pose,
+            coarse
+        );
+        let cov = scan.covariance(&pyramid, &f, &best, 3);
+        assert!(cov[0][0] > 0.0 && cov[1][1] > 0.0 && cov[2][2] > 0.0);
+        assert!(fine.covariance[0][0] > 0.0 && fine.covariance[0][0] < 1e-3);
+    }
+}

@@ -1,0 +1,140 @@
+//! Gauss-Newton refinement of a scan's pose on the interpolated likelihood field: Hector SLAM's
+//! method (Kohlbrecher et al. 2011) on this project's field. With M(p) = exp(f(p) - f_max) in
+//! (0, 1], f the bilinear log p ([PR] Table 6.3), the pose minimises sum_i (1 - M(S_i(x)))^2
+//! over the end points S_i(x); each step solves (J^T J) dx = J^T r, with a Levenberg damping
+//! added when a step would not lower the residual. The covariance is (J^T J)^-1 times the
+//! residual variance.
+
+use crate::geometry::Pose2;
+use crate::models::likelihood_field::{LikelihoodField, ScanPoints};
+
+/// The refined robot pose, its covariance and the iterations run.
+#[derive(Debug, Clone, Copy)]
+pub struct Refined {
+    /// Robot pose.
+    pub pose: Pose2,
+    /// Covariance of (x, y, theta).
+    pub covariance: [[f64; 3]; 3],
+    /// Gauss-Newton steps taken.
+    pub iterations: usize,
+}
+
+/// Residuals sum of squares, J^T J and J^T r at a robot pose.
+fn normal_equations(
+    field: &LikelihoodField,
+    points: &ScanPoints,
+    pose: Pose2,
+    mount: Pose2,
+) -> (f64, [[f64; 3]; 3], [f64; 3]) {
+    let spec = field.spec();
+    let inv = 1.0 / spec.resolution;
+    let f_max = field.peak();
+    let p = pose.compose(&mount);
+    let (c, s) = (p.theta.cos(), p.theta.sin());
+    let (px, py) = (
+        (p.x - spec.origin_x) * inv + 1.0,
+        (p.y - spec.origin_y) * inv + 1.0,
+    );
+    // d(sensor position)/d(robot theta), in cells.
+    let (mx, my) = (
+        (-pose.theta.sin() * mount.x - pose.theta.cos() * mount.y) * inv,
+        (pose.theta.cos() * mount.x - pose.theta.sin() * mount.y) * inv,
+    );
+    let (mut sse, mut h, mut g) = (0.0, [[0.0; 3]; 3], [0.0; 3]);
+    for (&ex, &ey) in points.x.iter().zip(&points.y) {
+        let (ex, ey) = (f64::from(ex), f64::from(ey));
+        let (rx, ry) = (c * ex - s * ey, s * ex + c * ey);
+        let (f, du, dv) = field.bilinear(px + rx, py + ry);
+        let m = (f - f_max).exp();
+        let r = 1.0 - m;
+        // dM/dpose = M * df/dpose; the residual's derivative is its negative.
+        let j = [
+            m * du * inv,
+            m * dv * inv,
+            m * (du * (-ry + mx) + dv * (rx + my)),
+        ];
+        sse += r * r;
+        for a in 0..3 {
+            g[a] += j[a] * r;
+            for b in 0..3 {
+                h[a][b] += j[a] * j[b];
+            }
+        }
+    }
+    (sse, h, g)
+}
+
+/// Solves the 3 x 3 system a x = b (Cramer's rule); None when singular.
+fn solve(a: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
+    let det = |m: [[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let d = det(a);
+    if d.is_nan() || d.abs() <= 1e-300 {
+        return None;
+    }
+    Some(std::array::from_fn(|k| {
+        let mut m = a;
+        for r in 0..3 {
+            m[r][k] = b[r];
+        }
+        det(m) / d
+    }))
+}
+
+/// The inverse of a 3 x 3 matrix, None when singular.
+fn inverse(a: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
+    let cols: Vec<[f64; 3]> = (0..3)
+        .map(|k| solve(a, std::array::from_fn(|r| f64::from(u8::from(r == k)))))
+        .collect::<Option<_>>()?;
+    Some(std::array::from_fn(|r| std::array::from_fn(|c| cols[c][r])))
+}
+
+/// Refines robot pose `start` (sensor mounted at `mount`) for at most `max_iterations` steps.
+pub fn refine(
+    field: &LikelihoodField,
+    points: &ScanPoints,
+    start: Pose2,
+    mount: Pose2,
+    max_iterations: usize,
+) -> Refined {
+    let mut pose = start;
+    let (mut sse, mut h, mut g) = normal_equations(field, points, pose, mount);
+    let mut damping = 0.0;
+    let mut iterations = 0;
+    while iterations < max_iterations {
+        iterations += 1;
+        let mut a = h;
+        for (k, row) in a.iter_mut().enumerate() {
+            row[k] *= 1.0 + damping;
+        }
+        let Some(step) = solve(a, g) else { break };
+        let next = Pose2::new(pose.x + step[0], pose.y + step[1], pose.theta + step[2]);
+        let (sse2, h2, g2) = normal_equations(field, points, next, mount);
+        if sse2 <= sse {
+            (pose, sse, h, g) = (next, sse2, h2, g2);
+            damping *= 0.1;
+            let small = step[0].abs().max(step[1].abs()) < 1e-6 && step[2].abs() < 1e-7;
+            if small {
+                break;
+            }
+        } else {
+            // Levenberg: damp and try again from the same pose.
+            damping = if damping == 0.0 { 1e-3 } else { damping * 10.0 };
+            if damping > 1e6 {
+                break;
+            }
+        }
+    }
+    let dof = (points.len() as f64 - 3.0).max(1.0);
+    let covariance = inverse(h)
+        .map(|inv| inv.map(|row| row.map(|v| v * sse / dof)))
+        .unwrap_or([[f64::INFINITY; 3]; 3]);
+    Refined {
+        pose,
+        covariance,
+        iterations,
+    }
+}
