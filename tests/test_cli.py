@@ -51,11 +51,24 @@ def test_map_build_then_info(tmp_path, capsys):
     assert info["occupied"] > 1000 and info["free"] > 10 * info["occupied"]
 
 
-def test_demo_writes_map_and_picture(tmp_path):
+def test_demo_writes_map_and_pictures(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path), "--data", str(DATA)]) == 0
-    assert (tmp_path / "intel_map.png").stat().st_size > 10_000
+    for picture in ("intel_map.png", "beam_fit.png", "likelihood_field.png"):
+        assert (tmp_path / picture).stat().st_size > 10_000
     grid = sm.OccupancyGrid.from_yaml(tmp_path / "intel_map.yaml")
     assert grid.counts()["occupied"] > 1000
+    printed = capsys.readouterr().out
+    assert "held-out score" in printed and "scan-to-map" in printed
+
+
+def test_match_json(capsys):
+    log = str(DATA / "carmen" / "intel-corrected.log.gz")
+    assert main(["match", log, "--scans", "20", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["pairs"] == 20 and set(info["translation_error_m"]) == {"median", "mean", "p95"}
+    assert info["translation_error_m"]["median"] < 0.05 and info["ms_per_scan"] > 0
+    assert main(["match", log, "--mode", "scan-to-map"]) == 2
+    assert "--map" in capsys.readouterr().err
 
 
 def test_errors_exit_2_with_a_message(tmp_path, capsys):

@@ -17,12 +17,20 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
+from .geometry import end_points
 from .grid import OccupancyGrid
 from .io.log import ScanLog, read_log
-from .learning import beam_data, held_out_split, load_params, mean_log_likelihood
+from .learning import (
+    beam_data,
+    held_out_split,
+    load_params,
+    mean_log_likelihood,
+    require_poses,
+)
 from .mapping import build_map
 from .models.beam import BeamModel
-from .plot import save_fit_pictures, save_map_picture
+from .models.likelihood_field import LikelihoodFieldModel
+from .plot import save_field_picture, save_fit_pictures, save_map_picture
 
 INTEL_LOG = Path("carmen") / "intel-corrected.log.gz"
 
@@ -77,6 +85,55 @@ def beam_model_step(
     ]
 
 
+def field_step(
+    log: ScanLog, grid: OccupancyGrid, score_scans: np.ndarray, out: Path
+) -> list[tuple[str, str]]:
+    """The likelihood field of the map and scan matching on it: scan-to-map of held-out scans
+    from a 0.3 m / 10 deg perturbation, scan-to-scan of consecutive pairs; the field picture."""
+    from .matching import ScanMatcher, evaluate_scan_to_map, evaluate_scan_to_scan
+
+    t0 = time.perf_counter()
+    model = LikelihoodFieldModel(grid, 0.9, 0.1, 0.05, log.range_max, 1.0)
+    build_ms = (time.perf_counter() - t0) * 1e3
+    held = log.select(score_scans)
+    s2m = evaluate_scan_to_map(held, grid, scans=60)
+    s2s = evaluate_scan_to_scan(log, pairs=60)
+    matcher = ScanMatcher(model)
+    poses = require_poses(log)
+    rng = np.random.default_rng(0)
+    matches = []
+    for k in score_scans[:: max(len(score_scans) // 5, 1)][:5]:
+        start = poses[k] + [*(0.3 * rng.standard_normal(2)), np.radians(10)]
+        pose = matcher.match(log.scan(k), start, log.sensor_pose).pose
+        before, after = (
+            end_points(log.ranges[k], log.angles, p, log.sensor_pose)[0] for p in (start, pose)
+        )
+        matches.append((before, after, pose))
+    # The picture with a wider sigma than the matcher's, so that the field reads at a glance.
+    shown = LikelihoodFieldModel(grid, 0.9, 0.1, 0.15, log.range_max, 1.0)
+    picture = save_field_picture(shown, out / "likelihood_field.png", matches)
+    cm, deg = 100.0, 180.0 / np.pi
+    return [
+        ("likelihood field", f"[PR] Table 6.3 on the map, built in {build_ms:.0f} ms"),
+        (
+            "scan-to-map",
+            f"{s2m['scans']} held-out scans from 0.3 m / 10 deg off: median "
+            f"{s2m['translation_error_m']['median'] * cm:.1f} cm, "
+            f"{s2m['rotation_error_rad']['median'] * deg:.2f} deg, "
+            f"{s2m['converged_within_2cm']:.0%} within 2 cm, {s2m['ms_per_scan']:.1f} ms a scan",
+        ),
+        (
+            "scan-to-scan",
+            f"{s2s['pairs']} consecutive pairs: median "
+            f"{s2s['translation_error_m']['median'] * cm:.1f} cm, "
+            f"{s2s['rotation_error_rad']['median'] * deg:.2f} deg "
+            f"(point-to-line ICP {s2s['icp_translation_error_m']['median'] * cm:.1f} cm, "
+            f"{s2s['icp_rotation_error_rad']['median'] * deg:.2f} deg)",
+        ),
+        ("field picture", f"{picture} (field at sigma 0.15 m; 5 matched scans over the map)"),
+    ]
+
+
 def run_demo(out: Path, data: Path | None = None, resolution: float = 0.05) -> int:
     """Run the demo, writing into ``out``; returns the exit status."""
     console = Console()
@@ -127,6 +184,7 @@ def run_demo(out: Path, data: Path | None = None, resolution: float = 0.05) -> i
     picture = save_map_picture(grid, out / "intel_map.png", log=log, scans=[0, 300, 600, 900])
     rows.append(("picture", f"{picture} (trajectory and scans 0, 300, 600, 900)"))
     rows += beam_model_step(log, grid, fit_scans, score_scans, out)
+    rows += field_step(log, grid, score_scans, out)
     rows.append(("total time", f"{time.perf_counter() - start:.2f} s"))
 
     table = Table(title="sensormodels demo", show_header=False)

@@ -160,3 +160,35 @@ def save_fit_pictures(
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return Path(path)
+
+
+def save_field_picture(
+    model: Any,
+    path: str | Path,
+    matches: list[tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None,
+) -> Path:
+    """The likelihood field of ``model``'s map as an image (the lecture's San Jose Tech Museum
+    figure: bright where an end point is likely), and beside it the map with matched scans:
+    each of ``matches`` is (scan end points at the start pose, at the matched pose, the
+    matched pose), drawn red and green."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    grid = model.grid
+    fig, axes = plt.subplots(1, 2 if matches else 1, figsize=(14 if matches else 7, 6.5))
+    axes = np.atleast_1d(axes)
+    axes[0].imshow(np.exp(model.field), origin="lower", cmap="gray", extent=grid.extent)
+    axes[0].set_title(f"likelihood field, sigma_hit {model.sigma_hit:g} m")
+    if matches:
+        plot_map(grid, ax=axes[1])
+        for before, after, pose in matches:
+            axes[1].plot(before[:, 0], before[:, 1], "r.", ms=1.5)
+            axes[1].plot(after[:, 0], after[:, 1], "g.", ms=1.5)
+            axes[1].plot(*pose[:2], "go", ms=3)
+        axes[1].set_title("scan-to-map: start (red), matched (green)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return Path(path)

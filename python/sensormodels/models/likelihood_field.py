@@ -126,7 +126,8 @@ class LikelihoodFieldModel:
         if not (np.isfinite(tempering) and tempering > 0):
             raise InvalidArgumentError(f"tempering: {tempering}; expected a positive exponent")
         counts["scored"] = scored
-        values = values * float(tempering)
+        if tempering != 1.0:
+            values = values * float(tempering)
         return (values, counts) if return_counts else values
 
     def value_and_gradient(

@@ -216,17 +216,31 @@ impl LikelihoodField {
     /// `sensor_pose` composed; NaN for a non-finite pose.
     pub fn score(&self, points: &ScanPoints, poses: &[f64], sensor_pose: Pose2, out: &mut [f64]) {
         let kernel = Kernel::detect();
+        let (mount_sin, mount_cos) = sensor_pose.theta.sin_cos();
+        let inv = 1.0 / self.spec.resolution;
         out.par_iter_mut().enumerate().for_each(|(n, o)| {
-            let p = Pose2::from_slice(&poses[3 * n..3 * n + 3]).compose(&sensor_pose);
-            *o = if p.x.is_finite() && p.y.is_finite() && p.theta.is_finite() {
-                self.score_one(kernel, points, &p)
-            } else {
-                f64::NAN
-            };
+            let (x, y, theta) = (poses[3 * n], poses[3 * n + 1], poses[3 * n + 2]);
+            if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
+                *o = f64::NAN;
+                return;
+            }
+            // One sin_cos per pose: the mount's rotation by the angle-sum formulas (trig was
+            // most of a pose's time next to the vector loop over its beams).
+            let (s, c) = theta.sin_cos();
+            let sx = x + c * sensor_pose.x - s * sensor_pose.y;
+            let sy = y + s * sensor_pose.x + c * sensor_pose.y;
+            let frame = [
+                ((sx - self.spec.origin_x) * inv + 1.0) as f32,
+                ((sy - self.spec.origin_y) * inv + 1.0) as f32,
+                (c * mount_cos - s * mount_sin) as f32,
+                (s * mount_cos + c * mount_sin) as f32,
+            ];
+            *o = self.score_frame(kernel, points, frame);
         });
     }
 
     /// The sensor pose in the bordered table's cell units, and its rotation.
+    #[cfg(test)]
     fn frame(&self, p: &Pose2) -> [f32; 4] {
         let inv = 1.0 / self.spec.resolution;
         [
@@ -237,8 +251,7 @@ impl LikelihoodField {
         ]
     }
 
-    fn score_one(&self, kernel: Kernel, points: &ScanPoints, p: &Pose2) -> f64 {
-        let frame = self.frame(p);
+    fn score_frame(&self, kernel: Kernel, points: &ScanPoints, frame: [f32; 4]) -> f64 {
         match kernel {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: the kernel was chosen for features the processor has; every index is
