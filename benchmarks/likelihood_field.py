@@ -92,7 +92,7 @@ def main() -> None:
     matcher_start = time.perf_counter()
     matcher = ScanMatcher(model)
     stack = time.perf_counter() - matcher_start
-    guess = centre + [0.3 * np.cos(1.0), 0.3 * np.sin(1.0), np.radians(10)]
+    guess = centre + np.array([0.3 * np.cos(1.0), 0.3 * np.sin(1.0), np.radians(10)])
     matched = matcher.match(scan, guess, linear=0.5, angular=np.radians(20))
     seconds = median_seconds(
         lambda: matcher.match(scan, guess, linear=0.5, angular=np.radians(20)), repeats

@@ -44,7 +44,7 @@ IMG = ROOT / "docs" / "img"
 def simulated(log, grid, pairs: int, rng) -> dict:
     """Scan pairs simulated in ``grid`` at the log's consecutive corrected poses, with the beam
     model learned on the log (held-out protocol) as noise: the truth is the poses' motion."""
-    map_scans, fit_scans, _ = learning.held_out_split(len(log))
+    _, fit_scans, _ = learning.held_out_split(len(log))
     data = learning.beam_data(log, grid, fit_scans)
     noise = sm.BeamModel.fit(data.z, data.z_exp, log.range_max).model
     caster = sm.RayCaster(grid, "exact", max_range=log.range_max)
