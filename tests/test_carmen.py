@@ -125,7 +125,10 @@ def test_param_offset_robotlaser_and_skipped_records(tmp_path):
     )
     assert log.skipped == {"SYNC": 1, "FLASER": 1}
     flaser = sm.read_log(path, message="FLASER")
-    np.testing.assert_allclose(flaser.sensor_pose, [0.25, 0.0, 0.0])
+    # A FLASER's pose is the laser's own (the PARAM offset is in it): identity mount by default.
+    np.testing.assert_allclose(flaser.sensor_pose, [0.0, 0.0, 0.0])
+    moved = sm.read_log(path, message="FLASER", laser_offset=0.25)
+    np.testing.assert_allclose(moved.sensor_pose, [0.25, 0.0, 0.0])
     assert flaser.pose_kind == "odometry"
 
 

@@ -11,7 +11,7 @@ Record layouts (CARMEN's logger):
   side_safety turn_axis ipc_timestamp hostname logger_timestamp``.
 - ``ODOM x y theta tv rv accel ipc_timestamp hostname logger_timestamp``.
 - ``PARAM name value ...``: ``robot_frontlaser_offset`` / ``robot_rearlaser_offset`` give the
-  laser's forward offset on the robot.
+  laser's forward offset on the robot (a FLASER's pose fields already include it).
 
 Lasers report "no return" as a magic reading (SICK LMS: 81.83 or 81.91 m; some logs cap at
 50.0 m). Readings at or above that code become +inf (REP-117). By default the code is the most
@@ -162,8 +162,9 @@ def read_carmen(
         laser pose) if present, else FLASER.
     field_of_view : radians, for FLASER / RLASER (default pi).
     no_return_range : readings at or above it become +inf; default inferred (module docs).
-    laser_offset : forward mounting offset, metres; default the log's PARAM
-        ``robot_frontlaser_offset`` (``robot_rearlaser_offset`` for RLASER, facing backwards).
+    laser_offset : forward mounting offset, metres. Default for FLASER 0 (its pose fields are
+        the laser's pose, the PARAM ``robot_frontlaser_offset`` already applied; see
+        ``_mount``), for RLASER the PARAM ``robot_rearlaser_offset``, facing backwards.
     """
     path = Path(path)
     if not path.is_file():
@@ -278,7 +279,15 @@ def _assemble(
 
 
 def _mount(message: str, params: dict[str, str], laser_offset: float | None) -> np.ndarray:
+    """The mounting pose of a FLASER / RLASER laser. A FLASER's pose fields are the laser's
+    own pose, so its default mount is the identity: the log's PARAM robot_frontlaser_offset is
+    already in them. Measured on Freiburg 079 (PARAM offset 0.04 m): matching scans against a
+    map of the log's other scans puts the robot 5.1 cm ahead of its reference pose with the
+    offset applied as a mount, 1.2 cm without. RLASER keeps the offset and the half turn (no
+    log here to check it against)."""
     rear = message == "RLASER"
     key = "robot_rearlaser_offset" if rear else "robot_frontlaser_offset"
-    offset = laser_offset if laser_offset is not None else float(params.get(key, 0.0))
-    return np.array([-offset, 0.0, np.pi]) if rear else np.array([offset, 0.0, 0.0])
+    if rear:
+        offset = laser_offset if laser_offset is not None else float(params.get(key, 0.0))
+        return np.array([-offset, 0.0, np.pi])
+    return np.array([laser_offset or 0.0, 0.0, 0.0])
