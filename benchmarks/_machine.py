@@ -1,10 +1,13 @@
-"""The machine a benchmark ran on, recorded next to its results."""
+"""The machine a benchmark ran on, recorded next to its results, and the timing helper."""
 
 from __future__ import annotations
 
 import os
 import platform
+import statistics
 import subprocess
+import time
+from collections.abc import Callable
 
 
 def machine() -> dict[str, str | int | None]:
@@ -30,3 +33,13 @@ def machine() -> dict[str, str | int | None]:
         "python": platform.python_version(),
         "rustc": rustc,
     }
+
+
+def median_seconds(run: Callable[[], object], repeats: int) -> float:
+    """Median wall time of ``repeats`` calls (the machine is shared and noisy)."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        run()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)

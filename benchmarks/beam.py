@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -31,7 +30,7 @@ from rich.table import Table
 
 sys.path.insert(0, str(Path(__file__).parent))
 import sensormodels as sm
-from _machine import machine
+from _machine import machine, median_seconds
 from sensormodels import learning
 from sensormodels.fit import fit_beam_em
 
@@ -42,15 +41,6 @@ TARGETS = (
     "targets: EM on 1e6 beams <= 0.5 s; scoring 10,000 poses x 360 beams >= 80 M/s with a "
     "caster within one cell of exact (exact, marching), >= 600 M/s with lut"
 )
-
-
-def median_seconds(run, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def em_rows(repeats: int, console: Console) -> list[dict]:

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -28,7 +27,7 @@ from rich.table import Table
 
 sys.path.insert(0, str(Path(__file__).parent))
 import sensormodels as sm
-from _machine import machine
+from _machine import machine, median_seconds
 from sensormodels.matching import ScanMatcher
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,15 +35,6 @@ TARGETS = (
     "targets: scoring (local cloud) >= 1,500 M particle-beams/s; field build <= 30 ms; "
     "scan-to-map match <= 5 ms"
 )
-
-
-def median_seconds(run, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def main() -> None:

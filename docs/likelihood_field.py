@@ -39,6 +39,8 @@ LOGS = {
     "FR079": ROOT.parent / "shared" / "data" / "carmen" / "freiburg-079-corrected.log.gz",
 }
 IMG = ROOT / "docs" / "img"
+#: What the numbers say (written from the run of 2026-12-12; re-read them after a new run).
+FINDINGS = (ROOT / "docs" / "likelihood_field_findings.md").read_text()
 
 
 def simulated(log, grid, pairs: int, rng) -> dict:
@@ -187,6 +189,7 @@ def main() -> None:
             f"{a['rotation_rms_rad'] * deg:.3f} | {b['translation_rms_m'] * cm:.2f} | "
             f"{b['rotation_rms_rad'] * deg:.3f} |"
         )
+    lines += ["", FINDINGS.rstrip()]
     for name, *_ in rows:
         lines += ["", f"![{name}](img/field-{name.lower()}.png)"]
     (ROOT / "docs" / "likelihood-field.md").write_text("\n".join(lines) + "\n")

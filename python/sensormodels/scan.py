@@ -122,3 +122,16 @@ class LaserScan:
     def classify(self) -> np.ndarray:
         """:class:`BeamClass` code of every beam."""
         return classify(self.ranges, self.range_min, self.range_max)
+
+
+def spread(indices: np.ndarray, max_beams: int | None) -> tuple[np.ndarray, int]:
+    """At most ``max_beams`` of ``indices``, evenly spread over them (AMCL's ``max_beams``), and
+    how many were left out."""
+    if max_beams is None:
+        return indices, 0
+    if int(max_beams) < 1:
+        raise InvalidArgumentError(f"max_beams: {max_beams}; expected at least 1")
+    if indices.size <= max_beams:
+        return indices, 0
+    kept = indices[np.linspace(0, indices.size - 1, int(max_beams)).round().astype(int)]
+    return kept, int(indices.size - max_beams)

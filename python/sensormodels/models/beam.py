@@ -169,7 +169,7 @@ class BeamModel:
         obstacles missing from the map, and is only meaningful for a cloud of poses.
         """
         from ..raycast import RayCaster
-        from ..scan import BeamClass, LaserScan
+        from ..scan import BeamClass, LaserScan, spread
 
         if not isinstance(scan, LaserScan):
             raise InvalidArgumentError(f"scan: expected a LaserScan, got {type(scan).__name__}")
@@ -180,12 +180,7 @@ class BeamModel:
         kind = scan.classify()
         use = np.flatnonzero((kind == BeamClass.VALID) | (kind == BeamClass.NO_RETURN))
         counts = {"invalid": len(scan) - use.size, "max_beams": 0, "beam_skip": 0}
-        if max_beams is not None:
-            if int(max_beams) < 1:
-                raise InvalidArgumentError(f"max_beams: {max_beams}; expected at least 1")
-            if use.size > max_beams:
-                counts["max_beams"] = use.size - int(max_beams)
-                use = use[np.linspace(0, use.size - 1, int(max_beams)).round().astype(int)]
+        use, counts["max_beams"] = spread(use, max_beams)
         ranges = np.where(kind[use] == BeamClass.NO_RETURN, np.inf, scan.ranges[use])
         p = as_poses("poses", poses, finite=False)
         mount = as_pose("sensor_pose", sensor_pose)

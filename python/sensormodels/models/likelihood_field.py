@@ -195,7 +195,7 @@ class LikelihoodFieldModel:
     ) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
         """The ranges and bearings of the readings to score (valid and below max_range), and
         the counts of what was left out."""
-        from ..scan import BeamClass, LaserScan
+        from ..scan import BeamClass, LaserScan, spread
 
         if not isinstance(scan, LaserScan):
             raise InvalidArgumentError(f"scan: expected a LaserScan, got {type(scan).__name__}")
@@ -208,11 +208,6 @@ class LikelihoodFieldModel:
             "max_range": int((kind == BeamClass.NO_RETURN).sum() + (valid & ~below).sum()),
             "max_beams": 0,
         }
-        if max_beams is not None:
-            if int(max_beams) < 1:
-                raise InvalidArgumentError(f"max_beams: {max_beams}; expected at least 1")
-            if use.size > max_beams:
-                counts["max_beams"] = use.size - int(max_beams)
-                use = use[np.linspace(0, use.size - 1, int(max_beams)).round().astype(int)]
+        use, counts["max_beams"] = spread(use, max_beams)
         ranges = as_float_array("ranges", scan.ranges[use])
         return np.ascontiguousarray(ranges), np.ascontiguousarray(scan.angles[use]), counts

@@ -416,21 +416,27 @@ fn check_skip(skip: &BeamSkip) -> Result<()> {
     Ok(())
 }
 
+/// The parameters the unit tests of the beam model's files share.
+#[cfg(test)]
+pub(crate) fn test_params(max_mode: MaxRange) -> BeamParams {
+    BeamParams {
+        z_hit: 0.7,
+        z_short: 0.1,
+        z_max: 0.05,
+        z_rand: 0.15,
+        sigma_hit: 0.2,
+        lambda_short: 0.5,
+        max_range: 10.0,
+        max_mode,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn params(max_mode: MaxRange) -> BeamParams {
-        BeamParams {
-            z_hit: 0.7,
-            z_short: 0.1,
-            z_max: 0.05,
-            z_rand: 0.15,
-            sigma_hit: 0.2,
-            lambda_short: 0.5,
-            max_range: 10.0,
-            max_mode,
-        }
+        test_params(max_mode)
     }
 
     #[test]

@@ -351,20 +351,7 @@ unsafe fn along_avx2(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::models::beam::MaxRange;
-
-    fn params(max_mode: MaxRange) -> BeamParams {
-        BeamParams {
-            z_hit: 0.7,
-            z_short: 0.1,
-            z_max: 0.05,
-            z_rand: 0.15,
-            sigma_hit: 0.2,
-            lambda_short: 0.5,
-            max_range: 10.0,
-            max_mode,
-        }
-    }
+    use crate::models::beam::{test_params as params, MaxRange};
 
     #[test]
     fn table_is_within_its_documented_bound_of_the_exact_density() {
