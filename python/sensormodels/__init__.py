@@ -17,6 +17,7 @@ from .io.log import ScanLog, read_log
 from .mapping import MapResult, build_map
 from .models.beam import BeamModel
 from .models.likelihood_field import LikelihoodFieldModel
+from .models.motion_odometry import OdometryMotionModel
 from .raycast import RayCaster, distance_transform, lut_memory
 from .scan import BeamClass, LaserScan, classify
 
@@ -33,6 +34,7 @@ __all__ = [
     "LikelihoodFieldModel",
     "MapResult",
     "OccupancyGrid",
+    "OdometryMotionModel",
     "RayCaster",
     "ScanLog",
     "SensorModelsError",

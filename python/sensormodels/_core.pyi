@@ -130,3 +130,10 @@ class ScanMatcher:
         iterations: int,
         exhaustive: bool,
     ) -> tuple[list[float], float, list[list[float]], list[float], list[list[float]], int, int]: ...
+
+def odometry_sample(
+    poses: np.ndarray, motion: list[float], alphas: list[float], seed: int
+) -> np.ndarray: ...
+def odometry_logpdf(
+    before: np.ndarray, after: np.ndarray, motion: list[float], alphas: list[float]
+) -> np.ndarray: ...

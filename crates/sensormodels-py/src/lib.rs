@@ -11,7 +11,7 @@ use pyo3::sync::GILOnceCell;
 use pyo3::types::PyType;
 use sensormodels::grid::GridSpec;
 use sensormodels::mapping::{self, InverseSensorModel, ScanBatch};
-use sensormodels::models::{beam, beam_em as em, beam_table};
+use sensormodels::models::{beam, beam_em as em, beam_table, motion_odometry};
 use sensormodels::raycast::{
     self, bresenham, cddt, exact, lut, marching, Obstacles, OffMap, RayCast, Unknown,
 };
@@ -560,6 +560,65 @@ fn beam_scan_log_likelihood<'py>(
     Ok((out.into_pyarray(py), used))
 }
 
+/// Poses moved by an odometry motion with sampled noise ([PR] Table 5.6).
+#[pyfunction]
+fn odometry_sample<'py>(
+    py: Python<'py>,
+    poses: PyReadonlyArray2<'py, f64>,
+    motion: [f64; 3],
+    alphas: [f64; 4],
+    seed: u64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let p = poses.as_slice()?;
+    let n = p.len() / 3;
+    let out = run(py, || {
+        let mut out = vec![0.0; p.len()];
+        motion_odometry::sample(
+            &noise(alphas),
+            p,
+            Pose2::new(motion[0], motion[1], motion[2]),
+            seed,
+            &mut out,
+        )?;
+        Ok(out)
+    })?;
+    out.into_pyarray(py).reshape([n, 3])
+}
+
+/// log p(after | motion, before) ([PR] Table 5.5) for paired poses.
+#[pyfunction]
+fn odometry_logpdf<'py>(
+    py: Python<'py>,
+    before: PyReadonlyArray2<'py, f64>,
+    after: PyReadonlyArray2<'py, f64>,
+    motion: [f64; 3],
+    alphas: [f64; 4],
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (a, b) = (before.as_slice()?, after.as_slice()?);
+    let out = run(py, || {
+        let mut out = vec![0.0; a.len() / 3];
+        motion_odometry::logpdf(
+            &noise(alphas),
+            a,
+            b,
+            Pose2::new(motion[0], motion[1], motion[2]),
+            &mut out,
+        )?;
+        Ok(out)
+    })?;
+    Ok(out.into_pyarray(py))
+}
+
+fn noise(alphas: [f64; 4]) -> motion_odometry::OdometryNoise {
+    let [alpha1, alpha2, alpha3, alpha4] = alphas;
+    motion_odometry::OdometryNoise {
+        alpha1,
+        alpha2,
+        alpha3,
+        alpha4,
+    }
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(distance_transform, m)?)?;
@@ -575,5 +634,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Grid>()?;
     m.add_class::<likelihood_field::LikelihoodField>()?;
     m.add_class::<likelihood_field::ScanMatcher>()?;
+    m.add_function(wrap_pyfunction!(odometry_sample, m)?)?;
+    m.add_function(wrap_pyfunction!(odometry_logpdf, m)?)?;
     Ok(())
 }

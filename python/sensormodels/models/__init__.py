@@ -2,5 +2,6 @@
 
 from .beam import BeamModel
 from .likelihood_field import LikelihoodFieldModel
+from .motion_odometry import OdometryMotionModel
 
-__all__ = ["BeamModel", "LikelihoodFieldModel"]
+__all__ = ["BeamModel", "LikelihoodFieldModel", "OdometryMotionModel"]

@@ -4,3 +4,4 @@ pub mod beam;
 pub mod beam_em;
 pub mod beam_table;
 pub mod likelihood_field;
+pub mod motion_odometry;

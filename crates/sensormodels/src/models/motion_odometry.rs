@@ -1,0 +1,208 @@
+//! The odometry motion model ([PR] Tables 5.5 and 5.6, `motion_model_odometry` and
+//! `sample_motion_model_odometry`): the odometry's motion between two poses is read as a
+//! rotation delta_rot1, a translation delta_trans and a rotation delta_rot2, each perturbed by
+//! zero-mean Gaussian noise of variance
+//!
+//! - rot1: alpha1 rot1^2 + alpha2 trans^2,
+//! - trans: alpha3 trans^2 + alpha4 (rot1^2 + rot2^2),
+//! - rot2: alpha1 rot2^2 + alpha2 trans^2.
+//!
+//! Deviation from [PR]: for a motion shorter than `MIN_TRANSLATION` (turning on the spot) the
+//! heading of the translation is undefined, so delta_rot1 is taken as 0 and the whole turn as
+//! delta_rot2 (Table 5.5's atan2 of a zero vector would be arbitrary).
+
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
+
+use crate::error::{check_len, Error, Result};
+use crate::geometry::{wrap_angle, Pose2};
+
+/// Translations shorter than this (metres) have no heading of their own.
+pub const MIN_TRANSLATION: f64 = 1e-9;
+
+/// The noise parameters alpha1 .. alpha4, all >= 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OdometryNoise {
+    /// Rotation noise from rotation.
+    pub alpha1: f64,
+    /// Rotation noise from translation.
+    pub alpha2: f64,
+    /// Translation noise from translation.
+    pub alpha3: f64,
+    /// Translation noise from rotation.
+    pub alpha4: f64,
+}
+
+impl OdometryNoise {
+    /// Checks every alpha is finite and >= 0.
+    pub fn validate(&self) -> Result<()> {
+        for (name, a) in [
+            ("alpha1", self.alpha1),
+            ("alpha2", self.alpha2),
+            ("alpha3", self.alpha3),
+            ("alpha4", self.alpha4),
+        ] {
+            if !(a.is_finite() && a >= 0.0) {
+                return Err(Error::invalid(
+                    name,
+                    format!("{a}; expected a variance factor >= 0"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The variances of (rot1, trans, rot2) for a motion decomposed as `d`.
+    fn variances(&self, d: [f64; 3]) -> [f64; 3] {
+        let [r1, t, r2] = d.map(|v| v * v);
+        [
+            self.alpha1 * r1 + self.alpha2 * t,
+            self.alpha3 * t + self.alpha4 * (r1 + r2),
+            self.alpha1 * r2 + self.alpha2 * t,
+        ]
+    }
+}
+
+/// (delta_rot1, delta_trans, delta_rot2) of the motion from `a` to `b` ([PR] Table 5.5, lines
+/// 2-4), with the on-the-spot turn as above.
+pub fn decompose(a: Pose2, b: Pose2) -> [f64; 3] {
+    let (dx, dy) = (b.x - a.x, b.y - a.y);
+    let trans = (dx * dx + dy * dy).sqrt();
+    let rot1 = if trans < MIN_TRANSLATION {
+        0.0
+    } else {
+        wrap_angle(dy.atan2(dx) - a.theta)
+    };
+    [rot1, trans, wrap_angle(b.theta - a.theta - rot1)]
+}
+
+/// Poses `(N, 3)` moved by the odometry motion `motion` (the pose of the odometry's end in the
+/// frame of its start) with sampled noise ([PR] Table 5.6), in parallel; `seed` makes the draw
+/// reproducible (each block of poses has its own generator seeded from it).
+pub fn sample(
+    noise: &OdometryNoise,
+    poses: &[f64],
+    motion: Pose2,
+    seed: u64,
+    out: &mut [f64],
+) -> Result<()> {
+    noise.validate()?;
+    check_len("out", out, poses.len())?;
+    let d = decompose(Pose2::default(), motion);
+    let sd = noise.variances(d).map(f64::sqrt);
+    const BLOCK: usize = 1024;
+    out.par_chunks_mut(3 * BLOCK)
+        .zip(poses.par_chunks(3 * BLOCK))
+        .enumerate()
+        .for_each(|(b, (o, p))| {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(
+                seed ^ (b as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15),
+            );
+            for (o, p) in o.chunks_exact_mut(3).zip(p.chunks_exact(3)) {
+                let mut draw = |s: f64| -> f64 {
+                    let z: f64 = StandardNormal.sample(&mut rng);
+                    s * z
+                };
+                let rot1 = d[0] - draw(sd[0]);
+                let trans = d[1] - draw(sd[1]);
+                let rot2 = d[2] - draw(sd[2]);
+                let heading = p[2] + rot1;
+                o[0] = p[0] + trans * heading.cos();
+                o[1] = p[1] + trans * heading.sin();
+                o[2] = wrap_angle(heading + rot2);
+            }
+        });
+    Ok(())
+}
+
+/// log p(x_t | u_t, x_{t-1}) of moving from each `before` pose to the matching `after` pose
+/// given the odometry motion `motion` ([PR] Table 5.5, in log space; angles wrapped). A zero
+/// variance gives a point mass: log density +inf where the motion matches it exactly, -inf
+/// elsewhere.
+pub fn logpdf(
+    noise: &OdometryNoise,
+    before: &[f64],
+    after: &[f64],
+    motion: Pose2,
+    out: &mut [f64],
+) -> Result<()> {
+    noise.validate()?;
+    check_len("after", after, before.len())?;
+    check_len("out", out, before.len() / 3)?;
+    let d = decompose(Pose2::default(), motion);
+    let var = noise.variances(d);
+    out.par_iter_mut().enumerate().for_each(|(n, o)| {
+        let a = Pose2::from_slice(&before[3 * n..3 * n + 3]);
+        let b = Pose2::from_slice(&after[3 * n..3 * n + 3]);
+        let hat = decompose(a, b);
+        let err = [
+            wrap_angle(d[0] - hat[0]),
+            d[1] - hat[1],
+            wrap_angle(d[2] - hat[2]),
+        ];
+        *o = err.iter().zip(var).map(|(&e, v)| log_normal(e, v)).sum();
+    });
+    Ok(())
+}
+
+/// log of the zero-mean normal density of variance `v` at `e` ([PR] Table 5.2's prob(a, b^2)).
+fn log_normal(e: f64, v: f64) -> f64 {
+    if v == 0.0 {
+        return if e == 0.0 {
+            f64::INFINITY
+        } else {
+            f64::NEG_INFINITY
+        };
+    }
+    -0.5 * e * e / v - 0.5 * (2.0 * std::f64::consts::PI * v).ln()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decomposition_recomposes_the_motion() {
+        let a = Pose2::new(1.0, -2.0, 0.4);
+        let b = Pose2::new(1.7, -1.1, -2.9);
+        let [r1, t, r2] = decompose(a, b);
+        let h = a.theta + r1;
+        let back = Pose2::new(a.x + t * h.cos(), a.y + t * h.sin(), wrap_angle(h + r2));
+        assert!((back.x - b.x).abs() < 1e-12 && (back.y - b.y).abs() < 1e-12);
+        assert!(wrap_angle(back.theta - b.theta).abs() < 1e-12);
+        // Turning on the spot: all of it is rot2.
+        assert_eq!(decompose(a, Pose2::new(1.0, -2.0, 1.4)), [0.0, 0.0, 1.0]);
+    }
+
+    #[test]
+    fn noise_free_samples_are_the_motion_and_seeds_repeat() {
+        let noise = OdometryNoise {
+            alpha1: 0.0,
+            alpha2: 0.0,
+            alpha3: 0.0,
+            alpha4: 0.0,
+        };
+        let poses = [0.0, 0.0, 0.0, 2.0, 1.0, 1.5];
+        let mut out = [0.0; 6];
+        sample(&noise, &poses, Pose2::new(1.0, 0.5, 0.3), 7, &mut out).unwrap();
+        let moved = Pose2::new(2.0, 1.0, 1.5).compose(&Pose2::new(1.0, 0.5, 0.3));
+        assert!((out[3] - moved.x).abs() < 1e-12 && (out[4] - moved.y).abs() < 1e-12);
+        let noisy = OdometryNoise {
+            alpha1: 0.1,
+            alpha2: 0.1,
+            alpha3: 0.1,
+            alpha4: 0.1,
+        };
+        let (mut a, mut b) = ([0.0; 6], [0.0; 6]);
+        sample(&noisy, &poses, Pose2::new(1.0, 0.5, 0.3), 7, &mut a).unwrap();
+        sample(&noisy, &poses, Pose2::new(1.0, 0.5, 0.3), 7, &mut b).unwrap();
+        assert_eq!(a, b);
+        let bad = OdometryNoise {
+            alpha3: -1.0,
+            ..noisy
+        };
+        assert!(sample(&bad, &poses, Pose2::default(), 0, &mut a).is_err());
+    }
+}

@@ -1,0 +1,61 @@
+"""The odometry motion model, [PR] Tables 5.5 (``motion_model_odometry``) and 5.6
+(``sample_motion_model_odometry``), in the Rust core.
+
+The odometry's motion between two scans is read as a rotation, a translation and a rotation,
+each perturbed by zero-mean Gaussian noise whose variance grows with the motion: alpha1 rot^2 +
+alpha2 trans^2 for the rotations, alpha3 trans^2 + alpha4 (rot1^2 + rot2^2) for the translation.
+A motion is given as the pose of the odometry's end in the frame of its start (what
+:meth:`sensormodels.ScanLog.odometry_motion` returns). Deviation from [PR]: a motion without
+translation (a turn on the spot) has no heading of its own, so all of its turn is rot2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from .. import _core
+from .._validation import as_pose, as_poses
+
+
+@dataclass(frozen=True)
+class OdometryMotionModel:
+    """[PR] Table 5.6's noise parameters alpha1 .. alpha4 (nav2_amcl's defaults 0.2 each)."""
+
+    alpha1: float = 0.2
+    alpha2: float = 0.2
+    alpha3: float = 0.2
+    alpha4: float = 0.2
+
+    def __post_init__(self) -> None:
+        # Validation (naming the alpha) lives in the core.
+        _core.odometry_sample(np.zeros((1, 3)), [0.0, 0.0, 0.0], self._alphas(), 0)
+
+    def _alphas(self) -> list[float]:
+        return [float(self.alpha1), float(self.alpha2), float(self.alpha3), float(self.alpha4)]
+
+    def sample(
+        self,
+        poses: npt.ArrayLike,
+        motion: npt.ArrayLike,
+        rng: np.random.Generator | int | None = None,
+    ) -> np.ndarray:
+        """Each pose ``(N, 3)`` moved by ``motion`` with its own noise draw; ``rng`` (a seed or
+        a numpy Generator) makes the draw reproducible."""
+        gen = np.random.default_rng(rng)
+        seed = int(gen.integers(0, 2**63))
+        p = as_poses("poses", poses)
+        return _core.odometry_sample(p, list(as_pose("motion", motion)), self._alphas(), seed)
+
+    def logpdf(
+        self, before: npt.ArrayLike, after: npt.ArrayLike, motion: npt.ArrayLike
+    ) -> np.ndarray:
+        """log p(after | motion, before) for paired poses ``(N, 3)``."""
+        return _core.odometry_logpdf(
+            as_poses("before", before),
+            as_poses("after", after),
+            list(as_pose("motion", motion)),
+            self._alphas(),
+        )
