@@ -1,0 +1,191 @@
+"""Monte Carlo localization ([PR] Table 8.2, ``MCL``) on the project's models.
+
+Particles are moved by the odometry motion model ([PR] Table 5.6), weighted by a range model
+(the beam model with a ray caster, or the likelihood field) in log space, and resampled by
+low-variance resampling ([PR] Table 4.4) when the effective sample size drops below a fraction
+of the particle count (resampling only then, a common refinement of Table 8.2, which resamples
+every step). Sampling and scoring run in the Rust core with the GIL released; this class keeps
+the particles and the bookkeeping.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ._validation import as_pose
+from .errors import InvalidArgumentError
+from .geometry import wrap_angle
+from .grid import CellState, OccupancyGrid
+from .models.beam import BeamModel
+from .models.likelihood_field import LikelihoodFieldModel
+from .models.motion_odometry import OdometryMotionModel
+
+
+def low_variance_resample(weights: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Indices drawn by [PR] Table 4.4: one random offset r in [0, 1/N), then the particles
+    under r + k / N on the cumulative weights. Each particle is drawn N w_i times in expectation,
+    with less variance than N independent draws."""
+    n = weights.size
+    cumulative = np.cumsum(weights / weights.sum())
+    cumulative[-1] = 1.0
+    points = (rng.uniform(0.0, 1.0 / n) + np.arange(n) / n).clip(max=np.nextafter(1.0, 0.0))
+    return np.searchsorted(cumulative, points, side="right")
+
+
+class MonteCarloLocalization:
+    """A particle filter over robot poses on ``grid``.
+
+    Parameters
+    ----------
+    grid : the map.
+    sensor_model : a :class:`LikelihoodFieldModel`, or a :class:`BeamModel` (then ``caster``,
+        a :class:`~sensormodels.RayCaster` on the grid, casts z*).
+    motion_model : an :class:`OdometryMotionModel`.
+    n_particles : int, >= 1.
+    sensor_pose : the laser's mounting pose on the robot.
+    max_beams, tempering : passed to the sensor model's log_likelihood (AMCL's max_beams).
+    resample_threshold : resample when the effective sample size falls below this fraction of
+        the particle count.
+    """
+
+    def __init__(
+        self,
+        grid: OccupancyGrid,
+        sensor_model: Any,
+        motion_model: OdometryMotionModel,
+        n_particles: int,
+        caster: Any = None,
+        sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
+        max_beams: int | None = 60,
+        tempering: float = 1.0,
+        resample_threshold: float = 0.5,
+        seed: int | None = None,
+    ) -> None:
+        if int(n_particles) < 1:
+            raise InvalidArgumentError(f"n_particles: {n_particles}; expected at least 1")
+        if isinstance(sensor_model, BeamModel) and caster is None:
+            raise InvalidArgumentError("caster: the beam model needs a RayCaster on the grid")
+        if not isinstance(sensor_model, BeamModel | LikelihoodFieldModel):
+            raise InvalidArgumentError(
+                f"sensor_model: expected a BeamModel or a LikelihoodFieldModel, got "
+                f"{type(sensor_model).__name__}"
+            )
+        if not isinstance(motion_model, OdometryMotionModel):
+            raise InvalidArgumentError("motion_model: expected an OdometryMotionModel")
+        if not 0.0 <= resample_threshold <= 1.0:
+            raise InvalidArgumentError(
+                f"resample_threshold: {resample_threshold}; expected a fraction in [0, 1]"
+            )
+        self.grid = grid
+        self.sensor_model = sensor_model
+        self.motion_model = motion_model
+        self.caster = caster
+        self.n = int(n_particles)
+        self.sensor_pose = as_pose("sensor_pose", sensor_pose)
+        self.max_beams = max_beams
+        self.tempering = float(tempering)
+        self.resample_threshold = float(resample_threshold)
+        self.rng = np.random.default_rng(seed)
+        self.particles = np.zeros((self.n, 3))
+        self.log_weights = np.full(self.n, -np.log(self.n))
+        self.resampled = 0
+
+    def initialize_global(self) -> None:
+        """Particles uniform over the free cells (uniform position within a cell, any heading)."""
+        free = np.argwhere(self.grid.state == CellState.FREE)
+        if free.size == 0:
+            raise InvalidArgumentError("grid: no free cells to spread particles over")
+        pick = free[self.rng.integers(0, len(free), self.n)]
+        x0, y0, _ = self.grid.origin
+        res = self.grid.resolution
+        self.particles = np.column_stack(
+            [
+                x0 + (pick[:, 1] + self.rng.uniform(0, 1, self.n)) * res,
+                y0 + (pick[:, 0] + self.rng.uniform(0, 1, self.n)) * res,
+                self.rng.uniform(-np.pi, np.pi, self.n),
+            ]
+        )
+        self.log_weights = np.full(self.n, -np.log(self.n))
+
+    def initialize(self, pose: npt.ArrayLike, covariance: npt.ArrayLike) -> None:
+        """Particles drawn from a Gaussian around ``pose`` (tracking)."""
+        mean = as_pose("pose", pose)
+        cov = np.asarray(covariance, dtype=float)
+        if cov.shape != (3, 3):
+            raise InvalidArgumentError(f"covariance: expected (3, 3), got {cov.shape}")
+        self.particles = self.rng.multivariate_normal(mean, cov, self.n)
+        self.particles[:, 2] = wrap_angle(self.particles[:, 2])
+        self.log_weights = np.full(self.n, -np.log(self.n))
+
+    def predict(self, motion: npt.ArrayLike) -> None:
+        """Move every particle by the odometry ``motion`` with the motion model's noise; a NaN
+        motion (no odometry for this step) is an error."""
+        m = np.asarray(motion, dtype=float)
+        if m.shape != (3,) or not np.isfinite(m).all():
+            raise InvalidArgumentError(f"motion: {m}; expected a finite (dx, dy, dtheta)")
+        self.particles = self.motion_model.sample(self.particles, m, self.rng)
+
+    def update(self, scan: Any) -> None:
+        """Weight the particles by p(scan | particle, map) and resample if the weights have
+        degenerated. A scan with nothing to score (every beam max-range) leaves them as they are."""
+        if isinstance(self.sensor_model, BeamModel):
+            ll, counts = self.sensor_model.log_likelihood(
+                scan,
+                self.particles,
+                self.caster,
+                self.sensor_pose,
+                tempering=self.tempering,
+                max_beams=self.max_beams,
+                return_counts=True,
+            )
+        else:
+            ll, counts = self.sensor_model.log_likelihood(
+                scan,
+                self.particles,
+                self.sensor_pose,
+                self.max_beams,
+                self.tempering,
+                return_counts=True,
+            )
+        ll = np.where(np.isfinite(ll), ll, -np.inf)
+        if counts["scored"] == 0 or np.all(ll == -np.inf):
+            return
+        self.log_weights = self.log_weights + ll
+        self.log_weights -= np.logaddexp.reduce(self.log_weights)
+        if self.effective_sample_size < self.resample_threshold * self.n:
+            self.resample()
+
+    @property
+    def weights(self) -> np.ndarray:
+        """Normalised weights."""
+        return np.exp(self.log_weights - np.logaddexp.reduce(self.log_weights))
+
+    @property
+    def effective_sample_size(self) -> float:
+        """1 / sum w_i^2."""
+        w = self.weights
+        return float(1.0 / np.sum(w * w))
+
+    def resample(self) -> None:
+        """Low-variance resampling; the weights become uniform."""
+        idx = low_variance_resample(self.weights, self.rng)
+        self.particles = self.particles[idx]
+        self.log_weights = np.full(self.n, -np.log(self.n))
+        self.resampled += 1
+
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        """The weighted mean pose (circular mean of the heading) and its (3, 3) covariance."""
+        w = self.weights
+        x = np.sum(w * self.particles[:, 0])
+        y = np.sum(w * self.particles[:, 1])
+        theta = np.arctan2(
+            np.sum(w * np.sin(self.particles[:, 2])), np.sum(w * np.cos(self.particles[:, 2]))
+        )
+        mean = np.array([x, y, theta])
+        d = self.particles - mean
+        d[:, 2] = wrap_angle(d[:, 2])
+        cov = (w[:, None] * d).T @ d
+        return mean, cov
