@@ -154,20 +154,22 @@ class MonteCarloLocalization:
         if counts["scored"] == 0 or np.all(ll == -np.inf):
             return
         self.log_weights = self.log_weights + ll
-        self.log_weights -= np.logaddexp.reduce(self.log_weights)
-        if self.effective_sample_size < self.resample_threshold * self.n:
+        w = self.weights
+        self.log_weights = np.log(np.maximum(w, 1e-300))
+        if 1.0 / np.dot(w, w) < self.resample_threshold * self.n:
             self.resample()
 
     @property
     def weights(self) -> np.ndarray:
-        """Normalised weights."""
-        return np.exp(self.log_weights - np.logaddexp.reduce(self.log_weights))
+        """Normalised weights (from the log weights, scaled by their largest)."""
+        w = np.exp(self.log_weights - self.log_weights.max())
+        return w / w.sum()
 
     @property
     def effective_sample_size(self) -> float:
         """1 / sum w_i^2."""
         w = self.weights
-        return float(1.0 / np.sum(w * w))
+        return float(1.0 / np.dot(w, w))
 
     def resample(self) -> None:
         """Low-variance resampling; the weights become uniform."""

@@ -218,25 +218,29 @@ impl LikelihoodField {
         let kernel = Kernel::detect();
         let (mount_sin, mount_cos) = sensor_pose.theta.sin_cos();
         let inv = 1.0 / self.spec.resolution;
-        out.par_iter_mut().enumerate().for_each(|(n, o)| {
-            let (x, y, theta) = (poses[3 * n], poses[3 * n + 1], poses[3 * n + 2]);
-            if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
-                *o = f64::NAN;
-                return;
-            }
-            // One sin_cos per pose: the mount's rotation by the angle-sum formulas (trig was
-            // most of a pose's time next to the vector loop over its beams).
-            let (s, c) = theta.sin_cos();
-            let sx = x + c * sensor_pose.x - s * sensor_pose.y;
-            let sy = y + s * sensor_pose.x + c * sensor_pose.y;
-            let frame = [
-                ((sx - self.spec.origin_x) * inv + 1.0) as f32,
-                ((sy - self.spec.origin_y) * inv + 1.0) as f32,
-                (c * mount_cos - s * mount_sin) as f32,
-                (s * mount_cos + c * mount_sin) as f32,
-            ];
-            *o = self.score_frame(kernel, points, frame);
-        });
+        // Blocks of poses per task: a pose of 60 beams is too little work to schedule alone.
+        out.par_iter_mut()
+            .enumerate()
+            .with_min_len(512)
+            .for_each(|(n, o)| {
+                let (x, y, theta) = (poses[3 * n], poses[3 * n + 1], poses[3 * n + 2]);
+                if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
+                    *o = f64::NAN;
+                    return;
+                }
+                // One sin_cos per pose: the mount's rotation by the angle-sum formulas (trig was
+                // most of a pose's time next to the vector loop over its beams).
+                let (s, c) = theta.sin_cos();
+                let sx = x + c * sensor_pose.x - s * sensor_pose.y;
+                let sy = y + s * sensor_pose.x + c * sensor_pose.y;
+                let frame = [
+                    ((sx - self.spec.origin_x) * inv + 1.0) as f32,
+                    ((sy - self.spec.origin_y) * inv + 1.0) as f32,
+                    (c * mount_cos - s * mount_sin) as f32,
+                    (s * mount_cos + c * mount_sin) as f32,
+                ];
+                *o = self.score_frame(kernel, points, frame);
+            });
     }
 
     /// The sensor pose in the bordered table's cell units, and its rotation.
