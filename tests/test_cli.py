@@ -138,3 +138,18 @@ def test_fit_refuses_a_log_without_reliable_poses(capsys):
     bag = DATA / "bags" / "laser_scan_matcher_demo.bag"
     assert main(["fit", str(bag), "--map", str(DATA / "maps" / "lse_arena.yaml")]) == 2
     assert "no reliable poses" in capsys.readouterr().err
+
+
+def test_localize_json(tmp_path, capsys):
+    log = str(DATA / "carmen" / "intel-corrected.log.gz")
+    assert main(["map", "build", log, "--out", str(tmp_path / "m.yaml")]) == 0
+    capsys.readouterr()
+    argv = ["localize", log, "--map", str(tmp_path / "m.yaml"), "--particles", "2000", "--json"]
+    assert main([*argv, "--plot", str(tmp_path / "traj.png")]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert set(info) == {"converged", "converged_at_scan", "rmse_m", "rmse_rad", "ms_per_update"}
+    assert info["converged"] and info["rmse_m"] < 0.1
+    assert (tmp_path / "traj.png").stat().st_size > 10_000
+    bag = str(DATA / "bags" / "laser_scan_matcher_demo.bag")
+    assert main(["localize", bag, "--map", str(tmp_path / "m.yaml")]) == 2
+    assert "no reliable poses" in capsys.readouterr().err

@@ -183,6 +183,38 @@ def cmd_match(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_localize(args: argparse.Namespace) -> int:
+    from .localization import run_localization
+
+    log = read_log(args.log)
+    params = None
+    if args.params:
+        doc = yaml.safe_load(Path(args.params).read_text())
+        if isinstance(doc, dict) and "amcl" in doc:
+            doc = (doc["amcl"] or {}).get("ros__parameters", {})
+        if not isinstance(doc, dict):
+            raise SensorModelsError(f"{args.params}: expected a mapping of model parameters")
+        params = {k: float(v) for k, v in doc.items() if isinstance(v, int | float)}
+    with Progress(console=console, transient=True) as bar:
+        task = bar.add_task("localizing", total=len(log))
+        info, estimates = run_localization(
+            log,
+            OccupancyGrid.from_yaml(args.map),
+            args.model,
+            params,
+            args.particles,
+            args.global_start,
+            args.seed,
+            progress=lambda done, total: bar.update(task, completed=done),
+        )
+    if args.plot:
+        from .plot import save_map_picture
+
+        save_map_picture(OccupancyGrid.from_yaml(args.map), args.plot, log=log, poses=estimates)
+    _print(info, args.json, f"localization: {args.log}")
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
@@ -251,6 +283,18 @@ def parser() -> argparse.ArgumentParser:
     )
     match.add_argument("--json", action="store_true")
     match.set_defaults(func=cmd_match)
+
+    loc = sub.add_parser("localize", help="Monte Carlo localization along a log, scored")
+    loc.add_argument("log")
+    loc.add_argument("--map", required=True, help="map_server MAP.yaml")
+    loc.add_argument("--model", choices=("likelihood-field", "beam"), default="likelihood-field")
+    loc.add_argument("--params", help="model parameters (yaml, e.g. from fit --out)")
+    loc.add_argument("--particles", type=int, default=5000)
+    loc.add_argument("--global", dest="global_start", action="store_true", help="global start")
+    loc.add_argument("--seed", type=int, default=0)
+    loc.add_argument("--json", action="store_true")
+    loc.add_argument("--plot", help="write the estimated trajectory over the map (PNG)")
+    loc.set_defaults(func=cmd_localize)
 
     log_cmd = sub.add_parser("log", help="laser logs").add_subparsers(dest="action", required=True)
     log_info = log_cmd.add_parser("info", help="scans, beams and geometry of a log")

@@ -191,3 +191,95 @@ class MonteCarloLocalization:
         d[:, 2] = wrap_angle(d[:, 2])
         cov = (w[:, None] * d).T @ d
         return mean, cov
+
+
+def run_localization(
+    log: Any,
+    grid: OccupancyGrid,
+    model: str = "likelihood-field",
+    params: dict[str, float] | None = None,
+    particles: int = 5000,
+    global_start: bool = False,
+    seed: int = 0,
+    progress: Any = None,
+) -> tuple[dict[str, Any], np.ndarray]:
+    """Localize along ``log`` on ``grid`` from its raw odometry, scored against its reference
+    poses (which the filter never sees): converged = within 0.2 m and 0.1 rad of the reference
+    and staying there to the end. Tracking starts from a Gaussian (0.1 m, 0.05 rad) around the
+    first reference pose; ``global_start`` spreads the particles over the free cells. Returns the
+    scores and the (M, 3) estimates."""
+    import time
+
+    from .learning import require_poses
+    from .raycast import RayCaster
+
+    reference = require_poses(log)
+    if log.odometry_end is None:
+        raise InvalidArgumentError(f"{log.source}: no odometry to drive the filter")
+    motion = log.odometry_motion()
+    p = dict(params or {})
+    if model == "likelihood-field":
+        sensor: Any = LikelihoodFieldModel(
+            grid,
+            p.get("z_hit", 0.9),
+            p.get("z_rand", 0.1),
+            p.get("sigma_hit", 0.1),
+            log.range_max,
+            p.get("max_distance", 1.0),
+            normalize=True,
+        )
+        caster = None
+    elif model == "beam":
+        from .learning import NAV2_DEFAULTS, model_from_params
+
+        sensor = model_from_params({**NAV2_DEFAULTS, **p}, log.range_max)
+        caster = RayCaster(grid, "cddt", max_range=log.range_max)
+    else:
+        raise InvalidArgumentError(f"model: {model!r}; expected 'likelihood-field' or 'beam'")
+    x, y = grid.extent[:2], grid.extent[2:]
+    inside = (reference[:, 0] >= x[0]) & (reference[:, 0] <= x[1])
+    inside &= (reference[:, 1] >= y[0]) & (reference[:, 1] <= y[1])
+    if not inside.all():
+        raise InvalidArgumentError(
+            f"map: {int((~inside).sum())} of the log's {len(log)} poses lie outside it"
+        )
+    mcl = MonteCarloLocalization(
+        grid,
+        sensor,
+        OdometryMotionModel(0.1, 0.05, 0.1, 0.05),
+        particles,
+        caster=caster,
+        sensor_pose=log.sensor_pose,
+        max_beams=90,
+        tempering=0.3,
+        seed=seed,
+    )
+    if global_start:
+        mcl.initialize_global()
+    else:
+        mcl.initialize(reference[0], np.diag([0.1, 0.1, 0.05]) ** 2)
+    estimates, seconds = [], 0.0
+    for k in range(len(log)):
+        start = time.perf_counter()
+        if k > 0 and np.isfinite(motion[k]).all():
+            mcl.predict(motion[k])
+        mcl.update(log.scan(k))
+        seconds += time.perf_counter() - start
+        estimates.append(mcl.estimate()[0])
+        if progress is not None:
+            progress(k + 1, len(log))
+    est = np.array(estimates)
+    err_t = np.hypot(*(est[:, :2] - reference[:, :2]).T)
+    err_r = np.abs(wrap_angle(est[:, 2] - reference[:, 2]))
+    good = (err_t <= 0.2) & (err_r <= 0.1)
+    bad = np.flatnonzero(~good)
+    at = 0 if bad.size == 0 else int(bad[-1] + 1)
+    converged = at < len(log)
+    after = slice(at, None)
+    return {
+        "converged": bool(converged),
+        "converged_at_scan": at if converged else None,
+        "rmse_m": float(np.sqrt(np.mean(err_t[after] ** 2))) if converged else None,
+        "rmse_rad": float(np.sqrt(np.mean(err_r[after] ** 2))) if converged else None,
+        "ms_per_update": 1e3 * seconds / len(log),
+    }, est
