@@ -340,10 +340,17 @@ impl LikelihoodField {
         );
         let cols = _mm512_set1_epi32(self.cols as i32);
         let mut acc = _mm512_setzero_ps();
-        let n = points.x.len() / 16 * 16;
-        for k in (0..n).step_by(16) {
-            let ex = _mm512_loadu_ps(points.x.as_ptr().add(k));
-            let ey = _mm512_loadu_ps(points.y.as_ptr().add(k));
+        // Sixteen end points a step; the last step masked to the ones left (no scalar tail: a
+        // scan of 60 beams would spend a fifth of its time there).
+        let len = points.x.len();
+        for k in (0..len).step_by(16) {
+            let mask: __mmask16 = if len - k >= 16 {
+                0xffff
+            } else {
+                (1u16 << (len - k)) - 1
+            };
+            let ex = _mm512_maskz_loadu_ps(mask, points.x.as_ptr().add(k));
+            let ey = _mm512_maskz_loadu_ps(mask, points.y.as_ptr().add(k));
             let gx = _mm512_fmadd_ps(c, ex, _mm512_fnmadd_ps(s, ey, px));
             let gy = _mm512_fmadd_ps(s, ex, _mm512_fmadd_ps(c, ey, py));
             let floor =
@@ -354,9 +361,10 @@ impl LikelihoodField {
                 _mm512_mullo_epi32(_mm512_cvttps_epi32(j), cols),
                 _mm512_cvttps_epi32(i),
             );
-            acc = _mm512_add_ps(acc, _mm512_i32gather_ps::<4>(index, self.table.as_ptr()));
+            let values = _mm512_mask_i32gather_ps::<4>(zero, mask, index, self.table.as_ptr());
+            acc = _mm512_add_ps(acc, values);
         }
-        f64::from(_mm512_reduce_add_ps(acc)) + self.sum_scalar(points, frame, n)
+        f64::from(_mm512_reduce_add_ps(acc))
     }
 
     /// Sum of log p over a scan's end points at one robot pose with bilinear interpolation
