@@ -26,33 +26,13 @@ fn normal_equations(
     pose: Pose2,
     mount: Pose2,
 ) -> (f64, [[f64; 3]; 3], [f64; 3]) {
-    let spec = field.spec();
-    let inv = 1.0 / spec.resolution;
     let f_max = field.peak();
-    let p = pose.compose(&mount);
-    let (c, s) = (p.theta.cos(), p.theta.sin());
-    let (px, py) = (
-        (p.x - spec.origin_x) * inv + 1.0,
-        (p.y - spec.origin_y) * inv + 1.0,
-    );
-    // d(sensor position)/d(robot theta), in cells.
-    let (mx, my) = (
-        (-pose.theta.sin() * mount.x - pose.theta.cos() * mount.y) * inv,
-        (pose.theta.cos() * mount.x - pose.theta.sin() * mount.y) * inv,
-    );
     let (mut sse, mut h, mut g) = (0.0, [[0.0; 3]; 3], [0.0; 3]);
-    for (&ex, &ey) in points.x.iter().zip(&points.y) {
-        let (ex, ey) = (f64::from(ex), f64::from(ey));
-        let (rx, ry) = (c * ex - s * ey, s * ex + c * ey);
-        let (f, du, dv) = field.bilinear(px + rx, py + ry);
+    field.for_each_point(points, pose, mount, |f, grad| {
         let m = (f - f_max).exp();
         let r = 1.0 - m;
         // dM/dpose = M * df/dpose; the residual's derivative is its negative.
-        let j = [
-            m * du * inv,
-            m * dv * inv,
-            m * (du * (-ry + mx) + dv * (rx + my)),
-        ];
+        let j = grad.map(|d| m * d);
         sse += r * r;
         for a in 0..3 {
             g[a] += j[a] * r;
@@ -60,7 +40,7 @@ fn normal_equations(
                 h[a][b] += j[a] * j[b];
             }
         }
-    }
+    });
     (sse, h, g)
 }
 

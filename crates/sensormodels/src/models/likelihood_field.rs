@@ -217,7 +217,6 @@ impl LikelihoodField {
     pub fn score(&self, points: &ScanPoints, poses: &[f64], sensor_pose: Pose2, out: &mut [f64]) {
         let kernel = Kernel::detect();
         let (mount_sin, mount_cos) = sensor_pose.theta.sin_cos();
-        let inv = 1.0 / self.spec.resolution;
         // Blocks of poses per task: a pose of 60 beams is too little work to schedule alone.
         out.par_iter_mut()
             .enumerate()
@@ -233,25 +232,20 @@ impl LikelihoodField {
                 let (s, c) = theta.sin_cos();
                 let sx = x + c * sensor_pose.x - s * sensor_pose.y;
                 let sy = y + s * sensor_pose.x + c * sensor_pose.y;
-                let frame = [
-                    ((sx - self.spec.origin_x) * inv + 1.0) as f32,
-                    ((sy - self.spec.origin_y) * inv + 1.0) as f32,
-                    (c * mount_cos - s * mount_sin) as f32,
-                    (s * mount_cos + c * mount_sin) as f32,
-                ];
-                *o = self.score_frame(kernel, points, frame);
+                let (cos, sin) = (c * mount_cos - s * mount_sin, s * mount_cos + c * mount_sin);
+                *o = self.score_frame(kernel, points, self.frame(sx, sy, cos, sin));
             });
     }
 
-    /// The sensor pose in the bordered table's cell units, and its rotation.
-    #[cfg(test)]
-    fn frame(&self, p: &Pose2) -> [f32; 4] {
+    /// The kernels' frame: the sensor's position (x, y) in the bordered table's cell units and
+    /// the cosine and sine of its heading.
+    fn frame(&self, x: f64, y: f64, cos: f64, sin: f64) -> [f32; 4] {
         let inv = 1.0 / self.spec.resolution;
         [
-            ((p.x - self.spec.origin_x) * inv + 1.0) as f32,
-            ((p.y - self.spec.origin_y) * inv + 1.0) as f32,
-            p.theta.cos() as f32,
-            p.theta.sin() as f32,
+            ((x - self.spec.origin_x) * inv + 1.0) as f32,
+            ((y - self.spec.origin_y) * inv + 1.0) as f32,
+            cos as f32,
+            sin as f32,
         ]
     }
 
@@ -375,6 +369,26 @@ impl LikelihoodField {
         pose: Pose2,
         sensor_pose: Pose2,
     ) -> (f64, [f64; 3]) {
+        let (mut value, mut grad) = (0.0, [0.0; 3]);
+        self.for_each_point(points, pose, sensor_pose, |v, g| {
+            value += v;
+            for (total, d) in grad.iter_mut().zip(g) {
+                *total += d;
+            }
+        });
+        (value, grad)
+    }
+
+    /// Each end point's bilinear log p at robot pose `pose` and its gradient with respect to
+    /// the pose (x, y in metres, theta in radians), the mount composed: the one place of the
+    /// chain rule that the gradient and the Gauss-Newton refinement share.
+    pub fn for_each_point(
+        &self,
+        points: &ScanPoints,
+        pose: Pose2,
+        sensor_pose: Pose2,
+        mut f: impl FnMut(f64, [f64; 3]),
+    ) {
         let p = pose.compose(&sensor_pose);
         let inv = 1.0 / self.spec.resolution;
         let (c, s) = (p.theta.cos(), p.theta.sin());
@@ -382,23 +396,18 @@ impl LikelihoodField {
             (p.x - self.spec.origin_x) * inv + 1.0,
             (p.y - self.spec.origin_y) * inv + 1.0,
         );
-        // d(sensor)/d(robot theta): the mount's offset rotates with the robot.
+        // d(sensor)/d(robot theta), in cells: the mount's offset rotates with the robot.
         let (mx, my) = (
-            -pose.theta.sin() * sensor_pose.x - pose.theta.cos() * sensor_pose.y,
-            pose.theta.cos() * sensor_pose.x - pose.theta.sin() * sensor_pose.y,
+            (-pose.theta.sin() * sensor_pose.x - pose.theta.cos() * sensor_pose.y) * inv,
+            (pose.theta.cos() * sensor_pose.x - pose.theta.sin() * sensor_pose.y) * inv,
         );
-        let (mut value, mut grad) = (0.0, [0.0; 3]);
         for (&ex, &ey) in points.x.iter().zip(&points.y) {
             let (ex, ey) = (f64::from(ex), f64::from(ey));
             let (rx, ry) = (c * ex - s * ey, s * ex + c * ey);
             let (v, du, dv) = self.bilinear(px + rx, py + ry);
-            value += v;
             // Cells to metres: d/dx = inv d/du.
-            grad[0] += du * inv;
-            grad[1] += dv * inv;
-            grad[2] += du * (-ry + mx * inv) + dv * (rx + my * inv);
+            f(v, [du * inv, dv * inv, du * (-ry + mx) + dv * (rx + my)]);
         }
-        (value, grad)
     }
 
     /// Bilinear value between cell centres at (gx, gy) (bordered cell units) and its partial
@@ -607,7 +616,7 @@ mod tests {
         let ranges: Vec<f64> = (0..53).map(|k| 0.3 + 0.07 * k as f64).collect();
         let pts = f.scan_points(&angles, &ranges).unwrap();
         for pose in [Pose2::new(1.13, 3.41, 0.37), Pose2::new(-8.0, 30.0, 2.0)] {
-            let frame = f.frame(&pose);
+            let frame = f.frame(pose.x, pose.y, pose.theta.cos(), pose.theta.sin());
             let want = f.sum_scalar(&pts, frame, 0);
             #[cfg(target_arch = "x86_64")]
             {
