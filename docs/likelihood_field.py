@@ -51,6 +51,7 @@ def simulated(log, grid, pairs: int, rng) -> dict:
     noise = sm.BeamModel.fit(data.z, data.z_exp, log.range_max).model
     caster = sm.RayCaster(grid, "exact", max_range=log.range_max)
     chosen = np.linspace(1, len(log) - 1, pairs).round().astype(int)
+    motion = log.odometry_motion()
     found, truth = [], []
     for k in chosen:
         scans = []
@@ -66,8 +67,7 @@ def simulated(log, grid, pairs: int, rng) -> dict:
                 )
             )
         motion = sm.relative(log.poses[k - 1], log.poses[k])
-        guess = log.odometry_motion()[k]
-        guess = guess if np.isfinite(guess).all() else np.zeros(3)
+        guess = matching.odometry_guess(motion, k)
         found.append(matching.match_scans(scans[0], scans[1], guess, log.sensor_pose).pose)
         truth.append(motion)
     err = sm.relative(np.array(truth), np.array(found))

@@ -82,7 +82,7 @@ def _model(
 
 def _inputs(
     z: npt.ArrayLike, z_exp: npt.ArrayLike, max_range: float
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, int]:
     zz = as_vector("z", z, finite=False)
     ee = as_vector("z_exp", z_exp)
     if zz.shape != ee.shape:
@@ -91,7 +91,8 @@ def _inputs(
     keep = ~np.isnan(zz) & (zz >= 0)
     if not keep.any():
         raise InvalidArgumentError(f"z: no valid readings to fit ({zz.size} NaN or negative)")
-    return np.minimum(zz[keep], max_range), np.clip(ee[keep], 0.0, max_range)
+    skipped = int(zz.size - keep.sum())
+    return np.minimum(zz[keep], max_range), np.clip(ee[keep], 0.0, max_range), skipped
 
 
 def _mean_log_likelihood(model: BeamModel, z: np.ndarray, z_exp: np.ndarray) -> float:
@@ -121,7 +122,7 @@ def fit_beam_em(
     ----------
     [PR] Table 6.2 (learn_intrinsic_parameters), with the corrections in the module docs.
     """
-    zz, ee = _inputs(z, z_exp, max_range)
+    zz, ee, skipped = _inputs(z, z_exp, max_range)
     model = start or BeamModel(
         0.6, 0.1, 0.1, 0.2, sigma_hit=0.5, lambda_short=1.0, max_range=max_range, z_small=z_small
     )
@@ -134,7 +135,7 @@ def fit_beam_em(
         zz, ee, model._params(), z_small, int(max_iterations), float(tolerance), bool(accelerate)
     )
     fitted = _model(params[:4], params[4], params[5], max_range, z_small)
-    return FitResult(fitted, converged, iterations, trace, skipped=int(np.size(z) - zz.size))
+    return FitResult(fitted, converged, iterations, trace, skipped=skipped)
 
 
 def fit_beam_ml(
@@ -146,7 +147,7 @@ def fit_beam_ml(
 ) -> FitResult:
     """Direct maximum-likelihood fit (SLSQP): z_hit, z_short, z_max free in [0, 1] with their sum
     at most 1, z_rand = 1 - their sum, log sigma_hit and log lambda_short free."""
-    zz, ee = _inputs(z, z_exp, max_range)
+    zz, ee, skipped = _inputs(z, z_exp, max_range)
     first = start or fit_beam_em(zz, ee, max_range, z_small, max_iterations=5).model
 
     def unpack(x: np.ndarray) -> BeamModel:
@@ -180,7 +181,7 @@ def fit_beam_ml(
         bool(result.success),
         int(result.nit),
         [-float(result.fun)],
-        skipped=int(np.size(z) - zz.size),
+        skipped=skipped,
     )
 
 

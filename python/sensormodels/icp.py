@@ -16,13 +16,8 @@ from scipy.spatial import cKDTree
 
 from ._validation import as_pose
 from .errors import InvalidArgumentError
-from .geometry import compose, end_points
-from .scan import BeamClass, LaserScan
-
-
-def _points(scan: LaserScan, sensor_pose: npt.ArrayLike) -> np.ndarray:
-    valid = scan.classify() == BeamClass.VALID
-    return end_points(scan.ranges[valid], scan.angles[valid], (0.0, 0.0, 0.0), sensor_pose)[0]
+from .geometry import compose
+from .scan import LaserScan, robot_end_points
 
 
 def _normals(points: np.ndarray) -> np.ndarray:
@@ -42,8 +37,8 @@ def point_to_line(
 ) -> np.ndarray:
     """The pose of ``scan``'s robot frame in ``reference``'s by point-to-line ICP from
     ``guess``."""
-    q = _points(reference, sensor_pose)
-    p = _points(scan, sensor_pose)
+    q, _ = robot_end_points(reference, sensor_pose)
+    p, _ = robot_end_points(scan, sensor_pose)
     if len(q) < 3 or len(p) < 3:
         raise InvalidArgumentError("scan: point-to-line ICP needs at least 3 end points in each")
     normals = _normals(q)

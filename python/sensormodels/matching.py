@@ -23,10 +23,10 @@ import numpy.typing as npt
 from . import _core
 from ._validation import as_pose, positive
 from .errors import InvalidArgumentError
-from .geometry import compose, end_points, relative
+from .geometry import compose, relative
 from .grid import OccupancyGrid
 from .models.likelihood_field import LikelihoodFieldModel
-from .scan import BeamClass, LaserScan
+from .scan import BeamClass, LaserScan, robot_end_points
 
 
 @dataclass(frozen=True)
@@ -124,16 +124,15 @@ def local_grid(
     the field would have a pit at every sample and a ridge between them, pulling end points
     along the wall instead of onto it."""
     positive("resolution", resolution)
-    valid = scan.classify() == BeamClass.VALID
-    if not valid.any():
+    pts, beams = robot_end_points(scan, sensor_pose)
+    if beams.size == 0:
         raise InvalidArgumentError("scan: no valid end points to build a reference grid from")
-    pts = end_points(scan.ranges[valid], scan.angles[valid], (0.0, 0.0, 0.0), sensor_pose)[0]
     segments = [pts]
     if len(pts) > 1:
         a, b = pts[:-1], pts[1:]
         gap = np.hypot(*(b - a).T)
-        near = gap <= join + 3 * np.abs(scan.angle_increment) * scan.ranges[valid][:-1]
-        near &= np.diff(np.flatnonzero(valid)) == 1
+        near = gap <= join + 3 * np.abs(scan.angle_increment) * scan.ranges[beams][:-1]
+        near &= np.diff(beams) == 1
         steps = np.ceil(gap[near] / (resolution / 2)).astype(int)
         for p, q, n in zip(a[near], b[near], steps, strict=True):
             t = np.linspace(0.0, 1.0, n + 1)[:, None]
@@ -169,6 +168,14 @@ def match_scans(
     return matcher.match(scan, guess, sensor_pose, linear=linear, angular=angular)
 
 
+def odometry_guess(motion: np.ndarray | None, k: int | np.integer) -> np.ndarray:
+    """The raw odometry motion into scan ``k`` as a matching guess; no motion where the log has
+    no odometry or this step's is missing."""
+    if motion is not None and np.isfinite(motion[k]).all():
+        return np.asarray(motion[k], dtype=float)
+    return np.zeros(3)
+
+
 def laser_odometry(
     log: Any,
     seed: str | None = "odometry",
@@ -187,7 +194,7 @@ def laser_odometry(
     poses = [np.asarray(start, dtype=float)]
     results = []
     for k in range(1, len(scans)):
-        guess = motion[k] if motion is not None and np.isfinite(motion[k]).all() else np.zeros(3)
+        guess = odometry_guess(motion, k)
         r = match_scans(scans[k - 1], scans[k], guess, log.sensor_pose, **options)
         results.append(r)
         poses.append(compose(poses[-1], r.pose))
@@ -238,7 +245,7 @@ def evaluate_scan_to_scan(
         chosen = chosen[np.linspace(0, chosen.size - 1, int(pairs)).round().astype(int)]
     found, baseline, seconds = [], [], 0.0
     for n, k in enumerate(chosen):
-        guess = motion[k] if motion is not None and np.isfinite(motion[k]).all() else np.zeros(3)
+        guess = odometry_guess(motion, k)
         start = time.perf_counter()
         found.append(match_scans(scans[k - 1], scans[k], guess, log.sensor_pose, **options).pose)
         seconds += time.perf_counter() - start

@@ -135,3 +135,15 @@ def spread(indices: np.ndarray, max_beams: int | None) -> tuple[np.ndarray, int]
         return indices, 0
     kept = indices[np.linspace(0, indices.size - 1, int(max_beams)).round().astype(int)]
     return kept, int(indices.size - max_beams)
+
+
+def robot_end_points(
+    scan: LaserScan, sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0)
+) -> tuple[np.ndarray, np.ndarray]:
+    """The end points ``(K', 2)`` of ``scan``'s valid readings in its robot frame (the mounting
+    pose composed), and the indices of their beams."""
+    from .geometry import end_points
+
+    beams = np.flatnonzero(scan.classify() == BeamClass.VALID)
+    points = end_points(scan.ranges[beams], scan.angles[beams], (0.0, 0.0, 0.0), sensor_pose)
+    return points[0], beams
