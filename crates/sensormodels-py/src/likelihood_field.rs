@@ -138,7 +138,8 @@ impl LikelihoodField {
 /// A scan matcher on one likelihood field: the max-pooled stack built once.
 #[pyclass(frozen, module = "sensormodels._core")]
 pub struct ScanMatcher {
-    field: lf::LikelihoodField,
+    /// The model's field itself, shared (a field is tens of MB on a large map).
+    field: Py<LikelihoodField>,
     pyramid: correlative::Pyramid,
 }
 
@@ -157,8 +158,8 @@ type Matched = (
 #[pymethods]
 impl ScanMatcher {
     #[new]
-    fn new(py: Python<'_>, field: PyRef<'_, LikelihoodField>, depth: usize) -> PyResult<Self> {
-        let field = field.field.clone();
+    fn new(py: Python<'_>, field: Py<LikelihoodField>, depth: usize) -> PyResult<Self> {
+        let shared = &field.get().field;
         let pyramid = run(py, || {
             if depth == 0 || depth > 16 {
                 return Err(Error::invalid(
@@ -166,7 +167,7 @@ impl ScanMatcher {
                     format!("{depth}; expected 1 to 16 levels"),
                 ));
             }
-            Ok(correlative::Pyramid::new(&field, depth))
+            Ok(correlative::Pyramid::new(shared, depth))
         })?;
         Ok(ScanMatcher { field, pyramid })
     }
@@ -186,7 +187,7 @@ impl ScanMatcher {
         exhaustive: bool,
     ) -> PyResult<Matched> {
         let (a, r) = (angles.as_slice()?, ranges.as_slice()?);
-        let (field, pyramid) = (&self.field, &self.pyramid);
+        let (field, pyramid) = (&self.field.get().field, &self.pyramid);
         run(py, || {
             let points = field.scan_points(a, r)?;
             if points.is_empty() {
