@@ -24,15 +24,8 @@ from sensormodels import learning, plot
 from sensormodels.io.log import read_log
 from sensormodels.mapping import build_map
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "benchmarks"))
-from _machine import machine  # noqa: E402
-
-LOGS = {
-    "Intel": ROOT / "data" / "carmen" / "intel-corrected.log.gz",
-    "FR079": ROOT.parent / "shared" / "data" / "carmen" / "freiburg-079-corrected.log.gz",
-}
-IMG = ROOT / "docs" / "img"
+sys.path.insert(0, str(Path(__file__).parent))
+from _logs import IMG, LOGS, ROOT, machine
 
 
 def held_out(name: str, path: Path) -> dict:

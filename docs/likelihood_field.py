@@ -30,15 +30,9 @@ import sensormodels as sm
 from sensormodels import learning, matching
 from sensormodels.plot import plot_map
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "benchmarks"))
-from _machine import machine  # noqa: E402
+sys.path.insert(0, str(Path(__file__).parent))
+from _logs import IMG, LOGS, ROOT, machine
 
-LOGS = {
-    "Intel": ROOT / "data" / "carmen" / "intel-corrected.log.gz",
-    "FR079": ROOT.parent / "shared" / "data" / "carmen" / "freiburg-079-corrected.log.gz",
-}
-IMG = ROOT / "docs" / "img"
 #: What the numbers say (written from the run of 2026-12-12; re-read them after a new run).
 FINDINGS = (ROOT / "docs" / "likelihood_field_findings.md").read_text()
 
