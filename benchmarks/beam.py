@@ -11,7 +11,9 @@ writes ``benchmarks/results/beam.json`` and ``beam.md`` with the machine it ran 
   is simulated at a free pose with the model's noise. Every caster with the exact density and
   with the precomputed table, side by side with nav2_amcl's beam scoring reproduced
   (``BeamModel.nav2_weights``: bresenham ranges, unnormalised terms, ``1 + sum pz^3``; it scores
-  nav2's default 60 beams, so its rate counts those).
+  nav2's default 60 beams, so its rate counts those). Each caster's expected ranges at the
+  benchmark's poses are compared with exact's in the same run: the share within one cell and
+  the largest error (the target asks for a caster within one cell of exact).
 
 Speeds are medians of repeated runs (the machine is shared and noisy).
 """
@@ -95,11 +97,17 @@ def scoring_rows(repeats: int, poses_n: int, console: Console) -> list[dict]:
     ranges = model.sample(exact.cast(at, angles)[0], rng)
     scan = sm.LaserScan.from_angles(ranges, angles, range_min=0.0, range_max=r)
     rows = []
+    want = exact.cast(poses, angles)
     for method in ("exact", "marching", "cddt", "pcddt", "lut"):
         start = time.perf_counter()
         options = {"theta_bins": 360} if method == "lut" else {}
         caster = exact if method == "exact" else sm.RayCaster(grid, method, max_range=r, **options)
         build = time.perf_counter() - start
+        error = np.abs(caster.cast(poses, angles) - want) / grid.resolution
+        accuracy = {
+            "within_one_cell": float(np.mean(error <= 1.0)),
+            "max_error_cells": float(error.max()),
+        }
         for density in ("exact", "table"):
             model.log_likelihood(scan, poses[:10], caster, density=density)  # table built
             seconds = median_seconds(
@@ -107,7 +115,9 @@ def scoring_rows(repeats: int, poses_n: int, console: Console) -> list[dict]:
                 repeats,
             )
             rate = poses_n * len(scan) / seconds / 1e6
-            rows.append({"caster": method, "density": density, "build_s": build, "m_per_s": rate})
+            rows.append(
+                {"caster": method, "density": density, "build_s": build, "m_per_s": rate} | accuracy
+            )
             console.print(f"scoring {method} + {density}: {rate:.1f} M particle-beams/s")
     nav2_caster = sm.RayCaster(grid, "bresenham", max_range=r, unknown="occupied", off_map="hit")
     seconds = median_seconds(lambda: model.nav2_weights(scan, poses, nav2_caster), repeats)
@@ -118,6 +128,8 @@ def scoring_rows(repeats: int, poses_n: int, console: Console) -> list[dict]:
             "density": f"nav2 p += pz^3, {beams} beams",
             "build_s": 0.0,
             "m_per_s": poses_n * beams / seconds / 1e6,
+            "within_one_cell": float("nan"),
+            "max_error_cells": float("nan"),
         }
     )
     return rows
@@ -148,11 +160,26 @@ def report(em: list[dict], scoring: list[dict], poses_n: int, console: Console) 
         t1.add_row(*cells)
         lines.append("| " + " | ".join(cells) + " |")
     t2 = Table(title=f"scoring {poses_n} poses x 360 beams, basement (M particle-beams/s)")
-    for c in ("caster", "density", "build s", "M/s"):
+    heads = (
+        "caster",
+        "density",
+        "build s",
+        "M particle-beams/s",
+        "within 1 cell",
+        "max error (cells)",
+    )
+    for c in heads:
         t2.add_column(c)
-    lines += ["", "| caster | density | build s | M particle-beams/s |", "|---|---|---|---|"]
+    lines += ["", "| " + " | ".join(heads) + " |", "|---|---|---|---|---|---|"]
     for r in scoring:
-        cells = [r["caster"], r["density"], f"{r['build_s']:.2f}", f"{r['m_per_s']:.1f}"]
+        cells = [
+            r["caster"],
+            r["density"],
+            f"{r['build_s']:.2f}",
+            f"{r['m_per_s']:.1f}",
+            "-" if np.isnan(r["within_one_cell"]) else f"{100 * r['within_one_cell']:.2f} %",
+            "-" if np.isnan(r["max_error_cells"]) else f"{r['max_error_cells']:.2g}",
+        ]
         t2.add_row(*cells)
         lines.append("| " + " | ".join(cells) + " |")
     console.print(t1)

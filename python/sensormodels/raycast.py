@@ -9,7 +9,8 @@ exact      Amanatides-Woo traversal: the distance to the boundary of the first b
 bresenham  Cell-centre Bresenham as nav2_amcl's ``map_calc_range`` (with its half-cell shift of
            the start cell), for parity with AMCL.
 marching   Ray marching on the exact distance transform with conservative steps and an exact
-           finish: equal to ``exact``.
+           finish: equal to ``exact`` (to 1e-9 cells). Scans and batches of rays step many
+           rays at a time (AVX-512 where the CPU has it): the fastest exact caster.
 cddt       Compressed directional distance transform (Walsh & Karaman 2017), ``theta_bins``
            heading bins over [0, pi).
 pcddt      CDDT with the interior of solid runs pruned.

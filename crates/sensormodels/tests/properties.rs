@@ -2,7 +2,11 @@
 
 use proptest::prelude::*;
 use sensormodels::geometry::{end_points, wrap_angle, Frame, Pose2};
+use sensormodels::grid::{Grid, GridSpec};
+use sensormodels::raycast::exact::Exact;
+use sensormodels::raycast::marching::Marching;
 use sensormodels::raycast::traversal::Traversal;
+use sensormodels::raycast::{Obstacles, OffMap, RayCast, Unknown};
 
 proptest! {
     /// Every cell that dense sampling of the segment visits is reported by the traversal, in
@@ -64,5 +68,41 @@ proptest! {
         prop_assert!(wrap_angle(left.theta - right.theta).abs() < 1e-9);
         let back = a.relative(&a.compose(&b));
         prop_assert!((back.x - b.x).abs() < 1e-9 && (back.y - b.y).abs() < 1e-9);
+    }
+}
+
+proptest! {
+    /// Marching's batch paths (`cast_scan`, `cast_many`: jumps and walk steps, scalar lanes or
+    /// AVX-512) return the exact ranges, up to rounding: on random grids, both border policies,
+    /// scans from inside, outside and on the edge of the map, enough beams for the wide path.
+    #[test]
+    fn marching_batch_equals_exact(
+        (w, h, codes) in (1usize..40, 1usize..40).prop_flat_map(|(w, h)| {
+            let cell = prop_oneof![12 => Just(0u8), 1 => Just(1u8), 1 => Just(2u8)];
+            (Just(w), Just(h), proptest::collection::vec(cell, w * h))
+        }),
+        origin in (-1.0f64..1.0, -1.0f64..1.0),
+        pose in (-0.5f64..1.5, -0.5f64..1.5, -3.2f64..3.2),
+        beams in 1usize..120,
+        walled in any::<bool>(),
+        max_range in 0.05f64..5.0,
+    ) {
+        let spec = GridSpec::new(w, h, 0.1, origin.0, origin.1).unwrap();
+        let grid = Grid::from_codes(spec, &codes).unwrap();
+        let off_map = if walled { OffMap::Hit } else { OffMap::MaxRange };
+        let obs = Obstacles::new(&grid, max_range, Unknown::Free, off_map).unwrap();
+        let (exact, marching) = (Exact::new(obs.clone()), Marching::new(obs));
+        let (x, y) = (origin.0 + pose.0 * 0.1 * w as f64, origin.1 + pose.1 * 0.1 * h as f64);
+        let angles: Vec<f64> = (0..beams).map(|k| -3.1 + 6.2 * k as f64 / beams as f64).collect();
+        let mut scan = vec![0.0; beams];
+        marching.cast_scan(x, y, pose.2, &angles, &mut scan);
+        let rays: Vec<f64> = angles.iter().flat_map(|a| [x, y, pose.2 + a]).collect();
+        let mut many = vec![0.0; beams];
+        marching.cast_many(&rays, &mut many);
+        for (k, a) in angles.iter().enumerate() {
+            let want = exact.cast(x, y, pose.2 + a);
+            prop_assert!((scan[k] - want).abs() < 1e-9, "beam {}: {} vs exact {}", k, scan[k], want);
+            prop_assert!((many[k] - want).abs() < 1e-9, "ray {}: {} vs exact {}", k, many[k], want);
+        }
     }
 }

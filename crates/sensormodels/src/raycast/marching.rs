@@ -6,10 +6,14 @@
 //! any point of any blocked cell, so a step of d - sqrt(2) can never skip one. Far from obstacles
 //! the ray advances by such steps; once it is within a couple of cells of an obstacle it walks
 //! cell by cell (Amanatides-Woo) for a few cells, then marches on.
+//! Batches (a scan's beams, a chunk of rays) run on [`super::marching_batch`]: the same rule (a
+//! jump of the safe radius d - sqrt(2), whole cells, wherever it is at least one cell), with the
+//! exact walk's steps in between, several rays at a time and without branches.
 //! Deviation from range_libc's ray marching: range_libc steps by d and stops below a threshold,
 //! which can cut corners; the conservative step and exact finish trade a few steps for exactness.
 
 use super::exact::walk;
+use super::marching_batch::Bordered;
 use super::{Obstacles, RayCast, Start};
 use crate::distance::distance_transform;
 
@@ -25,6 +29,7 @@ const WALK: f64 = 3.0;
 pub struct Marching {
     obstacles: Obstacles,
     distance: Vec<f32>,
+    bordered: Bordered,
 }
 
 impl Marching {
@@ -32,9 +37,13 @@ impl Marching {
     pub fn new(obstacles: Obstacles) -> Self {
         let spec = obstacles.spec();
         let distance = distance_transform(obstacles.blocked(), spec.width, spec.height);
+        // A margin below the safe step keeps f32 rounding of the distance from reaching it.
+        let radius = |k: usize| distance[k] - CELL_SPAN as f32 - 1e-3;
+        let bordered = Bordered::with_radii(&obstacles, radius);
         Marching {
             obstacles,
             distance,
+            bordered,
         }
     }
 
@@ -80,7 +89,16 @@ impl RayCast for Marching {
     }
 
     fn bytes(&self) -> usize {
-        self.obstacles.bytes() + 4 * self.distance.len()
+        self.obstacles.bytes() + 4 * self.distance.len() + self.bordered.bytes()
+    }
+
+    fn cast_many(&self, rays: &[f64], out: &mut [f64]) {
+        self.bordered.cast_many(&self.obstacles, rays, out);
+    }
+
+    fn cast_scan(&self, x: f64, y: f64, theta: f64, angles: &[f64], out: &mut [f64]) {
+        self.bordered
+            .cast_scan(&self.obstacles, (x, y, theta), angles, out);
     }
 
     fn cast(&self, x: f64, y: f64, theta: f64) -> f64 {

@@ -15,6 +15,7 @@ pub mod cddt;
 pub mod exact;
 pub mod lut;
 pub mod marching;
+pub mod marching_batch;
 pub mod traversal;
 
 use rayon::prelude::*;
