@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 import sensormodels as sm
-from sensormodels.localization import MonteCarloLocalization, low_variance_resample
+from sensormodels.localization import (
+    KLDSampling,
+    MonteCarloLocalization,
+    low_variance_resample,
+    run_localization,
+)
 
 
 def test_low_variance_resampling_keeps_the_weights_expectation():
@@ -22,33 +29,39 @@ def test_low_variance_resampling_keeps_the_weights_expectation():
     assert np.all(np.abs(counts - 200 * weights) < 1.0 + 1e-9)
 
 
-def test_tracking_on_a_piece_of_the_embedded_log_stays_near_the_reference(intel_log):
+def test_tracking_on_a_piece_of_the_embedded_log_stays_within_0_1_m(intel_log):
+    grid = sm.build_map(intel_log, 0.05).grid
     piece = intel_log.select(slice(200, 260))
+    info, estimates = run_localization(piece, grid, particles=3000, seed=3)
+    errors = np.hypot(*(estimates[:, :2] - piece.poses[:, :2]).T)
+    assert info["converged"] and info["converged_at_scan"] == 0
+    assert errors.max() < 0.1, errors.max()
+    # The particles' mean alone, before the refinement: within 0.2 m throughout.
+    _, raw_estimates = run_localization(piece, grid, particles=3000, seed=3, refine=False)
+    assert np.hypot(*(raw_estimates[:, :2] - piece.poses[:, :2]).T).max() < 0.2
+
+
+def test_kld_sampling_shrinks_a_concentrated_cloud_and_keeps_a_spread_one(intel_log):
+    kld = KLDSampling()
+    rng = np.random.default_rng(0)
+    tight = rng.normal([5.0, 5.0, 0.0], [0.05, 0.05, 0.02], (20_000, 3))
+    spread = np.column_stack(
+        [rng.uniform(0, 30, 20_000), rng.uniform(0, 30, 20_000), rng.uniform(-3, 3, 20_000)]
+    )
+    assert kld.count(tight) == kld.min_particles
+    assert kld.count(spread) == 20_000
+    # Three bins, all met within the first 50 draws: the bound for three (Fox 2003).
+    few = np.repeat(np.array([[0.25, 0.25, 0.05], [5.25, 0.25, 0.05], [0.25, 5.25, 1.0]]), 400, 0)
+    small = KLDSampling(min_particles=50)
+    assert small.count(rng.permutation(few)) == int(
+        np.ceil(sm._core.kld_sample_size(3, 0.05, 2.326))
+    )
     grid = sm.build_map(intel_log, 0.05).grid
     model = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, intel_log.range_max, 1.0)
-    mcl = MonteCarloLocalization(
-        grid,
-        model,
-        sm.OdometryMotionModel(0.1, 0.05, 0.1, 0.05),
-        3000,
-        max_beams=90,
-        tempering=0.3,
-        seed=3,
-    )
-    mcl.initialize(piece.poses[0], np.diag([0.05**2, 0.05**2, 0.02**2]))
-    motion = piece.odometry_motion()
-    errors = []
-    for k in range(len(piece)):
-        if k > 0:
-            mcl.predict(motion[k])
-        mcl.update(piece.scan(k))
-        mean, cov = mcl.estimate()
-        errors.append(np.hypot(*(mean[:2] - piece.poses[k, :2])))
-        assert np.all(np.linalg.eigvalsh(cov) >= -1e-12)
-    # Where it stands (the issue asks for 0.1 m throughout): about 4 cm typically, 14 cm at
-    # worst, over 60 scans a metre apart with odometry off by about 3 deg a step.
-    assert np.median(errors) < 0.06 and max(errors) < 0.2
-    assert mcl.resampled > 0
+    mcl = MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 5000, seed=1, kld=kld)
+    mcl.initialize(intel_log.poses[0], np.diag([0.05, 0.05, 0.02]) ** 2)
+    mcl.resample()
+    assert len(mcl.particles) == kld.min_particles == len(mcl.log_weights)
 
 
 def test_all_max_range_scan_leaves_the_weights_and_bad_input(intel_log):
@@ -67,6 +80,11 @@ def test_all_max_range_scan_leaves_the_weights_and_bad_input(intel_log):
         MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 0)
     with pytest.raises(sm.InvalidArgumentError, match="motion"):
         mcl.predict([np.nan, 0.0, 0.0])
+    with pytest.raises(sm.InvalidArgumentError, match="no odometry"):
+        run_localization(dataclasses.replace(intel_log, odometry_end=None), grid)
+    far = sm.OccupancyGrid(np.zeros((20, 20), dtype=np.uint8), 0.05, (100.0, 100.0, 0.0))
+    with pytest.raises(sm.InvalidArgumentError, match="poses lie outside it"):
+        run_localization(intel_log, far)
     with pytest.raises(sm.InvalidArgumentError, match="caster"):
         MonteCarloLocalization(
             grid, sm.BeamModel(0.7, 0.1, 0.1, 0.1, 0.1, 0.5, 30.0), sm.OdometryMotionModel(), 10

@@ -4,17 +4,20 @@ Particles are moved by the odometry motion model ([PR] Table 5.6), weighted by a
 (the beam model with a ray caster, or the likelihood field) in log space, and resampled by
 low-variance resampling ([PR] Table 4.4) when the effective sample size drops below a fraction
 of the particle count (resampling only then, a common refinement of Table 8.2, which resamples
-every step). Sampling and scoring run in the Rust core with the GIL released; this class keeps
-the particles and the bookkeeping.
+every step). Optionally the particle count adapts by KLD sampling ([PR] Table 8.4, Fox 2003),
+drawn at resampling as AMCL does it. Sampling, scoring and resampling run in the Rust core with
+the GIL released; this class keeps the particles and the bookkeeping.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from . import _core
 from ._validation import as_pose
 from .errors import InvalidArgumentError
 from .geometry import wrap_angle
@@ -24,15 +27,45 @@ from .models.likelihood_field import LikelihoodFieldModel
 from .models.motion_odometry import OdometryMotionModel
 
 
-def low_variance_resample(weights: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Indices drawn by [PR] Table 4.4: one random offset r in [0, 1/N), then the particles
-    under r + k / N on the cumulative weights. Each particle is drawn N w_i times in expectation,
-    with less variance than N independent draws."""
-    n = weights.size
-    cumulative = np.cumsum(weights / weights.sum())
-    cumulative[-1] = 1.0
-    points = (rng.uniform(0.0, 1.0 / n) + np.arange(n) / n).clip(max=np.nextafter(1.0, 0.0))
-    return np.searchsorted(cumulative, points, side="right")
+def low_variance_resample(
+    weights: np.ndarray, rng: np.random.Generator, count: int | None = None
+) -> np.ndarray:
+    """Indices of ``count`` (default: as many as weights) particles drawn by [PR] Table 4.4:
+    one random offset r in [0, 1/M), then the particles under r + m / M on the cumulative
+    weights. Each particle is drawn M w_i times in expectation, with less variance than M
+    independent draws."""
+    w = np.ascontiguousarray(weights, dtype=float)
+    return _core.low_variance_resample(w, float(rng.uniform()), int(count or w.size))
+
+
+@dataclass(frozen=True)
+class KLDSampling:
+    """KLD-adaptive particle count (Fox 2003; [PR] Table 8.4): after resampling, as few
+    particles as keep the K-L divergence between the sample and the posterior below
+    ``epsilon`` with probability ``1 - delta`` (``z`` is its normal quantile), counted over
+    histogram bins of ``bin_size`` (m, m, rad), between ``min_particles`` and the filter's
+    particle count. Defaults are nav2_amcl's (pf_err 0.05, pf_z 0.99, 0.5 m / 10 deg bins,
+    min_particles 500)."""
+
+    epsilon: float = 0.05
+    z: float = 2.326
+    bin_size: tuple[float, float, float] = (0.5, 0.5, np.radians(10.0))
+    min_particles: int = 500
+
+    def count(self, particles: np.ndarray) -> int:
+        """The particles to keep of ``particles`` (in random order): the first m of at least
+        ``min_particles`` whose bins make the KLD bound at most m (Table 8.4's loop condition)."""
+        cells = np.floor(particles / np.asarray(self.bin_size)).astype(np.int64)
+        _, first = np.unique(cells, axis=0, return_index=True)
+        seen = np.zeros(len(particles), dtype=np.int64)
+        seen[first] = 1
+        bins = np.cumsum(seen)
+        bound = np.array(
+            [_core.kld_sample_size(int(k), self.epsilon, self.z) for k in range(bins[-1] + 1)]
+        )
+        m = np.arange(1, len(particles) + 1)
+        enough = np.flatnonzero((m >= bound[bins]) & (m >= self.min_particles))
+        return int(enough[0]) + 1 if enough.size else len(particles)
 
 
 class MonteCarloLocalization:
@@ -49,6 +82,8 @@ class MonteCarloLocalization:
     max_beams, tempering : passed to the sensor model's log_likelihood (AMCL's max_beams).
     resample_threshold : resample when the effective sample size falls below this fraction of
         the particle count.
+    kld : a :class:`KLDSampling` to adapt the particle count at each resampling
+        (``n_particles`` is then the most), or None for a fixed count.
     """
 
     def __init__(
@@ -63,6 +98,7 @@ class MonteCarloLocalization:
         tempering: float = 1.0,
         resample_threshold: float = 0.5,
         seed: int | None = None,
+        kld: KLDSampling | None = None,
     ) -> None:
         if int(n_particles) < 1:
             raise InvalidArgumentError(f"n_particles: {n_particles}; expected at least 1")
@@ -88,6 +124,7 @@ class MonteCarloLocalization:
         self.max_beams = max_beams
         self.tempering = float(tempering)
         self.resample_threshold = float(resample_threshold)
+        self.kld = kld
         self.rng = np.random.default_rng(seed)
         self.particles = np.zeros((self.n, 3))
         self.log_weights = np.full(self.n, -np.log(self.n))
@@ -156,7 +193,7 @@ class MonteCarloLocalization:
         self.log_weights = self.log_weights + ll
         w = self.weights
         self.log_weights = np.log(np.maximum(w, 1e-300))
-        if 1.0 / np.dot(w, w) < self.resample_threshold * self.n:
+        if 1.0 / np.dot(w, w) < self.resample_threshold * len(w):
             self.resample()
 
     @property
@@ -172,10 +209,14 @@ class MonteCarloLocalization:
         return float(1.0 / np.dot(w, w))
 
     def resample(self) -> None:
-        """Low-variance resampling; the weights become uniform."""
-        idx = low_variance_resample(self.weights, self.rng)
+        """Low-variance resampling; the weights become uniform. With KLD sampling the draw is
+        of ``n_particles`` in random order, of which the KLD bound keeps the first m."""
+        idx = low_variance_resample(self.weights, self.rng, self.n)
+        if self.kld is not None:
+            idx = self.rng.permutation(idx)
+            idx = idx[: self.kld.count(self.particles[idx])]
         self.particles = self.particles[idx]
-        self.log_weights = np.full(self.n, -np.log(self.n))
+        self.log_weights = np.full(len(idx), -np.log(len(idx)))
         self.resampled += 1
 
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:
@@ -193,6 +234,80 @@ class MonteCarloLocalization:
         return mean, cov
 
 
+#: The filter's settings when the caller gives none: the likelihood field of [PR] Table 6.3 at
+#: sigma 0.1 m; motion noise for logs of ~1 m between scans (the embedded Intel log: odometry off
+#: by a median 5 cm and 0.045 rad a step); every beam, tempered to 0.15 (about 27 independent
+#: beams of 180) against the correlation of neighbouring beams.
+DEFAULTS: dict[str, float] = {
+    "z_hit": 0.9,
+    "z_rand": 0.1,
+    "sigma_hit": 0.1,
+    "laser_likelihood_max_dist": 1.0,
+    "alpha1": 0.1,
+    "alpha2": 0.005,
+    "alpha3": 0.01,
+    "alpha4": 0.01,
+    "max_beams": 0,
+    "tempering": 0.15,
+}
+
+#: nav2_amcl's defaults (nav2_amcl/src/amcl_node.cpp, declare_parameter), with no tempering
+#: (nav2 has none); max_beams 0 means every beam.
+NAV2: dict[str, float] = {
+    "z_hit": 0.5,
+    "z_rand": 0.5,
+    "z_short": 0.05,
+    "z_max": 0.05,
+    "sigma_hit": 0.2,
+    "lambda_short": 0.1,
+    "laser_likelihood_max_dist": 2.0,
+    "alpha1": 0.2,
+    "alpha2": 0.2,
+    "alpha3": 0.2,
+    "alpha4": 0.2,
+    "max_beams": 60,
+    "tempering": 1.0,
+}
+
+
+def sensor_model(
+    model: str, grid: OccupancyGrid, params: dict[str, float], max_range: float
+) -> tuple[Any, Any]:
+    """The range model named ``model`` on ``grid`` from nav2-named ``params`` (missing ones from
+    :data:`DEFAULTS`, or the beam weights from nav2's), with its caster (None for the field)."""
+    from .learning import NAV2_DEFAULTS, model_from_params
+    from .raycast import RayCaster
+
+    p = {**DEFAULTS, **params}
+    if model == "likelihood-field":
+        field = LikelihoodFieldModel(
+            grid,
+            p["z_hit"],
+            p["z_rand"],
+            p["sigma_hit"],
+            max_range,
+            p["laser_likelihood_max_dist"],
+            normalize=True,
+        )
+        return field, None
+    if model == "beam":
+        beam = model_from_params({**NAV2_DEFAULTS, **params}, max_range)
+        return beam, RayCaster(grid, "marching", max_range=max_range)
+    raise InvalidArgumentError(f"model: {model!r}; expected 'likelihood-field' or 'beam'")
+
+
+REFINE = (0.2, 0.1)
+
+
+def refiner(grid: OccupancyGrid, max_range: float) -> Any:
+    """The scan matcher that refines a filter's estimate ([PR]'s mean of the particles) to the
+    nearest mode of the likelihood field: a +-0.2 m / +-0.1 rad correlative search and
+    Gauss-Newton, on a field of sigma 0.05 m."""
+    from .matching import ScanMatcher
+
+    return ScanMatcher(LikelihoodFieldModel(grid, 0.9, 0.1, 0.05, max_range, 1.0))
+
+
 def run_localization(
     log: Any,
     grid: OccupancyGrid,
@@ -202,40 +317,28 @@ def run_localization(
     global_start: bool = False,
     seed: int = 0,
     progress: Any = None,
+    refine: bool = True,
+    kld: KLDSampling | None = None,
 ) -> tuple[dict[str, Any], np.ndarray]:
     """Localize along ``log`` on ``grid`` from its raw odometry, scored against its reference
     poses (which the filter never sees): converged = within 0.2 m and 0.1 rad of the reference
     and staying there to the end. Tracking starts from a Gaussian (0.1 m, 0.05 rad) around the
-    first reference pose; ``global_start`` spreads the particles over the free cells. Returns the
-    scores and the (M, 3) estimates."""
+    first reference pose; ``global_start`` spreads the particles over the free cells.
+    ``params`` are nav2-named (``alpha1`` .. ``alpha4``, ``z_hit``, ``sigma_hit``,
+    ``laser_likelihood_max_dist``, ``max_beams``, ...; :data:`DEFAULTS` fills the rest, and
+    :data:`NAV2` is nav2's set) plus ``tempering``. ``refine`` reports each estimate refined by
+    :func:`refiner` (the particles are left as they are). Returns the scores and the (M, 3)
+    estimates."""
     import time
 
     from .learning import require_poses
-    from .raycast import RayCaster
 
     reference = require_poses(log)
     if log.odometry_end is None:
         raise InvalidArgumentError(f"{log.source}: no odometry to drive the filter")
     motion = log.odometry_motion()
-    p = dict(params or {})
-    if model == "likelihood-field":
-        sensor: Any = LikelihoodFieldModel(
-            grid,
-            p.get("z_hit", 0.9),
-            p.get("z_rand", 0.1),
-            p.get("sigma_hit", 0.1),
-            log.range_max,
-            p.get("max_distance", 1.0),
-            normalize=True,
-        )
-        caster = None
-    elif model == "beam":
-        from .learning import NAV2_DEFAULTS, model_from_params
-
-        sensor = model_from_params({**NAV2_DEFAULTS, **p}, log.range_max)
-        caster = RayCaster(grid, "cddt", max_range=log.range_max)
-    else:
-        raise InvalidArgumentError(f"model: {model!r}; expected 'likelihood-field' or 'beam'")
+    p = {**DEFAULTS, **(params or {})}
+    sensor, caster = sensor_model(model, grid, p, log.range_max)
     x, y = grid.extent[:2], grid.extent[2:]
     inside = (reference[:, 0] >= x[0]) & (reference[:, 0] <= x[1])
     inside &= (reference[:, 1] >= y[0]) & (reference[:, 1] <= y[1])
@@ -243,43 +346,59 @@ def run_localization(
         raise InvalidArgumentError(
             f"map: {int((~inside).sum())} of the log's {len(log)} poses lie outside it"
         )
+    alphas = [p[f"alpha{k}"] for k in range(1, 5)]
     mcl = MonteCarloLocalization(
         grid,
         sensor,
-        OdometryMotionModel(0.1, 0.05, 0.1, 0.05),
+        OdometryMotionModel(*alphas),
         particles,
         caster=caster,
         sensor_pose=log.sensor_pose,
-        max_beams=90,
-        tempering=0.3,
+        max_beams=int(p["max_beams"]) or None,
+        tempering=p["tempering"],
         seed=seed,
+        kld=kld,
     )
     if global_start:
         mcl.initialize_global()
     else:
         mcl.initialize(reference[0], np.diag([0.1, 0.1, 0.05]) ** 2)
-    estimates, seconds = [], 0.0
+    matcher = refiner(grid, log.range_max) if refine else None
+    estimates, counts, seconds = [], [], 0.0
     for k in range(len(log)):
         start = time.perf_counter()
         if k > 0 and np.isfinite(motion[k]).all():
             mcl.predict(motion[k])
         mcl.update(log.scan(k))
         seconds += time.perf_counter() - start
-        estimates.append(mcl.estimate()[0])
+        estimate = mcl.estimate()[0]
+        if matcher is not None:
+            estimate = matcher.match(
+                log.scan(k), estimate, log.sensor_pose, REFINE[0], REFINE[1]
+            ).pose
+        estimates.append(estimate)
+        counts.append(len(mcl.particles))
         if progress is not None:
             progress(k + 1, len(log))
     est = np.array(estimates)
-    err_t = np.hypot(*(est[:, :2] - reference[:, :2]).T)
-    err_r = np.abs(wrap_angle(est[:, 2] - reference[:, 2]))
-    good = (err_t <= 0.2) & (err_r <= 0.1)
-    bad = np.flatnonzero(~good)
+    return score_trajectory(est, reference) | {
+        "ms_per_update": 1e3 * seconds / len(log),
+        "particles_median": float(np.median(counts)),
+    }, est
+
+
+def score_trajectory(estimates: np.ndarray, reference: np.ndarray) -> dict[str, Any]:
+    """Converged = within 0.2 m and 0.1 rad of the reference and staying there to the end;
+    the scan it happened at and the RMSE from there on (None if it never did)."""
+    err_t = np.hypot(*(estimates[:, :2] - reference[:, :2]).T)
+    err_r = np.abs(wrap_angle(estimates[:, 2] - reference[:, 2]))
+    bad = np.flatnonzero((err_t > 0.2) | (err_r > 0.1))
     at = 0 if bad.size == 0 else int(bad[-1] + 1)
-    converged = at < len(log)
+    converged = at < len(estimates)
     after = slice(at, None)
     return {
         "converged": bool(converged),
         "converged_at_scan": at if converged else None,
         "rmse_m": float(np.sqrt(np.mean(err_t[after] ** 2))) if converged else None,
         "rmse_rad": float(np.sqrt(np.mean(err_r[after] ** 2))) if converged else None,
-        "ms_per_update": 1e3 * seconds / len(log),
-    }, est
+    }

@@ -15,6 +15,7 @@ use sensormodels::models::{beam, beam_em as em, beam_table, motion_odometry};
 use sensormodels::raycast::{
     self, bresenham, cddt, exact, lut, marching, Obstacles, OffMap, RayCast, Unknown,
 };
+use sensormodels::resampling;
 use sensormodels::{Error, Frame, Pose2};
 
 mod likelihood_field;
@@ -585,6 +586,29 @@ fn odometry_sample<'py>(
     out.into_pyarray(py).reshape([n, 3])
 }
 
+/// Indices of `count` particles drawn by low-variance resampling ([PR] Table 4.4).
+#[pyfunction]
+fn low_variance_resample<'py>(
+    py: Python<'py>,
+    weights: PyReadonlyArray1<'py, f64>,
+    offset: f64,
+    count: usize,
+) -> PyResult<Bound<'py, PyArray1<i64>>> {
+    let w = weights.as_slice()?;
+    let out = run(py, || {
+        let mut out = vec![0usize; count];
+        resampling::low_variance(w, offset, &mut out)?;
+        Ok(out.into_iter().map(|i| i as i64).collect::<Vec<_>>())
+    })?;
+    Ok(out.into_pyarray(py))
+}
+
+/// The KLD bound on the sample size for `bins` occupied bins (Fox 2003).
+#[pyfunction]
+fn kld_sample_size(bins: usize, epsilon: f64, z: f64) -> f64 {
+    resampling::kld_sample_size(bins, epsilon, z)
+}
+
 /// log p(after | motion, before) ([PR] Table 5.5) for paired poses.
 #[pyfunction]
 fn odometry_logpdf<'py>(
@@ -636,5 +660,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<likelihood_field::ScanMatcher>()?;
     m.add_function(wrap_pyfunction!(odometry_sample, m)?)?;
     m.add_function(wrap_pyfunction!(odometry_logpdf, m)?)?;
+    m.add_function(wrap_pyfunction!(low_variance_resample, m)?)?;
+    m.add_function(wrap_pyfunction!(kld_sample_size, m)?)?;
     Ok(())
 }

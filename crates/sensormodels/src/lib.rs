@@ -16,6 +16,7 @@ pub mod mapping;
 pub mod matching;
 pub mod models;
 pub mod raycast;
+pub mod resampling;
 
 pub use error::{Error, Result};
 pub use geometry::{Frame, Pose2};

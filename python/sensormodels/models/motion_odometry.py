@@ -5,8 +5,10 @@ The odometry's motion between two scans is read as a rotation, a translation and
 each perturbed by zero-mean Gaussian noise whose variance grows with the motion: alpha1 rot^2 +
 alpha2 trans^2 for the rotations, alpha3 trans^2 + alpha4 (rot1^2 + rot2^2) for the translation.
 A motion is given as the pose of the odometry's end in the frame of its start (what
-:meth:`sensormodels.ScanLog.odometry_motion` returns). Deviation from [PR]: a motion without
-translation (a turn on the spot) has no heading of its own, so all of its turn is rot2.
+:meth:`sensormodels.ScanLog.odometry_motion` returns). Two deviations from [PR], as nav2_amcl
+makes them: a motion under 1 cm (a turn on the spot, with the odometry's jitter) has no heading
+of its own, so all of its turn is rot2; in the variances a rotation counts by its distance to 0
+or to pi, so that reversing is not noise of a half turn.
 """
 
 from __future__ import annotations

@@ -7,9 +7,14 @@
 //! - trans: alpha3 trans^2 + alpha4 (rot1^2 + rot2^2),
 //! - rot2: alpha1 rot2^2 + alpha2 trans^2.
 //!
-//! Deviation from [PR]: for a motion shorter than `MIN_TRANSLATION` (turning on the spot) the
-//! heading of the translation is undefined, so delta_rot1 is taken as 0 and the whole turn as
-//! delta_rot2 (Table 5.5's atan2 of a zero vector would be arbitrary).
+//! Two deviations from [PR], both as nav2_amcl's odometry model makes them:
+//! - for a motion shorter than `MIN_TRANSLATION` (1 cm: turning on the spot, with the odometry's
+//!   jitter) delta_rot1 is taken as 0 and the whole turn as delta_rot2. The heading of a 1 cm
+//!   jitter is arbitrary, and read as a rotation of up to pi it would make the alpha1 and
+//!   alpha4 terms spread the particles by metres (on the embedded Intel log, 1 m steps with
+//!   turns on the spot, this lost track at every such turn);
+//! - in the variances a rotation counts by its distance to 0 or to pi, whichever is smaller, so
+//!   that driving backwards (rot1 = pi) is not noise of a half turn.
 
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::SeedableRng;
@@ -19,8 +24,8 @@ use rayon::prelude::*;
 use crate::error::{check_len, Error, Result};
 use crate::geometry::{wrap_angle, Pose2};
 
-/// Translations shorter than this (metres) have no heading of their own.
-pub const MIN_TRANSLATION: f64 = 1e-9;
+/// Translations shorter than this (metres) have no heading of their own (nav2_amcl's 0.01).
+pub const MIN_TRANSLATION: f64 = 0.01;
 
 /// The noise parameters alpha1 .. alpha4, all >= 0.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,9 +59,15 @@ impl OdometryNoise {
         Ok(())
     }
 
-    /// The variances of (rot1, trans, rot2) for a motion decomposed as `d`.
+    /// The variances of (rot1, trans, rot2) for a motion decomposed as `d`, each rotation by
+    /// its distance to 0 or pi.
     fn variances(&self, d: [f64; 3]) -> [f64; 3] {
-        let [r1, t, r2] = d.map(|v| v * v);
+        let turn = |r: f64| {
+            let r = r.abs();
+            let r = r.min(std::f64::consts::PI - r);
+            r * r
+        };
+        let (r1, t, r2) = (turn(d[0]), d[1] * d[1], turn(d[2]));
         [
             self.alpha1 * r1 + self.alpha2 * t,
             self.alpha3 * t + self.alpha4 * (r1 + r2),
