@@ -53,12 +53,16 @@ def test_map_build_then_info(tmp_path, capsys):
 
 def test_demo_writes_map_and_pictures(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path), "--data", str(DATA)]) == 0
-    for picture in ("intel_map.png", "beam_fit.png", "likelihood_field.png"):
+    pictures = ("intel_map.png", "beam_fit.png", "likelihood_field.png", "localization.png")
+    for picture in pictures:
         assert (tmp_path / picture).stat().st_size > 10_000
     grid = sm.OccupancyGrid.from_yaml(tmp_path / "intel_map.yaml")
     assert grid.counts()["occupied"] > 1000
     printed = capsys.readouterr().out
     assert "held-out score" in printed and "scan-to-map" in printed
+    assert "global localization" in printed and "first within" in printed
+    report = (tmp_path / "report.html").read_text()
+    assert all(f'src="{p}"' in report for p in pictures) and "global localization" in report
 
 
 def test_match_json(capsys):
@@ -145,11 +149,17 @@ def test_localize_json(tmp_path, capsys):
     assert main(["map", "build", log, "--out", str(tmp_path / "m.yaml")]) == 0
     capsys.readouterr()
     argv = ["localize", log, "--map", str(tmp_path / "m.yaml"), "--particles", "2000", "--json"]
-    assert main([*argv, "--plot", str(tmp_path / "traj.png")]) == 0
+    gif = ["--gif", str(tmp_path / "cloud.gif"), "--gif-every", "100", "--kld"]
+    assert main([*argv, "--plot", str(tmp_path / "traj.png"), *gif]) == 0
     info = json.loads(capsys.readouterr().out)
-    assert set(info) == {"converged", "converged_at_scan", "rmse_m", "rmse_rad", "ms_per_update"}
+    asked = {"converged", "converged_at_scan", "rmse_m", "rmse_rad", "ms_per_update"}
+    assert asked <= set(info)
     assert info["converged"] and info["rmse_m"] < 0.1
+    assert info["particles_median"] == 500  # KLD: a tracked cloud shrinks to the minimum
     assert (tmp_path / "traj.png").stat().st_size > 10_000
+    assert (tmp_path / "cloud.gif").read_bytes()[:6] == b"GIF89a"
+    assert main([*argv[:-1], "--params", "nav2-defaults", "--json", "--no-refine"]) == 0
+    assert json.loads(capsys.readouterr().out)["particles_median"] == 2000
     bag = str(DATA / "bags" / "laser_scan_matcher_demo.bag")
     assert main(["localize", bag, "--map", str(tmp_path / "m.yaml")]) == 2
     assert "no reliable poses" in capsys.readouterr().err

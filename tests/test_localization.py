@@ -89,3 +89,37 @@ def test_all_max_range_scan_leaves_the_weights_and_bad_input(intel_log):
         MonteCarloLocalization(
             grid, sm.BeamModel(0.7, 0.1, 0.1, 0.1, 0.1, 0.5, 30.0), sm.OdometryMotionModel(), 10
         )
+
+
+def test_augmented_mcl_injects_particles_when_the_fit_drops(intel_log):
+    grid = sm.build_map(intel_log, 0.05).grid
+    model = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, intel_log.range_max, 1.0)
+    # Resampling only when called, to see each step.
+    mcl = MonteCarloLocalization(
+        grid,
+        model,
+        sm.OdometryMotionModel(),
+        2000,
+        seed=2,
+        recovery=(0.01, 0.5),
+        resample_threshold=0.0,
+    )
+    here = intel_log.poses[300]
+    mcl.initialize(here, np.diag([0.02, 0.02, 0.01]) ** 2)
+    for _ in range(5):  # a good fit: the averages agree, nothing is injected
+        mcl.update(intel_log.scan(300))
+        mcl.resample()
+    assert np.hypot(*(mcl.particles[:, :2] - here[:2]).T).max() < 0.5
+    assert mcl.log_w_fast > mcl.log_w_slow  # improving fit: no injection
+    mcl.particles[:, 2] += np.pi / 2  # kidnapped: the robot turned a quarter, unseen
+    mcl.update(intel_log.scan(300))
+    assert mcl.log_w_fast > mcl.log_w_slow - 0.05  # one bad scan: the fast average halves
+    for _ in range(3):
+        mcl.update(intel_log.scan(300))
+    assert mcl.log_w_fast < mcl.log_w_slow - 1.0
+    mcl.resample()
+    far = np.hypot(*(mcl.particles[:, :2] - here[:2]).T) > 2.0
+    share = 1.0 - np.exp(mcl.log_w_fast - mcl.log_w_slow)
+    assert far.mean() == pytest.approx(share, abs=0.05) and far.mean() > 0.2
+    with pytest.raises(sm.InvalidArgumentError, match="recovery"):
+        MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 10, recovery=(0.5, 0.1))

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 from rich.console import Console
 from rich.progress import Progress
@@ -184,33 +185,52 @@ def cmd_match(args: argparse.Namespace) -> int:
 
 
 def cmd_localize(args: argparse.Namespace) -> int:
-    from .localization import run_localization
+    from .learning import require_poses
+    from .localization import NAV2, KLDSampling, run_localization
 
     log = read_log(args.log)
     params = None
-    if args.params:
+    if args.params == "nav2-defaults":
+        params = NAV2
+    elif args.params:
         doc = yaml.safe_load(Path(args.params).read_text())
         if isinstance(doc, dict) and "amcl" in doc:
             doc = (doc["amcl"] or {}).get("ros__parameters", {})
         if not isinstance(doc, dict):
             raise SensorModelsError(f"{args.params}: expected a mapping of model parameters")
         params = {k: float(v) for k, v in doc.items() if isinstance(v, int | float)}
+    grid = OccupancyGrid.from_yaml(args.map)
+    reference = require_poses(log)
+    frames: list = []
+
+    def record(k: int, mcl: Any, estimate: np.ndarray) -> None:
+        if args.gif and k % args.gif_every == 0:
+            shown = mcl.particles[:: max(len(mcl.particles) // 2000, 1)]
+            frames.append((k, shown.copy(), estimate, reference[k]))
+
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task("localizing", total=len(log))
         info, estimates = run_localization(
             log,
-            OccupancyGrid.from_yaml(args.map),
+            grid,
             args.model,
             params,
             args.particles,
             args.global_start,
             args.seed,
             progress=lambda done, total: bar.update(task, completed=done),
+            refine=not args.no_refine,
+            kld=KLDSampling() if args.kld else None,
+            on_step=record,
         )
     if args.plot:
-        from .plot import save_map_picture
+        from .plot import save_localization_picture
 
-        save_map_picture(OccupancyGrid.from_yaml(args.map), args.plot, log=log, poses=estimates)
+        save_localization_picture(grid, args.plot, reference, estimates)
+    if args.gif:
+        from .plot import save_particle_gif
+
+        save_particle_gif(grid, args.gif, frames)
     _print(info, args.json, f"localization: {args.log}")
     return 0
 
@@ -288,12 +308,21 @@ def parser() -> argparse.ArgumentParser:
     loc.add_argument("log")
     loc.add_argument("--map", required=True, help="map_server MAP.yaml")
     loc.add_argument("--model", choices=("likelihood-field", "beam"), default="likelihood-field")
-    loc.add_argument("--params", help="model parameters (yaml, e.g. from fit --out)")
+    loc.add_argument(
+        "--params",
+        help="filter settings, nav2-named (yaml: fit --out, a nav2_amcl file), or nav2-defaults",
+    )
     loc.add_argument("--particles", type=int, default=5000)
     loc.add_argument("--global", dest="global_start", action="store_true", help="global start")
     loc.add_argument("--seed", type=int, default=0)
     loc.add_argument("--json", action="store_true")
     loc.add_argument("--plot", help="write the estimated trajectory over the map (PNG)")
+    loc.add_argument("--gif", help="write an animation of the particle cloud (GIF)")
+    loc.add_argument("--gif-every", type=int, default=5, help="scans between GIF frames")
+    loc.add_argument("--kld", action="store_true", help="KLD-adaptive particle count")
+    loc.add_argument(
+        "--no-refine", action="store_true", help="report the particles' mean unrefined"
+    )
     loc.set_defaults(func=cmd_localize)
 
     log_cmd = sub.add_parser("log", help="laser logs").add_subparsers(dest="action", required=True)

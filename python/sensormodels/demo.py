@@ -1,16 +1,21 @@
-"""``sensormodels demo``: the chain so far, on the real data embedded in the repository.
+"""``sensormodels demo``: the whole chain on the real data embedded in the repository.
 
 Reads the Intel Research Lab corrected log and follows the held-out protocol
 (:func:`sensormodels.learning.held_out_split`): builds the occupancy grid from the even scans'
 corrected poses ([PR] Table 9.1) and writes it (map_server yaml + pgm, and a picture with a few
 scans), learns the beam model by EM on scans 1 mod 4 ([PR] Table 6.2; picture of the fit), scores
-it and the AMCL defaults on scans 3 mod 4, and prints what it did.
+it and the AMCL defaults on scans 3 mod 4, shows the likelihood field and scan-matches on it,
+localizes globally with the learned beam model (Monte Carlo localization from the raw odometry,
+scored against the corrected poses it never sees), and writes ``report.html`` with the pictures
+and the table it prints.
 """
 
 from __future__ import annotations
 
+import html
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from rich.console import Console
@@ -21,6 +26,7 @@ from .geometry import end_points
 from .grid import OccupancyGrid
 from .io.log import ScanLog, read_log
 from .learning import (
+    PARAMS,
     beam_data,
     held_out_split,
     load_params,
@@ -56,9 +62,9 @@ def find_data(data: Path | None) -> Path:
 
 def beam_model_step(
     log: ScanLog, grid: OccupancyGrid, fit_scans: np.ndarray, score_scans: np.ndarray, out: Path
-) -> list[tuple[str, str]]:
+) -> tuple[list[tuple[str, str]], BeamModel]:
     """Learn the beam model on ``fit_scans`` and score it and the AMCL defaults on
-    ``score_scans``; write the fit's picture."""
+    ``score_scans``; write the fit's picture. Returns the rows and the learned model."""
     t0 = time.perf_counter()
     fit_data = beam_data(log, grid, fit_scans)
     fit = BeamModel.fit(fit_data.z, fit_data.z_exp, log.range_max)
@@ -68,7 +74,7 @@ def beam_model_step(
     nav2 = mean_log_likelihood(load_params("nav2-defaults", log.range_max), score_data)
     ros1 = mean_log_likelihood(load_params("ros1-defaults", log.range_max), score_data)
     picture = save_fit_pictures(m, fit_data.z, fit_data.z_exp, fit, out / "beam_fit.png")
-    return [
+    rows = [
         (
             "beam model (EM)",
             f"z_hit {m.z_hit:.3f}, z_short {m.z_short:.3f}, z_max {m.z_max:.3f}, "
@@ -83,6 +89,7 @@ def beam_model_step(
         ),
         ("fit picture", f"{picture} (histograms at z* = 3 m and 4 m, EM trace)"),
     ]
+    return rows, m
 
 
 def field_step(
@@ -134,6 +141,79 @@ def field_step(
     ]
 
 
+#: The demo's filter: the learned beam model on 60 beams tempered to 0.3, odometry noise wide
+#: enough for a start anywhere, 10,000 particles adapting by KLD sampling.
+DEMO_FILTER = {"alpha1": 0.1, "alpha2": 0.05, "alpha3": 0.1, "alpha4": 0.05, "max_beams": 60}
+
+
+def localization_step(
+    log: ScanLog, grid: OccupancyGrid, beam: BeamModel, out: Path, bar: Any
+) -> list[tuple[str, str]]:
+    """Global Monte Carlo localization along the whole log with the learned beam model."""
+    from .localization import KLDSampling, run_localization
+    from .plot import save_localization_picture
+
+    params = {k: float(getattr(beam, k)) for k in PARAMS} | DEMO_FILTER | {"tempering": 0.3}
+    task = bar.add_task("localizing globally", total=len(log))
+    info, estimates = run_localization(
+        log,
+        grid,
+        "beam",
+        params,
+        10_000,
+        global_start=True,
+        seed=0,
+        progress=lambda d, _t: bar.update(task, completed=d),
+        kld=KLDSampling(),
+    )
+    picture = save_localization_picture(
+        grid, out / "localization.png", require_poses(log), estimates
+    )
+    first = info["first_within_at_scan"]
+    rmse = (
+        f"RMSE {info['rmse_m'] * 100:.1f} cm, {np.degrees(info['rmse_rad']):.2f} deg from there on"
+        if info["converged"]
+        else "never settled"
+    )
+    return [
+        (
+            "global localization",
+            f"10,000 particles spread over the free cells (KLD-adaptive, median "
+            f"{info['particles_median']:.0f}), learned beam model on 60 beams: first within "
+            f"0.2 m / 0.1 rad at scan {first}, {info['within_after_first']:.1%} of scans within "
+            f"from there on (RMSE {info['rmse_after_first_m'] * 100:.1f} cm); within for good "
+            f"from scan {info['converged_at_scan']}, {rmse}; "
+            f"{info['ms_per_update']:.1f} ms an update",
+        ),
+        ("localization picture", f"{picture} (estimates, refined by scan matching, and reference)"),
+    ]
+
+
+def write_report(out: Path, rows: list[tuple[str, str]], pictures: list[str]) -> Path:
+    """``out/report.html``: the table and the pictures."""
+    cells = "\n".join(
+        f"<tr><th>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>" for k, v in rows
+    )
+    images = "\n".join(
+        f'<figure><img src="{name}" alt="{name}"><figcaption>{name}</figcaption></figure>'
+        for name in pictures
+        if (out / name).is_file()
+    )
+    page = f"""<!doctype html>
+<html><head><meta charset="utf-8"><title>sensormodels demo</title>
+<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto}}
+th{{text-align:left;vertical-align:top;padding-right:1em}}td{{padding-bottom:.4em}}
+img{{max-width:100%}}figure{{margin:1em 0}}</style></head>
+<body><h1>sensormodels demo: the Intel Research Lab log</h1>
+<table>{cells}</table>
+{images}
+</body></html>
+"""
+    path = out / "report.html"
+    path.write_text(page)
+    return path
+
+
 def run_demo(out: Path, data: Path | None = None, resolution: float = 0.05) -> int:
     """Run the demo, writing into ``out``; returns the exit status."""
     console = Console()
@@ -183,9 +263,14 @@ def run_demo(out: Path, data: Path | None = None, resolution: float = 0.05) -> i
     rows.append(("map files", f"{yaml_path}, {yaml_path.with_suffix('.pgm')}"))
     picture = save_map_picture(grid, out / "intel_map.png", log=log, scans=[0, 300, 600, 900])
     rows.append(("picture", f"{picture} (trajectory and scans 0, 300, 600, 900)"))
-    rows += beam_model_step(log, grid, fit_scans, score_scans, out)
+    beam_rows, beam = beam_model_step(log, grid, fit_scans, score_scans, out)
+    rows += beam_rows
     rows += field_step(log, grid, score_scans, out)
+    with Progress(console=console, transient=True) as bar:
+        rows += localization_step(log, grid, beam, out, bar)
     rows.append(("total time", f"{time.perf_counter() - start:.2f} s"))
+    pictures = ["intel_map.png", "beam_fit.png", "likelihood_field.png", "localization.png"]
+    rows.append(("report", str(write_report(out, rows, pictures))))
 
     table = Table(title="sensormodels demo", show_header=False)
     for key, value in rows:

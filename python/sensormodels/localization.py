@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from scipy.special import logsumexp
 
 from . import _core
 from ._validation import as_pose
@@ -84,6 +85,11 @@ class MonteCarloLocalization:
         the particle count.
     kld : a :class:`KLDSampling` to adapt the particle count at each resampling
         (``n_particles`` is then the most), or None for a fixed count.
+    recovery : ``(alpha_slow, alpha_fast)`` of Augmented MCL ([PR] Table 8.3; nav2's
+        recovery_alpha_slow / _fast, e.g. (0.001, 0.1)): short- and long-term averages of the
+        measurement likelihood, and at each resampling a share max(0, 1 - w_fast / w_slow) of
+        the particles drawn uniformly over the free cells instead; None (nav2's default 0, 0)
+        for none.
     """
 
     def __init__(
@@ -99,6 +105,7 @@ class MonteCarloLocalization:
         resample_threshold: float = 0.5,
         seed: int | None = None,
         kld: KLDSampling | None = None,
+        recovery: tuple[float, float] | None = None,
     ) -> None:
         if int(n_particles) < 1:
             raise InvalidArgumentError(f"n_particles: {n_particles}; expected at least 1")
@@ -125,6 +132,14 @@ class MonteCarloLocalization:
         self.tempering = float(tempering)
         self.resample_threshold = float(resample_threshold)
         self.kld = kld
+        if recovery is not None and not 0.0 < recovery[0] < recovery[1] <= 1.0:
+            raise InvalidArgumentError(
+                f"recovery: {recovery}; expected 0 < alpha_slow < alpha_fast <= 1"
+            )
+        self.recovery = recovery
+        # log w_slow and log w_fast of Table 8.3 (None until the first update sets them).
+        self.log_w_slow: float | None = None
+        self.log_w_fast: float | None = None
         self.rng = np.random.default_rng(seed)
         self.particles = np.zeros((self.n, 3))
         self.log_weights = np.full(self.n, -np.log(self.n))
@@ -132,20 +147,24 @@ class MonteCarloLocalization:
 
     def initialize_global(self) -> None:
         """Particles uniform over the free cells (uniform position within a cell, any heading)."""
+        self.particles = self.uniform_poses(self.n)
+        self.log_weights = np.full(self.n, -np.log(self.n))
+
+    def uniform_poses(self, n: int) -> np.ndarray:
+        """``n`` poses uniform over the free cells."""
         free = np.argwhere(self.grid.state == CellState.FREE)
         if free.size == 0:
             raise InvalidArgumentError("grid: no free cells to spread particles over")
-        pick = free[self.rng.integers(0, len(free), self.n)]
+        pick = free[self.rng.integers(0, len(free), n)]
         x0, y0, _ = self.grid.origin
         res = self.grid.resolution
-        self.particles = np.column_stack(
+        return np.column_stack(
             [
-                x0 + (pick[:, 1] + self.rng.uniform(0, 1, self.n)) * res,
-                y0 + (pick[:, 0] + self.rng.uniform(0, 1, self.n)) * res,
-                self.rng.uniform(-np.pi, np.pi, self.n),
+                x0 + (pick[:, 1] + self.rng.uniform(0, 1, n)) * res,
+                y0 + (pick[:, 0] + self.rng.uniform(0, 1, n)) * res,
+                self.rng.uniform(-np.pi, np.pi, n),
             ]
         )
-        self.log_weights = np.full(self.n, -np.log(self.n))
 
     def initialize(self, pose: npt.ArrayLike, covariance: npt.ArrayLike) -> None:
         """Particles drawn from a Gaussian around ``pose`` (tracking)."""
@@ -190,11 +209,27 @@ class MonteCarloLocalization:
         ll = np.where(np.isfinite(ll), ll, -np.inf)
         if counts["scored"] == 0 or np.all(ll == -np.inf):
             return
+        if self.recovery is not None:
+            self._track_likelihood(float(logsumexp(self.log_weights + ll)))
         self.log_weights = self.log_weights + ll
         w = self.weights
         self.log_weights = np.log(np.maximum(w, 1e-300))
         if 1.0 / np.dot(w, w) < self.resample_threshold * len(w):
             self.resample()
+
+    def _track_likelihood(self, log_average: float) -> None:
+        """Table 8.3 lines 8-10 in log space (the likelihoods of a whole scan overflow):
+        w <- w + alpha (w_avg - w) for the slow and the fast average."""
+        assert self.recovery is not None
+        slow, fast = self.recovery
+
+        def follow(log_w: float | None, alpha: float) -> float:
+            if log_w is None:
+                return log_average
+            return float(np.logaddexp(np.log1p(-alpha) + log_w, np.log(alpha) + log_average))
+
+        self.log_w_slow = follow(self.log_w_slow, slow)
+        self.log_w_fast = follow(self.log_w_fast, fast)
 
     @property
     def weights(self) -> np.ndarray:
@@ -216,6 +251,10 @@ class MonteCarloLocalization:
             idx = self.rng.permutation(idx)
             idx = idx[: self.kld.count(self.particles[idx])]
         self.particles = self.particles[idx]
+        if self.log_w_fast is not None and self.log_w_slow is not None:
+            share = max(0.0, 1.0 - np.exp(self.log_w_fast - self.log_w_slow))
+            fresh = self.rng.random(len(idx)) < share
+            self.particles[fresh] = self.uniform_poses(int(fresh.sum()))
         self.log_weights = np.full(len(idx), -np.log(len(idx)))
         self.resampled += 1
 
@@ -319,6 +358,8 @@ def run_localization(
     progress: Any = None,
     refine: bool = True,
     kld: KLDSampling | None = None,
+    on_step: Any = None,
+    recovery: tuple[float, float] | None = None,
 ) -> tuple[dict[str, Any], np.ndarray]:
     """Localize along ``log`` on ``grid`` from its raw odometry, scored against its reference
     poses (which the filter never sees): converged = within 0.2 m and 0.1 rad of the reference
@@ -327,8 +368,8 @@ def run_localization(
     ``params`` are nav2-named (``alpha1`` .. ``alpha4``, ``z_hit``, ``sigma_hit``,
     ``laser_likelihood_max_dist``, ``max_beams``, ...; :data:`DEFAULTS` fills the rest, and
     :data:`NAV2` is nav2's set) plus ``tempering``. ``refine`` reports each estimate refined by
-    :func:`refiner` (the particles are left as they are). Returns the scores and the (M, 3)
-    estimates."""
+    :func:`refiner` (the particles are left as they are). ``on_step(k, mcl, estimate)`` is
+    called after each scan (for animations). Returns the scores and the (M, 3) estimates."""
     import time
 
     from .learning import require_poses
@@ -358,6 +399,7 @@ def run_localization(
         tempering=p["tempering"],
         seed=seed,
         kld=kld,
+        recovery=recovery,
     )
     if global_start:
         mcl.initialize_global()
@@ -378,6 +420,8 @@ def run_localization(
             ).pose
         estimates.append(estimate)
         counts.append(len(mcl.particles))
+        if on_step is not None:
+            on_step(k, mcl, estimate)
         if progress is not None:
             progress(k + 1, len(log))
     est = np.array(estimates)
@@ -389,14 +433,23 @@ def run_localization(
 
 def score_trajectory(estimates: np.ndarray, reference: np.ndarray) -> dict[str, Any]:
     """Converged = within 0.2 m and 0.1 rad of the reference and staying there to the end;
-    the scan it happened at and the RMSE from there on (None if it never did)."""
+    the scan it happened at and the RMSE from there on (None if it never did). Also the first
+    scan within those bounds and the share of scans within them from there on (a filter that
+    converged early but strays at a few scans where the map disagrees with the reference)."""
     err_t = np.hypot(*(estimates[:, :2] - reference[:, :2]).T)
     err_r = np.abs(wrap_angle(estimates[:, 2] - reference[:, 2]))
-    bad = np.flatnonzero((err_t > 0.2) | (err_r > 0.1))
+    good = (err_t <= 0.2) & (err_r <= 0.1)
+    bad = np.flatnonzero(~good)
     at = 0 if bad.size == 0 else int(bad[-1] + 1)
     converged = at < len(estimates)
     after = slice(at, None)
+    first = int(np.argmax(good)) if good.any() else None
     return {
+        "first_within_at_scan": first,
+        "within_after_first": float(good[first:].mean()) if first is not None else None,
+        "rmse_after_first_m": (
+            float(np.sqrt(np.mean(err_t[first:] ** 2))) if first is not None else None
+        ),
         "converged": bool(converged),
         "converged_at_scan": at if converged else None,
         "rmse_m": float(np.sqrt(np.mean(err_t[after] ** 2))) if converged else None,

@@ -192,3 +192,58 @@ def save_field_picture(
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return Path(path)
+
+
+def save_localization_picture(
+    grid: OccupancyGrid, path: str | Path, reference: np.ndarray, estimates: np.ndarray
+) -> Path:
+    """The filter's estimates over the map beside the reference trajectory."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 8))
+    plot_map(grid, ax=ax)
+    ax.plot(reference[:, 0], reference[:, 1], "-", color="tab:green", lw=1.5, label="reference")
+    ax.plot(estimates[:, 0], estimates[:, 1], "-", color="tab:red", lw=0.8, label="MCL estimate")
+    ax.plot(*estimates[0, :2], "x", color="tab:red", ms=8)
+    ax.legend(loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def save_particle_gif(
+    grid: OccupancyGrid,
+    path: str | Path,
+    frames: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]],
+    fps: int = 5,
+) -> Path:
+    """An animation (GIF, matplotlib's Pillow writer) of the particle cloud over the map:
+    each frame ``(scan, particles (N, 3), estimate (3,), reference (3,))``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    plot_map(grid, ax=ax)
+    cloud = ax.plot([], [], ".", ms=1, color="tab:orange", alpha=0.5)[0]
+    est = ax.plot([], [], "o", ms=5, color="tab:red", label="estimate")[0]
+    ref = ax.plot([], [], "+", ms=9, mew=2, color="tab:green", label="reference")[0]
+    ax.legend(loc="upper right")
+
+    def draw(k: int) -> list[Any]:
+        scan, particles, estimate, reference = frames[k]
+        cloud.set_data(particles[:, 0], particles[:, 1])
+        est.set_data([estimate[0]], [estimate[1]])
+        ref.set_data([reference[0]], [reference[1]])
+        ax.set_title(f"scan {scan}: {len(particles)} particles")
+        return [cloud, est, ref]
+
+    FuncAnimation(fig, draw, frames=len(frames), blit=True).save(path, writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    return Path(path)
