@@ -54,7 +54,7 @@ def test_kld_sampling_shrinks_a_concentrated_cloud_and_keeps_a_spread_one(intel_
     few = np.repeat(np.array([[0.25, 0.25, 0.05], [5.25, 0.25, 0.05], [0.25, 5.25, 1.0]]), 400, 0)
     small = KLDSampling(min_particles=50)
     assert small.count(rng.permutation(few)) == int(
-        np.ceil(sm._core.kld_sample_size(3, 0.05, 2.326))
+        np.ceil(sm._core.kld_sample_sizes(3, 0.05, 2.326)[3])
     )
     grid = sm.build_map(intel_log, 0.05).grid
     model = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, intel_log.range_max, 1.0)
@@ -123,3 +123,27 @@ def test_augmented_mcl_injects_particles_when_the_fit_drops(intel_log):
     assert far.mean() == pytest.approx(share, abs=0.05) and far.mean() > 0.2
     with pytest.raises(sm.InvalidArgumentError, match="recovery"):
         MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 10, recovery=(0.5, 0.1))
+
+
+def test_annealing_keeps_the_effective_sample_size(intel_log):
+    grid = sm.build_map(intel_log, 0.05).grid
+    model = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, intel_log.range_max, 1.0)
+    mcl = MonteCarloLocalization(
+        grid, model, sm.OdometryMotionModel(), 4000, seed=5, min_ess=0.3, resample_threshold=0.0
+    )
+    mcl.initialize_global()
+    mcl.update(intel_log.scan(100))
+    # A global cloud under one full scan would keep a handful of particles; annealed, 30 %.
+    assert mcl.effective_sample_size == pytest.approx(0.3 * 4000, rel=1e-3)
+    assert 0.0 < mcl.applied_tempering < 0.05
+    full = MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 4000, seed=5)
+    full.initialize_global()
+    full.resample_threshold = 0.0
+    full.update(intel_log.scan(100))
+    assert full.effective_sample_size < 10
+    # A tracked cloud: the full update keeps enough, so nothing is annealed.
+    mcl.initialize(intel_log.poses[100], np.diag([0.01, 0.01, 0.005]) ** 2)
+    mcl.update(intel_log.scan(100))
+    assert mcl.applied_tempering == 1.0
+    with pytest.raises(sm.InvalidArgumentError, match="min_ess"):
+        MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 10, min_ess=1.5)

@@ -222,6 +222,7 @@ def cmd_localize(args: argparse.Namespace) -> int:
             refine=not args.no_refine,
             kld=KLDSampling() if args.kld else None,
             on_step=record,
+            min_ess=args.min_ess,
         )
     if args.plot:
         from .plot import save_localization_picture
@@ -320,6 +321,11 @@ def parser() -> argparse.ArgumentParser:
     loc.add_argument("--gif", help="write an animation of the particle cloud (GIF)")
     loc.add_argument("--gif-every", type=int, default=5, help="scans between GIF frames")
     loc.add_argument("--kld", action="store_true", help="KLD-adaptive particle count")
+    loc.add_argument(
+        "--min-ess",
+        type=float,
+        help="anneal updates to keep this fraction of the particles effective (global starts: 0.3)",
+    )
     loc.add_argument(
         "--no-refine", action="store_true", help="report the particles' mean unrefined"
     )

@@ -142,7 +142,8 @@ def field_step(
 
 
 #: The demo's filter: the learned beam model on 60 beams tempered to 0.3, odometry noise wide
-#: enough for a start anywhere, 10,000 particles adapting by KLD sampling.
+#: enough for a start anywhere, 10,000 particles adapting by KLD sampling, updates annealed to
+#: keep 30 % of the particles effective.
 DEMO_FILTER = {"alpha1": 0.1, "alpha2": 0.05, "alpha3": 0.1, "alpha4": 0.05, "max_beams": 60}
 
 
@@ -165,6 +166,7 @@ def localization_step(
         seed=0,
         progress=lambda d, _t: bar.update(task, completed=d),
         kld=KLDSampling(),
+        min_ess=0.3,
     )
     picture = save_localization_picture(
         grid, out / "localization.png", require_poses(log), estimates

@@ -57,13 +57,14 @@ class KLDSampling:
         """The particles to keep of ``particles`` (in random order): the first m of at least
         ``min_particles`` whose bins make the KLD bound at most m (Table 8.4's loop condition)."""
         cells = np.floor(particles / np.asarray(self.bin_size)).astype(np.int64)
-        _, first = np.unique(cells, axis=0, return_index=True)
+        cells -= cells.min(axis=0)
+        size = cells.max(axis=0) + 1
+        key = (cells[:, 0] * size[1] + cells[:, 1]) * size[2] + cells[:, 2]
+        _, first = np.unique(key, return_index=True)
         seen = np.zeros(len(particles), dtype=np.int64)
         seen[first] = 1
         bins = np.cumsum(seen)
-        bound = np.array(
-            [_core.kld_sample_size(int(k), self.epsilon, self.z) for k in range(bins[-1] + 1)]
-        )
+        bound = _core.kld_sample_sizes(int(bins[-1]), self.epsilon, self.z)
         m = np.arange(1, len(particles) + 1)
         enough = np.flatnonzero((m >= bound[bins]) & (m >= self.min_particles))
         return int(enough[0]) + 1 if enough.size else len(particles)
@@ -85,6 +86,11 @@ class MonteCarloLocalization:
         the particle count.
     kld : a :class:`KLDSampling` to adapt the particle count at each resampling
         (``n_particles`` is then the most), or None for a fixed count.
+    min_ess : adaptive annealing: where an update would leave an effective sample size below
+        this fraction of the particles, its log-likelihoods are scaled down (the largest factor
+        that keeps it there), so that a spread-out cloud is not collapsed by one scan onto a
+        wrong place (global starts); None for plain updates. A departure from [PR] Table 8.2
+        (the update is p(z | x)^(tempering * factor)); the factor is ``applied_tempering``.
     recovery : ``(alpha_slow, alpha_fast)`` of Augmented MCL ([PR] Table 8.3; nav2's
         recovery_alpha_slow / _fast, e.g. (0.001, 0.1)): short- and long-term averages of the
         measurement likelihood, and at each resampling a share max(0, 1 - w_fast / w_slow) of
@@ -106,6 +112,7 @@ class MonteCarloLocalization:
         seed: int | None = None,
         kld: KLDSampling | None = None,
         recovery: tuple[float, float] | None = None,
+        min_ess: float | None = None,
     ) -> None:
         if int(n_particles) < 1:
             raise InvalidArgumentError(f"n_particles: {n_particles}; expected at least 1")
@@ -137,6 +144,10 @@ class MonteCarloLocalization:
                 f"recovery: {recovery}; expected 0 < alpha_slow < alpha_fast <= 1"
             )
         self.recovery = recovery
+        if min_ess is not None and not 0.0 < min_ess < 1.0:
+            raise InvalidArgumentError(f"min_ess: {min_ess}; expected a fraction in (0, 1)")
+        self.min_ess = min_ess
+        self.applied_tempering = self.tempering
         # log w_slow and log w_fast of Table 8.3 (None until the first update sets them).
         self.log_w_slow: float | None = None
         self.log_w_fast: float | None = None
@@ -209,6 +220,8 @@ class MonteCarloLocalization:
         ll = np.where(np.isfinite(ll), ll, -np.inf)
         if counts["scored"] == 0 or np.all(ll == -np.inf):
             return
+        if self.min_ess is not None:
+            ll = ll * self._annealing(ll)
         if self.recovery is not None:
             self._track_likelihood(float(logsumexp(self.log_weights + ll)))
         self.log_weights = self.log_weights + ll
@@ -216,6 +229,32 @@ class MonteCarloLocalization:
         self.log_weights = np.log(np.maximum(w, 1e-300))
         if 1.0 / np.dot(w, w) < self.resample_threshold * len(w):
             self.resample()
+
+    def _annealing(self, ll: np.ndarray) -> float:
+        """The factor (<= 1) on this update's log-likelihoods that keeps the effective sample
+        size at ``min_ess`` of the particles where the full update would leave fewer: the
+        largest such, by bisection (adaptive annealing of the likelihood, as in annealed
+        particle filters). The update is then p(z | x)^(tempering * factor)."""
+        assert self.min_ess is not None
+        target = self.min_ess * len(ll)
+
+        def ess(f: float) -> float:
+            lw = self.log_weights + f * ll
+            w = np.exp(lw - lw.max())
+            return float(w.sum() ** 2 / np.dot(w, w))
+
+        if ess(1.0) >= target:
+            self.applied_tempering = self.tempering
+            return 1.0
+        low, high = 0.0, 1.0
+        for _ in range(30):
+            mid = 0.5 * (low + high)
+            if ess(mid) >= target:
+                low = mid
+            else:
+                high = mid
+        self.applied_tempering = self.tempering * low
+        return low
 
     def _track_likelihood(self, log_average: float) -> None:
         """Table 8.3 lines 8-10 in log space (the likelihoods of a whole scan overflow):
@@ -335,13 +374,21 @@ def sensor_model(
     raise InvalidArgumentError(f"model: {model!r}; expected 'likelihood-field' or 'beam'")
 
 
-REFINE = (0.2, 0.1)
+#: The refinement's correlative search window (m, rad) around the particles' mean before
+#: Gauss-Newton: +-0.2 m slid along a corridor where the cloud is long (0.26-0.4 m off on the
+#: Intel log's last scans); without a search, a tracked cloud 13 cm off stayed 13 cm off.
+REFINE = (0.1, 0.05)
+
+
+def refined(matcher: Any, scan: Any, mean: np.ndarray, sensor_pose: np.ndarray) -> np.ndarray:
+    """The particles' mean moved to the likelihood field's mode near it."""
+    return matcher.match(scan, mean, sensor_pose, REFINE[0], REFINE[1]).pose
 
 
 def refiner(grid: OccupancyGrid, max_range: float) -> Any:
     """The scan matcher that refines a filter's estimate ([PR]'s mean of the particles) to the
-    nearest mode of the likelihood field: a +-0.2 m / +-0.1 rad correlative search and
-    Gauss-Newton, on a field of sigma 0.05 m."""
+    likelihood field's mode near it (correlative search in :data:`REFINE`, then Gauss-Newton),
+    on a field of sigma 0.05 m."""
     from .matching import ScanMatcher
 
     return ScanMatcher(LikelihoodFieldModel(grid, 0.9, 0.1, 0.05, max_range, 1.0))
@@ -360,6 +407,7 @@ def run_localization(
     kld: KLDSampling | None = None,
     on_step: Any = None,
     recovery: tuple[float, float] | None = None,
+    min_ess: float | None = None,
 ) -> tuple[dict[str, Any], np.ndarray]:
     """Localize along ``log`` on ``grid`` from its raw odometry, scored against its reference
     poses (which the filter never sees): converged = within 0.2 m and 0.1 rad of the reference
@@ -400,6 +448,7 @@ def run_localization(
         seed=seed,
         kld=kld,
         recovery=recovery,
+        min_ess=min_ess,
     )
     if global_start:
         mcl.initialize_global()
@@ -415,9 +464,7 @@ def run_localization(
         seconds += time.perf_counter() - start
         estimate = mcl.estimate()[0]
         if matcher is not None:
-            estimate = matcher.match(
-                log.scan(k), estimate, log.sensor_pose, REFINE[0], REFINE[1]
-            ).pose
+            estimate = refined(matcher, log.scan(k), estimate, log.sensor_pose)
         estimates.append(estimate)
         counts.append(len(mcl.particles))
         if on_step is not None:

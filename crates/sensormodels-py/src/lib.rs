@@ -603,10 +603,18 @@ fn low_variance_resample<'py>(
     Ok(out.into_pyarray(py))
 }
 
-/// The KLD bound on the sample size for `bins` occupied bins (Fox 2003).
+/// The KLD bound on the sample size for 0, 1, .., `max_bins` occupied bins (Fox 2003).
 #[pyfunction]
-fn kld_sample_size(bins: usize, epsilon: f64, z: f64) -> f64 {
-    resampling::kld_sample_size(bins, epsilon, z)
+fn kld_sample_sizes<'py>(
+    py: Python<'py>,
+    max_bins: usize,
+    epsilon: f64,
+    z: f64,
+) -> Bound<'py, PyArray1<f64>> {
+    (0..=max_bins)
+        .map(|k| resampling::kld_sample_size(k, epsilon, z))
+        .collect::<Vec<_>>()
+        .into_pyarray(py)
 }
 
 /// log p(after | motion, before) ([PR] Table 5.5) for paired poses.
@@ -661,6 +669,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(odometry_sample, m)?)?;
     m.add_function(wrap_pyfunction!(odometry_logpdf, m)?)?;
     m.add_function(wrap_pyfunction!(low_variance_resample, m)?)?;
-    m.add_function(wrap_pyfunction!(kld_sample_size, m)?)?;
+    m.add_function(wrap_pyfunction!(kld_sample_sizes, m)?)?;
     Ok(())
 }

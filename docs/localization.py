@@ -1,0 +1,146 @@
+"""Global Monte Carlo localization on the corrected logs: writes ``docs/localization.md``.
+
+Run from the repository root: ``python docs/localization.py [--seeds N]``. For each corrected
+log (Intel from ``data/``, Freiburg 079 from ``../shared/data`` when present): the map from the
+even scans (:func:`sensormodels.learning.held_out_split`), the likelihood field learned by EM on
+the end points of scans 1 mod 4, then for each seed a global start (10,000 particles spread
+over the free cells, KLD-adaptive) along the whole log from its raw odometry, scored against the
+corrected poses the filter never sees. Two settings side by side: the learned field with the
+project's filter settings, and nav2_amcl's defaults for everything
+(:data:`sensormodels.localization.NAV2`). Estimates are refined by scan matching
+(:func:`sensormodels.localization.refiner`) in both.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sensormodels import learning
+from sensormodels.io.log import read_log
+from sensormodels.localization import NAV2, KLDSampling, run_localization
+from sensormodels.mapping import build_map
+from sensormodels.models.likelihood_field import LikelihoodFieldModel
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _logs import LOGS, ROOT, machine
+
+#: The project's filter settings for a global start: odometry noise wide enough to find the
+#: robot anywhere, 60 beams tempered to 0.3.
+LEARNED_FILTER = {"alpha1": 0.1, "alpha2": 0.05, "alpha3": 0.1, "alpha4": 0.05}
+LEARNED_FILTER |= {"max_beams": 60, "tempering": 0.3}
+
+
+def learned_field(log, grid, fit_scans) -> dict[str, float]:
+    d = learning.end_point_distances(log, grid, fit_scans, max_distance=1.0)
+    fit = LikelihoodFieldModel.fit(grid, d, log.range_max, max_distance=1.0)
+    m = fit.model
+    return {"z_hit": m.z_hit, "z_rand": m.z_rand, "sigma_hit": m.sigma_hit}
+
+
+def runs(name: str, path: Path, seeds: int) -> list[dict]:
+    log = read_log(path)
+    map_scans, fit_scans, _ = learning.held_out_split(len(log))
+    grid = build_map(log.select(map_scans), 0.05).grid
+    field = learned_field(log, grid, fit_scans)
+    settings = {
+        "learned": field | {"laser_likelihood_max_dist": 1.0} | LEARNED_FILTER,
+        "nav2 defaults": NAV2,
+    }
+    rows = []
+    for label, params in settings.items():
+        for seed in range(seeds):
+            t0 = time.perf_counter()
+            info, _ = run_localization(
+                log, grid, "likelihood-field", params, 10_000, True, seed, kld=KLDSampling()
+            )
+            row = {"log": name, "settings": label, "seed": seed, "s": time.perf_counter() - t0}
+            rows.append(row | info)
+            print(row | info, flush=True)
+    rows.append({"log": name, "field": field, "scans": len(log)})
+    return rows
+
+
+def cm(v: float | None) -> str:
+    return "-" if v is None else f"{100 * v:.1f}"
+
+
+def report(rows: list[dict], seeds: int) -> str:
+    lines = [
+        "# Global Monte Carlo localization on the corrected logs",
+        "",
+        f"`python docs/localization.py --seeds {seeds}` ({time.strftime('%Y-%m-%d')}; "
+        f"{machine()}). Map from the even scans; likelihood field learned by EM on scans 1 mod 4; "
+        "10,000 particles spread over the free cells, KLD-adaptive (nav2's pf_err 0.05, pf_z 0.99, "
+        "min 500); the whole log from its raw odometry; estimates refined by scan matching; scored "
+        "against the corrected poses. *Within* = 0.2 m and 0.1 rad of the reference. *Converged* "
+        "(the issue's definition) = within and staying within to the end of the log.",
+        "",
+    ]
+    for r in rows:
+        if "field" in r:
+            f = r["field"]
+            lines.append(
+                f"- {r['log']} ({r['scans']} scans): learned z_hit {f['z_hit']:.3f}, z_rand "
+                f"{f['z_rand']:.3f}, sigma_hit {f['sigma_hit']:.3f} m"
+            )
+    lines += [
+        "- learned settings: " + ", ".join(f"{k} {v}" for k, v in LEARNED_FILTER.items()),
+        "- nav2 defaults: " + ", ".join(f"{k} {v}" for k, v in NAV2.items()),
+        "",
+        "| log | settings | converged | median first within (scan) | median share within after "
+        "| median RMSE after first within (cm) | median RMSE once converged (cm) | s a run |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    runs_ = [r for r in rows if "seed" in r]
+    for key in dict.fromkeys((r["log"], r["settings"]) for r in runs_):
+        group = [r for r in runs_ if (r["log"], r["settings"]) == key]
+        first = [r["first_within_at_scan"] for r in group if r["first_within_at_scan"] is not None]
+        share = [r["within_after_first"] for r in group if r["within_after_first"] is not None]
+        after = [r["rmse_after_first_m"] for r in group if r["rmse_after_first_m"] is not None]
+        good = [r["rmse_m"] for r in group if r["converged"]]
+        lines.append(
+            f"| {key[0]} | {key[1]} | {len(good)} of {len(group)} | "
+            f"{np.median(first) if first else '-'} | "
+            f"{f'{np.median(share):.1%}' if share else '-'} | "
+            f"{cm(float(np.median(after)) if after else None)} | "
+            f"{cm(float(np.median(good)) if good else None)} | "
+            f"{np.median([r['s'] for r in group]):.0f} |"
+        )
+    lines += [
+        "",
+        "Per seed:",
+        "",
+        "| log | settings | seed | first within | share within after "
+        "| RMSE after first (cm) | converged at | RMSE once converged (cm) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in runs_:
+        share = r["within_after_first"]
+        lines.append(
+            f"| {r['log']} | {r['settings']} | {r['seed']} | {r['first_within_at_scan']} | "
+            f"{'-' if share is None else f'{share:.1%}'} | {cm(r['rmse_after_first_m'])} | "
+            f"{r['converged_at_scan']} | {cm(r['rmse_m'])} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--seeds", type=int, default=10)
+    args = parser.parse_args()
+    rows: list[dict] = []
+    for name, path in LOGS.items():
+        if path.is_file():
+            rows += runs(name, path, args.seeds)
+        else:
+            print(f"{name}: {path} absent, skipped")
+    (ROOT / "docs" / "localization.md").write_text(report(rows, args.seeds))
+
+
+if __name__ == "__main__":
+    main()
