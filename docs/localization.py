@@ -6,9 +6,10 @@ even scans (:func:`sensormodels.learning.held_out_split`), the likelihood field 
 the end points of scans 1 mod 4, then for each seed a global start (10,000 particles spread
 over the free cells, KLD-adaptive) along the whole log from its raw odometry, scored against the
 corrected poses the filter never sees. Two settings side by side: the learned field with the
-project's filter settings, and nav2_amcl's defaults for everything
-(:data:`sensormodels.localization.NAV2`). Estimates are refined by scan matching
-(:func:`sensormodels.localization.refiner`) in both.
+project's filter settings, and nav2_amcl's defaults for every parameter
+(:data:`sensormodels.localization.NAV2`), on the same filter: KLD sampling, updates annealed to
+keep 30 % of the particles effective, estimates refined by scan matching
+(:func:`sensormodels.localization.refiner`).
 """
 
 from __future__ import annotations
@@ -30,9 +31,12 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _logs import LOGS, ROOT, machine
 
 #: The project's filter settings for a global start: odometry noise wide enough to find the
-#: robot anywhere, 60 beams tempered to 0.3.
+#: robot anywhere, 60 beams tempered to 0.3. FR079's odometry never reports reversing (0 of its
+#: 4,790 steps go back more than 3 cm; the corrected poses do in 168), so its translation noise
+#: is twice the step (alpha3 = 4) to take the robot backwards too.
 LEARNED_FILTER = {"alpha1": 0.1, "alpha2": 0.05, "alpha3": 0.1, "alpha4": 0.05}
 LEARNED_FILTER |= {"max_beams": 60, "tempering": 0.3}
+PER_LOG = {"Intel": {}, "FR079": {"alpha3": 4.0}}
 
 
 def learned_field(log, grid, fit_scans) -> dict[str, float]:
@@ -48,7 +52,7 @@ def runs(name: str, path: Path, seeds: int) -> list[dict]:
     grid = build_map(log.select(map_scans), 0.05).grid
     field = learned_field(log, grid, fit_scans)
     settings = {
-        "learned": field | {"laser_likelihood_max_dist": 1.0} | LEARNED_FILTER,
+        "learned": field | {"laser_likelihood_max_dist": 1.0} | LEARNED_FILTER | PER_LOG[name],
         "nav2 defaults": NAV2,
     }
     rows = []
@@ -56,7 +60,15 @@ def runs(name: str, path: Path, seeds: int) -> list[dict]:
         for seed in range(seeds):
             t0 = time.perf_counter()
             info, _ = run_localization(
-                log, grid, "likelihood-field", params, 10_000, True, seed, kld=KLDSampling()
+                log,
+                grid,
+                "likelihood-field",
+                params,
+                10_000,
+                True,
+                seed,
+                kld=KLDSampling(),
+                min_ess=0.3,
             )
             row = {"log": name, "settings": label, "seed": seed, "s": time.perf_counter() - t0}
             rows.append(row | info)
@@ -76,7 +88,8 @@ def report(rows: list[dict], seeds: int) -> str:
         f"`python docs/localization.py --seeds {seeds}` ({time.strftime('%Y-%m-%d')}; "
         f"{machine()}). Map from the even scans; likelihood field learned by EM on scans 1 mod 4; "
         "10,000 particles spread over the free cells, KLD-adaptive (nav2's pf_err 0.05, pf_z 0.99, "
-        "min 500); the whole log from its raw odometry; estimates refined by scan matching; scored "
+        "min 500); updates annealed to keep 30 % of the particles effective; the whole log from its "
+        "raw odometry; estimates refined by scan matching; scored "
         "against the corrected poses. *Within* = 0.2 m and 0.1 rad of the reference. *Converged* "
         "(the issue's definition) = within and staying within to the end of the log.",
         "",
@@ -89,7 +102,9 @@ def report(rows: list[dict], seeds: int) -> str:
                 f"{f['z_rand']:.3f}, sigma_hit {f['sigma_hit']:.3f} m"
             )
     lines += [
-        "- learned settings: " + ", ".join(f"{k} {v}" for k, v in LEARNED_FILTER.items()),
+        "- learned settings: "
+        + ", ".join(f"{k} {v}" for k, v in LEARNED_FILTER.items())
+        + "; FR079: alpha3 4.0 (its odometry never reports reversing)",
         "- nav2 defaults: " + ", ".join(f"{k} {v}" for k, v in NAV2.items()),
         "",
         "| log | settings | converged | median first within (scan) | median share within after "

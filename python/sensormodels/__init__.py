@@ -18,6 +18,7 @@ from .mapping import MapResult, build_map
 from .models.beam import BeamModel
 from .models.likelihood_field import LikelihoodFieldModel
 from .models.motion_odometry import OdometryMotionModel
+from .models.motion_velocity import VelocityMotionModel
 from .raycast import RayCaster, distance_transform, lut_memory
 from .scan import BeamClass, LaserScan, classify
 
@@ -39,6 +40,7 @@ __all__ = [
     "ScanLog",
     "SensorModelsError",
     "ShapeError",
+    "VelocityMotionModel",
     "build_map",
     "classify",
     "compose",

@@ -26,6 +26,7 @@ from .grid import CellState, OccupancyGrid
 from .models.beam import BeamModel
 from .models.likelihood_field import LikelihoodFieldModel
 from .models.motion_odometry import OdometryMotionModel
+from .models.motion_velocity import VelocityMotionModel
 
 
 def low_variance_resample(
@@ -78,7 +79,8 @@ class MonteCarloLocalization:
     grid : the map.
     sensor_model : a :class:`LikelihoodFieldModel`, or a :class:`BeamModel` (then ``caster``,
         a :class:`~sensormodels.RayCaster` on the grid, casts z*).
-    motion_model : an :class:`OdometryMotionModel`.
+    motion_model : an :class:`OdometryMotionModel` (``predict`` takes odometry motions) or a
+        :class:`VelocityMotionModel` (``predict`` takes controls (v, w, dt)).
     n_particles : int, >= 1.
     sensor_pose : the laser's mounting pose on the robot.
     max_beams, tempering : passed to the sensor model's log_likelihood (AMCL's max_beams).
@@ -123,8 +125,10 @@ class MonteCarloLocalization:
                 f"sensor_model: expected a BeamModel or a LikelihoodFieldModel, got "
                 f"{type(sensor_model).__name__}"
             )
-        if not isinstance(motion_model, OdometryMotionModel):
-            raise InvalidArgumentError("motion_model: expected an OdometryMotionModel")
+        if not isinstance(motion_model, OdometryMotionModel | VelocityMotionModel):
+            raise InvalidArgumentError(
+                "motion_model: expected an OdometryMotionModel or a VelocityMotionModel"
+            )
         if not 0.0 <= resample_threshold <= 1.0:
             raise InvalidArgumentError(
                 f"resample_threshold: {resample_threshold}; expected a fraction in [0, 1]"
@@ -188,12 +192,21 @@ class MonteCarloLocalization:
         self.log_weights = np.full(self.n, -np.log(self.n))
 
     def predict(self, motion: npt.ArrayLike) -> None:
-        """Move every particle by the odometry ``motion`` with the motion model's noise; a NaN
-        motion (no odometry for this step) is an error."""
+        """Move every particle with the motion model's noise: by the odometry ``motion``
+        (dx, dy, dtheta) in the robot frame, or, with the velocity model, by the control
+        (v, w, dt). A NaN motion (no odometry for this step) is an error."""
         m = np.asarray(motion, dtype=float)
+        what = (
+            "(v, w, dt)"
+            if isinstance(self.motion_model, VelocityMotionModel)
+            else "(dx, dy, dtheta)"
+        )
         if m.shape != (3,) or not np.isfinite(m).all():
-            raise InvalidArgumentError(f"motion: {m}; expected a finite (dx, dy, dtheta)")
-        self.particles = self.motion_model.sample(self.particles, m, self.rng)
+            raise InvalidArgumentError(f"motion: {m}; expected a finite {what}")
+        if isinstance(self.motion_model, VelocityMotionModel):
+            self.particles = self.motion_model.sample(self.particles, m[:2], m[2], self.rng)
+        else:
+            self.particles = self.motion_model.sample(self.particles, m, self.rng)
 
     def update(self, scan: Any) -> None:
         """Weight the particles by p(scan | particle, map) and resample if the weights have

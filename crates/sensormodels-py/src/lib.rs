@@ -11,7 +11,7 @@ use pyo3::sync::GILOnceCell;
 use pyo3::types::PyType;
 use sensormodels::grid::GridSpec;
 use sensormodels::mapping::{self, InverseSensorModel, ScanBatch};
-use sensormodels::models::{beam, beam_em as em, beam_table, motion_odometry};
+use sensormodels::models::{beam, beam_em as em, beam_table, motion_odometry, motion_velocity};
 use sensormodels::raycast::{
     self, bresenham, cddt, exact, lut, marching, Obstacles, OffMap, RayCast, Unknown,
 };
@@ -586,6 +586,72 @@ fn odometry_sample<'py>(
     out.into_pyarray(py).reshape([n, 3])
 }
 
+/// Poses moved by a velocity control (v, w) held for dt, with sampled noise ([PR] Table 5.3).
+#[pyfunction]
+fn velocity_sample<'py>(
+    py: Python<'py>,
+    poses: PyReadonlyArray2<'py, f64>,
+    control: (f64, f64),
+    dt: f64,
+    alphas: [f64; 6],
+    seed: u64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let p = poses.as_slice()?;
+    let n = p.len() / 3;
+    let noise = motion_velocity::VelocityNoise(alphas);
+    let out = run(py, || {
+        let mut out = vec![0.0; p.len()];
+        motion_velocity::sample(&noise, p, control, dt, seed, &mut out)?;
+        Ok(out)
+    })?;
+    out.into_pyarray(py).reshape([n, 3])
+}
+
+/// log p(after | control, before) ([PR] Table 5.1) for paired poses.
+#[pyfunction]
+fn velocity_logpdf<'py>(
+    py: Python<'py>,
+    before: PyReadonlyArray2<'py, f64>,
+    after: PyReadonlyArray2<'py, f64>,
+    control: (f64, f64),
+    dt: f64,
+    alphas: [f64; 6],
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (b, a) = (before.as_slice()?, after.as_slice()?);
+    let noise = motion_velocity::VelocityNoise(alphas);
+    let out = run(py, || {
+        let mut out = vec![0.0; b.len() / 3];
+        motion_velocity::logpdf(&noise, b, a, control, dt, &mut out)?;
+        Ok(out)
+    })?;
+    Ok(out.into_pyarray(py))
+}
+
+/// The velocities (v, w, gamma) that move each `before` pose to its `after` pose in dt.
+#[pyfunction]
+fn velocity_controls<'py>(
+    py: Python<'py>,
+    before: PyReadonlyArray2<'py, f64>,
+    after: PyReadonlyArray2<'py, f64>,
+    dt: f64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let (b, a) = (before.as_slice()?, after.as_slice()?);
+    if a.len() != b.len() {
+        return Err(to_py_err(
+            py,
+            Ok(Error::invalid("after", "expected as many poses as before")),
+        ));
+    }
+    let out: Vec<f64> = b
+        .chunks_exact(3)
+        .zip(a.chunks_exact(3))
+        .flat_map(|(p, q)| {
+            motion_velocity::controls(Pose2::from_slice(p), Pose2::from_slice(q), dt)
+        })
+        .collect();
+    out.into_pyarray(py).reshape([b.len() / 3, 3])
+}
+
 /// Indices of `count` particles drawn by low-variance resampling ([PR] Table 4.4).
 #[pyfunction]
 fn low_variance_resample<'py>(
@@ -669,6 +735,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(odometry_sample, m)?)?;
     m.add_function(wrap_pyfunction!(odometry_logpdf, m)?)?;
     m.add_function(wrap_pyfunction!(low_variance_resample, m)?)?;
+    m.add_function(wrap_pyfunction!(velocity_sample, m)?)?;
+    m.add_function(wrap_pyfunction!(velocity_logpdf, m)?)?;
+    m.add_function(wrap_pyfunction!(velocity_controls, m)?)?;
     m.add_function(wrap_pyfunction!(kld_sample_sizes, m)?)?;
     Ok(())
 }

@@ -16,11 +16,9 @@
 //! - in the variances a rotation counts by its distance to 0 or to pi, whichever is smaller, so
 //!   that driving backwards (rot1 = pi) is not noise of a half turn.
 
-use rand::rngs::Xoshiro256PlusPlus;
-use rand::SeedableRng;
-use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 
+use super::motion_noise::{log_normal, par_sample};
 use crate::error::{check_len, Error, Result};
 use crate::geometry::{wrap_angle, Pose2};
 
@@ -103,28 +101,15 @@ pub fn sample(
     check_len("out", out, poses.len())?;
     let d = decompose(Pose2::default(), motion);
     let sd = noise.variances(d).map(f64::sqrt);
-    const BLOCK: usize = 1024;
-    out.par_chunks_mut(3 * BLOCK)
-        .zip(poses.par_chunks(3 * BLOCK))
-        .enumerate()
-        .for_each(|(b, (o, p))| {
-            let mut rng = Xoshiro256PlusPlus::seed_from_u64(
-                seed ^ (b as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15),
-            );
-            for (o, p) in o.chunks_exact_mut(3).zip(p.chunks_exact(3)) {
-                let mut draw = |s: f64| -> f64 {
-                    let z: f64 = StandardNormal.sample(&mut rng);
-                    s * z
-                };
-                let rot1 = d[0] - draw(sd[0]);
-                let trans = d[1] - draw(sd[1]);
-                let rot2 = d[2] - draw(sd[2]);
-                let heading = p[2] + rot1;
-                o[0] = p[0] + trans * heading.cos();
-                o[1] = p[1] + trans * heading.sin();
-                o[2] = wrap_angle(heading + rot2);
-            }
-        });
+    par_sample(poses, seed, out, |draw, p, o| {
+        let rot1 = d[0] - draw(sd[0]);
+        let trans = d[1] - draw(sd[1]);
+        let rot2 = d[2] - draw(sd[2]);
+        let heading = p[2] + rot1;
+        o[0] = p[0] + trans * heading.cos();
+        o[1] = p[1] + trans * heading.sin();
+        o[2] = wrap_angle(heading + rot2);
+    });
     Ok(())
 }
 
@@ -156,18 +141,6 @@ pub fn logpdf(
         *o = err.iter().zip(var).map(|(&e, v)| log_normal(e, v)).sum();
     });
     Ok(())
-}
-
-/// log of the zero-mean normal density of variance `v` at `e` ([PR] Table 5.2's prob(a, b^2)).
-fn log_normal(e: f64, v: f64) -> f64 {
-    if v == 0.0 {
-        return if e == 0.0 {
-            f64::INFINITY
-        } else {
-            f64::NEG_INFINITY
-        };
-    }
-    -0.5 * e * e / v - 0.5 * (2.0 * std::f64::consts::PI * v).ln()
 }
 
 #[cfg(test)]

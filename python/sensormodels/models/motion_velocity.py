@@ -1,0 +1,71 @@
+"""The velocity motion model, [PR] Tables 5.1 (``motion_model_velocity``) and 5.3
+(``sample_motion_model_velocity``), in the Rust core.
+
+A control (v, w) held for dt moves the robot on a circle of radius v / w; the executed
+velocities are the commanded ones plus zero-mean Gaussian noise of variance alpha1 v^2 + alpha2
+w^2 (v) and alpha3 v^2 + alpha4 w^2 (w), and a final turn gamma of variance alpha5 v^2 + alpha6
+w^2 lets the heading leave the circle. Departures from [PR] (see the Rust module): a turn rate
+below 1e-9 rad/s is a straight line, and the inverse recovers v with the signed radius (Table
+5.1's v takes the sign of the swept angle, wrong for a forward right turn). The density is
+Table 5.1's product of the three control-noise densities (over the controls, not normalised
+over poses).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from .. import _core
+from .._validation import as_poses
+
+
+@dataclass(frozen=True)
+class VelocityMotionModel:
+    """[PR] Table 5.3's noise parameters alpha1 .. alpha6."""
+
+    alpha1: float = 0.1
+    alpha2: float = 0.01
+    alpha3: float = 0.01
+    alpha4: float = 0.1
+    alpha5: float = 0.01
+    alpha6: float = 0.01
+
+    def __post_init__(self) -> None:
+        # Validation (naming the alpha) lives in the core.
+        _core.velocity_sample(np.zeros((1, 3)), (0.0, 0.0), 1.0, self._alphas(), 0)
+
+    def _alphas(self) -> list[float]:
+        return [float(getattr(self, f"alpha{k}")) for k in range(1, 7)]
+
+    def sample(
+        self,
+        poses: npt.ArrayLike,
+        control: tuple[float, float],
+        dt: float,
+        rng: np.random.Generator | int | None = None,
+    ) -> np.ndarray:
+        """Each pose ``(N, 3)`` moved by ``control`` = (v, w) for ``dt`` seconds with its own
+        noise draw; ``rng`` (a seed or a numpy Generator) makes the draw reproducible."""
+        seed = int(np.random.default_rng(rng).integers(0, 2**63))
+        v, w = (float(c) for c in control)
+        return _core.velocity_sample(
+            as_poses("poses", poses), (v, w), float(dt), self._alphas(), seed
+        )
+
+    def logpdf(
+        self, before: npt.ArrayLike, after: npt.ArrayLike, control: tuple[float, float], dt: float
+    ) -> np.ndarray:
+        """log p(after | control, before) for paired poses ``(N, 3)``."""
+        v, w = (float(c) for c in control)
+        return _core.velocity_logpdf(
+            as_poses("before", before), as_poses("after", after), (v, w), float(dt), self._alphas()
+        )
+
+    @staticmethod
+    def controls(before: npt.ArrayLike, after: npt.ArrayLike, dt: float) -> np.ndarray:
+        """``(N, 3)`` velocities (v, w, gamma) that move each pose of ``before`` to ``after``
+        in ``dt`` ([PR] Table 5.1, lines 2-8, with the signed radius)."""
+        return _core.velocity_controls(as_poses("before", before), as_poses("after", after), dt)
