@@ -88,8 +88,8 @@ def report(rows: list[dict], seeds: int) -> str:
         f"`python docs/localization.py --seeds {seeds}` ({time.strftime('%Y-%m-%d')}; "
         f"{machine()}). Map from the even scans; likelihood field learned by EM on scans 1 mod 4; "
         "10,000 particles spread over the free cells, KLD-adaptive (nav2's pf_err 0.05, pf_z 0.99, "
-        "min 500); updates annealed to keep 30 % of the particles effective; the whole log from its "
-        "raw odometry; estimates refined by scan matching; scored "
+        "min 500); updates annealed to keep 30 % of the particles effective; the whole log from "
+        "its raw odometry; estimates refined by scan matching; scored "
         "against the corrected poses. *Within* = 0.2 m and 0.1 rad of the reference. *Converged* "
         "(the issue's definition) = within and staying within to the end of the log.",
         "",
