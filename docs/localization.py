@@ -2,11 +2,11 @@
 
 Run from the repository root: ``python docs/localization.py [--seeds N]``. For each corrected
 log (Intel from ``data/``, Freiburg 079 from ``../shared/data`` when present): the map from the
-even scans (:func:`sensormodels.learning.held_out_split`), the likelihood field learned by EM on
-the end points of scans 1 mod 4, then for each seed a global start (10,000 particles spread
-over the free cells, KLD-adaptive) along the whole log from its raw odometry, scored against the
-corrected poses the filter never sees. Two settings side by side: the learned field with the
-project's filter settings, and nav2_amcl's defaults for every parameter
+even scans (:func:`sensormodels.learning.held_out_split`), the beam model learned by EM on scans
+1 mod 4 (ray casting by exact marching), then for each seed a global start (10,000 particles
+spread over the free cells, KLD-adaptive) along the whole log from its raw odometry, scored
+against the corrected poses the filter never sees. Two settings side by side: the learned beam
+model with the project's filter settings, and nav2_amcl's defaults for every parameter
 (:data:`sensormodels.localization.NAV2`), on the same filter: KLD sampling, updates annealed to
 keep 30 % of the particles effective, estimates refined by scan matching
 (:func:`sensormodels.localization.refiner`).
@@ -25,7 +25,7 @@ from sensormodels import learning
 from sensormodels.io.log import read_log
 from sensormodels.localization import NAV2, KLDSampling, run_localization
 from sensormodels.mapping import build_map
-from sensormodels.models.likelihood_field import LikelihoodFieldModel
+from sensormodels.models.beam import BeamModel
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _logs import LOGS, ROOT, machine
@@ -39,22 +39,18 @@ LEARNED_FILTER |= {"max_beams": 60, "tempering": 0.3}
 PER_LOG = {"Intel": {}, "FR079": {"alpha3": 4.0}}
 
 
-def learned_field(log, grid, fit_scans) -> dict[str, float]:
-    d = learning.end_point_distances(log, grid, fit_scans, max_distance=1.0)
-    fit = LikelihoodFieldModel.fit(grid, d, log.range_max, max_distance=1.0)
-    m = fit.model
-    return {"z_hit": m.z_hit, "z_rand": m.z_rand, "sigma_hit": m.sigma_hit}
+def learned_beam(log, grid, fit_scans) -> dict[str, float]:
+    data = learning.beam_data(log, grid, fit_scans)
+    m = BeamModel.fit(data.z, data.z_exp, log.range_max).model
+    return {k: float(getattr(m, k)) for k in learning.PARAMS}
 
 
 def runs(name: str, path: Path, seeds: int) -> list[dict]:
     log = read_log(path)
     map_scans, fit_scans, _ = learning.held_out_split(len(log))
     grid = build_map(log.select(map_scans), 0.05).grid
-    field = learned_field(log, grid, fit_scans)
-    settings = {
-        "learned": field | {"laser_likelihood_max_dist": 1.0} | LEARNED_FILTER | PER_LOG[name],
-        "nav2 defaults": NAV2,
-    }
+    beam = learned_beam(log, grid, fit_scans)
+    settings = {"learned": beam | LEARNED_FILTER | PER_LOG[name], "nav2 defaults": NAV2}
     rows = []
     for label, params in settings.items():
         for seed in range(seeds):
@@ -62,7 +58,7 @@ def runs(name: str, path: Path, seeds: int) -> list[dict]:
             info, _ = run_localization(
                 log,
                 grid,
-                "likelihood-field",
+                "beam",
                 params,
                 10_000,
                 True,
@@ -73,7 +69,7 @@ def runs(name: str, path: Path, seeds: int) -> list[dict]:
             row = {"log": name, "settings": label, "seed": seed, "s": time.perf_counter() - t0}
             rows.append(row | info)
             print(row | info, flush=True)
-    rows.append({"log": name, "field": field, "scans": len(log)})
+    rows.append({"log": name, "beam": beam, "scans": len(log)})
     return rows
 
 
@@ -86,7 +82,7 @@ def report(rows: list[dict], seeds: int) -> str:
         "# Global Monte Carlo localization on the corrected logs",
         "",
         f"`python docs/localization.py --seeds {seeds}` ({time.strftime('%Y-%m-%d')}; "
-        f"{machine()}). Map from the even scans; likelihood field learned by EM on scans 1 mod 4; "
+        f"{machine()}). Map from the even scans; beam model learned by EM on scans 1 mod 4; "
         "10,000 particles spread over the free cells, KLD-adaptive (nav2's pf_err 0.05, pf_z 0.99, "
         "min 500); updates annealed to keep 30 % of the particles effective; the whole log from "
         "its raw odometry; estimates refined by scan matching; scored "
@@ -95,12 +91,9 @@ def report(rows: list[dict], seeds: int) -> str:
         "",
     ]
     for r in rows:
-        if "field" in r:
-            f = r["field"]
-            lines.append(
-                f"- {r['log']} ({r['scans']} scans): learned z_hit {f['z_hit']:.3f}, z_rand "
-                f"{f['z_rand']:.3f}, sigma_hit {f['sigma_hit']:.3f} m"
-            )
+        if "beam" in r:
+            learned = ", ".join(f"{k} {v:.3g}" for k, v in r["beam"].items())
+            lines.append(f"- {r['log']} ({r['scans']} scans): learned {learned}")
     lines += [
         "- learned settings: "
         + ", ".join(f"{k} {v}" for k, v in LEARNED_FILTER.items())

@@ -1,12 +1,15 @@
 """Monte Carlo localization ([PR] Table 8.2, ``MCL``) on the project's models.
 
-Particles are moved by the odometry motion model ([PR] Table 5.6), weighted by a range model
-(the beam model with a ray caster, or the likelihood field) in log space, and resampled by
-low-variance resampling ([PR] Table 4.4) when the effective sample size drops below a fraction
-of the particle count (resampling only then, a common refinement of Table 8.2, which resamples
-every step). Optionally the particle count adapts by KLD sampling ([PR] Table 8.4, Fox 2003),
-drawn at resampling as AMCL does it. Sampling, scoring and resampling run in the Rust core with
-the GIL released; this class keeps the particles and the bookkeeping.
+Particles are moved by the odometry or the velocity motion model ([PR] Tables 5.6, 5.3),
+weighted by a range model (the beam model with a ray caster, or the likelihood field) in log
+space, and resampled by low-variance resampling ([PR] Table 4.4) when the effective sample size
+drops below a fraction of the particle count (resampling only then, a common refinement of
+Table 8.2, which resamples every step). Options: the particle count adapting by KLD sampling
+([PR] Table 8.4, Fox 2003, drawn at resampling as AMCL does it); random particles injected when
+the fit drops (Augmented MCL, [PR] Table 8.3); updates annealed to keep a share of the particles
+effective (global starts). Sampling, scoring and resampling run in the Rust core with the GIL
+released; this class keeps the particles and the bookkeeping. :func:`run_localization` runs a
+filter along a log and scores it.
 """
 
 from __future__ import annotations
