@@ -188,6 +188,8 @@ def cmd_localize(args: argparse.Namespace) -> int:
     from .learning import require_poses
     from .localization import NAV2, KLDSampling, run_localization
 
+    if args.gif_every < 1:
+        raise SensorModelsError(f"--gif-every: {args.gif_every}; expected at least 1 scan")
     log = read_log(args.log)
     params = None
     if args.params == "nav2-defaults":

@@ -241,7 +241,7 @@ def save_particle_gif(
         cloud.set_data(particles[:, 0], particles[:, 1])
         est.set_data([estimate[0]], [estimate[1]])
         ref.set_data([reference[0]], [reference[1]])
-        ax.set_title(f"scan {scan}: {len(particles)} particles")
+        ax.set_title(f"scan {scan}")
         return [cloud, est, ref]
 
     FuncAnimation(fig, draw, frames=len(frames), blit=True).save(path, writer=PillowWriter(fps=fps))
