@@ -15,6 +15,7 @@ keep 30 % of the particles effective, estimates refined by scan matching
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -67,6 +68,7 @@ def runs(name: str, path: Path, seeds: int) -> list[dict]:
                 min_ess=0.3,
             )
             row = {"log": name, "settings": label, "seed": seed, "s": time.perf_counter() - t0}
+            info = {k: (float(v) if isinstance(v, np.floating) else v) for k, v in info.items()}
             rows.append(row | info)
             print(row | info, flush=True)
     rows.append({"log": name, "beam": beam, "scans": len(log)})
@@ -100,9 +102,10 @@ def report(rows: list[dict], seeds: int) -> str:
         + "; FR079: alpha3 4.0 (its odometry never reports reversing)",
         "- nav2 defaults: " + ", ".join(f"{k} {v}" for k, v in NAV2.items()),
         "",
-        "| log | settings | converged | median first within (scan) | median share within after "
-        "| median RMSE after first within (cm) | median RMSE once converged (cm) | s a run |",
-        "|---|---|---|---|---|---|---|---|",
+        "| log | settings | reached within | converged | median first within (scan) | median share "
+        "within after | median RMSE after first within (cm) | median RMSE once converged (cm) "
+        "| s a run |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     runs_ = [r for r in rows if "seed" in r]
     for key in dict.fromkeys((r["log"], r["settings"]) for r in runs_):
@@ -112,7 +115,7 @@ def report(rows: list[dict], seeds: int) -> str:
         after = [r["rmse_after_first_m"] for r in group if r["rmse_after_first_m"] is not None]
         good = [r["rmse_m"] for r in group if r["converged"]]
         lines.append(
-            f"| {key[0]} | {key[1]} | {len(good)} of {len(group)} | "
+            f"| {key[0]} | {key[1]} | {len(first)} of {len(group)} | {len(good)} of {len(group)} | "
             f"{np.median(first) if first else '-'} | "
             f"{f'{np.median(share):.1%}' if share else '-'} | "
             f"{cm(float(np.median(after)) if after else None)} | "
@@ -140,14 +143,23 @@ def report(rows: list[dict], seeds: int) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument(
+        "--report-only", action="store_true", help="rewrite the .md from the last run's .json"
+    )
     args = parser.parse_args()
-    rows: list[dict] = []
-    for name, path in LOGS.items():
-        if path.is_file():
-            rows += runs(name, path, args.seeds)
-        else:
-            print(f"{name}: {path} absent, skipped")
-    (ROOT / "docs" / "localization.md").write_text(report(rows, args.seeds))
+    saved = ROOT / "docs" / "localization.json"
+    if args.report_only:
+        rows = json.loads(saved.read_text())
+    else:
+        rows = []
+        for name, path in LOGS.items():
+            if path.is_file():
+                rows += runs(name, path, args.seeds)
+            else:
+                print(f"{name}: {path} absent, skipped")
+        saved.write_text(json.dumps(rows, indent=1))
+    seeds = max((r["seed"] for r in rows if "seed" in r), default=-1) + 1
+    (ROOT / "docs" / "localization.md").write_text(report(rows, seeds))
 
 
 if __name__ == "__main__":
