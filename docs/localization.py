@@ -124,6 +124,16 @@ def report(rows: list[dict], seeds: int) -> str:
         )
     lines += [
         "",
+        "Reading the table. *Converged* in the issue's sense (within, and within to the end) is",
+        "met by most runs only near each log's end: a few scans where the likelihood's mode and",
+        "the reference disagree by more than 0.2 m (Intel 761, 821, 895-905; FR079 862, 4088-4089,",
+        "4544; scan-to-map from the reference pose itself moves there too) end every streak, so",
+        "the RMSE 'once converged' covers few scans; the share within after the first and the RMSE",
+        "after it are the informative columns. nav2's defaults find the robot as early but lose",
+        "it again (wider odometry noise, sigma 0.2 m, no tempering of 60 beams). The learned runs",
+        "that never get within settle on a wrong place and hold it (FR079 is a long corridor of",
+        "similar offices).",
+        "",
         "Per seed:",
         "",
         "| log | settings | seed | first within | share within after "
