@@ -100,7 +100,9 @@ class MonteCarloLocalization:
         recovery_alpha_slow / _fast, e.g. (0.001, 0.1)): short- and long-term averages of the
         measurement likelihood, and at each resampling a share max(0, 1 - w_fast / w_slow) of
         the particles drawn uniformly over the free cells instead; None (nav2's default 0, 0)
-        for none.
+        for none. With this package's normalised scan log-likelihoods the average swings by
+        tens of nats between scans, so injections come often: on FR079's global starts it
+        kept 10,000 particles spread and 3 % of scans within (docs/localization.md uses none).
     """
 
     def __init__(
@@ -236,10 +238,11 @@ class MonteCarloLocalization:
         ll = np.where(np.isfinite(ll), ll, -np.inf)
         if counts["scored"] == 0 or np.all(ll == -np.inf):
             return
+        if self.recovery is not None:
+            # The fit of the scan as scored, before any annealing changes its scale.
+            self._track_likelihood(float(logsumexp(self.log_weights + ll)))
         if self.min_ess is not None:
             ll = ll * self._annealing(ll)
-        if self.recovery is not None:
-            self._track_likelihood(float(logsumexp(self.log_weights + ll)))
         self.log_weights = self.log_weights + ll
         w = self.weights
         self.log_weights = np.log(np.maximum(w, 1e-300))
