@@ -24,19 +24,17 @@ import numpy as np
 
 from sensormodels import learning
 from sensormodels.io.log import read_log
-from sensormodels.localization import NAV2, KLDSampling, run_localization
+from sensormodels.localization import GLOBAL_START, NAV2, KLDSampling, run_localization
 from sensormodels.mapping import build_map
 from sensormodels.models.beam import BeamModel
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _logs import LOGS, ROOT, machine
 
-#: The project's filter settings for a global start: odometry noise wide enough to find the
-#: robot anywhere, 60 beams tempered to 0.3. FR079's odometry never reports reversing (0 of its
-#: 4,790 steps go back more than 3 cm; the corrected poses do in 168), so its translation noise
-#: is twice the step (alpha3 = 4) to take the robot backwards too.
-LEARNED_FILTER = {"alpha1": 0.1, "alpha2": 0.05, "alpha3": 0.1, "alpha4": 0.05}
-LEARNED_FILTER |= {"max_beams": 60, "tempering": 0.3}
+#: The project's filter settings for a global start. FR079's odometry never reports reversing
+#: (0 of its 4,790 steps go back more than 3 cm; the corrected poses do in 168), so its
+#: translation noise is twice the step (alpha3 = 4) to take the robot backwards too.
+LEARNED_FILTER = GLOBAL_START
 PER_LOG = {"Intel": {}, "FR079": {"alpha3": 4.0}}
 
 

@@ -141,20 +141,16 @@ def field_step(
     ]
 
 
-#: The demo's filter: the learned beam model on 60 beams tempered to 0.3, odometry noise wide
-#: enough for a start anywhere, 10,000 particles adapting by KLD sampling, updates annealed to
-#: keep 30 % of the particles effective.
-DEMO_FILTER = {"alpha1": 0.1, "alpha2": 0.05, "alpha3": 0.1, "alpha4": 0.05, "max_beams": 60}
-
-
 def localization_step(
     log: ScanLog, grid: OccupancyGrid, beam: BeamModel, out: Path, bar: Any
 ) -> list[tuple[str, str]]:
-    """Global Monte Carlo localization along the whole log with the learned beam model."""
-    from .localization import KLDSampling, run_localization
+    """Global Monte Carlo localization along the whole log with the learned beam model and the
+    global-start settings, 10,000 particles adapting by KLD sampling, updates annealed to keep
+    30 % of the particles effective."""
+    from .localization import GLOBAL_START, KLDSampling, run_localization
     from .plot import save_localization_picture
 
-    params = {k: float(getattr(beam, k)) for k in PARAMS} | DEMO_FILTER | {"tempering": 0.3}
+    params = {k: float(getattr(beam, k)) for k in PARAMS} | GLOBAL_START
     task = bar.add_task("localizing globally", total=len(log))
     info, estimates = run_localization(
         log,

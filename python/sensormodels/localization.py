@@ -26,6 +26,7 @@ from ._validation import as_pose
 from .errors import InvalidArgumentError
 from .geometry import wrap_angle
 from .grid import CellState, OccupancyGrid
+from .learning import NAV2_DEFAULTS
 from .models.beam import BeamModel
 from .models.likelihood_field import LikelihoodFieldModel
 from .models.motion_odometry import OdometryMotionModel
@@ -334,7 +335,7 @@ class MonteCarloLocalization:
 #: The filter's settings when the caller gives none: the likelihood field of [PR] Table 6.3 at
 #: sigma 0.1 m; motion noise for logs of ~1 m between scans (the embedded Intel log: odometry off
 #: by a median 5 cm and 0.045 rad a step); every beam, tempered to 0.15 (about 27 independent
-#: beams of 180) against the correlation of neighbouring beams.
+#: beams of 180) against the correlation of neighbouring beams; max_beams 0 means every beam.
 DEFAULTS: dict[str, float] = {
     "z_hit": 0.9,
     "z_rand": 0.1,
@@ -348,15 +349,10 @@ DEFAULTS: dict[str, float] = {
     "tempering": 0.15,
 }
 
-#: nav2_amcl's defaults (nav2_amcl/src/amcl_node.cpp, declare_parameter), with no tempering
-#: (nav2 has none); max_beams 0 means every beam.
-NAV2: dict[str, float] = {
-    "z_hit": 0.5,
-    "z_rand": 0.5,
-    "z_short": 0.05,
-    "z_max": 0.05,
-    "sigma_hit": 0.2,
-    "lambda_short": 0.1,
+#: nav2_amcl's defaults (nav2_amcl/src/amcl_node.cpp, declare_parameter): the beam and field
+#: weights of :data:`sensormodels.learning.NAV2_DEFAULTS`, its field distance, odometry noise and
+#: beam count, with no tempering (nav2 has none).
+NAV2: dict[str, float] = NAV2_DEFAULTS | {
     "laser_likelihood_max_dist": 2.0,
     "alpha1": 0.2,
     "alpha2": 0.2,
@@ -366,13 +362,24 @@ NAV2: dict[str, float] = {
     "tempering": 1.0,
 }
 
+#: Settings for a global start (the demo, docs/localization.py): odometry noise wide enough to
+#: find the robot anywhere, 60 beams tempered to 0.3.
+GLOBAL_START: dict[str, float] = {
+    "alpha1": 0.1,
+    "alpha2": 0.05,
+    "alpha3": 0.1,
+    "alpha4": 0.05,
+    "max_beams": 60,
+    "tempering": 0.3,
+}
+
 
 def sensor_model(
     model: str, grid: OccupancyGrid, params: dict[str, float], max_range: float
 ) -> tuple[Any, Any]:
     """The range model named ``model`` on ``grid`` from nav2-named ``params`` (missing ones from
     :data:`DEFAULTS`, or the beam weights from nav2's), with its caster (None for the field)."""
-    from .learning import NAV2_DEFAULTS, model_from_params
+    from .learning import model_from_params
     from .raycast import RayCaster
 
     p = {**DEFAULTS, **params}

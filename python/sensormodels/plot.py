@@ -61,19 +61,31 @@ def plot_map(
     return ax
 
 
-def save_map_picture(grid: OccupancyGrid, path: str | Path, **kwargs: Any) -> Path:
-    """Write :func:`plot_map`'s picture to a PNG file."""
+def _figure(*args: Any, **kwargs: Any) -> tuple[Any, Any]:
+    """A new figure and its axes (``plt.subplots``) on the file-only Agg backend."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(8, 8))
-    plot_map(grid, ax=ax, **kwargs)
+    return plt.subplots(*args, **kwargs)
+
+
+def _save(fig: Any, path: str | Path, dpi: int) -> Path:
+    """Lay ``fig`` out, write it to ``path`` and close it."""
+    import matplotlib.pyplot as plt
+
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return Path(path)
+
+
+def save_map_picture(grid: OccupancyGrid, path: str | Path, **kwargs: Any) -> Path:
+    """Write :func:`plot_map`'s picture to a PNG file."""
+    fig, ax = _figure(figsize=(8, 8))
+    plot_map(grid, ax=ax, **kwargs)
+    return _save(fig, path, dpi=120)
 
 
 def plot_beam_histogram(
@@ -146,20 +158,12 @@ def save_fit_pictures(
 ) -> Path:
     """One PNG with the histograms at z* = 3 m and 4 m (the lecture's 300 cm and 400 cm) and the
     EM trace."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4))
+    fig, axes = _figure(1, 3, figsize=(16, 4))
     for ax, z_star in zip(axes[:2], where, strict=True):
         plot_beam_histogram(model, z, z_exp, z_star, ax=ax)
     fit.plot(ax=axes[2])
     axes[2].set_title(f"EM: {fit.iterations} iterations")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path, dpi=110)
 
 
 def save_field_picture(
@@ -171,13 +175,8 @@ def save_field_picture(
     figure: bright where an end point is likely), and beside it the map with matched scans:
     each of ``matches`` is (scan end points at the start pose, at the matched pose, the
     matched pose), drawn red and green."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     grid = model.grid
-    fig, axes = plt.subplots(1, 2 if matches else 1, figsize=(14 if matches else 7, 6.5))
+    fig, axes = _figure(1, 2 if matches else 1, figsize=(14 if matches else 7, 6.5))
     axes = np.atleast_1d(axes)
     axes[0].imshow(np.exp(model.field), origin="lower", cmap="gray", extent=grid.extent)
     axes[0].set_title(f"likelihood field, sigma_hit {model.sigma_hit:g} m")
@@ -188,31 +187,20 @@ def save_field_picture(
             axes[1].plot(after[:, 0], after[:, 1], "g.", ms=1.5)
             axes[1].plot(*pose[:2], "go", ms=3)
         axes[1].set_title("scan-to-map: start (red), matched (green)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path, dpi=100)
 
 
 def save_localization_picture(
     grid: OccupancyGrid, path: str | Path, reference: np.ndarray, estimates: np.ndarray
 ) -> Path:
     """The filter's estimates over the map beside the reference trajectory."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(8, 8))
+    fig, ax = _figure(figsize=(8, 8))
     plot_map(grid, ax=ax)
     ax.plot(reference[:, 0], reference[:, 1], "-", color="tab:green", lw=1.5, label="reference")
     ax.plot(estimates[:, 0], estimates[:, 1], "-", color="tab:red", lw=0.8, label="MCL estimate")
     ax.plot(*estimates[0, :2], "x", color="tab:red", ms=8)
     ax.legend(loc="upper right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path, dpi=120)
 
 
 def save_particle_gif(
@@ -223,13 +211,10 @@ def save_particle_gif(
 ) -> Path:
     """An animation (GIF, matplotlib's Pillow writer) of the particle cloud over the map:
     each frame ``(scan, particles (N, 3), estimate (3,), reference (3,))``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.animation import FuncAnimation, PillowWriter
 
-    fig, ax = plt.subplots(figsize=(6, 6))
+    fig, ax = _figure(figsize=(6, 6))
     plot_map(grid, ax=ax)
     cloud = ax.plot([], [], ".", ms=1, color="tab:orange", alpha=0.5)[0]
     est = ax.plot([], [], "o", ms=5, color="tab:red", label="estimate")[0]
