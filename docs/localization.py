@@ -8,8 +8,9 @@ spread over the free cells, KLD-adaptive) along the whole log from its raw odome
 against the corrected poses the filter never sees. Two settings side by side: the learned beam
 model with the project's filter settings, and nav2_amcl's defaults for every parameter
 (:data:`sensormodels.localization.NAV2`), on the same filter: KLD sampling, updates annealed to
-keep 30 % of the particles effective, estimates refined by scan matching
-(:func:`sensormodels.localization.refiner`).
+keep 30 % of the particles effective, half the particles redrawn where the fit stays below
+what the model gives at right poses (:class:`sensormodels.localization.Relocalization`), the
+heaviest cluster's mean refined by scan matching (:func:`sensormodels.localization.refiner`).
 """
 
 from __future__ import annotations
@@ -24,7 +25,14 @@ import numpy as np
 
 from sensormodels import learning
 from sensormodels.io.log import read_log
-from sensormodels.localization import GLOBAL_START, NAV2, KLDSampling, run_localization
+from sensormodels.localization import (
+    GLOBAL_START,
+    NAV2,
+    KLDSampling,
+    Relocalization,
+    fit_threshold,
+    run_localization,
+)
 from sensormodels.mapping import build_map
 from sensormodels.models.beam import BeamModel
 
@@ -52,6 +60,9 @@ def runs(name: str, path: Path, seeds: int) -> list[dict]:
     settings = {"learned": beam | LEARNED_FILTER | PER_LOG[name], "nav2 defaults": NAV2}
     rows = []
     for label, params in settings.items():
+        # Relocalize where the fit stays below the 1st percentile of the fit at the reference
+        # poses of the scans the beam model was learned on.
+        threshold = fit_threshold(log.select(fit_scans), grid, "beam", params, 0.01)
         for seed in range(seeds):
             t0 = time.perf_counter()
             info, _ = run_localization(
@@ -64,8 +75,15 @@ def runs(name: str, path: Path, seeds: int) -> list[dict]:
                 seed,
                 kld=KLDSampling(),
                 min_ess=0.3,
+                relocalize=Relocalization(threshold),
             )
-            row = {"log": name, "settings": label, "seed": seed, "s": time.perf_counter() - t0}
+            row = {
+                "log": name,
+                "settings": label,
+                "seed": seed,
+                "threshold": threshold,
+                "s": time.perf_counter() - t0,
+            }
             info = {k: (float(v) if isinstance(v, np.floating) else v) for k, v in info.items()}
             rows.append(row | info)
             print(row | info, flush=True)
@@ -84,8 +102,12 @@ def report(rows: list[dict], seeds: int) -> str:
         f"`python docs/localization.py --seeds {seeds}` ({time.strftime('%Y-%m-%d')}; "
         f"{machine()}). Map from the even scans; beam model learned by EM on scans 1 mod 4; "
         "10,000 particles spread over the free cells, KLD-adaptive (nav2's pf_err 0.05, pf_z 0.99, "
-        "min 500); updates annealed to keep 30 % of the particles effective; the whole log from "
-        "its raw odometry; estimates refined by scan matching; scored "
+        "min 500); updates annealed to keep 30 % of the particles effective; half the particles "
+        "redrawn over the free cells where the median fit of 10 scans (best particle's "
+        "log-likelihood per beam) is below the 1st percentile of the fit at the reference poses of "
+        "the scans the model was learned on; the whole log from its raw odometry; the estimate is "
+        "the heaviest cluster's mean under the scan's full posterior, refined by scan matching; "
+        "scored "
         "against the corrected poses. *Within* = 0.2 m and 0.1 rad of the reference. *Converged* "
         "(the issue's definition) = within and staying within to the end of the log.",
         "",
@@ -136,15 +158,15 @@ def report(rows: list[dict], seeds: int) -> str:
         "Per seed:",
         "",
         "| log | settings | seed | first within | share within after "
-        "| RMSE after first (cm) | converged at | RMSE once converged (cm) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| RMSE after first (cm) | converged at | RMSE once converged (cm) | relocalized |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in runs_:
         share = r["within_after_first"]
         lines.append(
             f"| {r['log']} | {r['settings']} | {r['seed']} | {r['first_within_at_scan']} | "
             f"{'-' if share is None else f'{share:.1%}'} | {cm(r['rmse_after_first_m'])} | "
-            f"{r['converged_at_scan']} | {cm(r['rmse_m'])} |"
+            f"{r['converged_at_scan']} | {cm(r['rmse_m'])} | {r.get('relocalized', '-')} |"
         )
     return "\n".join(lines) + "\n"
 

@@ -158,8 +158,11 @@ def test_localize_json(tmp_path, capsys):
     assert info["particles_median"] == 500  # KLD: a tracked cloud shrinks to the minimum
     assert (tmp_path / "traj.png").stat().st_size > 10_000
     assert (tmp_path / "cloud.gif").read_bytes()[:6] == b"GIF89a"
-    assert main([*argv[:-1], "--params", "nav2-defaults", "--json", "--no-refine"]) == 0
-    assert json.loads(capsys.readouterr().out)["particles_median"] == 2000
+    # A threshold no fit reaches: half the particles are redrawn after every 10 scans.
+    more = ["--params", "nav2-defaults", "--json", "--no-refine", "--relocalize", "100"]
+    assert main([*argv[:-1], *more]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["particles_median"] == 2000 and info["relocalized"] == 910 // 10
     bag = str(DATA / "bags" / "laser_scan_matcher_demo.bag")
     assert main(["localize", bag, "--map", str(tmp_path / "m.yaml")]) == 2
     assert "no reliable poses" in capsys.readouterr().err

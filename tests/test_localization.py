@@ -11,6 +11,9 @@ import sensormodels as sm
 from sensormodels.localization import (
     KLDSampling,
     MonteCarloLocalization,
+    Relocalization,
+    clusters,
+    fit_threshold,
     low_variance_resample,
     run_localization,
 )
@@ -147,3 +150,74 @@ def test_annealing_keeps_the_effective_sample_size(intel_log):
     assert mcl.applied_tempering == 1.0
     with pytest.raises(sm.InvalidArgumentError, match="min_ess"):
         MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 10, min_ess=1.5)
+
+
+def test_clusters_join_neighbouring_bins_and_wrap_the_heading():
+    rng = np.random.default_rng(4)
+    a = np.column_stack(
+        [rng.normal(0, 0.3, 300), rng.normal(0, 0.3, 300), rng.normal(np.pi, 0.05, 300)]
+    )
+    b = np.column_stack(
+        [rng.normal(5, 0.3, 200), rng.normal(0, 0.3, 200), rng.normal(0, 0.05, 200)]
+    )
+    labels = clusters(np.vstack([a, sm.geometry.wrap_angle(b)]))
+    # The first group straddles +-pi (headings on both sides) and is still one cluster.
+    assert np.ptp(sm.geometry.wrap_angle(a[:, 2])) > 6
+    assert len(set(labels[:300])) == 1 and len(set(labels[300:])) == 1
+    assert labels[0] != labels[300]
+
+
+def test_estimate_is_the_heaviest_clusters_mean(intel_log):
+    grid = sm.build_map(intel_log, 0.05).grid
+    model = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, intel_log.range_max, 1.0)
+    mcl = MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 10, seed=0)
+    here, there = intel_log.poses[100], intel_log.poses[400]
+    mcl.particles = np.vstack([np.repeat(here[None], 6, 0), np.repeat(there[None], 4, 0)])
+    mcl.particles[:6, 0] += np.linspace(-0.1, 0.1, 6)
+    mcl.log_weights = np.log(np.full(10, 0.1))
+    mean, cov = mcl.estimate()
+    # The plain mean over all particles would lie between the two places.
+    np.testing.assert_allclose(mean, here, atol=1e-12)
+    assert cov[0, 0] == pytest.approx(np.var(np.linspace(-0.1, 0.1, 6)))
+
+
+def test_relocalization_redraws_particles_where_the_fit_stays_poor(intel_log):
+    grid = sm.build_map(intel_log, 0.05).grid
+    fit_scans = np.arange(1, len(intel_log), 4)
+    threshold = fit_threshold(intel_log.select(fit_scans), grid, "likelihood-field")
+    model = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, intel_log.range_max, 1.0, normalize=True)
+    rule = Relocalization(threshold, window=5, share=0.5)
+
+    def run(start: np.ndarray) -> MonteCarloLocalization:
+        mcl = MonteCarloLocalization(
+            grid,
+            model,
+            sm.OdometryMotionModel(0.1, 0.05, 0.1, 0.05),
+            2000,
+            sensor_pose=intel_log.sensor_pose,
+            seed=1,
+            relocalize=rule,
+            tempering=0.15,
+            max_beams=None,
+        )
+        mcl.initialize(start, np.diag([0.05, 0.05, 0.02]) ** 2)
+        motion = intel_log.odometry_motion()
+        for k in range(300, 305):
+            mcl.predict(motion[k])
+            mcl.update(intel_log.scan(k))
+        return mcl
+
+    # Tracked from the right place: the fit stays above the threshold, nothing is redrawn.
+    right = run(intel_log.poses[299])
+    assert right.relocalized == 0 and min(right.fits) > threshold
+    # Started 2 m and a quarter turn off: at the end of a window of poor fits half the
+    # particles are redrawn over the free cells.
+    wrong = run(intel_log.poses[299] + [2.0, 0.0, np.pi / 2])
+    assert wrong.relocalized == 1 and len(wrong.particles) == 2000
+    centre = np.median(wrong.particles[:, :2], axis=0)
+    spread = np.hypot(*(wrong.particles[:, :2] - centre).T) > 1.0
+    assert spread.mean() == pytest.approx(0.5, abs=0.05)
+    with pytest.raises(sm.InvalidArgumentError, match="share"):
+        Relocalization(threshold, share=0.0)
+    with pytest.raises(sm.InvalidArgumentError, match="window"):
+        Relocalization(threshold, window=0)

@@ -186,7 +186,7 @@ def cmd_match(args: argparse.Namespace) -> int:
 
 def cmd_localize(args: argparse.Namespace) -> int:
     from .learning import require_poses
-    from .localization import NAV2, KLDSampling, run_localization
+    from .localization import NAV2, KLDSampling, Relocalization, run_localization
 
     if args.gif_every < 1:
         raise SensorModelsError(f"--gif-every: {args.gif_every}; expected at least 1 scan")
@@ -225,6 +225,7 @@ def cmd_localize(args: argparse.Namespace) -> int:
             kld=KLDSampling() if args.kld else None,
             on_step=record,
             min_ess=args.min_ess,
+            relocalize=None if args.relocalize is None else Relocalization(args.relocalize),
         )
     if args.plot:
         from .plot import save_localization_picture
@@ -327,6 +328,13 @@ def parser() -> argparse.ArgumentParser:
         "--min-ess",
         type=float,
         help="anneal updates to keep this fraction of the particles effective (global starts: 0.3)",
+    )
+    loc.add_argument(
+        "--relocalize",
+        type=float,
+        metavar="NATS",
+        help="redraw half the particles where the median fit of 10 scans (best particle's "
+        "log-likelihood per beam) falls below this",
     )
     loc.add_argument(
         "--no-refine", action="store_true", help="report the particles' mean unrefined"

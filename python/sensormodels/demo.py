@@ -142,15 +142,28 @@ def field_step(
 
 
 def localization_step(
-    log: ScanLog, grid: OccupancyGrid, beam: BeamModel, out: Path, bar: Any
+    log: ScanLog,
+    grid: OccupancyGrid,
+    beam: BeamModel,
+    fit_scans: np.ndarray,
+    out: Path,
+    bar: Any,
 ) -> list[tuple[str, str]]:
     """Global Monte Carlo localization along the whole log with the learned beam model and the
     global-start settings, 10,000 particles adapting by KLD sampling, updates annealed to keep
-    30 % of the particles effective."""
-    from .localization import GLOBAL_START, KLDSampling, run_localization
+    30 % of the particles effective, relocalizing where the fit stays below the 1st percentile
+    of the fit at the reference poses of ``fit_scans`` (the scans the model was learned on)."""
+    from .localization import (
+        GLOBAL_START,
+        KLDSampling,
+        Relocalization,
+        fit_threshold,
+        run_localization,
+    )
     from .plot import save_localization_picture
 
     params = {k: float(getattr(beam, k)) for k in PARAMS} | GLOBAL_START
+    threshold = fit_threshold(log.select(fit_scans), grid, "beam", params, 0.01)
     task = bar.add_task("localizing globally", total=len(log))
     info, estimates = run_localization(
         log,
@@ -163,6 +176,7 @@ def localization_step(
         progress=lambda d, _t: bar.update(task, completed=d),
         kld=KLDSampling(),
         min_ess=0.3,
+        relocalize=Relocalization(threshold),
     )
     picture = save_localization_picture(
         grid, out / "localization.png", require_poses(log), estimates
@@ -180,7 +194,8 @@ def localization_step(
             f"{info['particles_median']:.0f}), learned beam model on 60 beams: first within "
             f"0.2 m / 0.1 rad at scan {first}, {info['within_after_first']:.1%} of scans within "
             f"from there on (RMSE {info['rmse_after_first_m'] * 100:.1f} cm); within for good "
-            f"from scan {info['converged_at_scan']}, {rmse}; "
+            f"from scan {info['converged_at_scan']}, {rmse}; relocalized "
+            f"{info['relocalized']} times (threshold {threshold:.2f} nats a beam); "
             f"{info['ms_per_update']:.1f} ms an update",
         ),
         ("localization picture", f"{picture} (estimates, refined by scan matching, and reference)"),
@@ -265,7 +280,7 @@ def run_demo(out: Path, data: Path | None = None, resolution: float = 0.05) -> i
     rows += beam_rows
     rows += field_step(log, grid, score_scans, out)
     with Progress(console=console, transient=True) as bar:
-        rows += localization_step(log, grid, beam, out, bar)
+        rows += localization_step(log, grid, beam, fit_scans, out, bar)
     rows.append(("total time", f"{time.perf_counter() - start:.2f} s"))
     pictures = ["intel_map.png", "beam_fit.png", "likelihood_field.png", "localization.png"]
     rows.append(("report", str(write_report(out, rows, pictures))))

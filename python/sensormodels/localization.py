@@ -44,6 +44,30 @@ def low_variance_resample(
     return _core.low_variance_resample(w, float(rng.uniform()), int(count or w.size))
 
 
+def score_scan(
+    model: Any,
+    scan: Any,
+    poses: np.ndarray,
+    caster: Any,
+    sensor_pose: np.ndarray,
+    max_beams: int | None,
+    tempering: float = 1.0,
+) -> tuple[np.ndarray, dict[str, int]]:
+    """log p(scan | pose, map)^tempering for each pose under the beam model (with ``caster``)
+    or the likelihood field, on ``max_beams`` beams, with the counts of scored beams."""
+    if isinstance(model, BeamModel):
+        return model.log_likelihood(
+            scan,
+            poses,
+            caster,
+            sensor_pose,
+            tempering=tempering,
+            max_beams=max_beams,
+            return_counts=True,
+        )
+    return model.log_likelihood(scan, poses, sensor_pose, max_beams, tempering, return_counts=True)
+
+
 @dataclass(frozen=True)
 class KLDSampling:
     """KLD-adaptive particle count (Fox 2003; [PR] Table 8.4): after resampling, as few
@@ -75,6 +99,33 @@ class KLDSampling:
         return int(enough[0]) + 1 if enough.size else len(particles)
 
 
+@dataclass(frozen=True)
+class Relocalization:
+    """Sensor resetting on an absolute test of the fit: where the filter's best explanation of
+    the scans stays worse than the model says a right pose gives, a ``share`` of the particles
+    is redrawn uniformly over the free cells (as in Lenser & Veloso's sensor resetting, and
+    Augmented MCL's injections, [PR] Table 8.3). The fit of a scan is the best particle's
+    log-likelihood per scored beam, untempered; the test is its median over the last ``window``
+    scans against ``threshold`` (nats per beam), after which it waits another window.
+
+    A departure from Table 8.3, whose ratio of a fast to a slow average of the likelihood only
+    sees a *drop*: a filter that settles on a wrong place from the start (a corridor of similar
+    offices) never sees one. :func:`fit_threshold` calibrates ``threshold`` for a learned model
+    on the scans it was learned from."""
+
+    threshold: float
+    window: int = 10
+    share: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.threshold):
+            raise InvalidArgumentError(f"threshold: {self.threshold}; expected a finite number")
+        if int(self.window) < 1:
+            raise InvalidArgumentError(f"window: {self.window}; expected at least 1 scan")
+        if not 0.0 < self.share <= 1.0:
+            raise InvalidArgumentError(f"share: {self.share}; expected a fraction in (0, 1]")
+
+
 class MonteCarloLocalization:
     """A particle filter over robot poses on ``grid``.
 
@@ -103,7 +154,10 @@ class MonteCarloLocalization:
         the particles drawn uniformly over the free cells instead; None (nav2's default 0, 0)
         for none. With this package's normalised scan log-likelihoods the average swings by
         tens of nats between scans, so injections come often: on FR079's global starts it
-        kept 10,000 particles spread and 3 % of scans within (docs/localization.md uses none).
+        kept 10,000 particles spread and 3 % of scans within (docs/localization.md uses
+        ``relocalize`` instead).
+    relocalize : a :class:`Relocalization` (random particles where the fit stays below what the
+        model gives at right poses), or None.
     """
 
     def __init__(
@@ -121,6 +175,7 @@ class MonteCarloLocalization:
         kld: KLDSampling | None = None,
         recovery: tuple[float, float] | None = None,
         min_ess: float | None = None,
+        relocalize: Relocalization | None = None,
     ) -> None:
         if int(n_particles) < 1:
             raise InvalidArgumentError(f"n_particles: {n_particles}; expected at least 1")
@@ -157,6 +212,9 @@ class MonteCarloLocalization:
         if min_ess is not None and not 0.0 < min_ess < 1.0:
             raise InvalidArgumentError(f"min_ess: {min_ess}; expected a fraction in (0, 1)")
         self.min_ess = min_ess
+        self.relocalize = relocalize
+        self.fits: list[float] = []
+        self.relocalized = 0
         self.applied_tempering = self.tempering
         # log w_slow and log w_fast of Table 8.3 (None until the first update sets them).
         self.log_w_slow: float | None = None
@@ -165,11 +223,13 @@ class MonteCarloLocalization:
         self.particles = np.zeros((self.n, 3))
         self.log_weights = np.full(self.n, -np.log(self.n))
         self.resampled = 0
+        self._posterior: tuple[np.ndarray, np.ndarray] | None = None
 
     def initialize_global(self) -> None:
         """Particles uniform over the free cells (uniform position within a cell, any heading)."""
         self.particles = self.uniform_poses(self.n)
         self.log_weights = np.full(self.n, -np.log(self.n))
+        self._posterior = None
 
     def uniform_poses(self, n: int) -> np.ndarray:
         """``n`` poses uniform over the free cells."""
@@ -196,6 +256,7 @@ class MonteCarloLocalization:
         self.particles = self.rng.multivariate_normal(mean, cov, self.n)
         self.particles[:, 2] = wrap_angle(self.particles[:, 2])
         self.log_weights = np.full(self.n, -np.log(self.n))
+        self._posterior = None
 
     def predict(self, motion: npt.ArrayLike) -> None:
         """Move every particle with the motion model's noise: by the odometry ``motion``
@@ -209,6 +270,7 @@ class MonteCarloLocalization:
         )
         if m.shape != (3,) or not np.isfinite(m).all():
             raise InvalidArgumentError(f"motion: {m}; expected a finite {what}")
+        self._posterior = None
         if isinstance(self.motion_model, VelocityMotionModel):
             self.particles = self.motion_model.sample(self.particles, m[:2], m[2], self.rng)
         else:
@@ -217,31 +279,24 @@ class MonteCarloLocalization:
     def update(self, scan: Any) -> None:
         """Weight the particles by p(scan | particle, map) and resample if the weights have
         degenerated. A scan with nothing to score (every beam max-range) leaves them as they are."""
-        if isinstance(self.sensor_model, BeamModel):
-            ll, counts = self.sensor_model.log_likelihood(
-                scan,
-                self.particles,
-                self.caster,
-                self.sensor_pose,
-                tempering=self.tempering,
-                max_beams=self.max_beams,
-                return_counts=True,
-            )
-        else:
-            ll, counts = self.sensor_model.log_likelihood(
-                scan,
-                self.particles,
-                self.sensor_pose,
-                self.max_beams,
-                self.tempering,
-                return_counts=True,
-            )
+        ll, counts = score_scan(
+            self.sensor_model,
+            scan,
+            self.particles,
+            self.caster,
+            self.sensor_pose,
+            self.max_beams,
+            self.tempering,
+        )
         ll = np.where(np.isfinite(ll), ll, -np.inf)
         if counts["scored"] == 0 or np.all(ll == -np.inf):
             return
+        fit = float(ll.max()) / (self.tempering * counts["scored"])
         if self.recovery is not None:
             # The fit of the scan as scored, before any annealing changes its scale.
             self._track_likelihood(float(logsumexp(self.log_weights + ll)))
+        # What estimate() reports: this scan's posterior, before annealing flattens it.
+        self._posterior = (self.particles.copy(), self.log_weights + ll)
         if self.min_ess is not None:
             ll = ll * self._annealing(ll)
         self.log_weights = self.log_weights + ll
@@ -249,6 +304,24 @@ class MonteCarloLocalization:
         self.log_weights = np.log(np.maximum(w, 1e-300))
         if 1.0 / np.dot(w, w) < self.resample_threshold * len(w):
             self.resample()
+        if self.relocalize is not None:
+            self._test_fit(fit)
+
+    def _test_fit(self, fit: float) -> None:
+        """Record the scan's fit; where the last window's median is below the threshold,
+        resample to the full count and redraw a share of the particles uniformly."""
+        assert self.relocalize is not None
+        self.fits.append(fit)
+        window = self.fits[-self.relocalize.window :]
+        if len(window) < self.relocalize.window or np.median(window) >= self.relocalize.threshold:
+            return
+        keep = self.particles[low_variance_resample(self.weights, self.rng, self.n)]
+        fresh = self.rng.random(self.n) < self.relocalize.share
+        keep[fresh] = self.uniform_poses(int(fresh.sum()))
+        self.particles = keep
+        self.log_weights = np.full(self.n, -np.log(self.n))
+        self.fits = []
+        self.relocalized += 1
 
     def _annealing(self, ll: np.ndarray) -> float:
         """The factor (<= 1) on this update's log-likelihoods that keeps the effective sample
@@ -318,18 +391,52 @@ class MonteCarloLocalization:
         self.resampled += 1
 
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:
-        """The weighted mean pose (circular mean of the heading) and its (3, 3) covariance."""
-        w = self.weights
-        x = np.sum(w * self.particles[:, 0])
-        y = np.sum(w * self.particles[:, 1])
-        theta = np.arctan2(
-            np.sum(w * np.sin(self.particles[:, 2])), np.sum(w * np.cos(self.particles[:, 2]))
-        )
-        mean = np.array([x, y, theta])
-        d = self.particles - mean
-        d[:, 2] = wrap_angle(d[:, 2])
-        cov = (w[:, None] * d).T @ d
-        return mean, cov
+        """The pose estimate and its (3, 3) covariance: the weighted mean (circular mean of the
+        heading) of the heaviest cluster of particles, as AMCL reports it, rather than [PR]'s
+        mean over all particles, which lands between the places of a multimodal cloud (a
+        global start, or just after random particles were drawn). Right after an update the
+        weights are that scan's full posterior, before annealing (``min_ess``) flattened them
+        and resampling drew from them: annealing keeps the cloud wide for the next scans, the
+        estimate need not be (in a wide cloud the annealed mean sat 0.3-0.45 m off on the Intel
+        log while the scan's best particles were near the reference)."""
+        particles, log_w = self._posterior or (self.particles, self.log_weights)
+        w = np.exp(log_w - log_w.max())
+        labels = clusters(particles)
+        best = labels == np.argmax(np.bincount(labels, weights=w))
+        return weighted_mean(particles[best], w[best] / w[best].sum())
+
+
+def clusters(
+    particles: np.ndarray, bin_size: tuple[float, float, float] = (0.5, 0.5, np.radians(10.0))
+) -> np.ndarray:
+    """A cluster label per particle: the connected groups of occupied histogram bins
+    (``bin_size`` m, m, rad; nav2's KLD bins), neighbours in x, y and heading counted (AMCL's
+    pf_kdtree_cluster). Headings wrap: the heading bins are cut at an empty one where there is
+    one (a cloud occupying every heading bin is cut at -pi)."""
+    from scipy import ndimage
+
+    size = np.asarray(bin_size, dtype=float)
+    xy = np.floor(particles[:, :2] / size[:2]).astype(np.int64)
+    xy -= xy.min(axis=0)
+    turns = int(np.ceil(2 * np.pi / size[2]))
+    heading = np.floor((wrap_angle(particles[:, 2]) + np.pi) / size[2]).astype(np.int64) % turns
+    empty = np.flatnonzero(np.bincount(heading, minlength=turns) == 0)
+    if empty.size:
+        heading = (heading - empty[0] - 1) % turns
+    occupied = np.zeros((*(xy.max(axis=0) + 1), turns), dtype=bool)
+    occupied[xy[:, 0], xy[:, 1], heading] = True
+    labels, _ = ndimage.label(occupied, structure=np.ones((3, 3, 3), dtype=bool))
+    return labels[xy[:, 0], xy[:, 1], heading]
+
+
+def weighted_mean(particles: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The weighted mean pose (circular mean of the heading) of ``particles`` with normalised
+    weights ``w``, and their (3, 3) covariance about it."""
+    theta = np.arctan2(np.sum(w * np.sin(particles[:, 2])), np.sum(w * np.cos(particles[:, 2])))
+    mean = np.array([np.sum(w * particles[:, 0]), np.sum(w * particles[:, 1]), theta])
+    d = particles - mean
+    d[:, 2] = wrap_angle(d[:, 2])
+    return mean, (w[:, None] * d).T @ d
 
 
 #: The filter's settings when the caller gives none: the likelihood field of [PR] Table 6.3 at
@@ -400,6 +507,36 @@ def sensor_model(
     raise InvalidArgumentError(f"model: {model!r}; expected 'likelihood-field' or 'beam'")
 
 
+def fit_threshold(
+    log: Any,
+    grid: OccupancyGrid,
+    model: str = "beam",
+    params: dict[str, float] | None = None,
+    quantile: float = 0.01,
+) -> float:
+    """A :class:`Relocalization` threshold: the ``quantile`` over ``log``'s scans of the fit a
+    filter with ``model`` and ``params`` (as :func:`run_localization` takes them) sees at the
+    reference poses, the log-likelihood per scored beam of ``max_beams`` beams. For a learned
+    model, pass the scans it was learned from (they carry the reference poses already used)."""
+    from .learning import require_poses
+
+    if not 0.0 < quantile < 1.0:
+        raise InvalidArgumentError(f"quantile: {quantile}; expected a fraction in (0, 1)")
+    poses = require_poses(log)
+    p = {**DEFAULTS, **(params or {})}
+    sensor, caster = sensor_model(model, grid, p, log.range_max)
+    beams = int(p["max_beams"]) or None
+    fits = []
+    for k in range(len(log)):
+        scan = log.scan(k)
+        ll, counts = score_scan(sensor, scan, poses[k][None], caster, log.sensor_pose, beams)
+        if counts["scored"] > 0:
+            fits.append(float(ll[0]) / counts["scored"])
+    if not fits:
+        raise InvalidArgumentError(f"{log.source}: no scan with a beam to score")
+    return float(np.quantile(fits, quantile))
+
+
 #: The refinement's correlative search window (m, rad) around the particles' mean before
 #: Gauss-Newton: +-0.2 m slid along a corridor where the cloud is long (0.26-0.4 m off on the
 #: Intel log's last scans); without a search, a tracked cloud 13 cm off stayed 13 cm off.
@@ -434,6 +571,7 @@ def run_localization(
     on_step: Any = None,
     recovery: tuple[float, float] | None = None,
     min_ess: float | None = None,
+    relocalize: Relocalization | None = None,
 ) -> tuple[dict[str, Any], np.ndarray]:
     """Localize along ``log`` on ``grid`` from its raw odometry, scored against its reference
     poses (which the filter never sees): converged = within 0.2 m and 0.1 rad of the reference
@@ -475,6 +613,7 @@ def run_localization(
         kld=kld,
         recovery=recovery,
         min_ess=min_ess,
+        relocalize=relocalize,
     )
     if global_start:
         mcl.initialize_global()
@@ -501,6 +640,7 @@ def run_localization(
     return score_trajectory(est, reference) | {
         "ms_per_update": 1e3 * seconds / len(log),
         "particles_median": float(np.median(counts)),
+        "relocalized": mcl.relocalized,
     }, est
 
 
