@@ -17,6 +17,7 @@ Run from the repository root: ``python docs/likelihood_field.py [--pairs N]``. F
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -37,40 +38,72 @@ from _logs import IMG, LOGS, ROOT, machine
 FINDINGS = (ROOT / "docs" / "likelihood_field_findings.md").read_text()
 
 
-def simulated(log, grid, pairs: int, rng) -> dict:
-    """Scan pairs simulated in ``grid`` at the log's consecutive corrected poses, with the beam
-    model learned on the log (held-out protocol) as noise: the truth is the poses' motion."""
-    _, fit_scans, _ = learning.held_out_split(len(log))
-    data = learning.beam_data(log, grid, fit_scans)
-    noise = sm.BeamModel.fit(data.z, data.z_exp, log.range_max).model
+#: The readings' noise when it is the sensor's rather than the map's: the SICK LMS's
+#: specified range accuracy, about 1 cm.
+SENSOR_SIGMA = 0.01
+
+
+def simulated_log(log, grid, noise, rng):
+    """The log with every scan replaced by one ray cast in ``grid`` at its corrected pose
+    (exact caster) with readings drawn from ``noise``: the truth is then exact."""
     caster = sm.RayCaster(grid, "exact", max_range=log.range_max)
+    z_star = caster.cast(log.poses, log.angles, log.sensor_pose)
+    return dataclasses.replace(log, ranges=noise.sample(z_star, rng))
+
+
+def cramer_rao(log, grid, sigma: float, scans: np.ndarray, rng) -> tuple[float, float]:
+    """The median translation (m) and rotation (rad) error that the Cramer-Rao bound allows an
+    unbiased scan-to-scan matcher at ``scans``: Fisher information J = sum g g^T / sigma^2 over
+    the beams, g the derivative of the expected range by a robot-frame motion (central
+    differences of the exact caster; beams whose range jumps at an edge left out), doubled for
+    two noisy scans (covariance 2 J^-1), and the median of errors drawn from that Gaussian.
+    Only the Gaussian hit part of the noise: short and random readings make it worse."""
+    caster = sm.RayCaster(grid, "exact", max_range=log.range_max)
+    step = np.array([0.002, 0.002, 0.0002])
+    draws = []
+    for k in scans:
+        z = caster.cast(log.poses[k][None], log.angles, log.sensor_pose)[0]
+        g = np.empty((len(z), 3))
+        for j in range(3):
+            d = np.zeros(3)
+            d[j] = step[j]
+            moved = sm.compose(log.poses[k], np.array([d, -d]))
+            plus, minus = caster.cast(moved, log.angles, log.sensor_pose)
+            g[:, j] = np.where(np.abs(plus - minus) < 0.05, (plus - minus) / (2 * step[j]), np.nan)
+        ok = np.isfinite(g).all(axis=1) & (z < log.range_max)
+        info = g[ok].T @ g[ok] / sigma**2
+        draws.append(rng.multivariate_normal(np.zeros(3), 2 * np.linalg.inv(info), 500))
+    e = np.concatenate(draws)
+    return float(np.median(np.hypot(e[:, 0], e[:, 1]))), float(np.median(np.abs(e[:, 2])))
+
+
+def simulated(log, grid, held, pairs: int, rng) -> list[dict]:
+    """Scan-to-scan pairs and scan-to-map scans simulated in ``grid`` (the map of every scan)
+    at the corrected poses, with the beam model learned on the log (held-out protocol) as the
+    noise, and with that model at the sensor's sigma_hit; each beside the Cramer-Rao bound."""
+    _, fit_scans, _ = learning.held_out_split(len(log))
+    data = learning.beam_data(log, held, fit_scans)
+    learned = sm.BeamModel.fit(data.z, data.z_exp, log.range_max).model
     chosen = np.linspace(1, len(log) - 1, pairs).round().astype(int)
-    motion = log.odometry_motion()
-    found, truth = [], []
-    for k in chosen:
-        scans = []
-        for pose in (log.poses[k - 1], log.poses[k]):
-            z_star = caster.cast(pose[None], log.angles, log.sensor_pose)[0]
-            z = noise.sample(z_star, rng)
-            scans.append(
-                sm.LaserScan.from_angles(
-                    np.where(z >= log.range_max, np.inf, z),
-                    log.angles,
-                    range_min=0.0,
-                    range_max=log.range_max,
-                )
-            )
-        motion = sm.relative(log.poses[k - 1], log.poses[k])
-        guess = matching.odometry_guess(motion, k)
-        found.append(matching.match_scans(scans[0], scans[1], guess, log.sensor_pose).pose)
-        truth.append(motion)
-    err = sm.relative(np.array(truth), np.array(found))
-    return {
-        "translation": float(np.median(np.hypot(err[:, 0], err[:, 1]))),
-        "rotation": float(np.median(np.abs(err[:, 2]))),
-        "pairs": len(chosen),
-        "noise": noise,
-    }
+    rows = []
+    for label, noise in (
+        ("learned", learned),
+        ("learned, sigma_hit 1 cm", dataclasses.replace(learned, sigma_hit=SENSOR_SIGMA)),
+    ):
+        sim = simulated_log(log, grid, noise, rng)
+        s2s = matching.evaluate_scan_to_scan(sim, pairs=pairs)
+        s2m = matching.evaluate_scan_to_map(sim, grid, scans=pairs)
+        bound = cramer_rao(log, grid, noise.sigma_hit, chosen, rng)
+        rows.append({"noise": label, "model": noise, "s2s": s2s, "s2m": s2m, "bound": bound})
+    return rows
+
+
+def reference_noise(s2s: dict) -> tuple[float, float]:
+    """Least-squares slopes of the matched forward motion on the reference's, and of the
+    reference's on the matched. Noise in the regressor flattens a slope: where the first is
+    the flatter, the reference carries more of the noise."""
+    truth, found = s2s["reference_motion"][:, 0], s2s["found"][:, 0]
+    return float(np.polyfit(truth, found, 1)[0]), float(np.polyfit(found, truth, 1)[0])
 
 
 def pictures(name: str, log, grid) -> None:
@@ -107,14 +140,14 @@ def main() -> None:
         full = sm.build_map(log, 0.05).grid
         map_scans, _, _ = learning.held_out_split(len(log))
         held = sm.build_map(log.select(map_scans), 0.05).grid
-        s2s = matching.evaluate_scan_to_scan(log, pairs=args.pairs)
+        s2s = matching.evaluate_scan_to_scan(log, pairs=args.pairs, keep_poses=True)
         odd = log.select(np.arange(1, len(log), 2))
         s2m = matching.evaluate_scan_to_map(odd, held, scans=300)
         odo = matching.evaluate_odometry(log if args.pairs is None else log.select(slice(0, 300)))
-        sim = simulated(log, full, 200, rng)
+        sim = simulated(log, full, held, 200, rng)
         pictures(name, log, held)
         rows.append((name, s2s, s2m, odo, sim))
-        print(name, s2s, s2m, odo, {k: v for k, v in sim.items() if k != "noise"})
+        print(name, s2s["translation_error_m"], s2m["translation_error_m"], odo, flush=True)
     cm, deg = 100.0, 180.0 / np.pi
     lines = [
         "# Likelihood field and scan matching on real logs",
@@ -127,32 +160,53 @@ def main() -> None:
         "",
         "## Scan-to-scan, consecutive pairs, against the corrected poses",
         "",
+        "The slopes regress the pairs' forward motion found by the matcher on the reference's "
+        "and back: noise in the regressor flattens its slope, so a first slope flatter than the "
+        "second says the reference carries more of the pairs' noise than the matcher.",
+        "",
         "| log | pairs | median translation cm | median rotation deg | p95 translation cm "
-        "| ICP median cm | ICP median deg | ms per pair |",
-        "|---|---|---|---|---|---|---|---|",
+        "| ICP median cm | ICP median deg | ms per pair | slope found on reference "
+        "| slope reference on found |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, s2s, _, _, _ in rows:
         t, r = s2s["translation_error_m"], s2s["rotation_error_rad"]
         lines.append(
             f"| {name} | {s2s['pairs']} | {t['median'] * cm:.2f} | {r['median'] * deg:.3f} | "
             f"{t['p95'] * cm:.2f} | {s2s['icp_translation_error_m']['median'] * cm:.2f} | "
-            f"{s2s['icp_rotation_error_rad']['median'] * deg:.3f} | {s2s['ms_per_scan']:.1f} |"
+            f"{s2s['icp_rotation_error_rad']['median'] * deg:.3f} | {s2s['ms_per_scan']:.1f} | "
+            "{:.3f} | {:.3f} |".format(*reference_noise(s2s))
         )
     lines += [
         "",
-        "## Scan-to-scan on simulated pairs (exact truth)",
+        "## Simulated scans (exact truth)",
         "",
-        "Pairs ray cast in the log's map at consecutive corrected poses, readings drawn from the "
-        "beam model learned on the log (held-out protocol), matched from the raw odometry.",
+        "Every scan ray cast (exact caster) in the log's map of all scans at its corrected pose, "
+        "readings drawn from the beam model learned on the log (held-out protocol), or from that "
+        f"model with sigma_hit {SENSOR_SIGMA * 100:.0f} cm (the laser's own noise, without the "
+        "map's share). Scan-to-scan on consecutive pairs from the raw odometry; scan-to-map in "
+        "the same map from a 0.3 m / 10 deg perturbation. *Bound*: the median error the "
+        "Cramer-Rao bound allows an unbiased scan-to-scan matcher with the Gaussian part of the "
+        "noise alone (covariance twice the inverse Fisher information of one scan, from the "
+        "ray-cast range derivatives).",
         "",
-        "| log | pairs | median translation mm | median rotation deg |",
-        "|---|---|---|---|",
+        "| log | noise | sigma_hit cm | pairs | scan-to-scan mm | deg | bound mm | bound deg "
+        "| ICP mm | ICP deg | scan-to-map within 2 cm | scan-to-map median mm |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name, _, _, _, sim in rows:
-        lines.append(
-            f"| {name} | {sim['pairs']} | {sim['translation'] * 1000:.1f} | "
-            f"{sim['rotation'] * deg:.3f} |"
-        )
+    for name, _, _, _, sims in rows:
+        for r in sims:
+            a, m = r["s2s"], r["s2m"]
+            lines.append(
+                f"| {name} | {r['noise']} | {r['model'].sigma_hit * cm:.1f} | {a['pairs']} | "
+                f"{a['translation_error_m']['median'] * 1000:.1f} | "
+                f"{a['rotation_error_rad']['median'] * deg:.3f} | {r['bound'][0] * 1000:.1f} | "
+                f"{r['bound'][1] * deg:.3f} | "
+                f"{a['icp_translation_error_m']['median'] * 1000:.1f} | "
+                f"{a['icp_rotation_error_rad']['median'] * deg:.3f} | "
+                f"{m['converged_within_2cm']:.1%} | "
+                f"{m['translation_error_m']['median'] * 1000:.1f} |"
+            )
     lines += [
         "",
         "## Scan-to-map from a 0.3 m / 10 deg perturbation",

@@ -226,12 +226,17 @@ def _stats(values: np.ndarray) -> dict[str, float]:
 
 
 def evaluate_scan_to_scan(
-    log: Any, pairs: int | None = None, progress: Any = None, **options: Any
+    log: Any,
+    pairs: int | None = None,
+    progress: Any = None,
+    keep_poses: bool = False,
+    **options: Any,
 ) -> dict[str, Any]:
     """Scan-to-scan on consecutive pairs of a log with reference poses, each searched around
     the raw odometry motion (no motion where the log has none), scored against the reference's
     relative pose; ``pairs`` evenly spread pairs (default all). Also point-to-line ICP
-    (:mod:`sensormodels.icp`) on the same pairs, side by side."""
+    (:mod:`sensormodels.icp`) on the same pairs, side by side. ``keep_poses`` adds the (P, 3)
+    relative poses: ``reference_motion``, ``found`` and ``icp_found``."""
     import time
 
     from .icp import point_to_line
@@ -259,6 +264,12 @@ def evaluate_scan_to_scan(
         out[f"{name}translation_error_m"] = _stats(np.hypot(err[:, 0], err[:, 1]))
         out[f"{name}rotation_error_rad"] = _stats(np.abs(err[:, 2]))
     out["ms_per_scan"] = 1e3 * seconds / max(chosen.size, 1)
+    if keep_poses:
+        out |= {
+            "reference_motion": truth,
+            "found": np.array(found),
+            "icp_found": np.array(baseline),
+        }
     return out
 
 
