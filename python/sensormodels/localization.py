@@ -6,10 +6,12 @@ space, and resampled by low-variance resampling ([PR] Table 4.4) when the effect
 drops below a fraction of the particle count (resampling only then, a common refinement of
 Table 8.2, which resamples every step). Options: the particle count adapting by KLD sampling
 ([PR] Table 8.4, Fox 2003, drawn at resampling as AMCL does it); random particles injected when
-the fit drops (Augmented MCL, [PR] Table 8.3); updates annealed to keep a share of the particles
-effective (global starts). Sampling, scoring and resampling run in the Rust core with the GIL
-released; this class keeps the particles and the bookkeeping. :func:`run_localization` runs a
-filter along a log and scores it.
+the fit drops (Augmented MCL, [PR] Table 8.3) or stays below what the model gives at right
+poses (:class:`Relocalization`); updates annealed to keep a share of the particles effective
+(global starts). The estimate is the heaviest cluster's mean (as AMCL reports it). Sampling,
+scoring and resampling run in the Rust core with the GIL released; this class keeps the
+particles and the bookkeeping. :func:`run_localization` runs a filter along a log and scores
+it.
 """
 
 from __future__ import annotations
