@@ -225,7 +225,7 @@ class MonteCarloLocalization:
         self.particles = np.zeros((self.n, 3))
         self.log_weights = np.full(self.n, -np.log(self.n))
         self.resampled = 0
-        self._posterior: tuple[np.ndarray, np.ndarray] | None = None
+        self._posterior: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def initialize_global(self) -> None:
         """Particles uniform over the free cells (uniform position within a cell, any heading)."""
@@ -297,11 +297,12 @@ class MonteCarloLocalization:
         if self.recovery is not None:
             # The fit of the scan as scored, before any annealing changes its scale.
             self._track_likelihood(float(logsumexp(self.log_weights + ll)))
-        # What estimate() reports: this scan's posterior, before annealing flattens it.
-        self._posterior = (self.particles.copy(), self.log_weights + ll)
+        full = self.log_weights + ll
         if self.min_ess is not None:
             ll = ll * self._annealing(ll)
         self.log_weights = self.log_weights + ll
+        # What estimate() reports from: this scan's weights, annealed and not, before resampling.
+        self._posterior = (self.particles.copy(), self.log_weights.copy(), full)
         w = self.weights
         self.log_weights = np.log(np.maximum(w, 1e-300))
         if 1.0 / np.dot(w, w) < self.resample_threshold * len(w):
@@ -396,16 +397,24 @@ class MonteCarloLocalization:
         """The pose estimate and its (3, 3) covariance: the weighted mean (circular mean of the
         heading) of the heaviest cluster of particles, as AMCL reports it, rather than [PR]'s
         mean over all particles, which lands between the places of a multimodal cloud (a
-        global start, or just after random particles were drawn). Right after an update the
-        weights are that scan's full posterior, before annealing (``min_ess``) flattened them
-        and resampling drew from them: annealing keeps the cloud wide for the next scans, the
-        estimate need not be (in a wide cloud the annealed mean sat 0.3-0.45 m off on the Intel
-        log while the scan's best particles were near the reference)."""
-        particles, log_w = self._posterior or (self.particles, self.log_weights)
-        w = np.exp(log_w - log_w.max())
+        global start, or just after random particles were drawn).
+
+        Right after an annealed update (``min_ess``) the cluster is chosen by the annealed
+        weights, and its mean taken under the scan's full posterior: annealing keeps the cloud
+        wide for the next scans, the estimate need not be (in a wide cloud the annealed mean
+        sat 0.3-0.45 m off on the Intel log where the scan's best particles were near the
+        reference), while choosing the place by the full posterior let one scan pull the
+        estimate to freshly drawn particles that happened to fit it (FR079)."""
+        particles, annealed, full = self._posterior or (
+            self.particles,
+            self.log_weights,
+            self.log_weights,
+        )
         labels = clusters(particles)
-        best = labels == np.argmax(np.bincount(labels, weights=w))
-        return weighted_mean(particles[best], w[best] / w[best].sum())
+        mass = np.bincount(labels, weights=np.exp(annealed - annealed.max()))
+        best = labels == np.argmax(mass)
+        w = np.exp(full[best] - full[best].max())
+        return weighted_mean(particles[best], w / w.sum())
 
 
 def clusters(
