@@ -221,3 +221,24 @@ def test_relocalization_redraws_particles_where_the_fit_stays_poor(intel_log):
         Relocalization(threshold, share=0.0)
     with pytest.raises(sm.InvalidArgumentError, match="window"):
         Relocalization(threshold, window=0)
+
+
+def test_estimate_after_an_annealed_update_uses_the_scans_full_posterior(intel_log):
+    grid = sm.build_map(intel_log, 0.05).grid
+    model = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, intel_log.range_max, 1.0)
+    mcl = MonteCarloLocalization(
+        grid, model, sm.OdometryMotionModel(), 4000, seed=3, min_ess=0.3, resample_threshold=0.0
+    )
+    truth = intel_log.poses[300]
+    # A wide cloud centred 0.25 m beside the robot: annealing keeps much of it effective.
+    mcl.initialize(truth + [0.25, 0.0, 0.0], np.diag([0.3, 0.3, 0.1]) ** 2)
+    mcl.update(intel_log.scan(300))
+    assert mcl.applied_tempering < 1.0  # annealed: 30 % of the particles stay effective
+    w = mcl.weights  # the annealed weights (no resampling here)
+    annealed_mean = np.sum(w[:, None] * mcl.particles[:, :2], axis=0)
+    estimate, _ = mcl.estimate()
+    off = np.hypot(*(estimate[:2] - truth[:2]))
+    assert off < 0.05
+    assert np.hypot(*(annealed_mean - truth[:2])) > 2 * off
+    with pytest.raises(sm.InvalidArgumentError, match="quantile"):
+        fit_threshold(intel_log.select(slice(0, 5)), grid, "likelihood-field", quantile=1.0)
