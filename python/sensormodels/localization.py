@@ -481,14 +481,17 @@ NAV2: dict[str, float] = NAV2_DEFAULTS | {
 }
 
 #: Settings for a global start (the demo, docs/localization.py): odometry noise wide enough to
-#: find the robot anywhere, 60 beams tempered to 0.3.
+#: find the robot anywhere; 90 beams tempered to 0.2 (the weight of 18 independent beams).
+#: 60 beams at 0.3 lost the robot along the Intel log's last corridor on most seeds (0.5-0.9 m
+#: for a few scans; median RMSE after first within 4.6 cm, 3 of 10 seeds above 5 cm); 90 beams
+#: 4.1 cm, 2 above.
 GLOBAL_START: dict[str, float] = {
     "alpha1": 0.1,
     "alpha2": 0.05,
     "alpha3": 0.1,
     "alpha4": 0.05,
-    "max_beams": 60,
-    "tempering": 0.3,
+    "max_beams": 90,
+    "tempering": 0.2,
 }
 
 
