@@ -231,7 +231,7 @@ def test_estimate_after_an_annealed_update_uses_the_scans_full_posterior(intel_l
     )
     truth = intel_log.poses[300]
     # A wide cloud centred 0.25 m beside the robot: annealing keeps much of it effective.
-    mcl.initialize(truth + [0.25, 0.0, 0.0], np.diag([0.3, 0.3, 0.1]) ** 2)
+    mcl.initialize(truth + np.array([0.25, 0.0, 0.0]), np.diag([0.3, 0.3, 0.1]) ** 2)
     mcl.update(intel_log.scan(300))
     assert mcl.applied_tempering < 1.0  # annealed: 30 % of the particles stay effective
     w = mcl.weights  # the annealed weights (no resampling here)

@@ -191,7 +191,8 @@ def localization_step(
         (
             "global localization",
             f"10,000 particles spread over the free cells (KLD-adaptive, median "
-            f"{info['particles_median']:.0f}), learned beam model on {params['max_beams']:.0f} beams: first within "
+            f"{info['particles_median']:.0f}), learned beam model on "
+            f"{params['max_beams']:.0f} beams: first within "
             f"0.2 m / 0.1 rad at scan {first}, {info['within_after_first']:.1%} of scans within "
             f"from there on (RMSE {info['rmse_after_first_m'] * 100:.1f} cm); within for good "
             f"from scan {info['converged_at_scan']}, {rmse}; relocalized "
