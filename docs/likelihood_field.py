@@ -6,8 +6,9 @@ Run from the repository root: ``python docs/likelihood_field.py [--pairs N]``. F
 
 - scan-to-scan on consecutive pairs against the corrected poses' relative motion, beside
   point-to-line ICP on the same pairs;
-- scan-to-scan on pairs simulated in the log's map (built from its corrected poses) at known
-  poses with the learned beam model's noise, where the truth is exact;
+- the log simulated in its map (built from its corrected poses) at the corrected poses, with the
+  learned beam model's noise and with that model at the laser's 1 cm, where the truth is exact:
+  scan-to-scan (beside ICP and the Cramer-Rao bound) and scan-to-map;
 - scan-to-map from a 0.3 m / 10 deg perturbation against the map of the even scans, on odd
   scans;
 - laser odometry over the log, by Kuemmerle et al.'s relation error;

@@ -123,9 +123,9 @@ def report(rows: list[dict], seeds: int) -> str:
         "- nav2 defaults: " + ", ".join(f"{k} {v}" for k, v in NAV2.items()),
         "",
         "| log | settings | reached within | converged | median first within (scan) | median share "
-        "within after | median RMSE after first within (cm) | median RMSE once converged (cm) "
-        "| s a run |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "within after | median RMSE after first within (cm) | RMSE after first within <= 5 cm "
+        "| median RMSE once converged (cm) | s a run |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     runs_ = [r for r in rows if "seed" in r]
     for key in dict.fromkeys((r["log"], r["settings"]) for r in runs_):
@@ -139,6 +139,7 @@ def report(rows: list[dict], seeds: int) -> str:
             f"{np.median(first) if first else '-'} | "
             f"{f'{np.median(share):.1%}' if share else '-'} | "
             f"{cm(float(np.median(after)) if after else None)} | "
+            f"{sum(a <= 0.05 for a in after)} of {len(group)} | "
             f"{cm(float(np.median(good)) if good else None)} | "
             f"{np.median([r['s'] for r in group]):.0f} |"
         )
