@@ -212,16 +212,21 @@ def main() -> None:
         "",
         "## Scan-to-map from a 0.3 m / 10 deg perturbation",
         "",
-        "Odd scans against the map of the even scans; a window of +-0.5 m / +-20 deg.",
+        "Odd scans against the map of the even scans; a window of +-0.5 m / +-20 deg. Each scan is "
+        "also matched from its reference pose unperturbed: how far from the reference that match "
+        "lands (the map's and the reference's own disagreement), and how many perturbed matches "
+        "land within 2 cm of it (the basin of convergence).",
         "",
-        "| log | scans | median translation cm | median rotation deg | within 2 cm | ms per scan |",
-        "|---|---|---|---|---|---|",
+        "| log | scans | median translation cm | median rotation deg | within 2 cm | from the "
+        "reference: median cm | within 2 cm of the match from the reference | ms per scan |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for name, _, s2m, _, _ in rows:
         lines.append(
             f"| {name} | {s2m['scans']} | {s2m['translation_error_m']['median'] * cm:.2f} | "
             f"{s2m['rotation_error_rad']['median'] * deg:.3f} | "
-            f"{s2m['converged_within_2cm']:.1%} | {s2m['ms_per_scan']:.1f} |"
+            f"{s2m['converged_within_2cm']:.1%} | {s2m['from_reference_m']['median'] * cm:.2f} | "
+            f"{s2m['agrees_with_from_reference_2cm']:.1%} | {s2m['ms_per_scan']:.1f} |"
         )
     lines += [
         "",

@@ -26,6 +26,7 @@ import numpy as np
 from sensormodels import learning
 from sensormodels.io.log import read_log
 from sensormodels.localization import (
+    GLOBAL_KLD,
     GLOBAL_START,
     NAV2,
     KLDSampling,
@@ -44,6 +45,9 @@ from _logs import LOGS, ROOT, machine
 #: translation noise is twice the step (alpha3 = 4) to take the robot backwards too.
 LEARNED_FILTER = GLOBAL_START
 PER_LOG = {"Intel": {}, "FR079": {"alpha3": 4.0}}
+#: KLD sampling per setting: the project's for the learned row, nav2's (500 particles at least)
+#: for its own.
+KLD = {"learned": GLOBAL_KLD, "nav2 defaults": KLDSampling()}
 
 
 def learned_beam(log, grid, fit_scans) -> dict[str, float]:
@@ -73,7 +77,7 @@ def runs(name: str, path: Path, seeds: int) -> list[dict]:
                 10_000,
                 True,
                 seed,
-                kld=KLDSampling(),
+                kld=KLD[label],
                 min_ess=0.3,
                 relocalize=Relocalization(threshold),
             )
@@ -101,8 +105,9 @@ def report(rows: list[dict], seeds: int) -> str:
         "",
         f"`python docs/localization.py --seeds {seeds}` ({time.strftime('%Y-%m-%d')}; "
         f"{machine()}). Map from the even scans; beam model learned by EM on scans 1 mod 4; "
-        "10,000 particles spread over the free cells, KLD-adaptive (nav2's pf_err 0.05, pf_z 0.99, "
-        "min 500); updates annealed to keep 30 % of the particles effective; half the particles "
+        "10,000 particles spread over the free cells, KLD-adaptive (nav2's pf_err 0.05, pf_z 0.99; "
+        "at least 3,000 particles for the learned settings, nav2's 500 for its own); updates "
+        "annealed to keep 30 % of the particles effective; half the particles "
         "redrawn over the free cells where the median fit of 10 scans (best particle's "
         "log-likelihood per beam) is below the 1st percentile of the fit at the reference poses of "
         "the scans the model was learned on; the whole log from its raw odometry; the estimate is "

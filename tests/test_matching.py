@@ -3,6 +3,8 @@ offsets on synthetic and real scans, scan-to-scan, bad input."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -95,6 +97,22 @@ def test_icp_baseline_agrees_on_a_simulated_pair():
     found = icp.point_to_line(ref, new)
     err = sm.relative(motion, found)
     assert np.hypot(err[0], err[1]) < 0.02 and abs(err[2]) < np.radians(0.5)
+
+
+def test_scan_to_map_tells_the_basin_from_the_reference_error(intel_map, intel_log):
+    # Real scans on the map they helped build: matched from their reference pose or from
+    # 0.3 m / 10 deg off, they land on the same pose (the basin). With every reference pose
+    # moved 4 cm sideways, only the distance from the reference grows, by about those 4 cm.
+    piece = intel_log.select(slice(200, 260, 3))
+    exact = matching.evaluate_scan_to_map(piece, intel_map, scans=None)
+    moved = dataclasses.replace(piece, poses=piece.poses + np.array([0.0, 0.04, 0.0]))
+    off = matching.evaluate_scan_to_map(moved, intel_map, scans=None)
+    assert exact["agrees_with_from_reference_2cm"] >= 0.9
+    assert off["agrees_with_from_reference_2cm"] >= 0.9
+    assert exact["from_reference_m"]["median"] < 0.03
+    growth = off["from_reference_m"]["median"] - exact["from_reference_m"]["median"]
+    assert 0.015 < growth < 0.045
+    assert off["converged_within_2cm"] <= 0.1 < exact["converged_within_2cm"]
 
 
 def test_laser_odometry_and_relation_errors_on_a_piece_of_the_log(intel_log):

@@ -127,7 +127,10 @@ def field_step(
             f"{s2m['scans']} held-out scans from 0.3 m / 10 deg off: median "
             f"{s2m['translation_error_m']['median'] * cm:.1f} cm, "
             f"{s2m['rotation_error_rad']['median'] * deg:.2f} deg, "
-            f"{s2m['converged_within_2cm']:.0%} within 2 cm, {s2m['ms_per_scan']:.1f} ms a scan",
+            f"{s2m['converged_within_2cm']:.0%} within 2 cm ("
+            f"{s2m['agrees_with_from_reference_2cm']:.0%} within 2 cm of the match from the "
+            f"reference pose, itself {s2m['from_reference_m']['median'] * cm:.1f} cm off), "
+            f"{s2m['ms_per_scan']:.1f} ms a scan",
         ),
         (
             "scan-to-scan",
@@ -150,12 +153,13 @@ def localization_step(
     bar: Any,
 ) -> list[tuple[str, str]]:
     """Global Monte Carlo localization along the whole log with the learned beam model and the
-    global-start settings, 10,000 particles adapting by KLD sampling, updates annealed to keep
-    30 % of the particles effective, relocalizing where the fit stays below the 1st percentile
-    of the fit at the reference poses of ``fit_scans`` (the scans the model was learned on)."""
+    global-start settings, 10,000 particles adapting by KLD sampling (3,000 at least), updates
+    annealed to keep 30 % of the particles effective, relocalizing where the fit stays below the
+    1st percentile of the fit at the reference poses of ``fit_scans`` (the scans the model was
+    learned on)."""
     from .localization import (
+        GLOBAL_KLD,
         GLOBAL_START,
-        KLDSampling,
         Relocalization,
         fit_threshold,
         run_localization,
@@ -174,7 +178,7 @@ def localization_step(
         global_start=True,
         seed=0,
         progress=lambda d, _t: bar.update(task, completed=d),
-        kld=KLDSampling(),
+        kld=GLOBAL_KLD,
         min_ess=0.3,
         relocalize=Relocalization(threshold),
     )
@@ -190,7 +194,7 @@ def localization_step(
     return [
         (
             "global localization",
-            f"10,000 particles spread over the free cells (KLD-adaptive, median "
+            f"10,000 particles spread over the free cells (KLD-adaptive, at least 3,000, median "
             f"{info['particles_median']:.0f}), learned beam model on "
             f"{params['max_beams']:.0f} beams: first within "
             f"0.2 m / 0.1 rad at scan {first}, {info['within_after_first']:.1%} of scans within "

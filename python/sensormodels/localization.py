@@ -494,6 +494,13 @@ GLOBAL_START: dict[str, float] = {
     "tempering": 0.2,
 }
 
+#: KLD sampling for a global start: nav2's, but never fewer than 3,000 particles (nav2: 500).
+#: Annealing keeps the cloud about 2 m long in the Intel log's last corridor (1 m between
+#: scans), and the 1,500 particles KLD then keeps sample the scan's narrow peak too sparsely:
+#: on seed 5 the best of them sat 0.68 m ahead of the reference at the last scan. With 3,000,
+#: 3 of 3 seeds tried stayed within to the end, against 1 of 3 with 500.
+GLOBAL_KLD = KLDSampling(min_particles=3000)
+
 
 def sensor_model(
     model: str, grid: OccupancyGrid, params: dict[str, float], max_range: float

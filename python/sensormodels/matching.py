@@ -285,7 +285,10 @@ def evaluate_scan_to_map(
     """Scan-to-map from each chosen scan's reference pose moved by exactly ``perturb`` (metres
     in a random direction, radians with a random sign), in a window 1.5 times as wide (at least
     0.5 m and 20 deg); scored against the reference pose: the errors and the fraction that
-    converged to within 2 cm."""
+    converged to within 2 cm. To tell the basin of convergence from the reference's own
+    accuracy, each scan is also matched from its reference pose unperturbed: how far that match
+    lands from the reference (``from_reference_m``), and the fraction of perturbed matches
+    within 2 cm of it (``agrees_with_from_reference_2cm``)."""
     import time
 
     from .learning import require_poses
@@ -298,7 +301,7 @@ def evaluate_scan_to_map(
     if scans is not None and scans < chosen.size:
         chosen = chosen[np.linspace(0, chosen.size - 1, int(scans)).round().astype(int)]
     linear, angular = max(0.5, 1.5 * perturb[0]), max(np.radians(20), 1.5 * perturb[1])
-    found, seconds = [], 0.0
+    found, unperturbed, seconds = [], [], 0.0
     for n, k in enumerate(chosen):
         direction = rng.uniform(-np.pi, np.pi)
         turn = perturb[1] * rng.choice([-1.0, 1.0])
@@ -307,15 +310,24 @@ def evaluate_scan_to_map(
         r = matcher.match(log.scan(k), reference[k] + offset, log.sensor_pose, linear, angular)
         seconds += time.perf_counter() - start
         found.append(r.pose)
+        unperturbed.append(
+            matcher.match(log.scan(k), reference[k], log.sensor_pose, linear, angular).pose
+        )
         if progress is not None:
             progress(n + 1, chosen.size)
     err = relative(reference[chosen], np.array(found))
     translation = np.hypot(err[:, 0], err[:, 1])
+    floor = relative(reference[chosen], np.array(unperturbed))
+    basin = relative(np.array(unperturbed), np.array(found))
     return {
         "scans": int(chosen.size),
         "translation_error_m": _stats(translation),
         "rotation_error_rad": _stats(np.abs(err[:, 2])),
         "converged_within_2cm": float(np.mean(translation <= 0.02)),
+        "from_reference_m": _stats(np.hypot(floor[:, 0], floor[:, 1])),
+        "agrees_with_from_reference_2cm": float(
+            np.mean(np.hypot(basin[:, 0], basin[:, 1]) <= 0.02)
+        ),
         "ms_per_scan": 1e3 * seconds / max(chosen.size, 1),
     }
 
