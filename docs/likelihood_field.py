@@ -81,7 +81,8 @@ def cramer_rao(log, grid, sigma: float, scans: np.ndarray, rng) -> tuple[float, 
 def simulated(log, grid, held, pairs: int, rng) -> list[dict]:
     """Scan-to-scan pairs and scan-to-map scans simulated in ``grid`` (the map of every scan)
     at the corrected poses, with the beam model learned on the log (held-out protocol) as the
-    noise, and with that model at the sensor's sigma_hit; each beside the Cramer-Rao bound."""
+    noise, and with that model at the sensor's sigma_hit; scan-to-scan beside the Cramer-Rao
+    bound, scan-to-map on the map of the even simulated scans."""
     _, fit_scans, _ = learning.held_out_split(len(log))
     data = learning.beam_data(log, held, fit_scans)
     learned = sm.BeamModel.fit(data.z, data.z_exp, log.range_max).model
@@ -93,7 +94,17 @@ def simulated(log, grid, held, pairs: int, rng) -> list[dict]:
     ):
         sim = simulated_log(log, grid, noise, rng)
         s2s = matching.evaluate_scan_to_scan(sim, pairs=pairs)
-        s2m = matching.evaluate_scan_to_map(sim, grid, scans=pairs)
+        # Scan-to-map as on the real log, odd scans on the map of the even ones, that map built
+        # from the simulated scans at their exact poses. The world moves half a cell against
+        # the new grid: cast in a grid, every surface lies on a cell face, so on the same grid
+        # each wall's occupied cells sit half a cell behind it and the field (distances to cell
+        # centres) pulls the scan into the walls: Intel at 1 cm noise then lands 2.3 cm
+        # (median) from its exact pose, 2.1 cm of it forward; half a cell across, 0.5 cm.
+        # Real surfaces fall anywhere in their cells.
+        sim = dataclasses.replace(sim, poses=sim.poses + np.array([0.025, 0.025, 0.0]))
+        sim_map = sm.build_map(sim.select(np.arange(0, len(sim), 2)), 0.05).grid
+        odd = sim.select(np.arange(1, len(sim), 2))
+        s2m = matching.evaluate_scan_to_map(odd, sim_map, scans=pairs)
         bound = cramer_rao(log, grid, noise.sigma_hit, chosen, rng)
         rows.append({"noise": label, "model": noise, "s2s": s2s, "s2m": s2m, "bound": bound})
     return rows
@@ -185,15 +196,19 @@ def main() -> None:
         "Every scan ray cast (exact caster) in the log's map of all scans at its corrected pose, "
         "readings drawn from the beam model learned on the log (held-out protocol), or from that "
         f"model with sigma_hit {SENSOR_SIGMA * 100:.0f} cm (the laser's own noise, without the "
-        "map's share). Scan-to-scan on consecutive pairs from the raw odometry; scan-to-map in "
-        "the same map from a 0.3 m / 10 deg perturbation. *Bound*: the median error the "
-        "Cramer-Rao bound allows an unbiased scan-to-scan matcher with the Gaussian part of the "
-        "noise alone (covariance twice the inverse Fisher information of one scan, from the "
-        "ray-cast range derivatives).",
+        "map's share). Scan-to-scan on consecutive pairs from the raw odometry; scan-to-map as "
+        "on the real log (odd scans from a 0.3 m / 10 deg perturbation on the map of the even "
+        "ones), the map built from the simulated scans at their exact poses on a grid half a "
+        "cell across from the one they were cast in (so that the walls run through cell centres "
+        "rather than along cell faces). *Bound*: the "
+        "median error the Cramer-Rao bound allows an unbiased scan-to-scan matcher with the "
+        "Gaussian part of the noise alone (covariance twice the inverse Fisher information of "
+        "one scan, from the ray-cast range derivatives).",
         "",
         "| log | noise | sigma_hit cm | pairs | scan-to-scan mm | deg | bound mm | bound deg "
-        "| ICP mm | ICP deg | scan-to-map within 2 cm | scan-to-map median mm |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| ICP mm | ICP deg | scan-to-map within 2 cm | scan-to-map median mm | scan-to-map from "
+        "the exact pose, median mm |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, _, _, _, sims in rows:
         for r in sims:
@@ -206,7 +221,8 @@ def main() -> None:
                 f"{a['icp_translation_error_m']['median'] * 1000:.1f} | "
                 f"{a['icp_rotation_error_rad']['median'] * deg:.3f} | "
                 f"{m['converged_within_2cm']:.1%} | "
-                f"{m['translation_error_m']['median'] * 1000:.1f} |"
+                f"{m['translation_error_m']['median'] * 1000:.1f} | "
+                f"{m['from_reference_m']['median'] * 1000:.1f} |"
             )
     lines += [
         "",
