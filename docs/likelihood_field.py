@@ -35,7 +35,7 @@ from sensormodels.plot import plot_map
 sys.path.insert(0, str(Path(__file__).parent))
 from _logs import IMG, LOGS, ROOT, machine
 
-#: What the numbers say (written from the run of 2026-12-12; re-read them after a new run).
+#: What the numbers say (written from the run of 2026-12-15; re-read them after a new run).
 FINDINGS = (ROOT / "docs" / "likelihood_field_findings.md").read_text()
 
 
