@@ -200,7 +200,8 @@ def localization_step(
             f"0.2 m / 0.1 rad at scan {first}, {info['within_after_first']:.1%} of scans within "
             f"from there on (RMSE {info['rmse_after_first_m'] * 100:.1f} cm); within for good "
             f"from scan {info['converged_at_scan']}, {rmse}; relocalized "
-            f"{info['relocalized']} times (threshold {threshold:.2f} nats a beam); "
+            f"{info['relocalized']} {'time' if info['relocalized'] == 1 else 'times'} "
+            f"(threshold {threshold:.2f} nats a beam); "
             f"{info['ms_per_update']:.1f} ms an update",
         ),
         ("localization picture", f"{picture} (estimates, refined by scan matching, and reference)"),
