@@ -102,7 +102,8 @@ def test_icp_baseline_agrees_on_a_simulated_pair():
 def test_scan_to_map_tells_the_basin_from_the_reference_error(intel_map, intel_log):
     # Real scans on the map they helped build: matched from their reference pose or from
     # 0.3 m / 10 deg off, they land on the same pose (the basin). With every reference pose
-    # moved 4 cm sideways, only the distance from the reference grows, by about those 4 cm.
+    # moved 4 cm sideways, only the distance from the reference grows (about 2.7 cm: the shift
+    # adds to the match's own offset of about 2 cm in other directions).
     piece = intel_log.select(slice(200, 260, 3))
     exact = matching.evaluate_scan_to_map(piece, intel_map, scans=None)
     moved = dataclasses.replace(piece, poses=piece.poses + np.array([0.0, 0.04, 0.0]))
