@@ -83,7 +83,7 @@ def simulated(log, grid, held, pairs: int, rng) -> list[dict]:
     at the corrected poses, with the beam model learned on the log (held-out protocol) as the
     noise, and with that model at the sensor's sigma_hit; scan-to-scan beside the Cramer-Rao
     bound, scan-to-map on the map of the even simulated scans."""
-    _, fit_scans, _ = learning.held_out_split(len(log))
+    map_scans, fit_scans, _ = learning.held_out_split(len(log))
     data = learning.beam_data(log, held, fit_scans)
     learned = sm.BeamModel.fit(data.z, data.z_exp, log.range_max).model
     chosen = np.linspace(1, len(log) - 1, pairs).round().astype(int)
@@ -101,8 +101,9 @@ def simulated(log, grid, held, pairs: int, rng) -> list[dict]:
         # centres) pulls the scan into the walls: Intel at 1 cm noise then lands 2.3 cm
         # (median) from its exact pose, 2.1 cm of it forward; half a cell across, 0.5 cm.
         # Real surfaces fall anywhere in their cells.
-        sim = dataclasses.replace(sim, poses=sim.poses + np.array([0.025, 0.025, 0.0]))
-        sim_map = sm.build_map(sim.select(np.arange(0, len(sim), 2)), 0.05).grid
+        half = grid.resolution / 2
+        sim = dataclasses.replace(sim, poses=sim.poses + np.array([half, half, 0.0]))
+        sim_map = sm.build_map(sim.select(map_scans), grid.resolution).grid
         odd = sim.select(np.arange(1, len(sim), 2))
         s2m = matching.evaluate_scan_to_map(odd, sim_map, scans=pairs)
         bound = cramer_rao(log, grid, noise.sigma_hit, chosen, rng)
