@@ -45,8 +45,10 @@ def main() -> None:
     console = Console()
     grid = sm.OccupancyGrid.from_yaml(ROOT / "data" / "maps" / "basement_hallways_5cm.yaml")
     r = 25.0
-    build = median_seconds(lambda: sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, r), repeats)
-    model = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, r)
+    build = median_seconds(
+        lambda: sm.LikelihoodFieldModel(grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.1, r)), repeats
+    )
+    model = sm.LikelihoodFieldModel(grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.1, r))
     rng = np.random.default_rng(0)
     x0, y0, _ = grid.origin
     free = np.argwhere(grid.state == sm.CellState.FREE)

@@ -29,7 +29,9 @@ def main() -> None:
     console = Console()
     log = sm.read_log(ROOT / "data" / "carmen" / "intel-corrected.log.gz")
     grid = sm.build_map(log, 0.05).grid
-    model = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, log.range_max, 1.0)
+    model = sm.LikelihoodFieldModel(
+        grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.1, log.range_max, 1.0)
+    )
     mcl = MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 5000, seed=0)
     mcl.initialize(log.poses[100], np.diag([0.1, 0.1, 0.05]) ** 2)
     motion = log.odometry_motion()

@@ -120,12 +120,16 @@ def reference_noise(s2s: dict) -> tuple[float, float]:
 
 
 def pictures(name: str, log, grid) -> None:
-    model = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, log.range_max, 1.0)
+    model = sm.LikelihoodFieldModel(
+        grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.1, log.range_max, 1.0)
+    )
     fig, axes = plt.subplots(1, 2, figsize=(14, 6.5))
     axes[0].imshow(np.exp(model.field), origin="lower", cmap="gray_r", extent=grid.extent)
     axes[0].set_title(f"{name}: likelihood field p(z | x, m) of an end point (sigma 0.1 m)")
     plot_map(grid, ax=axes[1])
-    matcher = matching.ScanMatcher(sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.05, log.range_max))
+    matcher = matching.ScanMatcher(
+        sm.LikelihoodFieldModel(grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.05, log.range_max))
+    )
     rng = np.random.default_rng(1)
     for k in np.linspace(10, len(log) - 10, 6).astype(int):
         start = log.poses[k] + [*(0.3 * rng.standard_normal(2)), np.radians(10)]

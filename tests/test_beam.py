@@ -22,7 +22,7 @@ def models(draw, point_mass=None):
         if (point_mass if point_mass is not None else draw(st.booleans()))
         else draw(st.floats(0.01, 0.5))
     )
-    return sm.BeamModel(
+    return sm.BeamParams(
         *(w / w.sum()),
         sigma_hit=draw(st.floats(0.02, 2.0)),
         lambda_short=draw(st.floats(0.05, 5.0)),
@@ -80,26 +80,26 @@ def test_logpdf_is_log_of_pdf(model, z, where):
 
 
 def test_log_density_is_finite_where_the_density_underflows():
-    model = sm.BeamModel(0.9, 0.1, 0.0, 0.0, sigma_hit=0.01, lambda_short=1.0, max_range=20.0)
+    model = sm.BeamParams(0.9, 0.1, 0.0, 0.0, sigma_hit=0.01, lambda_short=1.0, max_range=20.0)
     assert model.pdf(15.0, 1.0) == 0.0
     assert np.isfinite(model.logpdf(15.0, 1.0)) and model.logpdf(15.0, 1.0) < -1e5
 
 
 def test_max_readings_and_invalid_readings():
-    model = sm.BeamModel(
+    model = sm.BeamParams(
         0.6, 0.1, 0.1, 0.2, sigma_hit=0.2, lambda_short=0.5, max_range=10.0, z_small=None
     )
     # +inf, max_range and beyond are all max readings: the point mass plus nothing else.
     np.testing.assert_allclose(model.pdf([np.inf, 10.0, 81.83], 4.0), 0.1 + 0.0, rtol=1e-12)
     assert model.logpdf(np.nan, 4.0) == -np.inf and model.logpdf(-1.0, 4.0) == -np.inf
-    narrow = sm.BeamModel(
+    narrow = sm.BeamParams(
         0.6, 0.1, 0.1, 0.2, sigma_hit=0.2, lambda_short=0.5, max_range=10.0, z_small=0.05
     )
     assert narrow.logpdf(np.inf, 4.0) == pytest.approx(model.logpdf(np.inf, 4.0) - np.log(0.05))
 
 
 def test_broadcasting_and_components():
-    model = sm.BeamModel(0.7, 0.1, 0.05, 0.15, sigma_hit=0.2, lambda_short=0.5, max_range=10.0)
+    model = sm.BeamParams(0.7, 0.1, 0.05, 0.15, sigma_hit=0.2, lambda_short=0.5, max_range=10.0)
     z = np.linspace(0, 10, 7)[:, None]
     z_exp = np.array([1.0, 3.0, 5.0])
     assert model.logpdf(z, z_exp).shape == (7, 3)
@@ -113,7 +113,7 @@ def test_broadcasting_and_components():
 
 @pytest.mark.parametrize("z_exp", [0.8, 3.0, 9.5])
 def test_samples_pass_a_ks_test_against_the_pdf(z_exp):
-    model = sm.BeamModel(
+    model = sm.BeamParams(
         0.6, 0.15, 0.1, 0.15, sigma_hit=0.3, lambda_short=0.7, max_range=10.0, z_small=0.2
     )
     samples = model.sample(np.full(20_000, z_exp), rng=1)
@@ -127,7 +127,7 @@ def test_samples_pass_a_ks_test_against_the_pdf(z_exp):
 
 
 def test_point_mass_samples_and_causes_shares():
-    model = sm.BeamModel(
+    model = sm.BeamParams(
         0.5, 0.2, 0.2, 0.1, sigma_hit=0.1, lambda_short=1.0, max_range=8.0, z_small=None
     )
     s = model.sample(np.full(100_000, 4.0), rng=np.random.default_rng(7))
@@ -157,11 +157,11 @@ def test_bad_parameters_are_named(kwargs, match):
         "max_range": 10.0,
     }
     with pytest.raises(sm.InvalidArgumentError, match=match):
-        sm.BeamModel(**{**base, **kwargs})
+        sm.BeamParams(**{**base, **kwargs})
 
 
 def test_normalize_on_request():
-    model = sm.BeamModel(
+    model = sm.BeamParams(
         7, 1, 0.5, 1.5, sigma_hit=0.2, lambda_short=0.5, max_range=10.0, normalize=True
     )
     np.testing.assert_allclose(model.weights, [0.7, 0.1, 0.05, 0.15])
@@ -172,7 +172,7 @@ def test_scan_log_likelihood_fuses_ray_casting_and_the_density():
         __import__("conftest").DATA / "maps" / "willow-full-0.05.yaml"
     )
     caster = sm.RayCaster(grid, "exact", max_range=12.0)
-    model = sm.BeamModel(
+    model = sm.BeamParams(
         0.8, 0.05, 0.05, 0.1, sigma_hit=0.1, lambda_short=0.5, max_range=12.0, z_small=None
     )
     rng = np.random.default_rng(5)
@@ -185,7 +185,7 @@ def test_scan_log_likelihood_fuses_ray_casting_and_the_density():
     ranges = model.sample(truth, rng)
     ranges[3], ranges[7], ranges[9] = np.nan, -np.inf, np.inf
     scan = sm.LaserScan.from_angles(ranges, angles, range_min=0.0, range_max=12.0)
-    got = model.log_likelihood(scan, poses, caster)
+    got = sm.BeamModel(model, caster).log_likelihood(scan, poses)
     # Reference: ray cast, then the density, summed over the scored beams.
     keep = np.array([k not in (3, 7) for k in range(61)])
     z_star = caster.cast(poses, angles)
@@ -195,9 +195,9 @@ def test_scan_log_likelihood_fuses_ray_casting_and_the_density():
     np.testing.assert_allclose(got, want, rtol=1e-12)
     assert np.argmax(got) == 0  # the pose the scan was sampled at explains it best
     np.testing.assert_allclose(
-        model.log_likelihood(scan, poses, caster, tempering=0.25), 0.25 * got
+        sm.BeamModel(model, caster).log_likelihood(scan, poses, tempering=0.25), 0.25 * got
     )
-    few = model.log_likelihood(scan, poses, caster, max_beams=10)
+    few = sm.BeamModel(model, caster).log_likelihood(scan, poses, max_beams=10)
     idx = np.flatnonzero(keep)[np.linspace(0, keep.sum() - 1, 10).round().astype(int)]
     np.testing.assert_allclose(
         few,
@@ -205,7 +205,7 @@ def test_scan_log_likelihood_fuses_ray_casting_and_the_density():
         rtol=1e-12,
     )
     with pytest.raises(sm.InvalidArgumentError, match="tempering"):
-        model.log_likelihood(scan, poses, caster, tempering=0.0)
+        sm.BeamModel(model, caster).log_likelihood(scan, poses, tempering=0.0)
 
 
 def test_nav2_weights_follow_nav2_amcl_sensor_function():
@@ -215,7 +215,7 @@ def test_nav2_weights_follow_nav2_amcl_sensor_function():
     data[:, 10:] = 100
     grid = sm.OccupancyGrid(data, 1.0)
     caster = sm.RayCaster(grid, "bresenham", max_range=20.0, unknown="occupied", off_map="hit")
-    model = sm.BeamModel(0.5, 0.2, 0.1, 0.2, sigma_hit=0.5, lambda_short=0.3, max_range=20.0)
+    model = sm.BeamParams(0.5, 0.2, 0.1, 0.2, sigma_hit=0.5, lambda_short=0.3, max_range=20.0)
     # AMCL puts (2.0, 1.0) in cell (2, 1) (it rounds, a half-cell shift), facing +x: its
     # cell-centre range to the wall at column 10 is 10 - 2 = 8 cells.
     pose = [[2.0, 1.0, 0.0]]
@@ -228,7 +228,7 @@ def test_nav2_weights_follow_nav2_amcl_sensor_function():
         range_max=20.0,
     )
     # Every beam points at the wall (a 1e-9 rad fan); max_beams=5 keeps all five.
-    got = model.nav2_weights(scan, pose, caster, max_beams=5)
+    got = sm.BeamModel(model, caster).nav2_weights(scan, pose, max_beams=5)
 
     def pz(z):
         d = z - 8.0
@@ -249,7 +249,7 @@ def _scored_world(method="exact", bins=None):
     )
     kw = {"theta_bins": bins} if bins else {}
     caster = sm.RayCaster(grid, method, max_range=12.0, **kw)
-    model = sm.BeamModel(0.8, 0.05, 0.05, 0.1, sigma_hit=0.1, lambda_short=0.5, max_range=12.0)
+    model = sm.BeamParams(0.8, 0.05, 0.05, 0.1, sigma_hit=0.1, lambda_short=0.5, max_range=12.0)
     rng = np.random.default_rng(9)
     free = np.argwhere(grid.state == sm.CellState.FREE)[rng.integers(0, 10**9, 300) % 100_000]
     poses = np.column_stack(
@@ -268,8 +268,8 @@ def _scored_world(method="exact", bins=None):
 
 def test_table_mode_is_within_its_bound_of_the_exact_density():
     _, caster, model, poses, scan = _scored_world()
-    exact = model.log_likelihood(scan, poses, caster)
-    table = model.log_likelihood(scan, poses, caster, density="table")
+    exact = sm.BeamModel(model, caster).log_likelihood(scan, poses)
+    table = sm.BeamModel(model, caster, density="table").log_likelihood(scan, poses)
     # Per beam within the hit part's delta^2 / (4 sigma^2) = 1/64, with slack for the edges
     # (the short cause's jump, z* near 0) that a few beams of a scan straddle.
     assert np.median(np.abs(table - exact)) / len(scan) < 1 / 64
@@ -282,7 +282,7 @@ def test_table_mode_is_within_its_bound_of_the_exact_density():
 
 def test_lut_and_table_fused_loop_agrees_with_cast_then_density():
     _, caster, model, poses, scan = _scored_world("lut", bins=90)
-    fused = model.log_likelihood(scan, poses, caster, density="table")
+    fused = sm.BeamModel(model, caster, density="table").log_likelihood(scan, poses)
     # Reference: the lut's ranges, then the exact density beam by beam.
     reference = model.logpdf(scan.ranges, caster.cast(poses, scan.angles)).sum(axis=1)
     # The table's bound per beam, with slack for the f32 sums and the few beams at its edges.
@@ -294,7 +294,9 @@ def test_lut_and_table_fused_loop_agrees_with_cast_then_density():
 def test_beam_skip_follows_nav2s_rule():
     _, caster, model, poses, scan = _scored_world()
     cloud = poses[200:]  # free poses
-    got, counts = model.log_likelihood(scan, cloud, caster, beam_skip=True, return_counts=True)
+    skipping = sm.BeamModel(model, caster, beam_skip=True)
+    got = skipping.log_likelihood(scan, cloud)
+    counts = skipping.counts(scan, poses=cloud)
     z_star = caster.cast(cloud, scan.angles)
     z = np.minimum(scan.ranges, 12.0)
     agree = np.abs(z - z_star) <= 0.5
@@ -303,15 +305,15 @@ def test_beam_skip_follows_nav2s_rule():
         used[:] = True
     want = model.logpdf(scan.ranges, z_star)[:, used].sum(axis=1)
     np.testing.assert_allclose(got, want, rtol=1e-12)
-    assert counts["beam_skip"] == (~used).sum() > 0
+    assert counts["skipped_by_poses"] == (~used).sum() > 0
     assert counts["scored"] == used.sum()
     # All poses lost: more than 90 % of the beams would go, so none does.
-    lost = model.log_likelihood(scan, poses[:100], caster, beam_skip=(0.0, 1.0, 0.9))
-    np.testing.assert_allclose(lost, model.log_likelihood(scan, poses[:100], caster))
+    lost = sm.BeamModel(model, caster, beam_skip=(0.0, 1.0, 0.9)).log_likelihood(scan, poses[:100])
+    np.testing.assert_allclose(lost, sm.BeamModel(model, caster).log_likelihood(scan, poses[:100]))
     with pytest.raises(sm.InvalidArgumentError, match="beam_skip_threshold"):
-        model.log_likelihood(scan, cloud, caster, beam_skip=(0.5, 1.5, 0.9))
+        sm.BeamModel(model, caster, beam_skip=(0.5, 1.5, 0.9)).log_likelihood(scan, cloud)
     with pytest.raises(sm.InvalidArgumentError, match="density"):
-        model.log_likelihood(scan, cloud, caster, density="fast")
+        sm.BeamModel(model, caster, density="fast").log_likelihood(scan, cloud)
 
 
 def test_nan_poses_score_nan_in_every_mode():
@@ -319,5 +321,5 @@ def test_nan_poses_score_nan_in_every_mode():
     bad = poses[:3].copy()
     bad[1, 0] = np.nan
     for density in ("exact", "table"):
-        got = model.log_likelihood(scan, bad, caster, density=density)
+        got = sm.BeamModel(model, caster, density=density).log_likelihood(scan, bad)
         assert np.isnan(got[1]) and np.isfinite(got[[0, 2]]).all()

@@ -135,7 +135,7 @@ def test_fit_intel_log_against_its_own_map(tmp_path, capsys):
     assert learned > scores["nav2-defaults"]["log_likelihood_per_beam"]
     assert scores["nav2-defaults"]["beams"] == 910 * 180
     assert main(["score", str(log), "--map", str(tmp_path / "m.yaml"), "--params", "x"]) == 2
-    assert "--params: x: not a file" in capsys.readouterr().err
+    assert "params: x: not a file" in capsys.readouterr().err
 
 
 def test_fit_refuses_a_log_without_reliable_poses(capsys):

@@ -7,9 +7,9 @@ import pytest
 from scipy import optimize
 
 import sensormodels as sm
-from sensormodels.fit import fit_beam_em, fit_beam_ml
+from sensormodels.models.beam import fit_beam_em, fit_beam_ml
 
-TRUE = sm.BeamModel(
+TRUE = sm.BeamParams(
     0.7, 0.1, 0.05, 0.15, sigma_hit=0.2, lambda_short=0.5, max_range=25.0, z_small=0.05
 )
 
@@ -23,19 +23,19 @@ def million():
 
 def test_em_recovers_the_parameters_it_sampled_from(million):
     z, z_exp = million
-    result = sm.BeamModel.fit(z, z_exp, 25.0)
-    fitted = result.model
+    result = sm.BeamParams.fit(z, z_exp, 25.0)
+    fitted = result.params
     assert result.converged
     np.testing.assert_allclose(fitted.weights, TRUE.weights, atol=0.01)
     assert fitted.sigma_hit == pytest.approx(0.2, rel=0.02)
     assert fitted.lambda_short == pytest.approx(0.5, rel=0.05)
     # EM never decreases the log-likelihood, accelerated or not, and both reach one fixed point.
     assert np.all(np.diff(result.log_likelihood_trace) >= -1e-12)
-    plain = sm.BeamModel.fit(z, z_exp, 25.0, accelerate=False)
+    plain = sm.BeamParams.fit(z, z_exp, 25.0, accelerate=False)
     assert plain.converged and np.all(np.diff(plain.log_likelihood_trace) >= -1e-12)
     assert plain.iterations > 3 * result.iterations
-    np.testing.assert_allclose(plain.model.weights, fitted.weights, atol=1e-4)
-    assert plain.model.sigma_hit == pytest.approx(fitted.sigma_hit, rel=1e-3)
+    np.testing.assert_allclose(plain.params.weights, fitted.weights, atol=1e-4)
+    assert plain.params.sigma_hit == pytest.approx(fitted.sigma_hit, rel=1e-3)
     assert plain.log_likelihood_per_beam == pytest.approx(result.log_likelihood_per_beam, abs=1e-8)
 
 
@@ -58,23 +58,23 @@ def test_table_6_2_closed_form_lambda_is_biased(million):
 
     exact = optimize.brentq(score, 1e-3, 100.0)
     assert closed > 0.55 and exact == pytest.approx(0.5, rel=0.03)
-    one_step = sm.BeamModel.fit(z, z_exp, 25.0, start=TRUE, max_iterations=1, accelerate=False)
-    fitted = one_step.model
+    one_step = sm.BeamParams.fit(z, z_exp, 25.0, start=TRUE, max_iterations=1, accelerate=False)
+    fitted = one_step.params
     assert fitted.lambda_short == pytest.approx(exact, rel=1e-6)
 
 
 def test_em_and_direct_ml_agree():
     rng = np.random.default_rng(3)
-    model = sm.BeamModel(
+    model = sm.BeamParams(
         0.5, 0.2, 0.1, 0.2, sigma_hit=0.3, lambda_short=1.2, max_range=10.0, z_small=None
     )
     z_exp = rng.uniform(0.3, 9.0, 50_000)
     z = model.sample(z_exp, rng)
     em = fit_beam_em(z, z_exp, 10.0, z_small=None)
     ml = fit_beam_ml(z, z_exp, 10.0, z_small=None)
-    np.testing.assert_allclose(em.model.weights, ml.model.weights, atol=2e-3)
-    assert em.model.sigma_hit == pytest.approx(ml.model.sigma_hit, rel=0.01)
-    assert em.model.lambda_short == pytest.approx(ml.model.lambda_short, rel=0.02)
+    np.testing.assert_allclose(em.params.weights, ml.params.weights, atol=2e-3)
+    assert em.params.sigma_hit == pytest.approx(ml.params.sigma_hit, rel=0.01)
+    assert em.params.lambda_short == pytest.approx(ml.params.lambda_short, rel=0.02)
     assert em.log_likelihood_per_beam == pytest.approx(ml.log_likelihood_per_beam, abs=1e-4)
 
 

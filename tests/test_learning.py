@@ -7,7 +7,9 @@ import pytest
 
 import sensormodels as sm
 from sensormodels import learning
-from sensormodels.io.log import ScanLog
+from sensormodels.evaluation.held_out import held_out_split
+from sensormodels.io.amcl import read_amcl
+from sensormodels.scan import ScanLog
 
 
 def walled_room():
@@ -46,7 +48,7 @@ def test_beam_data_pairs_readings_with_ray_cast_ranges_and_counts_what_it_skips(
 
 
 def test_held_out_split_is_disjoint_and_covers_the_log():
-    m, f, s = learning.held_out_split(1001)
+    m, f, s = held_out_split(1001)
     assert not (set(m) & set(f) or set(m) & set(s) or set(f) & set(s))
     assert len(m) + len(f) + len(s) == 1001
     assert f.min() < 10 and f.max() > 990 and s.max() > 990  # interleaved, not blocks
@@ -76,18 +78,18 @@ def test_fit_by_angle_recovers_an_angle_dependent_sigma():
         int((angle < np.pi / 4).sum()),
         int((angle >= np.pi / 4).sum()),
     ]
-    assert fits[0].fit.model.sigma_hit == pytest.approx(0.03, rel=0.03)
-    assert fits[1].fit.model.sigma_hit == pytest.approx(0.12, rel=0.03)
+    assert fits[0].fit.params.sigma_hit == pytest.approx(0.03, rel=0.03)
+    assert fits[1].fit.params.sigma_hit == pytest.approx(0.12, rel=0.03)
 
 
 def test_defaults_and_parameter_files(tmp_path):
-    nav2 = learning.load_params("nav2-defaults", 30.0)
+    nav2 = read_amcl("nav2-defaults", 30.0, "beam").laser
     # nav2's weights sum to 1.1: normalised, in proportion.
     assert nav2.z_hit == pytest.approx(0.5 / 1.1) and nav2.max_range == 30.0
-    assert learning.load_params("ros1-defaults", 30.0).z_hit == pytest.approx(0.95 / 1.15)
+    assert read_amcl("ros1-defaults", 30.0, "beam").laser.z_hit == pytest.approx(0.95 / 1.15)
     amcl = tmp_path / "amcl.yaml"
     amcl.write_text("amcl:\n  ros__parameters:\n    z_hit: 0.8\n    z_rand: 0.2\n")
-    with pytest.raises(sm.InvalidArgumentError, match="missing z_short, z_max, sigma_hit"):
-        learning.load_params(amcl, 30.0)
+    with pytest.raises(sm.FileFormatError, match="laser_model_type: missing"):
+        read_amcl(amcl, 30.0)
     with pytest.raises(sm.InvalidArgumentError, match="not a file"):
-        learning.load_params(tmp_path / "none.yaml", 30.0)
+        read_amcl(tmp_path / "none.yaml", 30.0)

@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 import sensormodels as sm
 from conftest import DATA
+from sensormodels.evaluation.held_out import held_out_split
 
 
 def hand_made():
@@ -27,27 +28,29 @@ def brute_force_field(grid, model):
     d = np.full(grid.state.shape, np.inf)
     for r, c in occupied:
         d = np.minimum(d, np.hypot(rows - r, cols - c) * grid.resolution)
-    d = np.minimum(d, model.max_distance)
-    s = model.sigma_hit
-    p = model.z_hit * np.exp(-0.5 * (d / s) ** 2) / (s * np.sqrt(2 * np.pi))
-    p += model.z_rand / model.max_range
+    d = np.minimum(d, model.params.max_distance)
+    s = model.params.sigma_hit
+    p = model.params.z_hit * np.exp(-0.5 * (d / s) ** 2) / (s * np.sqrt(2 * np.pi))
+    p += model.params.z_rand / model.params.max_range
     field = np.log(p)
     if model.unknown == "uniform":
-        field[grid.state == sm.CellState.UNKNOWN] = np.log(1 / model.max_range)
+        field[grid.state == sm.CellState.UNKNOWN] = np.log(1 / model.params.max_range)
     return field
 
 
 @pytest.mark.parametrize("unknown", ["free", "uniform"])
 def test_field_equals_brute_force(unknown):
     grid = hand_made()
-    model = sm.LikelihoodFieldModel(grid, 0.7, 0.3, 0.15, 8.0, max_distance=0.6, unknown=unknown)
+    model = sm.LikelihoodFieldModel(
+        grid, sm.LikelihoodFieldParams(0.7, 0.3, 0.15, 8.0, max_distance=0.6), unknown=unknown
+    )
     np.testing.assert_allclose(model.field, brute_force_field(grid, model), rtol=1e-5, atol=1e-5)
 
 
 def reference_scores(model, scan, poses, off_value):
     """Sum of the field at the cell of every scored end point, looked up in numpy."""
     grid = model.grid
-    keep = np.isfinite(scan.ranges) & (scan.ranges < model.max_range)
+    keep = np.isfinite(scan.ranges) & (scan.ranges < model.params.max_range)
     out = []
     for x, y, t in poses:
         ex = x + scan.ranges[keep] * np.cos(t + scan.angles[keep])
@@ -64,7 +67,9 @@ def reference_scores(model, scan, poses, off_value):
 @pytest.mark.parametrize("off_map", ["far", "uniform"])
 def test_scores_equal_a_lookup_per_end_point(off_map):
     grid = hand_made()
-    model = sm.LikelihoodFieldModel(grid, 0.7, 0.3, 0.15, 8.0, max_distance=0.6, off_map=off_map)
+    model = sm.LikelihoodFieldModel(
+        grid, sm.LikelihoodFieldParams(0.7, 0.3, 0.15, 8.0, max_distance=0.6), off_map=off_map
+    )
     rng = np.random.default_rng(1)
     # 37 beams: the vector kernels' remainder runs too; some end points off the map.
     angles = np.linspace(-2.5, 2.5, 37)
@@ -75,14 +80,16 @@ def test_scores_equal_a_lookup_per_end_point(off_map):
         [rng.uniform(-1.5, 2.5, 50), rng.uniform(0.0, 3.0, 50), rng.uniform(-4, 4, 50)]
     )
     off = np.log(1 / 8.0) if off_map == "uniform" else model.field.min()
-    got, counts = model.log_likelihood(scan, poses, return_counts=True)
+    got, counts = model.log_likelihood(scan, poses), model.counts(scan)
     np.testing.assert_allclose(got, reference_scores(model, scan, poses, off), rtol=1e-5)
     assert counts == {"invalid": 0, "max_range": 2, "max_beams": 0, "scored": 35}
 
 
 def test_gradient_equals_finite_differences():
     grid = hand_made()
-    model = sm.LikelihoodFieldModel(grid, 0.7, 0.3, 0.15, 8.0, max_distance=0.6)
+    model = sm.LikelihoodFieldModel(
+        grid, sm.LikelihoodFieldParams(0.7, 0.3, 0.15, 8.0, max_distance=0.6)
+    )
     angles = np.linspace(-1.0, 1.0, 25)
     scan = sm.LaserScan.from_angles(np.full(25, 1.1), angles, range_min=0.0, range_max=8.0)
     mount = (0.05, 0.02, 0.1)
@@ -96,7 +103,7 @@ def test_gradient_equals_finite_differences():
         minus = model.value_and_gradient(scan, pose - d, mount)[0]
         assert grad[k] == pytest.approx((plus - minus) / (2 * h), rel=1e-4, abs=1e-4)
     # The bilinear value agrees with the nearest-cell score to within the field's variation.
-    nearest = model.log_likelihood(scan, pose[None], mount)[0]
+    nearest = model.log_likelihood(scan, pose[None], sensor_pose=mount)[0]
     assert abs(value - nearest) < 25 * np.ptp(model.field) / 2
 
 
@@ -104,7 +111,9 @@ def test_gradient_equals_finite_differences():
 @given(x=st.floats(-1.0, 2.0), y=st.floats(0.5, 2.5), t=st.floats(-3.2, 3.2), r=st.floats(0.1, 2.0))
 def test_bilinear_value_is_continuous_in_the_pose(x, y, t, r):
     grid = hand_made()
-    model = sm.LikelihoodFieldModel(grid, 0.7, 0.3, 0.15, 8.0, max_distance=0.6)
+    model = sm.LikelihoodFieldModel(
+        grid, sm.LikelihoodFieldParams(0.7, 0.3, 0.15, 8.0, max_distance=0.6)
+    )
     scan = sm.LaserScan.from_angles([r, r], [0.0, 1.0], range_min=0.0, range_max=8.0)
     a = model.value_and_gradient(scan, [x, y, t])[0]
     b = model.value_and_gradient(scan, [x + 1e-7, y - 1e-7, t + 1e-7])[0]
@@ -113,7 +122,9 @@ def test_bilinear_value_is_continuous_in_the_pose(x, y, t, r):
 
 def test_nav2_weights_follow_nav2_amcl():
     grid = hand_made()
-    model = sm.LikelihoodFieldModel(grid, 0.6, 0.4, 0.2, 8.0, max_distance=0.6)
+    model = sm.LikelihoodFieldModel(
+        grid, sm.LikelihoodFieldParams(0.6, 0.4, 0.2, 8.0, max_distance=0.6)
+    )
     angles = np.linspace(-1.5, 1.5, 11)
     ranges = np.linspace(0.4, 2.4, 11)
     ranges[4] = np.inf
@@ -136,11 +147,13 @@ def test_nav2_weights_follow_nav2_amcl():
 
 def test_bad_input_and_degenerate_scans():
     grid = hand_made()
-    model = sm.LikelihoodFieldModel(grid, 0.7, 0.3, 0.15, 8.0, max_distance=0.6)
+    model = sm.LikelihoodFieldModel(
+        grid, sm.LikelihoodFieldParams(0.7, 0.3, 0.15, 8.0, max_distance=0.6)
+    )
     # All max-range: no end points, every pose scores 0 (log of an empty product).
     rays = np.linspace(0, 1, 5)
     blind = sm.LaserScan.from_angles(np.full(5, np.inf), rays, range_min=0.0, range_max=8.0)
-    got, counts = model.log_likelihood(blind, [[0.0, 1.0, 0.0]] * 2, return_counts=True)
+    got, counts = model.log_likelihood(blind, [[0.0, 1.0, 0.0]] * 2), model.counts(blind)
     np.testing.assert_array_equal(got, [0.0, 0.0])
     assert counts["scored"] == 0 and counts["max_range"] == 5
     empty = sm.LaserScan.from_angles(np.zeros(0), np.zeros(0), range_min=0.0, range_max=8.0)
@@ -150,17 +163,22 @@ def test_bad_input_and_degenerate_scans():
     far = model.log_likelihood(one, [[1e6, -1e6, 0.0], [np.nan, 0.0, 0.0]])
     assert far[0] == pytest.approx(2 * model.field.min(), rel=1e-6) and np.isnan(far[1])
     with pytest.raises(sm.InvalidArgumentError, match="z_hit \\+ z_rand"):
-        sm.LikelihoodFieldModel(grid, 0.7, 0.7, 0.15, 8.0)
+        sm.LikelihoodFieldModel(grid, sm.LikelihoodFieldParams(0.7, 0.7, 0.15, 8.0))
     with pytest.raises(sm.InvalidArgumentError, match="sigma_hit: 0"):
-        sm.LikelihoodFieldModel(grid, 0.7, 0.3, 0.0, 8.0)
+        sm.LikelihoodFieldModel(grid, sm.LikelihoodFieldParams(0.7, 0.3, 0.0, 8.0))
     with pytest.raises(sm.InvalidArgumentError, match='unknown: "maybe"'):
-        sm.LikelihoodFieldModel(grid, 0.7, 0.3, 0.1, 8.0, unknown="maybe")
-    assert sm.LikelihoodFieldModel(grid, 7, 3, 0.1, 8.0, normalize=True).z_hit == 0.7
+        sm.LikelihoodFieldModel(grid, sm.LikelihoodFieldParams(0.7, 0.3, 0.1, 8.0), unknown="maybe")
+    assert (
+        sm.LikelihoodFieldModel(
+            grid, sm.LikelihoodFieldParams(7, 3, 0.1, 8.0, normalize=True)
+        ).params.z_hit
+        == 0.7
+    )
 
 
 def test_real_map_field_is_highest_on_walls():
     grid = sm.OccupancyGrid.from_yaml(DATA / "maps" / "willow-full-0.05.yaml")
-    model = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, 30.0)
+    model = sm.LikelihoodFieldModel(grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.1, 30.0))
     occupied = grid.state == sm.CellState.OCCUPIED
     assert np.all(model.field[occupied] == model.field.max())
     assert np.all(model.distance[occupied] == 0)
@@ -170,25 +188,27 @@ def test_fit_recovers_the_mixture_of_distances():
     rng = np.random.default_rng(0)
     n = 200_000
     d = np.where(rng.uniform(size=n) < 0.8, np.abs(rng.normal(0, 0.07, n)), rng.uniform(0, 2, n))
-    result = sm.LikelihoodFieldModel.fit(hand_made(), d, max_range=8.0, max_distance=2.0)
+    result = sm.LikelihoodFieldParams.fit(d, max_range=8.0, max_distance=2.0)
     assert result.converged
-    assert result.model.z_hit == pytest.approx(0.8, abs=0.01)
-    assert result.model.sigma_hit == pytest.approx(0.07, rel=0.02)
+    assert result.params.z_hit == pytest.approx(0.8, abs=0.01)
+    assert result.params.sigma_hit == pytest.approx(0.07, rel=0.02)
     assert np.all(np.diff(result.log_likelihood_trace) >= -1e-12)
-    assert isinstance(result.model, sm.LikelihoodFieldModel) and result.model.max_range == 8.0
+    assert isinstance(result.params, sm.LikelihoodFieldParams) and result.params.max_range == 8.0
     with pytest.raises(sm.InvalidArgumentError, match="d: distances must be >= 0"):
-        sm.LikelihoodFieldModel.fit(hand_made(), [-1.0], max_range=8.0)
+        sm.LikelihoodFieldParams.fit([-1.0], max_range=8.0)
 
 
 def test_fit_on_the_embedded_log_against_a_held_out_map(intel_log):
     from sensormodels import learning
     from sensormodels.mapping import build_map
 
-    map_scans, fit_scans, _ = learning.held_out_split(len(intel_log))
+    map_scans, fit_scans, _ = held_out_split(len(intel_log))
     grid = build_map(intel_log.select(map_scans), 0.05).grid
     d = learning.end_point_distances(intel_log, grid, fit_scans)
     no_return = np.isinf(intel_log.ranges[fit_scans]).sum()
     assert d.size == len(fit_scans) * intel_log.beams - no_return
-    model = sm.LikelihoodFieldModel.fit(grid, d, intel_log.range_max).model
+    model = sm.LikelihoodFieldModel(
+        grid, sm.LikelihoodFieldParams.fit(d, intel_log.range_max).params
+    )
     # Most end points land within a cell or two of the map's walls.
-    assert model.z_hit > 0.8 and 0.01 < model.sigma_hit < 0.1
+    assert model.params.z_hit > 0.8 and 0.01 < model.params.sigma_hit < 0.1

@@ -8,14 +8,13 @@ import numpy as np
 import pytest
 
 import sensormodels as sm
+from sensormodels.evaluation.localization import fit_threshold, run_localization
 from sensormodels.localization import (
     KLDSampling,
     MonteCarloLocalization,
     Relocalization,
     clusters,
-    fit_threshold,
     low_variance_resample,
-    run_localization,
 )
 
 
@@ -35,12 +34,12 @@ def test_low_variance_resampling_keeps_the_weights_expectation():
 def test_tracking_on_a_piece_of_the_embedded_log_stays_within_0_1_m(intel_log):
     grid = sm.build_map(intel_log, 0.05).grid
     piece = intel_log.select(slice(200, 260))
-    info, estimates = run_localization(piece, grid, particles=3000, seed=3)
+    info, estimates = run_localization(piece, grid, particles=3000, rng=3)
     errors = np.hypot(*(estimates[:, :2] - piece.poses[:, :2]).T)
     assert info["converged"] and info["converged_at_scan"] == 0
     assert errors.max() < 0.1, errors.max()
     # The particles' mean alone, before the refinement: within 0.2 m throughout.
-    _, raw_estimates = run_localization(piece, grid, particles=3000, seed=3, refine=False)
+    _, raw_estimates = run_localization(piece, grid, particles=3000, rng=3, refine=False)
     assert np.hypot(*(raw_estimates[:, :2] - piece.poses[:, :2]).T).max() < 0.2
 
 
@@ -60,8 +59,10 @@ def test_kld_sampling_shrinks_a_concentrated_cloud_and_keeps_a_spread_one(intel_
         np.ceil(sm._core.kld_sample_sizes(3, 0.05, 2.326)[3])
     )
     grid = sm.build_map(intel_log, 0.05).grid
-    model = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, intel_log.range_max, 1.0)
-    mcl = MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 5000, seed=1, kld=kld)
+    model = sm.LikelihoodFieldModel(
+        grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.1, intel_log.range_max, 1.0)
+    )
+    mcl = MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 5000, rng=1, kld=kld)
     mcl.initialize(intel_log.poses[0], np.diag([0.05, 0.05, 0.02]) ** 2)
     mcl.resample()
     assert len(mcl.particles) == kld.min_particles == len(mcl.log_weights)
@@ -69,8 +70,10 @@ def test_kld_sampling_shrinks_a_concentrated_cloud_and_keeps_a_spread_one(intel_
 
 def test_all_max_range_scan_leaves_the_weights_and_bad_input(intel_log):
     grid = sm.build_map(intel_log, 0.05).grid
-    model = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, intel_log.range_max, 1.0)
-    mcl = MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 50, seed=1)
+    model = sm.LikelihoodFieldModel(
+        grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.1, intel_log.range_max, 1.0)
+    )
+    mcl = MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 50, rng=1)
     mcl.initialize_global()
     mcl.log_weights = np.log(np.random.default_rng(0).dirichlet(np.ones(50)))
     before = mcl.log_weights.copy()
@@ -88,22 +91,24 @@ def test_all_max_range_scan_leaves_the_weights_and_bad_input(intel_log):
     far = sm.OccupancyGrid(np.zeros((20, 20), dtype=np.uint8), 0.05, (100.0, 100.0, 0.0))
     with pytest.raises(sm.InvalidArgumentError, match="poses lie outside it"):
         run_localization(intel_log, far)
-    with pytest.raises(sm.InvalidArgumentError, match="caster"):
+    with pytest.raises(sm.InvalidArgumentError, match="no log_likelihood"):
         MonteCarloLocalization(
-            grid, sm.BeamModel(0.7, 0.1, 0.1, 0.1, 0.1, 0.5, 30.0), sm.OdometryMotionModel(), 10
+            grid, sm.BeamParams(0.7, 0.1, 0.1, 0.1, 0.1, 0.5, 30.0), sm.OdometryMotionModel(), 10
         )
 
 
 def test_augmented_mcl_injects_particles_when_the_fit_drops(intel_log):
     grid = sm.build_map(intel_log, 0.05).grid
-    model = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, intel_log.range_max, 1.0)
+    model = sm.LikelihoodFieldModel(
+        grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.1, intel_log.range_max, 1.0)
+    )
     # Resampling only when called, to see each step.
     mcl = MonteCarloLocalization(
         grid,
         model,
         sm.OdometryMotionModel(),
         2000,
-        seed=2,
+        rng=2,
         recovery=(0.01, 0.5),
         resample_threshold=0.0,
     )
@@ -113,16 +118,16 @@ def test_augmented_mcl_injects_particles_when_the_fit_drops(intel_log):
         mcl.update(intel_log.scan(300))
         mcl.resample()
     assert np.hypot(*(mcl.particles[:, :2] - here[:2]).T).max() < 0.5
-    assert mcl.log_w_fast > mcl.log_w_slow  # improving fit: no injection
+    assert mcl.log_w[1] > mcl.log_w[0]  # improving fit: no injection
     mcl.particles[:, 2] += np.pi / 2  # kidnapped: the robot turned a quarter, unseen
     mcl.update(intel_log.scan(300))
-    assert mcl.log_w_fast > mcl.log_w_slow - 0.05  # one bad scan: the fast average halves
+    assert mcl.log_w[1] > mcl.log_w[0] - 0.05  # one bad scan: the fast average halves
     for _ in range(3):
         mcl.update(intel_log.scan(300))
-    assert mcl.log_w_fast < mcl.log_w_slow - 1.0
+    assert mcl.log_w[1] < mcl.log_w[0] - 1.0
     mcl.resample()
     far = np.hypot(*(mcl.particles[:, :2] - here[:2]).T) > 2.0
-    share = 1.0 - np.exp(mcl.log_w_fast - mcl.log_w_slow)
+    share = 1.0 - np.exp(mcl.log_w[1] - mcl.log_w[0])
     assert far.mean() == pytest.approx(share, abs=0.05) and far.mean() > 0.2
     with pytest.raises(sm.InvalidArgumentError, match="recovery"):
         MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 10, recovery=(0.5, 0.1))
@@ -130,16 +135,18 @@ def test_augmented_mcl_injects_particles_when_the_fit_drops(intel_log):
 
 def test_annealing_keeps_the_effective_sample_size(intel_log):
     grid = sm.build_map(intel_log, 0.05).grid
-    model = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, intel_log.range_max, 1.0)
+    model = sm.LikelihoodFieldModel(
+        grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.1, intel_log.range_max, 1.0)
+    )
     mcl = MonteCarloLocalization(
-        grid, model, sm.OdometryMotionModel(), 4000, seed=5, min_ess=0.3, resample_threshold=0.0
+        grid, model, sm.OdometryMotionModel(), 4000, rng=5, min_ess=0.3, resample_threshold=0.0
     )
     mcl.initialize_global()
     mcl.update(intel_log.scan(100))
     # A global cloud under one full scan would keep a handful of particles; annealed, 30 %.
     assert mcl.effective_sample_size == pytest.approx(0.3 * 4000, rel=1e-3)
     assert 0.0 < mcl.applied_tempering < 0.05
-    full = MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 4000, seed=5)
+    full = MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 4000, rng=5)
     full.initialize_global()
     full.resample_threshold = 0.0
     full.update(intel_log.scan(100))
@@ -169,8 +176,10 @@ def test_clusters_join_neighbouring_bins_and_wrap_the_heading():
 
 def test_estimate_is_the_heaviest_clusters_mean(intel_log):
     grid = sm.build_map(intel_log, 0.05).grid
-    model = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, intel_log.range_max, 1.0)
-    mcl = MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 10, seed=0)
+    model = sm.LikelihoodFieldModel(
+        grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.1, intel_log.range_max, 1.0)
+    )
+    mcl = MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 10, rng=0)
     here, there = intel_log.poses[100], intel_log.poses[400]
     mcl.particles = np.vstack([np.repeat(here[None], 6, 0), np.repeat(there[None], 4, 0)])
     mcl.particles[:6, 0] += np.linspace(-0.1, 0.1, 6)
@@ -184,8 +193,10 @@ def test_estimate_is_the_heaviest_clusters_mean(intel_log):
 def test_relocalization_redraws_particles_where_the_fit_stays_poor(intel_log):
     grid = sm.build_map(intel_log, 0.05).grid
     fit_scans = np.arange(1, len(intel_log), 4)
-    threshold = fit_threshold(intel_log.select(fit_scans), grid, "likelihood-field")
-    model = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, intel_log.range_max, 1.0, normalize=True)
+    threshold = fit_threshold(intel_log.select(fit_scans), grid)
+    model = sm.LikelihoodFieldModel(
+        grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.1, intel_log.range_max, 1.0, normalize=True)
+    )
     rule = Relocalization(threshold, window=5, share=0.5)
 
     def run(start: np.ndarray) -> MonteCarloLocalization:
@@ -195,7 +206,7 @@ def test_relocalization_redraws_particles_where_the_fit_stays_poor(intel_log):
             sm.OdometryMotionModel(0.1, 0.05, 0.1, 0.05),
             2000,
             sensor_pose=intel_log.sensor_pose,
-            seed=1,
+            rng=1,
             relocalize=rule,
             tempering=0.15,
             max_beams=None,
@@ -225,9 +236,11 @@ def test_relocalization_redraws_particles_where_the_fit_stays_poor(intel_log):
 
 def test_estimate_after_an_annealed_update_uses_the_scans_full_posterior(intel_log):
     grid = sm.build_map(intel_log, 0.05).grid
-    model = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, intel_log.range_max, 1.0)
+    model = sm.LikelihoodFieldModel(
+        grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.1, intel_log.range_max, 1.0)
+    )
     mcl = MonteCarloLocalization(
-        grid, model, sm.OdometryMotionModel(), 4000, seed=3, min_ess=0.3, resample_threshold=0.0
+        grid, model, sm.OdometryMotionModel(), 4000, rng=3, min_ess=0.3, resample_threshold=0.0
     )
     truth = intel_log.poses[300]
     # A wide cloud centred 0.25 m beside the robot: annealing keeps much of it effective.
@@ -241,4 +254,4 @@ def test_estimate_after_an_annealed_update_uses_the_scans_full_posterior(intel_l
     assert off < 0.05
     assert np.hypot(*(annealed_mean - truth[:2])) > 2 * off
     with pytest.raises(sm.InvalidArgumentError, match="quantile"):
-        fit_threshold(intel_log.select(slice(0, 5)), grid, "likelihood-field", quantile=1.0)
+        fit_threshold(intel_log.select(slice(0, 5)), grid, quantile=1.0)

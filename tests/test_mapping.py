@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 import sensormodels as sm
 from sensormodels import _core
-from sensormodels.io.log import ScanLog
+from sensormodels.scan import ScanLog
 
 
 def brute_force_cells(start, angle, length, resolution, origin, step=1e-4):

@@ -11,6 +11,7 @@ import pytest
 import sensormodels as sm
 from conftest import DATA
 from sensormodels import icp, matching
+from sensormodels.evaluation import matching as evaluation_matching
 
 
 @pytest.fixture(scope="module")
@@ -20,7 +21,9 @@ def intel_map(intel_log):
 
 @pytest.fixture(scope="module")
 def matcher(intel_map, intel_log):
-    model = sm.LikelihoodFieldModel(intel_map, 0.9, 0.1, 0.05, intel_log.range_max, 1.0)
+    model = sm.LikelihoodFieldModel(
+        intel_map, sm.LikelihoodFieldParams(0.9, 0.1, 0.05, intel_log.range_max, 1.0)
+    )
     return matching.ScanMatcher(model)
 
 
@@ -105,9 +108,9 @@ def test_scan_to_map_tells_the_basin_from_the_reference_error(intel_map, intel_l
     # moved 4 cm sideways, only the distance from the reference grows (about 2.7 cm: the shift
     # adds to the match's own offset of about 2 cm in other directions).
     piece = intel_log.select(slice(200, 260, 3))
-    exact = matching.evaluate_scan_to_map(piece, intel_map, scans=None)
+    exact = evaluation_matching.evaluate_scan_to_map(piece, intel_map, scans=None)
     moved = dataclasses.replace(piece, poses=piece.poses + np.array([0.0, 0.04, 0.0]))
-    off = matching.evaluate_scan_to_map(moved, intel_map, scans=None)
+    off = evaluation_matching.evaluate_scan_to_map(moved, intel_map, scans=None)
     assert exact["agrees_with_from_reference_2cm"] >= 0.9
     assert off["agrees_with_from_reference_2cm"] >= 0.9
     assert exact["from_reference_m"]["median"] < 0.03
@@ -120,7 +123,7 @@ def test_laser_odometry_and_relation_errors_on_a_piece_of_the_log(intel_log):
     piece = intel_log.select(slice(100, 130))
     poses, results = matching.laser_odometry(piece)
     assert poses.shape == (30, 3) and len(results) == 29
-    t, r = matching.relative_errors(poses, piece.poses)
+    t, r = evaluation_matching.relative_errors(poses, piece.poses)
     assert np.median(t) < 0.05 and np.median(r) < np.radians(1.0)
     # The chained trajectory stays near the reference over 30 scans (about 30 m).
     assert np.hypot(*(poses[-1, :2] - piece.poses[-1, :2])) < 1.5

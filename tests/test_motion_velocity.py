@@ -59,8 +59,10 @@ def test_bad_input_is_named():
 
 def test_the_filter_predicts_with_velocity_controls(intel_log):
     grid = sm.build_map(intel_log, 0.05).grid
-    field = sm.LikelihoodFieldModel(grid, 0.9, 0.1, 0.1, intel_log.range_max, 1.0)
-    mcl = MonteCarloLocalization(grid, field, sm.VelocityMotionModel(*ALPHAS), 2000, seed=0)
+    field = sm.LikelihoodFieldModel(
+        grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.1, intel_log.range_max, 1.0)
+    )
+    mcl = MonteCarloLocalization(grid, field, sm.VelocityMotionModel(*ALPHAS), 2000, rng=0)
     start = intel_log.poses[10]
     mcl.initialize(start, np.diag([1e-6, 1e-6, 1e-6]))
     mcl.predict([0.5, 0.0, 2.0])  # 0.5 m/s straight on for 2 s

@@ -13,31 +13,35 @@ from .errors import (
 )
 from .geometry import compose, end_points, inverse, relative, wrap_angle
 from .grid import CellState, OccupancyGrid
-from .io.log import ScanLog, read_log
+from .io.log import read_log
 from .mapping import MapResult, build_map
-from .models.beam import BeamModel
-from .models.likelihood_field import LikelihoodFieldModel
+from .models.beam import BeamModel, BeamParams
+from .models.contract import SensorModel
+from .models.likelihood_field import LikelihoodFieldModel, LikelihoodFieldParams
 from .models.motion_odometry import OdometryMotionModel
 from .models.motion_velocity import VelocityMotionModel
 from .raycast import RayCaster, distance_transform, lut_memory
-from .scan import BeamClass, LaserScan, classify
+from .scan import BeamClass, LaserScan, ScanLog, classify
 
 __version__ = "0.1.0"
 
 __all__ = [
     "BeamClass",
     "BeamModel",
+    "BeamParams",
     "CellState",
     "FileFormatError",
     "InternalError",
     "InvalidArgumentError",
     "LaserScan",
     "LikelihoodFieldModel",
+    "LikelihoodFieldParams",
     "MapResult",
     "OccupancyGrid",
     "OdometryMotionModel",
     "RayCaster",
     "ScanLog",
+    "SensorModel",
     "SensorModelsError",
     "ShapeError",
     "VelocityMotionModel",

@@ -10,15 +10,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
 from .errors import SensorModelsError
 from .grid import OccupancyGrid
-from .io.log import ScanLog, read_log
+from .io.log import read_log
 from .mapping import build_map
+from .scan import ScanLog
 
 console = Console(stderr=True)
 
@@ -86,71 +86,87 @@ def cmd_map_build(args: argparse.Namespace) -> int:
     return 0
 
 
-def _beam_data(args: argparse.Namespace) -> Any:
-    from .learning import beam_data
+def _fit(log: ScanLog, grid: OccupancyGrid, model: str) -> tuple[Any, dict[str, Any]]:
+    """The fit of ``model`` (nav2's spelling) to every scan of ``log`` on ``grid``, in-sample."""
+    from .learning import beam_data, end_point_distances
+    from .models import BeamParams, LikelihoodFieldParams
 
-    log = read_log(args.log)
-    return log, beam_data(log, OccupancyGrid.from_yaml(args.map))
-
-
-def nav2_parameters(model: Any) -> dict[str, Any]:
-    """A nav2_amcl parameters document for ``model``: every value a float, as Nav2 declares
-    them (an integer where a double is declared is refused by ROS 2)."""
-    from .learning import PARAMS
-
-    amcl: dict[str, Any] = {"laser_model_type": "beam"}
-    amcl.update({k: float(getattr(model, k)) for k in PARAMS})
-    amcl["laser_max_range"] = float(model.max_range)
-    return {"amcl": {"ros__parameters": amcl}}
+    if model == "beam":
+        data = beam_data(log, grid)
+        beam = BeamParams.fit(data.z, data.z_exp, data.max_range)
+        return beam, {"beams": len(data), "skipped": data.skipped}
+    distances = end_point_distances(log, grid)
+    field = LikelihoodFieldParams.fit(distances, log.range_max)
+    return field, {"beams": int(distances.size)}
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
-    from .learning import PARAMS
-    from .models.beam import BeamModel
+    from .io.amcl import AmclSettings, model_type, read_amcl, write_amcl
 
-    _, data = _beam_data(args)
-    result = BeamModel.fit(data.z, data.z_exp, data.max_range)
-    m = result.model
-    params = {k: float(getattr(m, k)) for k in PARAMS}
+    log, grid = read_log(args.log), OccupancyGrid.from_yaml(args.map)
+    kind = str(model_type(args.model))
+    result, extra = _fit(log, grid, kind)
+    # The filter's other settings as localize uses them with no file.
+    base = read_amcl("sensormodels-defaults", log.range_max, kind)
+    settings = AmclSettings(result.params, base.motion, base.max_beams, base.tempering)
+    params = {k: v for k, v in vars(result.params).items() if k != "core"}
     info = {
+        "laser_model_type": kind,
         "params": params,
         "log_likelihood_per_beam": result.log_likelihood_per_beam,
-        "beams": len(data),
         "converged": result.converged,
         "iterations": result.iterations,
-        "skipped": data.skipped,
+        **extra,
     }
     if args.out:
-        Path(args.out).write_text(
-            yaml.safe_dump({**params, "max_range": m.max_range, "z_small": m.z_small})
-        )
+        write_amcl(args.out, settings, nav2=False)
     if args.nav2:
-        Path(args.nav2).write_text(yaml.safe_dump(nav2_parameters(m), sort_keys=False))
+        write_amcl(args.nav2, settings, nav2=True)
     if args.plot:
+        if kind != "beam":
+            raise SensorModelsError("--plot: the fit pictures are of the beam model")
+        from .learning import beam_data
         from .plot import save_fit_pictures
 
-        save_fit_pictures(m, data.z, data.z_exp, result, args.plot)
-    _print(info, args.json, f"beam model fit: {args.log}")
+        data = beam_data(log, grid)
+        save_fit_pictures(result.params, data.z, data.z_exp, result, args.plot)
+    _print(info, args.json, f"{kind} model fit: {args.log}")
     return 0
 
 
 def cmd_score(args: argparse.Namespace) -> int:
-    from .learning import load_params, mean_log_likelihood
+    from .io.amcl import read_amcl
+    from .learning import beam_data, require_poses
+    from .models import BeamParams, range_model
 
-    _, data = _beam_data(args)
-    model = load_params(args.params, data.max_range)
-    info = {
-        "log_likelihood_per_beam": mean_log_likelihood(model, data),
-        "beams": len(data),
-        "params": args.params,
-        "skipped": data.skipped,
-    }
-    _print(info, args.json, f"beam model score: {args.log}")
+    log, grid = read_log(args.log), OccupancyGrid.from_yaml(args.map)
+    from .presets import NAMED
+
+    # A preset holds both models: score scores the beam model unless told otherwise.
+    model = args.model or ("beam" if args.params in NAMED else None)
+    settings = read_amcl(args.params, log.range_max, model)
+    info: dict[str, Any] = {"laser_model_type": settings.laser_model_type, "params": args.params}
+    if isinstance(settings.laser, BeamParams):
+        data = beam_data(log, grid)
+        info["log_likelihood_per_beam"] = float(settings.laser.logpdf(data.z, data.z_exp).mean())
+        info |= {"beams": len(data), "skipped": data.skipped}
+    else:
+        model, poses = range_model(settings.laser, grid), require_poses(log)
+        total, scored = 0.0, 0
+        for k in range(len(log)):
+            total += float(model.log_likelihood(log.scan(k), poses[k][None])[0])
+            scored += model.counts(log.scan(k))["scored"]
+        info |= {"log_likelihood_per_beam": total / max(scored, 1), "beams": scored}
+    _print(info, args.json, f"{settings.laser_model_type} model score: {args.log}")
     return 0
 
 
 def cmd_match(args: argparse.Namespace) -> int:
-    from .matching import evaluate_odometry, evaluate_scan_to_map, evaluate_scan_to_scan
+    from .evaluation.matching import (
+        evaluate_odometry,
+        evaluate_scan_to_map,
+        evaluate_scan_to_scan,
+    )
 
     log = read_log(args.log)
     with Progress(console=console, transient=True) as bar:
@@ -185,25 +201,21 @@ def cmd_match(args: argparse.Namespace) -> int:
 
 
 def cmd_localize(args: argparse.Namespace) -> int:
+    from . import presets
+    from .evaluation.localization import run_localization
+    from .io.amcl import read_amcl
     from .learning import require_poses
-    from .localization import NAV2, KLDSampling, Relocalization, run_localization
+    from .localization import KLDSampling, Relocalization
 
     if args.gif_every < 1:
         raise SensorModelsError(f"--gif-every: {args.gif_every}; expected at least 1 scan")
     log = read_log(args.log)
-    params = None
-    if args.params == "nav2-defaults":
-        params = NAV2
-    elif args.params:
-        doc = yaml.safe_load(Path(args.params).read_text())
-        if isinstance(doc, dict) and "amcl" in doc:
-            doc = (doc["amcl"] or {}).get("ros__parameters", {})
-        if not isinstance(doc, dict):
-            raise SensorModelsError(f"{args.params}: expected a mapping of model parameters")
-        params = {k: float(v) for k, v in doc.items() if isinstance(v, int | float)}
+    # Keys a file leaves out are the project's tracking settings (sensormodels-defaults).
+    spec = args.params or "sensormodels-defaults"
+    settings = read_amcl(spec, log.range_max, args.model, base=presets.TRACKING)
     grid = OccupancyGrid.from_yaml(args.map)
     reference = require_poses(log)
-    frames: list = []
+    frames: list[Any] = []
 
     def record(k: int, mcl: Any, estimate: np.ndarray) -> None:
         if args.gif and k % args.gif_every == 0:
@@ -215,8 +227,7 @@ def cmd_localize(args: argparse.Namespace) -> int:
         info, estimates = run_localization(
             log,
             grid,
-            args.model,
-            params,
+            settings,
             args.particles,
             args.global_start,
             args.seed,
@@ -235,6 +246,7 @@ def cmd_localize(args: argparse.Namespace) -> int:
         from .plot import save_particle_gif
 
         save_particle_gif(grid, args.gif, frames)
+    info = {"laser_model_type": settings.laser_model_type, **info}
     _print(info, args.json, f"localization: {args.log}")
     return 0
 
@@ -271,19 +283,22 @@ def parser() -> argparse.ArgumentParser:
     info.add_argument("--json", action="store_true")
     info.set_defaults(func=cmd_map_info)
 
-    fit = sub.add_parser("fit", help="learn the beam model ([PR] Table 6.2) from a log and a map")
+    fit = sub.add_parser(
+        "fit", help="learn a laser model ([PR] Tables 6.2, 6.3) from a log and a map (in-sample)"
+    )
     fit.add_argument("log")
     fit.add_argument("--map", required=True, help="map_server MAP.yaml of the log's environment")
     fit.add_argument("--json", action="store_true")
-    fit.add_argument("--out", help="write the parameters (yaml)")
-    fit.add_argument("--nav2", help="write a nav2_amcl parameters file with laser_model_type: beam")
+    fit.add_argument("--model", choices=("beam", "likelihood-field"), default="beam")
+    fit.add_argument("--out", help="write the parameters (this project's yaml, full precision)")
+    fit.add_argument("--nav2", help="write a nav2_amcl parameters file (with laser_model_type)")
     fit.add_argument(
         "--plot", help="write the histograms at z* = 3 m and 4 m with the fit, and the EM trace"
     )
     fit.set_defaults(func=cmd_fit)
 
     score = sub.add_parser(
-        "score", help="mean log-likelihood per beam of a log under beam-model parameters"
+        "score", help="mean log-likelihood per beam of a log under a laser model's parameters"
     )
     score.add_argument("log")
     score.add_argument("--map", required=True, help="map_server MAP.yaml of the log's environment")
@@ -291,6 +306,11 @@ def parser() -> argparse.ArgumentParser:
         "--params",
         required=True,
         help="params.yaml (from fit --out), a nav2_amcl yaml, nav2-defaults or ros1-defaults",
+    )
+    score.add_argument(
+        "--model",
+        choices=("beam", "likelihood-field"),
+        help="the model to score (default: the file's laser_model_type; a preset's is beam)",
     )
     score.add_argument("--json", action="store_true")
     score.set_defaults(func=cmd_score)
@@ -311,10 +331,15 @@ def parser() -> argparse.ArgumentParser:
     loc = sub.add_parser("localize", help="Monte Carlo localization along a log, scored")
     loc.add_argument("log")
     loc.add_argument("--map", required=True, help="map_server MAP.yaml")
-    loc.add_argument("--model", choices=("likelihood-field", "beam"), default="likelihood-field")
+    loc.add_argument(
+        "--model",
+        choices=("likelihood-field", "beam"),
+        help="the laser model (default: the file's laser_model_type, else likelihood-field)",
+    )
     loc.add_argument(
         "--params",
-        help="filter settings, nav2-named (yaml: fit --out, a nav2_amcl file), or nav2-defaults",
+        help="settings file (fit --out, a nav2 or ROS 1 amcl yaml: its laser_model_type is "
+        "used) or a preset: nav2-defaults, ros1-defaults, sensormodels-defaults",
     )
     loc.add_argument("--particles", type=int, default=5000)
     loc.add_argument("--global", dest="global_start", action="store_true", help="global start")

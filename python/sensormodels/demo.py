@@ -22,21 +22,17 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
+from .evaluation.held_out import held_out_split, mean_log_likelihood
 from .geometry import end_points
 from .grid import OccupancyGrid
-from .io.log import ScanLog, read_log
-from .learning import (
-    PARAMS,
-    beam_data,
-    held_out_split,
-    load_params,
-    mean_log_likelihood,
-    require_poses,
-)
+from .io.amcl import read_amcl
+from .io.log import read_log
+from .learning import beam_data, require_poses
 from .mapping import build_map
-from .models.beam import BeamModel
-from .models.likelihood_field import LikelihoodFieldModel
+from .models.beam import BeamParams
+from .models.likelihood_field import LikelihoodFieldModel, LikelihoodFieldParams
 from .plot import save_field_picture, save_fit_pictures, save_map_picture
+from .scan import ScanLog
 
 INTEL_LOG = Path("carmen") / "intel-corrected.log.gz"
 
@@ -62,17 +58,19 @@ def find_data(data: Path | None) -> Path:
 
 def beam_model_step(
     log: ScanLog, grid: OccupancyGrid, fit_scans: np.ndarray, score_scans: np.ndarray, out: Path
-) -> tuple[list[tuple[str, str]], BeamModel]:
+) -> tuple[list[tuple[str, str]], BeamParams]:
     """Learn the beam model on ``fit_scans`` and score it and the AMCL defaults on
     ``score_scans``; write the fit's picture. Returns the rows and the learned model."""
     t0 = time.perf_counter()
     fit_data = beam_data(log, grid, fit_scans)
-    fit = BeamModel.fit(fit_data.z, fit_data.z_exp, log.range_max)
-    m = fit.model
+    fit = BeamParams.fit(fit_data.z, fit_data.z_exp, log.range_max)
+    m = fit.params
     score_data = beam_data(log, grid, score_scans)
     learned = mean_log_likelihood(m, score_data)
-    nav2 = mean_log_likelihood(load_params("nav2-defaults", log.range_max), score_data)
-    ros1 = mean_log_likelihood(load_params("ros1-defaults", log.range_max), score_data)
+    nav2, ros1 = (
+        mean_log_likelihood(read_amcl(name, log.range_max, "beam").laser, score_data)  # type: ignore[arg-type]
+        for name in ("nav2-defaults", "ros1-defaults")
+    )
     picture = save_fit_pictures(m, fit_data.z, fit_data.z_exp, fit, out / "beam_fit.png")
     rows = [
         (
@@ -97,10 +95,11 @@ def field_step(
 ) -> list[tuple[str, str]]:
     """The likelihood field of the map and scan matching on it: scan-to-map of held-out scans
     from a 0.3 m / 10 deg perturbation, scan-to-scan of consecutive pairs; the field picture."""
-    from .matching import ScanMatcher, evaluate_scan_to_map, evaluate_scan_to_scan
+    from .evaluation.matching import evaluate_scan_to_map, evaluate_scan_to_scan
+    from .matching import ScanMatcher
 
     t0 = time.perf_counter()
-    model = LikelihoodFieldModel(grid, 0.9, 0.1, 0.05, log.range_max, 1.0)
+    model = LikelihoodFieldModel(grid, LikelihoodFieldParams(0.9, 0.1, 0.05, log.range_max, 1.0))
     build_ms = (time.perf_counter() - t0) * 1e3
     held = log.select(score_scans)
     s2m = evaluate_scan_to_map(held, grid, scans=60)
@@ -117,7 +116,7 @@ def field_step(
         )
         matches.append((before, after, pose))
     # The picture with a wider sigma than the matcher's, so that the field reads at a glance.
-    shown = LikelihoodFieldModel(grid, 0.9, 0.1, 0.15, log.range_max, 1.0)
+    shown = LikelihoodFieldModel(grid, LikelihoodFieldParams(0.9, 0.1, 0.15, log.range_max, 1.0))
     picture = save_field_picture(shown, out / "likelihood_field.png", matches)
     cm, deg = 100.0, 180.0 / np.pi
     return [
@@ -147,7 +146,7 @@ def field_step(
 def localization_step(
     log: ScanLog,
     grid: OccupancyGrid,
-    beam: BeamModel,
+    beam: BeamParams,
     fit_scans: np.ndarray,
     out: Path,
     bar: Any,
@@ -157,26 +156,22 @@ def localization_step(
     annealed to keep 30 % of the particles effective, relocalizing where the fit stays below the
     1st percentile of the fit at the reference poses of ``fit_scans`` (the scans the model was
     learned on)."""
-    from .localization import (
-        GLOBAL_KLD,
-        GLOBAL_START,
-        Relocalization,
-        fit_threshold,
-        run_localization,
-    )
+    from .evaluation.localization import fit_threshold, run_localization
+    from .io.amcl import settings_for
+    from .localization import Relocalization
     from .plot import save_localization_picture
+    from .presets import GLOBAL_KLD, GLOBAL_START
 
-    params = {k: float(getattr(beam, k)) for k in PARAMS} | GLOBAL_START
-    threshold = fit_threshold(log.select(fit_scans), grid, "beam", params, 0.01)
+    settings = settings_for(beam, GLOBAL_START)
+    threshold = fit_threshold(log.select(fit_scans), grid, settings, 0.01)
     task = bar.add_task("localizing globally", total=len(log))
     info, estimates = run_localization(
         log,
         grid,
-        "beam",
-        params,
+        settings,
         10_000,
         global_start=True,
-        seed=0,
+        rng=0,
         progress=lambda d, _t: bar.update(task, completed=d),
         kld=GLOBAL_KLD,
         min_ess=0.3,
@@ -196,7 +191,7 @@ def localization_step(
             "global localization",
             f"10,000 particles spread over the free cells (KLD-adaptive, at least 3,000, median "
             f"{info['particles_median']:.0f}), learned beam model on "
-            f"{params['max_beams']:.0f} beams: first within "
+            f"{settings.max_beams} beams: first within "
             f"0.2 m / 0.1 rad at scan {first}, {info['within_after_first']:.1%} of scans within "
             f"from there on (RMSE {info['rmse_after_first_m'] * 100:.1f} cm); within for good "
             f"from scan {info['converged_at_scan']}, {rmse}; relocalized "

@@ -21,7 +21,8 @@ import numpy.typing as npt
 
 from . import _core
 from ._validation import as_float_array, positive
-from .errors import InvalidArgumentError, ShapeError
+from .errors import FileFormatError, InvalidArgumentError, ShapeError
+from .io import map_server
 
 OCCUPIED_THRESH = 0.65
 FREE_THRESH = 0.196
@@ -141,15 +142,30 @@ class OccupancyGrid:
     @classmethod
     def from_yaml(cls, path: str | Path) -> OccupancyGrid:
         """Read a ROS map_server map (yaml + pgm / png); see :mod:`sensormodels.io.map_server`."""
-        from .io.map_server import read_map
-
-        return read_map(path)
+        m = map_server.read_map(path)
+        try:
+            return cls(
+                m.data,
+                m.resolution,
+                m.origin,
+                probability=m.probability,
+                occupied_thresh=m.occupied_thresh,
+                free_thresh=m.free_thresh,
+            )
+        except InvalidArgumentError as exc:
+            raise FileFormatError(Path(path), str(exc)) from None
 
     def to_yaml(self, path: str | Path, mode: str = "trinary") -> Path:
         """Write yaml + image (pgm for trinary, png for scale) that map_server reads back."""
-        from .io.map_server import write_map
-
-        return write_map(self, path, mode=mode)
+        layers = map_server.MapFile(
+            self.data,
+            self.resolution,
+            self.origin,
+            self.probability,
+            self.occupied_thresh,
+            self.free_thresh,
+        )
+        return map_server.write_map(layers, path, mode=mode)
 
     # --- properties -------------------------------------------------------------------------
     @property

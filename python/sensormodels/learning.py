@@ -2,95 +2,26 @@
 
 The readings of a log are paired with their expected ranges z*, ray cast in the map from the
 log's reference poses (the corrected logs' SLAM poses), and handed to the EM fit
-(:mod:`sensormodels.fit`). Here also: the held-out protocol (map, fit and score on disjoint
-scans), per-angle fits (by beam bearing, and by angle of incidence on the wall, "different models
-should be learned for different angles at which the sensor beam hits the obstacle"), and the
-AMCL default parameters that robots run with, to compare against.
+(:func:`sensormodels.models.beam.fit_beam_em`). Here also: per-angle fits (by beam bearing,
+and by angle of incidence on the wall, "different models should be learned for different
+angles at which the sensor beam hits the obstacle"). The held-out protocol that scores them is evaluation (:mod:`sensormodels.evaluation.held_out`).
 """
 
 from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from .errors import InvalidArgumentError, SensorModelsError
-from .fit import FitResult, fit_beam_em
-from .geometry import compose
+from .fit import FitResult
+from .geometry import compose, end_points
 from .grid import OccupancyGrid
-from .io.log import ScanLog
-from .models.beam import BeamModel
+from .models.beam import fit_beam_em
 from .raycast import RayCaster, distance_transform
-from .scan import BeamClass, classify
-
-PARAMS = ("z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short")
-
-#: nav2_amcl's defaults (nav2_amcl/src/amcl_node.cpp, declare_parameter): the weights sum to 1.1.
-NAV2_DEFAULTS = {
-    "z_hit": 0.5,
-    "z_short": 0.05,
-    "z_max": 0.05,
-    "z_rand": 0.5,
-    "sigma_hit": 0.2,
-    "lambda_short": 0.1,
-}
-
-#: ROS 1 amcl's defaults (amcl_node.cpp, laser_z_* parameters): the weights sum to 1.15.
-ROS1_DEFAULTS = {
-    "z_hit": 0.95,
-    "z_short": 0.1,
-    "z_max": 0.05,
-    "z_rand": 0.05,
-    "sigma_hit": 0.2,
-    "lambda_short": 0.1,
-}
-
-DEFAULTS = {"nav2-defaults": NAV2_DEFAULTS, "ros1-defaults": ROS1_DEFAULTS}
-
-
-def model_from_params(
-    params: dict[str, float], max_range: float, z_small: float | None = 0.05
-) -> BeamModel:
-    """The normalised model of AMCL-style parameters (weights rescaled to sum to 1)."""
-    missing = [k for k in PARAMS if k not in params]
-    if missing:
-        raise InvalidArgumentError(f"params: missing {', '.join(missing)}")
-    w = [float(params[k]) for k in PARAMS[:4]]
-    return BeamModel(
-        w[0],
-        w[1],
-        w[2],
-        w[3],
-        sigma_hit=float(params["sigma_hit"]),
-        lambda_short=float(params["lambda_short"]),
-        max_range=max_range,
-        z_small=z_small,
-        normalize=True,
-    )
-
-
-def load_params(spec: str | Path, max_range: float) -> BeamModel:
-    """A model from ``nav2-defaults``, ``ros1-defaults``, or a yaml file: the parameters file
-    ``sensormodels fit --out`` writes, or a nav2_amcl file (``amcl: ros__parameters: ...``).
-    Weights are normalised; the max range is the log's."""
-    if str(spec) in DEFAULTS:
-        return model_from_params(DEFAULTS[str(spec)], max_range)
-    path = Path(spec)
-    if not path.is_file():
-        raise InvalidArgumentError(
-            f"--params: {spec}: not a file, nor one of {', '.join(DEFAULTS)}"
-        )
-    doc = yaml.safe_load(path.read_text())
-    if isinstance(doc, dict) and "amcl" in doc:
-        doc = (doc["amcl"] or {}).get("ros__parameters", {})
-    if not isinstance(doc, dict):
-        raise InvalidArgumentError(f"{path}: expected a mapping of beam model parameters")
-    z_small = doc.get("z_small", 0.05)
-    return model_from_params(doc, max_range, None if z_small is None else float(z_small))
+from .scan import BeamClass, ScanLog, classify
 
 
 @dataclass(frozen=True)
@@ -171,19 +102,6 @@ def beam_data(
     )
 
 
-def held_out_split(scans: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The held-out protocol's scans, interleaved so that each set covers the whole run: even
-    scans build the map, scans 1 mod 4 fit the model, scans 3 mod 4 are scored. No scan is in two
-    sets, so the score is on readings neither the map nor the fit saw."""
-    i = np.arange(scans)
-    return i[i % 2 == 0], i[i % 4 == 1], i[i % 4 == 3]
-
-
-def mean_log_likelihood(model: BeamModel, data: BeamData) -> float:
-    """Mean log p(z | z*) per beam of ``data`` under ``model``."""
-    return float(model.logpdf(data.z, data.z_exp).mean())
-
-
 def incidence_angles(
     grid: OccupancyGrid, data: BeamData, poses: np.ndarray, sensor_pose: np.ndarray
 ) -> np.ndarray:
@@ -250,8 +168,6 @@ def end_point_distances(
     """Distance (metres, capped) from each valid, non-max reading's end point to the nearest
     occupied cell of ``grid``, the cell's value as the likelihood field looks it up; end points
     off the map count as ``max_distance``. For :meth:`LikelihoodFieldModel.fit`."""
-    from .geometry import end_points
-
     poses = require_poses(log)
     idx = np.arange(len(log)) if scans is None else np.asarray(scans, dtype=int)
     z = log.ranges[idx]

@@ -22,8 +22,7 @@ from ._validation import as_float_array, as_pose, as_poses, as_vector, positive
 from .errors import InvalidArgumentError, ShapeError
 from .geometry import end_points
 from .grid import FREE_THRESH, OCCUPIED_THRESH, OccupancyGrid
-from .io.log import ScanLog
-from .scan import BeamClass, classify
+from .scan import BeamClass, ScanLog, classify
 
 DEFAULT_CLEAR_RANGE = 20.0
 

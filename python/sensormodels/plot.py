@@ -9,7 +9,7 @@ import numpy as np
 
 from .geometry import end_points
 from .grid import CellState, OccupancyGrid
-from .io.log import ScanLog
+from .scan import ScanLog
 
 #: Grey levels of free, occupied and unknown cells, as map_server's images show them.
 STATE_SHADES = {CellState.FREE: 254, CellState.OCCUPIED: 0, CellState.UNKNOWN: 205}
@@ -137,12 +137,12 @@ def plot_angle_fits(fits: list[Any], label: str, ax: Any = None) -> Any:
         _, ax = plt.subplots(figsize=(6, 3.5))
     centre = np.degrees([(f.low + f.high) / 2 for f in fits])
     for name in ("z_hit", "z_short", "z_max", "z_rand"):
-        ax.plot(centre, [getattr(f.fit.model, name) for f in fits], "o-", ms=3, label=name)
+        ax.plot(centre, [getattr(f.fit.params, name) for f in fits], "o-", ms=3, label=name)
     ax.set_xlabel(f"{label} [deg]")
     ax.set_ylabel("weight")
     ax.set_ylim(0, 1)
     right = ax.twinx()
-    right.plot(centre, [f.fit.model.sigma_hit * 100 for f in fits], "k^--", ms=3)
+    right.plot(centre, [f.fit.params.sigma_hit * 100 for f in fits], "k^--", ms=3)
     right.set_ylabel("sigma_hit [cm] (triangles)")
     ax.legend(fontsize=7, loc="center left")
     return ax
@@ -179,7 +179,7 @@ def save_field_picture(
     fig, axes = _figure(1, 2 if matches else 1, figsize=(14 if matches else 7, 6.5))
     axes = np.atleast_1d(axes)
     axes[0].imshow(np.exp(model.field), origin="lower", cmap="gray", extent=grid.extent)
-    axes[0].set_title(f"likelihood field, sigma_hit {model.sigma_hit:g} m")
+    axes[0].set_title(f"likelihood field, sigma_hit {model.params.sigma_hit:g} m")
     if matches:
         plot_map(grid, ax=axes[1])
         for before, after, pose in matches:

@@ -3,64 +3,63 @@
 
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
-use sensormodels::matching::{correlative, gauss_newton};
-use sensormodels::models::likelihood_field::{self as lf, FieldParams, OffMapPoint, UnknownSpace};
-use sensormodels::{Error, Pose2};
+use sensormodels::models::likelihood_field::{self as lf, FieldParams};
 
-use crate::{run, Grid};
+use crate::errors::{pose, run};
+use crate::grid::Grid;
+use crate::options;
+
+/// The likelihood field's parameters, validated once when built; see
+/// `sensormodels.LikelihoodFieldParams`.
+#[pyclass(frozen, module = "sensormodels._core", name = "FieldParams")]
+pub struct Params {
+    pub inner: FieldParams,
+}
+
+#[pymethods]
+impl Params {
+    #[new]
+    fn new(
+        py: Python<'_>,
+        z_hit: f64,
+        z_rand: f64,
+        sigma_hit: f64,
+        max_range: f64,
+        max_distance: f64,
+    ) -> PyResult<Self> {
+        let inner = FieldParams {
+            z_hit,
+            z_rand,
+            sigma_hit,
+            max_range,
+            max_distance,
+        };
+        run(py, || inner.validate())?;
+        Ok(Params { inner })
+    }
+}
 
 /// A likelihood field on one grid; see `sensormodels.LikelihoodFieldModel`.
 #[pyclass(frozen, module = "sensormodels._core")]
 pub struct LikelihoodField {
-    field: lf::LikelihoodField,
-}
-
-fn pose(p: [f64; 3]) -> Pose2 {
-    Pose2::new(p[0], p[1], p[2])
+    pub field: lf::LikelihoodField,
 }
 
 #[pymethods]
 impl LikelihoodField {
-    /// params: z_hit, z_rand, sigma_hit, max_range, max_distance.
     #[new]
     fn new(
         py: Python<'_>,
         grid: PyRef<'_, Grid>,
-        params: [f64; 5],
+        params: PyRef<'_, Params>,
         unknown: &str,
         off_map: &str,
     ) -> PyResult<Self> {
-        let grid = &grid.inner;
+        let (grid, params) = (&grid.inner, params.inner);
         let field = run(py, || {
-            let unknown = match unknown {
-                "free" => UnknownSpace::Free,
-                "uniform" => UnknownSpace::Uniform,
-                other => {
-                    return Err(Error::invalid(
-                        "unknown",
-                        format!("{other:?}; expected 'free' or 'uniform'"),
-                    ))
-                }
-            };
-            let off_map = match off_map {
-                "far" => OffMapPoint::Far,
-                "uniform" => OffMapPoint::Uniform,
-                other => {
-                    return Err(Error::invalid(
-                        "off_map",
-                        format!("{other:?}; expected 'far' or 'uniform'"),
-                    ))
-                }
-            };
-            let [z_hit, z_rand, sigma_hit, max_range, max_distance] = params;
-            let p = FieldParams {
-                z_hit,
-                z_rand,
-                sigma_hit,
-                max_range,
-                max_distance,
-            };
-            lf::LikelihoodField::new(grid, p, unknown, off_map)
+            let unknown = options::unknown_space(unknown)?;
+            let off_map = options::off_map_points(off_map)?;
+            lf::LikelihoodField::new(grid, params, unknown, off_map)
         })?;
         Ok(LikelihoodField { field })
     }
@@ -135,107 +134,7 @@ impl LikelihoodField {
     }
 }
 
-/// A scan matcher on one likelihood field: the max-pooled stack built once.
-#[pyclass(frozen, module = "sensormodels._core")]
-pub struct ScanMatcher {
-    /// The model's field itself, shared (a field is tens of MB on a large map).
-    field: Py<LikelihoodField>,
-    pyramid: correlative::Pyramid,
-}
-
-/// What `ScanMatcher.match_scan` returns: the correlative pose, score and covariance, the
-/// refined pose and covariance, Gauss-Newton steps, candidates scored.
-type Matched = (
-    [f64; 3],
-    f64,
-    [[f64; 3]; 3],
-    [f64; 3],
-    [[f64; 3]; 3],
-    usize,
-    usize,
-);
-
-#[pymethods]
-impl ScanMatcher {
-    #[new]
-    fn new(py: Python<'_>, field: Py<LikelihoodField>, depth: usize) -> PyResult<Self> {
-        let shared = &field.get().field;
-        let pyramid = run(py, || {
-            if depth == 0 || depth > 16 {
-                return Err(Error::invalid(
-                    "depth",
-                    format!("{depth}; expected 1 to 16 levels"),
-                ));
-            }
-            Ok(correlative::Pyramid::new(shared, depth))
-        })?;
-        Ok(ScanMatcher { field, pyramid })
-    }
-
-    /// Correlative search (branch and bound, or exhaustive) around robot pose `guess`, then
-    /// Gauss-Newton refinement (`iterations` 0 skips it).
-    #[allow(clippy::too_many_arguments)]
-    fn match_scan(
-        &self,
-        py: Python<'_>,
-        angles: PyReadonlyArray1<'_, f64>,
-        ranges: PyReadonlyArray1<'_, f64>,
-        guess: [f64; 3],
-        sensor_pose: [f64; 3],
-        window: [f64; 3],
-        iterations: usize,
-        exhaustive: bool,
-    ) -> PyResult<Matched> {
-        let (a, r) = (angles.as_slice()?, ranges.as_slice()?);
-        let (field, pyramid) = (&self.field.get().field, &self.pyramid);
-        run(py, || {
-            let points = field.scan_points(a, r)?;
-            if points.is_empty() {
-                return Err(Error::invalid(
-                    "scan",
-                    "no end points to match (all readings max-range or invalid)",
-                ));
-            }
-            let mount = pose(sensor_pose);
-            let sensor = pose(guess).compose(&mount);
-            let window = correlative::Window {
-                linear: window[0],
-                angular: window[1],
-                angular_step: window[2],
-            };
-            let scan = correlative::Discretised::new(field, &points, sensor, &window)?;
-            let (best, scored) = if exhaustive {
-                let best = scan.exhaustive(pyramid);
-                (
-                    best,
-                    scan.angle_count()
-                        * (2 * (window.linear / field.spec().resolution).round() as usize + 1)
-                            .pow(2),
-                )
-            } else {
-                scan.branch_and_bound(pyramid)
-            };
-            let cov = scan.covariance(pyramid, field, &best, 3);
-            let coarse = scan.pose(field, sensor, &best).compose(&mount.inverse());
-            let fine = if iterations > 0 {
-                gauss_newton::refine(field, &points, coarse, mount, iterations)
-            } else {
-                gauss_newton::Refined {
-                    pose: coarse,
-                    covariance: cov,
-                    iterations: 0,
-                }
-            };
-            let p = |q: Pose2| [q.x, q.y, q.theta];
-            Ok((
-                p(coarse),
-                best.score,
-                cov,
-                p(fine.pose),
-                fine.covariance,
-                fine.iterations,
-                scored,
-            ))
-        })
-    }
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Params>()?;
+    m.add_class::<LikelihoodField>()
 }

@@ -15,8 +15,10 @@ pub mod grid;
 pub mod mapping;
 pub mod matching;
 pub mod models;
+pub mod motion;
 pub mod raycast;
 pub mod resampling;
+pub mod special;
 
 pub use error::{Error, Result};
 pub use geometry::{Frame, Pose2};

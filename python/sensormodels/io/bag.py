@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import FileFormatError
-from .log import ScanLog
+from ..scan import ScanLog
 from .ros1_records import read_raw_messages
 
 LASER_SCAN = "sensor_msgs/msg/LaserScan"

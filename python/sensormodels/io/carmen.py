@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FileFormatError, InvalidArgumentError
-from .log import ScanLog
+from ..scan import ScanLog
 
 LASER_MESSAGES = ("FLASER", "RLASER", "ROBOTLASER1", "ROBOTLASER2")
 #: Minimum number of repetitions for a reading to be taken as the no-return code.

@@ -18,21 +18,34 @@ scale maps as png with transparency for unknown cells.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import yaml
 from PIL import Image
 
 from ..errors import FileFormatError, InvalidArgumentError
-from ..grid import OccupancyGrid
 
 MODES = ("trinary", "scale", "raw")
 REQUIRED_KEYS = ("image", "resolution", "origin")
 
 
-def read_map(path: str | Path) -> OccupancyGrid:
-    """Read a map_server yaml and its image into an :class:`OccupancyGrid`.
+class MapFile(NamedTuple):
+    """What a map_server map holds, rows from the bottom (nav_msgs); an
+    :class:`~sensormodels.OccupancyGrid` is built from it (``OccupancyGrid.from_yaml``) and
+    written through it (``to_yaml``), so that this module needs no grid."""
+
+    data: np.ndarray
+    """int8 occupancy 0..100, -1 unknown."""
+    resolution: float
+    origin: tuple[float, float, float]
+    probability: np.ndarray | None
+    occupied_thresh: float
+    free_thresh: float
+
+
+def read_map(path: str | Path) -> MapFile:
+    """Read a map_server yaml and its image.
 
     Raises
     ------
@@ -75,21 +88,12 @@ def read_map(path: str | Path) -> OccupancyGrid:
         image_path = path.parent / image_path
     total, channels, opaque = _read_image(image_path, with_alpha_in_shade=(mode == "trinary"))
     data, probability = _decode(total, channels, opaque, mode, negate, occupied, free)
-    try:
-        return OccupancyGrid(
-            data[::-1],
-            resolution,
-            [float(v) for v in origin],
-            probability=probability[::-1],
-            occupied_thresh=occupied,
-            free_thresh=free,
-        )
-    except InvalidArgumentError as exc:
-        raise FileFormatError(path, str(exc)) from None
+    x0, y0, yaw = (float(v) for v in origin)
+    return MapFile(data[::-1], resolution, (x0, y0, yaw), probability[::-1], occupied, free)
 
 
-def write_map(grid: OccupancyGrid, path: str | Path, mode: str = "trinary") -> Path:
-    """Write ``grid`` as map_server yaml + image next to it; returns the yaml's path.
+def write_map(grid: MapFile, path: str | Path, mode: str = "trinary") -> Path:
+    """Write a map as map_server yaml + image next to it; returns the yaml's path.
 
     ``trinary`` writes a pgm, ``scale`` a png with an alpha channel (transparent = unknown).
     Reading the trinary output back gives the same grid.

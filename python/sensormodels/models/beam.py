@@ -13,23 +13,48 @@ max_range, and +inf (REP-117 no return), are max readings; NaN and negative read
 0 (log density -inf). The densities are computed in the Rust core, in log space.
 
 Deviation from [PR]: where z* <= 0 the truncated exponential has no support and its term is 0.
+
+Learning: ``fit_beam_em`` is the expectation-maximisation of [PR] Table 6.2
+(``learn_intrinsic_parameters``), run in the Rust core, with two corrections, each a ``Deviation from [PR]``:
+
+- responsibilities include the current weights (e_ik proportional to w_k p_k(z_i)); Table 6.2
+  omits them, and without them the weights do not converge to the maximum-likelihood estimate;
+- lambda_short's M-step is the exact root (safeguarded Newton) of
+  sum_i e_i,short (1/lambda - z_i - z*_i e^(-lambda z*_i) / (1 - e^(-lambda z*_i))) = 0:
+  Table 6.2's closed form ignores the truncated exponential's normaliser and is biased (on 1e6
+  readings sampled with lambda = 0.5 it converges to 0.70).
+
+sigma_hit's update is Table 6.2's closed form, which ignores the Gaussian's truncation to
+[0, max_range]; it is kept only when it does not lower the expected log-likelihood (otherwise the
+previous sigma stays), so the iteration never decreases the log-likelihood (generalised EM).
+``fit_beam_ml`` maximises the likelihood directly (scipy.optimize, n - 1 free weights and the last
+from the normalisation, as the lecture's "Approximation" slide says), as a cross-check.
 """
 
 from __future__ import annotations
 
 import functools
-from dataclasses import InitVar, dataclass
+from dataclasses import InitVar, dataclass, field
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy import special
+from scipy import optimize, special
 
 from .. import _core
-from .._validation import as_float_array, as_pose, as_poses
+from .._validation import as_float_array, as_vector, positive
 from ..errors import InvalidArgumentError
+from ..fit import FitResult
+from ..raycast import RayCaster
+from ..scan import BeamClass, LaserScan
+from .contract import Array, Beams, RangeModel
 
 CAUSES = ("hit", "short", "max", "rand")
+WEIGHTS = ("z_hit", "z_short", "z_max", "z_rand")
+
+#: The width of p_max's narrow uniform below max_range (the lecture's z_small), metres: the one
+#: default of the project.
+Z_SMALL = 0.05
 
 #: nav2_amcl's defaults of beam_skip_distance, beam_skip_threshold, beam_skip_error_threshold.
 NAV2_BEAM_SKIP = (0.5, 0.3, 0.9)
@@ -49,21 +74,21 @@ def _beam_skip(option: bool | tuple[float, float, float] | None) -> tuple[float,
 
 
 @functools.lru_cache(maxsize=8)
-def _table(model: BeamModel, delta: float, memory_limit: int) -> Any:
-    return _core.BeamTable(model._params(), model.z_small, delta, memory_limit)
+def _table(params: BeamParams, delta: float, memory_limit: int) -> Any:
+    return _core.BeamTable(params.core, delta, memory_limit)
 
 
-def _paired(
-    z: npt.ArrayLike, z_exp: npt.ArrayLike
-) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
+def _paired(z: npt.ArrayLike, z_exp: npt.ArrayLike) -> tuple[Array, Array, tuple[int, ...]]:
     """Readings and expected ranges broadcast together, flat and contiguous, and their shape."""
     a, b = np.broadcast_arrays(as_float_array("z", z), as_float_array("z_exp", z_exp))
     return np.ascontiguousarray(a.ravel()), np.ascontiguousarray(b.ravel()), a.shape
 
 
 @dataclass(frozen=True)
-class BeamModel:
-    """Frozen beam-model parameters with their densities, after scipy.stats.
+class BeamParams:
+    """The beam model's parameters, frozen and validated by the core once, with the density
+    p(z | z*) they define, after scipy.stats. The same object goes from :meth:`fit` to a
+    parameter file (:mod:`sensormodels.io.amcl`) to :class:`BeamModel` in a filter.
 
     Parameters
     ----------
@@ -92,114 +117,49 @@ class BeamModel:
     sigma_hit: float
     lambda_short: float
     max_range: float
-    z_small: float | None = 0.05
+    z_small: float | None = Z_SMALL
     normalize: InitVar[bool] = False
+    core: Any = field(init=False, repr=False, compare=False, hash=False)
+    """The core's validated copy, which every call into the core takes."""
 
     def __post_init__(self, normalize: bool) -> None:
-        weights = [float(getattr(self, n)) for n in ("z_hit", "z_short", "z_max", "z_rand")]
+        weights = [float(getattr(self, n)) for n in WEIGHTS]
         if normalize and all(np.isfinite(weights)) and min(weights) >= 0 and sum(weights) > 0:
             weights = [w / sum(weights) for w in weights]
-        for name, w in zip(("z_hit", "z_short", "z_max", "z_rand"), weights, strict=True):
+        for name, w in zip(WEIGHTS, weights, strict=True):
             object.__setattr__(self, name, w)
         for name in ("sigma_hit", "lambda_short", "max_range"):
             object.__setattr__(self, name, float(getattr(self, name)))
-        # Validation lives in the core (one place, messages naming the parameter).
-        _core.beam_logpdf(np.zeros(1), np.ones(1), self._params(), self.z_small)
+        if self.z_small is not None:
+            object.__setattr__(self, "z_small", float(self.z_small))
+        values = (*weights, self.sigma_hit, self.lambda_short, self.max_range, self.z_small)
+        object.__setattr__(self, "core", _core.BeamParams(*values))
 
-    def _params(self) -> list[float]:
-        return [
-            self.z_hit,
-            self.z_short,
-            self.z_max,
-            self.z_rand,
-            self.sigma_hit,
-            self.lambda_short,
-            self.max_range,
-        ]
+    @classmethod
+    def _from_core(cls, core: Any) -> BeamParams:
+        """The parameters of a validated core object (what the core's fit returns)."""
+        return cls(*core.values())
 
     @property
-    def weights(self) -> np.ndarray:
+    def weights(self) -> Array:
         """(z_hit, z_short, z_max, z_rand)."""
         return np.array([self.z_hit, self.z_short, self.z_max, self.z_rand])
 
-    def logpdf(self, z: npt.ArrayLike, z_exp: npt.ArrayLike) -> np.ndarray:
+    def logpdf(self, z: npt.ArrayLike, z_exp: npt.ArrayLike) -> Array:
         """log p(z | z*), broadcasting ``z`` against ``z_exp`` (metres)."""
         a, b, shape = _paired(z, z_exp)
-        return _core.beam_logpdf(a, b, self._params(), self.z_small).reshape(shape)
+        out: Array = _core.beam_logpdf(self.core, a, b).reshape(shape)
+        return out
 
-    def pdf(self, z: npt.ArrayLike, z_exp: npt.ArrayLike) -> np.ndarray:
+    def pdf(self, z: npt.ArrayLike, z_exp: npt.ArrayLike) -> Array:
         """p(z | z*) = exp(logpdf)."""
         return np.exp(self.logpdf(z, z_exp))
 
-    def components(self, z: npt.ArrayLike, z_exp: npt.ArrayLike) -> dict[str, np.ndarray]:
+    def components(self, z: npt.ArrayLike, z_exp: npt.ArrayLike) -> dict[str, Array]:
         """Unweighted densities of the four causes, keyed "hit", "short", "max", "rand"."""
         a, b, shape = _paired(z, z_exp)
-        logs = _core.beam_log_components(a, b, self._params(), self.z_small)
+        logs = _core.beam_log_components(self.core, a, b)
         return {c: np.exp(logs[:, k]).reshape(shape) for k, c in enumerate(CAUSES)}
-
-    def log_likelihood(
-        self,
-        scan: Any,
-        poses: npt.ArrayLike,
-        caster: Any,
-        sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
-        tempering: float = 1.0,
-        max_beams: int | None = None,
-        density: str = "exact",
-        table_delta: float | None = None,
-        beam_skip: bool | tuple[float, float, float] | None = None,
-        return_counts: bool = False,
-    ) -> Any:
-        """log p(z | x, m) of one scan from each of N poses ``(N, 3)``: the sum over beams of
-        :meth:`logpdf`, with z* ray cast by ``caster`` (a :class:`~sensormodels.RayCaster`) in the
-        same Rust call. Returns ``(N,)``, and with ``return_counts`` also a dict of how many
-        beams were scored, skipped as invalid, left out by ``max_beams`` and by ``beam_skip``.
-
-        Invalid and too-close readings (REP-117 NaN, -inf, below range_min) are not scored;
-        no-return readings are max readings. ``density="table"`` reads log p(z | z*) from a
-        precomputed table of step ``table_delta`` (default sigma_hit / 4; see :meth:`table`).
-
-        Options against the overconfidence of the independence assumption ("Summary Beam-based
-        Model": "Overconfident!"), none of them part of [PR]: ``max_beams`` keeps that many beams
-        evenly spread over the scan (AMCL's ``max_beams``); ``tempering`` multiplies the
-        log-likelihood (p^t: as if the beams carried that fraction of independent evidence);
-        ``beam_skip`` drops the beams that fewer than a threshold of the poses explain, as
-        nav2_amcl's likelihood_field_prob model does (``True`` = nav2's defaults distance 0.5 m,
-        threshold 0.3, error threshold 0.9, or a tuple of the three): it assumes such beams hit
-        obstacles missing from the map, and is only meaningful for a cloud of poses.
-        """
-        from ..raycast import RayCaster
-        from ..scan import BeamClass, LaserScan, spread
-
-        if not isinstance(scan, LaserScan):
-            raise InvalidArgumentError(f"scan: expected a LaserScan, got {type(scan).__name__}")
-        if not isinstance(caster, RayCaster):
-            raise InvalidArgumentError(f"caster: expected a RayCaster, got {type(caster).__name__}")
-        if density not in ("exact", "table"):
-            raise InvalidArgumentError(f"density: {density!r}; expected 'exact' or 'table'")
-        kind = scan.classify()
-        use = np.flatnonzero((kind == BeamClass.VALID) | (kind == BeamClass.NO_RETURN))
-        counts = {"invalid": len(scan) - use.size, "max_beams": 0, "beam_skip": 0}
-        use, counts["max_beams"] = spread(use, max_beams)
-        ranges = np.where(kind[use] == BeamClass.NO_RETURN, np.inf, scan.ranges[use])
-        p = as_poses("poses", poses, finite=False)
-        mount = as_pose("sensor_pose", sensor_pose)
-        table = self.table(table_delta) if density == "table" else None
-        values, used = _core.beam_scan_log_likelihood(
-            caster._core,
-            p,
-            list(mount),
-            np.ascontiguousarray(scan.angles[use]),
-            np.ascontiguousarray(ranges),
-            self._params(),
-            self.z_small,
-            float(tempering),
-            table,
-            _beam_skip(beam_skip),
-        )
-        counts["beam_skip"] = use.size - used
-        counts["scored"] = used
-        return (values, counts) if return_counts else values
 
     def table(self, delta: float | None = None, memory_limit: int = 1 << 30) -> Any:
         """The precomputed log p(z | z*) table of step ``delta`` metres (default sigma_hit / 4),
@@ -212,63 +172,7 @@ class BeamModel:
         step = self.sigma_hit / 4 if delta is None else float(delta)
         return _table(self, step, int(memory_limit))
 
-    def nav2_weights(
-        self,
-        scan: Any,
-        poses: npt.ArrayLike,
-        caster: Any,
-        max_beams: int = 60,
-        sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
-    ) -> np.ndarray:
-        """nav2_amcl's beam scoring of one scan from N poses, reproduced for comparison: the
-        factor ``p = 1 + sum_k pz_k^3`` that multiplies each particle's weight.
-
-        As ``nav2_amcl::BeamModel::sensorFunction``: every ``(K - 1) // (max_beams - 1)``-th beam;
-        ``pz = z_hit exp(-(z - z*)^2 / (2 sigma^2))``, plus ``z_short lambda exp(-lambda z)`` when
-        z < z*, plus ``z_max`` when z == range_max, plus ``z_rand / range_max`` when
-        z < range_max; readings at or below range_min become range_max first (as its laser
-        callback does). The terms are unnormalised and the cube sum has no probabilistic meaning
-        (nav2's own comment calls it ad hoc); use ``caster`` = a ``bresenham`` RayCaster with
-        ``unknown="occupied"``, ``off_map="hit"`` and ``max_range=scan.range_max`` for parity.
-        """
-        from ..raycast import RayCaster
-        from ..scan import LaserScan
-
-        if not isinstance(scan, LaserScan) or not isinstance(caster, RayCaster):
-            raise InvalidArgumentError("scan, caster: expected a LaserScan and a RayCaster")
-        if int(max_beams) < 2:
-            raise InvalidArgumentError(f"max_beams: {max_beams}; nav2 needs at least 2")
-        step = max((len(scan) - 1) // (int(max_beams) - 1), 1)
-        idx = np.arange(0, len(scan), step)
-        r_max = scan.range_max
-        z = np.where(scan.ranges[idx] <= scan.range_min, r_max, scan.ranges[idx])
-        z_star = caster.cast(poses, scan.angles[idx], sensor_pose)
-        with np.errstate(invalid="ignore", over="ignore"):
-            d = z - z_star
-            pz = self.z_hit * np.exp(-(d * d) / (2 * self.sigma_hit**2))
-            pz = pz + np.where(
-                d < 0, self.z_short * self.lambda_short * np.exp(-self.lambda_short * z), 0.0
-            )
-            pz = (
-                pz
-                + np.where(z == r_max, self.z_max, 0.0)
-                + np.where(z < r_max, self.z_rand / r_max, 0.0)
-            )
-        return 1.0 + np.nansum(pz**3, axis=1)
-
-    @classmethod
-    def fit(cls, z: npt.ArrayLike, z_exp: npt.ArrayLike, max_range: float, **options: Any) -> Any:
-        """EM fit to readings and their expected ranges ([PR] Table 6.2); returns a FitResult.
-
-        See :func:`sensormodels.fit.fit_beam_em` for the options and the corrections to [PR].
-        """
-        from ..fit import fit_beam_em
-
-        return fit_beam_em(z, z_exp, max_range, **options)
-
-    def sample(
-        self, z_exp: npt.ArrayLike, rng: np.random.Generator | int | None = None
-    ) -> np.ndarray:
+    def sample(self, z_exp: npt.ArrayLike, rng: np.random.Generator | int | None = None) -> Array:
         """Readings drawn from the mixture for each expected range (same shape as ``z_exp``)."""
         rng = np.random.default_rng(rng)
         e = np.clip(as_float_array("z_exp", z_exp), 0.0, self.max_range)
@@ -285,3 +189,216 @@ class BeamModel:
         rand = r * u
         out = np.choose(cause, [hit, short, maximum, rand])
         return out.reshape(e.shape)
+
+    @classmethod
+    def fit(
+        cls, z: npt.ArrayLike, z_exp: npt.ArrayLike, max_range: float, **options: Any
+    ) -> FitResult[BeamParams]:
+        """EM fit to readings and their expected ranges ([PR] Table 6.2); see
+        :func:`fit_beam_em` for the options and the corrections to [PR]."""
+        return fit_beam_em(z, z_exp, max_range, **options)
+
+
+def _inputs(z: npt.ArrayLike, z_exp: npt.ArrayLike, max_range: float) -> tuple[Array, Array, int]:
+    zz = as_vector("z", z, finite=False)
+    ee = as_vector("z_exp", z_exp)
+    if zz.shape != ee.shape:
+        raise InvalidArgumentError(f"z, z_exp: {zz.size} readings for {ee.size} expected ranges")
+    positive("max_range", max_range)
+    keep = ~np.isnan(zz) & (zz >= 0)
+    if not keep.any():
+        raise InvalidArgumentError(f"z: no valid readings to fit ({zz.size} NaN or negative)")
+    skipped = int(zz.size - keep.sum())
+    return np.minimum(zz[keep], max_range), np.clip(ee[keep], 0.0, max_range), skipped
+
+
+def _mean_log_likelihood(params: BeamParams, z: Array, z_exp: Array) -> float:
+    return float(_core.beam_logpdf(params.core, z, z_exp).mean())
+
+
+def fit_beam_em(
+    z: npt.ArrayLike,
+    z_exp: npt.ArrayLike,
+    max_range: float,
+    z_small: float | None = Z_SMALL,
+    start: BeamParams | None = None,
+    max_iterations: int = 500,
+    tolerance: float = 1e-9,
+    accelerate: bool = True,
+) -> FitResult[BeamParams]:
+    """EM fit of the beam model to readings ``z`` with expected ranges ``z_exp`` (1-D, metres).
+
+    Invalid readings (NaN, negative) are dropped; +inf and readings beyond max_range are max
+    readings. Converged when the mean log-likelihood per reading improves by less than
+    ``tolerance`` from one iteration to the next. With ``accelerate`` (the default) an
+    iteration is a SQUAREM cycle (Varadhan & Roland 2008: two EM steps, an extrapolation along
+    them, one EM step from there, kept only if it is no worse than the plain steps): the same
+    fixed point in a fraction of the steps, and the trace still never decreases.
+
+    References
+    ----------
+    [PR] Table 6.2 (learn_intrinsic_parameters), with the corrections in the module notes.
+    """
+    zz, ee, skipped = _inputs(z, z_exp, max_range)
+    model = start or BeamParams(
+        0.6, 0.1, 0.1, 0.2, sigma_hit=0.5, lambda_short=1.0, max_range=max_range, z_small=z_small
+    )
+    if model.max_range != max_range or model.z_small != z_small:
+        raise InvalidArgumentError(
+            f"start: max_range {model.max_range} and z_small {model.z_small} must be the fit's "
+            f"{max_range} and {z_small}"
+        )
+    core, iterations, converged, trace = _core.beam_em(
+        model.core, zz, ee, int(max_iterations), float(tolerance), bool(accelerate)
+    )
+    return FitResult(BeamParams._from_core(core), converged, iterations, trace, skipped=skipped)
+
+
+def fit_beam_ml(
+    z: npt.ArrayLike,
+    z_exp: npt.ArrayLike,
+    max_range: float,
+    z_small: float | None = Z_SMALL,
+    start: BeamParams | None = None,
+) -> FitResult[BeamParams]:
+    """Direct maximum-likelihood fit (SLSQP): z_hit, z_short, z_max free in [0, 1] with their sum
+    at most 1, z_rand = 1 - their sum, log sigma_hit and log lambda_short free."""
+    zz, ee, skipped = _inputs(z, z_exp, max_range)
+    first = start or fit_beam_em(zz, ee, max_range, z_small, max_iterations=5).params
+
+    def unpack(x: Array) -> BeamParams:
+        w = [float(v) for v in np.clip(x[:3], 0.0, 1.0)]
+        rest = max(1.0 - sum(w), 0.0)
+        sigma, lam = float(np.exp(x[3])), float(np.exp(x[4]))
+        return BeamParams(*w, rest, sigma, lam, max_range, z_small, normalize=True)
+
+    def objective(x: Array) -> float:
+        return -_mean_log_likelihood(unpack(x), zz, ee)
+
+    x0 = np.array(
+        [
+            first.z_hit,
+            first.z_short,
+            first.z_max,
+            np.log(first.sigma_hit),
+            np.log(first.lambda_short),
+        ]
+    )
+    result = optimize.minimize(
+        objective,
+        x0,
+        method="SLSQP",
+        bounds=[(0, 1)] * 3 + [(np.log(1e-4), np.log(1e3))] * 2,
+        constraints=[{"type": "ineq", "fun": lambda x: 1.0 - x[:3].sum()}],
+        options={"ftol": 1e-12, "maxiter": 500},
+    )
+    model = unpack(result.x)
+    return FitResult(
+        model,
+        bool(result.success),
+        int(result.nit),
+        [-float(result.fun)],
+        skipped=skipped,
+    )
+
+
+class BeamModel(RangeModel):
+    """[PR] Table 6.1 as a measurement model: :class:`BeamParams` bound to a ray caster, so that
+    ``log_likelihood(scan, poses)`` is p(z | x, m) with z* cast from each pose in the same Rust
+    call (see :mod:`sensormodels.models.contract` for the shared options).
+
+    Parameters
+    ----------
+    params : BeamParams
+    caster : RayCaster
+        Casts z* on the map (its ``max_range`` should be the sensor's).
+    density : "exact" or "table"
+        ``"table"`` reads log p(z | z*) from :meth:`BeamParams.table` of step ``table_delta``.
+    beam_skip : bool or (distance, threshold, error_threshold)
+        Drop the beams that fewer than a threshold of the poses explain, as nav2_amcl's
+        likelihood_field_prob model does (``True``: nav2's 0.5 m, 0.3, 0.9): it assumes such
+        beams hit obstacles missing from the map, and is only meaningful for a cloud of poses.
+        Not part of [PR].
+
+    Invalid and too-close readings (REP-117 NaN, -inf, below range_min) are not scored;
+    no-return readings are max readings.
+    """
+
+    def __init__(
+        self,
+        params: BeamParams,
+        caster: RayCaster,
+        *,
+        density: str = "exact",
+        table_delta: float | None = None,
+        beam_skip: bool | tuple[float, float, float] | None = None,
+    ) -> None:
+        if not isinstance(params, BeamParams):
+            raise InvalidArgumentError(f"params: expected BeamParams, got {type(params).__name__}")
+        if not isinstance(caster, RayCaster):
+            raise InvalidArgumentError(f"caster: expected a RayCaster, got {type(caster).__name__}")
+        if density not in ("exact", "table"):
+            raise InvalidArgumentError(f"density: {density!r}; expected 'exact' or 'table'")
+        self.params = params
+        self.caster = caster
+        self._table = params.table(table_delta) if density == "table" else None
+        self._skip = _beam_skip(beam_skip)
+
+    def __repr__(self) -> str:
+        return f"BeamModel({self.params!r}, {self.caster!r})"
+
+    def _scorable(self, scan: LaserScan) -> tuple[np.ndarray, Array, dict[str, int]]:
+        kind = scan.classify()
+        use = np.flatnonzero((kind == BeamClass.VALID) | (kind == BeamClass.NO_RETURN))
+        ranges = np.where(kind[use] == BeamClass.NO_RETURN, np.inf, scan.ranges[use])
+        return use, ranges, {"invalid": len(scan) - use.size}
+
+    def _score(self, beams: Beams, poses: Array, sensor_pose: Array) -> tuple[Array, int]:
+        values, used = _core.beam_scan_log_likelihood(
+            self.params.core,
+            self.caster._core,
+            poses,
+            list(sensor_pose),
+            beams.angles,
+            beams.ranges,
+            self._table,
+            self._skip,
+        )
+        return values, int(used)
+
+    def nav2_weights(
+        self,
+        scan: LaserScan,
+        poses: npt.ArrayLike,
+        max_beams: int = 60,
+        sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
+    ) -> Array:
+        """nav2_amcl's beam scoring of one scan from N poses, reproduced for comparison: the
+        factor ``p = 1 + sum_k pz_k^3`` that multiplies each particle's weight.
+
+        As ``nav2_amcl::BeamModel::sensorFunction``: every ``(K - 1) // (max_beams - 1)``-th beam;
+        ``pz = z_hit exp(-(z - z*)^2 / (2 sigma^2))``, plus ``z_short lambda exp(-lambda z)`` when
+        z < z*, plus ``z_max`` when z == range_max, plus ``z_rand / range_max`` when
+        z < range_max; readings at or below range_min become range_max first (as its laser
+        callback does). The terms are unnormalised and the cube sum has no probabilistic meaning
+        (nav2's own comment calls it ad hoc); bind a ``bresenham`` RayCaster with
+        ``unknown="occupied"``, ``off_map="hit"`` and ``max_range=scan.range_max`` for parity.
+        """
+        if not isinstance(scan, LaserScan):
+            raise InvalidArgumentError(f"scan: expected a LaserScan, got {type(scan).__name__}")
+        if int(max_beams) < 2:
+            raise InvalidArgumentError(f"max_beams: {max_beams}; nav2 needs at least 2")
+        step = max((len(scan) - 1) // (int(max_beams) - 1), 1)
+        idx = np.arange(0, len(scan), step)
+        r_max = scan.range_max
+        z = np.where(scan.ranges[idx] <= scan.range_min, r_max, scan.ranges[idx])
+        z_star = self.caster.cast(poses, scan.angles[idx], sensor_pose)
+        p = self.params
+        with np.errstate(invalid="ignore", over="ignore"):
+            d = z - z_star
+            pz = p.z_hit * np.exp(-(d * d) / (2 * p.sigma_hit**2))
+            short = p.z_short * p.lambda_short * np.exp(-p.lambda_short * z)
+            pz = pz + np.where(d < 0, short, 0.0) + np.where(z == r_max, p.z_max, 0.0)
+            pz = pz + np.where(z < r_max, p.z_rand / r_max, 0.0)
+        out: Array = 1.0 + np.nansum(pz**3, axis=1)
+        return out

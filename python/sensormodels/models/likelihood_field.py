@@ -11,8 +11,8 @@ are skipped. "Highly efficient, uses 2D tables only; smooth w.r.t. small changes
 position; allows gradient descent, scan matching." The field is precomputed once per grid, in the
 Rust core, from the exact distance transform of the occupied cells, as a table of log p.
 
-Choices where [PR] is silent, as options: ``unknown="free"`` scores end points in unknown cells
-by the field (unknown is free space), ``"uniform"`` by 1 / z_max (Beluga's
+Choices where [PR] is silent, as options of the model: ``unknown="free"`` scores end points
+in unknown cells by the field (unknown is free space), ``"uniform"`` by 1 / z_max (Beluga's
 ``model_unknown_space``); ``off_map="far"`` scores end points off the map by the field at
 ``max_distance`` (as nav2_amcl), ``"uniform"`` by 1 / z_max. Like [PR], the field is not a
 normalised density of the reading: compare scores under one model, not across models.
@@ -20,194 +20,247 @@ normalised density of the reading: compare scores under one model, not across mo
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from dataclasses import field as dataclass_field
+from dataclasses import InitVar, dataclass, field
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from scipy import optimize, special
 
 from .. import _core
-from .._validation import as_float_array, as_pose, as_poses
+from .._validation import as_pose, as_poses, as_vector, positive
 from ..errors import InvalidArgumentError
+from ..fit import FitResult
+from ..grid import OccupancyGrid
+from ..scan import BeamClass, LaserScan
+from .contract import Array, Beams, RangeModel
 
-LOOKUPS = ("nearest", "bilinear")
 
-
-@dataclass(frozen=True, eq=False)
-class LikelihoodFieldModel:
-    """[PR] Table 6.3 bound to one grid, like a frozen scipy distribution.
+@dataclass(frozen=True)
+class LikelihoodFieldParams:
+    """[PR] Table 6.3's parameters, frozen and validated by the core once; the same object
+    goes from :meth:`fit` to a parameter file to :class:`LikelihoodFieldModel`.
 
     Parameters
     ----------
-    grid : OccupancyGrid
     z_hit, z_rand : float
         Weights of the hit (Gaussian in d) and random parts, >= 0, summing to 1 within 1e-9
         (or pass ``normalize=True``). Max-range readings are skipped, so [PR]'s z_max plays no
         part in the score.
     sigma_hit : float
-        Standard deviation of the hit Gaussian, metres.
+        Standard deviation of the hit Gaussian, metres (a distance to the nearest obstacle).
     max_range : float
         The sensor's maximum range z_max, metres: readings at or beyond it are skipped, and the
         random part is 1 / max_range.
     max_distance : float
         Distances are capped here, metres (nav2's ``laser_likelihood_max_dist``, default 2).
-    unknown, off_map : str
-        How end points in unknown cells (``"free"`` or ``"uniform"``) and off the map (``"far"``
-        or ``"uniform"``) are scored; see the module notes.
     """
 
-    grid: Any
     z_hit: float
     z_rand: float
     sigma_hit: float
     max_range: float
     max_distance: float = 2.0
-    unknown: str = "free"
-    off_map: str = "far"
-    normalize: bool = False
-    _core: Any = dataclass_field(init=False, repr=False)
+    normalize: InitVar[bool] = False
+    core: Any = field(init=False, repr=False, compare=False, hash=False)
+    """The core's validated copy, which the field is built from."""
 
-    def __post_init__(self) -> None:
-        from ..grid import OccupancyGrid
-
-        if not isinstance(self.grid, OccupancyGrid):
-            raise InvalidArgumentError(
-                f"grid: expected an OccupancyGrid, got {type(self.grid).__name__}"
-            )
+    def __post_init__(self, normalize: bool) -> None:
         w = [float(self.z_hit), float(self.z_rand)]
-        if self.normalize and all(np.isfinite(w)) and min(w) >= 0 and sum(w) > 0:
+        if normalize and all(np.isfinite(w)) and min(w) >= 0 and sum(w) > 0:
             w = [v / sum(w) for v in w]
         object.__setattr__(self, "z_hit", w[0])
         object.__setattr__(self, "z_rand", w[1])
         for name in ("sigma_hit", "max_range", "max_distance"):
             object.__setattr__(self, name, float(getattr(self, name)))
-        # Validation (naming the parameter) and the field live in the core.
-        core = _core.LikelihoodField(
-            self.grid.core,
-            [self.z_hit, self.z_rand, self.sigma_hit, self.max_range, self.max_distance],
-            self.unknown,
-            self.off_map,
+        values = (*w, self.sigma_hit, self.max_range, self.max_distance)
+        object.__setattr__(self, "core", _core.FieldParams(*values))
+
+    @classmethod
+    def fit(
+        cls,
+        distances: npt.ArrayLike,
+        max_range: float,
+        max_distance: float = 2.0,
+        **options: Any,
+    ) -> FitResult[LikelihoodFieldParams]:
+        """Learn z_hit, z_rand and sigma_hit by EM from end-point distances of a real log
+        (:func:`sensormodels.learning.end_point_distances`); ``options`` go to
+        :func:`fit_likelihood_field_em`, which says what mixture the distances follow."""
+        z_hit, z_rand, sigma, converged, iterations, trace = fit_likelihood_field_em(
+            distances, max_distance, **options
         )
-        object.__setattr__(self, "_core", core)
+        params = cls(z_hit, z_rand, sigma, max_range, max_distance, normalize=True)
+        return FitResult(params, converged, iterations, trace)
+
+
+class LikelihoodFieldModel(RangeModel):
+    """[PR] Table 6.3 bound to one grid: the field of log p built once, in the Rust core, from
+    the exact distance transform; ``log_likelihood(scan, poses)`` sums it over the end points
+    (the cell each falls in), with the GIL released.
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+    params : LikelihoodFieldParams
+    unknown, off_map : str
+        How end points in unknown cells (``"free"`` or ``"uniform"``) and off the map (``"far"``
+        or ``"uniform"``) are scored; see the module notes.
+
+    Max-range, invalid and too-close readings are not scored (REP-117 classes).
+    """
+
+    def __init__(
+        self,
+        grid: OccupancyGrid,
+        params: LikelihoodFieldParams,
+        *,
+        unknown: str = "free",
+        off_map: str = "far",
+    ) -> None:
+        if not isinstance(grid, OccupancyGrid):
+            raise InvalidArgumentError(
+                f"grid: expected an OccupancyGrid, got {type(grid).__name__}"
+            )
+        if not isinstance(params, LikelihoodFieldParams):
+            raise InvalidArgumentError(
+                f"params: expected LikelihoodFieldParams, got {type(params).__name__}"
+            )
+        self.grid = grid
+        self.params = params
+        self.unknown = unknown
+        self.off_map = off_map
+        self._core = _core.LikelihoodField(grid.core, params.core, unknown, off_map)
+
+    def __repr__(self) -> str:
+        return f"LikelihoodFieldModel({self.grid!r}, {self.params!r})"
 
     @property
-    def field(self) -> np.ndarray:
+    def max_range(self) -> float:
+        """The sensor's maximum range, metres."""
+        return self.params.max_range
+
+    @property
+    def field(self) -> Array:
         """log p of an end point in each cell, ``(height, width)``, row 0 at the bottom."""
-        return self._core.table()[1:-1, 1:-1]
+        out: Array = self._core.table()[1:-1, 1:-1]
+        return out
 
     @property
-    def distance(self) -> np.ndarray:
+    def distance(self) -> Array:
         """Distance (metres, capped at max_distance) from each cell to the nearest occupied
         cell, ``(height, width)``."""
-        return self._core.distance()
+        out: Array = self._core.distance()
+        return out
 
-    def log_likelihood(
-        self,
-        scan: Any,
-        poses: npt.ArrayLike,
-        sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
-        max_beams: int | None = None,
-        tempering: float = 1.0,
-        return_counts: bool = False,
-    ) -> Any:
-        """Sum over the scan's end points of log p for each of N poses ``(N, 3)`` (the cell each
-        end point falls in), in Rust with the GIL released; NaN for a non-finite pose.
+    def _scorable(self, scan: LaserScan) -> tuple[np.ndarray, Array, dict[str, int]]:
+        kind = scan.classify()
+        valid = kind == BeamClass.VALID
+        below = valid & (np.nan_to_num(scan.ranges, nan=np.inf) < self.max_range)
+        counts = {
+            "invalid": int((~valid & (kind != BeamClass.NO_RETURN)).sum()),
+            "max_range": int((kind == BeamClass.NO_RETURN).sum() + (valid & ~below).sum()),
+        }
+        use = np.flatnonzero(below)
+        return use, scan.ranges[use], counts
 
-        Max-range, invalid and too-close readings are not scored (REP-117 classes); with
-        ``return_counts`` a dict of how many beams were scored and left out is returned too.
-        ``max_beams`` keeps that many beams evenly spread; ``tempering`` multiplies the
-        log-likelihood (both against the overconfidence of independent beams, not [PR]).
-        """
-        ranges, angles, counts = self._beams(scan, max_beams)
-        p = as_poses("poses", poses, finite=False)
-        mount = list(as_pose("sensor_pose", sensor_pose))
-        values, scored = self._core.score(p, mount, angles, ranges)
-        if not (np.isfinite(tempering) and tempering > 0):
-            raise InvalidArgumentError(f"tempering: {tempering}; expected a positive exponent")
-        counts["scored"] = scored
-        if tempering != 1.0:
-            values = values * float(tempering)
-        return (values, counts) if return_counts else values
+    def _score(self, beams: Beams, poses: Array, sensor_pose: Array) -> tuple[Array, int]:
+        values, scored = self._core.score(poses, list(sensor_pose), beams.angles, beams.ranges)
+        return values, int(scored)
 
     def value_and_gradient(
-        self, scan: Any, pose: npt.ArrayLike, sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0)
-    ) -> tuple[float, np.ndarray]:
-        """The bilinear (``lookup="bilinear"``) sum of log p at one robot pose and its gradient
-        with respect to (x, y, theta), analytic: the field interpolated between cell centres."""
-        ranges, angles, _ = self._beams(scan, None)
+        self, scan: LaserScan, pose: npt.ArrayLike, sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0)
+    ) -> tuple[float, Array]:
+        """The bilinear sum of log p at one robot pose and its gradient with respect to
+        (x, y, theta), analytic: the field interpolated between cell centres."""
+        beams = self.beams(scan)
         value, grad = self._core.value_gradient(
-            list(as_pose("pose", pose)), list(as_pose("sensor_pose", sensor_pose)), angles, ranges
+            list(as_pose("pose", pose)),
+            list(as_pose("sensor_pose", sensor_pose)),
+            beams.angles,
+            beams.ranges,
         )
         return float(value), np.asarray(grad)
 
     def nav2_weights(
         self,
-        scan: Any,
+        scan: LaserScan,
         poses: npt.ArrayLike,
         sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
         max_beams: int = 60,
-    ) -> np.ndarray:
+    ) -> Array:
         """nav2_amcl's likelihood field scoring reproduced, for comparison: the factor
         ``p = 1 + sum pz^3`` (``pz = z_hit exp(-z^2 / 2 sigma^2) + z_rand / max_range``) that
         multiplies a particle's weight, over every ``(K - 1) // (max_beams - 1)``-th beam with
         max-range and NaN readings skipped, end points located by nav2's rounding (a half-cell
         shift), z the capped distance map (``max_distance`` off the map). The cube sum has no
         probabilistic meaning; nav2's own comment calls it ad hoc."""
-        from ..scan import LaserScan
-
         if not isinstance(scan, LaserScan):
             raise InvalidArgumentError(f"scan: expected a LaserScan, got {type(scan).__name__}")
         ranges = np.where(scan.ranges <= scan.range_min, np.inf, scan.ranges)
-        return self._core.nav2_weights(
+        out: Array = self._core.nav2_weights(
             as_poses("poses", poses, finite=False),
             list(as_pose("sensor_pose", sensor_pose)),
             np.ascontiguousarray(scan.angles),
             np.ascontiguousarray(ranges),
             int(max_beams),
         )
+        return out
 
-    @classmethod
-    def fit(
-        cls,
-        grid: Any,
-        distances: npt.ArrayLike,
-        max_range: float,
-        max_distance: float = 2.0,
-        **options: Any,
-    ) -> Any:
-        """Learn z_hit, z_rand and sigma_hit by EM from end-point distances of a real log
-        (:func:`sensormodels.learning.end_point_distances`); returns a
-        :class:`~sensormodels.fit.FitResult` whose ``model`` is the fitted field on ``grid``.
-        ``options`` go to the model (unknown, off_map). See
-        :func:`sensormodels.fit.fit_likelihood_field_em` for the mixture the distances follow.
-        """
-        from ..fit import FitResult, fit_likelihood_field_em
 
-        z_hit, z_rand, sigma, converged, iterations, trace = fit_likelihood_field_em(
-            distances, max_distance
-        )
-        model = cls(grid, z_hit, z_rand, sigma, max_range, max_distance, normalize=True, **options)
-        return FitResult(model, converged, iterations, trace)
+def fit_likelihood_field_em(
+    d: npt.ArrayLike,
+    max_distance: float,
+    sigma_start: float = 0.2,
+    max_iterations: int = 500,
+    tolerance: float = 1e-9,
+) -> tuple[float, float, float, bool, int, list[float]]:
+    """EM fit of [PR] Table 6.3's z_hit, z_rand and sigma_hit to end-point distances ``d``
+    (metres, each the distance from a reading's end point to the nearest obstacle, capped at
+    ``max_distance``).
 
-    def _beams(
-        self, scan: Any, max_beams: int | None
-    ) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
-        """The ranges and bearings of the readings to score (valid and below max_range), and
-        the counts of what was left out."""
-        from ..scan import BeamClass, LaserScan, spread
+    The distances are modelled as a two-part mixture on [0, max_distance]: the hit part a
+    half-normal of scale sigma_hit truncated there (the distance of a Gaussian end-point error),
+    the random part uniform. Responsibilities include the weights; sigma's M-step maximises the
+    expected log-likelihood of the truncated half-normal exactly (bounded scalar search), so
+    the log-likelihood never decreases. Returns (z_hit, z_rand, sigma_hit, converged,
+    iterations, trace of the mean log-likelihood per end point).
+    """
+    dd = as_vector("d", d)
+    positive("max_distance", max_distance)
+    if dd.size == 0:
+        raise InvalidArgumentError("d: no end points to fit")
+    if (dd < 0).any():
+        raise InvalidArgumentError("d: distances must be >= 0")
+    dd = np.minimum(dd, max_distance)
+    big = max_distance
 
-        if not isinstance(scan, LaserScan):
-            raise InvalidArgumentError(f"scan: expected a LaserScan, got {type(scan).__name__}")
-        kind = scan.classify()
-        valid = kind == BeamClass.VALID
-        below = valid & (np.nan_to_num(scan.ranges, nan=np.inf) < self.max_range)
-        use = np.flatnonzero(below)
-        counts = {
-            "invalid": int((~valid & (kind != BeamClass.NO_RETURN)).sum()),
-            "max_range": int((kind == BeamClass.NO_RETURN).sum() + (valid & ~below).sum()),
-            "max_beams": 0,
-        }
-        use, counts["max_beams"] = spread(use, max_beams)
-        ranges = as_float_array("ranges", scan.ranges[use])
-        return np.ascontiguousarray(ranges), np.ascontiguousarray(scan.angles[use]), counts
+    def log_half_normal(sigma: float) -> np.ndarray:
+        mass = 2 * special.ndtr(big / sigma) - 1
+        return np.log(2 / (sigma * np.sqrt(2 * np.pi)) / mass) - 0.5 * (dd / sigma) ** 2
+
+    w_hit, sigma = 0.5, float(sigma_start)
+    log_rand = -np.log(big)
+    trace: list[float] = []
+    converged = False
+    iterations = 0
+    for iterations in range(1, max_iterations + 1):  # noqa: B007 (the count is reported)
+        hit = np.log(w_hit) + log_half_normal(sigma)
+        rand = np.log1p(-w_hit) + log_rand if w_hit < 1 else np.full(dd.shape, -np.inf)
+        total = np.logaddexp(hit, rand)
+        trace.append(float(total.mean()))
+        if len(trace) > 1 and abs(trace[-1] - trace[-2]) < tolerance:
+            converged = True
+            break
+        r = np.exp(hit - total)
+        w_hit = float(np.clip(r.mean(), 1e-12, 1 - 1e-12))
+
+        def q(s: float, r: np.ndarray = r) -> float:
+            return -float((r * log_half_normal(s)).sum())
+
+        closed = float(np.sqrt((r * dd * dd).sum() / max(r.sum(), 1e-300)))
+        bound = (min(closed, sigma) / 4, max(closed, sigma) * 4)
+        best = optimize.minimize_scalar(q, bounds=bound, method="bounded", options={"xatol": 1e-10})
+        if q(float(best.x)) <= q(sigma):
+            sigma = float(best.x)
+    return w_hit, 1 - w_hit, sigma, converged, iterations, trace

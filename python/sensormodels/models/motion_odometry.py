@@ -13,7 +13,8 @@ or to pi, so that reversing is not noise of a half turn.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -24,19 +25,24 @@ from .._validation import as_pose, as_poses
 
 @dataclass(frozen=True)
 class OdometryMotionModel:
-    """[PR] Table 5.6's noise parameters alpha1 .. alpha4 (nav2_amcl's defaults 0.2 each)."""
+    """[PR] Table 5.6's noise parameters alpha1 .. alpha4 (nav2_amcl's defaults 0.2 each),
+    validated by the core once: the model is its own parameter object (it binds to nothing)."""
+
+    control = "(dx, dy, dtheta)"
 
     alpha1: float = 0.2
     alpha2: float = 0.2
     alpha3: float = 0.2
     alpha4: float = 0.2
+    core: Any = field(init=False, repr=False, compare=False, hash=False)
+    """The core's validated copy of the alphas, which every call into the core takes."""
 
     def __post_init__(self) -> None:
-        # Validation (naming the alpha) lives in the core.
-        _core.odometry_sample(np.zeros((1, 3)), [0.0, 0.0, 0.0], self._alphas(), 0)
-
-    def _alphas(self) -> list[float]:
-        return [float(self.alpha1), float(self.alpha2), float(self.alpha3), float(self.alpha4)]
+        for k in range(1, 5):
+            object.__setattr__(self, f"alpha{k}", float(getattr(self, f"alpha{k}")))
+        object.__setattr__(
+            self, "core", _core.OdometryNoise(self.alpha1, self.alpha2, self.alpha3, self.alpha4)
+        )
 
     def sample(
         self,
@@ -49,15 +55,23 @@ class OdometryMotionModel:
         gen = np.random.default_rng(rng)
         seed = int(gen.integers(0, 2**63))
         p = as_poses("poses", poses)
-        return _core.odometry_sample(p, list(as_pose("motion", motion)), self._alphas(), seed)
+        out: np.ndarray = _core.odometry_sample(self.core, p, list(as_pose("motion", motion)), seed)
+        return out
 
     def logpdf(
         self, before: npt.ArrayLike, after: npt.ArrayLike, motion: npt.ArrayLike
     ) -> np.ndarray:
         """log p(after | motion, before) for paired poses ``(N, 3)``."""
-        return _core.odometry_logpdf(
+        out: np.ndarray = _core.odometry_logpdf(
+            self.core,
             as_poses("before", before),
             as_poses("after", after),
             list(as_pose("motion", motion)),
-            self._alphas(),
         )
+        return out
+
+    def propagate(
+        self, poses: npt.ArrayLike, u: npt.ArrayLike, rng: np.random.Generator | int | None = None
+    ) -> np.ndarray:
+        """:meth:`sample` with the motion as the filter's step ``u`` = (dx, dy, dtheta)."""
+        return self.sample(poses, u, rng)

@@ -13,7 +13,8 @@ over poses).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -24,7 +25,10 @@ from .._validation import as_poses
 
 @dataclass(frozen=True)
 class VelocityMotionModel:
-    """[PR] Table 5.3's noise parameters alpha1 .. alpha6."""
+    """[PR] Table 5.3's noise parameters alpha1 .. alpha6, validated by the core once: the model
+    is its own parameter object (it binds to nothing)."""
+
+    control = "(v, w, dt)"
 
     alpha1: float = 0.1
     alpha2: float = 0.01
@@ -32,13 +36,14 @@ class VelocityMotionModel:
     alpha4: float = 0.1
     alpha5: float = 0.01
     alpha6: float = 0.01
+    core: Any = field(init=False, repr=False, compare=False, hash=False)
+    """The core's validated copy of the alphas, which every call into the core takes."""
 
     def __post_init__(self) -> None:
-        # Validation (naming the alpha) lives in the core.
-        _core.velocity_sample(np.zeros((1, 3)), (0.0, 0.0), 1.0, self._alphas(), 0)
-
-    def _alphas(self) -> list[float]:
-        return [float(getattr(self, f"alpha{k}")) for k in range(1, 7)]
+        alphas = [float(getattr(self, f"alpha{k}")) for k in range(1, 7)]
+        for k, a in enumerate(alphas, start=1):
+            object.__setattr__(self, f"alpha{k}", a)
+        object.__setattr__(self, "core", _core.VelocityNoise(alphas))
 
     def sample(
         self,
@@ -51,21 +56,33 @@ class VelocityMotionModel:
         noise draw; ``rng`` (a seed or a numpy Generator) makes the draw reproducible."""
         seed = int(np.random.default_rng(rng).integers(0, 2**63))
         v, w = (float(c) for c in control)
-        return _core.velocity_sample(
-            as_poses("poses", poses), (v, w), float(dt), self._alphas(), seed
+        out: np.ndarray = _core.velocity_sample(
+            self.core, as_poses("poses", poses), (v, w), float(dt), seed
         )
+        return out
+
+    def propagate(
+        self, poses: npt.ArrayLike, u: npt.ArrayLike, rng: np.random.Generator | int | None = None
+    ) -> np.ndarray:
+        """:meth:`sample` with the control as the filter's step ``u`` = (v, w, dt)."""
+        v, w, dt = (float(c) for c in np.asarray(u, dtype=float))
+        return self.sample(poses, (v, w), dt, rng)
 
     def logpdf(
         self, before: npt.ArrayLike, after: npt.ArrayLike, control: tuple[float, float], dt: float
     ) -> np.ndarray:
         """log p(after | control, before) for paired poses ``(N, 3)``."""
         v, w = (float(c) for c in control)
-        return _core.velocity_logpdf(
-            as_poses("before", before), as_poses("after", after), (v, w), float(dt), self._alphas()
+        out: np.ndarray = _core.velocity_logpdf(
+            self.core, as_poses("before", before), as_poses("after", after), (v, w), float(dt)
         )
+        return out
 
     @staticmethod
     def controls(before: npt.ArrayLike, after: npt.ArrayLike, dt: float) -> np.ndarray:
         """``(N, 3)`` velocities (v, w, gamma) that move each pose of ``before`` to ``after``
         in ``dt`` ([PR] Table 5.1, lines 2-8, with the signed radius)."""
-        return _core.velocity_controls(as_poses("before", before), as_poses("after", after), dt)
+        out: np.ndarray = _core.velocity_controls(
+            as_poses("before", before), as_poses("after", after), float(dt)
+        )
+        return out

@@ -38,6 +38,10 @@ impl Bresenham {
 }
 
 impl RayCast for Bresenham {
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+
     fn bytes(&self) -> usize {
         self.obstacles.bytes()
     }

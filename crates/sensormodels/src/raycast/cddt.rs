@@ -161,6 +161,10 @@ fn build_bin(angle: f64, edges: &[(f64, f64)], spec: &crate::grid::GridSpec, pru
 }
 
 impl RayCast for Cddt {
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+
     fn standard_start(&self) -> Option<&Obstacles> {
         Some(&self.obstacles)
     }

@@ -95,6 +95,10 @@ impl Exact {
 }
 
 impl RayCast for Exact {
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+
     fn standard_start(&self) -> Option<&Obstacles> {
         Some(&self.obstacles)
     }

@@ -284,8 +284,8 @@ impl Lut {
 const NO_KEY: (usize, usize) = (usize::MAX, usize::MAX);
 
 impl RayCast for Lut {
-    fn as_lut(&self) -> Option<&Lut> {
-        Some(self)
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
     }
 
     /// One pose's beams read one row of the cell-major table: a few cache lines.

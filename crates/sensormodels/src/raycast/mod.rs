@@ -15,7 +15,6 @@ pub mod cddt;
 pub mod exact;
 pub mod lut;
 pub mod marching;
-pub mod marching_batch;
 pub mod traversal;
 
 use rayon::prelude::*;
@@ -245,10 +244,9 @@ pub trait RayCast: Sync + Send {
         }
     }
 
-    /// The lookup table, for loops fused with it (the beam model's table mode).
-    fn as_lut(&self) -> Option<&lut::Lut> {
-        None
-    }
+    /// The caster as its own type, for loops fused with one method (the beam model's table
+    /// mode with the lookup table): a downcast instead of a method naming every such type here.
+    fn as_any(&self) -> &dyn std::any::Any;
 
     /// The view whose [`Obstacles::start`] this method's `cast` begins with, if it does; a
     /// scan from a blocked cell is then settled once instead of beam by beam.

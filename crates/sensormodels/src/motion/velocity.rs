@@ -19,7 +19,7 @@
 
 use rayon::prelude::*;
 
-use super::motion_noise::{log_normal, par_sample};
+use super::noise::{log_normal, par_sample};
 use crate::error::{check_len, Error, Result};
 use crate::geometry::{wrap_angle, Pose2};
 
@@ -93,6 +93,19 @@ pub fn controls(a: Pose2, b: Pose2, dt: f64) -> [f64; 3] {
     };
     let gamma = wrap_angle(b.theta - a.theta - w * dt) / dt;
     [v, w, gamma]
+}
+
+/// [`controls`] of paired flat `(N, 3)` poses into `out` (N x 3), in parallel.
+pub fn controls_many(before: &[f64], after: &[f64], dt: f64, out: &mut [f64]) -> Result<()> {
+    check_dt(dt)?;
+    check_len("after", after, before.len())?;
+    check_len("out", out, before.len())?;
+    out.par_chunks_mut(3)
+        .zip(before.par_chunks(3).zip(after.par_chunks(3)))
+        .for_each(|(o, (a, b))| {
+            o.copy_from_slice(&controls(Pose2::from_slice(a), Pose2::from_slice(b), dt));
+        });
+    Ok(())
 }
 
 /// Checks a control duration.

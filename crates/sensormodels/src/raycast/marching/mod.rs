@@ -6,16 +6,18 @@
 //! any point of any blocked cell, so a step of d - sqrt(2) can never skip one. Far from obstacles
 //! the ray advances by such steps; once it is within a couple of cells of an obstacle it walks
 //! cell by cell (Amanatides-Woo) for a few cells, then marches on.
-//! Batches (a scan's beams, a chunk of rays) run on [`super::marching_batch`]: the same rule (a
+//! Batches (a scan's beams, a chunk of rays) run on [`batch`]: the same rule (a
 //! jump of the safe radius d - sqrt(2), whole cells, wherever it is at least one cell), with the
 //! exact walk's steps in between, several rays at a time and without branches.
 //! Deviation from range_libc's ray marching: range_libc steps by d and stops below a threshold,
 //! which can cut corners; the conservative step and exact finish trade a few steps for exactness.
 
-use super::exact::walk;
-use super::marching_batch::Bordered;
-use super::{Obstacles, RayCast, Start};
+pub mod batch;
+
 use crate::distance::distance_transform;
+use crate::raycast::exact::walk;
+use crate::raycast::{Obstacles, RayCast, Start};
+use batch::Bordered;
 
 /// Distance from any point of a cell to any point of a cell whose centres are d apart: >= d - this.
 const CELL_SPAN: f64 = std::f64::consts::SQRT_2;
@@ -84,6 +86,10 @@ impl Marching {
 }
 
 impl RayCast for Marching {
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+
     fn standard_start(&self) -> Option<&Obstacles> {
         Some(&self.obstacles)
     }

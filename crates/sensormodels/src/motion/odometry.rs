@@ -18,7 +18,7 @@
 
 use rayon::prelude::*;
 
-use super::motion_noise::{log_normal, par_sample};
+use super::noise::{log_normal, par_sample};
 use crate::error::{check_len, Error, Result};
 use crate::geometry::{wrap_angle, Pose2};
 

@@ -20,8 +20,9 @@
 
 use rayon::prelude::*;
 
-use super::beam::{BeamParams, MaxRange};
+use super::density::{BeamParams, MaxRange};
 use crate::error::{check_len, Error, Result};
+use crate::special::{erfc, max_term};
 
 /// Bracket of lambda_short's M-step (1 / m): beyond it the likelihood is flat to precision.
 pub const LAMBDA_RANGE: (f64, f64) = (1e-6, 1e4);
@@ -70,17 +71,6 @@ impl Stats {
     }
 }
 
-extern "C" {
-    /// The C library's erfc (C99), about twice as fast here as the `libm` crate's.
-    #[link_name = "erfc"]
-    fn erfc_c(x: f64) -> f64;
-}
-
-fn c_erfc(x: f64) -> f64 {
-    // SAFETY: erfc is a pure C99 function of one double.
-    unsafe { erfc_c(x) }
-}
-
 /// The Gaussian N(z*, sigma^2)'s mass outside [0, r] (1 - its truncation normaliser), each
 /// tail computed only where it is not 0 to double precision.
 fn tails(z_exp: f64, sigma: f64, r: f64) -> f64 {
@@ -88,7 +78,7 @@ fn tails(z_exp: f64, sigma: f64, r: f64) -> f64 {
         if d > FAR * sigma {
             0.0
         } else {
-            0.5 * c_erfc(d / (sigma * std::f64::consts::SQRT_2))
+            0.5 * erfc(d / (sigma * std::f64::consts::SQRT_2))
         }
     };
     tail(z_exp) + tail(r - z_exp)
@@ -187,16 +177,8 @@ fn expectation(
                     product.mul(total);
                 } else {
                     // Underflow: the log-space densities, scaled by their largest term.
-                    let logs = p.log_components(zi, ei);
-                    let w = [p.z_hit, p.z_short, p.z_max, p.z_rand];
-                    let t: [f64; 4] = std::array::from_fn(|k| {
-                        if w[k] > 0.0 {
-                            w[k].ln() + logs[k]
-                        } else {
-                            f64::NEG_INFINITY
-                        }
-                    });
-                    let m = t.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                    let t = p.weighted_log_components(zi, ei);
+                    let m = max_term(&t);
                     e = t.map(|v| (v - m).exp());
                     total = e.iter().sum();
                     s.log_likelihood += m + total.ln();

@@ -1,4 +1,4 @@
-//! Ray marching of [`super::marching::Marching`] for batches of rays (a scan's beams, a chunk of
+//! Ray marching of [`super::Marching`] for batches of rays (a scan's beams, a chunk of
 //! rays): the hot path of the beam model's fused scoring with an exact caster.
 //!
 //! Each step of a ray is either a jump or one cell of the exact (Amanatides-Woo) walk. A free
@@ -19,7 +19,7 @@
 //! bounds check: a ray leaving the map steps onto the border first. The ranges equal the exact
 //! walk's up to the rounding of the restarts (tested against `Exact` on random grids).
 
-use super::{GridRay, Obstacles, Start};
+use crate::raycast::{GridRay, Obstacles, Start};
 
 /// Byte of a blocked cell.
 const BLOCKED: u8 = 255;

@@ -11,7 +11,7 @@
 
 use rayon::prelude::*;
 
-use super::beam::BeamParams;
+use super::density::BeamParams;
 use crate::error::{Error, Result};
 
 /// log p(z | z*) on a (z, z*) grid, f32. Row 0 holds max readings; row 1 + i the reading
@@ -351,7 +351,7 @@ unsafe fn along_avx2(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::models::beam::{test_params as params, MaxRange};
+    use crate::models::beam::density::{test_params as params, MaxRange};
 
     #[test]
     fn table_is_within_its_documented_bound_of_the_exact_density() {

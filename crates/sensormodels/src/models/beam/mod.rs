@@ -1,0 +1,223 @@
+//! The beam model of range finders ([PR] Table 6.1): its density ([`density`]), the density
+//! precomputed as a table ([`table`]), its learning by EM ([`em`], [PR] Table 6.2), and here the
+//! scoring of whole scans from many poses, z* ray cast on the fly.
+
+pub mod density;
+pub mod em;
+pub mod table;
+
+use rayon::prelude::*;
+
+use crate::error::{check_len, Error, Result};
+use crate::geometry::Pose2;
+use crate::raycast::lut::Lut;
+use crate::raycast::RayCast;
+pub use density::{log_components_many, logpdf_many, BeamParams, MaxRange};
+use table::{BeamTable, Key, LutShape};
+
+/// How each beam's log p(z | z*) is evaluated when scoring poses.
+#[derive(Debug, Clone, Copy)]
+pub enum Density<'a> {
+    /// [`BeamParams::logpdf`], exact.
+    Exact(&'a BeamParams),
+    /// The precomputed table, interpolated (see [`BeamTable`]).
+    Table(&'a BeamTable),
+}
+
+impl Density<'_> {
+    /// The per-beam evaluator of one scan's readings: the table's keys are computed once.
+    fn for_readings<'b>(&'b self, ranges: &'b [f64]) -> impl Fn(usize, f64) -> f64 + Sync + 'b {
+        let keys: Vec<Key> = match self {
+            Density::Table(t) => ranges.iter().map(|&z| t.key(z)).collect(),
+            Density::Exact(_) => Vec::new(),
+        };
+        let density = *self;
+        move |k: usize, z_exp: f64| match density {
+            Density::Exact(p) => p.logpdf(ranges[k], z_exp),
+            Density::Table(t) => t.lookup(keys[k], z_exp),
+        }
+    }
+
+    fn max_range(&self) -> f64 {
+        match self {
+            Density::Exact(p) => p.max_range,
+            Density::Table(t) => t.max_range(),
+        }
+    }
+}
+
+/// nav2_amcl's beam skipping (its likelihood_field_prob model's `do_beamskip`), applied to the
+/// beam model: a beam is used only where at least `threshold` of the poses agree with it
+/// (|min(z, max_range) - z*| <= `distance`); when more than `error_threshold` of the beams
+/// would be skipped, the poses are taken to be lost and every beam is used. It assumes that
+/// beams most poses cannot explain hit something the map does not have.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeamSkip {
+    /// Agreement distance, metres (nav2 `beam_skip_distance`, default 0.5).
+    pub distance: f64,
+    /// Fraction of poses that must agree (nav2 `beam_skip_threshold`, default 0.3).
+    pub threshold: f64,
+    /// Largest fraction of skipped beams (nav2 `beam_skip_error_threshold`, default 0.9).
+    pub error_threshold: f64,
+}
+
+/// Sum over beams of log p(z_k | x, m) for each of N robot poses: [PR] Table 6.1's product
+/// over beams (the lecture's "Individual measurements are independent given the robot
+/// position"), in log space, with the expected ranges z* ray cast on the fly by `caster`.
+/// `skip` drops beams as [`BeamSkip`] says. The caller passes only the beams to score (the Python layer drops invalid
+/// readings and subsamples). Returns the number of beams used.
+#[allow(clippy::too_many_arguments)]
+pub fn scan_log_likelihood(
+    density: Density,
+    caster: &dyn RayCast,
+    poses: &[f64],
+    sensor_pose: Pose2,
+    angles: &[f64],
+    ranges: &[f64],
+    skip: Option<BeamSkip>,
+    out: &mut [f64],
+) -> Result<usize> {
+    if let Density::Exact(p) = density {
+        p.validate()?;
+    }
+    check_len("ranges", ranges, angles.len())?;
+    check_len("out", out, poses.len() / 3)?;
+    if let (Some(lut), Density::Table(table), None) =
+        (caster.as_any().downcast_ref::<Lut>(), density, skip)
+    {
+        lut_table_scores(lut, table, poses, sensor_pose, angles, ranges, out);
+        return Ok(angles.len());
+    }
+    let logp = density.for_readings(ranges);
+    let k = angles.len();
+    let Some(skip) = skip else {
+        let rows = match density {
+            Density::Table(t) => t.scan_rows(ranges).map(|rows| (t, rows)),
+            Density::Exact(_) => None,
+        };
+        out.par_iter_mut().enumerate().for_each_init(
+            || vec![0.0; k],
+            |z_exp, (n, o)| {
+                let sensor = Pose2::from_slice(&poses[3 * n..3 * n + 3]).compose(&sensor_pose);
+                caster.cast_scan(sensor.x, sensor.y, sensor.theta, angles, z_exp);
+                let total = match &rows {
+                    Some((t, rows)) => t.score_ranges(rows, z_exp),
+                    None => z_exp
+                        .iter()
+                        .enumerate()
+                        .map(|(b, &e)| logp(b, e))
+                        .sum::<f64>(),
+                };
+                *o = total;
+            },
+        );
+        return Ok(k);
+    };
+    check_skip(&skip)?;
+    // Two passes: every (pose, beam) log density and whether the beam agrees, then the sums
+    // over the beams enough poses agree with.
+    let n = out.len();
+    let mut logs = vec![0.0f64; n * k];
+    let mut agree = vec![false; n * k];
+    let max_range = density.max_range();
+    logs.par_chunks_mut(k.max(1))
+        .zip(agree.par_chunks_mut(k.max(1)))
+        .enumerate()
+        .for_each_init(
+            || vec![0.0; k],
+            |z_exp, (p, (row, flags))| {
+                let sensor = Pose2::from_slice(&poses[3 * p..3 * p + 3]).compose(&sensor_pose);
+                caster.cast_scan(sensor.x, sensor.y, sensor.theta, angles, z_exp);
+                for b in 0..k {
+                    row[b] = logp(b, z_exp[b]);
+                    flags[b] = (ranges[b].min(max_range) - z_exp[b]).abs() <= skip.distance;
+                }
+            },
+        );
+    let counts: Vec<usize> = (0..k)
+        .map(|b| (0..n).filter(|&p| agree[p * k + b]).count())
+        .collect();
+    let mut used: Vec<bool> = counts
+        .iter()
+        .map(|&c| c as f64 >= skip.threshold * n as f64)
+        .collect();
+    let skipped = used.iter().filter(|u| !**u).count();
+    if skipped as f64 > skip.error_threshold * k as f64 {
+        used.iter_mut().for_each(|u| *u = true);
+    }
+    out.par_iter_mut()
+        .zip(logs.par_chunks(k.max(1)))
+        .for_each(|(o, row)| {
+            *o = row
+                .iter()
+                .zip(&used)
+                .filter(|(_, u)| **u)
+                .map(|(v, _)| v)
+                .sum::<f64>();
+        });
+    Ok(used.iter().filter(|u| **u).count())
+}
+
+/// The lookup table and the density table fused: per pose one table row of z* (a few cache
+/// lines), per beam a heading bin, one u16 and two adjacent f32 reads
+/// ([`BeamTable::score_lut_row`]). Poses off the map, and scans the fused loop cannot take, go
+/// the general way.
+fn lut_table_scores(
+    lut: &Lut,
+    table: &BeamTable,
+    poses: &[f64],
+    sensor_pose: Pose2,
+    angles: &[f64],
+    ranges: &[f64],
+    out: &mut [f64],
+) {
+    let keys = table.scan_keys(angles, ranges, lut.bins_per_radian());
+    let shape = LutShape {
+        bins: lut.theta_bins(),
+        column_scale: (lut.quantum() * table.inv_delta()) as f32,
+    };
+    let general: Vec<Key> = ranges.iter().map(|&z| table.key(z)).collect();
+    out.par_iter_mut().enumerate().for_each(|(n, o)| {
+        let sensor = Pose2::from_slice(&poses[3 * n..3 * n + 3]).compose(&sensor_pose);
+        let row = lut.row_start(sensor.x, sensor.y);
+        *o = match (&keys, row) {
+            (Some(keys), Some(row)) if sensor.theta.is_finite() => table.score_lut_row(
+                keys,
+                lut.entries(),
+                row,
+                shape,
+                sensor.theta * lut.bins_per_radian(),
+            ),
+            _ => {
+                let mut z_exp = vec![0.0; angles.len()];
+                lut.cast_scan(sensor.x, sensor.y, sensor.theta, angles, &mut z_exp);
+                general
+                    .iter()
+                    .zip(&z_exp)
+                    .map(|(&key, &e)| table.lookup(key, e))
+                    .sum()
+            }
+        };
+    });
+}
+
+fn check_skip(skip: &BeamSkip) -> Result<()> {
+    if !(skip.distance.is_finite() && skip.distance >= 0.0) {
+        return Err(Error::invalid(
+            "beam_skip_distance",
+            format!("{}; expected a distance >= 0 in metres", skip.distance),
+        ));
+    }
+    for (name, v) in [
+        ("beam_skip_threshold", skip.threshold),
+        ("beam_skip_error_threshold", skip.error_threshold),
+    ] {
+        if !(0.0..=1.0).contains(&v) {
+            return Err(Error::invalid(
+                name,
+                format!("{v}; expected a fraction in [0, 1]"),
+            ));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,205 @@
+"""AMCL parameter files (nav2's ``amcl: ros__parameters:`` yaml, ROS 1 amcl's ``laser_*`` /
+``odom_*`` names, and this project's flat file), read into and written from the models'
+parameter objects: the one place where files and models meet.
+
+``laser_model_type`` is honoured both ways: a file that says ``beam`` gives
+:class:`~sensormodels.BeamParams`, ``likelihood_field`` or ``likelihood_field_prob`` gives
+:class:`~sensormodels.LikelihoodFieldParams`; a file without the key is an error naming it, and
+so is a file whose model is not the one asked for. A named preset
+(:data:`sensormodels.presets.NAMED`) holds both models' values and gives whichever is asked.
+Keys a file leaves out come from a base preset (nav2's own defaults unless the caller says).
+
+Deviation from nav2: nav2 combines its (unnormalised) beam terms as ``1 + sum pz^3``; here the
+weights are normalised and the beams multiplied ([PR] Table 6.1). A file written here means in
+nav2 what its numbers say there, which is not yet what was learned (issue: nav2 translation).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .. import presets
+from ..errors import FileFormatError, InvalidArgumentError
+from ..models.beam import Z_SMALL, BeamParams
+from ..models.likelihood_field import LikelihoodFieldParams
+from ..models.motion_odometry import OdometryMotionModel
+
+#: laser_model_type values and the parameter object each gives.
+LASER_MODELS: dict[str, type[BeamParams] | type[LikelihoodFieldParams]] = {
+    "beam": BeamParams,
+    "likelihood_field": LikelihoodFieldParams,
+    "likelihood_field_prob": LikelihoodFieldParams,
+}
+#: ROS 1 amcl's names for the keys nav2 names otherwise.
+ROS1_NAMES = {
+    **{f"laser_{k}": k for k in ("z_hit", "z_short", "z_max", "z_rand")},
+    **{f"laser_{k}": k for k in ("sigma_hit", "lambda_short")},
+    **{f"odom_alpha{k}": f"alpha{k}" for k in range(1, 6)},
+    "laser_max_beams": "max_beams",
+}
+BEAM_KEYS = ("z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short")
+FIELD_KEYS = ("z_hit", "z_rand", "sigma_hit", "laser_likelihood_max_dist")
+
+
+@dataclass(frozen=True)
+class AmclSettings:
+    """What an AMCL parameter file says to the filter: the laser model's parameters, the
+    odometry model, how many beams to score and the tempering (this project's; 1 in nav2)."""
+
+    laser: BeamParams | LikelihoodFieldParams
+    motion: OdometryMotionModel
+    max_beams: int | None = 60
+    tempering: float = 1.0
+
+    @property
+    def laser_model_type(self) -> str:
+        """``beam`` or ``likelihood_field``, as nav2 spells it."""
+        return "beam" if isinstance(self.laser, BeamParams) else "likelihood_field"
+
+
+def model_type(name: str | None) -> str | None:
+    """A model name as the command line spells it (``likelihood-field``) or nav2 does, in
+    nav2's spelling; None stays None."""
+    if name is None:
+        return None
+    spelled = name.replace("-", "_")
+    if spelled not in LASER_MODELS:
+        raise InvalidArgumentError(
+            f"model: {name!r}; expected one of {', '.join(sorted(LASER_MODELS))}"
+        )
+    return "beam" if spelled == "beam" else "likelihood_field"
+
+
+def _document(path: Path) -> dict[str, Any]:
+    """The parameter mapping of a yaml file: nav2's ``amcl: ros__parameters:`` unwrapped,
+    ROS 1 names translated."""
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise FileFormatError(path, f"not a yaml parameter file ({exc})") from None
+    if isinstance(doc, dict) and "amcl" in doc:
+        doc = (doc["amcl"] or {}).get("ros__parameters", {})
+    if not isinstance(doc, dict):
+        raise FileFormatError(path, "expected a mapping of AMCL parameters")
+    return {ROS1_NAMES.get(str(k), str(k)): v for k, v in doc.items()}
+
+
+def _number(doc: dict[str, Any], key: str, source: str) -> float:
+    value = doc[key]
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InvalidArgumentError(f"{source}: {key}: {value!r}; expected a number")
+    return float(value)
+
+
+def _laser(
+    doc: dict[str, Any], kind: str, max_range: float, source: str
+) -> BeamParams | LikelihoodFieldParams:
+    """The laser model's parameters of ``doc``; the file's laser_max_range where it gives a
+    positive one (nav2: -1 = the scan's), else ``max_range``."""
+    file_range = doc.get("laser_max_range")
+    if file_range is not None and _number(doc, "laser_max_range", source) > 0:
+        max_range = float(file_range)
+    if LASER_MODELS[kind] is BeamParams:
+        w = [_number(doc, k, source) for k in BEAM_KEYS]
+        z_small = doc.get("z_small", Z_SMALL)
+        z_small = None if z_small is None else _number({"z_small": z_small}, "z_small", source)
+        return BeamParams(*w, max_range, z_small, normalize=True)
+    z_hit, z_rand, sigma, distance = (_number(doc, k, source) for k in FIELD_KEYS)
+    return LikelihoodFieldParams(z_hit, z_rand, sigma, max_range, distance, normalize=True)
+
+
+def settings_from(doc: dict[str, Any], kind: str, max_range: float, source: str) -> AmclSettings:
+    """The settings of a complete parameter document for laser model ``kind``."""
+    try:
+        laser = _laser(doc, kind, max_range, source)
+        alphas = [_number(doc, f"alpha{k}", source) for k in range(1, 5)]
+        beams = int(_number(doc, "max_beams", source))
+        tempering = _number(doc, "tempering", source)
+    except KeyError as exc:
+        raise InvalidArgumentError(f"{source}: missing {exc.args[0]}") from None
+    return AmclSettings(
+        laser, OdometryMotionModel(*alphas), beams if beams > 0 else None, tempering
+    )
+
+
+def settings_for(
+    laser: BeamParams | LikelihoodFieldParams, doc: dict[str, Any] | None = None
+) -> AmclSettings:
+    """``laser`` with the filter settings (odometry noise, beams, tempering) of ``doc``,
+    default this project's tracking preset: a fitted model put into a filter."""
+    kind = "beam" if isinstance(laser, BeamParams) else "likelihood_field"
+    rest = settings_from({**presets.TRACKING, **(doc or {})}, kind, laser.max_range, "settings")
+    return AmclSettings(laser, rest.motion, rest.max_beams, rest.tempering)
+
+
+def read_amcl(
+    spec: str | Path,
+    max_range: float,
+    model: str | None = None,
+    base: dict[str, Any] | None = None,
+) -> AmclSettings:
+    """The settings of a preset name (:data:`sensormodels.presets.NAMED`) or a parameter file.
+
+    ``model`` (``beam`` / ``likelihood_field``, or None for the file's) must be the file's
+    ``laser_model_type``; keys the file leaves out come from ``base`` (default nav2's
+    defaults); ``max_range`` is the sensor's, used where the file gives no laser_max_range."""
+    kind = model_type(model)
+    if str(spec) in presets.NAMED:
+        by_model = presets.NAMED[str(spec)]
+        kind = kind or str(by_model["likelihood_field"]["laser_model_type"])
+        return settings_from(by_model[kind], kind, max_range, str(spec))
+    path = Path(spec)
+    if not path.is_file():
+        raise InvalidArgumentError(
+            f"params: {spec}: not a file, nor one of {', '.join(presets.NAMED)}"
+        )
+    doc = _document(path)
+    said = doc.get("laser_model_type")
+    if said is None:
+        raise FileFormatError(path, "laser_model_type: missing; expected beam or likelihood_field")
+    if said not in LASER_MODELS:
+        raise FileFormatError(
+            path, f"laser_model_type: {said!r}; expected one of {', '.join(LASER_MODELS)}"
+        )
+    if kind is not None and model_type(str(said)) != kind:
+        raise InvalidArgumentError(
+            f"{path}: laser_model_type: {said}, but the {kind} model was asked for "
+            "(leave the model out to use the file's)"
+        )
+    return settings_from({**(base or presets.NAV2), **doc}, str(said), max_range, str(path))
+
+
+def amcl_parameters(settings: AmclSettings, nav2: bool = True) -> dict[str, Any]:
+    """The parameter document of ``settings``: nav2's (``amcl: ros__parameters:``, nav2's
+    keys only, every value a float where nav2 declares a double: ROS 2 refuses an integer
+    there), or this project's flat file (with ``z_small`` and ``tempering``)."""
+    laser = settings.laser
+    doc: dict[str, Any] = {"laser_model_type": settings.laser_model_type}
+    if isinstance(laser, BeamParams):
+        doc.update({k: float(getattr(laser, k)) for k in BEAM_KEYS})
+    else:
+        doc.update({k: float(getattr(laser, k)) for k in FIELD_KEYS[:3]})
+        doc["laser_likelihood_max_dist"] = laser.max_distance
+    doc["laser_max_range"] = float(laser.max_range)
+    m = settings.motion
+    doc.update({f"alpha{k}": float(getattr(m, f"alpha{k}")) for k in range(1, 5)})
+    if nav2:
+        # nav2 has no "every beam": its max_beams is a count (leave nav2's 60 in place).
+        if settings.max_beams is not None:
+            doc["max_beams"] = int(settings.max_beams)
+        return {"amcl": {"ros__parameters": doc}}
+    doc["max_beams"] = int(settings.max_beams or 0)
+    if isinstance(laser, BeamParams):
+        doc["z_small"] = laser.z_small
+    return doc | {"tempering": float(settings.tempering)}
+
+
+def write_amcl(path: str | Path, settings: AmclSettings, nav2: bool = True) -> Path:
+    """Write :func:`amcl_parameters` of ``settings`` to ``path`` (yaml); returns the path."""
+    out = Path(path)
+    out.write_text(yaml.safe_dump(amcl_parameters(settings, nav2), sort_keys=False))
+    return out

@@ -1,0 +1,139 @@
+"""The one contract of the measurement models: what the particle filter, the command line and
+the evaluation code may rely on, and the layer that every range model shares.
+
+A measurement model is bound, when it is built, to whatever it needs besides the measurement
+and the poses (a ray caster, a field on a grid, a landmark map). It answers
+
+- ``log_likelihood(measurement, poses (N, 3), *, sensor_pose, max_beams, tempering) -> (N,)``:
+  log p(z | x, m) for each pose, in nats, NaN for a non-finite pose;
+- ``counts(measurement, *, max_beams, poses=None) -> dict``: how many of the measurement's parts
+  (a scan's beams) ``log_likelihood`` scores (``"scored"``) and why the others are left out.
+
+Two departures from [PR], the same for every model and applied only here: ``max_beams`` keeps
+that many of the scorable beams, evenly spread (AMCL's ``max_beams``), and ``tempering`` t
+multiplies the log-likelihood (p^t: as if the beams carried that fraction of independent
+evidence; the lecture's "Summary Beam-based Model": "Overconfident!").
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+import numpy.typing as npt
+
+from .._validation import as_float_array, as_pose, as_poses
+from ..errors import InvalidArgumentError
+from ..scan import LaserScan, spread
+
+Array = npt.NDArray[np.float64]
+
+
+@runtime_checkable
+class SensorModel(Protocol):
+    """What every measurement model answers (see the module notes)."""
+
+    def log_likelihood(
+        self,
+        measurement: Any,
+        poses: npt.ArrayLike,
+        *,
+        sensor_pose: npt.ArrayLike = ...,
+        max_beams: int | None = ...,
+        tempering: float = ...,
+    ) -> Array: ...
+
+    def counts(
+        self, measurement: Any, *, max_beams: int | None = ..., poses: npt.ArrayLike | None = ...
+    ) -> dict[str, int]: ...
+
+
+@dataclass(frozen=True)
+class Beams:
+    """The readings of a scan that a model scores: ranges (+inf for no return where the model
+    scores those), bearings, and counts of the beams left out, by reason."""
+
+    ranges: Array
+    angles: Array
+    left_out: dict[str, int]
+
+
+def check_tempering(tempering: float) -> float:
+    """``tempering`` as a float, or an error unless it is a positive finite exponent."""
+    t = float(tempering)
+    if not (np.isfinite(t) and t > 0):
+        raise InvalidArgumentError(f"tempering: {tempering}; expected a positive exponent")
+    return t
+
+
+class RangeModel(ABC):
+    """The shared layer of the range-finder models: the scan checked, its scorable beams chosen
+    by the model, ``max_beams`` and ``tempering`` applied the same way for each.
+
+    A subclass says which beams it scores (:meth:`_scorable`: indices and the counts of the rest)
+    and scores them (:meth:`_score`), and may say how many were used when that depends on the
+    poses (:meth:`_used`, beam skipping)."""
+
+    def log_likelihood(
+        self,
+        measurement: Any,
+        poses: npt.ArrayLike,
+        *,
+        sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
+        max_beams: int | None = None,
+        tempering: float = 1.0,
+    ) -> Array:
+        """log p(scan | pose, map)^tempering for each of N poses ``(N, 3)``: ``(N,)``."""
+        t = check_tempering(tempering)
+        beams = self.beams(measurement, max_beams)
+        p = as_poses("poses", poses, finite=False)
+        mount = as_pose("sensor_pose", sensor_pose)
+        values, _ = self._score(beams, p, mount)
+        return values * t if t != 1.0 else values
+
+    def counts(
+        self,
+        measurement: Any,
+        *,
+        max_beams: int | None = None,
+        poses: npt.ArrayLike | None = None,
+        sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
+    ) -> dict[str, int]:
+        """How many beams :meth:`log_likelihood` scores (``"scored"``) and how many it leaves
+        out, by reason. Pose-independent unless the model skips beams by the poses (then pass
+        the poses, or ``"scored"`` counts the beams before skipping)."""
+        beams = self.beams(measurement, max_beams)
+        counts = dict(beams.left_out)
+        scored = beams.ranges.size
+        if poses is not None:
+            p = as_poses("poses", poses, finite=False)
+            _, scored = self._score(beams, p, as_pose("sensor_pose", sensor_pose))
+            counts["skipped_by_poses"] = beams.ranges.size - scored
+        counts["scored"] = int(scored)
+        return counts
+
+    def beams(self, measurement: Any, max_beams: int | None = None) -> Beams:
+        """The beams of ``measurement`` (a :class:`LaserScan`) this model scores, ``max_beams``
+        of them evenly spread."""
+        if not isinstance(measurement, LaserScan):
+            raise InvalidArgumentError(
+                f"scan: expected a LaserScan, got {type(measurement).__name__}"
+            )
+        use, ranges, left_out = self._scorable(measurement)
+        kept, left_out["max_beams"] = spread(np.arange(use.size), max_beams)
+        return Beams(
+            np.ascontiguousarray(as_float_array("ranges", ranges[kept])),
+            np.ascontiguousarray(measurement.angles[use[kept]]),
+            left_out,
+        )
+
+    @abstractmethod
+    def _scorable(self, scan: LaserScan) -> tuple[np.ndarray, Array, dict[str, int]]:
+        """Indices of the beams to score, their ranges as the model reads them, and the
+        counts of the beams left out, by reason."""
+
+    @abstractmethod
+    def _score(self, beams: Beams, poses: Array, sensor_pose: Array) -> tuple[Array, int]:
+        """Untempered log-likelihoods ``(N,)`` of ``beams`` and the number of beams used."""
