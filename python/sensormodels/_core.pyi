@@ -57,46 +57,58 @@ class RayCaster:
     def bytes(self) -> int: ...
     def lut_parts(self) -> tuple[int, np.ndarray, np.ndarray] | None: ...
 
-def beam_logpdf(
-    z: np.ndarray, z_exp: np.ndarray, params: list[float], z_small: float | None
-) -> np.ndarray: ...
-def beam_log_components(
-    z: np.ndarray, z_exp: np.ndarray, params: list[float], z_small: float | None
-) -> np.ndarray: ...
+class BeamParams:
+    def __init__(
+        self,
+        z_hit: float,
+        z_short: float,
+        z_max: float,
+        z_rand: float,
+        sigma_hit: float,
+        lambda_short: float,
+        max_range: float,
+        z_small: float | None,
+    ) -> None: ...
+    def values(
+        self,
+    ) -> tuple[float, float, float, float, float, float, float, float | None]: ...
+
+def beam_logpdf(params: BeamParams, z: np.ndarray, z_exp: np.ndarray) -> np.ndarray: ...
+def beam_log_components(params: BeamParams, z: np.ndarray, z_exp: np.ndarray) -> np.ndarray: ...
 def beam_scan_log_likelihood(
+    params: BeamParams,
     caster: RayCaster,
     poses: np.ndarray,
     sensor_pose: list[float],
     angles: np.ndarray,
     ranges: np.ndarray,
-    params: list[float],
-    z_small: float | None,
-    tempering: float,
     table: BeamTable | None = None,
     skip: tuple[float, ...] | None = None,
 ) -> tuple[np.ndarray, int]: ...
 
 class BeamTable:
-    def __init__(
-        self, params: list[float], z_small: float | None, delta: float, memory_limit: int
-    ) -> None: ...
+    def __init__(self, params: BeamParams, delta: float, memory_limit: int) -> None: ...
     @property
     def nbytes(self) -> int: ...
     @property
     def delta(self) -> float: ...
 
 def beam_em(
+    start: BeamParams,
     z: np.ndarray,
     z_exp: np.ndarray,
-    start: list[float],
-    z_small: float | None,
     max_iterations: int,
     tolerance: float,
     accelerate: bool,
-) -> tuple[list[float], int, bool, list[float]]: ...
+) -> tuple[BeamParams, int, bool, list[float]]: ...
+
+class FieldParams:
+    def __init__(
+        self, z_hit: float, z_rand: float, sigma_hit: float, max_range: float, max_distance: float
+    ) -> None: ...
 
 class LikelihoodField:
-    def __init__(self, grid: Grid, params: list[float], unknown: str, off_map: str) -> None: ...
+    def __init__(self, grid: Grid, params: FieldParams, unknown: str, off_map: str) -> None: ...
     def table(self) -> np.ndarray: ...
     def distance(self) -> np.ndarray: ...
     def score(
@@ -131,22 +143,28 @@ class ScanMatcher:
         exhaustive: bool,
     ) -> tuple[list[float], float, list[list[float]], list[float], list[list[float]], int, int]: ...
 
+class OdometryNoise:
+    def __init__(self, alpha1: float, alpha2: float, alpha3: float, alpha4: float) -> None: ...
+
+class VelocityNoise:
+    def __init__(self, alphas: list[float]) -> None: ...
+
 def odometry_sample(
-    poses: np.ndarray, motion: list[float], alphas: list[float], seed: int
+    noise: OdometryNoise, poses: np.ndarray, motion: list[float], seed: int
 ) -> np.ndarray: ...
 def odometry_logpdf(
-    before: np.ndarray, after: np.ndarray, motion: list[float], alphas: list[float]
+    noise: OdometryNoise, before: np.ndarray, after: np.ndarray, motion: list[float]
 ) -> np.ndarray: ...
 def low_variance_resample(weights: np.ndarray, offset: float, count: int) -> np.ndarray: ...
 def kld_sample_sizes(max_bins: int, epsilon: float, z: float) -> np.ndarray: ...
 def velocity_sample(
-    poses: np.ndarray, control: tuple[float, float], dt: float, alphas: list[float], seed: int
+    noise: VelocityNoise, poses: np.ndarray, control: tuple[float, float], dt: float, seed: int
 ) -> np.ndarray: ...
 def velocity_logpdf(
+    noise: VelocityNoise,
     before: np.ndarray,
     after: np.ndarray,
     control: tuple[float, float],
     dt: float,
-    alphas: list[float],
 ) -> np.ndarray: ...
 def velocity_controls(before: np.ndarray, after: np.ndarray, dt: float) -> np.ndarray: ...

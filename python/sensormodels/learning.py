@@ -4,7 +4,8 @@ The readings of a log are paired with their expected ranges z*, ray cast in the 
 log's reference poses (the corrected logs' SLAM poses), and handed to the EM fit
 (:func:`sensormodels.models.beam.fit_beam_em`). Here also: per-angle fits (by beam bearing,
 and by angle of incidence on the wall, "different models should be learned for different
-angles at which the sensor beam hits the obstacle"). The held-out protocol that scores them is evaluation (:mod:`sensormodels.evaluation.held_out`).
+angles at which the sensor beam hits the obstacle"). The held-out protocol that scores them is
+evaluation (:mod:`sensormodels.evaluation.held_out`).
 """
 
 from __future__ import annotations

@@ -15,7 +15,8 @@ max_range, and +inf (REP-117 no return), are max readings; NaN and negative read
 Deviation from [PR]: where z* <= 0 the truncated exponential has no support and its term is 0.
 
 Learning: ``fit_beam_em`` is the expectation-maximisation of [PR] Table 6.2
-(``learn_intrinsic_parameters``), run in the Rust core, with two corrections, each a ``Deviation from [PR]``:
+(``learn_intrinsic_parameters``), run in the Rust core, with two corrections, each a
+``Deviation from [PR]``:
 
 - responsibilities include the current weights (e_ik proportional to w_k p_k(z_i)); Table 6.2
   omits them, and without them the weights do not converge to the maximum-likelihood estimate;
@@ -132,13 +133,24 @@ class BeamParams:
             object.__setattr__(self, name, float(getattr(self, name)))
         if self.z_small is not None:
             object.__setattr__(self, "z_small", float(self.z_small))
-        values = (*weights, self.sigma_hit, self.lambda_short, self.max_range, self.z_small)
-        object.__setattr__(self, "core", _core.BeamParams(*values))
+        z_hit, z_short, z_max, z_rand = weights
+        core = _core.BeamParams(
+            z_hit,
+            z_short,
+            z_max,
+            z_rand,
+            self.sigma_hit,
+            self.lambda_short,
+            self.max_range,
+            self.z_small,
+        )
+        object.__setattr__(self, "core", core)
 
     @classmethod
     def _from_core(cls, core: Any) -> BeamParams:
         """The parameters of a validated core object (what the core's fit returns)."""
-        return cls(*core.values())
+        v = core.values()
+        return cls(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7])
 
     @property
     def weights(self) -> Array:
@@ -270,7 +282,7 @@ def fit_beam_ml(
         w = [float(v) for v in np.clip(x[:3], 0.0, 1.0)]
         rest = max(1.0 - sum(w), 0.0)
         sigma, lam = float(np.exp(x[3])), float(np.exp(x[4]))
-        return BeamParams(*w, rest, sigma, lam, max_range, z_small, normalize=True)
+        return BeamParams(w[0], w[1], w[2], rest, sigma, lam, max_range, z_small, normalize=True)
 
     def objective(x: Array) -> float:
         return -_mean_log_likelihood(unpack(x), zz, ee)
