@@ -34,11 +34,12 @@ sys.path.insert(0, str(Path(__file__).parent))
 import sensormodels as sm
 from _machine import machine, median_seconds
 from sensormodels import learning
-from sensormodels.fit import fit_beam_em
+from sensormodels.evaluation.held_out import held_out_split
+from sensormodels.models.beam import fit_beam_em
 
 ROOT = Path(__file__).resolve().parents[1]
 FR079 = ROOT.parent / "shared" / "data" / "carmen" / "freiburg-079-corrected.log.gz"
-TRUE = sm.BeamModel(0.7, 0.1, 0.05, 0.15, sigma_hit=0.2, lambda_short=0.5, max_range=25.0)
+TRUE = sm.BeamParams(0.7, 0.1, 0.05, 0.15, sigma_hit=0.2, lambda_short=0.5, max_range=25.0)
 TARGETS = (
     "targets: EM on 1e6 beams <= 0.5 s; scoring 10,000 poses x 360 beams >= 80 M/s with a "
     "caster within one cell of exact (exact, marching), >= 600 M/s with lut"
@@ -52,7 +53,7 @@ def em_rows(repeats: int, console: Console) -> list[dict]:
     cases = [("sampled, SQUAREM", z, z_exp, True), ("sampled, plain EM", z, z_exp, False)]
     if FR079.is_file():
         log = sm.io.log.read_log(FR079)
-        map_scans, fit_scans, _ = learning.held_out_split(len(log))
+        map_scans, fit_scans, _ = held_out_split(len(log))
         grid = sm.mapping.build_map(log.select(map_scans), 0.05).grid
         data = learning.beam_data(log, grid, fit_scans)
         cases.append(("FR079 fit scans, SQUAREM", data.z, data.z_exp, True))
@@ -80,7 +81,7 @@ def em_rows(repeats: int, console: Console) -> list[dict]:
 def scoring_rows(repeats: int, poses_n: int, console: Console) -> list[dict]:
     grid = sm.OccupancyGrid.from_yaml(ROOT / "data" / "maps" / "basement_hallways_5cm.yaml")
     r = 500 * grid.resolution
-    model = sm.BeamModel(0.8, 0.1, 0.05, 0.05, sigma_hit=0.1, lambda_short=0.5, max_range=r)
+    model = sm.BeamParams(0.8, 0.1, 0.05, 0.05, sigma_hit=0.1, lambda_short=0.5, max_range=r)
     rng = np.random.default_rng(1)
     x0, y0, _ = grid.origin
     poses = np.column_stack(
@@ -109,9 +110,10 @@ def scoring_rows(repeats: int, poses_n: int, console: Console) -> list[dict]:
             "max_error_cells": float(error.max()),
         }
         for density in ("exact", "table"):
-            model.log_likelihood(scan, poses[:10], caster, density=density)  # table built
+            bound = sm.BeamModel(model, caster, density=density)
+            bound.log_likelihood(scan, poses[:10])  # table built
             seconds = median_seconds(
-                lambda c=caster, d=density: model.log_likelihood(scan, poses, c, density=d),
+                lambda b=bound: b.log_likelihood(scan, poses),
                 repeats,
             )
             rate = poses_n * len(scan) / seconds / 1e6
@@ -120,7 +122,9 @@ def scoring_rows(repeats: int, poses_n: int, console: Console) -> list[dict]:
             )
             console.print(f"scoring {method} + {density}: {rate:.1f} M particle-beams/s")
     nav2_caster = sm.RayCaster(grid, "bresenham", max_range=r, unknown="occupied", off_map="hit")
-    seconds = median_seconds(lambda: model.nav2_weights(scan, poses, nav2_caster), repeats)
+    seconds = median_seconds(
+        lambda: sm.BeamModel(model, nav2_caster).nav2_weights(scan, poses), repeats
+    )
     beams = len(np.arange(0, len(scan), max((len(scan) - 1) // 59, 1)))
     rows.append(
         {

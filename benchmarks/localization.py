@@ -32,7 +32,7 @@ def main() -> None:
     model = sm.LikelihoodFieldModel(
         grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.1, log.range_max, 1.0)
     )
-    mcl = MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 5000, seed=0)
+    mcl = MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 5000, rng=0)
     mcl.initialize(log.poses[100], np.diag([0.1, 0.1, 0.05]) ** 2)
     motion = log.odometry_motion()
     times = []

@@ -30,6 +30,8 @@ import numpy as np
 
 import sensormodels as sm
 from sensormodels import learning, matching
+from sensormodels.evaluation import matching as evaluation_matching
+from sensormodels.evaluation.held_out import held_out_split
 from sensormodels.plot import plot_map
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -83,9 +85,9 @@ def simulated(log, grid, held, pairs: int, rng) -> list[dict]:
     at the corrected poses, with the beam model learned on the log (held-out protocol) as the
     noise, and with that model at the sensor's sigma_hit; scan-to-scan beside the Cramer-Rao
     bound, scan-to-map on the map of the even simulated scans."""
-    map_scans, fit_scans, _ = learning.held_out_split(len(log))
+    map_scans, fit_scans, _ = held_out_split(len(log))
     data = learning.beam_data(log, held, fit_scans)
-    learned = sm.BeamModel.fit(data.z, data.z_exp, log.range_max).model
+    learned = sm.BeamParams.fit(data.z, data.z_exp, log.range_max).params
     chosen = np.linspace(1, len(log) - 1, pairs).round().astype(int)
     rows = []
     for label, noise in (
@@ -93,7 +95,7 @@ def simulated(log, grid, held, pairs: int, rng) -> list[dict]:
         ("learned, sigma_hit 1 cm", dataclasses.replace(learned, sigma_hit=SENSOR_SIGMA)),
     ):
         sim = simulated_log(log, grid, noise, rng)
-        s2s = matching.evaluate_scan_to_scan(sim, pairs=pairs)
+        s2s = evaluation_matching.evaluate_scan_to_scan(sim, pairs=pairs)
         # Scan-to-map as on the real log, odd scans on the map of the even ones, that map built
         # from the simulated scans at their exact poses. The world moves half a cell against
         # the new grid: cast in a grid, every surface lies on a cell face, so on the same grid
@@ -105,7 +107,7 @@ def simulated(log, grid, held, pairs: int, rng) -> list[dict]:
         sim = dataclasses.replace(sim, poses=sim.poses + np.array([half, half, 0.0]))
         sim_map = sm.build_map(sim.select(map_scans), grid.resolution).grid
         odd = sim.select(np.arange(1, len(sim), 2))
-        s2m = matching.evaluate_scan_to_map(odd, sim_map, scans=pairs)
+        s2m = evaluation_matching.evaluate_scan_to_map(odd, sim_map, scans=pairs)
         bound = cramer_rao(log, grid, noise.sigma_hit, chosen, rng)
         rows.append({"noise": label, "model": noise, "s2s": s2s, "s2m": s2m, "bound": bound})
     return rows
@@ -155,12 +157,14 @@ def main() -> None:
             continue
         log = sm.read_log(path)
         full = sm.build_map(log, 0.05).grid
-        map_scans, _, _ = learning.held_out_split(len(log))
+        map_scans, _, _ = held_out_split(len(log))
         held = sm.build_map(log.select(map_scans), 0.05).grid
-        s2s = matching.evaluate_scan_to_scan(log, pairs=args.pairs, keep_poses=True)
+        s2s = evaluation_matching.evaluate_scan_to_scan(log, pairs=args.pairs, keep_poses=True)
         odd = log.select(np.arange(1, len(log), 2))
-        s2m = matching.evaluate_scan_to_map(odd, held, scans=300)
-        odo = matching.evaluate_odometry(log if args.pairs is None else log.select(slice(0, 300)))
+        s2m = evaluation_matching.evaluate_scan_to_map(odd, held, scans=300)
+        odo = evaluation_matching.evaluate_odometry(
+            log if args.pairs is None else log.select(slice(0, 300))
+        )
         sim = simulated(log, full, held, 200, rng)
         pictures(name, log, held)
         rows.append((name, s2s, s2m, odo, sim))

@@ -2,15 +2,16 @@
 
 Run from the repository root: ``python docs/localization.py [--seeds N]``. For each corrected
 log (Intel from ``data/``, Freiburg 079 from ``../shared/data`` when present): the map from the
-even scans (:func:`sensormodels.learning.held_out_split`), the beam model learned by EM on scans
-1 mod 4 (ray casting by exact marching), then for each seed a global start (10,000 particles
-spread over the free cells, KLD-adaptive) along the whole log from its raw odometry, scored
+even scans (:func:`sensormodels.evaluation.held_out.held_out_split`), the beam model learned by
+EM on scans 1 mod 4 (ray casting by exact marching), then for each seed a global start (10,000
+particles spread over the free cells, KLD-adaptive) along the whole log from its raw odometry, scored
 against the corrected poses the filter never sees. Two settings side by side: the learned beam
 model with the project's filter settings, and nav2_amcl's defaults for every parameter
-(:data:`sensormodels.localization.NAV2`), on the same filter: KLD sampling, updates annealed to
+(:data:`sensormodels.presets.NAV2`), on the same filter: KLD sampling, updates annealed to
 keep 30 % of the particles effective, half the particles redrawn where the fit stays below
 what the model gives at right poses (:class:`sensormodels.localization.Relocalization`), the
-heaviest cluster's mean refined by scan matching (:func:`sensormodels.localization.refiner`).
+heaviest cluster's mean refined by scan matching
+(:func:`sensormodels.evaluation.localization.refiner`).
 """
 
 from __future__ import annotations
@@ -24,18 +25,14 @@ from pathlib import Path
 import numpy as np
 
 from sensormodels import learning
+from sensormodels.evaluation.held_out import held_out_split
+from sensormodels.evaluation.localization import fit_threshold, run_localization
+from sensormodels.io.amcl import read_amcl, settings_for
 from sensormodels.io.log import read_log
-from sensormodels.localization import (
-    GLOBAL_KLD,
-    GLOBAL_START,
-    NAV2,
-    KLDSampling,
-    Relocalization,
-    fit_threshold,
-    run_localization,
-)
+from sensormodels.localization import KLDSampling, Relocalization
 from sensormodels.mapping import build_map
-from sensormodels.models.beam import BeamModel
+from sensormodels.models.beam import BeamParams
+from sensormodels.presets import GLOBAL_KLD, GLOBAL_START, NAV2
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _logs import LOGS, ROOT, machine
@@ -50,30 +47,31 @@ PER_LOG = {"Intel": {}, "FR079": {"alpha3": 4.0}}
 KLD = {"learned": GLOBAL_KLD, "nav2 defaults": KLDSampling()}
 
 
-def learned_beam(log, grid, fit_scans) -> dict[str, float]:
+def learned_beam(log, grid, fit_scans) -> BeamParams:
     data = learning.beam_data(log, grid, fit_scans)
-    m = BeamModel.fit(data.z, data.z_exp, log.range_max).model
-    return {k: float(getattr(m, k)) for k in learning.PARAMS}
+    return BeamParams.fit(data.z, data.z_exp, log.range_max).params
 
 
 def runs(name: str, path: Path, seeds: int) -> list[dict]:
     log = read_log(path)
-    map_scans, fit_scans, _ = learning.held_out_split(len(log))
+    map_scans, fit_scans, _ = held_out_split(len(log))
     grid = build_map(log.select(map_scans), 0.05).grid
     beam = learned_beam(log, grid, fit_scans)
-    settings = {"learned": beam | LEARNED_FILTER | PER_LOG[name], "nav2 defaults": NAV2}
+    settings = {
+        "learned": settings_for(beam, LEARNED_FILTER | PER_LOG[name]),
+        "nav2 defaults": read_amcl("nav2-defaults", log.range_max, "beam"),
+    }
     rows = []
-    for label, params in settings.items():
+    for label, chosen in settings.items():
         # Relocalize where the fit stays below the 1st percentile of the fit at the reference
         # poses of the scans the beam model was learned on.
-        threshold = fit_threshold(log.select(fit_scans), grid, "beam", params, 0.01)
+        threshold = fit_threshold(log.select(fit_scans), grid, chosen, 0.01)
         for seed in range(seeds):
             t0 = time.perf_counter()
             info, _ = run_localization(
                 log,
                 grid,
-                "beam",
-                params,
+                chosen,
                 10_000,
                 True,
                 seed,
@@ -91,7 +89,8 @@ def runs(name: str, path: Path, seeds: int) -> list[dict]:
             info = {k: (float(v) if isinstance(v, np.floating) else v) for k, v in info.items()}
             rows.append(row | info)
             print(row | info, flush=True)
-    rows.append({"log": name, "beam": beam, "scans": len(log)})
+    learned = {k: v for k, v in vars(beam).items() if k not in ("core", "max_range", "z_small")}
+    rows.append({"log": name, "beam": learned, "scans": len(log)})
     return rows
 
 
