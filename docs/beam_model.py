@@ -2,9 +2,9 @@
 
 Run from the repository root: ``python docs/beam_model.py``. For each corrected log (Intel from
 ``data/``, Freiburg 079 from ``../shared/data`` when present) the held-out protocol of
-:func:`sensormodels.evaluation.held_out.held_out_split`: the map from the even scans, the EM
-fit on scans 1 mod 4, the score on scans 3 mod 4, of the learned model and of the nav2 and
-ROS 1 AMCL defaults (normalised). Then each log's learned model scored on the other log's held-out scans, and
+:func:`sensormodels.evaluation.held_out.held_out_split`: the map from the even scans, the EM fit on
+scans 1 mod 4, the score on scans 3 mod 4, of the learned model and of the nav2 and ROS 1 AMCL
+defaults (normalised). Then each log's learned model scored on the other log's held-out scans, and
 per-angle fits (bearing, incidence) of each log.
 """
 

@@ -1,17 +1,16 @@
 """Global Monte Carlo localization on the corrected logs: writes ``docs/localization.md``.
 
-Run from the repository root: ``python docs/localization.py [--seeds N]``. For each corrected
-log (Intel from ``data/``, Freiburg 079 from ``../shared/data`` when present): the map from the
-even scans (:func:`sensormodels.evaluation.held_out.held_out_split`), the beam model learned by
-EM on scans 1 mod 4 (ray casting by exact marching), then for each seed a global start (10,000
-particles spread over the free cells, KLD-adaptive) along the whole log from its raw odometry, scored
-against the corrected poses the filter never sees. Two settings side by side: the learned beam
-model with the project's filter settings, and nav2_amcl's defaults for every parameter
-(:data:`sensormodels.presets.NAV2`), on the same filter: KLD sampling, updates annealed to
-keep 30 % of the particles effective, half the particles redrawn where the fit stays below
-what the model gives at right poses (:class:`sensormodels.localization.Relocalization`), the
-heaviest cluster's mean refined by scan matching
-(:func:`sensormodels.evaluation.localization.refiner`).
+Run from the repository root: ``python docs/localization.py [--seeds N]``. For each corrected log
+(Intel from ``data/``, Freiburg 079 from ``../shared/data`` when present): the map from the even
+scans (:func:`sensormodels.evaluation.held_out.held_out_split`), the beam model learned by EM on
+scans 1 mod 4 (ray casting by exact marching), then for each seed a global start (10,000 particles
+spread over the free cells, KLD-adaptive) along the whole log from its raw odometry, scored against
+the corrected poses the filter never sees. Two settings side by side: the learned beam model with
+the project's filter settings, and nav2_amcl's defaults for every parameter
+(:data:`sensormodels.presets.NAV2`), on the same filter: KLD sampling, updates annealed to keep 30 %
+of the particles effective, half the particles redrawn where the fit stays below what the model
+gives at right poses (:class:`sensormodels.localization.Relocalization`), the heaviest cluster's
+mean refined by scan matching (:func:`sensormodels.evaluation.localization.refiner`).
 """
 
 from __future__ import annotations
