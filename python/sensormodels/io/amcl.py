@@ -107,9 +107,12 @@ def _laser(
         w = [_number(doc, k, source) for k in BEAM_KEYS]
         z_small = doc.get("z_small", Z_SMALL)
         z_small = None if z_small is None else _number({"z_small": z_small}, "z_small", source)
-        return BeamParams(w[0], w[1], w[2], w[3], w[4], w[5], max_range, z_small, normalize=True)
+        # Weights that already sum to 1 (a file written here) are kept bit for bit.
+        scale = abs(sum(w[:4]) - 1) > 1e-9
+        return BeamParams(w[0], w[1], w[2], w[3], w[4], w[5], max_range, z_small, normalize=scale)
     z_hit, z_rand, sigma, distance = (_number(doc, k, source) for k in FIELD_KEYS)
-    return LikelihoodFieldParams(z_hit, z_rand, sigma, max_range, distance, normalize=True)
+    scale = abs(z_hit + z_rand - 1) > 1e-9
+    return LikelihoodFieldParams(z_hit, z_rand, sigma, max_range, distance, normalize=scale)
 
 
 def settings_from(doc: dict[str, Any], kind: str, max_range: float, source: str) -> AmclSettings:
