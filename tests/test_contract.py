@@ -1,0 +1,432 @@
+"""The contract suite: one set of properties, run over every model the project has (after manif's
+one property suite for all its types). A new model joins by adding a case to one of the lists
+below; a property that does not apply to a model says why in the case.
+
+- Measurement models (:data:`MEASUREMENT_MODELS`): ``log_likelihood`` equals the log of the
+  product of the per-beam densities it claims, batch equals one pose at a time, ``counts`` says
+  what was scored, tempering and ``max_beams`` act the same way, bad input is the project's own
+  error naming the argument.
+- Densities (:data:`DENSITIES`): integrate to 1, samples pass a KS test against the density,
+  ``fit`` recovers the parameters that ``sample`` drew.
+- Motion models (:data:`MOTION_MODELS`): samples pass a KS test against the noise the density
+  claims, the density is the product of those Gaussians, batch equals one at a time, bad input
+  named.
+- All of them: the same ``rng`` seed gives bitwise the same result at 1 and at 2 threads.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import subprocess
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from scipy import integrate, stats
+
+import sensormodels as sm
+
+
+def world() -> sm.OccupancyGrid:
+    """40 x 30 cells of 0.1 m: walls round the edge, two blocks, an unknown patch."""
+    data = np.zeros((30, 40), dtype=np.int8)
+    data[[0, -1], :] = 100
+    data[:, [0, -1]] = 100
+    data[10:14, 12:15] = 100
+    data[20, 28:33] = 100
+    data[3:6, 30:35] = -1
+    return sm.OccupancyGrid(data, 0.1, (-1.0, 0.5, 0.0))
+
+
+def free_poses(grid: sm.OccupancyGrid, n: int, rng: np.random.Generator) -> np.ndarray:
+    free = np.argwhere(grid.state == sm.CellState.FREE)
+    pick = free[rng.integers(0, len(free), n)]
+    x = grid.origin[0] + (pick[:, 1] + 0.5) * grid.resolution
+    y = grid.origin[1] + (pick[:, 0] + 0.5) * grid.resolution
+    return np.column_stack([x, y, rng.uniform(-np.pi, np.pi, n)])
+
+
+def scan_in(grid: sm.OccupancyGrid, pose: np.ndarray, rng: np.random.Generator) -> sm.LaserScan:
+    """A scan of 45 beams seen from ``pose`` with 2 cm noise, and every REP-117 class."""
+    angles = np.linspace(-2.0, 2.0, 45)
+    caster = sm.RayCaster(grid, "exact", max_range=6.0)
+    z = caster.cast(pose[None], angles)[0] + rng.normal(0, 0.02, angles.size)
+    z[[3, 11, 19, 27]] = [np.nan, -np.inf, np.inf, 0.01]
+    return sm.LaserScan.from_angles(z, angles, range_min=0.05, range_max=6.0)
+
+
+# --- measurement models -----------------------------------------------------------------------
+
+
+@dataclass
+class MeasurementCase:
+    """A measurement model bound to :func:`world`, with what its log-likelihood claims to be:
+    ``per_beam(model, scan, poses)`` is the (N, K') matrix of log densities of the beams it
+    scores, computed here the long way (ray casting then the density, a field lookup)."""
+
+    name: str
+    build: Callable[[sm.OccupancyGrid], Any]
+    per_beam: Callable[[Any, sm.LaserScan, np.ndarray], np.ndarray]
+
+
+def beam_per_beam(model: sm.BeamModel, scan: sm.LaserScan, poses: np.ndarray) -> np.ndarray:
+    kind = scan.classify()
+    keep = (kind == sm.BeamClass.VALID) | (kind == sm.BeamClass.NO_RETURN)
+    z = np.where(kind == sm.BeamClass.NO_RETURN, np.inf, scan.ranges)[keep]
+    exact = sm.RayCaster(model.caster.grid, "exact", max_range=model.params.max_range)
+    return model.params.logpdf(z, exact.cast(poses, scan.angles[keep]))
+
+
+def field_per_beam(model: sm.LikelihoodFieldModel, scan, poses) -> np.ndarray:
+    keep = (scan.classify() == sm.BeamClass.VALID) & (scan.ranges < model.params.max_range)
+    points = sm.end_points(scan.ranges[keep], scan.angles[keep], poses)
+    cells = np.floor(model.grid.world_to_cell(points.reshape(-1, 2))).astype(int)
+    out = np.full(len(cells), model.field.min())  # off the map: max_distance ("far")
+    on = model.grid.contains(cells)
+    out[on] = model.field[cells[on, 1], cells[on, 0]]
+    return out.reshape(len(poses), -1)
+
+
+BEAM = sm.BeamParams(0.75, 0.1, 0.05, 0.1, sigma_hit=0.05, lambda_short=0.8, max_range=6.0)
+FIELD = sm.LikelihoodFieldParams(0.85, 0.15, 0.08, 6.0, max_distance=1.0)
+
+#: Every measurement model of the project. Add new ones here.
+MEASUREMENT_MODELS = [
+    MeasurementCase(
+        "beam, exact caster",
+        lambda g: sm.BeamModel(BEAM, sm.RayCaster(g, "exact", max_range=6.0)),
+        beam_per_beam,
+    ),
+    MeasurementCase(
+        "beam, marching caster",
+        lambda g: sm.BeamModel(BEAM, sm.RayCaster(g, "marching", max_range=6.0)),
+        beam_per_beam,
+    ),
+    MeasurementCase(
+        "likelihood field", lambda g: sm.LikelihoodFieldModel(g, FIELD), field_per_beam
+    ),
+]
+IDS = [c.name for c in MEASUREMENT_MODELS]
+
+
+@pytest.fixture(scope="module")
+def scene():
+    rng = np.random.default_rng(11)
+    grid = world()
+    poses = free_poses(grid, 25, rng)
+    return grid, scan_in(grid, poses[0], rng), poses
+
+
+@pytest.mark.parametrize("case", MEASUREMENT_MODELS, ids=IDS)
+def test_log_likelihood_is_the_product_of_the_beam_densities_it_claims(case, scene):
+    grid, scan, poses = scene
+    model = case.build(grid)
+    assert isinstance(model, sm.SensorModel)
+    got = model.log_likelihood(scan, poses)
+    want = case.per_beam(model, scan, poses)
+    np.testing.assert_allclose(got, want.sum(axis=1), rtol=1e-5, atol=1e-6)
+    assert model.counts(scan)["scored"] == want.shape[1]
+    # The pose the scan was taken from explains it best of the 25.
+    assert np.argmax(got) == 0
+
+
+@pytest.mark.parametrize("case", MEASUREMENT_MODELS, ids=IDS)
+def test_batch_equals_one_at_a_time_and_the_shared_options(case, scene):
+    grid, scan, poses = scene
+    model = case.build(grid)
+    batch = model.log_likelihood(scan, poses)
+    single = [model.log_likelihood(scan, p[None])[0] for p in poses]
+    np.testing.assert_array_equal(batch, single)
+    np.testing.assert_allclose(model.log_likelihood(scan, poses, tempering=0.3), 0.3 * batch)
+    # max_beams keeps that many of the scored beams, evenly spread, and counts the rest.
+    counts = model.counts(scan, max_beams=7)
+    assert counts["scored"] == 7 and counts["max_beams"] == model.counts(scan)["scored"] - 7
+    want = case.per_beam(model, scan, poses)
+    spread = np.linspace(0, want.shape[1] - 1, 7).round().astype(int)
+    few = model.log_likelihood(scan, poses, max_beams=7)
+    np.testing.assert_allclose(few, want[:, spread].sum(axis=1), rtol=1e-5, atol=1e-6)
+    # A mounting pose is the same as moving the robot by it.
+    mount = np.array([0.1, -0.05, 0.2])
+    moved = model.log_likelihood(scan, sm.compose(poses, mount))
+    np.testing.assert_allclose(model.log_likelihood(scan, poses, sensor_pose=mount), moved)
+
+
+@pytest.mark.parametrize("case", MEASUREMENT_MODELS, ids=IDS)
+def test_bad_input_is_the_projects_own_error_naming_the_argument(case, scene):
+    grid, scan, poses = scene
+    model = case.build(grid)
+    cases = [
+        ((scan, poses[:, :2]), {}, "poses"),
+        ((scan.ranges, poses), {}, "scan"),
+        ((scan, poses), {"tempering": -1.0}, "tempering"),
+        ((scan, poses), {"max_beams": 0}, "max_beams"),
+        ((scan, poses), {"sensor_pose": [0.0, np.nan, 0.0]}, "sensor_pose"),
+    ]
+    for args, kwargs, name in cases:
+        with pytest.raises(sm.SensorModelsError, match=name):
+            model.log_likelihood(*args, **kwargs)
+    with pytest.raises(sm.ShapeError, match="ranges"):
+        sm.LaserScan.from_angles(np.ones(3), np.zeros(4), range_min=0.0, range_max=6.0)
+    # Documented, not errors: a non-finite pose scores NaN (a particle filter drops it), and a
+    # scan with nothing to score scores 0 (the log of an empty product).
+    bad = poses[:3].copy()
+    bad[1, 2] = np.nan
+    got = model.log_likelihood(scan, bad)
+    assert np.isnan(got[1]) and np.isfinite(got[[0, 2]]).all()
+    empty = sm.LaserScan.from_angles(np.zeros(0), np.zeros(0), range_min=0.05, range_max=6.0)
+    np.testing.assert_array_equal(model.log_likelihood(empty, poses[:2]), [0.0, 0.0])
+    assert model.counts(empty)["scored"] == 0
+
+
+# --- densities ----------------------------------------------------------------------------------
+
+
+@dataclass
+class DensityCase:
+    """A density of readings and how to check it: ``total(params)`` its integral over the
+    readings (None: not a density, with ``why``), ``draw(params, n, rng)`` samples with their
+    conditioning values, ``cdf`` for the KS test, ``refit`` the parameters fitted to samples."""
+
+    name: str
+    params: Any
+    draw: Callable[[Any, int, np.random.Generator], tuple[np.ndarray, np.ndarray]]
+    refit: Callable[[np.ndarray, np.ndarray, Any], Any]
+    compare: tuple[str, ...]
+    total: Callable[[Any, float], float] | None = None
+    cdf: Callable[[Any, np.ndarray, float], np.ndarray] | None = None
+    why: str = ""
+    tolerance: dict[str, float] = field(default_factory=dict)
+
+
+def beam_total(p: sm.BeamParams, z_exp: float) -> float:
+    inside, _ = integrate.quad(
+        lambda z: float(p.pdf([z], z_exp)[0]), 0, p.max_range, points=[z_exp], limit=400
+    )
+    return inside if p.z_small is not None else inside + p.z_max
+
+
+def beam_cdf(p: sm.BeamParams, z: np.ndarray, z_exp: float) -> np.ndarray:
+    grid = np.linspace(0.0, p.max_range, 200_001)
+    pdf = p.pdf(grid, z_exp)
+    cum = np.concatenate([[0.0], np.cumsum((pdf[1:] + pdf[:-1]) / 2 * np.diff(grid))])
+    return np.interp(np.minimum(z, p.max_range), grid, cum / cum[-1])
+
+
+def beam_draw(p: sm.BeamParams, n: int, rng: np.random.Generator):
+    z_exp = rng.uniform(0.5, p.max_range - 0.5, n)
+    return p.sample(z_exp, rng), z_exp
+
+
+def field_draw(p: sm.LikelihoodFieldParams, n: int, rng: np.random.Generator):
+    """End-point distances of [PR] Table 6.3's mixture: a half-normal of sigma_hit truncated at
+    max_distance with weight z_hit, uniform on [0, max_distance] with weight z_rand."""
+    hit = np.abs(rng.normal(0, p.sigma_hit, 3 * n))
+    hit = hit[hit < p.max_distance][:n]
+    rand = rng.uniform(0, p.max_distance, n)
+    d = np.where(rng.uniform(size=n) < p.z_hit, hit, rand)
+    return d, np.zeros(n)
+
+
+#: Every density the project fits. Add new ones here.
+DENSITIES = [
+    DensityCase(
+        "beam p(z | z*), narrow uniform at max range",
+        BEAM,
+        beam_draw,
+        lambda z, e, p: sm.BeamParams.fit(z, e, p.max_range).params,
+        ("z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short"),
+        total=beam_total,
+        cdf=beam_cdf,
+        tolerance={"lambda_short": 0.1},
+    ),
+    DensityCase(
+        "beam p(z | z*), point mass at max range",
+        sm.BeamParams(0.7, 0.15, 0.05, 0.1, 0.1, 0.5, 10.0, z_small=None),
+        beam_draw,
+        lambda z, e, p: sm.BeamParams.fit(z, e, p.max_range, z_small=None).params,
+        ("z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short"),
+        total=beam_total,
+        why="the point mass makes the CDF discontinuous at max_range: no KS test",
+        tolerance={"lambda_short": 0.1},
+    ),
+    DensityCase(
+        "likelihood field end-point distances",
+        FIELD,
+        field_draw,
+        lambda d, _e, p: sm.LikelihoodFieldParams.fit(d, p.max_range, p.max_distance).params,
+        ("z_hit", "z_rand", "sigma_hit"),
+        why="[PR] Table 6.3 is not a density of the reading (it says so); its fit is of the "
+        "distances' mixture, which the library does not sample",
+    ),
+]
+DENSITY_IDS = [c.name for c in DENSITIES]
+
+
+@pytest.mark.parametrize("case", DENSITIES, ids=DENSITY_IDS)
+def test_densities_integrate_to_one(case):
+    if case.total is None:
+        pytest.skip(case.why)
+    for z_exp in (0.3, 2.0, case.params.max_range - 0.2):
+        assert case.total(case.params, z_exp) == pytest.approx(1.0, abs=2e-4)
+
+
+@pytest.mark.parametrize("case", DENSITIES, ids=DENSITY_IDS)
+def test_samples_pass_a_ks_test_against_the_density(case):
+    if case.cdf is None:
+        pytest.skip(case.why)
+    rng = np.random.default_rng(3)
+    for z_exp in (1.0, 4.0):
+        z = case.params.sample(np.full(20_000, z_exp), rng)
+        assert stats.kstest(z, lambda v, e=z_exp: case.cdf(case.params, v, e)).pvalue > 1e-3
+
+
+@pytest.mark.parametrize("case", DENSITIES, ids=DENSITY_IDS)
+def test_fit_recovers_the_parameters_that_sample_drew(case):
+    rng = np.random.default_rng(8)
+    z, z_exp = case.draw(case.params, 200_000, rng)
+    fitted = case.refit(z, z_exp, case.params)
+    for name in case.compare:
+        want = getattr(case.params, name)
+        assert getattr(fitted, name) == pytest.approx(want, rel=case.tolerance.get(name, 0.03)), (
+            name
+        )
+
+
+# --- motion models ------------------------------------------------------------------------------
+
+
+@dataclass
+class MotionCase:
+    """A motion model, one step ``u`` of what it takes, and ``noise(before, after)``: the
+    hidden Gaussian errors of each sampled pose and their standard deviations (the parts whose
+    product the density claims to be)."""
+
+    name: str
+    model: Any
+    u: np.ndarray
+    noise: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+ODOMETRY_STEP = np.array([1.0, 0.2, 0.3])
+VELOCITY_STEP = np.array([1.0, 0.4, 0.5])
+
+
+def odometry_noise(before, after, u=ODOMETRY_STEP, a=(0.05, 0.02, 0.02, 0.01)):
+    """(rot1, trans, rot2) errors: a translation 7 sd long never runs backwards."""
+
+    def parts(p, q):
+        d = q[:, :2] - p[:, :2]
+        r1 = sm.wrap_angle(np.arctan2(d[:, 1], d[:, 0]) - p[:, 2])
+        return np.column_stack([r1, np.hypot(*d.T), sm.wrap_angle(q[:, 2] - p[:, 2] - r1)])
+
+    want = parts(np.zeros((1, 3)), u[None])[0]
+    r1, t, r2 = want
+    sd = np.sqrt(
+        [
+            a[0] * r1**2 + a[1] * t**2,
+            a[2] * t**2 + a[3] * (r1**2 + r2**2),
+            a[0] * r2**2 + a[1] * t**2,
+        ]
+    )
+    error = parts(before, after) - want
+    error[:, [0, 2]] = sm.wrap_angle(error[:, [0, 2]])
+    return error, sd
+
+
+VELOCITY = (0.05, 0.02, 0.03, 0.08, 0.01, 0.02)
+
+
+def velocity_noise(before, after, u=VELOCITY_STEP, a=VELOCITY):
+    v, w, dt = u
+    executed = sm.VelocityMotionModel.controls(before, after, dt)
+    sd = np.sqrt([a[0] * v**2 + a[1] * w**2, a[2] * v**2 + a[3] * w**2, a[4] * v**2 + a[5] * w**2])
+    return executed - [v, w, 0.0], sd
+
+
+#: Every motion model of the project. Add new ones here.
+MOTION_MODELS = [
+    MotionCase(
+        "odometry",
+        sm.OdometryMotionModel(0.05, 0.02, 0.02, 0.01),
+        ODOMETRY_STEP,
+        odometry_noise,
+    ),
+    MotionCase("velocity", sm.VelocityMotionModel(*VELOCITY), VELOCITY_STEP, velocity_noise),
+]
+MOTION_IDS = [c.name for c in MOTION_MODELS]
+
+
+def density_of(case: MotionCase, before, after) -> np.ndarray:
+    if isinstance(case.model, sm.VelocityMotionModel):
+        return case.model.logpdf(before, after, tuple(case.u[:2]), case.u[2])
+    return case.model.logpdf(before, after, case.u)
+
+
+@pytest.mark.parametrize("case", MOTION_MODELS, ids=MOTION_IDS)
+def test_motion_samples_follow_the_density_they_claim(case):
+    start = np.tile([1.0, -2.0, 0.4], (40_000, 1))
+    moved = case.model.propagate(start, case.u, np.random.default_rng(4))
+    error, sd = case.noise(start, moved)
+    for k in range(3):
+        assert stats.kstest(error[:, k], "norm", args=(0, sd[k])).pvalue > 1e-3
+    want = stats.norm.logpdf(error, scale=sd).sum(axis=1)
+    np.testing.assert_allclose(density_of(case, start, moved), want, rtol=1e-9, atol=1e-9)
+    # Batch equals one at a time.
+    single = [density_of(case, start[:1], moved[k : k + 1])[0] for k in range(5)]
+    np.testing.assert_array_equal(density_of(case, start[:5], moved[:5]), single)
+
+
+@pytest.mark.parametrize("case", MOTION_MODELS, ids=MOTION_IDS)
+def test_motion_bad_input_is_named(case):
+    start = np.zeros((4, 3))
+    with pytest.raises(sm.SensorModelsError, match="poses"):
+        case.model.propagate(start[:, :2], case.u, 0)
+    nan = start.copy()
+    nan[2, 1] = np.nan
+    with pytest.raises(sm.SensorModelsError, match="poses"):
+        case.model.propagate(nan, case.u, 0)
+    with pytest.raises(sm.SensorModelsError, match="after"):
+        density_of(case, start, start[:3])
+    with pytest.raises(sm.SensorModelsError, match="alpha1"):
+        type(case.model)(-1.0)
+
+
+# --- the same seed at 1 and 2 threads -------------------------------------------------------------
+
+
+def fingerprint() -> str:
+    """A hash of every model's seeded draws and scores (run at each thread count)."""
+    rng = np.random.default_rng(21)
+    grid = world()
+    poses = free_poses(grid, 3000, rng)
+    scan = scan_in(grid, poses[0], rng)
+    digest = hashlib.sha256()
+    for case in MEASUREMENT_MODELS:
+        digest.update(case.build(grid).log_likelihood(scan, poses).tobytes())
+    for density in DENSITIES:
+        if hasattr(density.params, "sample"):
+            digest.update(density.params.sample(np.full(5000, 2.0), rng=5).tobytes())
+    for motion in MOTION_MODELS:
+        digest.update(motion.model.propagate(poses, motion.u, 9).tobytes())
+    return digest.hexdigest()
+
+
+def test_same_seed_same_result_at_one_and_two_threads():
+    here = Path(__file__).parent
+    code = "import test_contract, json; print(json.dumps(test_contract.fingerprint()))"
+    results = []
+    for threads in ("1", "2"):
+        env = os.environ | {"RAYON_NUM_THREADS": threads}
+        out = subprocess.run(
+            [sys.executable, "-c", code], cwd=here, env=env, capture_output=True, text=True
+        )
+        assert out.returncode == 0, out.stderr
+        results.append(json.loads(out.stdout.strip().splitlines()[-1]))
+    assert results[0] == results[1]
+    assert results[0] == fingerprint()
