@@ -257,11 +257,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return run_demo(out=Path(args.out), data=Path(args.data) if args.data else None)
 
 
-def parser() -> argparse.ArgumentParser:
-    """The argument parser of ``sensormodels``."""
-    p = argparse.ArgumentParser(prog="sensormodels", description=__doc__)
-    sub = p.add_subparsers(dest="command", required=True)
-
+def _add_demo_and_map(sub: Any) -> None:
+    """``demo``, ``map build`` and ``map info``."""
     demo = sub.add_parser("demo", help="run the whole chain on the embedded real data")
     demo.add_argument("--out", default="sensormodels-demo", help="output directory")
     demo.add_argument("--data", default=None, help="data directory (default: the repo's data/)")
@@ -283,6 +280,9 @@ def parser() -> argparse.ArgumentParser:
     info.add_argument("--json", action="store_true")
     info.set_defaults(func=cmd_map_info)
 
+
+def _add_fit_and_score(sub: Any) -> None:
+    """``fit`` and ``score``."""
     fit = sub.add_parser(
         "fit", help="learn a laser model ([PR] Tables 6.2, 6.3) from a log and a map (in-sample)"
     )
@@ -315,6 +315,9 @@ def parser() -> argparse.ArgumentParser:
     score.add_argument("--json", action="store_true")
     score.set_defaults(func=cmd_score)
 
+
+def _add_match(sub: Any) -> None:
+    """``match``."""
     match = sub.add_parser("match", help="scan matching on the likelihood field, scored")
     match.add_argument("log")
     match.add_argument("--map", help="map_server MAP.yaml (scan-to-map)")
@@ -328,6 +331,9 @@ def parser() -> argparse.ArgumentParser:
     match.add_argument("--json", action="store_true")
     match.set_defaults(func=cmd_match)
 
+
+def _add_localize(sub: Any) -> None:
+    """``localize``."""
     loc = sub.add_parser("localize", help="Monte Carlo localization along a log, scored")
     loc.add_argument("log")
     loc.add_argument("--map", required=True, help="map_server MAP.yaml")
@@ -366,11 +372,23 @@ def parser() -> argparse.ArgumentParser:
     )
     loc.set_defaults(func=cmd_localize)
 
+
+def _add_log(sub: Any) -> None:
+    """``log info``."""
     log_cmd = sub.add_parser("log", help="laser logs").add_subparsers(dest="action", required=True)
     log_info = log_cmd.add_parser("info", help="scans, beams and geometry of a log")
     log_info.add_argument("log")
     log_info.add_argument("--json", action="store_true")
     log_info.set_defaults(func=cmd_log_info)
+
+
+def parser() -> argparse.ArgumentParser:
+    """The argument parser of ``sensormodels``."""
+    p = argparse.ArgumentParser(prog="sensormodels", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    for add in (_add_demo_and_map, _add_fit_and_score, _add_match, _add_localize, _add_log):
+        add(sub)
     return p
 
 

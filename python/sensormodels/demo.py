@@ -228,23 +228,10 @@ img{{max-width:100%}}figure{{margin:1em 0}}</style></head>
     return path
 
 
-def run_demo(out: Path, data: Path | None = None, resolution: float = 0.05) -> int:
-    """Run the demo, writing into ``out``; returns the exit status."""
-    console = Console()
-    data_dir = find_data(data)
-    out.mkdir(parents=True, exist_ok=True)
-    rows: list[tuple[str, str]] = []
-
-    start = time.perf_counter()
-    log = read_log(data_dir / INTEL_LOG)
-    rows.append(
-        ("log", f"{log.source}: {len(log)} scans x {log.beams} beams, poses {log.pose_kind}")
-    )
-    rows.append(
-        ("skipped records", ", ".join(f"{k}: {v}" for k, v in log.skipped.items()) or "none")
-    )
-
-    map_scans, fit_scans, score_scans = held_out_split(len(log))
+def map_step(
+    log: ScanLog, map_scans: np.ndarray, resolution: float, out: Path, console: Console
+) -> tuple[list[tuple[str, str]], OccupancyGrid]:
+    """Map the Intel lab from ``map_scans`` ([PR] Table 9.1); write the map and its picture."""
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task("mapping the Intel lab", total=len(map_scans))
         t0 = time.perf_counter()
@@ -256,27 +243,39 @@ def run_demo(out: Path, data: Path | None = None, resolution: float = 0.05) -> i
         map_seconds = time.perf_counter() - t0
     grid = result.grid
     counts = grid.counts()
-    rows.append(
+    yaml_path = grid.to_yaml(out / "intel_map.yaml")
+    picture = save_map_picture(grid, out / "intel_map.png", log=log, scans=[0, 300, 600, 900])
+    rows = [
         (
             "map",
             f"{grid.width} x {grid.height} cells at {resolution} m from the {len(map_scans)} "
             f"even scans in {map_seconds:.2f} s",
-        )
-    )
-    rows.append(
+        ),
         (
             "cells",
             f"free {counts['free']}, occupied {counts['occupied']}, unknown {counts['unknown']}",
-        )
-    )
-    rows.append(
-        ("beams", f"{result.hits} hits, {result.cleared} clearing only, {result.skipped} skipped")
-    )
+        ),
+        ("beams", f"{result.hits} hits, {result.cleared} clearing only, {result.skipped} skipped"),
+        ("map files", f"{yaml_path}, {yaml_path.with_suffix('.pgm')}"),
+        ("picture", f"{picture} (trajectory and scans 0, 300, 600, 900)"),
+    ]
+    return rows, grid
 
-    yaml_path = grid.to_yaml(out / "intel_map.yaml")
-    rows.append(("map files", f"{yaml_path}, {yaml_path.with_suffix('.pgm')}"))
-    picture = save_map_picture(grid, out / "intel_map.png", log=log, scans=[0, 300, 600, 900])
-    rows.append(("picture", f"{picture} (trajectory and scans 0, 300, 600, 900)"))
+
+def run_demo(out: Path, data: Path | None = None, resolution: float = 0.05) -> int:
+    """Run the demo, writing into ``out``; returns the exit status."""
+    console = Console()
+    data_dir = find_data(data)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    log = read_log(data_dir / INTEL_LOG)
+    rows = [
+        ("log", f"{log.source}: {len(log)} scans x {log.beams} beams, poses {log.pose_kind}"),
+        ("skipped records", ", ".join(f"{k}: {v}" for k, v in log.skipped.items()) or "none"),
+    ]
+    map_scans, fit_scans, score_scans = held_out_split(len(log))
+    map_rows, grid = map_step(log, map_scans, resolution, out, console)
+    rows += map_rows
     beam_rows, beam = beam_model_step(log, grid, fit_scans, score_scans, out)
     rows += beam_rows
     rows += field_step(log, grid, score_scans, out)

@@ -75,6 +75,23 @@ def map_extent(
     return int(width), int(height), (float(low[0] * resolution), float(low[1] * resolution), 0.0)
 
 
+def _robot_poses(scans: ScanLog, poses: npt.ArrayLike | None) -> np.ndarray:
+    """The robot poses to map from: ``poses``, or the log's own, one per scan."""
+    given = scans.poses if poses is None else poses
+    if given is None:
+        raise InvalidArgumentError(f"poses: {scans.source} has no poses; pass poses=")
+    robot_poses = as_poses("poses", given)
+    if robot_poses.shape[0] != len(scans):
+        raise ShapeError(f"poses: {robot_poses.shape[0]} poses for {len(scans)} scans")
+    return robot_poses
+
+
+def _batches(m: int, progress: Callable[[int, int], None] | None) -> list[slice]:
+    """The scans in one batch, or in about 50 (at least 16 scans each) to report progress."""
+    batch = m if progress is None else max(16, m // 50)
+    return [slice(first, min(first + batch, m)) for first in range(0, m, max(batch, 1))]
+
+
 def build_map(
     scans: ScanLog,
     resolution: float = 0.05,
@@ -121,13 +138,7 @@ def build_map(
         raise InvalidArgumentError(
             f"p_occupied, p_free: ({p_occupied}, {p_free}); expected p_free < 0.5 < p_occupied"
         )
-    if poses is None and scans.poses is None:
-        raise InvalidArgumentError(f"poses: {scans.source} has no poses; pass poses=")
-    given = scans.poses if poses is None else poses
-    assert given is not None  # checked just above
-    robot_poses = as_poses("poses", given)
-    if robot_poses.shape[0] != len(scans):
-        raise ShapeError(f"poses: {robot_poses.shape[0]} poses for {len(scans)} scans")
+    robot_poses = _robot_poses(scans, poses)
     reach = min(scans.range_max, DEFAULT_CLEAR_RANGE) if clear_range is None else clear_range
     reach = positive("clear_range", reach)
     ranges = as_float_array("ranges", scans.ranges)
@@ -138,12 +149,9 @@ def build_map(
     )
     log_odds = np.zeros((height, width), dtype=np.float32)
     model = [l_occ, l_free, scans.range_min, scans.range_max, reach]
-    m = len(scans)
-    batch = m if progress is None else max(16, m // 50)
     totals = np.zeros(4, dtype=np.int64)
-    for first in range(0, m, batch):
-        part = slice(first, min(first + batch, m))
-        counts = _core.accumulate_scans(
+    for part in _batches(len(scans), progress):
+        totals += _core.accumulate_scans(
             log_odds,
             resolution,
             list(origin[:2]),
@@ -153,9 +161,8 @@ def build_map(
             list(mount),
             model,
         )
-        totals += counts
         if progress is not None:
-            progress(part.stop, m)
+            progress(part.stop, len(scans))
     probability = 1.0 - 1.0 / (1.0 + np.exp(log_odds.astype(np.float64)))
     grid = OccupancyGrid.from_probability(
         probability, resolution, origin, occupied_thresh=occupied_thresh, free_thresh=free_thresh

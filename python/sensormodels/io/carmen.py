@@ -146,6 +146,46 @@ def infer_no_return_code(ranges: np.ndarray) -> float | None:
     return float(values[best]) if counts[best] >= NO_RETURN_MIN_COUNT else None
 
 
+class _Records:
+    """The records of a log as they are read: laser scans by kind with the odometry (start,
+    end) of each, PARAMs, and counts of what is skipped. An ``ODOM`` equal to the pose of the
+    laser record just before it re-anchors that laser's odometry (the corrected logs)."""
+
+    def __init__(self) -> None:
+        self.lasers: dict[str, list[_Laser]] = {m: [] for m in LASER_MESSAGES}
+        self.odom: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {m: [] for m in LASER_MESSAGES}
+        self.anchor: dict[str, np.ndarray] = {}
+        self.params: dict[str, str] = {}
+        self.skipped: Counter[str] = Counter()
+        self.last_odom = np.full(3, np.nan)
+        self.anchors = 0
+        self.after_laser: tuple[str, np.ndarray] | None = None  # the laser just read, its pose
+
+    def add(self, path: Path, number: int, f: list[str]) -> None:
+        """Take one record (the fields of line ``number``)."""
+        kind = f[0]
+        if kind == "ODOM":
+            _need(path, number, f, 8, "")
+            self.last_odom = _floats(path, number, f[1:8], kind)[:3]
+            after = self.after_laser
+            if after is not None and np.array_equal(self.last_odom, after[1]):
+                self.anchor[after[0]] = self.last_odom  # re-anchored at the corrected pose
+                self.anchors += 1
+            self.after_laser = None
+        elif kind in LASER_MESSAGES:
+            parse = _parse_flaser if kind in ("FLASER", "RLASER") else _parse_robotlaser
+            record = parse(path, number, f)
+            self.lasers[kind].append(record)
+            self.odom[kind].append((self.anchor.get(kind, np.full(3, np.nan)), self.last_odom))
+            self.anchor[kind] = self.last_odom  # replaced if an anchoring ODOM follows
+            self.after_laser = (kind, record.pose)
+        elif kind == "PARAM":
+            _need(path, number, f, 3, "")
+            self.params[f[1]] = f[2]
+        else:
+            self.skipped[kind] += 1
+
+
 def read_carmen(
     path: str | Path,
     message: str | None = None,
@@ -171,37 +211,11 @@ def read_carmen(
         raise FileNotFoundError(f"{path}: CARMEN log not found")
     if message is not None and message not in LASER_MESSAGES:
         raise InvalidArgumentError(f"message: {message!r}; expected one of {LASER_MESSAGES}")
-    lasers: dict[str, list[_Laser]] = {m: [] for m in LASER_MESSAGES}
-    # Per laser kind: odometry (start, end) of each scan.
-    odom: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {m: [] for m in LASER_MESSAGES}
-    anchor: dict[str, np.ndarray] = {}
-    params: dict[str, str] = {}
-    skipped: Counter[str] = Counter()
-    nan3 = np.full(3, np.nan)
-    last_odom, anchors = nan3, 0
-    after_laser: tuple[str, np.ndarray] | None = None  # the laser record just read, and its pose
+    records = _Records()
     for number, f in _lines(path):
-        kind = f[0]
-        if kind == "ODOM":
-            _need(path, number, f, 8, "")
-            values = _floats(path, number, f[1:8], kind)
-            last_odom = values[:3]
-            if after_laser is not None and np.array_equal(last_odom, after_laser[1]):
-                anchor[after_laser[0]] = last_odom  # re-anchored at the corrected pose
-                anchors += 1
-            after_laser = None
-        elif kind in LASER_MESSAGES:
-            parse = _parse_flaser if kind in ("FLASER", "RLASER") else _parse_robotlaser
-            record = parse(path, number, f)
-            lasers[kind].append(record)
-            odom[kind].append((anchor.get(kind, nan3), last_odom))
-            anchor[kind] = last_odom  # replaced if an anchoring ODOM follows
-            after_laser = (kind, record.pose)
-        elif kind == "PARAM":
-            _need(path, number, f, 3, "")
-            params[f[1]] = f[2]
-        else:
-            skipped[kind] += 1
+        records.add(path, number, f)
+    lasers, odom, skipped = records.lasers, records.odom, records.skipped
+    params, anchors = records.params, records.anchors
     chosen = message or next((m for m in ("ROBOTLASER1", "FLASER") if lasers[m]), None)
     for m in LASER_MESSAGES:
         if m != chosen and lasers[m]:

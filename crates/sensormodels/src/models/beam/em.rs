@@ -114,9 +114,115 @@ impl LogProduct {
     }
 }
 
+/// The unnormalised weighted densities of the four causes at one set of parameters, in linear
+/// space (three exponentials per reading): the E-step's inner loop.
+struct Terms {
+    r: f64,
+    sigma: f64,
+    inv_sigma: f64,
+    lambda: f64,
+    hit_scale: f64,
+    short_scale: f64,
+    rand: f64,
+    max_lo: f64,
+    max_density: f64,
+    point_mass: bool,
+}
+
+/// One reading's weighted densities, the Gaussian's tail mass outside [0, r] and
+/// e^(-lambda z*) - 1 (kept for the lambda score).
+struct Reading {
+    e: [f64; 4],
+    tail: f64,
+    short_m1: f64,
+}
+
+impl Terms {
+    fn new(p: &BeamParams) -> Self {
+        let (max_lo, max_density) = match p.max_mode {
+            MaxRange::Uniform(w) => (p.max_range - w, p.z_max / w),
+            MaxRange::PointMass => (p.max_range, p.z_max),
+        };
+        Terms {
+            r: p.max_range,
+            sigma: p.sigma_hit,
+            inv_sigma: 1.0 / p.sigma_hit,
+            lambda: p.lambda_short,
+            hit_scale: p.z_hit / (p.sigma_hit * (2.0 * std::f64::consts::PI).sqrt()),
+            short_scale: p.z_short * p.lambda_short,
+            rand: p.z_rand / p.max_range,
+            max_lo,
+            max_density,
+            point_mass: p.max_mode == MaxRange::PointMass,
+        }
+    }
+
+    #[inline(always)]
+    fn reading(&self, zi: f64, ei: f64) -> Reading {
+        let (mut e, mut tail, mut short_m1) = ([0.0; 4], 0.0, 0.0);
+        if !(self.point_mass && zi >= self.r) {
+            let u = (zi - ei) * self.inv_sigma;
+            tail = tails(ei, self.sigma, self.r);
+            // Beyond 38.6 sigma the Gaussian is below the smallest double.
+            if u.abs() < 38.6 {
+                e[0] = self.hit_scale * (-0.5 * u * u).exp() / (1.0 - tail);
+            }
+            if ei > 0.0 && zi <= ei && self.short_scale > 0.0 {
+                // exp is cheaper than exp_m1 and exact enough where x is not tiny.
+                let x = self.lambda * ei;
+                short_m1 = if x > 1e-3 {
+                    (-x).exp() - 1.0
+                } else {
+                    (-x).exp_m1()
+                };
+                e[1] = self.short_scale * (-self.lambda * zi).exp() / -short_m1;
+            }
+            if zi < self.r {
+                e[3] = self.rand;
+            }
+        }
+        if zi >= self.max_lo {
+            e[2] = self.max_density;
+        }
+        Reading { e, tail, short_m1 }
+    }
+}
+
+impl Stats {
+    /// Adds one reading with responsibilities `e / total` (the weighted densities `e` and
+    /// their sum); returns the hit and short responsibilities.
+    #[inline(always)]
+    fn add_reading(
+        &mut self,
+        zi: f64,
+        ei: f64,
+        lambda: f64,
+        x: &Reading,
+        total: f64,
+    ) -> (f64, f64) {
+        let inv = 1.0 / total;
+        for (sum, v) in self.responsibility.iter_mut().zip(x.e) {
+            *sum += v * inv;
+        }
+        let (hit, short) = (x.e[0] * inv, x.e[1] * inv);
+        self.hit_squares += hit * (zi - ei) * (zi - ei);
+        if x.tail > 0.0 {
+            self.hit_log_mass += hit * (-x.tail).ln_1p();
+        }
+        self.short_z += short * zi;
+        if short > 0.0 && lambda * ei < 40.0 {
+            // z* / (e^x - 1) and z*^2 e^x / (e^x - 1)^2 at x = lambda z*.
+            let m = x.short_m1;
+            self.short_score.0 += short * ei * (1.0 + m) / -m;
+            self.short_score.1 += short * ei * ei * (1.0 + m) / (m * m);
+        }
+        (hit, short)
+    }
+}
+
 /// The E-step: responsibilities of hit and short per reading (into `hit`, `short`) and the sums.
-/// In linear space (three exponentials per reading); a reading whose mixture density is not a
-/// normal float (far from z* with no random or max part) is redone in log space.
+/// In linear space; a reading whose mixture density is not a normal float (far from z* with no
+/// random or max part) is redone in log space.
 fn expectation(
     p: &BeamParams,
     z: &[f64],
@@ -124,17 +230,7 @@ fn expectation(
     hit: &mut [f64],
     short: &mut [f64],
 ) -> Stats {
-    let r = p.max_range;
-    let hit_scale = p.z_hit / (p.sigma_hit * (2.0 * std::f64::consts::PI).sqrt());
-    let short_scale = p.z_short * p.lambda_short;
-    let rand = p.z_rand / r;
-    let (max_lo, max_density) = match p.max_mode {
-        MaxRange::Uniform(w) => (r - w, p.z_max / w),
-        MaxRange::PointMass => (r, p.z_max),
-    };
-    let point_mass = p.max_mode == MaxRange::PointMass;
-    let inv_sigma = 1.0 / p.sigma_hit;
-    let l = p.lambda_short;
+    let terms = Terms::new(p);
     const CHUNK: usize = 4096;
     z.par_chunks(CHUNK)
         .zip(z_exp.par_chunks(CHUNK))
@@ -144,62 +240,19 @@ fn expectation(
             let mut product = LogProduct::new();
             for i in 0..z.len() {
                 let (zi, ei) = (z[i], z_exp[i]);
-                let mut e = [0.0; 4];
-                let mut tail = 0.0;
-                // e^(-lambda z*) - 1, kept for the lambda score.
-                let mut short_m1 = 0.0;
-                if !(point_mass && zi >= r) {
-                    let u = (zi - ei) * inv_sigma;
-                    tail = tails(ei, p.sigma_hit, r);
-                    // Beyond 38.6 sigma the Gaussian is below the smallest double.
-                    if u.abs() < 38.6 {
-                        e[0] = hit_scale * (-0.5 * u * u).exp() / (1.0 - tail);
-                    }
-                    if ei > 0.0 && zi <= ei && short_scale > 0.0 {
-                        // exp is cheaper than exp_m1 and exact enough where x is not tiny.
-                        let x = l * ei;
-                        short_m1 = if x > 1e-3 {
-                            (-x).exp() - 1.0
-                        } else {
-                            (-x).exp_m1()
-                        };
-                        e[1] = short_scale * (-l * zi).exp() / -short_m1;
-                    }
-                    if zi < r {
-                        e[3] = rand;
-                    }
-                }
-                if zi >= max_lo {
-                    e[2] = max_density;
-                }
-                let mut total: f64 = e.iter().sum();
+                let mut x = terms.reading(zi, ei);
+                let mut total: f64 = x.e.iter().sum();
                 if total.is_normal() {
                     product.mul(total);
                 } else {
                     // Underflow: the log-space densities, scaled by their largest term.
                     let t = p.weighted_log_components(zi, ei);
                     let m = max_term(&t);
-                    e = t.map(|v| (v - m).exp());
-                    total = e.iter().sum();
+                    x.e = t.map(|v| (v - m).exp());
+                    total = x.e.iter().sum();
                     s.log_likelihood += m + total.ln();
                 }
-                let inv = 1.0 / total;
-                for (sum, v) in s.responsibility.iter_mut().zip(e) {
-                    *sum += v * inv;
-                }
-                hit[i] = e[0] * inv;
-                short[i] = e[1] * inv;
-                s.hit_squares += hit[i] * (zi - ei) * (zi - ei);
-                if tail > 0.0 {
-                    s.hit_log_mass += hit[i] * (-tail).ln_1p();
-                }
-                s.short_z += short[i] * zi;
-                if short[i] > 0.0 && l * ei < 40.0 {
-                    // z* / (e^x - 1) and z*^2 e^x / (e^x - 1)^2 at x = lambda z*.
-                    let m = short_m1;
-                    s.short_score.0 += short[i] * ei * (1.0 + m) / -m;
-                    s.short_score.1 += short[i] * ei * ei * (1.0 + m) / (m * m);
-                }
+                (hit[i], short[i]) = s.add_reading(zi, ei, terms.lambda, &x, total);
             }
             s.log_likelihood += product.ln();
             s
@@ -271,6 +324,21 @@ fn sigma_step(p: &BeamParams, stats: &Stats, hit: &[f64], z_exp: &[f64]) -> f64 
     }
 }
 
+/// The lambda score g and its derivative g' at `l`, in one pass over the readings.
+fn lambda_score(short: &[f64], z_exp: &[f64], total: f64, short_z: f64, l: f64) -> (f64, f64) {
+    let (a, b) = short
+        .par_iter()
+        .zip(z_exp)
+        .filter(|(&r, &e)| r > 0.0 && e > 0.0 && l * e < 40.0)
+        .map(|(&r, &e)| {
+            let x = l * e;
+            let m = if x > 1e-3 { x.exp() - 1.0 } else { x.exp_m1() };
+            (r * e / m, r * e * e * (m + 1.0) / (m * m))
+        })
+        .reduce(|| (0.0, 0.0), |x, y| (x.0 + y.0, x.1 + y.1));
+    (total / l - short_z - a, -total / (l * l) + b)
+}
+
 /// The exact M-step of lambda_short: the root of g (decreasing: the log-likelihood is concave)
 /// by Newton's method from `start`, kept inside a bracket that shrinks with every evaluation
 /// (bisection in log lambda where Newton would leave it); an end of [`LAMBDA_RANGE`] when the
@@ -283,20 +351,7 @@ fn lambda_root(
     short_z: f64,
     start: (f64, Option<(f64, f64)>),
 ) -> f64 {
-    // g and g' in one pass.
-    let score = |l: f64| -> (f64, f64) {
-        let (a, b) = short
-            .par_iter()
-            .zip(z_exp)
-            .filter(|(&r, &e)| r > 0.0 && e > 0.0 && l * e < 40.0)
-            .map(|(&r, &e)| {
-                let x = l * e;
-                let m = if x > 1e-3 { x.exp() - 1.0 } else { x.exp_m1() };
-                (r * e / m, r * e * e * (m + 1.0) / (m * m))
-            })
-            .reduce(|| (0.0, 0.0), |x, y| (x.0 + y.0, x.1 + y.1));
-        (total / l - short_z - a, -total / (l * l) + b)
-    };
+    let score = |l: f64| lambda_score(short, z_exp, total, short_z, l);
     let (floor, ceiling) = LAMBDA_RANGE;
     // The bracket [lo, hi] holds the root once both ends are known to have the right sign.
     let (mut lo, mut hi) = (floor, ceiling);

@@ -64,8 +64,8 @@ pub struct BeamSkip {
 /// Sum over beams of log p(z_k | x, m) for each of N robot poses: [PR] Table 6.1's product
 /// over beams (the lecture's "Individual measurements are independent given the robot
 /// position"), in log space, with the expected ranges z* ray cast on the fly by `caster`.
-/// `skip` drops beams as [`BeamSkip`] says. The caller passes only the beams to score (the Python layer drops invalid
-/// readings and subsamples). Returns the number of beams used.
+/// `skip` drops beams as [`BeamSkip`] says. The caller passes only the beams to score (the
+/// Python layer drops invalid readings and subsamples). Returns the number of beams used.
 #[allow(clippy::too_many_arguments)]
 pub fn scan_log_likelihood(
     density: Density,
@@ -82,41 +82,75 @@ pub fn scan_log_likelihood(
     }
     check_len("ranges", ranges, angles.len())?;
     check_len("out", out, poses.len() / 3)?;
-    if let (Some(lut), Density::Table(table), None) =
-        (caster.as_any().downcast_ref::<Lut>(), density, skip)
-    {
-        lut_table_scores(lut, table, poses, sensor_pose, angles, ranges, out);
-        return Ok(angles.len());
-    }
-    let logp = density.for_readings(ranges);
-    let k = angles.len();
-    let Some(skip) = skip else {
-        let rows = match density {
-            Density::Table(t) => t.scan_rows(ranges).map(|rows| (t, rows)),
-            Density::Exact(_) => None,
-        };
-        out.par_iter_mut().enumerate().for_each_init(
-            || vec![0.0; k],
-            |z_exp, (n, o)| {
-                let sensor = Pose2::from_slice(&poses[3 * n..3 * n + 3]).compose(&sensor_pose);
-                caster.cast_scan(sensor.x, sensor.y, sensor.theta, angles, z_exp);
-                let total = match &rows {
-                    Some((t, rows)) => t.score_ranges(rows, z_exp),
-                    None => z_exp
-                        .iter()
-                        .enumerate()
-                        .map(|(b, &e)| logp(b, e))
-                        .sum::<f64>(),
-                };
-                *o = total;
-            },
-        );
-        return Ok(k);
+    let scan = Scan {
+        poses,
+        sensor_pose,
+        angles,
+        ranges,
     };
-    check_skip(&skip)?;
-    // Two passes: every (pose, beam) log density and whether the beam agrees, then the sums
-    // over the beams enough poses agree with.
-    let n = out.len();
+    match (caster.as_any().downcast_ref::<Lut>(), density, skip) {
+        (Some(lut), Density::Table(table), None) => {
+            lut_table_scores(lut, table, &scan, out);
+            Ok(angles.len())
+        }
+        (_, _, None) => {
+            independent_scores(density, caster, &scan, out);
+            Ok(angles.len())
+        }
+        (_, _, Some(skip)) => {
+            check_skip(&skip)?;
+            Ok(skipping_scores(density, caster, &scan, &skip, out))
+        }
+    }
+}
+
+/// One scan's beams and the poses it is scored from.
+struct Scan<'a> {
+    poses: &'a [f64],
+    sensor_pose: Pose2,
+    angles: &'a [f64],
+    ranges: &'a [f64],
+}
+
+impl Scan<'_> {
+    /// The sensor's pose when the robot is at pose `n`.
+    fn sensor(&self, n: usize) -> Pose2 {
+        Pose2::from_slice(&self.poses[3 * n..3 * n + 3]).compose(&self.sensor_pose)
+    }
+}
+
+/// Every beam scored from every pose, one pose per task (the table's per-scan rows where the
+/// density is the table).
+fn independent_scores(density: Density, caster: &dyn RayCast, scan: &Scan, out: &mut [f64]) {
+    let logp = density.for_readings(scan.ranges);
+    let rows = match density {
+        Density::Table(t) => t.scan_rows(scan.ranges).map(|rows| (t, rows)),
+        Density::Exact(_) => None,
+    };
+    out.par_iter_mut().enumerate().for_each_init(
+        || vec![0.0; scan.angles.len()],
+        |z_exp, (n, o)| {
+            let sensor = scan.sensor(n);
+            caster.cast_scan(sensor.x, sensor.y, sensor.theta, scan.angles, z_exp);
+            *o = match &rows {
+                Some((t, rows)) => t.score_ranges(rows, z_exp),
+                None => z_exp.iter().enumerate().map(|(b, &e)| logp(b, e)).sum(),
+            };
+        },
+    );
+}
+
+/// Beam skipping in two passes: every (pose, beam) log density and whether the beam agrees,
+/// then the sums over the beams enough poses agree with. Returns the beams used.
+fn skipping_scores(
+    density: Density,
+    caster: &dyn RayCast,
+    scan: &Scan,
+    skip: &BeamSkip,
+    out: &mut [f64],
+) -> usize {
+    let logp = density.for_readings(scan.ranges);
+    let (n, k) = (out.len(), scan.angles.len());
     let mut logs = vec![0.0f64; n * k];
     let mut agree = vec![false; n * k];
     let max_range = density.max_range();
@@ -126,25 +160,16 @@ pub fn scan_log_likelihood(
         .for_each_init(
             || vec![0.0; k],
             |z_exp, (p, (row, flags))| {
-                let sensor = Pose2::from_slice(&poses[3 * p..3 * p + 3]).compose(&sensor_pose);
-                caster.cast_scan(sensor.x, sensor.y, sensor.theta, angles, z_exp);
+                let sensor = scan.sensor(p);
+                caster.cast_scan(sensor.x, sensor.y, sensor.theta, scan.angles, z_exp);
                 for b in 0..k {
                     row[b] = logp(b, z_exp[b]);
-                    flags[b] = (ranges[b].min(max_range) - z_exp[b]).abs() <= skip.distance;
+                    let z = scan.ranges[b].min(max_range);
+                    flags[b] = (z - z_exp[b]).abs() <= skip.distance;
                 }
             },
         );
-    let counts: Vec<usize> = (0..k)
-        .map(|b| (0..n).filter(|&p| agree[p * k + b]).count())
-        .collect();
-    let mut used: Vec<bool> = counts
-        .iter()
-        .map(|&c| c as f64 >= skip.threshold * n as f64)
-        .collect();
-    let skipped = used.iter().filter(|u| !**u).count();
-    if skipped as f64 > skip.error_threshold * k as f64 {
-        used.iter_mut().for_each(|u| *u = true);
-    }
+    let used = skip.used(&agree, n, k);
     out.par_iter_mut()
         .zip(logs.par_chunks(k.max(1)))
         .for_each(|(o, row)| {
@@ -153,24 +178,35 @@ pub fn scan_log_likelihood(
                 .zip(&used)
                 .filter(|(_, u)| **u)
                 .map(|(v, _)| v)
-                .sum::<f64>();
+                .sum();
         });
-    Ok(used.iter().filter(|u| **u).count())
+    used.iter().filter(|u| **u).count()
+}
+
+impl BeamSkip {
+    /// Which of `k` beams to use, from whether each of `n` poses agrees with each beam
+    /// (row-major `n x k`): those at least `threshold` of the poses agree with, or every beam
+    /// where more than `error_threshold` of them would go.
+    fn used(&self, agree: &[bool], n: usize, k: usize) -> Vec<bool> {
+        let mut used: Vec<bool> = (0..k)
+            .map(|b| {
+                (0..n).filter(|&p| agree[p * k + b]).count() as f64 >= self.threshold * n as f64
+            })
+            .collect();
+        let skipped = used.iter().filter(|u| !**u).count();
+        if skipped as f64 > self.error_threshold * k as f64 {
+            used.iter_mut().for_each(|u| *u = true);
+        }
+        used
+    }
 }
 
 /// The lookup table and the density table fused: per pose one table row of z* (a few cache
 /// lines), per beam a heading bin, one u16 and two adjacent f32 reads
 /// ([`BeamTable::score_lut_row`]). Poses off the map, and scans the fused loop cannot take, go
 /// the general way.
-fn lut_table_scores(
-    lut: &Lut,
-    table: &BeamTable,
-    poses: &[f64],
-    sensor_pose: Pose2,
-    angles: &[f64],
-    ranges: &[f64],
-    out: &mut [f64],
-) {
+fn lut_table_scores(lut: &Lut, table: &BeamTable, scan: &Scan, out: &mut [f64]) {
+    let (angles, ranges) = (scan.angles, scan.ranges);
     let keys = table.scan_keys(angles, ranges, lut.bins_per_radian());
     let shape = LutShape {
         bins: lut.theta_bins(),
@@ -178,7 +214,7 @@ fn lut_table_scores(
     };
     let general: Vec<Key> = ranges.iter().map(|&z| table.key(z)).collect();
     out.par_iter_mut().enumerate().for_each(|(n, o)| {
-        let sensor = Pose2::from_slice(&poses[3 * n..3 * n + 3]).compose(&sensor_pose);
+        let sensor = scan.sensor(n);
         let row = lut.row_start(sensor.x, sensor.y);
         *o = match (&keys, row) {
             (Some(keys), Some(row)) if sensor.theta.is_finite() => table.score_lut_row(

@@ -84,6 +84,17 @@ impl FieldParams {
         Ok(())
     }
 
+    /// log p at each squared distance between cell centres, in cells squared, up to
+    /// max_distance and one beyond. Squared distances between cell centres are whole numbers,
+    /// so the field reads log p from this table: one exp and one ln per possible distance
+    /// instead of per cell (the build is then the distance transform and one pass).
+    pub fn log_density_by_square(&self, resolution: f64) -> Vec<f32> {
+        let cap_cells = self.max_distance / resolution;
+        (0..=(cap_cells * cap_cells).ceil() as usize + 1)
+            .map(|k| self.log_density((k as f64).sqrt() * resolution) as f32)
+            .collect()
+    }
+
     /// log p of an end point at distance `d` (metres) from the nearest obstacle.
     pub fn log_density(&self, d: f64) -> f64 {
         let d = d.min(self.max_distance);
@@ -91,6 +102,17 @@ impl FieldParams {
         let gauss = (-0.5 * (d / s) * (d / s)).exp() / (s * (2.0 * std::f64::consts::PI).sqrt());
         (self.z_hit * gauss + self.z_rand / self.max_range).ln()
     }
+}
+
+/// Distance in cells from each cell's centre to the nearest occupied cell's (exact).
+fn occupied_distances(grid: &Grid) -> Vec<f32> {
+    let spec = grid.spec();
+    let occupied: Vec<bool> = grid
+        .cells()
+        .iter()
+        .map(|c| *c == CellState::Occupied)
+        .collect();
+    distance_transform(&occupied, spec.width, spec.height)
 }
 
 /// A likelihood field: the log p table of one grid, bordered.
@@ -117,12 +139,7 @@ impl LikelihoodField {
     ) -> Result<Self> {
         params.validate()?;
         let spec = *grid.spec();
-        let occupied: Vec<bool> = grid
-            .cells()
-            .iter()
-            .map(|c| *c == CellState::Occupied)
-            .collect();
-        let cells = distance_transform(&occupied, spec.width, spec.height);
+        let cells = occupied_distances(grid);
         let cap = params.max_distance as f32;
         let res = spec.resolution as f32;
         let distance: Vec<f32> = cells.iter().map(|&d| (d * res).min(cap)).collect();
@@ -131,13 +148,7 @@ impl LikelihoodField {
             OffMapPoint::Far => params.log_density(params.max_distance) as f32,
             OffMapPoint::Uniform => uniform,
         };
-        // Squared distances between cell centres are whole numbers of cells squared, so log p
-        // is read from a table by squared distance: one exp and one ln per possible distance
-        // instead of per cell (the build is then the distance transform and one pass).
-        let cap_cells = params.max_distance / spec.resolution;
-        let by_square: Vec<f32> = (0..=(cap_cells * cap_cells).ceil() as usize + 1)
-            .map(|k| params.log_density((k as f64).sqrt() * spec.resolution) as f32)
-            .collect();
+        let by_square = params.log_density_by_square(spec.resolution);
         let far = *by_square.last().unwrap_or(&border);
         let (cols, rows) = (spec.width + 2, spec.height + 2);
         let mut table = vec![border; cols * rows];
