@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -51,22 +52,15 @@ def test_fit_file_localize_round_trip_is_exact(model, intel_map, tmp_path, capsy
     out, nav2 = tmp_path / "params.yaml", tmp_path / "amcl.yaml"
     argv = ["fit", LOG, "--map", str(intel_map), "--model", model, "--json"]
     assert main([*argv, "--out", str(out), "--nav2", str(nav2)]) == 0
-    capsys.readouterr()
-    # The fit the command made, redone in-process: the same data, the same EM.
-    log, grid = sm.read_log(LOG), sm.OccupancyGrid.from_yaml(intel_map)
-    if model == "beam":
-        data = sm.learning.beam_data(log, grid)
-        fitted = sm.BeamParams.fit(data.z, data.z_exp, log.range_max).params
-        kind = sm.BeamModel
-    else:
-        d = sm.learning.end_point_distances(log, grid)
-        fitted = sm.LikelihoodFieldParams.fit(d, log.range_max).params
-        kind = sm.LikelihoodFieldModel
+    # The fitted model as the command reports it (json keeps every bit of a float).
+    fitted = json.loads(capsys.readouterr().out)["params"]
+    kind = sm.BeamModel if model == "beam" else sm.LikelihoodFieldModel
     for path in (out, nav2):
         assert main(["localize", LOG, "--map", str(intel_map), "--params", str(path)]) == 0
         got = captured["settings"].laser
-        assert type(got) is type(fitted) and fields(got) == fields(fitted)  # bit for bit
+        assert fields(got) == fitted  # bit for bit
         assert isinstance(captured["model"], kind)
+        capsys.readouterr()
     # The project's file also carries the filter's settings; nav2's leaves tempering out.
     flat = yaml.safe_load(out.read_text())
     assert flat["laser_model_type"] == model.replace("-", "_") and "tempering" in flat

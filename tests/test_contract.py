@@ -11,7 +11,8 @@ below; a property that does not apply to a model says why in the case.
 - Motion models (:data:`MOTION_MODELS`): samples pass a KS test against the noise the density
   claims, the density is the product of those Gaussians, batch equals one at a time, bad input
   named.
-- All of them: the same ``rng`` seed gives bitwise the same result at 1 and at 2 threads.
+- All of them: the same ``rng`` seed gives bitwise the same result (draws, scores, fits) at 1
+  and at 2 threads.
 """
 
 from __future__ import annotations
@@ -401,7 +402,7 @@ def test_motion_bad_input_is_named(case):
 
 
 def fingerprint() -> str:
-    """A hash of every model's seeded draws and scores (run at each thread count)."""
+    """A hash of every model's seeded draws, scores and fits (run at each thread count)."""
     rng = np.random.default_rng(21)
     grid = world()
     poses = free_poses(grid, 3000, rng)
@@ -414,6 +415,10 @@ def fingerprint() -> str:
             digest.update(density.params.sample(np.full(5000, 2.0), rng=5).tobytes())
     for motion in MOTION_MODELS:
         digest.update(motion.model.propagate(poses, motion.u, 9).tobytes())
+    for density in DENSITIES:
+        z, z_exp = density.draw(density.params, 100_000, np.random.default_rng(4))
+        fitted = density.refit(z, z_exp, density.params)
+        digest.update(np.array([getattr(fitted, k) for k in density.compare]).tobytes())
     return digest.hexdigest()
 
 

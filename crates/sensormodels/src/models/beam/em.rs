@@ -27,6 +27,9 @@ use crate::special::{erfc, max_term};
 /// Bracket of lambda_short's M-step (1 / m): beyond it the likelihood is flat to precision.
 pub const LAMBDA_RANGE: (f64, f64) = (1e-6, 1e4);
 
+/// Readings per task of the E-step and of the M-step's sums.
+const CHUNK: usize = 4096;
+
 /// Standard deviations beyond which the truncated Gaussian's normaliser is 1 in f64.
 const FAR: f64 = 8.5;
 
@@ -231,7 +234,6 @@ fn expectation(
     short: &mut [f64],
 ) -> Stats {
     let terms = Terms::new(p);
-    const CHUNK: usize = 4096;
     z.par_chunks(CHUNK)
         .zip(z_exp.par_chunks(CHUNK))
         .zip(hit.par_chunks_mut(CHUNK).zip(short.par_chunks_mut(CHUNK)))
@@ -257,7 +259,28 @@ fn expectation(
             s.log_likelihood += product.ln();
             s
         })
-        .reduce(Stats::default, Stats::add)
+        // Chunk sums added in order (a rayon reduce associates as the work was split, so its
+        // last bits change from run to run): the same fit at any thread count.
+        .collect::<Vec<_>>()
+        .into_iter()
+        .fold(Stats::default(), Stats::add)
+}
+
+/// Sum of the pairs `f(a_i, b_i)` (None: left out) by fixed chunks added in order: the same
+/// bits at any thread count.
+fn pair_sum(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> Option<(f64, f64)> + Sync) -> (f64, f64) {
+    let add = |s: (f64, f64), v: (f64, f64)| (s.0 + v.0, s.1 + v.1);
+    a.par_chunks(CHUNK)
+        .zip(b.par_chunks(CHUNK))
+        .map(|(a, b)| {
+            a.iter()
+                .zip(b)
+                .filter_map(|(&x, &y)| f(x, y))
+                .fold((0.0, 0.0), add)
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .fold((0.0, 0.0), add)
 }
 
 /// Expected complete-data log-likelihood of the hit part at `sigma`, up to a constant;
@@ -270,15 +293,14 @@ fn sigma_q(sigma: f64, stats: &Stats, log_mass_sum: f64) -> f64 {
 /// e_hit log(mass) and the sum T of e_hit sigma (d mass / d sigma) / mass, at `sigma`.
 fn hit_mass_sums(sigma: f64, hit: &[f64], z_exp: &[f64], r: f64) -> (f64, f64) {
     let pdf = |x: f64| (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt();
-    hit.par_iter()
-        .zip(z_exp)
-        .filter(|(&h, &e)| h > 0.0 && (e <= FAR * sigma || r - e <= FAR * sigma))
-        .map(|(&h, &e)| {
-            let (a, b) = (e / sigma, (r - e) / sigma);
-            let mass = 1.0 - tails(e, sigma, r);
-            (h * mass.ln(), -h * (pdf(a) * a + pdf(b) * b) / mass)
-        })
-        .reduce(|| (0.0, 0.0), |x, y| (x.0 + y.0, x.1 + y.1))
+    pair_sum(hit, z_exp, |h, e| {
+        if !(h > 0.0 && (e <= FAR * sigma || r - e <= FAR * sigma)) {
+            return None;
+        }
+        let (a, b) = (e / sigma, (r - e) / sigma);
+        let mass = 1.0 - tails(e, sigma, r);
+        Some((h * mass.ln(), -h * (pdf(a) * a + pdf(b) * b) / mass))
+    })
 }
 
 /// The M-step of sigma_hit for the Gaussian truncated to [0, max_range]: the stationary point
@@ -326,16 +348,14 @@ fn sigma_step(p: &BeamParams, stats: &Stats, hit: &[f64], z_exp: &[f64]) -> f64 
 
 /// The lambda score g and its derivative g' at `l`, in one pass over the readings.
 fn lambda_score(short: &[f64], z_exp: &[f64], total: f64, short_z: f64, l: f64) -> (f64, f64) {
-    let (a, b) = short
-        .par_iter()
-        .zip(z_exp)
-        .filter(|(&r, &e)| r > 0.0 && e > 0.0 && l * e < 40.0)
-        .map(|(&r, &e)| {
-            let x = l * e;
-            let m = if x > 1e-3 { x.exp() - 1.0 } else { x.exp_m1() };
-            (r * e / m, r * e * e * (m + 1.0) / (m * m))
-        })
-        .reduce(|| (0.0, 0.0), |x, y| (x.0 + y.0, x.1 + y.1));
+    let (a, b) = pair_sum(short, z_exp, |r, e| {
+        if !(r > 0.0 && e > 0.0 && l * e < 40.0) {
+            return None;
+        }
+        let x = l * e;
+        let m = if x > 1e-3 { x.exp() - 1.0 } else { x.exp_m1() };
+        Some((r * e / m, r * e * e * (m + 1.0) / (m * m)))
+    });
     (total / l - short_z - a, -total / (l * l) + b)
 }
 
