@@ -4,6 +4,7 @@ library never imports its evaluation package, no library function over 60 lines.
 from __future__ import annotations
 
 import pytest
+
 import structure
 
 
