@@ -1,37 +1,49 @@
 """Type stubs of the Rust extension (crates/sensormodels-py)."""
 
+from typing import final
+
 import numpy as np
+from numpy.typing import NDArray
+
+_F64 = NDArray[np.float64]
+_F32 = NDArray[np.float32]
+_U8 = NDArray[np.uint8]
+_U16 = NDArray[np.uint16]
+_U32 = NDArray[np.uint32]
+_I64 = NDArray[np.int64]
 
 def end_points(
-    poses: np.ndarray,
+    poses: _F64,
     sensor_pose: tuple[float, float, float] | list[float],
-    angles: np.ndarray,
-    ranges: np.ndarray,
+    angles: _F64,
+    ranges: _F64,
     frame: str,
-) -> np.ndarray: ...
+) -> _F64: ...
 def accumulate_scans(
-    log_odds: np.ndarray,
+    log_odds: _F32,
     resolution: float,
     origin: list[float],
-    ranges: np.ndarray,
-    angles: np.ndarray,
-    poses: np.ndarray,
+    ranges: _F64,
+    angles: _F64,
+    poses: _F64,
     sensor_pose: list[float],
     model: list[float],
 ) -> tuple[int, int, int, int]: ...
 
+@final
 class Grid:
-    def __init__(self, states: np.ndarray, resolution: float, origin: list[float]) -> None: ...
+    def __new__(cls, states: _U8, resolution: float, origin: list[float]) -> Grid: ...
     def counts(self) -> tuple[int, int, int]: ...
     @property
     def size(self) -> tuple[int, int]: ...
 
-def distance_transform(grid: Grid, unknown: str) -> np.ndarray: ...
+def distance_transform(grid: Grid, unknown: str) -> _F32: ...
 def lut_bytes(grid: Grid, max_range: float, unknown: str, theta_bins: int) -> int: ...
 
+@final
 class RayCaster:
-    def __init__(
-        self,
+    def __new__(
+        cls,
         grid: Grid,
         method: str,
         max_range: float,
@@ -39,7 +51,7 @@ class RayCaster:
         off_map: str,
         theta_bins: int,
         memory_limit: int,
-    ) -> None: ...
+    ) -> RayCaster: ...
     @staticmethod
     def from_lut(
         grid: Grid,
@@ -47,19 +59,18 @@ class RayCaster:
         unknown: str,
         off_map: str,
         theta_bins: int,
-        index: np.ndarray,
-        table: np.ndarray,
+        index: _U32,
+        table: _U16,
     ) -> RayCaster: ...
-    def cast(
-        self, poses: np.ndarray, angles: np.ndarray, sensor_pose: list[float]
-    ) -> np.ndarray: ...
-    def cast_rays(self, rays: np.ndarray) -> np.ndarray: ...
+    def cast(self, poses: _F64, angles: _F64, sensor_pose: list[float]) -> _F64: ...
+    def cast_rays(self, rays: _F64) -> _F64: ...
     def bytes(self) -> int: ...
-    def lut_parts(self) -> tuple[int, np.ndarray, np.ndarray] | None: ...
+    def lut_parts(self) -> tuple[int, _U32, _U16] | None: ...
 
+@final
 class BeamParams:
-    def __init__(
-        self,
+    def __new__(
+        cls,
         z_hit: float,
         z_short: float,
         z_max: float,
@@ -68,26 +79,27 @@ class BeamParams:
         lambda_short: float,
         max_range: float,
         z_small: float | None,
-    ) -> None: ...
+    ) -> BeamParams: ...
     def values(
         self,
     ) -> tuple[float, float, float, float, float, float, float, float | None]: ...
 
-def beam_logpdf(params: BeamParams, z: np.ndarray, z_exp: np.ndarray) -> np.ndarray: ...
-def beam_log_components(params: BeamParams, z: np.ndarray, z_exp: np.ndarray) -> np.ndarray: ...
+def beam_logpdf(params: BeamParams, z: _F64, z_exp: _F64) -> _F64: ...
+def beam_log_components(params: BeamParams, z: _F64, z_exp: _F64) -> _F64: ...
 def beam_scan_log_likelihood(
     params: BeamParams,
     caster: RayCaster,
-    poses: np.ndarray,
+    poses: _F64,
     sensor_pose: list[float],
-    angles: np.ndarray,
-    ranges: np.ndarray,
+    angles: _F64,
+    ranges: _F64,
     table: BeamTable | None = None,
     skip: tuple[float, ...] | None = None,
-) -> tuple[np.ndarray, int]: ...
+) -> tuple[_F64, int]: ...
 
+@final
 class BeamTable:
-    def __init__(self, params: BeamParams, delta: float, memory_limit: int) -> None: ...
+    def __new__(cls, params: BeamParams, delta: float, memory_limit: int) -> BeamTable: ...
     @property
     def nbytes(self) -> int: ...
     @property
@@ -95,47 +107,52 @@ class BeamTable:
 
 def beam_em(
     start: BeamParams,
-    z: np.ndarray,
-    z_exp: np.ndarray,
+    z: _F64,
+    z_exp: _F64,
     max_iterations: int,
     tolerance: float,
     accelerate: bool,
 ) -> tuple[BeamParams, int, bool, list[float]]: ...
 
+@final
 class FieldParams:
-    def __init__(
-        self, z_hit: float, z_rand: float, sigma_hit: float, max_range: float, max_distance: float
-    ) -> None: ...
+    def __new__(
+        cls, z_hit: float, z_rand: float, sigma_hit: float, max_range: float, max_distance: float
+    ) -> FieldParams: ...
 
+@final
 class LikelihoodField:
-    def __init__(self, grid: Grid, params: FieldParams, unknown: str, off_map: str) -> None: ...
-    def table(self) -> np.ndarray: ...
-    def distance(self) -> np.ndarray: ...
+    def __new__(
+        cls, grid: Grid, params: FieldParams, unknown: str, off_map: str
+    ) -> LikelihoodField: ...
+    def table(self) -> _F32: ...
+    def distance(self) -> _F32: ...
     def score(
-        self, poses: np.ndarray, sensor_pose: list[float], angles: np.ndarray, ranges: np.ndarray
-    ) -> tuple[np.ndarray, int]: ...
+        self, poses: _F64, sensor_pose: list[float], angles: _F64, ranges: _F64
+    ) -> tuple[_F64, int]: ...
     def value_gradient(
         self,
         robot_pose: list[float],
         sensor_pose: list[float],
-        angles: np.ndarray,
-        ranges: np.ndarray,
+        angles: _F64,
+        ranges: _F64,
     ) -> tuple[float, list[float]]: ...
     def nav2_weights(
         self,
-        poses: np.ndarray,
+        poses: _F64,
         sensor_pose: list[float],
-        angles: np.ndarray,
-        ranges: np.ndarray,
+        angles: _F64,
+        ranges: _F64,
         max_beams: int,
-    ) -> np.ndarray: ...
+    ) -> _F64: ...
 
+@final
 class ScanMatcher:
-    def __init__(self, field: LikelihoodField, depth: int) -> None: ...
+    def __new__(cls, field: LikelihoodField, depth: int) -> ScanMatcher: ...
     def match_scan(
         self,
-        angles: np.ndarray,
-        ranges: np.ndarray,
+        angles: _F64,
+        ranges: _F64,
         guess: list[float],
         sensor_pose: list[float],
         window: list[float],
@@ -143,28 +160,30 @@ class ScanMatcher:
         exhaustive: bool,
     ) -> tuple[list[float], float, list[list[float]], list[float], list[list[float]], int, int]: ...
 
+@final
 class OdometryNoise:
-    def __init__(self, alpha1: float, alpha2: float, alpha3: float, alpha4: float) -> None: ...
+    def __new__(
+        cls, alpha1: float, alpha2: float, alpha3: float, alpha4: float
+    ) -> OdometryNoise: ...
 
+@final
 class VelocityNoise:
-    def __init__(self, alphas: list[float]) -> None: ...
+    def __new__(cls, alphas: list[float]) -> VelocityNoise: ...
 
-def odometry_sample(
-    noise: OdometryNoise, poses: np.ndarray, motion: list[float], seed: int
-) -> np.ndarray: ...
+def odometry_sample(noise: OdometryNoise, poses: _F64, motion: list[float], seed: int) -> _F64: ...
 def odometry_logpdf(
-    noise: OdometryNoise, before: np.ndarray, after: np.ndarray, motion: list[float]
-) -> np.ndarray: ...
-def low_variance_resample(weights: np.ndarray, offset: float, count: int) -> np.ndarray: ...
-def kld_sample_sizes(max_bins: int, epsilon: float, z: float) -> np.ndarray: ...
+    noise: OdometryNoise, before: _F64, after: _F64, motion: list[float]
+) -> _F64: ...
+def low_variance_resample(weights: _F64, offset: float, count: int) -> _I64: ...
+def kld_sample_sizes(max_bins: int, epsilon: float, z: float) -> _F64: ...
 def velocity_sample(
-    noise: VelocityNoise, poses: np.ndarray, control: tuple[float, float], dt: float, seed: int
-) -> np.ndarray: ...
+    noise: VelocityNoise, poses: _F64, control: tuple[float, float], dt: float, seed: int
+) -> _F64: ...
 def velocity_logpdf(
     noise: VelocityNoise,
-    before: np.ndarray,
-    after: np.ndarray,
+    before: _F64,
+    after: _F64,
     control: tuple[float, float],
     dt: float,
-) -> np.ndarray: ...
-def velocity_controls(before: np.ndarray, after: np.ndarray, dt: float) -> np.ndarray: ...
+) -> _F64: ...
+def velocity_controls(before: _F64, after: _F64, dt: float) -> _F64: ...

@@ -141,17 +141,16 @@ class LikelihoodFieldModel(RangeModel):
         return self.params.max_range
 
     @property
-    def field(self) -> Array:
-        """log p of an end point in each cell, ``(height, width)``, row 0 at the bottom."""
-        out: Array = self._core.table()[1:-1, 1:-1]
-        return out
+    def field(self) -> npt.NDArray[np.float32]:
+        """log p of an end point in each cell, ``(height, width)`` float32, row 0 at the
+        bottom."""
+        return self._core.table()[1:-1, 1:-1]
 
     @property
-    def distance(self) -> Array:
+    def distance(self) -> npt.NDArray[np.float32]:
         """Distance (metres, capped at max_distance) from each cell to the nearest occupied
-        cell, ``(height, width)``."""
-        out: Array = self._core.distance()
-        return out
+        cell, ``(height, width)`` float32."""
+        return self._core.distance()
 
     def _scorable(self, scan: LaserScan) -> tuple[np.ndarray, Array, dict[str, int]]:
         kind = scan.classify()
