@@ -127,7 +127,7 @@ impl LikelihoodField {
         let field = &self.field;
         let out = run(py, || {
             let mut out = vec![0.0; p.len() / 3];
-            lf::nav2_weights(field, p, pose(sensor_pose), a, r, max_beams, &mut out)?;
+            lf::nav2::nav2_weights(field, p, pose(sensor_pose), a, r, max_beams, &mut out)?;
             Ok(out)
         })?;
         Ok(out.into_pyarray(py))

@@ -21,6 +21,12 @@ use crate::distance::distance_transform;
 use crate::error::{check_len, Error, Result};
 use crate::geometry::Pose2;
 use crate::grid::{CellState, Grid, GridSpec};
+use kernel::{Kernel, Table};
+
+pub mod kernel;
+pub mod nav2;
+
+pub use kernel::ScanPoints;
 
 /// What an end point in an unknown cell scores.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -244,7 +250,7 @@ impl LikelihoodField {
                 let sx = x + c * sensor_pose.x - s * sensor_pose.y;
                 let sy = y + s * sensor_pose.x + c * sensor_pose.y;
                 let (cos, sin) = (c * mount_cos - s * mount_sin, s * mount_cos + c * mount_sin);
-                *o = self.score_frame(kernel, points, self.frame(sx, sy, cos, sin));
+                *o = kernel.sum(&self.view(), points, self.frame(sx, sy, cos, sin));
             });
     }
 
@@ -260,116 +266,13 @@ impl LikelihoodField {
         ]
     }
 
-    fn score_frame(&self, kernel: Kernel, points: &ScanPoints, frame: [f32; 4]) -> f64 {
-        match kernel {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: the kernel was chosen for features the processor has; every index is
-            // clamped into the table.
-            Kernel::Avx512 => unsafe { self.sum_avx512(points, frame) },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: as above.
-            Kernel::Avx2 => unsafe { self.sum_avx2(points, frame) },
-            Kernel::Scalar => self.sum_scalar(points, frame, 0),
+    /// The bordered table as the scoring kernels read it.
+    fn view(&self) -> Table<'_> {
+        Table {
+            values: &self.table,
+            cols: self.cols,
+            rows: self.rows,
         }
-    }
-
-    /// Table index of the cell holding (gx, gy) (bordered cell units), clamped into the table.
-    #[inline]
-    fn index(&self, gx: f32, gy: f32) -> usize {
-        let i = (gx.floor().max(0.0) as usize).min(self.cols - 1);
-        let j = (gy.floor().max(0.0) as usize).min(self.rows - 1);
-        j * self.cols + i
-    }
-
-    fn sum_scalar(&self, points: &ScanPoints, [px, py, c, s]: [f32; 4], first: usize) -> f64 {
-        let mut total = 0.0f32;
-        for k in first..points.x.len() {
-            let (ex, ey) = (points.x[k], points.y[k]);
-            total += self.table[self.index(px + c * ex - s * ey, py + s * ex + c * ey)];
-        }
-        f64::from(total)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    unsafe fn sum_avx2(&self, points: &ScanPoints, frame: [f32; 4]) -> f64 {
-        use std::arch::x86_64::*;
-        let [px, py, c, s] = frame;
-        let (px, py, c, s) = (
-            _mm256_set1_ps(px),
-            _mm256_set1_ps(py),
-            _mm256_set1_ps(c),
-            _mm256_set1_ps(s),
-        );
-        let zero = _mm256_setzero_ps();
-        let (last_i, last_j) = (
-            _mm256_set1_ps((self.cols - 1) as f32),
-            _mm256_set1_ps((self.rows - 1) as f32),
-        );
-        let cols = _mm256_set1_epi32(self.cols as i32);
-        let mut acc = _mm256_setzero_ps();
-        let n = points.x.len() / 8 * 8;
-        for k in (0..n).step_by(8) {
-            let ex = _mm256_loadu_ps(points.x.as_ptr().add(k));
-            let ey = _mm256_loadu_ps(points.y.as_ptr().add(k));
-            let gx = _mm256_fmadd_ps(c, ex, _mm256_fnmadd_ps(s, ey, px));
-            let gy = _mm256_fmadd_ps(s, ex, _mm256_fmadd_ps(c, ey, py));
-            let i = _mm256_min_ps(_mm256_max_ps(_mm256_floor_ps(gx), zero), last_i);
-            let j = _mm256_min_ps(_mm256_max_ps(_mm256_floor_ps(gy), zero), last_j);
-            let index = _mm256_add_epi32(
-                _mm256_mullo_epi32(_mm256_cvttps_epi32(j), cols),
-                _mm256_cvttps_epi32(i),
-            );
-            acc = _mm256_add_ps(acc, _mm256_i32gather_ps::<4>(self.table.as_ptr(), index));
-        }
-        let mut lanes = [0f32; 8];
-        _mm256_storeu_ps(lanes.as_mut_ptr(), acc);
-        lanes.iter().map(|&v| f64::from(v)).sum::<f64>() + self.sum_scalar(points, frame, n)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    unsafe fn sum_avx512(&self, points: &ScanPoints, frame: [f32; 4]) -> f64 {
-        use std::arch::x86_64::*;
-        let [px, py, c, s] = frame;
-        let (px, py, c, s) = (
-            _mm512_set1_ps(px),
-            _mm512_set1_ps(py),
-            _mm512_set1_ps(c),
-            _mm512_set1_ps(s),
-        );
-        let zero = _mm512_setzero_ps();
-        let (last_i, last_j) = (
-            _mm512_set1_ps((self.cols - 1) as f32),
-            _mm512_set1_ps((self.rows - 1) as f32),
-        );
-        let cols = _mm512_set1_epi32(self.cols as i32);
-        let mut acc = _mm512_setzero_ps();
-        // Sixteen end points a step; the last step masked to the ones left (no scalar tail: a
-        // scan of 60 beams would spend a fifth of its time there).
-        let len = points.x.len();
-        for k in (0..len).step_by(16) {
-            let mask: __mmask16 = if len - k >= 16 {
-                0xffff
-            } else {
-                (1u16 << (len - k)) - 1
-            };
-            let ex = _mm512_maskz_loadu_ps(mask, points.x.as_ptr().add(k));
-            let ey = _mm512_maskz_loadu_ps(mask, points.y.as_ptr().add(k));
-            let gx = _mm512_fmadd_ps(c, ex, _mm512_fnmadd_ps(s, ey, px));
-            let gy = _mm512_fmadd_ps(s, ex, _mm512_fmadd_ps(c, ey, py));
-            let floor =
-                |v| _mm512_roundscale_ps::<{ _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC }>(v);
-            let i = _mm512_min_ps(_mm512_max_ps(floor(gx), zero), last_i);
-            let j = _mm512_min_ps(_mm512_max_ps(floor(gy), zero), last_j);
-            let index = _mm512_add_epi32(
-                _mm512_mullo_epi32(_mm512_cvttps_epi32(j), cols),
-                _mm512_cvttps_epi32(i),
-            );
-            let values = _mm512_mask_i32gather_ps::<4>(zero, mask, index, self.table.as_ptr());
-            acc = _mm512_add_ps(acc, values);
-        }
-        f64::from(_mm512_reduce_add_ps(acc))
     }
 
     /// Sum of log p over a scan's end points at one robot pose with bilinear interpolation
@@ -438,108 +341,6 @@ impl LikelihoodField {
         let dv = (1.0 - a) * (f01 - f00) + a * (f11 - f10);
         (value, du, dv)
     }
-}
-
-/// A scan's end points in the sensor frame, in cells, laid out for the scoring kernels.
-#[derive(Debug, Clone, Default)]
-pub struct ScanPoints {
-    /// x of each end point.
-    pub x: Vec<f32>,
-    /// y of each end point.
-    pub y: Vec<f32>,
-}
-
-impl ScanPoints {
-    /// The number of end points.
-    pub fn len(&self) -> usize {
-        self.x.len()
-    }
-
-    /// Whether there are none.
-    pub fn is_empty(&self) -> bool {
-        self.x.is_empty()
-    }
-}
-
-/// The scoring loop the processor can run, checked once per call (the wheel stays portable).
-#[derive(Debug, Clone, Copy)]
-enum Kernel {
-    #[cfg(target_arch = "x86_64")]
-    Avx512,
-    #[cfg(target_arch = "x86_64")]
-    Avx2,
-    Scalar,
-}
-
-impl Kernel {
-    fn detect() -> Kernel {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                return Kernel::Avx512;
-            }
-            if std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("fma")
-            {
-                return Kernel::Avx2;
-            }
-        }
-        Kernel::Scalar
-    }
-}
-
-/// nav2_amcl's likelihood field scoring (`LikelihoodFieldModel::sensorFunction`), reproduced
-/// for comparison: for every `step`-th beam (step = (K - 1) / (max_beams - 1)), skipping
-/// max-range and NaN readings, the end point's cell by nav2's rounding (a half-cell shift), its
-/// distance z to the nearest occupied cell capped at max_distance (max_distance off the map),
-/// pz = z_hit exp(-z^2 / (2 sigma^2)) + z_rand / max_range, and the factor p = 1 + sum pz^3
-/// that multiplies the particle's weight.
-#[allow(clippy::too_many_arguments)]
-pub fn nav2_weights(
-    field: &LikelihoodField,
-    poses: &[f64],
-    sensor_pose: Pose2,
-    angles: &[f64],
-    ranges: &[f64],
-    max_beams: usize,
-    out: &mut [f64],
-) -> Result<()> {
-    check_len("ranges", ranges, angles.len())?;
-    check_len("out", out, poses.len() / 3)?;
-    if max_beams < 2 {
-        return Err(Error::invalid(
-            "max_beams",
-            format!("{max_beams}; nav2 needs at least 2"),
-        ));
-    }
-    let prm = field.params;
-    let step = ((angles.len().max(1) - 1) / (max_beams - 1)).max(1);
-    let beams: Vec<(f64, f64)> = (0..angles.len())
-        .step_by(step)
-        .map(|k| (angles[k], ranges[k]))
-        .filter(|(_, z)| !z.is_nan() && *z < prm.max_range)
-        .collect();
-    let spec = field.spec;
-    let denominator = 2.0 * prm.sigma_hit * prm.sigma_hit;
-    out.par_iter_mut().enumerate().for_each(|(n, o)| {
-        let p = Pose2::from_slice(&poses[3 * n..3 * n + 3]).compose(&sensor_pose);
-        let mut total = 1.0;
-        for &(a, z) in &beams {
-            let (hx, hy) = (p.x + z * (p.theta + a).cos(), p.y + z * (p.theta + a).sin());
-            // nav2's MAP_GXWX: floor((x - origin) / scale + 0.5) with its centred origin.
-            let i = ((hx - spec.origin_x) / spec.resolution + 0.5).floor() as i64;
-            let j = ((hy - spec.origin_y) / spec.resolution + 0.5).floor() as i64;
-            let d = if spec.contains(i, j) {
-                f64::from(field.distance[spec.index(i as usize, j as usize)])
-            } else {
-                prm.max_distance
-            };
-            let pz = prm.z_hit * (-(d * d) / denominator).exp() + prm.z_rand / prm.max_range;
-            total += pz * pz * pz;
-        }
-        *o = total;
-    });
-    Ok(())
 }
 
 #[cfg(test)]
@@ -628,15 +429,15 @@ mod tests {
         let pts = f.scan_points(&angles, &ranges).unwrap();
         for pose in [Pose2::new(1.13, 3.41, 0.37), Pose2::new(-8.0, 30.0, 2.0)] {
             let frame = f.frame(pose.x, pose.y, pose.theta.cos(), pose.theta.sin());
-            let want = f.sum_scalar(&pts, frame, 0);
+            let want = kernel::sum_scalar(&f.view(), &pts, frame, 0);
             #[cfg(target_arch = "x86_64")]
             {
                 if std::arch::is_x86_feature_detected!("avx2") {
-                    let got = unsafe { f.sum_avx2(&pts, frame) };
+                    let got = unsafe { kernel::sum_avx2(&f.view(), &pts, frame) };
                     assert!((got - want).abs() < 1e-3, "avx2 {got} vs {want}");
                 }
                 if std::arch::is_x86_feature_detected!("avx512f") {
-                    let got = unsafe { f.sum_avx512(&pts, frame) };
+                    let got = unsafe { kernel::sum_avx512(&f.view(), &pts, frame) };
                     assert!((got - want).abs() < 1e-3, "avx512 {got} vs {want}");
                 }
             }
