@@ -12,12 +12,14 @@
 //! Deviation from range_libc's ray marching: range_libc steps by d and stops below a threshold,
 //! which can cut corners; the conservative step and exact finish trade a few steps for exactness.
 
+mod avx512;
 pub mod batch;
+mod lanes;
 
 use crate::distance::distance_transform;
 use crate::raycast::exact::walk;
 use crate::raycast::{Obstacles, RayCast, Start};
-use batch::Bordered;
+use lanes::Bordered;
 
 /// Distance from any point of a cell to any point of a cell whose centres are d apart: >= d - this.
 const CELL_SPAN: f64 = std::f64::consts::SQRT_2;
