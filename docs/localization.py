@@ -43,7 +43,7 @@ LEARNED_FILTER = GLOBAL_START
 PER_LOG = {"Intel": {}, "FR079": {"alpha3": 4.0}}
 #: KLD sampling per setting: the project's for the learned row, nav2's (500 particles at least)
 #: for its own.
-KLD = {"learned": GLOBAL_KLD, "nav2 defaults": KLDSampling()}
+KLD = {"learned": KLDSampling(**GLOBAL_KLD), "nav2 defaults": KLDSampling()}
 
 
 def learned_beam(log, grid, fit_scans) -> BeamParams:

@@ -158,7 +158,7 @@ def localization_step(
     learned on)."""
     from .evaluation.localization import fit_threshold, run_localization
     from .io.amcl import settings_for
-    from .localization import Relocalization
+    from .localization import KLDSampling, Relocalization
     from .plot import save_localization_picture
     from .presets import GLOBAL_KLD, GLOBAL_START
 
@@ -173,7 +173,7 @@ def localization_step(
         global_start=True,
         rng=0,
         progress=lambda d, _t: bar.update(task, completed=d),
-        kld=GLOBAL_KLD,
+        kld=KLDSampling(**GLOBAL_KLD),
         min_ess=0.3,
         relocalize=Relocalization(threshold),
     )

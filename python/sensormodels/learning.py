@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from . import presets
 from .errors import InvalidArgumentError, SensorModelsError
 from .fit import FitResult
 from .geometry import compose, end_points
@@ -164,7 +165,10 @@ def fit_by_angle(
 
 
 def end_point_distances(
-    log: ScanLog, grid: OccupancyGrid, scans: np.ndarray | None = None, max_distance: float = 2.0
+    log: ScanLog,
+    grid: OccupancyGrid,
+    scans: np.ndarray | None = None,
+    max_distance: float = presets.NAV2["laser_likelihood_max_dist"],
 ) -> np.ndarray:
     """Distance (metres, capped) from each valid, non-max reading's end point to the nearest
     occupied cell of ``grid``, the cell's value as the likelihood field looks it up; end points

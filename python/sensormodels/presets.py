@@ -1,6 +1,7 @@
 """The settings the project starts from, each default written once: nav2's and ROS 1's AMCL
 defaults, this project's tracking settings, and its global-start overrides.
 
+The module imports nothing of the package, so that every module can take its defaults from here.
 A preset is a parameter document in nav2's vocabulary (``z_hit``, ``sigma_hit``,
 ``laser_likelihood_max_dist``, ``alpha1`` .. ``alpha4``, ``max_beams``, ...) plus this project's
 ``tempering``; :func:`sensormodels.io.amcl.read_amcl` turns one, or a file, into the parameter
@@ -13,7 +14,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from .localization.adaptation import KLDSampling
+#: The width of the beam model's p_max, the lecture's narrow uniform below max_range, metres.
+Z_SMALL = 0.05
 
 #: nav2_amcl's defaults (nav2_amcl/src/amcl_node.cpp, declare_parameter): the beam weights sum
 #: to 1.1; no tempering (nav2 has none).
@@ -32,6 +34,9 @@ NAV2: dict[str, Any] = {
     "alpha4": 0.2,
     "max_beams": 60,
     "tempering": 1.0,
+    "beam_skip_distance": 0.5,
+    "beam_skip_threshold": 0.3,
+    "beam_skip_error_threshold": 0.9,
 }
 
 #: ROS 1 amcl's defaults (amcl_node.cpp, laser_* and odom_* parameters): the beam weights sum
@@ -79,12 +84,13 @@ GLOBAL_START: dict[str, Any] = {
     "tempering": 0.2,
 }
 
-#: KLD sampling for a global start: nav2's, but never fewer than 3,000 particles (nav2: 500).
+#: KLD sampling for a global start (``KLDSampling(**GLOBAL_KLD)``): nav2's, but never fewer than
+#: 3,000 particles (nav2: 500).
 #: Annealing keeps the cloud about 2 m long in the Intel log's last corridor (1 m between
 #: scans), and the 1,500 particles KLD then keeps sample the scan's narrow peak too sparsely:
 #: on seed 5 the best of them sat 0.68 m ahead of the reference at the last scan. With 3,000,
 #: 3 of 3 seeds tried stayed within to the end, against 1 of 3 with 500.
-GLOBAL_KLD = KLDSampling(min_particles=3000)
+GLOBAL_KLD: dict[str, Any] = {"min_particles": 3000}
 
 #: The presets a parameter argument may name instead of a file, each by laser model type.
 NAMED: dict[str, dict[str, dict[str, Any]]] = {

@@ -24,7 +24,7 @@ import yaml
 
 from .. import presets
 from ..errors import FileFormatError, InvalidArgumentError
-from ..models.beam import Z_SMALL, BeamParams
+from ..models.beam import BeamParams
 from ..models.likelihood_field import LikelihoodFieldParams
 from ..models.motion_odometry import OdometryMotionModel
 
@@ -52,7 +52,7 @@ class AmclSettings:
 
     laser: BeamParams | LikelihoodFieldParams
     motion: OdometryMotionModel
-    max_beams: int | None = 60
+    max_beams: int | None = presets.NAV2["max_beams"]
     tempering: float = 1.0
 
     @property
@@ -105,7 +105,7 @@ def _laser(
         max_range = float(file_range)
     if LASER_MODELS[kind] is BeamParams:
         w = [_number(doc, k, source) for k in BEAM_KEYS]
-        z_small = doc.get("z_small", Z_SMALL)
+        z_small = doc.get("z_small", presets.Z_SMALL)
         z_small = None if z_small is None else _number({"z_small": z_small}, "z_small", source)
         # Weights that already sum to 1 (a file written here) are kept bit for bit.
         scale = abs(sum(w[:4]) - 1) > 1e-9

@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.special import logsumexp
 
-from .. import _core
+from .. import _core, presets
 from .._validation import as_pose
 from ..errors import InvalidArgumentError
 from ..geometry import wrap_angle
@@ -77,7 +77,7 @@ class MonteCarloLocalization:
         n_particles: int,
         *,
         sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
-        max_beams: int | None = 60,
+        max_beams: int | None = presets.NAV2["max_beams"],
         tempering: float = 1.0,
         resample_threshold: float = 0.5,
         rng: np.random.Generator | int | None = None,

@@ -42,7 +42,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import optimize, special
 
-from .. import _core
+from .. import _core, presets
 from .._validation import as_float_array, as_vector, positive
 from ..errors import InvalidArgumentError
 from ..fit import FitResult
@@ -53,19 +53,15 @@ from .contract import Array, Beams, RangeModel
 CAUSES = ("hit", "short", "max", "rand")
 WEIGHTS = ("z_hit", "z_short", "z_max", "z_rand")
 
-#: The width of p_max's narrow uniform below max_range (the lecture's z_small), metres: the one
-#: default of the project.
-Z_SMALL = 0.05
-
-#: nav2_amcl's defaults of beam_skip_distance, beam_skip_threshold, beam_skip_error_threshold.
-NAV2_BEAM_SKIP = (0.5, 0.3, 0.9)
+Z_SMALL = presets.Z_SMALL
+BEAM_SKIP = ("beam_skip_distance", "beam_skip_threshold", "beam_skip_error_threshold")
 
 
 def _beam_skip(option: bool | tuple[float, float, float] | None) -> tuple[float, ...] | None:
     if option is None or option is False:
         return None
     if option is True:
-        return NAV2_BEAM_SKIP
+        return tuple(float(presets.NAV2[k]) for k in BEAM_SKIP)
     values = tuple(float(v) for v in option)
     if len(values) != 3:
         raise InvalidArgumentError(
@@ -382,7 +378,7 @@ class BeamModel(RangeModel):
         self,
         scan: LaserScan,
         poses: npt.ArrayLike,
-        max_beams: int = 60,
+        max_beams: int = presets.NAV2["max_beams"],
         sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
     ) -> Array:
         """nav2_amcl's beam scoring of one scan from N poses, reproduced for comparison: the

@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import optimize, special
 
-from .. import _core
+from .. import _core, presets
 from .._validation import as_pose, as_poses, as_vector, positive
 from ..errors import InvalidArgumentError
 from ..fit import FitResult
@@ -60,7 +60,7 @@ class LikelihoodFieldParams:
     z_rand: float
     sigma_hit: float
     max_range: float
-    max_distance: float = 2.0
+    max_distance: float = presets.NAV2["laser_likelihood_max_dist"]
     normalize: InitVar[bool] = False
     core: Any = field(init=False, repr=False, compare=False, hash=False)
     """The core's validated copy, which the field is built from."""
@@ -81,7 +81,7 @@ class LikelihoodFieldParams:
         cls,
         distances: npt.ArrayLike,
         max_range: float,
-        max_distance: float = 2.0,
+        max_distance: float = presets.NAV2["laser_likelihood_max_dist"],
         **options: Any,
     ) -> FitResult[LikelihoodFieldParams]:
         """Learn z_hit, z_rand and sigma_hit by EM from end-point distances of a real log
@@ -186,7 +186,7 @@ class LikelihoodFieldModel(RangeModel):
         scan: LaserScan,
         poses: npt.ArrayLike,
         sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
-        max_beams: int = 60,
+        max_beams: int = presets.NAV2["max_beams"],
     ) -> Array:
         """nav2_amcl's likelihood field scoring reproduced, for comparison: the factor
         ``p = 1 + sum pz^3`` (``pz = z_hit exp(-z^2 / 2 sigma^2) + z_rand / max_range``) that

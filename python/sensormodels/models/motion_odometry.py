@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from .. import _core
+from .. import _core, presets
 from .._validation import as_pose, as_poses
 
 
@@ -30,10 +30,10 @@ class OdometryMotionModel:
 
     control = "(dx, dy, dtheta)"
 
-    alpha1: float = 0.2
-    alpha2: float = 0.2
-    alpha3: float = 0.2
-    alpha4: float = 0.2
+    alpha1: float = presets.NAV2["alpha1"]
+    alpha2: float = presets.NAV2["alpha2"]
+    alpha3: float = presets.NAV2["alpha3"]
+    alpha4: float = presets.NAV2["alpha4"]
     core: Any = field(init=False, repr=False, compare=False, hash=False)
     """The core's validated copy of the alphas, which every call into the core takes."""
 
