@@ -40,7 +40,7 @@ def captured(monkeypatch):
 
     def fake_run(log, grid, settings, *args, **kwargs):
         seen["settings"] = settings
-        seen["model"] = sm.models.range_model(settings.laser, grid)
+        seen["model"] = settings.laser.bind(grid)
         return {"converged": True}, np.zeros((len(log), 3))
 
     monkeypatch.setattr(evaluation, "run_localization", fake_run)

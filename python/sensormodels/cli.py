@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -136,27 +137,27 @@ def cmd_fit(args: argparse.Namespace) -> int:
 
 def cmd_score(args: argparse.Namespace) -> int:
     from .io.amcl import read_amcl
-    from .learning import beam_data, require_poses
-    from .models import BeamParams, range_model
-
-    log, grid = read_log(args.log), OccupancyGrid.from_yaml(args.map)
+    from .learning import require_poses
     from .presets import NAMED
 
+    log, grid = read_log(args.log), OccupancyGrid.from_yaml(args.map)
     # A preset holds both models: score scores the beam model unless told otherwise.
     model = args.model or ("beam" if args.params in NAMED else None)
     settings = read_amcl(args.params, log.range_max, model)
-    info: dict[str, Any] = {"laser_model_type": settings.laser_model_type, "params": args.params}
-    if isinstance(settings.laser, BeamParams):
-        data = beam_data(log, grid)
-        info["log_likelihood_per_beam"] = float(settings.laser.logpdf(data.z, data.z_exp).mean())
-        info |= {"beams": len(data), "skipped": data.skipped}
-    else:
-        model, poses = range_model(settings.laser, grid), require_poses(log)
-        total, scored = 0.0, 0
-        for k in range(len(log)):
-            total += float(model.log_likelihood(log.scan(k), poses[k][None])[0])
-            scored += model.counts(log.scan(k))["scored"]
-        info |= {"log_likelihood_per_beam": total / max(scored, 1), "beams": scored}
+    # Every beam of every scan at its reference pose, z* by exact ray casting for the beam model.
+    sensor = settings.laser.bind(grid, caster="exact")
+    poses, total = require_poses(log), 0.0
+    counts: Counter[str] = Counter()
+    for k in range(len(log)):
+        total += float(sensor.log_likelihood(log.scan(k), poses[k][None])[0])
+        counts.update(sensor.counts(log.scan(k)))
+    info = {
+        "laser_model_type": settings.laser_model_type,
+        "params": args.params,
+        "log_likelihood_per_beam": total / max(counts["scored"], 1),
+        "beams": counts.pop("scored", 0),
+        "skipped": {k: v for k, v in counts.items() if v},
+    }
     _print(info, args.json, f"{settings.laser_model_type} model score: {args.log}")
     return 0
 

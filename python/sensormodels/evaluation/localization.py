@@ -18,7 +18,7 @@ from ..io.amcl import AmclSettings, read_amcl
 from ..learning import require_poses
 from ..localization import KLDSampling, MonteCarloLocalization, Relocalization
 from ..matching import ScanMatcher
-from ..models import LikelihoodFieldModel, LikelihoodFieldParams, range_model
+from ..models import LikelihoodFieldModel, LikelihoodFieldParams
 from ..scan import ScanLog
 
 
@@ -36,7 +36,7 @@ def fit_threshold(
         raise InvalidArgumentError(f"quantile: {quantile}; expected a fraction in (0, 1)")
     poses = require_poses(log)
     settings = settings or read_amcl("sensormodels-defaults", log.range_max)
-    sensor = range_model(settings.laser, grid)
+    sensor = settings.laser.bind(grid)
     beams = settings.max_beams
     fits = []
     for k in range(len(log)):
@@ -101,7 +101,7 @@ def run_localization(
         raise InvalidArgumentError(f"{log.source}: no odometry to drive the filter")
     motion = log.odometry_motion()
     settings = settings or read_amcl("sensormodels-defaults", log.range_max)
-    sensor = range_model(settings.laser, grid)
+    sensor = settings.laser.bind(grid)
     x, y = grid.extent[:2], grid.extent[2:]
     inside = (reference[:, 0] >= x[0]) & (reference[:, 0] <= x[1])
     inside &= (reference[:, 1] >= y[0]) & (reference[:, 1] <= y[1])

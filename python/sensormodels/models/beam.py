@@ -46,6 +46,7 @@ from .. import _core, presets
 from .._validation import as_float_array, as_vector, positive
 from ..errors import InvalidArgumentError
 from ..fit import FitResult
+from ..grid import OccupancyGrid
 from ..raycast import RayCaster
 from ..scan import BeamClass, LaserScan
 from .contract import Array, Beams, RangeModel
@@ -147,6 +148,11 @@ class BeamParams:
         """The parameters of a validated core object (what the core's fit returns)."""
         v = core.values()
         return cls(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7])
+
+    def bind(self, grid: OccupancyGrid, *, caster: str = "marching") -> BeamModel:
+        """The measurement model of these parameters on ``grid``: z* cast by a ``caster``
+        :class:`~sensormodels.RayCaster` of the parameters' max range."""
+        return BeamModel(self, RayCaster(grid, caster, max_range=self.max_range))
 
     @property
     def weights(self) -> Array:

@@ -76,6 +76,19 @@ class LikelihoodFieldParams:
         values = (*w, self.sigma_hit, self.max_range, self.max_distance)
         object.__setattr__(self, "core", _core.FieldParams(*values))
 
+    def bind(
+        self,
+        grid: OccupancyGrid,
+        *,
+        caster: str | None = None,
+        unknown: str = "free",
+        off_map: str = "far",
+    ) -> LikelihoodFieldModel:
+        """The measurement model of these parameters on ``grid``, with its ``unknown`` and
+        ``off_map`` options; ``caster`` is accepted so that every laser model binds alike, and
+        unused (the field casts no rays)."""
+        return LikelihoodFieldModel(grid, self, unknown=unknown, off_map=off_map)
+
     @classmethod
     def fit(
         cls,
