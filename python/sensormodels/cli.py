@@ -190,7 +190,7 @@ def cmd_match(args: argparse.Namespace) -> int:
                 OccupancyGrid.from_yaml(args.map),
                 (perturb[0], perturb[1]),
                 scans=args.scans,
-                seed=args.seed,
+                rng=args.seed,
                 progress=progress,
             )
         else:

@@ -8,7 +8,7 @@ different scan" (lecture, "Scan Matching").
   (Hector SLAM's method) with a covariance from its Hessian; in the Rust core.
 - :func:`match_scans` (scan-to-scan): the same on a likelihood field built from a reference
   scan's end points (a local grid).
-- :func:`laser_odometry`: sequential scan-to-scan matching over a log, optionally seeded by the
+- :func:`laser_odometry`: sequential scan-to-scan matching over a log, optionally guided by the
   log's odometry.
 
 Scoring the matches against a log's reference poses is evaluation
@@ -182,18 +182,18 @@ def odometry_guess(motion: np.ndarray | None, k: int | np.integer) -> np.ndarray
 
 def laser_odometry(
     log: Any,
-    seed: str | None = "odometry",
+    guess: str | None = "odometry",
     progress: Any = None,
     **options: Any,
 ) -> tuple[np.ndarray, list[MatchResult]]:
     """Sequential scan-to-scan matching over a log: each scan matched against the previous one
-    (``seed="odometry"``: searched around the raw odometry motion, else around no motion),
+    (``guess="odometry"``: searched around the raw odometry motion, else around no motion),
     the relative poses chained from the first reference pose (the log's first pose if it has
     one, else the origin). Returns the (M, 3) trajectory and the per-pair results."""
     scans = list(log)
-    motion = log.odometry_motion() if seed == "odometry" else None
-    if seed not in ("odometry", None):
-        raise InvalidArgumentError(f"seed: {seed!r}; expected 'odometry' or None")
+    motion = log.odometry_motion() if guess == "odometry" else None
+    if guess not in ("odometry", None):
+        raise InvalidArgumentError(f"guess: {guess!r}; expected 'odometry' or None")
     start = log.poses[0] if log.poses is not None else np.zeros(3)
     poses = [np.asarray(start, dtype=float)]
     results = []

@@ -90,7 +90,7 @@ def evaluate_scan_to_map(
     grid: OccupancyGrid,
     perturb: tuple[float, float] = (0.3, np.radians(10)),
     scans: int | None = 200,
-    seed: int = 0,
+    rng: np.random.Generator | int | None = 0,
     sigma_hit: float = 0.05,
     progress: Any = None,
 ) -> dict[str, Any]:
@@ -110,7 +110,7 @@ def evaluate_scan_to_map(
         grid, LikelihoodFieldParams(0.9, 0.1, sigma_hit, log.range_max, 1.0)
     )
     matcher = ScanMatcher(model)
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(rng)
     chosen = np.arange(len(log))
     if scans is not None and scans < chosen.size:
         chosen = chosen[np.linspace(0, chosen.size - 1, int(scans)).round().astype(int)]

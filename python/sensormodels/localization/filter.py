@@ -28,14 +28,15 @@ from .estimate import heaviest_cluster_mean
 
 
 def low_variance_resample(
-    weights: np.ndarray, rng: np.random.Generator, count: int | None = None
+    weights: np.ndarray, rng: np.random.Generator | int | None = None, count: int | None = None
 ) -> np.ndarray:
     """Indices of ``count`` (default: as many as weights) particles drawn by [PR] Table 4.4:
     one random offset r in [0, 1/M), then the particles under r + m / M on the cumulative
     weights. Each particle is drawn M w_i times in expectation, with less variance than M
     independent draws."""
     w = np.ascontiguousarray(weights, dtype=float)
-    out: np.ndarray = _core.low_variance_resample(w, float(rng.uniform()), int(count or w.size))
+    offset = float(np.random.default_rng(rng).uniform())
+    out: np.ndarray = _core.low_variance_resample(w, offset, int(count or w.size))
     return out
 
 
