@@ -11,7 +11,7 @@ Keys a file leaves out come from a base preset (nav2's own defaults unless the c
 
 Deviation from nav2: nav2 combines its (unnormalised) beam terms as ``1 + sum pz^3``; here the
 weights are normalised and the beams multiplied ([PR] Table 6.1). A file written here means in
-nav2 what its numbers say there, which is not yet what was learned (issue: nav2 translation).
+nav2 what its numbers say there, which is not yet what was learned (translating is issue 17).
 """
 
 from __future__ import annotations

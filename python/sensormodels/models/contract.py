@@ -73,8 +73,8 @@ class RangeModel(ABC):
     by the model, ``max_beams`` and ``tempering`` applied the same way for each.
 
     A subclass says which beams it scores (:meth:`_scorable`: indices and the counts of the rest)
-    and scores them (:meth:`_score`), and may say how many were used when that depends on the
-    poses (:meth:`_used`, beam skipping)."""
+    and scores them (:meth:`_score`, which also says how many it used: fewer than it was given
+    where the poses decide, as with beam skipping)."""
 
     def log_likelihood(
         self,
