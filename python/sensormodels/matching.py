@@ -29,7 +29,7 @@ from .errors import InvalidArgumentError
 from .geometry import compose
 from .grid import OccupancyGrid
 from .models.likelihood_field import LikelihoodFieldModel, LikelihoodFieldParams
-from .scan import BeamClass, LaserScan, robot_end_points
+from .scan import BeamClass, LaserScan, ScanLog, robot_end_points
 
 
 @dataclass(frozen=True)
@@ -181,7 +181,7 @@ def odometry_guess(motion: np.ndarray | None, k: int | np.integer) -> np.ndarray
 
 
 def laser_odometry(
-    log: Any,
+    log: ScanLog,
     guess: str | None = "odometry",
     progress: Any = None,
     **options: Any,
@@ -198,8 +198,8 @@ def laser_odometry(
     poses = [np.asarray(start, dtype=float)]
     results = []
     for k in range(1, len(scans)):
-        guess = odometry_guess(motion, k)
-        r = match_scans(scans[k - 1], scans[k], guess, log.sensor_pose, **options)
+        around = odometry_guess(motion, k)
+        r = match_scans(scans[k - 1], scans[k], around, log.sensor_pose, **options)
         results.append(r)
         poses.append(compose(poses[-1], r.pose))
         if progress is not None:

@@ -72,7 +72,7 @@ def _beam_skip(option: bool | tuple[float, float, float] | None) -> tuple[float,
 
 
 @functools.lru_cache(maxsize=8)
-def _table(params: BeamParams, delta: float, memory_limit: int) -> Any:
+def _table(params: BeamParams, delta: float, memory_limit: int) -> _core.BeamTable:
     return _core.BeamTable(params.core, delta, memory_limit)
 
 
@@ -175,7 +175,7 @@ class BeamParams:
         logs = _core.beam_log_components(self.core, a, b)
         return {c: np.exp(logs[:, k]).reshape(shape) for k, c in enumerate(CAUSES)}
 
-    def table(self, delta: float | None = None, memory_limit: int = 1 << 30) -> Any:
+    def table(self, delta: float | None = None, memory_limit: int = 1 << 30) -> _core.BeamTable:
         """The precomputed log p(z | z*) table of step ``delta`` metres (default sigma_hit / 4),
         cached per model and step. Entries sit on a (z, z*) grid; a reading is shifted to its row
         so that z - z* stays exact and the column is interpolated linearly: the error is at
