@@ -1,7 +1,7 @@
 """The house rules that a reader of the code relies on, checked from the sources (no import of
 the package): no import circles between Python modules or between Rust modules, the library
-never imports its evaluation package, and no library function is longer than 60 lines of code
-(docstrings aside; tests, benchmarks, docs scripts and the evaluation package aside).
+never imports its evaluation package, and no library function is longer than 60 lines (its
+docstring counted; tests, benchmarks, docs scripts and the evaluation package aside).
 
 Run as a script to print every finding; ``tests/test_structure.py`` asserts there are none.
 """
@@ -172,18 +172,9 @@ def evaluation_users() -> list[str]:
     )
 
 
-def _docstring_lines(node: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
-    """Lines of the function's docstring (documentation, not length of code)."""
-    first = node.body[0] if node.body else None
-    if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant):
-        if isinstance(first.value.value, str):
-            return (first.end_lineno or first.lineno) - first.lineno + 1
-    return 0
-
-
 def long_python_functions() -> list[str]:
-    """Functions of the library (not the evaluation package) longer than MAX_LINES, their
-    docstrings not counted."""
+    """Functions of the library (not the evaluation package) longer than MAX_LINES, docstrings
+    and decorators counted."""
     out = []
     for name, path in python_modules().items():
         if name.startswith(EVALUATION):
@@ -192,7 +183,6 @@ def long_python_functions() -> list[str]:
             if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
                 first = min([node.lineno, *(d.lineno for d in node.decorator_list)])
                 lines = (node.end_lineno or node.lineno) - first + 1
-                lines -= _docstring_lines(node)
                 if lines > MAX_LINES:
                     out.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name} ({lines})")
     return out

@@ -75,6 +75,30 @@ def map_extent(
     return int(width), int(height), (float(low[0] * resolution), float(low[1] * resolution), 0.0)
 
 
+def _inverse_model(p_occupied: float, p_free: float) -> tuple[float, float]:
+    """The log-odds of a hit cell and of a crossed cell ([PR] Table 9.2's l_occ, l_free)."""
+    l_occ, l_free = _log_odds(p_occupied, "p_occupied"), _log_odds(p_free, "p_free")
+    if not (l_occ > 0 > l_free):
+        raise InvalidArgumentError(
+            f"p_occupied, p_free: ({p_occupied}, {p_free}); expected p_free < 0.5 < p_occupied"
+        )
+    return l_occ, l_free
+
+
+def _scan_inputs(
+    scans: ScanLog, clear_range: float | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """The scans' ranges, bearings and mount, and how far no-returns clear (default
+    ``min(range_max, 20 m)``), checked."""
+    reach = min(scans.range_max, DEFAULT_CLEAR_RANGE) if clear_range is None else clear_range
+    return (
+        as_float_array("ranges", scans.ranges),
+        as_vector("angles", scans.angles),
+        as_pose("sensor_pose", scans.sensor_pose),
+        positive("clear_range", reach),
+    )
+
+
 def _robot_poses(scans: ScanLog, poses: npt.ArrayLike | None) -> np.ndarray:
     """The robot poses to map from: ``poses``, or the log's own, one per scan."""
     given = scans.poses if poses is None else poses
@@ -133,39 +157,22 @@ def build_map(
     [PR] Table 9.1 (occupancy_grid_mapping), Table 9.2 (inverse_range_sensor_model).
     """
     resolution = positive("resolution", resolution)
-    l_occ, l_free = _log_odds(p_occupied, "p_occupied"), _log_odds(p_free, "p_free")
-    if not (l_occ > 0 > l_free):
-        raise InvalidArgumentError(
-            f"p_occupied, p_free: ({p_occupied}, {p_free}); expected p_free < 0.5 < p_occupied"
-        )
+    l_occ, l_free = _inverse_model(p_occupied, p_free)
     robot_poses = _robot_poses(scans, poses)
-    reach = min(scans.range_max, DEFAULT_CLEAR_RANGE) if clear_range is None else clear_range
-    reach = positive("clear_range", reach)
-    ranges = as_float_array("ranges", scans.ranges)
-    angles = as_vector("angles", scans.angles)
-    mount = as_pose("sensor_pose", scans.sensor_pose)
+    ranges, angles, mount, reach = _scan_inputs(scans, clear_range)
     width, height, origin = map_extent(
         ranges, angles, robot_poses, mount, scans.range_min, scans.range_max, reach, resolution
     )
-    log_odds = np.zeros((height, width), dtype=np.float32)
+    log_odds, totals = np.zeros((height, width), dtype=np.float32), np.zeros(4, dtype=np.int64)
     model = [l_occ, l_free, scans.range_min, scans.range_max, reach]
-    totals = np.zeros(4, dtype=np.int64)
     for part in _batches(len(scans), progress):
-        totals += _core.accumulate_scans(
-            log_odds,
-            resolution,
-            list(origin[:2]),
-            ranges[part],
-            angles,
-            robot_poses[part],
-            list(mount),
-            model,
-        )
+        parts = (ranges[part], angles, robot_poses[part], list(mount))
+        totals += _core.accumulate_scans(log_odds, resolution, list(origin[:2]), *parts, model)
         if progress is not None:
             progress(part.stop, len(scans))
+    # The posterior p = 1 - 1 / (1 + exp(l)) of each cell ([PR] Table 9.1's log odds inverted).
     probability = 1.0 - 1.0 / (1.0 + np.exp(log_odds.astype(np.float64)))
-    grid = OccupancyGrid.from_probability(
-        probability, resolution, origin, occupied_thresh=occupied_thresh, free_thresh=free_thresh
-    )
+    thresholds = {"occupied_thresh": occupied_thresh, "free_thresh": free_thresh}
+    grid = OccupancyGrid.from_probability(probability, resolution, origin, **thresholds)
     hits, cleared, skipped, off_grid = (int(v) for v in totals)
     return MapResult(grid, log_odds, hits, cleared, skipped, off_grid)
