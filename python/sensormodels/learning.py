@@ -172,7 +172,7 @@ def end_point_distances(
 ) -> np.ndarray:
     """Distance (metres, capped) from each valid, non-max reading's end point to the nearest
     occupied cell of ``grid``, the cell's value as the likelihood field looks it up; end points
-    off the map count as ``max_distance``. For :meth:`LikelihoodFieldModel.fit`."""
+    off the map count as ``max_distance``. For :meth:`LikelihoodFieldParams.fit`."""
     poses = require_poses(log)
     idx = np.arange(len(log)) if scans is None else np.asarray(scans, dtype=int)
     z = log.ranges[idx]

@@ -12,6 +12,10 @@ normalisers are exact, so the density integrates to 1 over [0, max_range]. Readi
 max_range, and +inf (REP-117 no return), are max readings; NaN and negative readings have density
 0 (log density -inf). The densities are computed in the Rust core, in log space.
 
+:class:`BeamParams` holds the parameters and this density; :class:`BeamModel` binds them to a ray
+caster, so that it scores whole scans from poses, p(z | x, m) (the contract of
+:mod:`sensormodels.models.contract`).
+
 Deviation from [PR]: where z* <= 0 the truncated exponential has no support and its term is 0.
 
 Learning: ``fit_beam_em`` is the expectation-maximisation of [PR] Table 6.2
