@@ -87,29 +87,29 @@ def cmd_map_build(args: argparse.Namespace) -> int:
     return 0
 
 
-def _fit(log: ScanLog, grid: OccupancyGrid, model: str) -> tuple[Any, dict[str, Any]]:
-    """The fit of ``model`` (nav2's spelling) to every scan of ``log`` on ``grid``, in-sample."""
+def _fit(log: ScanLog, grid: OccupancyGrid, model: str) -> tuple[Any, dict[str, Any], Any]:
+    """The fit of ``model`` (nav2's spelling) to every scan of ``log`` on ``grid``, in-sample;
+    the counts to report, and the beam model's readings with their z* (None for the field)."""
     from .learning import beam_data, end_point_distances
     from .models import BeamParams, LikelihoodFieldParams
 
     if model == "beam":
         data = beam_data(log, grid)
         beam = BeamParams.fit(data.z, data.z_exp, data.max_range)
-        return beam, {"beams": len(data), "skipped": data.skipped}
+        return beam, {"beams": len(data), "skipped": data.skipped}, data
     distances = end_point_distances(log, grid)
     field = LikelihoodFieldParams.fit(distances, log.range_max)
-    return field, {"beams": int(distances.size)}
+    return field, {"beams": int(distances.size)}, None
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
-    from .io.amcl import AmclSettings, model_type, read_amcl, write_amcl
+    from .io.amcl import model_type, settings_for, write_amcl
 
     log, grid = read_log(args.log), OccupancyGrid.from_yaml(args.map)
     kind = str(model_type(args.model))
-    result, extra = _fit(log, grid, kind)
+    result, extra, data = _fit(log, grid, kind)
     # The filter's other settings as localize uses them with no file.
-    base = read_amcl("sensormodels-defaults", log.range_max, kind)
-    settings = AmclSettings(result.params, base.motion, base.max_beams, base.tempering)
+    settings = settings_for(result.params)
     params = {k: v for k, v in vars(result.params).items() if k != "core"}
     info = {
         "laser_model_type": kind,
@@ -124,12 +124,10 @@ def cmd_fit(args: argparse.Namespace) -> int:
     if args.nav2:
         write_amcl(args.nav2, settings, nav2=True)
     if args.plot:
-        if kind != "beam":
+        if data is None:
             raise SensorModelsError("--plot: the fit pictures are of the beam model")
-        from .learning import beam_data
         from .plot import save_fit_pictures
 
-        data = beam_data(log, grid)
         save_fit_pictures(result.params, data.z, data.z_exp, result, args.plot)
     _print(info, args.json, f"{kind} model fit: {args.log}")
     return 0

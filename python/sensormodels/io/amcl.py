@@ -89,7 +89,10 @@ def _document(path: Path) -> dict[str, Any]:
 
 
 def _number(doc: dict[str, Any], key: str, source: str) -> float:
-    value = doc[key]
+    return _as_number(doc[key], key, source)
+
+
+def _as_number(value: Any, key: str, source: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise InvalidArgumentError(f"{source}: {key}: {value!r}; expected a number")
     return float(value)
@@ -106,7 +109,7 @@ def _laser(
     if LASER_MODELS[kind] is BeamParams:
         w = [_number(doc, k, source) for k in BEAM_KEYS]
         z_small = doc.get("z_small", presets.Z_SMALL)
-        z_small = None if z_small is None else _number({"z_small": z_small}, "z_small", source)
+        z_small = None if z_small is None else _as_number(z_small, "z_small", source)
         # Weights that already sum to 1 (a file written here) are kept bit for bit.
         scale = abs(sum(w[:4]) - 1) > 1e-9
         return BeamParams(w[0], w[1], w[2], w[3], w[4], w[5], max_range, z_small, normalize=scale)
@@ -115,18 +118,23 @@ def _laser(
     return LikelihoodFieldParams(z_hit, z_rand, sigma, max_range, distance, normalize=scale)
 
 
+def _filter(doc: dict[str, Any], source: str) -> tuple[OdometryMotionModel, int | None, float]:
+    """The filter's settings of ``doc``: odometry noise, beams (None: every beam), tempering."""
+    alphas = [_number(doc, f"alpha{k}", source) for k in range(1, 5)]
+    beams = int(_number(doc, "max_beams", source))
+    return (
+        OdometryMotionModel(*alphas),
+        beams if beams > 0 else None,
+        _number(doc, "tempering", source),
+    )
+
+
 def settings_from(doc: dict[str, Any], kind: str, max_range: float, source: str) -> AmclSettings:
     """The settings of a complete parameter document for laser model ``kind``."""
     try:
-        laser = _laser(doc, kind, max_range, source)
-        alphas = [_number(doc, f"alpha{k}", source) for k in range(1, 5)]
-        beams = int(_number(doc, "max_beams", source))
-        tempering = _number(doc, "tempering", source)
+        return AmclSettings(_laser(doc, kind, max_range, source), *_filter(doc, source))
     except KeyError as exc:
         raise InvalidArgumentError(f"{source}: missing {exc.args[0]}") from None
-    return AmclSettings(
-        laser, OdometryMotionModel(*alphas), beams if beams > 0 else None, tempering
-    )
 
 
 def settings_for(
@@ -134,9 +142,10 @@ def settings_for(
 ) -> AmclSettings:
     """``laser`` with the filter settings (odometry noise, beams, tempering) of ``doc``,
     default this project's tracking preset: a fitted model put into a filter."""
-    kind = "beam" if isinstance(laser, BeamParams) else "likelihood_field"
-    rest = settings_from({**presets.TRACKING, **(doc or {})}, kind, laser.max_range, "settings")
-    return AmclSettings(laser, rest.motion, rest.max_beams, rest.tempering)
+    try:
+        return AmclSettings(laser, *_filter({**presets.TRACKING, **(doc or {})}, "settings"))
+    except KeyError as exc:
+        raise InvalidArgumentError(f"settings: missing {exc.args[0]}") from None
 
 
 def read_amcl(
