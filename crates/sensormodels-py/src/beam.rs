@@ -121,7 +121,7 @@ fn beam_em<'py>(
 /// The beam model's log p(z | z*) precomputed on a (z, z*) grid of step `delta` metres.
 #[pyclass(frozen, module = "sensormodels._core")]
 pub struct BeamTable {
-    table: table::BeamTable,
+    pub table: table::BeamTable,
 }
 
 #[pymethods]

@@ -12,6 +12,7 @@ mod motion;
 mod options;
 mod raycast;
 mod resampling;
+mod sonar;
 
 use pyo3::prelude::*;
 
@@ -23,5 +24,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     likelihood_field::register(m)?;
     matching::register(m)?;
     motion::register(m)?;
-    resampling::register(m)
+    resampling::register(m)?;
+    sonar::register(m)
 }

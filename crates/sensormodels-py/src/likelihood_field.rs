@@ -96,6 +96,26 @@ impl LikelihoodField {
         Ok((out.into_pyarray(py), used))
     }
 
+    /// Sum of log p (nearest cell) of end points given in the sensor frame (metres).
+    fn score_points<'py>(
+        &self,
+        py: Python<'py>,
+        poses: PyReadonlyArray2<'py, f64>,
+        sensor_pose: [f64; 3],
+        xs: PyReadonlyArray1<'py, f64>,
+        ys: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (p, x, y) = (poses.as_slice()?, xs.as_slice()?, ys.as_slice()?);
+        let field = &self.field;
+        let out = run(py, || {
+            let points = field.points(x, y)?;
+            let mut out = vec![0.0; p.len() / 3];
+            field.score(&points, p, pose(sensor_pose), &mut out);
+            Ok(out)
+        })?;
+        Ok(out.into_pyarray(py))
+    }
+
     /// Bilinear sum of log p at one pose and its gradient (x, y, theta).
     fn value_gradient(
         &self,

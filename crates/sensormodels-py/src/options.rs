@@ -68,3 +68,13 @@ pub fn off_map_points(value: &str) -> Result<OffMapPoint> {
         &[("far", OffMapPoint::Far), ("uniform", OffMapPoint::Uniform)],
     )
 }
+
+/// `beyond` of the sonar cone: what a ping with no echoing surface reads.
+pub fn beyond(value: &str) -> Result<sensormodels::sonar::cone::Beyond> {
+    use sensormodels::sonar::cone::Beyond;
+    parse(
+        "beyond",
+        value,
+        &[("lost", Beyond::Lost), ("bounce", Beyond::Bounce)],
+    )
+}

@@ -18,6 +18,7 @@ pub mod models;
 pub mod motion;
 pub mod raycast;
 pub mod resampling;
+pub mod sonar;
 pub mod special;
 
 pub use error::{Error, Result};

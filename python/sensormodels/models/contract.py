@@ -53,11 +53,13 @@ class SensorModel(Protocol):
 @dataclass(frozen=True)
 class Beams:
     """The readings of a scan that a model scores: ranges (+inf for no return where the model
-    scores those), bearings, and counts of the beams left out, by reason."""
+    scores those), bearings, counts of the beams left out, by reason, and for sensors whose
+    beams do not share an origin (a sonar ring) each beam's mounting pose ``(K, 3)``."""
 
     ranges: Array
     angles: Array
     left_out: dict[str, int]
+    mounts: Array | None = None
 
 
 def check_tempering(tempering: float) -> float:
@@ -114,23 +116,28 @@ class RangeModel(ABC):
         counts["scored"] = int(scored)
         return counts
 
+    #: The measurement type the model scores.
+    measurement: type = LaserScan
+
     def beams(self, measurement: Any, max_beams: int | None = None) -> Beams:
-        """The beams of ``measurement`` (a :class:`LaserScan`) this model scores, ``max_beams``
-        of them evenly spread."""
-        if not isinstance(measurement, LaserScan):
+        """The beams of ``measurement`` (a :attr:`measurement`) this model scores,
+        ``max_beams`` of them evenly spread."""
+        if not isinstance(measurement, self.measurement):
             raise InvalidArgumentError(
-                f"scan: expected a LaserScan, got {type(measurement).__name__}"
+                f"scan: expected a {self.measurement.__name__}, got {type(measurement).__name__}"
             )
         use, ranges, left_out = self._scorable(measurement)
         kept, left_out["max_beams"] = spread(np.arange(use.size), max_beams)
+        mounts = getattr(measurement, "mounts", None)
         return Beams(
             np.ascontiguousarray(as_float_array("ranges", ranges[kept])),
             np.ascontiguousarray(measurement.angles[use[kept]]),
             left_out,
+            None if mounts is None else np.ascontiguousarray(mounts[use[kept]]),
         )
 
     @abstractmethod
-    def _scorable(self, scan: LaserScan) -> tuple[np.ndarray, Array, dict[str, int]]:
+    def _scorable(self, scan: Any) -> tuple[np.ndarray, Array, dict[str, int]]:
         """Indices of the beams to score, their ranges as the model reads them, and the
         counts of the beams left out, by reason."""
 

@@ -26,7 +26,7 @@ pub enum Density<'a> {
 
 impl Density<'_> {
     /// The per-beam evaluator of one scan's readings: the table's keys are computed once.
-    fn for_readings<'b>(&'b self, ranges: &'b [f64]) -> impl Fn(usize, f64) -> f64 + Sync + 'b {
+    pub fn for_readings<'b>(&'b self, ranges: &'b [f64]) -> impl Fn(usize, f64) -> f64 + Sync + 'b {
         let keys: Vec<Key> = match self {
             Density::Table(t) => ranges.iter().map(|&z| t.key(z)).collect(),
             Density::Exact(_) => Vec::new(),

@@ -229,6 +229,22 @@ impl LikelihoodField {
         Ok(ScanPoints { x, y })
     }
 
+    /// End points given in the sensor frame in metres (`xs`, `ys`), as the kernels read them:
+    /// for sensors whose beams do not share an origin (a sonar ring's axes). Non-finite
+    /// points are left out.
+    pub fn points(&self, xs: &[f64], ys: &[f64]) -> Result<ScanPoints> {
+        check_len("ys", ys, xs.len())?;
+        let inv = 1.0 / self.spec.resolution;
+        let keep = xs
+            .iter()
+            .zip(ys)
+            .filter(|(x, y)| x.is_finite() && y.is_finite());
+        let (x, y) = keep
+            .map(|(x, y)| ((x * inv) as f32, (y * inv) as f32))
+            .unzip();
+        Ok(ScanPoints { x, y })
+    }
+
     /// Sum of log p over a scan's end points for each robot pose `(N, 3)` (nearest cell),
     /// `sensor_pose` composed; NaN for a non-finite pose.
     pub fn score(&self, points: &ScanPoints, poses: &[f64], sensor_pose: Pose2, out: &mut [f64]) {
