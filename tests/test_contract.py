@@ -68,12 +68,19 @@ def scan_in(grid: sm.OccupancyGrid, pose: np.ndarray, rng: np.random.Generator) 
 @dataclass
 class MeasurementCase:
     """A measurement model bound to :func:`world`, with what its log-likelihood claims to be:
-    ``per_beam(model, scan, poses)`` is the (N, K') matrix of log densities of the beams it
-    scores, computed here the long way (ray casting then the density, a field lookup)."""
+    ``per_beam(model, z, poses)`` is the (N, K') matrix of log densities of the parts it
+    scores, computed here the long way (ray casting then the density, a field lookup).
+    ``measure(grid, pose, rng)`` takes a measurement from a pose (default a laser scan),
+    ``empty`` is one with nothing to score, ``bad`` what is not a measurement; ``identifies``
+    says whether the pose the measurement was taken from must score best of the scene's poses
+    (not for a compass, which sees only the heading, or a bumper off the walls)."""
 
     name: str
     build: Callable[[sm.OccupancyGrid], Any]
-    per_beam: Callable[[Any, sm.LaserScan, np.ndarray], np.ndarray]
+    per_beam: Callable[[Any, Any, np.ndarray], np.ndarray]
+    measure: Callable[[sm.OccupancyGrid, np.ndarray, np.random.Generator], Any] | None = None
+    empty: Any = None
+    identifies: bool = True
 
 
 def beam_per_beam(model: sm.BeamModel, scan: sm.LaserScan, poses: np.ndarray) -> np.ndarray:
@@ -94,6 +101,114 @@ def field_per_beam(model: sm.LikelihoodFieldModel, scan, poses) -> np.ndarray:
     return out.reshape(len(poses), -1)
 
 
+RING = sm.SonarRing.uniform(12, radius=0.1, max_range=6.0, min_range=0.05)
+SONAR = sm.SonarBeamParams(sm.BeamParams(0.8, 0.1, 0.05, 0.05, 0.05, 0.8, 6.0), np.radians(15))
+IR = sm.IrParams(gain=0.04, sigma=0.01, min_range=0.04, max_range=0.8)
+IR_MOUNTS = sm.SonarRing.uniform(8, radius=0.1).mounts
+COMPASS = sm.CompassParams(kappa=300.0, z_outlier=0.05, offset=0.02)
+GPS = sm.GpsParams(sigma=0.05, z_outlier=0.1, outlier_radius=5.0)
+FOOTPRINT = sm.Footprint.circular(0.25)
+
+
+def sonar_scan(grid, pose, rng) -> sm.SonarScan:
+    cone = sm.SonarCone(grid, SONAR.opening, 6.0)
+    z = cone.cast(pose[None], RING.mounts)[0] + rng.normal(0, 0.02, len(RING))
+    z[[2, 7]] = [np.nan, np.inf]
+    return sm.SonarScan(z, RING)
+
+
+def sonar_per_beam(model: sm.SonarBeamModel, scan: sm.SonarScan, poses) -> np.ndarray:
+    keep = np.isfinite(scan.ranges) | (scan.ranges == np.inf)
+    z_exp = sm.SonarCone(model.cone.grid, SONAR.opening, 6.0).cast(poses, RING.mounts[keep])
+    return model.params.mixture.logpdf(scan.ranges[keep], z_exp)
+
+
+def sonar_field_per_beam(model: sm.SonarLikelihoodFieldModel, scan, poses) -> np.ndarray:
+    keep = np.isfinite(scan.ranges) & (scan.ranges >= RING.min_range)
+    z, m = scan.ranges[keep], RING.mounts[keep]
+    axis = sm.compose(np.repeat(poses, len(m), axis=0), np.tile(m, (len(poses), 1)))
+    ends = axis[:, :2] + np.tile(z, len(poses))[:, None] * np.column_stack(
+        [np.cos(axis[:, 2]), np.sin(axis[:, 2])]
+    )
+    cells = np.floor(model.grid.world_to_cell(ends)).astype(int)
+    out = np.full(len(cells), model.field.min())
+    on = model.grid.contains(cells)
+    out[on] = model.field[cells[on, 1], cells[on, 0]]
+    return out.reshape(len(poses), -1)
+
+
+def ir_scan(grid, pose, rng) -> sm.IrScan:
+    rays = sm.compose(np.repeat(pose[None], len(IR_MOUNTS), axis=0), IR_MOUNTS)
+    d = sm.RayCaster(grid, "exact", max_range=IR.max_range).cast_rays(rays)
+    intensity = IR.sample(d, rng)
+    intensity[3] = np.nan
+    return sm.IrScan(intensity, IR_MOUNTS)
+
+
+def ir_per_beam(model: sm.IrModel, scan: sm.IrScan, poses) -> np.ndarray:
+    keep = np.isfinite(scan.intensity)
+    m = IR_MOUNTS[keep]
+    rays = sm.compose(np.repeat(poses, len(m), axis=0), np.tile(m, (len(poses), 1)))
+    d = sm.RayCaster(model.caster.grid, "exact", max_range=0.8).cast_rays(rays)
+    mean = IR.gain / np.clip(d, IR.min_range, IR.max_range) ** 2
+    want = stats.norm.logpdf(np.tile(scan.intensity[keep], len(poses)), mean, IR.sigma)
+    return want.reshape(len(poses), -1)
+
+
+def touching(grid, pose) -> np.ndarray:
+    """Brute force: each footprint point's cell, one at a time."""
+    out = []
+    for seg in FOOTPRINT.segments:
+        hit = False
+        for px, py in seg:
+            x, y, _ = sm.compose(pose, [px, py, 0.0])
+            i = int(np.floor((x - grid.origin[0]) / grid.resolution))
+            j = int(np.floor((y - grid.origin[1]) / grid.resolution))
+            on = 0 <= i < grid.state.shape[1] and 0 <= j < grid.state.shape[0]
+            hit |= on and grid.state[j, i] == sm.CellState.OCCUPIED
+        out.append(hit)
+    return np.array(out)
+
+
+def bumper_reading(grid, pose, rng) -> sm.BumperReading:
+    return sm.BumperReading(np.array([True, False]))
+
+
+def bumper_per_beam(model: sm.BumperModel, reading, poses) -> np.ndarray:
+    p = model.params
+    rows = []
+    for pose in poses:
+        t = touching(model.grid, pose)
+        on = np.where(t, 1 - p.false_negative, p.false_positive)
+        rows.append(np.log(np.where(reading.pressed, on, 1 - on)))
+    return np.array(rows)
+
+
+def compass_reading(grid, pose, rng) -> sm.CompassReading:
+    return sm.CompassReading(float(COMPASS.sample(pose[2], rng)))
+
+
+def compass_per_beam(model, reading, poses) -> np.ndarray:
+    x = reading.heading - poses[:, 2] - COMPASS.offset
+    p = (1 - COMPASS.z_outlier) * stats.vonmises.pdf(x, COMPASS.kappa) + COMPASS.z_outlier / (
+        2 * np.pi
+    )
+    return np.log(p)[:, None]
+
+
+def gps_fix(grid, pose, rng) -> sm.GpsFix:
+    east, north = pose[:2] + rng.normal(0, GPS.sigma, 2)  # a hit, not an outlier
+    return sm.GpsFix(float(east), float(north))
+
+
+def gps_per_beam(model, fix, poses) -> np.ndarray:
+    r = np.hypot(fix.east - poses[:, 0], fix.north - poses[:, 1])
+    hit = (1 - GPS.z_outlier) * stats.norm.pdf(fix.east - poses[:, 0], scale=GPS.sigma)
+    hit = hit * stats.norm.pdf(fix.north - poses[:, 1], scale=GPS.sigma)
+    out = np.where(r <= GPS.outlier_radius, GPS.z_outlier / (np.pi * GPS.outlier_radius**2), 0)
+    return np.log(hit + out)[:, None]
+
+
 BEAM = sm.BeamParams(0.75, 0.1, 0.05, 0.1, sigma_hit=0.05, lambda_short=0.8, max_range=6.0)
 FIELD = sm.LikelihoodFieldParams(0.85, 0.15, 0.08, 6.0, max_distance=1.0)
 
@@ -112,46 +227,95 @@ MEASUREMENT_MODELS = [
     MeasurementCase(
         "likelihood field", lambda g: sm.LikelihoodFieldModel(g, FIELD), field_per_beam
     ),
+    MeasurementCase(
+        "sonar beam, exact cone",
+        lambda g: SONAR.bind(g),
+        sonar_per_beam,
+        sonar_scan,
+        sm.SonarScan(np.full(len(RING), np.nan), RING),
+    ),
+    MeasurementCase(
+        "sonar likelihood field",
+        lambda g: sm.SonarLikelihoodFieldModel(g, FIELD),
+        sonar_field_per_beam,
+        sonar_scan,
+        sm.SonarScan(np.full(len(RING), np.nan), RING),
+    ),
+    MeasurementCase(
+        "IR intensity",
+        lambda g: sm.IrModel(g, IR),
+        ir_per_beam,
+        ir_scan,
+        sm.IrScan(np.full(8, np.nan), IR_MOUNTS),
+        identifies=False,  # 0.8 m of range: most poses of the scene see nothing
+    ),
+    MeasurementCase(
+        "bumper",
+        lambda g: sm.BumperModel(g, FOOTPRINT, sm.BumperParams(0.01, 0.05)),
+        bumper_per_beam,
+        bumper_reading,
+        None,  # a bumper always reads every segment
+        identifies=False,
+    ),
+    MeasurementCase(
+        "compass",
+        lambda g: sm.CompassModel(COMPASS),
+        compass_per_beam,
+        compass_reading,
+        sm.CompassReading(np.nan),
+        identifies=False,  # it sees the heading only
+    ),
+    MeasurementCase(
+        "GPS", lambda g: sm.GpsModel(GPS), gps_per_beam, gps_fix, sm.GpsFix(np.nan, np.nan)
+    ),
 ]
 IDS = [c.name for c in MEASUREMENT_MODELS]
 
 
 @pytest.fixture(scope="module")
 def scene():
+    """The world, 25 free poses and 5 poses 0.2 m from its walls (a bumper's contacts)."""
     rng = np.random.default_rng(11)
     grid = world()
-    poses = free_poses(grid, 25, rng)
-    return grid, scan_in(grid, poses[0], rng), poses
+    near = np.column_stack([np.full(5, -0.7), np.linspace(1.0, 2.6, 5), rng.uniform(-3, 3, 5)])
+    return grid, np.vstack([free_poses(grid, 25, rng), near]), rng
+
+
+def measured(case: MeasurementCase, scene) -> tuple[Any, np.ndarray, Any]:
+    """The case's model, the scene's poses and a measurement taken from the first."""
+    grid, poses, _ = scene
+    measure = case.measure or scan_in
+    return case.build(grid), poses, measure(grid, poses[0], np.random.default_rng(5))
 
 
 @pytest.mark.parametrize("case", MEASUREMENT_MODELS, ids=IDS)
 def test_log_likelihood_is_the_product_of_the_beam_densities_it_claims(case, scene):
-    grid, scan, poses = scene
-    model = case.build(grid)
+    model, poses, scan = measured(case, scene)
     assert isinstance(model, sm.SensorModel)
     got = model.log_likelihood(scan, poses)
     want = case.per_beam(model, scan, poses)
     np.testing.assert_allclose(got, want.sum(axis=1), rtol=1e-5, atol=1e-6)
     assert model.counts(scan)["scored"] == want.shape[1]
-    # The pose the scan was taken from explains it best of the 25.
-    assert np.argmax(got) == 0
+    if case.identifies:  # the pose the scan was taken from explains it best
+        assert np.argmax(got) == 0
 
 
 @pytest.mark.parametrize("case", MEASUREMENT_MODELS, ids=IDS)
 def test_batch_equals_one_at_a_time_and_the_shared_options(case, scene):
-    grid, scan, poses = scene
-    model = case.build(grid)
+    model, poses, scan = measured(case, scene)
     batch = model.log_likelihood(scan, poses)
     single = [model.log_likelihood(scan, p[None])[0] for p in poses]
     np.testing.assert_array_equal(batch, single)
     np.testing.assert_allclose(model.log_likelihood(scan, poses, tempering=0.3), 0.3 * batch)
     # max_beams keeps that many of the scored beams, evenly spread, and counts the rest.
-    counts = model.counts(scan, max_beams=7)
-    assert counts["scored"] == 7 and counts["max_beams"] == model.counts(scan)["scored"] - 7
+    total = model.counts(scan)["scored"]
+    few = max(1, min(7, total - 1))
+    counts = model.counts(scan, max_beams=few)
+    assert counts["scored"] == few and counts["max_beams"] == total - few
     want = case.per_beam(model, scan, poses)
-    spread = np.linspace(0, want.shape[1] - 1, 7).round().astype(int)
-    few = model.log_likelihood(scan, poses, max_beams=7)
-    np.testing.assert_allclose(few, want[:, spread].sum(axis=1), rtol=1e-5, atol=1e-6)
+    spread = np.linspace(0, want.shape[1] - 1, few).round().astype(int)
+    kept = model.log_likelihood(scan, poses, max_beams=few)
+    np.testing.assert_allclose(kept, want[:, spread].sum(axis=1), rtol=1e-5, atol=1e-6)
     # A mounting pose is the same as moving the robot by it.
     mount = np.array([0.1, -0.05, 0.2])
     moved = model.log_likelihood(scan, sm.compose(poses, mount))
@@ -160,11 +324,10 @@ def test_batch_equals_one_at_a_time_and_the_shared_options(case, scene):
 
 @pytest.mark.parametrize("case", MEASUREMENT_MODELS, ids=IDS)
 def test_bad_input_is_the_projects_own_error_naming_the_argument(case, scene):
-    grid, scan, poses = scene
-    model = case.build(grid)
+    model, poses, scan = measured(case, scene)
     cases = [
         ((scan, poses[:, :2]), {}, "poses"),
-        ((scan.ranges, poses), {}, "scan"),
+        ((np.ones(3), poses), {}, "scan|measurement"),
         ((scan, poses), {"tempering": -1.0}, "tempering"),
         ((scan, poses), {"max_beams": 0}, "max_beams"),
         ((scan, poses), {"sensor_pose": [0.0, np.nan, 0.0]}, "sensor_pose"),
@@ -180,7 +343,11 @@ def test_bad_input_is_the_projects_own_error_naming_the_argument(case, scene):
     bad[1, 2] = np.nan
     got = model.log_likelihood(scan, bad)
     assert np.isnan(got[1]) and np.isfinite(got[[0, 2]]).all()
-    empty = sm.LaserScan.from_angles(np.zeros(0), np.zeros(0), range_min=0.05, range_max=6.0)
+    empty = case.empty if case.measure else None
+    if case.measure is None:
+        empty = sm.LaserScan.from_angles(np.zeros(0), np.zeros(0), range_min=0.05, range_max=6.0)
+    if empty is None:
+        return  # the measurement always has parts to score (a bumper's segments)
     np.testing.assert_array_equal(model.log_likelihood(empty, poses[:2]), [0.0, 0.0])
     assert model.counts(empty)["scored"] == 0
 
@@ -203,6 +370,8 @@ class DensityCase:
     cdf: Callable[[Any, np.ndarray, float], np.ndarray] | None = None
     why: str = ""
     tolerance: dict[str, float] = field(default_factory=dict)
+    conditions: tuple[float, ...] | None = None
+    """Conditioning values to check at (default: the beam model's expected ranges)."""
 
 
 def beam_total(p: sm.BeamParams, z_exp: float) -> float:
@@ -232,6 +401,39 @@ def field_draw(p: sm.LikelihoodFieldParams, n: int, rng: np.random.Generator):
     rand = rng.uniform(0, p.max_distance, n)
     d = np.where(rng.uniform(size=n) < p.z_hit, hit, rand)
     return d, np.zeros(n)
+
+
+def compass_draw(p: sm.CompassParams, n: int, rng: np.random.Generator):
+    heading = rng.uniform(-np.pi, np.pi, n)
+    return p.sample(heading, rng), heading
+
+
+def compass_total(p: sm.CompassParams, heading: float) -> float:
+    lo = heading + p.offset - np.pi
+    f = lambda x: float(np.exp(p.logpdf(x, heading)))  # noqa: E731
+    return integrate.quad(f, lo, lo + 2 * np.pi, points=[heading + p.offset], limit=400)[0]
+
+
+def compass_cdf(p: sm.CompassParams, phi: np.ndarray, heading: float) -> np.ndarray:
+    grid = np.linspace(-np.pi, np.pi, 200_001)
+    pdf = np.exp(p.logpdf(grid, heading))
+    cum = np.concatenate([[0.0], np.cumsum((pdf[1:] + pdf[:-1]) / 2 * np.diff(grid))])
+    return np.interp(phi, grid, cum / cum[-1])
+
+
+def ir_draw(p: sm.IrParams, n: int, rng: np.random.Generator):
+    d = rng.uniform(p.min_range, p.max_range, n)
+    return p.sample(d, rng), d
+
+
+def ir_total(p: sm.IrParams, d: float) -> float:
+    f = lambda i: float(np.exp(p.logpdf(i, d)))  # noqa: E731
+    mean = float(p.intensity(d))
+    return integrate.quad(f, mean - 40 * p.sigma, mean + 40 * p.sigma, points=[mean])[0]
+
+
+def ir_cdf(p: sm.IrParams, i: np.ndarray, d: float) -> np.ndarray:
+    return stats.norm.cdf(i, float(p.intensity(d)), p.sigma)
 
 
 #: Every density the project fits. Add new ones here.
@@ -265,6 +467,26 @@ DENSITIES = [
         why="[PR] Table 6.3 is not a density of the reading (it says so); its fit is of the "
         "distances' mixture, which the library does not sample",
     ),
+    DensityCase(
+        "compass heading, von Mises with outliers",
+        COMPASS,
+        compass_draw,
+        lambda z, e, p: sm.CompassParams.fit(z, e).params,
+        ("kappa", "z_outlier", "offset"),
+        total=compass_total,
+        cdf=compass_cdf,
+        conditions=(0.3, 2.0, -2.5),
+    ),
+    DensityCase(
+        "IR intensity, g / d^2 with Gaussian noise",
+        IR,
+        ir_draw,
+        lambda z, e, p: sm.IrParams.fit(z, e, p.min_range, p.max_range).params,
+        ("gain", "sigma"),
+        total=ir_total,
+        cdf=ir_cdf,
+        conditions=(0.1, 0.3, 0.6),
+    ),
 ]
 DENSITY_IDS = [c.name for c in DENSITIES]
 
@@ -273,7 +495,7 @@ DENSITY_IDS = [c.name for c in DENSITIES]
 def test_densities_integrate_to_one(case):
     if case.total is None:
         pytest.skip(case.why)
-    for z_exp in (0.3, 2.0, case.params.max_range - 0.2):
+    for z_exp in case.conditions or (0.3, 2.0, case.params.max_range - 0.2):
         assert case.total(case.params, z_exp) == pytest.approx(1.0, abs=2e-4)
 
 
@@ -282,7 +504,7 @@ def test_samples_pass_a_ks_test_against_the_density(case):
     if case.cdf is None:
         pytest.skip(case.why)
     rng = np.random.default_rng(3)
-    for z_exp in (1.0, 4.0):
+    for z_exp in case.conditions or (1.0, 4.0):
         z = case.params.sample(np.full(20_000, z_exp), rng)
         assert stats.kstest(z, lambda v, e=z_exp: case.cdf(case.params, v, e)).pvalue > 1e-3
 
@@ -312,6 +534,8 @@ class MotionCase:
     model: Any
     u: np.ndarray
     noise: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+    first: str = "alpha1"
+    """The name of the model's first parameter (refused when negative)."""
 
 
 ODOMETRY_STEP = np.array([1.0, 0.2, 0.3])
@@ -350,6 +574,22 @@ def velocity_noise(before, after, u=VELOCITY_STEP, a=VELOCITY):
     return executed - [v, w, 0.0], sd
 
 
+ENCODERS = sm.WheelEncoderModel(2048, 0.05, 0.3, slip=0.03, floor=0.002)
+TICKS = np.array([3000.0, 3500.0])
+
+
+def encoder_noise(before, after, m=ENCODERS, u=TICKS):
+    """Each wheel's slip, from the arc through both poses: turn from the headings, arc length
+    from the chord (the long way, not the model's inverse)."""
+    rel = sm.relative(before, after)
+    turn = rel[:, 2]
+    chord = np.hypot(rel[:, 0], rel[:, 1])
+    s = chord * (turn / 2) / np.sin(turn / 2)
+    travel = 2 * np.pi * m.wheel_radius * u / m.ticks_per_revolution
+    wheels = np.column_stack([s - m.wheel_base * turn / 2, s + m.wheel_base * turn / 2])
+    return wheels - travel, m.slip * np.abs(travel) + m.floor
+
+
 #: Every motion model of the project. Add new ones here.
 MOTION_MODELS = [
     MotionCase(
@@ -359,6 +599,7 @@ MOTION_MODELS = [
         odometry_noise,
     ),
     MotionCase("velocity", sm.VelocityMotionModel(*VELOCITY), VELOCITY_STEP, velocity_noise),
+    MotionCase("wheel encoders", ENCODERS, TICKS, encoder_noise, "ticks_per_revolution"),
 ]
 MOTION_IDS = [c.name for c in MOTION_MODELS]
 
@@ -374,7 +615,7 @@ def test_motion_samples_follow_the_density_they_claim(case):
     start = np.tile([1.0, -2.0, 0.4], (40_000, 1))
     moved = case.model.propagate(start, case.u, np.random.default_rng(4))
     error, sd = case.noise(start, moved)
-    for k in range(3):
+    for k in range(error.shape[1]):
         assert stats.kstest(error[:, k], "norm", args=(0, sd[k])).pvalue > 1e-3
     want = stats.norm.logpdf(error, scale=sd).sum(axis=1)
     np.testing.assert_allclose(density_of(case, start, moved), want, rtol=1e-9, atol=1e-9)
@@ -394,7 +635,7 @@ def test_motion_bad_input_is_named(case):
         case.model.propagate(nan, case.u, 0)
     with pytest.raises(sm.SensorModelsError, match="after"):
         density_of(case, start, start[:3])
-    with pytest.raises(sm.SensorModelsError, match="alpha1"):
+    with pytest.raises(sm.SensorModelsError, match=case.first):
         type(case.model)(-1.0)
 
 
@@ -409,7 +650,8 @@ def fingerprint() -> str:
     scan = scan_in(grid, poses[0], rng)
     digest = hashlib.sha256()
     for case in MEASUREMENT_MODELS:
-        digest.update(case.build(grid).log_likelihood(scan, poses).tobytes())
+        z = case.measure(grid, poses[0], np.random.default_rng(5)) if case.measure else scan
+        digest.update(case.build(grid).log_likelihood(z, poses).tobytes())
     for density in DENSITIES:
         if hasattr(density.params, "sample"):
             digest.update(density.params.sample(np.full(5000, 2.0), rng=5).tobytes())

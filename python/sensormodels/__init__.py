@@ -16,12 +16,28 @@ from .grid import CellState, OccupancyGrid
 from .io.log import read_log
 from .mapping import MapResult, build_map
 from .models.beam import BeamModel, BeamParams
+from .models.bumper import BumperModel, BumperParams, BumperReading, Footprint
+from .models.compass import CompassModel, CompassParams, CompassReading
 from .models.contract import SensorModel
+from .models.gps import GpsFix, GpsModel, GpsParams, to_local
+from .models.ir_intensity import IrModel, IrParams, IrScan
 from .models.likelihood_field import LikelihoodFieldModel, LikelihoodFieldParams
 from .models.motion_odometry import OdometryMotionModel
 from .models.motion_velocity import VelocityMotionModel
+from .models.sonar_beam import SonarBeamModel, SonarBeamParams
+from .models.sonar_likelihood_field import SonarLikelihoodFieldModel
+from .models.wheel_encoders import WheelEncoderModel
 from .raycast import RayCaster, distance_transform, lut_memory
 from .scan import BeamClass, LaserScan, ScanLog, classify
+from .sonar import (
+    RingSimulator,
+    SonarCone,
+    SonarRing,
+    SonarScan,
+    speed_of_sound,
+    time_of_flight,
+    time_of_flight_range,
+)
 
 __version__ = "0.1.0"
 
@@ -29,10 +45,23 @@ __all__ = [
     "BeamClass",
     "BeamModel",
     "BeamParams",
+    "BumperModel",
+    "BumperParams",
+    "BumperReading",
     "CellState",
+    "CompassModel",
+    "CompassParams",
+    "CompassReading",
     "FileFormatError",
+    "Footprint",
+    "GpsFix",
+    "GpsModel",
+    "GpsParams",
     "InternalError",
     "InvalidArgumentError",
+    "IrModel",
+    "IrParams",
+    "IrScan",
     "LaserScan",
     "LikelihoodFieldModel",
     "LikelihoodFieldParams",
@@ -40,11 +69,19 @@ __all__ = [
     "OccupancyGrid",
     "OdometryMotionModel",
     "RayCaster",
+    "RingSimulator",
     "ScanLog",
     "SensorModel",
     "SensorModelsError",
     "ShapeError",
+    "SonarBeamModel",
+    "SonarBeamParams",
+    "SonarCone",
+    "SonarLikelihoodFieldModel",
+    "SonarRing",
+    "SonarScan",
     "VelocityMotionModel",
+    "WheelEncoderModel",
     "build_map",
     "classify",
     "compose",
@@ -54,5 +91,9 @@ __all__ = [
     "lut_memory",
     "read_log",
     "relative",
+    "speed_of_sound",
+    "time_of_flight",
+    "time_of_flight_range",
+    "to_local",
     "wrap_angle",
 ]

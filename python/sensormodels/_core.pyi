@@ -145,6 +145,35 @@ class LikelihoodField:
         ranges: _F64,
         max_beams: int,
     ) -> _F64: ...
+    def score_points(self, poses: _F64, sensor_pose: list[float], xs: _F64, ys: _F64) -> _F64: ...
+
+@final
+class Cone:
+    def __new__(
+        cls,
+        grid: Grid,
+        max_range: float,
+        opening: float,
+        unknown: str,
+        off_map: str,
+        critical: float | None = None,
+        beyond: str = "lost",
+        theta_bins: int = 0,
+        memory_limit: int = ...,
+    ) -> Cone: ...
+    def cast(self, poses: _F64, mounts: _F64) -> _F64: ...
+    def echo(self, rays: _F64) -> _F64: ...
+    def surfaces(self, rays: _F64) -> _F64: ...
+    def bytes(self) -> int: ...
+
+def sonar_log_likelihood(
+    params: BeamParams,
+    cone: Cone,
+    poses: _F64,
+    mounts: _F64,
+    ranges: _F64,
+    table: BeamTable | None = None,
+) -> _F64: ...
 
 @final
 class ScanMatcher:

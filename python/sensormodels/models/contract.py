@@ -70,13 +70,9 @@ def check_tempering(tempering: float) -> float:
     return t
 
 
-class RangeModel(ABC):
-    """The shared layer of the range-finder models: the scan checked, its scorable beams chosen
-    by the model, ``max_beams`` and ``tempering`` applied the same way for each.
-
-    A subclass says which beams it scores (:meth:`_scorable`: indices and the counts of the rest)
-    and scores them (:meth:`_score`, which also says how many it used: fewer than it was given
-    where the poses decide, as with beam skipping)."""
+class ContractModel(ABC):
+    """``log_likelihood`` as the contract states it, over a subclass's :meth:`_evaluate`:
+    the arguments checked, the untempered values computed, the tempering applied."""
 
     def log_likelihood(
         self,
@@ -87,13 +83,33 @@ class RangeModel(ABC):
         max_beams: int | None = None,
         tempering: float = 1.0,
     ) -> Array:
-        """log p(scan | pose, map)^tempering for each of N poses ``(N, 3)``: ``(N,)``."""
+        """log p(z | pose, map)^tempering for each of N poses ``(N, 3)``: ``(N,)``."""
         t = check_tempering(tempering)
-        beams = self.beams(measurement, max_beams)
         p = as_poses("poses", poses, finite=False)
         mount = as_pose("sensor_pose", sensor_pose)
-        values, _ = self._score(beams, p, mount)
+        values = self._evaluate(measurement, p, mount, max_beams)
         return values * t if t != 1.0 else values
+
+    @abstractmethod
+    def _evaluate(
+        self, measurement: Any, poses: Array, sensor_pose: Array, max_beams: int | None
+    ) -> Array:
+        """Untempered log-likelihoods ``(N,)``."""
+
+
+class RangeModel(ContractModel):
+    """The shared layer of the range-finder models: the scan checked, its scorable beams chosen
+    by the model, ``max_beams`` and ``tempering`` applied the same way for each.
+
+    A subclass says which beams it scores (:meth:`_scorable`: indices and the counts of the rest)
+    and scores them (:meth:`_score`, which also says how many it used: fewer than it was given
+    where the poses decide, as with beam skipping)."""
+
+    def _evaluate(
+        self, measurement: Any, poses: Array, sensor_pose: Array, max_beams: int | None
+    ) -> Array:
+        values, _ = self._score(self.beams(measurement, max_beams), poses, sensor_pose)
+        return values
 
     def counts(
         self,
@@ -126,12 +142,13 @@ class RangeModel(ABC):
             raise InvalidArgumentError(
                 f"scan: expected a {self.measurement.__name__}, got {type(measurement).__name__}"
             )
-        use, ranges, left_out = self._scorable(measurement)
+        scan: Any = measurement  # a LaserScan or a SonarScan: both have angles
+        use, ranges, left_out = self._scorable(scan)
         kept, left_out["max_beams"] = spread(np.arange(use.size), max_beams)
-        mounts = getattr(measurement, "mounts", None)
+        mounts = getattr(scan, "mounts", None)
         return Beams(
             np.ascontiguousarray(as_float_array("ranges", ranges[kept])),
-            np.ascontiguousarray(measurement.angles[use[kept]]),
+            np.ascontiguousarray(scan.angles[use[kept]]),
             left_out,
             None if mounts is None else np.ascontiguousarray(mounts[use[kept]]),
         )
@@ -144,3 +161,60 @@ class RangeModel(ABC):
     @abstractmethod
     def _score(self, beams: Beams, poses: Array, sensor_pose: Array) -> tuple[Array, int]:
         """Untempered log-likelihoods ``(N,)`` of ``beams`` and the number of beams used."""
+
+
+class PartsModel(ContractModel):
+    """The shared layer of the models of the lecture's other sensors (IR, bumpers, compass,
+    GPS): a measurement of K parts (one reading each), the parts it can score chosen by the
+    model, ``max_beams`` and ``tempering`` applied as for the range models, and NaN for a
+    non-finite pose.
+
+    A subclass says which parts it scores (:meth:`_usable`) and gives their log densities
+    (:meth:`log_parts`, ``(N, K')``), so that the log-likelihood is their sum."""
+
+    #: The measurement type the model scores.
+    measurement: type
+
+    def _evaluate(
+        self, measurement: Any, poses: Array, sensor_pose: Array, max_beams: int | None
+    ) -> Array:
+        use, _ = self.parts(measurement, max_beams)
+        finite = np.isfinite(poses).all(axis=1)
+        values = np.full(len(poses), np.nan)
+        values[finite] = self.log_parts(measurement, use, poses[finite], sensor_pose).sum(axis=1)
+        return values
+
+    def counts(
+        self,
+        measurement: Any,
+        *,
+        max_beams: int | None = None,
+        poses: npt.ArrayLike | None = None,
+        sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
+    ) -> dict[str, int]:
+        """How many parts :meth:`log_likelihood` scores (``"scored"``) and why the others are
+        left out (never by the poses)."""
+        use, left_out = self.parts(measurement, max_beams)
+        return {**left_out, "scored": int(use.size)}
+
+    def parts(self, measurement: Any, max_beams: int | None = None) -> tuple[np.ndarray, dict]:
+        """Indices of the parts scored, ``max_beams`` of them evenly spread, and the counts of
+        those left out, by reason."""
+        if not isinstance(measurement, self.measurement):
+            raise InvalidArgumentError(
+                f"measurement: expected a {self.measurement.__name__}, "
+                f"got {type(measurement).__name__}"
+            )
+        use, left_out = self._usable(measurement)
+        kept, left_out["max_beams"] = spread(np.arange(use.size), max_beams)
+        return use[kept], left_out
+
+    @abstractmethod
+    def _usable(self, measurement: Any) -> tuple[np.ndarray, dict[str, int]]:
+        """Indices of the parts that can be scored and the counts of the rest, by reason."""
+
+    @abstractmethod
+    def log_parts(
+        self, measurement: Any, use: np.ndarray, poses: Array, sensor_pose: Array
+    ) -> Array:
+        """Log densities ``(N, len(use))`` of the parts ``use`` from each robot pose."""

@@ -72,7 +72,9 @@ class SonarBeamParams:
         """The transducer's maximum range, metres."""
         return self.mixture.max_range
 
-    def cone(self, grid: OccupancyGrid, *, theta_bins: int | None = None, **options: Any) -> SonarCone:
+    def cone(
+        self, grid: OccupancyGrid, *, theta_bins: int | None = None, **options: Any
+    ) -> SonarCone:
         """The cone of these parameters on ``grid`` (``options`` as :class:`SonarCone`)."""
         return SonarCone(
             grid,
@@ -105,12 +107,13 @@ class SonarBeamParams:
         from the cone of ``opening`` and the specular rule; ``options`` go to
         :meth:`BeamParams.fit` (z_small, start, ...). Invalid readings are dropped and
         counted in ``skipped``."""
-        shell = cls(BeamParams(1, 0, 0, 0, 1.0, 1.0, _ring_range(scans)), opening, critical_angle, beyond)
+        mixture = BeamParams(1, 0, 0, 0, 1.0, 1.0, _ring_range(scans))  # only its max range
+        shell = cls(mixture, opening, critical_angle, beyond)
         z, z_exp = readings_and_cone(scans, poses, shell.cone(grid), sensor_pose)
         result = BeamParams.fit(z, z_exp, shell.max_range, **options)
         params = cls(result.params, shell.opening, critical_angle, beyond)
         return FitResult(
-            params, result.converged, result.iterations, result.trace, skipped=result.skipped
+            params, result.converged, result.iterations, result.log_likelihood_trace, result.skipped
         )
 
 

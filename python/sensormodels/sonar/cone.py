@@ -91,7 +91,8 @@ class SonarCone:
         )
 
     def __repr__(self) -> str:
-        spec = "" if self.critical_angle is None else f", critical {np.degrees(self.critical_angle):g} deg"
+        c = self.critical_angle
+        spec = "" if c is None else f", critical {np.degrees(c):g} deg"
         return (
             f"SonarCone({np.degrees(self.opening):g} deg, {self.max_range:g} m{spec}, "
             f"{'exact' if self.theta_bins is None else f'{self.theta_bins} bins'})"

@@ -128,7 +128,8 @@ class SonarScan:
 
     def __post_init__(self) -> None:
         if not isinstance(self.ring, SonarRing):
-            raise InvalidArgumentError(f"ring: expected a SonarRing, got {type(self.ring).__name__}")
+            kind = type(self.ring).__name__
+            raise InvalidArgumentError(f"ring: expected a SonarRing, got {kind}")
         z = as_vector("ranges", self.ranges, finite=False)
         if z.size != len(self.ring):
             raise ShapeError(f"ranges: {z.size} readings for a ring of {len(self.ring)}")

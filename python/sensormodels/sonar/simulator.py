@@ -1,26 +1,27 @@
 """A sonar ring simulator: firing schedules, their timing, and crosstalk by geometry.
 
-Lecture "Parallel Operation": a reading out to 10 m takes 2 x 10 / 330 = 0.06 s, so a ring of
-24 fired one at a time needs 1.45 s a scan; "the sensors have to be fired in parallel; this
+Lecture "Parallel Operation": a reading out to 10 m takes 2 x 10 / 330 = 0.06 s, so a ring of 24
+fired one at a time needs 1.45 s a scan; "the sensors have to be fired in parallel; this
 increases the risk of crosstalk". A schedule is a list of slots, each the transducers fired
 together; a slot lasts one listening window, the time of flight of an echo from max range
 (:func:`~sensormodels.sonar.time_of_flight.reading_duration`). ``"sequential"`` fires one per
-slot; ``"groups:K"`` fires K at once, spread evenly round the ring (transducers s, s + S,
-s + 2S, ... in slot s of S = ceil(N / K)), the spread that keeps them furthest apart.
+slot; ``"groups:K"`` fires K at once, spread evenly round the ring (transducers s, s + S, s +
+2S, ... in slot s of S = ceil(N / K)), the spread that keeps them furthest apart.
 
 Each reading is drawn from the beam mixture around its cone's z* (exact, with the specular rule
 of the cone). Crosstalk: when transducers i and j fire in one slot, sound from j reaches i by
 three paths: diffusely through the point P_j that echoes j's own ping (:meth:`SonarCone.echo`);
 like a mirror off the wall j's axis meets (:meth:`SonarCone.surfaces`, the wall taken straight
-there); and along j's axis mirrored once off that wall to the next surface, which scatters. i hears a path if its point lies in both transducers' one-way cones and both
-see it; the reading is half the path, and if it comes before i's own echo, i reports it (with
-the mixture's hit noise). The one-way cone is wider than the opening: the opening is the
-pulse-echo (two-way) beam, whose pattern is the square of the one-way one, so for a Gaussian
-beam pattern the one-way cone at the same level is sqrt(2) times as wide (``listening``). With
-the nominal cone for both ways, adjacent cones of a 15-degree ring never overlap and a straight
-wall's mirror point lies in i's cone only where i's own echo is shorter, so crosstalk would
-need more than one bounce. Departure: the crosstalk paths ignore the specular rule (whether
-the wall reflects towards i would need its normal at P_j).
+there); and along j's axis mirrored once off that wall to the next surface, which scatters. i
+hears a path if its point lies in both transducers' one-way cones and both see it; the reading
+is half the path, and if it comes before i's own echo, i reports it (with the mixture's hit
+noise). The one-way cone is wider than the opening: the opening is the pulse-echo (two-way)
+beam, whose pattern is the square of the one-way one, so for a Gaussian beam pattern the one-way
+cone at the same level is sqrt(2) times as wide (``listening``). With the nominal cone for both
+ways, adjacent cones of a 15-degree ring never overlap and a straight wall's mirror point lies
+in i's cone only where i's own echo is shorter, so crosstalk would need more than one bounce.
+Departure: the crosstalk paths ignore the specular rule (whether the wall reflects towards i
+would need its normal at P_j).
 
 While the robot moves, each slot fires from the pose interpolated at its firing time, and each
 reading is stamped with the time its echo was heard (the firing time plus 2 z / v).
@@ -180,7 +181,7 @@ class RingSimulator:
         fire, robot = self._firing(as_poses("poses", poses), slots, stamps, start)
         shape = fire.shape
         ranges, z_exp, cross = (np.empty(shape), np.empty(shape), np.zeros(shape, dtype=bool))
-        for s, slot in enumerate(slots):
+        for slot in slots:
             z, e, c = self._slot(robot[:, slot], slot, rng)
             ranges[:, slot], z_exp[:, slot], cross[:, slot] = z, e, c
         heard = fire + 2 * np.minimum(ranges, self.ring.max_range) / self.speed
@@ -207,8 +208,11 @@ class RingSimulator:
         fire = t0 + period * np.arange(count)[:, None] + offset[None, :]
         theta = np.unwrap(poses[:, 2])
         robot = np.stack(
-            [np.interp(fire, t, poses[:, 0]), np.interp(fire, t, poses[:, 1]),
-             wrap_angle(np.interp(fire, t, theta))],
+            [
+                np.interp(fire, t, poses[:, 0]),
+                np.interp(fire, t, poses[:, 1]),
+                wrap_angle(np.interp(fire, t, theta)),
+            ],
             axis=-1,
         )
         return fire, robot
@@ -317,7 +321,7 @@ def _mirror_points(ti: Array, tj: Array, wall: Array) -> Array:
     with np.errstate(invalid="ignore", divide="ignore"):
         s = side_j / (side_j + side_i)
     ok = (side_i > 0) & (side_j > 0) & np.isfinite(s)
-    out = np.full(ti.shape[:-1] + (2,), np.nan)
+    out = np.full((*ti.shape[:-1], 2), np.nan)
     out[ok, 0] = (tj[..., 0] + s * (mx - tj[..., 0]))[ok]
     out[ok, 1] = (tj[..., 1] + s * (my - tj[..., 1]))[ok]
     return out

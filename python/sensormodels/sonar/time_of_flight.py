@@ -31,7 +31,7 @@ Array = npt.NDArray[np.float64]
 
 def saturation_vapour_pressure(temperature_c: npt.ArrayLike) -> Array:
     """Buck's (1981) saturation vapour pressure over water, pascal."""
-    t = as_float_array("temperature_c", temperature_c)
+    t = np.asarray(as_float_array("temperature_c", temperature_c)).reshape(np.shape(temperature_c))
     return 611.21 * np.exp((18.678 - t / 234.5) * (t / (257.14 + t)))
 
 
@@ -72,7 +72,7 @@ def time_of_flight_range(
     t: npt.ArrayLike, medium: str | float = "air", **conditions: float
 ) -> Array:
     """Range d = v t / 2 of echoes heard ``t`` seconds after the ping (t >= 0)."""
-    tt = as_float_array("t", t)
+    tt = as_float_array("t", t).reshape(np.shape(t))
     if np.any(~(tt >= 0)):
         raise InvalidArgumentError(
             f"t: {tt[~(tt >= 0)].ravel()[0]} s; expected times of flight >= 0"
@@ -82,7 +82,7 @@ def time_of_flight_range(
 
 def time_of_flight(d: npt.ArrayLike, medium: str | float = "air", **conditions: float) -> Array:
     """The inverse: seconds t = 2 d / v until the echo of an obstacle ``d`` metres away."""
-    dd = as_float_array("d", d)
+    dd = as_float_array("d", d).reshape(np.shape(d))
     if np.any(~(dd >= 0)):
         raise InvalidArgumentError(f"d: {dd[~(dd >= 0)].ravel()[0]} m; expected ranges >= 0")
     return 2.0 * dd / wave_speed(medium, **conditions)
