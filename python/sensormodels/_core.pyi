@@ -166,6 +166,14 @@ class Cone:
     def surfaces(self, rays: _F64) -> _F64: ...
     def bytes(self) -> int: ...
 
+def accumulate_cones(
+    log_odds: _F32,
+    resolution: float,
+    origin: list[float],
+    sensors: _F64,
+    ranges: _F64,
+    model: list[float],
+) -> tuple[int, int, int]: ...
 def sonar_log_likelihood(
     params: BeamParams,
     cone: Cone,

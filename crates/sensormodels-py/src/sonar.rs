@@ -2,12 +2,12 @@
 
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
-    PyUntypedArrayMethods,
+    PyReadwriteArray2, PyUntypedArrayMethods,
 };
 use pyo3::prelude::*;
 use sensormodels::models::beam::Density;
 use sensormodels::raycast::{Obstacles, RayCast};
-use sensormodels::sonar::{self, cone, table};
+use sensormodels::sonar::{self, cone, inverse, table};
 
 use crate::beam::{BeamTable, Params};
 use crate::errors::run;
@@ -150,7 +150,39 @@ fn sonar_log_likelihood<'py>(
     Ok(out.into_pyarray(py))
 }
 
+/// Adds [PR] Table 9.2's cone updates of readings `ranges` (M,) from transducer poses
+/// `sensors` (M, 3) to `log_odds`; model = (l_occ, l_free, alpha, beta, z_max). Returns
+/// (hits, cleared, skipped).
+#[pyfunction]
+fn accumulate_cones<'py>(
+    py: Python<'py>,
+    mut log_odds: PyReadwriteArray2<'py, f32>,
+    resolution: f64,
+    origin: [f64; 2],
+    sensors: PyReadonlyArray2<'py, f64>,
+    ranges: PyReadonlyArray1<'py, f64>,
+    model: [f64; 5],
+) -> PyResult<(usize, usize, usize)> {
+    let (height, width) = (log_odds.shape()[0], log_odds.shape()[1]);
+    let cells = log_odds.as_slice_mut()?;
+    let (s, r) = (sensors.as_slice()?, ranges.as_slice()?);
+    let model = inverse::ConeInverse {
+        l_occ: model[0],
+        l_free: model[1],
+        alpha: model[2],
+        beta: model[3],
+        z_max: model[4],
+    };
+    let c = run(py, || {
+        let spec =
+            sensormodels::grid::GridSpec::new(width, height, resolution, origin[0], origin[1])?;
+        inverse::accumulate_cones(cells, &spec, s, r, &model)
+    })?;
+    Ok((c.hits, c.cleared, c.skipped))
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Cone>()?;
+    m.add_function(wrap_pyfunction!(accumulate_cones, m)?)?;
     m.add_function(wrap_pyfunction!(sonar_log_likelihood, m)?)
 }

@@ -157,3 +157,29 @@ class SonarScan:
     def angles(self) -> Array:
         """Each reading's axis heading on the robot, ``(K,)``."""
         return np.ascontiguousarray(self.ring.mounts[:, 2])
+
+
+@dataclass(frozen=True)
+class SonarLog:
+    """A log of sonar scans of one ring: ``ranges`` ``(M, K)``, their ``stamps`` (s, or None),
+    the robot's ``poses`` ``(M, 3)`` when known (odometry or a reference), where it came from,
+    per-scan ``labels`` where the log has them, and what the reader left out (``notes``)."""
+
+    ring: SonarRing
+    ranges: Array
+    stamps: Array | None
+    poses: Array | None
+    source: str
+    labels: list[str] | None = None
+    notes: tuple[str, ...] = ()
+
+    def __len__(self) -> int:
+        return int(self.ranges.shape[0])
+
+    def scans(self) -> list[SonarScan]:
+        """Each row as a :class:`SonarScan`."""
+        return [SonarScan(z, self.ring) for z in self.ranges]
+
+    def no_echo_share(self) -> float:
+        """The share of readings with no echo (at or beyond max range)."""
+        return float(np.mean(self.ranges >= self.ring.max_range))

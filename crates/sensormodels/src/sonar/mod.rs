@@ -3,6 +3,7 @@
 //! transducers from many poses with the beam mixture of [PR] Table 6.1 around the cone's z*.
 
 pub mod cone;
+pub mod inverse;
 pub mod table;
 
 use rayon::prelude::*;
