@@ -24,8 +24,9 @@ def room() -> sm.OccupancyGrid:
     return sm.OccupancyGrid(data, 0.05, (0.0, 0.0, 0.0))
 
 
-def free_poses(grid, n, rng):
-    free = np.argwhere(grid.state == sm.CellState.FREE)
+def free_poses(grid, n, rng, margin=0.0):
+    """Poses in free cells at least ``margin`` metres from every obstacle."""
+    free = np.argwhere((grid.state == sm.CellState.FREE) & (sm.distance_transform(grid) >= margin))
     pick = free[rng.integers(0, len(free), n)]
     xy = (pick[:, ::-1] + rng.uniform(0, 1, (n, 2))) * grid.resolution
     return np.column_stack([xy, rng.uniform(-np.pi, np.pi, n)])
@@ -169,10 +170,12 @@ def test_readings_are_stamped_while_the_robot_moves():
 
 def test_the_sonar_beam_model_fit_recovers_the_mixture_the_simulator_drew():
     grid = room()
-    ring = sm.SonarRing.uniform(24, max_range=5.0)
-    mixture = sm.BeamParams(0.7, 0.15, 0.05, 0.1, 0.04, 1.0, 5.0)
+    # 10 m of range in a 6 m x 5 m room: every cone meets a wall, so every reading is drawn
+    # from the mixture (a cone that meets nothing reads max range, the time-out).
+    ring = sm.SonarRing.uniform(24, max_range=10.0)
+    mixture = sm.BeamParams(0.7, 0.15, 0.05, 0.1, 0.04, 1.0, 10.0)
     sim = sm.RingSimulator(grid, ring, mixture)
-    poses = free_poses(grid, 3000, np.random.default_rng(5))
+    poses = free_poses(grid, 3000, np.random.default_rng(5), margin=0.3)  # the ring off the walls
     scans = sim.simulate(poses, "sequential", rng=6).scans()
     fit = sm.SonarBeamParams.fit(scans, poses, grid, opening=ring.opening)
     got = fit.params.mixture

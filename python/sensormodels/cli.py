@@ -1,4 +1,5 @@
-"""The ``sensormodels`` command line: demo, map build / info, log info, fit, score."""
+"""The ``sensormodels`` command line: demo, map build / info, log info, fit, score, match,
+localize, simulate."""
 
 from __future__ import annotations
 
@@ -15,7 +16,8 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
-from .errors import SensorModelsError
+from .cli_simulate import add_simulate, sonar_log_info
+from .errors import FileFormatError, SensorModelsError
 from .grid import OccupancyGrid
 from .io.log import read_log
 from .mapping import build_map
@@ -60,8 +62,31 @@ def _print(info: dict[str, Any], as_json: bool, title: str) -> None:
 
 
 def cmd_log_info(args: argparse.Namespace) -> int:
-    _print(_log_info(read_log(args.log)), args.json, str(args.log))
+    path = Path(args.log)
+    if args.poses is not None or path.suffix in (".data", ".csv", ".txt"):
+        info = sonar_log_info(path, args.poses)
+    else:
+        try:
+            info = _log_info(read_log(path))
+        except FileFormatError as laser_error:
+            if path.suffix != ".bag":
+                raise
+            try:  # a bag without LaserScan: a sonar ring's PointCloud?
+                info = sonar_log_info(path, None)
+            except FileFormatError:
+                raise laser_error from None
+    _print(info, args.json, str(args.log))
     return 0
+
+
+def _run(func: Any) -> Any:
+    """A command that returns its output as a dict, printed as a table or JSON."""
+
+    def command(args: argparse.Namespace) -> int:
+        _print(func(args), args.json, f"{args.command} {getattr(args, 'sensor', '')}".strip())
+        return 0
+
+    return command
 
 
 def cmd_map_info(args: argparse.Namespace) -> int:
@@ -374,9 +399,12 @@ def _add_localize(sub: Any) -> None:
 
 def _add_log(sub: Any) -> None:
     """``log info``."""
-    log_cmd = sub.add_parser("log", help="laser logs").add_subparsers(dest="action", required=True)
+    log_cmd = sub.add_parser("log", help="laser and sonar logs").add_subparsers(
+        dest="action", required=True
+    )
     log_info = log_cmd.add_parser("info", help="scans, beams and geometry of a log")
     log_info.add_argument("log")
+    log_info.add_argument("--poses", help="the pose file of an 8-sonar text log")
     log_info.add_argument("--json", action="store_true")
     log_info.set_defaults(func=cmd_log_info)
 
@@ -388,6 +416,7 @@ def parser() -> argparse.ArgumentParser:
 
     for add in (_add_demo_and_map, _add_fit_and_score, _add_match, _add_localize, _add_log):
         add(sub)
+    add_simulate(sub, _run)
     return p
 
 

@@ -70,7 +70,8 @@ def read_sonar_bag(
     except FileFormatError:
         raise
     except Exception as exc:  # rosbags raises its own types for broken bags
-        raise FileFormatError(path, f"rosbags cannot read this bag ({type(exc).__name__}: {exc})")
+        why = f"rosbags cannot read this bag ({type(exc).__name__}: {exc})"
+        raise FileFormatError(path, why) from None
     clouds = [m for t, m in messages if t == sonar]
     odometry = [m for t, m in messages if t == odom]
     return _sonar_log(path, ring, clouds, odometry)
@@ -145,7 +146,8 @@ def read_udacity8(measurements: str | Path, poses: str | Path) -> SonarLog:
     poses_si = np.column_stack([pose[:, 1] / 1000, pose[:, 2] / 1000, np.radians(pose[:, 3] / 10)])
     z = m[:, 1:] / 1000
     z[m[:, 1:] >= 5110] = np.inf
-    return SonarLog(ring, z, m[:, 0], poses_si, str(mpath))
+    notes = ("stamps as logged (the upstream gives no unit)",)
+    return SonarLog(ring, z, m[:, 0], poses_si, str(mpath), notes=notes)
 
 
 def read_scitos(path: str | Path) -> SonarLog:

@@ -13,7 +13,7 @@ import numpy.typing as npt
 
 from .. import _core
 from .._validation import as_pose, as_poses, positive
-from ..errors import ShapeError
+from ..errors import InvalidArgumentError, ShapeError
 from ..geometry import compose
 from ..grid import FREE_THRESH, OCCUPIED_THRESH, OccupancyGrid
 from ..mapping import MapResult, _inverse_model
@@ -38,7 +38,10 @@ def build_sonar_map(
     """
     resolution = positive("resolution", resolution)
     l_occ, l_free = _inverse_model(p_occupied, p_free)
-    robot = as_poses("poses", log.poses if poses is None else poses)
+    given = log.poses if poses is None else poses
+    if given is None:
+        raise InvalidArgumentError(f"poses: {log.source} has no poses; pass poses=")
+    robot = as_poses("poses", given)
     if len(robot) != len(log):
         raise ShapeError(f"poses: {len(robot)} poses for {len(log)} scans")
     mounts = compose(as_pose("sensor_pose", sensor_pose), log.ring.mounts)

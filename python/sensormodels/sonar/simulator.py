@@ -297,11 +297,12 @@ class RingSimulator:
 
     def _draw(self, z_exp: Array, rng: np.random.Generator, hit_only: bool = False) -> Array:
         """Readings around ``z_exp`` from the mixture (only its hit Gaussian with
-        ``hit_only``); +inf stays +inf; without a mixture, z* itself."""
+        ``hit_only``); a lost ping (z* at max range) reads max range, the time-out, and +inf
+        stays +inf; without a mixture, z* itself."""
         if self.mixture is None:
             return z_exp.copy()
-        finite = np.isfinite(z_exp)
-        out = np.full(z_exp.shape, np.inf)
+        finite = np.isfinite(z_exp) & (z_exp < self.ring.max_range)
+        out = np.where(np.isfinite(z_exp), self.ring.max_range, np.inf)
         if hit_only:
             sigma = self.mixture.sigma_hit
             out[finite] = np.clip(z_exp[finite] + rng.normal(0, sigma, finite.sum()), 0, None)

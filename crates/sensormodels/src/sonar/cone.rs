@@ -186,6 +186,43 @@ pub struct Cone {
     /// Distance transform of the blocked cells (cells): the search's lower bound and the
     /// surface normals.
     distance: Vec<f32>,
+    /// Per row j (from -1, the border), the columns of the blocked cells that touch a
+    /// non-blocked one, ascending: the nearest blocked point of a sector seen from a free cell
+    /// lies on one of them, so the search visits only these (a map's walls, not its area).
+    surface: Vec<Vec<i32>>,
+}
+
+/// The rows of [`Cone::surface`]: blocked cells with a non-blocked 4-neighbour, and with the
+/// border a wall, the ring of cells just off the map.
+fn surface_cells(obs: &Obstacles) -> Vec<Vec<i32>> {
+    let spec = obs.spec();
+    let (w, h) = (spec.width as i64, spec.height as i64);
+    let hit = obs.off_map() == OffMap::Hit;
+    (-1..=h)
+        .map(|j| {
+            if j < 0 || j >= h {
+                return if hit {
+                    (-1..=w as i32).collect()
+                } else {
+                    Vec::new()
+                };
+            }
+            let mut row: Vec<i32> = (0..w)
+                .filter(|&i| {
+                    obs.is_blocked(i, j)
+                        && [(1, 0), (-1, 0), (0, 1), (0, -1)]
+                            .iter()
+                            .any(|(di, dj)| !obs.is_blocked(i + di, j + dj))
+                })
+                .map(|i| i as i32)
+                .collect();
+            if hit {
+                row.insert(0, -1);
+                row.push(w as i32);
+            }
+            row
+        })
+        .collect()
 }
 
 /// Checks an opening angle in radians: in (0, 2 pi).
@@ -220,7 +257,9 @@ impl Cone {
         }
         let spec = *obstacles.spec();
         let distance = distance_transform(obstacles.blocked(), spec.width, spec.height);
+        let surface = surface_cells(&obstacles);
         Ok(Cone {
+            surface,
             obstacles,
             half: opening / 2.0,
             specular,
@@ -284,24 +323,16 @@ impl Cone {
     /// `w` from (gx, gy), and its nearest point relative to (gx, gy).
     fn search(&self, gx: f64, gy: f64, w: &Wedge, r: f64) -> Option<(f64, f64, f64)> {
         let (x0, y0, x1, y1) = w.bounds(r);
-        let spec = self.obstacles.spec();
-        let clamp = |v: f64, n: usize| {
-            if self.obstacles.off_map() == OffMap::Hit {
-                v.floor() as i64
-            } else {
-                (v.floor() as i64).clamp(0, n as i64 - 1)
-            }
-        };
-        let (i0, i1) = (clamp(gx + x0, spec.width), clamp(gx + x1, spec.width));
-        let (j0, j1) = (clamp(gy + y0, spec.height), clamp(gy + y1, spec.height));
+        let rows = self.surface.len() as i64; // rows -1 ..= height
+        let (j0, j1) = ((gy + y0).floor() as i64, (gy + y1).floor() as i64);
+        let (i0, i1) = ((gx + x0).floor() as i32, (gx + x1).floor() as i32);
         let mut best = r;
         let mut found = None;
-        for j in j0..=j1 {
-            for i in i0..=i1 {
-                if !self.obstacles.is_blocked(i, j) {
-                    continue;
-                }
-                let (cx, cy) = (i as f64 - gx, j as f64 - gy);
+        for j in j0.max(-1)..=j1.min(rows - 2) {
+            let row = &self.surface[(j + 1) as usize];
+            let start = row.partition_point(|&i| i < i0);
+            for &i in row[start..].iter().take_while(|&&i| i <= i1) {
+                let (cx, cy) = (f64::from(i) - gx, j as f64 - gy);
                 // The square's centre is within a half-diagonal of each of its points.
                 if (cx + 0.5).hypot(cy + 0.5) - std::f64::consts::FRAC_1_SQRT_2 > best {
                     continue;
@@ -418,7 +449,8 @@ impl RayCast for Cone {
     }
 
     fn bytes(&self) -> usize {
-        self.obstacles.bytes() + self.distance.len() * 4
+        let surface: usize = self.surface.iter().map(|r| r.len() * 4).sum();
+        self.obstacles.bytes() + self.distance.len() * 4 + surface
     }
 
     /// The cone's range (metres) from (x, y) with axis `theta`.
