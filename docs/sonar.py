@@ -8,7 +8,7 @@ ultrasound]`` (``--report-only`` rewrites the .md from ``docs/sonar.json``). Thr
   and map (in-sample: there is no other map of that corridor), with and without specular walls;
 - SCITOS G5 24-ring (UCI wall-following data): its real share of no-echo readings and of isolated
   short readings, next to the ring simulator's in a room, each schedule;
-- the ultrasound question: a simulated 24-ring (15 deg, 10 m) driven along the corrected Intel and
+- the ultrasound question: a simulated 24-ring (15 deg, 5 m) driven along the corrected Intel and
   FR079 trajectories on their maps (from the even scans), the particle filter from a global start
   on the raw odometry with (a) the sonar beam model on the cone and (b) the likelihood field on
   the end point of the cone's axis, in an ideal world (every surface echoes, one transducer at a
@@ -46,6 +46,9 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _logs import IMG, LOGS, ROOT, machine
 
 SONAR_DATA = ROOT.parent / "shared" / "data" / "sonar"
+#: The simulated ring's range: 5 m, the Pioneer's and the SCITOS's (the lecture's 10 m makes the
+#: specular cone's table 2.4 times as slow to build: a lost ping searches its whole sector).
+RANGE = 5.0
 CRITICAL = np.radians(30.0)
 #: The simulated transducers' noise: 3 cm, a few short and random readings (the Pioneer fit's
 #: z_short and z_rand are near these).
@@ -268,7 +271,7 @@ def localize(log, grid, model, scans, motion_model, seed) -> dict[str, Any]:
 
 def ultrasound(seeds: int) -> list[dict[str, Any]]:
     rows = []
-    ring = sm.SonarRing.uniform(24, radius=0.2, max_range=10.0)
+    ring = sm.SonarRing.uniform(24, radius=0.2, max_range=RANGE)
     for name, path in LOGS.items():
         if not path.is_file():
             print(f"{name}: {path} absent, skipped")
@@ -276,7 +279,7 @@ def ultrasound(seeds: int) -> list[dict[str, Any]]:
         log = read_log(path)
         map_scans, fit_scans, _ = held_out_split(len(log))
         grid = build_map(log.select(map_scans), 0.05).grid
-        motion_model = settings_for(mixture(10.0), GLOBAL_START).motion
+        motion_model = settings_for(mixture(RANGE), GLOBAL_START).motion
         for world_name, world in WORLDS.items():
             sim = sm.RingSimulator(
                 grid,
@@ -413,9 +416,9 @@ def report(results: dict[str, Any], seeds: int) -> str:
         lines += [
             "## Will it work for ultrasound sensors?",
             "",
-            "A simulated ring of 24 transducers (15 deg, 10 m, on a 0.2 m circle) read at every "
-            "scan's corrected pose of the Intel and FR079 logs, on the map of the even scans "
-            "(the same map for the simulation and the filter: no map error); readings drawn "
+            f"A simulated ring of 24 transducers (15 deg, {RANGE:g} m, on a 0.2 m circle) read "
+            "at every scan's corrected pose of the Intel and FR079 logs, on the map of the even "
+            "scans (the same map for the simulation and the filter: no map error); readings drawn "
             "from the beam mixture "
             + ", ".join(f"{k} {v}" for k, v in NOISE.items())
             + " around the cone's z*. Each model fitted by EM on simulated rings at the scans "

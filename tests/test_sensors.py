@@ -30,6 +30,18 @@ def test_encoders_drive_straight_and_round_a_circle_exactly():
         sm.WheelEncoderModel(wheel_base=0.0)
 
 
+def test_encoder_slip_is_learned_from_true_motions():
+    truth = sm.WheelEncoderModel(2048, 0.05, 0.3, slip=0.04, floor=0.003)
+    rng = np.random.default_rng(6)
+    ticks = rng.uniform(-1000, 1000, (4000, 2))  # turns within 1 rad: a pose pair tells them
+    start = np.zeros((1, 3))
+    after = np.vstack([truth.propagate(start, t, rng) for t in ticks[:4000]])
+    before = np.zeros_like(after)
+    fit = sm.WheelEncoderModel(2048, 0.05, 0.3).fit(before, after, ticks[:4000]).params
+    assert fit.slip == pytest.approx(0.04, rel=0.05)
+    assert fit.floor == pytest.approx(0.003, rel=0.15)
+
+
 def test_gps_residuals_follow_the_mixture_and_em_recovers_it():
     p = sm.GpsParams(sigma=1.5, z_outlier=0.1, outlier_radius=30.0)
     rng = np.random.default_rng(2)

@@ -16,13 +16,15 @@ the lateral part of a pose change is not scored).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
+from scipy import optimize
 
 from .._validation import as_float_array, as_poses, positive
 from ..errors import InvalidArgumentError
+from ..fit import FitResult
 from ..geometry import compose, relative, wrap_angle
 
 Array = npt.NDArray[np.float64]
@@ -112,6 +114,31 @@ class WheelEncoderModel:
             raise InvalidArgumentError(f"after: {len(b)} poses for {len(a)} before")
         left, right = _travels(relative(a, b).reshape(-1, 3), self.wheel_base)
         return np.column_stack([left, right]) - self.travel(u)
+
+    def fit(
+        self, before: npt.ArrayLike, after: npt.ArrayLike, ticks: npt.ArrayLike
+    ) -> FitResult[WheelEncoderModel]:
+        """Maximum likelihood ``slip`` and ``floor`` from true pose pairs ``(N, 3)`` and their
+        ticks ``(N, 2)`` (the geometry kept): the slips' Gaussians, sd = slip |d| + floor, a
+        two-parameter optimisation in log space (no closed form). Each step must turn by less
+        than pi: a pose pair cannot tell a larger turn."""
+        t = as_float_array("ticks", ticks)
+        a, b = as_poses("before", before), as_poses("after", after)
+        if t.shape != (len(a), 2):
+            raise InvalidArgumentError(f"ticks: shape {t.shape}; expected ({len(a)}, 2)")
+        left, right = _travels(relative(a, b).reshape(-1, 3), self.wheel_base)
+        travel = self.travel(t)
+        err, d = (np.column_stack([left, right]) - travel).ravel(), np.abs(travel).ravel()
+
+        def nll(x: Array) -> float:
+            sd = np.exp(x[0]) * d + np.exp(x[1])
+            return float(np.mean(0.5 * (err / sd) ** 2 + np.log(sd)))
+
+        x0 = np.log([max(self.slip, 1e-4), self.floor])
+        result = optimize.minimize(nll, x0, method="Nelder-Mead", options={"xatol": 1e-8})
+        slip, floor = (float(v) for v in np.exp(result.x))
+        fitted = replace(self, slip=slip, floor=floor)
+        return FitResult(fitted, bool(result.success), int(result.nit), [-float(result.fun)])
 
     def logpdf(self, before: npt.ArrayLike, after: npt.ArrayLike, u: npt.ArrayLike) -> Array:
         """log p(wheel travels of before -> after | ticks u): the two slips' Gaussians."""

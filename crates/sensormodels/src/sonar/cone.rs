@@ -186,10 +186,44 @@ pub struct Cone {
     /// Distance transform of the blocked cells (cells): the search's lower bound and the
     /// surface normals.
     distance: Vec<f32>,
+    /// Per free cell, the unit Sobel gradient of `distance` (NaN where blocked or flat); empty
+    /// without the specular rule, which alone reads it.
+    normals: Vec<[f32; 2]>,
     /// Per row j (from -1, the border), the columns of the blocked cells that touch a
     /// non-blocked one, ascending: the nearest blocked point of a sector seen from a free cell
     /// lies on one of them, so the search visits only these (a map's walls, not its area).
     surface: Vec<Vec<i32>>,
+}
+
+/// The outward surface normal seen from each free cell: the unit Sobel gradient of the
+/// distance transform there (off the map the cell's own value stands in), NaN where the cell
+/// is blocked or the gradient vanishes (diffuse).
+fn sobel_normals(obs: &Obstacles, distance: &[f32]) -> Vec<[f32; 2]> {
+    let spec = obs.spec();
+    let (w, h) = (spec.width as i64, spec.height as i64);
+    let mut out = vec![[f32::NAN; 2]; spec.len()];
+    for j in 0..h {
+        for i in 0..w {
+            let k = spec.index(i as usize, j as usize);
+            if obs.blocked()[k] {
+                continue;
+            }
+            let at = |di: i64, dj: i64| {
+                let (a, b) = (i + di, j + dj);
+                let (a, b) = if spec.contains(a, b) { (a, b) } else { (i, j) };
+                f64::from(distance[spec.index(a as usize, b as usize)])
+            };
+            let gx =
+                at(1, -1) + 2.0 * at(1, 0) + at(1, 1) - at(-1, -1) - 2.0 * at(-1, 0) - at(-1, 1);
+            let gy =
+                at(-1, 1) + 2.0 * at(0, 1) + at(1, 1) - at(-1, -1) - 2.0 * at(0, -1) - at(1, -1);
+            let norm = gx.hypot(gy);
+            if norm > 1e-6 && norm.is_finite() {
+                out[k] = [(gx / norm) as f32, (gy / norm) as f32];
+            }
+        }
+    }
+    out
 }
 
 /// The rows of [`Cone::surface`]: blocked cells with a non-blocked 4-neighbour, and with the
@@ -258,7 +292,13 @@ impl Cone {
         let spec = *obstacles.spec();
         let distance = distance_transform(obstacles.blocked(), spec.width, spec.height);
         let surface = surface_cells(&obstacles);
+        let normals = if specular.is_some() {
+            sobel_normals(&obstacles, &distance)
+        } else {
+            Vec::new()
+        };
         Ok(Cone {
+            normals,
             surface,
             obstacles,
             half: opening / 2.0,
@@ -326,8 +366,10 @@ impl Cone {
         let rows = self.surface.len() as i64; // rows -1 ..= height
         let (j0, j1) = ((gy + y0).floor() as i64, (gy + y1).floor() as i64);
         let (i0, i1) = ((gx + x0).floor() as i32, (gx + x1).floor() as i32);
+        let plain = self.specular.is_none();
         let mut best = r;
         let mut found = None;
+        let mut candidates = Vec::new();
         for j in j0.max(-1)..=j1.min(rows - 2) {
             let row = &self.surface[(j + 1) as usize];
             let start = row.partition_point(|&i| i < i0);
@@ -337,15 +379,24 @@ impl Cone {
                 if (cx + 0.5).hypot(cy + 0.5) - std::f64::consts::FRAC_1_SQRT_2 > best {
                     continue;
                 }
-                if let Some((d, px, py)) = w.nearest(cx, cy) {
-                    if d <= best && self.heard(gx, gy, px, py, d) {
+                match w.nearest(cx, cy) {
+                    Some((d, px, py)) if d <= best && plain => {
                         best = d;
                         found = Some((d, px, py));
                     }
+                    Some(hit) if hit.0 <= r && !plain => candidates.push(hit),
+                    _ => {}
                 }
             }
         }
-        found
+        if plain {
+            return found;
+        }
+        // Nearest first, so that only the few nearest walk their line of sight.
+        candidates.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        candidates
+            .into_iter()
+            .find(|&(d, px, py)| self.heard(gx, gy, px, py, d))
     }
 
     /// Whether the blocked point (gx + px, gy + py) at distance d echoes back to (gx, gy).
@@ -357,11 +408,13 @@ impl Cone {
             return true;
         }
         let (ux, uy) = (px / d, py / d);
-        let end = d * (1.0 - 1e-9) - 1e-9;
-        if end > 0.0 && walk(&self.obstacles, gx, gy, ux, uy, end).is_some() {
-            return false; // something nearer stands in the line of sight
+        // The normal first: it is a few lookups, the line of sight a walk of d cells.
+        if !self.echoes(gx + px, gy + py, (ux, uy), d, s.critical) {
+            return false;
         }
-        self.echoes(gx + px, gy + py, (ux, uy), d, s.critical)
+        let end = d * (1.0 - 1e-9) - 1e-9;
+        // Nothing nearer may stand in the line of sight.
+        end <= 0.0 || walk(&self.obstacles, gx, gy, ux, uy, end).is_none()
     }
 
     /// Whether sound arriving along unit `u` at surface point (x, y), `d` cells from its
@@ -379,22 +432,8 @@ impl Cone {
     fn normal(&self, x: f64, y: f64) -> Option<(f64, f64)> {
         let spec = self.obstacles.spec();
         let (i, j) = spec.cell_at(x, y)?;
-        if self.obstacles.blocked()[spec.index(i, j)] {
-            return None;
-        }
-        let at = |di: i64, dj: i64| {
-            let (a, b) = (i as i64 + di, j as i64 + dj);
-            let (a, b) = if spec.contains(a, b) {
-                (a, b)
-            } else {
-                (i as i64, j as i64)
-            };
-            f64::from(self.distance[spec.index(a as usize, b as usize)])
-        };
-        let gx = at(1, -1) + 2.0 * at(1, 0) + at(1, 1) - at(-1, -1) - 2.0 * at(-1, 0) - at(-1, 1);
-        let gy = at(-1, 1) + 2.0 * at(0, 1) + at(1, 1) - at(-1, -1) - 2.0 * at(0, -1) - at(1, -1);
-        let norm = gx.hypot(gy);
-        (norm > 1e-6 && norm.is_finite()).then(|| (gx / norm, gy / norm))
+        let [nx, ny] = self.normals.get(spec.index(i, j))?;
+        nx.is_finite().then_some((f64::from(*nx), f64::from(*ny)))
     }
 
     /// The first surface on the axis from world (x, y) along `theta`: its distance (metres),
@@ -450,7 +489,7 @@ impl RayCast for Cone {
 
     fn bytes(&self) -> usize {
         let surface: usize = self.surface.iter().map(|r| r.len() * 4).sum();
-        self.obstacles.bytes() + self.distance.len() * 4 + surface
+        self.obstacles.bytes() + self.distance.len() * 4 + self.normals.len() * 8 + surface
     }
 
     /// The cone's range (metres) from (x, y) with axis `theta`.
