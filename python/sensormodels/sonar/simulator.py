@@ -17,11 +17,10 @@ hears a path if its point lies in both transducers' one-way cones and both see i
 is half the path, and if it comes before i's own echo, i reports it (with the mixture's hit
 noise). The one-way cone is wider than the opening: the opening is the pulse-echo (two-way)
 beam, whose pattern is the square of the one-way one, so for a Gaussian beam pattern the one-way
-cone at the same level is sqrt(2) times as wide (``listening``). With the nominal cone for both
-ways, adjacent cones of a 15-degree ring never overlap and a straight wall's mirror point lies
-in i's cone only where i's own echo is shorter, so crosstalk would need more than one bounce.
-Departure: the crosstalk paths ignore the specular rule (whether the wall reflects towards i
-would need its normal at P_j).
+cone at the same level is sqrt(2) times as wide (``listening``). With the nominal cone both
+ways, adjacent cones of a 15-degree ring would never overlap and a straight wall's mirror point
+would lie in i's cone only where i's own echo is shorter. Departure: the crosstalk paths ignore
+the specular rule (whether the wall reflects towards i would need its normal at P_j).
 
 While the robot moves, each slot fires from the pose interpolated at its firing time, and each
 reading is stamped with the time its echo was heard (the firing time plus 2 z / v).

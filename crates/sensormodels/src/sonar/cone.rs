@@ -186,8 +186,8 @@ pub struct Cone {
     /// Distance transform of the blocked cells (cells): the search's lower bound and the
     /// surface normals.
     distance: Vec<f32>,
-    /// Per free cell, the unit Sobel gradient of `distance` (NaN where blocked or flat); empty
-    /// without the specular rule, which alone reads it.
+    /// Per cell, the unit Sobel gradient of `distance` (NaN where blocked or flat): the specular
+    /// rule, the bounce and [`Cone::surface`] read it.
     normals: Vec<[f32; 2]>,
     /// Per row j (from -1, the border), the columns of the blocked cells that touch a
     /// non-blocked one, ascending: the nearest blocked point of a sector seen from a free cell
@@ -292,11 +292,7 @@ impl Cone {
         let spec = *obstacles.spec();
         let distance = distance_transform(obstacles.blocked(), spec.width, spec.height);
         let surface = surface_cells(&obstacles);
-        let normals = if specular.is_some() {
-            sobel_normals(&obstacles, &distance)
-        } else {
-            Vec::new()
-        };
+        let normals = sobel_normals(&obstacles, &distance);
         Ok(Cone {
             normals,
             surface,
