@@ -4,6 +4,7 @@
 
 pub mod cone;
 pub mod inverse;
+pub mod sector;
 pub mod table;
 
 use rayon::prelude::*;
