@@ -331,23 +331,27 @@ def median(values: list[float]) -> float | None:
 
 def ultrasound_table(rows: list[dict[str, Any]]) -> list[str]:
     lines = [
-        "| log | world | model | converged | median first within (scan) | median RMSE once "
-        "converged (cm) | median RMSE after first within (cm) | coverage of the true pose by "
-        "the 95 % region, once converged | crosstalk share | ms an update |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| log | world | model | converged | median first within (scan) | median share within "
+        "after | median RMSE after first within (cm) | median RMSE once converged (cm) | "
+        "coverage of the true pose by the 95 % region, after first within | crosstalk share | "
+        "ms an update |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     keys = dict.fromkeys((r["log"], r["world"], r["model"]) for r in rows)
     for key in keys:
         group = [r for r in rows if (r["log"], r["world"], r["model"]) == key]
         first = [r["first_within_at_scan"] for r in group if r["first_within_at_scan"] is not None]
+        share = [r["within_after_first"] for r in group if r["within_after_first"] is not None]
         good = [r["rmse_m"] for r in group if r["converged"]]
         after = [r["rmse_after_first_m"] for r in group if r["rmse_after_first_m"] is not None]
-        cover = [r["coverage_once_converged"] for r in group if r["converged"]]
-        c = median(cover)
+        cover = median([r["coverage_after_first"] for r in group if r["coverage_after_first"]])
+        within = median(share)
         lines.append(
             f"| {key[0]} | {key[1]} | {key[2]} | {len(good)} of {len(group)} | "
-            f"{median(first) if first else '-'} | {cm(median(good))} | {cm(median(after))} | "
-            f"{'-' if c is None else f'{c:.0%}'} | {group[0]['crosstalk']:.1%} | "
+            f"{median(first) if first else '-'} | "
+            f"{'-' if within is None else f'{within:.1%}'} | {cm(median(after))} | "
+            f"{cm(median(good))} | {'-' if cover is None else f'{cover:.0%}'} | "
+            f"{group[0]['crosstalk']:.1%} | "
             f"{np.median([r['ms_per_update'] for r in group]):.0f} |"
         )
     return lines
@@ -427,7 +431,7 @@ def report(results: dict[str, Any], seeds: int) -> str:
             "odometry with the project's global-start noise, all 24 readings untempered, "
             "the sonar beam model on a 120-heading cone table. *Converged* = within 0.2 m and "
             "0.1 rad of the reference and staying within to the end. *Coverage* = the share of "
-            "scans, once converged, whose reference pose lies in the 95 % region of the "
+            "scans from the first within whose reference pose lies in the 95 % region of the "
             "particle cloud's Gaussian (95 % when calibrated, less when overconfident).",
             "",
         ]

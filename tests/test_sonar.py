@@ -7,6 +7,8 @@ import itertools
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import sensormodels as sm
 from sensormodels.sonar import firing_schedule, reading_duration
@@ -212,3 +214,31 @@ def test_bad_rings_and_schedules_are_named():
     ring = sm.SonarRing.uniform(4)
     with pytest.raises(sm.ShapeError, match="ranges"):
         sm.SonarScan(np.ones(3), ring)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    cells=st.lists(st.tuples(st.integers(0, 19), st.integers(0, 19)), min_size=1, max_size=40),
+    x=st.floats(0.0, 1.0),
+    y=st.floats(0.0, 1.0),
+    theta=st.floats(-np.pi, np.pi),
+    opening=st.floats(0.01, 6.2),
+)
+def test_the_cone_lies_between_the_nearest_obstacle_and_any_ray_of_its_fan(
+    cells, x, y, theta, opening
+):
+    data = np.zeros((20, 20), dtype=np.int8)
+    for i, j in cells:
+        data[j, i] = 100
+    grid = sm.OccupancyGrid(data, 0.05, (0.0, 0.0, 0.0))
+    pose = np.array([[x, y, theta]])
+    got = sm.SonarCone(grid, opening, 2.0).cast(pose, [[0.0, 0.0, 0.0]])[0, 0]
+    if got == 0.0:
+        return  # the transducer stands in an obstacle
+    # Below: the distance to the nearest obstacle anywhere (point to square, brute force).
+    blocked = np.argwhere(data == 100)[:, ::-1] * 0.05
+    dx = np.maximum(np.maximum(blocked[:, 0] - x, 0.0), x - (blocked[:, 0] + 0.05))
+    dy = np.maximum(np.maximum(blocked[:, 1] - y, 0.0), y - (blocked[:, 1] + 0.05))
+    assert got >= min(np.hypot(dx, dy).min(), 2.0) - 1e-9
+    # Above: every ray of the fan hits a blocked point of the sector, or nothing within 2 m.
+    assert got <= dense_fan(grid, pose, opening, 2.0, rays=501)[0] + 1e-9
