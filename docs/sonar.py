@@ -39,6 +39,7 @@ from sensormodels.io.log import read_log
 from sensormodels.io.sonar import read_scitos, read_sonar_bag
 from sensormodels.localization import KLDSampling, MonteCarloLocalization
 from sensormodels.mapping import build_map
+from sensormodels.models.sonar_beam import readings_and_cone
 from sensormodels.presets import GLOBAL_KLD, GLOBAL_START
 from sensormodels.sonar.mapping import build_sonar_map
 
@@ -49,6 +50,9 @@ SONAR_DATA = ROOT.parent / "shared" / "data" / "sonar"
 #: The simulated ring's range: 5 m, the Pioneer's and the SCITOS's (the lecture's 10 m makes the
 #: specular cone's table 2.4 times as slow to build: a lost ping searches its whole sector).
 RANGE = 5.0
+#: Per-log filter settings, as docs/localization.py: FR079's odometry never reports reversing
+#: (its translation noise is twice the step, alpha3 = 4, to take the robot backwards too).
+PER_LOG = {"Intel": {}, "FR079": {"alpha3": 4.0}}
 CRITICAL = np.radians(30.0)
 #: The simulated transducers' noise: 3 cm, a few short and random readings (the Pioneer fit's
 #: z_short and z_rand are near these).
@@ -93,6 +97,7 @@ def pioneer() -> dict[str, Any]:
             "sigma_hit": m.sigma_hit,
             "lambda_short": m.lambda_short,
             "log_likelihood_per_reading": fit.log_likelihood_per_beam,
+            **residual_shares(log, grid, opening),
         }
     picture(grid, log)
     return {
@@ -102,6 +107,18 @@ def pioneer() -> dict[str, Any]:
         "map": {"hits": built.hits, "cleared": built.cleared, "cells": list(grid.state.shape)},
         "notes": list(log.notes),
         "fits": fits,
+    }
+
+
+def residual_shares(log, grid, opening) -> dict[str, float]:
+    """How the echoed readings sit against the map's z* (plain cone of ``opening``)."""
+    cone = sm.SonarCone(grid, opening, log.ring.max_range)
+    z, z_exp = readings_and_cone(log.scans(), log.poses, cone)
+    d = (z - z_exp)[np.isfinite(z)]
+    return {
+        "within_0.2m": float(np.mean(np.abs(d) < 0.2)),
+        "z_exp_short_by_0.2m": float(np.mean(d > 0.2)),
+        "z_exp_long_by_0.2m": float(np.mean(d < -0.2)),
     }
 
 
@@ -238,14 +255,17 @@ def sensor_models(grid, world, train_scans, train_poses) -> dict[str, Any]:
     return models
 
 
-def localize(log, grid, model, scans, motion_model, seed) -> dict[str, Any]:
+def localize(log, grid, model, scans, motion_model, seed, start) -> dict[str, Any]:
     reference = log.poses
     motion = log.odometry_motion()
     kld = KLDSampling(**GLOBAL_KLD)
     mcl = MonteCarloLocalization(
         grid, model, motion_model, 10_000, max_beams=None, rng=seed, kld=kld, min_ess=0.3
     )
-    mcl.initialize_global()
+    if start == "global":
+        mcl.initialize_global()
+    else:  # tracking, as run_localization starts it
+        mcl.initialize(reference[0], np.diag([0.1, 0.1, 0.05]) ** 2)
     estimates, covered = [], []
     t0 = time.perf_counter()
     for k in range(len(log)):
@@ -279,7 +299,7 @@ def ultrasound(seeds: int) -> list[dict[str, Any]]:
         log = read_log(path)
         map_scans, fit_scans, _ = held_out_split(len(log))
         grid = build_map(log.select(map_scans), 0.05).grid
-        motion_model = settings_for(mixture(RANGE), GLOBAL_START).motion
+        motion_model = settings_for(mixture(RANGE), GLOBAL_START | PER_LOG[name]).motion
         for world_name, world in WORLDS.items():
             sim = sm.RingSimulator(
                 grid,
@@ -291,31 +311,41 @@ def ultrasound(seeds: int) -> list[dict[str, Any]]:
             train = sim.simulate(log.poses[fit_scans], world["schedule"], rng=100)
             test = sim.simulate(log.poses, world["schedule"], rng=200)
             models = sensor_models(grid, world, train.scans(), log.poses[fit_scans])
+            runs = [("global", seed) for seed in range(seeds)] + [("tracking", 0)]
             for label, model in models.items():
-                for seed in range(seeds):
-                    info = localize(log, grid, model, test.scans(), motion_model, seed)
+                for start, seed in runs:
+                    info = localize(log, grid, model, test.scans(), motion_model, seed, start)
                     row = {"log": name, "world": world_name, "model": label, "seed": seed}
+                    row["start"] = start
                     print(row | {k: v for k, v in info.items() if k != "errors"}, flush=True)
                     rows.append(row | info | {"crosstalk": test.crosstalk_fraction})
     return rows
 
 
+COLOURS = {
+    "sonar beam, cone": "tab:blue",
+    "sonar beam, specular cone": "tab:green",
+    "likelihood field, axis end point": "tab:orange",
+}
+
+
 def error_picture(rows: list[dict[str, Any]]) -> None:
-    """Error along each log of seed 0, per world and model."""
+    """Error along each log from the tracking start, per world and model."""
     logs = list(dict.fromkeys(r["log"] for r in rows))
     fig, axes = plt.subplots(len(logs), 2, figsize=(11, 3.2 * len(logs)), squeeze=False)
     for i, name in enumerate(logs):
         for j, world in enumerate(WORLDS):
             ax = axes[i, j]
             for r in rows:
-                if (r["log"], r["world"], r["seed"]) == (name, world, 0):
-                    ax.semilogy(np.maximum(r["errors"], 1e-3), lw=0.8, label=r["model"])
+                if (r["log"], r["world"], r["start"]) == (name, world, "tracking"):
+                    errors = np.maximum(r["errors"], 1e-3)
+                    ax.semilogy(errors, lw=0.7, color=COLOURS[r["model"]], label=r["model"])
             ax.axhline(0.2, color="k", lw=0.5, ls="--")
-            ax.set_title(f"{name}, {world}")
+            ax.set_title(f"{name}, {world}, tracking start")
             ax.set_xlabel("scan")
             ax.set_ylabel("position error (m)")
             ax.set_ylim(1e-3, 30)
-    axes[0, 0].legend(fontsize=7, loc="upper right")
+            ax.legend(fontsize=7, loc="upper right")
     fig.tight_layout()
     fig.savefig(IMG / "sonar-localization.png", dpi=90)
     plt.close(fig)
@@ -331,15 +361,15 @@ def median(values: list[float]) -> float | None:
 
 def ultrasound_table(rows: list[dict[str, Any]]) -> list[str]:
     lines = [
-        "| log | world | model | converged | median first within (scan) | median share within "
-        "after | median RMSE after first within (cm) | median RMSE once converged (cm) | "
+        "| log | world | model | start | converged | median first within (scan) | median share "
+        "within after | median RMSE after first within (cm) | median RMSE once converged (cm) | "
         "coverage of the true pose by the 95 % region, after first within | crosstalk share | "
         "ms an update |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    keys = dict.fromkeys((r["log"], r["world"], r["model"]) for r in rows)
+    keys = dict.fromkeys((r["log"], r["world"], r["model"], r["start"]) for r in rows)
     for key in keys:
-        group = [r for r in rows if (r["log"], r["world"], r["model"]) == key]
+        group = [r for r in rows if (r["log"], r["world"], r["model"], r["start"]) == key]
         first = [r["first_within_at_scan"] for r in group if r["first_within_at_scan"] is not None]
         share = [r["within_after_first"] for r in group if r["within_after_first"] is not None]
         good = [r["rmse_m"] for r in group if r["converged"]]
@@ -347,7 +377,7 @@ def ultrasound_table(rows: list[dict[str, Any]]) -> list[str]:
         cover = median([r["coverage_after_first"] for r in group if r["coverage_after_first"]])
         within = median(share)
         lines.append(
-            f"| {key[0]} | {key[1]} | {key[2]} | {len(good)} of {len(group)} | "
+            f"| {key[0]} | {key[1]} | {key[2]} | {key[3]} | {len(good)} of {len(group)} | "
             f"{median(first) if first else '-'} | "
             f"{'-' if within is None else f'{within:.1%}'} | {cm(median(after))} | "
             f"{cm(median(good))} | {'-' if cover is None else f'{cover:.0%}'} | "
@@ -379,16 +409,18 @@ def report(results: dict[str, Any], seeds: int) -> str:
             "![Pioneer sonar map](img/sonar-pioneer-map.png)",
             "",
             "| z* from | z_hit | z_short | z_max | z_rand | sigma_hit (m) | lambda_short | mean "
-            "log p per reading |",
-            "|---|---|---|---|---|---|---|---|",
+            "log p per reading | echoes within 0.2 m of z* | z* short by > 0.2 m | z* long by "
+            "> 0.2 m |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for label, f in p["fits"].items():
             lines.append(
                 f"| {label} | {f['z_hit']:.3f} | {f['z_short']:.3f} | {f['z_max']:.3f} | "
                 f"{f['z_rand']:.3f} | {f['sigma_hit']:.3f} | {f['lambda_short']:.3f} | "
-                f"{f['log_likelihood_per_reading']:.3f} |"
+                f"{f['log_likelihood_per_reading']:.3f} | {f['within_0.2m']:.1%} | "
+                f"{f['z_exp_short_by_0.2m']:.1%} | {f['z_exp_long_by_0.2m']:.1%} |"
             )
-        lines.append("")
+        lines += ["", *PIONEER_READING, ""]
     if "scitos" in results:
         s = results["scitos"]
         lines += [
@@ -415,7 +447,7 @@ def report(results: dict[str, Any], seeds: int) -> str:
                     else "- | - |"
                 )
             )
-        lines.append("")
+        lines += ["", *SCITOS_READING, ""]
     if "ultrasound" in results:
         lines += [
             "## Will it work for ultrasound sensors?",
@@ -426,9 +458,12 @@ def report(results: dict[str, Any], seeds: int) -> str:
             "from the beam mixture "
             + ", ".join(f"{k} {v}" for k, v in NOISE.items())
             + " around the cone's z*. Each model fitted by EM on simulated rings at the scans "
-            "1 mod 4 (another seed), then a global start: 10,000 particles over the free cells, "
-            "KLD-adaptive (at least 3,000), updates annealed to keep 30 % effective, the raw "
-            "odometry with the project's global-start noise, all 24 readings untempered, "
+            "1 mod 4 (another seed), then a global start (10,000 particles over the free cells) "
+            "on each seed and a tracking start (a Gaussian of 0.1 m and 0.05 rad about the first "
+            "reference pose) on seed 0; KLD-adaptive (at least 3,000 particles), updates "
+            "annealed to keep 30 % effective, the raw "
+            "odometry with the project's global-start noise (FR079: alpha3 4, as in "
+            "docs/localization.md), all 24 readings untempered, "
             "the sonar beam model on a 120-heading cone table. *Converged* = within 0.2 m and "
             "0.1 rad of the reference and staying within to the end. *Coverage* = the share of "
             "scans from the first within whose reference pose lies in the 95 % region of the "
@@ -436,8 +471,63 @@ def report(results: dict[str, Any], seeds: int) -> str:
             "",
         ]
         lines += ultrasound_table(results["ultrasound"])
-        lines += ["", "![errors along the logs](img/sonar-localization.png)", ""]
+        lines += [
+            "",
+            "![errors along the logs, tracking start](img/sonar-localization.png)",
+            "",
+        ]
+        lines += ULTRASOUND_READING
     return "\n".join(lines) + "\n"
+
+
+PIONEER_READING = [
+    "Reading the table (the share columns are of the echoed readings, against the plain "
+    "cone's or the ray's z*). The map is what [PR] Table 9.2 makes of 8 sonars and drifting "
+    "odometry: each reading draws its arc across the whole cone, so a wall 2 m away becomes an "
+    "arc 0.5 m wide, and the arcs of other poses stand in front of the walls. Against that map "
+    "the cone's z* is too short for almost half of the echoes, and the EM gives half the "
+    "weight to random readings whatever z* it is given; the single axis ray explains the "
+    "readings better than the cone (it ignores the smeared arcs at the cone's edges), and "
+    "specular walls change little. The sonar beam model fitted on a map made from the same "
+    "sonar measures that map's errors more than the sensor: a fair fit needs a map whose "
+    "walls are where they are (a laser map or a plan), which this log does not have.",
+]
+SCITOS_READING = [
+    "Reading the table. The real ring reads no echo 13.8 % of the time. A room where every "
+    "surface echoes gives 2 %; specular walls (30 degrees) give 25 % lost, 19 % with one "
+    "mirror bounce, and firing six at once (the only way to read 24 transducers at 9 Hz: "
+    "one reading to 5 m takes 29 ms, 24 of them 0.70 s) turns some lost pings into crosstalk "
+    "(3.4 % of the readings), 16.7 % without echo. The real rate lies between the diffuse and "
+    "the specular simulations, nearest the specular ones fired in groups; the simulated "
+    "isolated short readings (4.6-6.7 %) are two to three times the real 2.2 %: the assumed "
+    "noise's 7 % short and 6 % random readings, not the geometry, make most of them (the "
+    "diffuse, sequential row has no crosstalk and still 4.6 %). A simulated room is not the "
+    "UCI room: these are orders of magnitude to compare, not a fit.",
+]
+ULTRASOUND_READING = [
+    "The answer: **no, not as the field stands.** On the end points of the cones' axes the "
+    "likelihood field keeps a 24-transducer ring within 0.2 m for 77 % of the Intel log from "
+    "a tracking start even in the ideal world (no specular walls, no crosstalk), 58 % from a "
+    "global start (RMSE from the first within 0.4 m tracking, 6.3 m global); on FR079 it "
+    "never finds the robot from a global start (0 of 4 runs) and tracks 95 % of the log at "
+    "8-10 cm. Its *converged* count is a technicality: within over the last 10 of Intel's 910"
+    " scans. The sonar beam model on the exact cone keeps 96-99.7 % of both logs within at "
+    "2-8 cm and finds the robot globally on 9 of 12 runs (FR079's seed 0 never does, in "
+    "either world: 5 m of range in long corridors). Why: a sonar's echo comes from the "
+    "nearest surface anywhere in its cone, up to z sin 7.5 deg (13 cm a metre) off the axis, "
+    "and on an oblique wall nearer than the axis meets it; the field scores the axis end "
+    "point as if the echo came from straight ahead, so at the true pose many end points lie "
+    "off the walls and the field's peak moves. Specular walls and crosstalk (4.1 % of Intel's"
+    " readings, 1.9 % of FR079's) cost the plain-cone beam model little (96-97 % within on "
+    "Intel, 7-8 cm), and a beam model whose cone knows the critical angle does best of all "
+    "(99.3-99.7 %, 2-4 cm): the lost pings and their long readings are then part of z*, not "
+    "noise. Coverage: the true pose lies in the cloud's 95 % region on 100 % of Intel's scans"
+    " and 89-91 % of FR079's under the beam model (near calibrated; slightly overconfident on"
+    " FR079), 71-80 % under the field on FR079. Limits of the experiment: the rings are "
+    "simulated on the very map the filter uses (no map error, unlike the Pioneer log above), "
+    "with one assumed noise mixture; the field is the cheaper model (3-4 ms an update against"
+    " 9-15 ms).",
+]
 
 
 def main() -> None:
@@ -462,7 +552,7 @@ def main() -> None:
         saved.write_text(json.dumps(results, indent=1))
     if "ultrasound" in results:
         error_picture(results["ultrasound"])
-    seeds = max((r["seed"] for r in results.get("ultrasound", [])), default=-1) + 1
+    seeds = max((r["seed"] + 1 for r in results.get("ultrasound", [])), default=0)
     (ROOT / "docs" / "sonar.md").write_text(report(results, seeds))
 
 
