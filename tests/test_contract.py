@@ -209,6 +209,40 @@ def gps_per_beam(model, fix, poses) -> np.ndarray:
     return np.log(hit + out)[:, None]
 
 
+LANDMARKS = sm.LandmarkMap.from_arrays(
+    [
+        [0.0, 1.0],
+        [2.5, 3.0],
+        [-0.5, 2.5],
+        [1.5, 0.8],
+        [2.8, 1.2],
+        [0.4, 3.2],
+        [1.0, 2.0],
+        [2.0, 2.6],
+    ],
+    ids=[10, 11, 12, 13, 14, 15, 16, 17],
+    signatures=np.arange(8.0),
+)
+LANDMARK = sm.LandmarkParams(0.05, 0.02, sigma_signature=0.3)
+
+
+def landmark_features(grid, pose, rng) -> np.ndarray:
+    return LANDMARK.bind(LANDMARKS).sample(pose[None], rng)[0]
+
+
+def landmark_per_beam(model, features, poses) -> np.ndarray:
+    """[PR] eq. 6.40 evaluated the long way, with scipy's normal densities."""
+    rows = features[:, 3].astype(int)
+    m = LANDMARKS.xy[rows]
+    dx, dy = m[None, :, 0] - poses[:, None, 0], m[None, :, 1] - poses[:, None, 1]
+    bearing = sm.wrap_angle(features[None, :, 1] - (np.arctan2(dy, dx) - poses[:, None, 2]))
+    return (
+        stats.norm.logpdf(features[None, :, 0] - np.hypot(dx, dy), scale=LANDMARK.sigma_range)
+        + stats.norm.logpdf(bearing, scale=LANDMARK.sigma_bearing)
+        + stats.norm.logpdf(features[None, :, 2] - rows, scale=LANDMARK.sigma_signature)
+    )
+
+
 BEAM = sm.BeamParams(0.75, 0.1, 0.05, 0.1, sigma_hit=0.05, lambda_short=0.8, max_range=6.0)
 FIELD = sm.LikelihoodFieldParams(0.85, 0.15, 0.08, 6.0, max_distance=1.0)
 
@@ -267,6 +301,13 @@ MEASUREMENT_MODELS = [
     ),
     MeasurementCase(
         "GPS", lambda g: sm.GpsModel(GPS), gps_per_beam, gps_fix, sm.GpsFix(np.nan, np.nan)
+    ),
+    MeasurementCase(
+        "landmarks, range-bearing-signature",
+        lambda g: LANDMARK.bind(LANDMARKS),
+        landmark_per_beam,
+        landmark_features,
+        np.zeros((0, 4)),
     ),
 ]
 IDS = [c.name for c in MEASUREMENT_MODELS]

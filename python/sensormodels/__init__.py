@@ -21,6 +21,7 @@ from .models.compass import CompassModel, CompassParams, CompassReading
 from .models.contract import SensorModel
 from .models.gps import GpsFix, GpsModel, GpsParams, to_local
 from .models.ir_intensity import IrModel, IrParams, IrScan
+from .models.landmark import LandmarkMap, LandmarkModel, LandmarkParams
 from .models.likelihood_field import LikelihoodFieldModel, LikelihoodFieldParams
 from .models.motion_odometry import OdometryMotionModel
 from .models.motion_velocity import VelocityMotionModel
@@ -62,6 +63,9 @@ __all__ = [
     "IrModel",
     "IrParams",
     "IrScan",
+    "LandmarkMap",
+    "LandmarkModel",
+    "LandmarkParams",
     "LaserScan",
     "LikelihoodFieldModel",
     "LikelihoodFieldParams",

@@ -166,6 +166,14 @@ class Cone:
     def surfaces(self, rays: _F64) -> _F64: ...
     def bytes(self) -> int: ...
 
+def landmark_log_likelihood(
+    sigmas: list[float | None],
+    landmarks: _F64,
+    features: _F64,
+    poses: _F64,
+    sensor_pose: list[float],
+    per_feature: bool = False,
+) -> _F64: ...
 def accumulate_cones(
     log_odds: _F32,
     resolution: float,

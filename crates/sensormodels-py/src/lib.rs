@@ -6,6 +6,7 @@
 mod beam;
 mod errors;
 mod grid;
+mod landmark;
 mod likelihood_field;
 mod matching;
 mod motion;
@@ -19,6 +20,7 @@ use pyo3::prelude::*;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     grid::register(m)?;
+    landmark::register(m)?;
     raycast::register(m)?;
     beam::register(m)?;
     likelihood_field::register(m)?;

@@ -1,0 +1,249 @@
+//! The landmark model with known correspondence, [PR] Table 6.4
+//! (`landmark_model_known_correspondence`) and equation 6.40: a feature f = (r, phi, s) of
+//! landmark j at (m_x, m_y) with signature s_j, seen from the sensor at (x, y, theta), has
+//!
+//! r_hat = sqrt((m_x - x)^2 + (m_y - y)^2),  phi_hat = atan2(m_y - y, m_x - x) - theta,
+//! p(f | c = j, x, m) = N(r - r_hat; sigma_r) N(phi - phi_hat; sigma_phi) N(s - s_j; sigma_s),
+//!
+//! in log space, the bearing difference wrapped to (-pi, pi]. The lecture's slide of Table 6.4
+//! leaves the -theta out of phi_hat (an erratum of the book); eq. 6.40 has it, as here. Range-only
+//! (beacons, UWB) and bearing-only (cameras) sensors keep one of the two factors; the signature
+//! factor is used only where a sigma_s is given.
+
+use rayon::prelude::*;
+
+use crate::error::{check_len, Error, Result};
+use crate::geometry::{wrap_angle, Pose2};
+
+/// Which factors of eq. 6.40 the sensor measures, with their standard deviations.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LandmarkNoise {
+    /// Range standard deviation (m), or None for a bearing-only sensor.
+    pub sigma_range: Option<f64>,
+    /// Bearing standard deviation (rad), or None for a range-only sensor.
+    pub sigma_bearing: Option<f64>,
+    /// Signature standard deviation, or None to ignore signatures.
+    pub sigma_signature: Option<f64>,
+}
+
+const LOG_SQRT_2PI: f64 = 0.918_938_533_204_672_8;
+
+impl LandmarkNoise {
+    /// Each sigma given must be positive and finite, and range or bearing must be given.
+    pub fn validate(&self) -> Result<()> {
+        let named = [
+            ("sigma_range", self.sigma_range),
+            ("sigma_bearing", self.sigma_bearing),
+            ("sigma_signature", self.sigma_signature),
+        ];
+        for (name, s) in named {
+            if let Some(v) = s {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(Error::invalid(
+                        name,
+                        format!("{v}; expected a positive number"),
+                    ));
+                }
+            }
+        }
+        if self.sigma_range.is_none() && self.sigma_bearing.is_none() {
+            return Err(Error::invalid(
+                "sigma_range",
+                "neither range nor bearing is measured; give sigma_range or sigma_bearing",
+            ));
+        }
+        Ok(())
+    }
+
+    /// log p(f | c = j, x, m) of one feature `f` = (r, phi, s) of landmark `m` = (x, y, s)
+    /// from sensor pose `sensor`.
+    pub fn log_density(&self, f: &[f64], m: &[f64], sensor: &Pose2) -> f64 {
+        Terms::new(self).log_density(f, m, sensor)
+    }
+}
+
+/// `a` wrapped to [-pi, pi): a difference of two wrapped angles is within one turn of it, so
+/// a step of 2 pi does, cheaper than the remainder of [`wrap_angle`] in the scoring loop.
+fn wrap_near(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let b = if a >= PI {
+        a - TAU
+    } else if a < -PI {
+        a + TAU
+    } else {
+        a
+    };
+    if (-PI..PI).contains(&b) {
+        b
+    } else {
+        wrap_angle(b)
+    }
+}
+
+/// The factors' 1 / sigma and their summed normalisers, computed once per call: the scoring
+/// loop then spends its time on the geometry (one sqrt and one atan2 a term).
+#[derive(Debug, Clone, Copy)]
+struct Terms {
+    inv: [f64; 3],
+    on: [bool; 3],
+    constant: f64,
+}
+
+impl Terms {
+    fn new(noise: &LandmarkNoise) -> Self {
+        let sigmas = [
+            noise.sigma_range,
+            noise.sigma_bearing,
+            noise.sigma_signature,
+        ];
+        let constant = sigmas
+            .iter()
+            .flatten()
+            .map(|s| -s.ln() - LOG_SQRT_2PI)
+            .sum();
+        Terms {
+            inv: sigmas.map(|s| s.map_or(0.0, |v| 1.0 / v)),
+            on: sigmas.map(|s| s.is_some()),
+            constant,
+        }
+    }
+
+    fn log_density(&self, f: &[f64], m: &[f64], sensor: &Pose2) -> f64 {
+        let (dx, dy) = (m[0] - sensor.x, m[1] - sensor.y);
+        let mut sq = 0.0;
+        if self.on[0] {
+            let e = (f[0] - (dx * dx + dy * dy).sqrt()) * self.inv[0];
+            sq += e * e;
+        }
+        if self.on[1] {
+            let e = wrap_near(f[1] - (dy.atan2(dx) - sensor.theta)) * self.inv[1];
+            sq += e * e;
+        }
+        if self.on[2] {
+            let e = (f[2] - m[2]) * self.inv[2];
+            sq += e * e;
+        }
+        self.constant - 0.5 * sq
+    }
+}
+
+/// Checks features `(M, 4)` = (r, phi, s, row): the row a landmark of `count`, and the values the
+/// sensor measures finite (a NaN range is an error, not a reading to skip).
+pub fn check_features(features: &[f64], count: usize, noise: &LandmarkNoise) -> Result<()> {
+    if !features.len().is_multiple_of(4) {
+        return Err(Error::invalid(
+            "measurements",
+            format!(
+                "{} values; expected (M, 4): range, bearing, signature, landmark row",
+                features.len()
+            ),
+        ));
+    }
+    for (k, f) in features.chunks_exact(4).enumerate() {
+        let row = f[3];
+        if !(row.is_finite() && row >= 0.0 && row.fract() == 0.0 && (row as usize) < count) {
+            return Err(Error::invalid(
+                "measurements",
+                format!("row {k}: landmark {row}; expected a row of the {count} landmarks"),
+            ));
+        }
+        let used = [
+            ("range", f[0], noise.sigma_range.is_some()),
+            ("bearing", f[1], noise.sigma_bearing.is_some()),
+            ("signature", f[2], noise.sigma_signature.is_some()),
+        ];
+        for (name, v, on) in used {
+            if on && !v.is_finite() {
+                return Err(Error::invalid(
+                    "measurements",
+                    format!("row {k}: {name} {v}; expected a finite number"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Log-likelihoods of the features from N robot poses `(N, 3)`, `sensor_pose` composed: the sum
+/// over features into `out` (N,), or with `per_feature` each feature's term into `out` (N, M).
+/// NaN for a non-finite pose.
+pub fn log_likelihood(
+    noise: &LandmarkNoise,
+    landmarks: &[f64],
+    features: &[f64],
+    poses: &[f64],
+    sensor_pose: Pose2,
+    per_feature: bool,
+    out: &mut [f64],
+) -> Result<()> {
+    noise.validate()?;
+    if !landmarks.len().is_multiple_of(3) {
+        return Err(Error::invalid(
+            "landmarks",
+            "expected (L, 3): x, y, signature",
+        ));
+    }
+    check_features(features, landmarks.len() / 3, noise)?;
+    let (n, m) = (poses.len() / 3, features.len() / 4);
+    let width = if per_feature { m } else { 1 };
+    check_len("out", out, n * width)?;
+    if width == 0 {
+        return Ok(());
+    }
+    let terms = Terms::new(noise);
+    out.par_chunks_mut(width)
+        .enumerate()
+        .with_min_len(256)
+        .for_each(|(k, row)| {
+            let p = &poses[3 * k..3 * k + 3];
+            if !p.iter().all(|v| v.is_finite()) {
+                row.iter_mut().for_each(|v| *v = f64::NAN);
+                return;
+            }
+            let sensor = Pose2::from_slice(p).compose(&sensor_pose);
+            let term = |f: &[f64]| {
+                let j = f[3] as usize;
+                terms.log_density(f, &landmarks[3 * j..3 * j + 3], &sensor)
+            };
+            if per_feature {
+                for (v, f) in row.iter_mut().zip(features.chunks_exact(4)) {
+                    *v = term(f);
+                }
+            } else {
+                row[0] = features.chunks_exact(4).map(term).sum();
+            }
+        });
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_feature_seen_where_it_is_scores_the_gaussians_peak() {
+        let noise = LandmarkNoise {
+            sigma_range: Some(0.1),
+            sigma_bearing: Some(0.05),
+            sigma_signature: None,
+        };
+        // Landmark at (3, 4); robot at the origin facing +y: range 5, bearing atan2(4, 3) - pi/2.
+        let lm = [3.0, 4.0, 7.0];
+        let phi = 4f64.atan2(3.0) - std::f64::consts::FRAC_PI_2;
+        let f = [5.0, phi, 0.0, 0.0];
+        let pose = [0.0, 0.0, std::f64::consts::FRAC_PI_2];
+        let mut out = [0.0];
+        log_likelihood(&noise, &lm, &f, &pose, Pose2::default(), false, &mut out).unwrap();
+        let peak = -(0.1f64.ln()) - (0.05f64.ln()) - 2.0 * LOG_SQRT_2PI;
+        assert!((out[0] - peak).abs() < 1e-12);
+        // Unknown rows and NaN ranges are refused.
+        let bad = [5.0, phi, 0.0, 1.0];
+        assert!(
+            log_likelihood(&noise, &lm, &bad, &pose, Pose2::default(), false, &mut out).is_err()
+        );
+        let nan = [f64::NAN, phi, 0.0, 0.0];
+        assert!(
+            log_likelihood(&noise, &lm, &nan, &pose, Pose2::default(), false, &mut out).is_err()
+        );
+    }
+}

@@ -1,0 +1,280 @@
+"""The landmark model with known correspondence, [PR] Table 6.4 and equation 6.40, in the Rust
+core, with pose sampling from features ([PR] Table 6.5).
+
+A feature is (r, phi, s): range, bearing relative to the sensor's heading, and signature. Seen
+from a sensor at (x, y, theta), landmark j at (m_x, m_y) with signature s_j gives
+
+    p(f | c = j, x, m) = N(r - r_hat; sigma_range) N(phi - phi_hat; sigma_bearing)
+                         N(s - s_j; sigma_signature),
+    r_hat = |m - (x, y)|,  phi_hat = atan2(m_y - y, m_x - x) - theta  (wrapped),
+
+the features of one measurement independent (the product). The lecture's slide of Table 6.4
+omits the -theta in phi_hat (an erratum of the book); eq. 6.40 has it, as here. ``kind``
+selects the sensor: ``"range-bearing"``, ``"range"`` (beacons: radio, UWB, active beacons at
+known positions) or ``"bearing"`` (a camera); ``sigma_signature=None`` ignores signatures.
+
+A measurement is an ``(M, 4)`` array of (range, bearing, signature, landmark row): the known
+correspondence is the row of the landmark in the :class:`LandmarkMap`. Columns the sensor does
+not measure may be NaN; a NaN in one it measures, or a row the map does not have, is an error.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from .. import _core
+from .._validation import as_float_array, as_poses, as_vector, positive
+from ..errors import InvalidArgumentError, ShapeError
+from ..fit import FitResult
+from ..geometry import compose, wrap_angle
+from .contract import Array, PartsModel
+
+KINDS = ("range-bearing", "range", "bearing")
+
+
+@dataclass(frozen=True)
+class LandmarkMap:
+    """Landmarks: ``ids`` (any integers, e.g. barcodes' subjects), positions ``xy`` ``(L, 2)``
+    and ``signatures`` ``(L,)`` (default 0)."""
+
+    ids: npt.NDArray[np.int64]
+    xy: Array
+    signatures: Array
+
+    @classmethod
+    def from_arrays(
+        cls,
+        xy: npt.ArrayLike,
+        ids: npt.ArrayLike | None = None,
+        signatures: npt.ArrayLike | None = None,
+    ) -> LandmarkMap:
+        """A map of landmarks at ``xy``, numbered 0.. unless ``ids`` are given."""
+        pos = as_float_array("xy", xy)
+        if pos.ndim != 2 or pos.shape[1] != 2 or len(pos) == 0:
+            raise ShapeError(f"xy: shape {pos.shape}; expected (L, 2) with at least one landmark")
+        if not np.isfinite(pos).all():
+            raise InvalidArgumentError("xy: landmark positions must be finite")
+        n = len(pos)
+        ident = np.arange(n) if ids is None else np.asarray(ids, dtype=np.int64)
+        sig = np.zeros(n) if signatures is None else as_vector("signatures", signatures)
+        if ident.shape != (n,) or sig.shape != (n,):
+            raise ShapeError(f"ids, signatures: expected {n} of each")
+        if len(set(ident.tolist())) != n:
+            raise InvalidArgumentError("ids: two landmarks share an id")
+        return cls(ident, pos, sig)
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def rows(self, ids: npt.ArrayLike) -> npt.NDArray[np.int64]:
+        """The map rows of landmark ``ids``; an unknown id is an error naming it."""
+        index = {int(k): r for r, k in enumerate(self.ids)}
+        wanted = np.asarray(ids, dtype=np.int64).ravel()
+        missing = sorted({int(k) for k in wanted if int(k) not in index})
+        if missing:
+            raise InvalidArgumentError(f"ids: {missing} are not landmarks of the map")
+        return np.array([index[int(k)] for k in wanted], dtype=np.int64)
+
+    @property
+    def table(self) -> Array:
+        """``(L, 3)``: x, y, signature, as the core reads them."""
+        return np.ascontiguousarray(np.column_stack([self.xy, self.signatures]))
+
+
+@dataclass(frozen=True)
+class LandmarkParams:
+    """The noise of eq. 6.40: ``sigma_range`` (m), ``sigma_bearing`` (rad), ``sigma_signature``
+    (None: signatures ignored), and which factors the sensor measures (``kind``)."""
+
+    sigma_range: float = 0.1
+    sigma_bearing: float = 0.05
+    sigma_signature: float | None = None
+    kind: str = "range-bearing"
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise InvalidArgumentError(f"kind: {self.kind!r}; expected one of {KINDS}")
+        object.__setattr__(self, "sigma_range", positive("sigma_range", self.sigma_range))
+        object.__setattr__(self, "sigma_bearing", positive("sigma_bearing", self.sigma_bearing))
+        if self.sigma_signature is not None:
+            s = positive("sigma_signature", self.sigma_signature)
+            object.__setattr__(self, "sigma_signature", s)
+
+    @property
+    def sigmas(self) -> list[float | None]:
+        """(range, bearing, signature) sigmas, None for a factor not measured."""
+        return [
+            self.sigma_range if self.kind != "bearing" else None,
+            self.sigma_bearing if self.kind != "range" else None,
+            self.sigma_signature,
+        ]
+
+    def bind(self, landmarks: LandmarkMap) -> LandmarkModel:
+        """The measurement model of these parameters on ``landmarks``."""
+        return LandmarkModel(landmarks, self)
+
+    @classmethod
+    def fit(
+        cls,
+        measurements: npt.ArrayLike,
+        poses: npt.ArrayLike,
+        landmarks: LandmarkMap,
+        *,
+        kind: str = "range-bearing",
+        signatures: bool = False,
+        sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
+    ) -> FitResult[LandmarkParams]:
+        """Maximum likelihood sigmas from features ``(M, 4)`` taken at known robot ``poses``
+        ``(M, 3)`` (one pose per feature): the RMS of each factor's residual (bearing wrapped),
+        the Gaussians' zero mean kept."""
+        f = as_float_array("measurements", measurements)
+        p = as_poses("poses", poses)
+        if f.ndim != 2 or f.shape[1] != 4 or len(f) != len(p):
+            raise ShapeError(f"measurements: shape {f.shape} for {len(p)} poses; expected (M, 4)")
+        rows = landmarks_rows(f, len(landmarks))
+        r_hat, phi_hat = predict(landmarks, compose(p, sensor_pose), rows)
+        residuals = {
+            "range": f[:, 0] - r_hat,
+            "bearing": wrap_angle(f[:, 1] - phi_hat),
+            "signature": f[:, 2] - landmarks.signatures[rows],
+        }
+        used = {"range": kind != "bearing", "bearing": kind != "range", "signature": signatures}
+        sigma = {k: float(np.sqrt(np.mean(e**2))) for k, e in residuals.items() if used[k]}
+        params = cls(
+            sigma.get("range", 1.0), sigma.get("bearing", 1.0), sigma.get("signature"), kind
+        )
+        # Each Gaussian at its ML sigma: mean log density -log(sigma sqrt(2 pi)) - 1/2.
+        ll = sum(-np.log(s * np.sqrt(2 * np.pi)) - 0.5 for s in sigma.values())
+        return FitResult(params, True, 1, [float(ll)])
+
+
+def landmarks_rows(features: Array, count: int) -> npt.NDArray[np.int64]:
+    """The landmark rows of features ``(M, 4)``, each checked against the map's ``count``."""
+    rows = features[:, 3]
+    bad = ~(np.isfinite(rows) & (rows >= 0) & (rows < count) & (rows == np.round(rows)))
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise InvalidArgumentError(
+            f"measurements: row {k}: landmark {rows[k]}; expected a row of the {count} landmarks"
+        )
+    return rows.astype(np.int64)
+
+
+def predict(landmarks: LandmarkMap, sensors: Array, rows: npt.ArrayLike) -> tuple[Array, Array]:
+    """r_hat and phi_hat of landmark ``rows`` from sensor poses (paired, or broadcast)."""
+    m = landmarks.xy[np.asarray(rows)]
+    d = m - sensors[..., :2]
+    return np.hypot(d[..., 0], d[..., 1]), wrap_angle(
+        np.arctan2(d[..., 1], d[..., 0]) - sensors[..., 2]
+    )
+
+
+class LandmarkModel(PartsModel):
+    """[PR] Table 6.4 bound to a :class:`LandmarkMap` (see the module notes):
+    ``log_likelihood(measurements (M, 4), poses (N, 3))`` in the Rust core."""
+
+    measurement = np.ndarray
+
+    def __init__(self, landmarks: LandmarkMap, params: LandmarkParams) -> None:
+        if not isinstance(landmarks, LandmarkMap):
+            raise InvalidArgumentError(
+                f"landmarks: expected a LandmarkMap, got {type(landmarks).__name__}"
+            )
+        if not isinstance(params, LandmarkParams):
+            raise InvalidArgumentError(
+                f"params: expected LandmarkParams, got {type(params).__name__}"
+            )
+        self.landmarks, self.params = landmarks, params
+        self._table = landmarks.table
+
+    def __repr__(self) -> str:
+        return f"LandmarkModel({len(self.landmarks)} landmarks, {self.params!r})"
+
+    @staticmethod
+    def _features(measurement: Any) -> Array:
+        f = as_float_array("measurements", measurement)
+        if f.ndim != 2 or f.shape[1] != 4:
+            raise ShapeError(
+                f"measurements: shape {f.shape}; expected (M, 4): range, bearing, signature, row"
+            )
+        return f
+
+    def _usable(self, measurement: Any) -> tuple[np.ndarray, dict[str, int]]:
+        return np.arange(len(self._features(measurement))), {}
+
+    def _core_call(self, f: Array, poses: Array, sensor_pose: Array, per_feature: bool) -> Array:
+        return _core.landmark_log_likelihood(
+            self.params.sigmas, self._table, f, poses, list(sensor_pose), per_feature
+        )
+
+    def _evaluate(
+        self, measurement: Any, poses: Array, sensor_pose: Array, max_beams: int | None
+    ) -> Array:
+        use, _ = self.parts(measurement, max_beams)
+        f = np.ascontiguousarray(self._features(measurement)[use])
+        out: Array = self._core_call(f, poses, sensor_pose, False)[:, 0]
+        return out
+
+    def log_parts(
+        self, measurement: Any, use: np.ndarray, poses: Array, sensor_pose: Array
+    ) -> Array:
+        f = np.ascontiguousarray(self._features(measurement)[use])
+        return self._core_call(f, np.ascontiguousarray(poses), sensor_pose, True)
+
+    def sample(
+        self,
+        poses: npt.ArrayLike,
+        rng: np.random.Generator | int | None = None,
+        sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
+    ) -> Array:
+        """Measurements ``(N, L, 4)``: every landmark seen from each pose with the model's
+        noise (unmeasured columns NaN)."""
+        rng = np.random.default_rng(rng)
+        sensors = compose(as_poses("poses", poses), sensor_pose)
+        n, rows = len(sensors), np.arange(len(self.landmarks))
+        r, phi = predict(self.landmarks, sensors[:, None, :], rows[None, :])
+        out = np.full((n, len(rows), 4), np.nan)
+        s_r, s_b, s_s = self.params.sigmas
+        if s_r is not None:
+            out[..., 0] = r + rng.normal(0, s_r, r.shape)
+        if s_b is not None:
+            out[..., 1] = wrap_angle(phi + rng.normal(0, s_b, phi.shape))
+        sig = np.broadcast_to(self.landmarks.signatures, r.shape)
+        out[..., 2] = sig if s_s is None else sig + rng.normal(0, s_s, r.shape)
+        out[..., 3] = rows
+        return out
+
+    def sample_poses(
+        self, features: npt.ArrayLike, n: int, rng: np.random.Generator | int | None = None
+    ) -> Array:
+        """Robot poses ``(n, 3)`` drawn from p(x | f, m) for features ``(K, 4)`` (or one
+        ``(4,)``), with the sensor at the robot's origin: [PR] Table 6.5 for the first feature
+        (gamma uniform, r and phi perturbed by their noise); with more than one, importance
+        sampling: 20 n draws from the first weighted by the others' likelihood, then n
+        resampled (systematic). Range-bearing features only."""
+        if self.params.kind != "range-bearing":
+            raise InvalidArgumentError("kind: pose sampling needs range and bearing")
+        rng = np.random.default_rng(rng)
+        f = np.atleast_2d(self._features(np.atleast_2d(features)))
+        self._core_call(np.ascontiguousarray(f), np.zeros((1, 3)), np.zeros(3), True)  # checks
+        draws = int(n) if len(f) == 1 else 20 * int(n)
+        poses = _table_6_5(f[0], self.landmarks.xy[int(f[0, 3])], self.params, draws, rng)
+        if len(f) == 1:
+            return poses
+        logw = self._core_call(np.ascontiguousarray(f[1:]), poses, np.zeros(3), False)[:, 0]
+        w = np.exp(logw - logw.max())
+        picks = np.searchsorted(np.cumsum(w / w.sum()), (rng.uniform() + np.arange(n)) / n)
+        return poses[np.minimum(picks, draws - 1)]
+
+
+def _table_6_5(f: Array, m: Array, p: LandmarkParams, n: int, rng: np.random.Generator) -> Array:
+    """[PR] Table 6.5 (``sample_landmark_model_known_correspondence``)."""
+    gamma = rng.uniform(0, 2 * np.pi, n)
+    r = f[0] + rng.normal(0, p.sigma_range, n)
+    phi = f[1] + rng.normal(0, p.sigma_bearing, n)
+    x, y = m[0] + r * np.cos(gamma), m[1] + r * np.sin(gamma)
+    return np.column_stack([x, y, wrap_angle(gamma - np.pi - phi)])
