@@ -81,3 +81,24 @@ def test_bad_input_is_named():
         sm.LandmarkParams.fit(np.zeros((3, 4)), np.zeros((2, 3)), MAP)
     with pytest.raises(sm.InvalidArgumentError, match="kind"):
         sm.LandmarkParams(kind="sonar")
+
+
+def test_data_association_recovers_the_landmarks_and_gates_the_rest():
+    from sensormodels.models.landmark import associate
+
+    many = sm.LandmarkMap.from_arrays(
+        np.random.default_rng(5).uniform(-10, 10, (12, 2)), signatures=np.arange(12.0)
+    )
+    model = sm.LandmarkParams(0.1, 0.05, sigma_signature=0.3).bind(many)
+    pose = np.array([0.3, -0.2, 0.5])
+    z = model.sample(pose[None], rng=6)[0]
+    order = np.random.default_rng(7).permutation(12)[:8]
+    features = z[order, :3]
+    clutter = np.array([[30.0, 0.0, 99.0]])  # matches nothing
+    got = associate(model, np.vstack([features, clutter]), pose)
+    np.testing.assert_array_equal(got.rows[:8], order)
+    assert got.rows[8] == -1 and np.isnan(got.distances[8])
+    want = model.log_likelihood(z[order], pose[None])[0]
+    assert got.log_likelihood == pytest.approx(want, rel=1e-9)
+    with pytest.raises(sm.InvalidArgumentError, match="gate"):
+        associate(model, features, pose, gate=1.5)

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from scipy import stats
 
 from .. import _core
 from .._validation import as_float_array, as_poses, as_vector, positive
@@ -278,3 +279,57 @@ def _table_6_5(f: Array, m: Array, p: LandmarkParams, n: int, rng: np.random.Gen
     phi = f[1] + rng.normal(0, p.sigma_bearing, n)
     x, y = m[0] + r * np.cos(gamma), m[1] + r * np.sin(gamma)
     return np.column_stack([x, y, wrap_angle(gamma - np.pi - phi)])
+
+
+@dataclass(frozen=True)
+class Association:
+    """Which landmark row each feature is (-1: none within the gate), the Mahalanobis distances
+    squared of the chosen pairs (NaN for none), and the log-likelihood of the features so
+    associated (eq. 6.40 summed over the associated ones)."""
+
+    rows: npt.NDArray[np.int64]
+    distances: Array
+    log_likelihood: float
+
+
+def associate(
+    model: LandmarkModel,
+    features: npt.ArrayLike,
+    pose: npt.ArrayLike,
+    gate: float = 0.99,
+    sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
+) -> Association:
+    """Maximum-likelihood data association of features ``(M, 3)`` (range, bearing, signature;
+    a fourth column is ignored) seen from ``pose``: each feature's innovation against every
+    landmark, its Mahalanobis distance squared under the model's (diagonal) noise, pairs beyond
+    the ``gate`` quantile of its chi-square distribution refused, then one landmark a feature,
+    nearest pairs first (greedy; equal normalisers make the nearest the most likely)."""
+    f = as_float_array("features", features)
+    if f.ndim != 2 or f.shape[1] not in (3, 4):
+        raise ShapeError(f"features: shape {f.shape}; expected (M, 3) range, bearing, signature")
+    if not 0 < gate < 1:
+        raise InvalidArgumentError(f"gate: {gate}; expected a probability in (0, 1)")
+    sensor = compose(as_poses("pose", pose)[0], sensor_pose)
+    lm = model.landmarks
+    r_hat, phi_hat = predict(lm, sensor[None, :], np.arange(len(lm))[None, :])
+    sigma = model.params.sigmas
+    terms = [
+        (f[:, 0:1] - r_hat[0][None, :], sigma[0]),
+        (wrap_angle(f[:, 1:2] - phi_hat[0][None, :]), sigma[1]),
+        (f[:, 2:3] - lm.signatures[None, :], sigma[2]),
+    ]
+    used = [(e / s) ** 2 for e, s in terms if s is not None]
+    d2 = np.sum(used, axis=0)
+    d2 = np.where(np.isfinite(d2), d2, np.inf)
+    limit = float(stats.chi2.ppf(gate, len(used)))
+    rows = np.full(len(f), -1, dtype=np.int64)
+    dist = np.full(len(f), np.nan)
+    for k in np.argsort(d2, axis=None):
+        i, j = np.unravel_index(k, d2.shape)
+        if d2[i, j] > limit:
+            break
+        if rows[i] < 0 and j not in rows:
+            rows[i], dist[i] = j, d2[i, j]
+    norm = sum(-np.log(s * np.sqrt(2 * np.pi)) for s in sigma if s is not None)
+    ll = float(np.sum(norm - 0.5 * dist[rows >= 0]))
+    return Association(rows, dist, ll)
