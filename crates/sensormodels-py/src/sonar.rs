@@ -22,6 +22,24 @@ pub struct Cone {
 }
 
 impl Cone {
+    /// An (M, `width`) array of `f`'s records of the exact cone for M rays.
+    fn per_ray<'py>(
+        &self,
+        py: Python<'py>,
+        rays: PyReadonlyArray2<'py, f64>,
+        width: usize,
+        f: fn(&cone::Cone, &[f64], &mut [f64]) -> sensormodels::Result<()>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let (m, r) = (rays.shape()[0], rays.as_slice()?);
+        let cone = &self.exact;
+        let out = run(py, || {
+            let mut out = vec![0.0; width * m];
+            f(cone, r, &mut out)?;
+            Ok(out)
+        })?;
+        out.into_pyarray(py).reshape([m, width])
+    }
+
     /// The caster scoring reads: the table where there is one.
     fn caster(&self) -> &dyn RayCast {
         match &self.table {
@@ -91,14 +109,7 @@ impl Cone {
         py: Python<'py>,
         rays: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let (m, r) = (rays.shape()[0], rays.as_slice()?);
-        let cone = &self.exact;
-        let out = run(py, || {
-            let mut out = vec![0.0; 3 * m];
-            sonar::echo_rays(cone, r, &mut out)?;
-            Ok(out)
-        })?;
-        out.into_pyarray(py).reshape([m, 3])
+        self.per_ray(py, rays, 3, sonar::echo_rays)
     }
 
     /// The first surface on each of M axes (M, 3): (distance, x, y, normal x, normal y).
@@ -107,14 +118,7 @@ impl Cone {
         py: Python<'py>,
         rays: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let (m, r) = (rays.shape()[0], rays.as_slice()?);
-        let cone = &self.exact;
-        let out = run(py, || {
-            let mut out = vec![0.0; 5 * m];
-            sonar::surfaces(cone, r, &mut out)?;
-            Ok(out)
-        })?;
-        out.into_pyarray(py).reshape([m, 5])
+        self.per_ray(py, rays, 5, sonar::surfaces)
     }
 
     /// Bytes the cone (and its table) holds.

@@ -107,11 +107,11 @@ class SonarBeamParams:
         from the cone of ``opening`` and the specular rule; ``options`` go to
         :meth:`BeamParams.fit` (z_small, start, ...). Invalid readings are dropped and
         counted in ``skipped``."""
-        mixture = BeamParams(1, 0, 0, 0, 1.0, 1.0, _ring_range(scans))  # only its max range
-        shell = cls(mixture, opening, critical_angle, beyond)
-        z, z_exp = readings_and_cone(scans, poses, shell.cone(grid), sensor_pose)
-        result = BeamParams.fit(z, z_exp, shell.max_range, **options)
-        params = cls(result.params, shell.opening, critical_angle, beyond)
+        max_range = _ring_range(scans)
+        cone = SonarCone(grid, opening, max_range, critical_angle=critical_angle, beyond=beyond)
+        z, z_exp = readings_and_cone(scans, poses, cone, sensor_pose)
+        result = BeamParams.fit(z, z_exp, max_range, **options)
+        params = cls(result.params, opening, critical_angle, beyond)
         return FitResult(
             params, result.converged, result.iterations, result.log_likelihood_trace, result.skipped
         )

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InvalidArgumentError
 from ..geometry import compose
 from ..grid import OccupancyGrid
 from ..scan import BeamClass
@@ -46,12 +45,9 @@ class SonarLikelihoodFieldModel(RangeModel):
         unknown: str = "free",
         off_map: str = "far",
     ) -> None:
-        if not isinstance(params, LikelihoodFieldParams):
-            raise InvalidArgumentError(
-                f"params: expected LikelihoodFieldParams, got {type(params).__name__}"
-            )
-        self.params = params
+        # The field checks the grid and the parameters.
         self.field_model = LikelihoodFieldModel(grid, params, unknown=unknown, off_map=off_map)
+        self.params = params
 
     def __repr__(self) -> str:
         return f"SonarLikelihoodFieldModel({self.field_model.grid!r}, {self.params!r})"

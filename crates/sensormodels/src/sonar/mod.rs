@@ -79,42 +79,40 @@ pub fn cast_ring(cone: &dyn RayCast, poses: &[f64], mounts: &[f64], out: &mut [f
     Ok(())
 }
 
-/// The exact cone's echo of M transducer poses `(M, 3)` (world): `(range, x, y)` each, the
-/// point NaN where no surface in the cone echoes (see [`cone::Cone::echo`]).
-pub fn echo_rays(cone: &cone::Cone, rays: &[f64], out: &mut [f64]) -> Result<()> {
+/// One fixed-width record `(W,)` per ray of `rays` `(M, 3)` (world), computed by `f` in
+/// parallel into `out` `(M, W)`: what [`echo_rays`] and [`surfaces`] share.
+fn per_ray<const W: usize>(
+    rays: &[f64],
+    out: &mut [f64],
+    f: impl Fn(f64, f64, f64) -> [f64; W] + Sync,
+) -> Result<()> {
     if !rays.len().is_multiple_of(3) {
         return Err(Error::invalid(
             "rays",
             format!("expected an (M, 3) array, got {} values", rays.len()),
         ));
     }
-    check_len("out", out, rays.len())?;
-    out.par_chunks_mut(3)
+    check_len("out", out, rays.len() / 3 * W)?;
+    out.par_chunks_mut(W)
         .zip(rays.par_chunks(3))
         .with_min_len(64)
-        .for_each(|(o, r)| {
-            let (d, x, y) = cone.echo(r[0], r[1], r[2]);
-            o.copy_from_slice(&[d, x, y]);
-        });
+        .for_each(|(o, r)| o.copy_from_slice(&f(r[0], r[1], r[2])));
     Ok(())
+}
+
+/// The exact cone's echo of M transducer poses `(M, 3)` (world): `(range, x, y)` each, the
+/// point NaN where no surface in the cone echoes (see [`cone::Cone::echo`]).
+pub fn echo_rays(cone: &cone::Cone, rays: &[f64], out: &mut [f64]) -> Result<()> {
+    per_ray(rays, out, |x, y, theta| {
+        let (d, ex, ey) = cone.echo(x, y, theta);
+        [d, ex, ey]
+    })
 }
 
 /// The first surface on each of M axes `(M, 3)` (world): `(distance, x, y, normal x,
 /// normal y)` each, NaN where there is none (see [`cone::Cone::surface`]).
 pub fn surfaces(cone: &cone::Cone, rays: &[f64], out: &mut [f64]) -> Result<()> {
-    if !rays.len().is_multiple_of(3) {
-        return Err(Error::invalid(
-            "rays",
-            format!("expected an (M, 3) array, got {} values", rays.len()),
-        ));
-    }
-    check_len("out", out, rays.len() / 3 * 5)?;
-    out.par_chunks_mut(5)
-        .zip(rays.par_chunks(3))
-        .with_min_len(64)
-        .for_each(|(o, r)| {
-            let hit = cone.surface(r[0], r[1], r[2]).unwrap_or([f64::NAN; 5]);
-            o.copy_from_slice(&hit);
-        });
-    Ok(())
+    per_ray(rays, out, |x, y, theta| {
+        cone.surface(x, y, theta).unwrap_or([f64::NAN; 5])
+    })
 }
