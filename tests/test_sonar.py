@@ -219,8 +219,10 @@ def test_bad_rings_and_schedules_are_named():
 @settings(max_examples=60, deadline=None)
 @given(
     cells=st.lists(st.tuples(st.integers(0, 19), st.integers(0, 19)), min_size=1, max_size=40),
-    x=st.floats(0.0, 1.0),
-    y=st.floats(0.0, 1.0),
+    # On the map: a transducer off it (y = 1.0 is past the top row) reads max range, as
+    # documented, while a ray from there may still enter the map.
+    x=st.floats(0.0, 1.0, exclude_max=True),
+    y=st.floats(0.0, 1.0, exclude_max=True),
     theta=st.floats(-np.pi, np.pi),
     opening=st.floats(0.01, 6.2),
 )
