@@ -168,6 +168,7 @@ class Cone:
 
 def landmark_log_likelihood(
     sigmas: list[float | None],
+    calibration: tuple[float, float],
     landmarks: _F64,
     features: _F64,
     poses: _F64,

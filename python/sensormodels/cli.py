@@ -16,6 +16,7 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
+from .cli_landmarks import add_landmarks
 from .cli_simulate import add_simulate, sonar_log_info
 from .errors import FileFormatError, SensorModelsError
 from .grid import OccupancyGrid
@@ -417,6 +418,7 @@ def parser() -> argparse.ArgumentParser:
     for add in (_add_demo_and_map, _add_fit_and_score, _add_match, _add_localize, _add_log):
         add(sub)
     add_simulate(sub, _run)
+    add_landmarks(sub, _run)
     return p
 
 

@@ -12,6 +12,11 @@ squares (the smallest singular vector), then refined by Gauss-Newton on the bear
 pose undetermined (the robot on the circle through three landmarks, collinear landmarks) shows
 as a second vanishing singular value and is reported, not hidden.
 
+Location from ranges and bearings (:func:`locate`, two or more landmarks): the features in the
+robot frame, r_k (cos phi_k, sin phi_k), are a rigid motion of the landmarks, solved in closed
+form (two-dimensional Procrustes: the rotation from the cross-covariance of the centred
+points), then refined on the whitened range and bearing residuals, covariance (J^T J)^-1.
+
 Trilateration: two ranges give the two intersections of their circles (or none); three or more
 are solved linearly (differences of the circle equations), refined on the ranges, covariance as
 above; landmarks on one line leave the mirror image and are reported.
@@ -150,6 +155,56 @@ def _two_circles(pts: Array, r: Array, sigma: float) -> Fix:
         candidates,
         "two ranges leave two positions" if h2 > 0 else None,
     )
+
+
+def range_bearing_residuals(
+    landmarks: Array, ranges: Array, bearings: Array, pose: Array
+) -> tuple[Array, Array]:
+    """Residuals ``(2K,)`` (the K ranges' then the K bearings', wrapped) of features seen from
+    ``pose`` and their Jacobian ``(2K, 3)`` in the pose (x, y, theta)."""
+    d = landmarks - pose[:2]
+    r_hat = np.hypot(d[:, 0], d[:, 1])
+    e = np.concatenate(
+        [ranges - r_hat, wrap_angle(bearings - (np.arctan2(d[:, 1], d[:, 0]) - pose[2]))]
+    )
+    j_range = np.column_stack([d / r_hat[:, None], np.zeros(len(d))])
+    j_bearing = np.column_stack([-d[:, 1] / r_hat**2, d[:, 0] / r_hat**2, np.ones(len(d))])
+    return e, np.vstack([j_range, j_bearing])
+
+
+def locate(
+    landmarks: npt.ArrayLike,
+    ranges: npt.ArrayLike,
+    bearings: npt.ArrayLike,
+    sigma_range: float = 0.1,
+    sigma_bearing: float = 0.01,
+) -> Fix:
+    """The pose from the ranges and bearings of two or more landmarks (see the module notes)."""
+    pts, r = _landmarks(landmarks, ranges, "ranges", 2)
+    _, phi = _landmarks(landmarks, bearings, "bearings", 2)
+    weights = np.repeat(
+        [1 / positive("sigma_range", sigma_range), 1 / positive("sigma_bearing", sigma_bearing)],
+        len(r),
+    )
+    seen = r[:, None] * np.column_stack([np.cos(phi), np.sin(phi)])
+    a, b = seen - seen.mean(axis=0), pts - pts.mean(axis=0)
+    h = a.T @ b
+    theta = np.arctan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
+    c, s = np.cos(theta), np.sin(theta)
+    start = np.array([*(pts.mean(axis=0) - np.array([[c, -s], [s, c]]) @ seen.mean(axis=0)), theta])
+    fit = optimize.least_squares(
+        lambda p: weights * range_bearing_residuals(pts, r, phi, p)[0],
+        start,
+        jac=lambda p: weights[:, None] * range_bearing_residuals(pts, r, phi, p)[1],
+        xtol=1e-12,
+        ftol=1e-12,
+    )
+    pose = np.array([fit.x[0], fit.x[1], wrap_angle(fit.x[2])])
+    jac = fit.jac
+    why = None
+    if np.linalg.matrix_rank(jac, tol=DEGENERATE * np.linalg.norm(jac)) < 3:
+        why = "the features do not fix the pose"
+    return Fix(pose, np.linalg.pinv(jac.T @ jac), pose[None], why)
 
 
 def circle_of_poses(landmark: npt.ArrayLike, r: float, phi: float, n: int = 360) -> Array:

@@ -1,4 +1,4 @@
-//! Glue of the landmark model ([PR] Table 6.4).
+//! Glue of the landmark model ([PR] Table 6.4); `calibration` is the range's (scale, bias).
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -9,10 +9,12 @@ use crate::errors::{pose, run};
 /// Log-likelihoods of features (M, 4) against landmarks (L, 3) from poses (N, 3): (N, 1) sums,
 /// or (N, M) per feature.
 #[pyfunction]
-#[pyo3(signature = (sigmas, landmarks, features, poses, sensor_pose, per_feature=false))]
+#[pyo3(signature = (sigmas, calibration, landmarks, features, poses, sensor_pose, per_feature=false))]
+#[allow(clippy::too_many_arguments)]
 fn landmark_log_likelihood<'py>(
     py: Python<'py>,
     sigmas: [Option<f64>; 3],
+    calibration: (f64, f64),
     landmarks: PyReadonlyArray2<'py, f64>,
     features: PyReadonlyArray2<'py, f64>,
     poses: PyReadonlyArray2<'py, f64>,
@@ -23,6 +25,7 @@ fn landmark_log_likelihood<'py>(
         sigma_range: sigmas[0],
         sigma_bearing: sigmas[1],
         sigma_signature: sigmas[2],
+        range_calibration: calibration,
     };
     let (n, m) = (poses.shape()[0], features.shape()[0]);
     let width = if per_feature { m } else { 1 };

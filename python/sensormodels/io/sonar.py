@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import FileFormatError
 from ..sonar.ring import SonarLog, SonarRing
+from .text_table import read_numbers
 
 POINT_CLOUD = "sensor_msgs/msg/PointCloud"
 ODOMETRY = "nav_msgs/msg/Odometry"
@@ -108,24 +109,6 @@ def _sonar_log(path: Path, ring: SonarRing, clouds: list[Any], odometry: list[An
     return SonarLog(ring, z, t, poses, str(path), notes=tuple(notes))
 
 
-def _numbers(path: Path, columns: int) -> np.ndarray:
-    rows = []
-    for n, line in enumerate(path.read_text().splitlines(), start=1):
-        if not line.strip():
-            continue
-        parts = line.split()
-        try:
-            values = [float(v) for v in parts]
-        except ValueError:
-            raise FileFormatError(path, f"expected {columns} numbers, got {line!r}", n) from None
-        if len(values) != columns:
-            raise FileFormatError(path, f"expected {columns} numbers, got {len(values)}", n)
-        rows.append(values)
-    if not rows:
-        raise FileFormatError(path, "no readings")
-    return np.array(rows)
-
-
 #: The 8-sonar log's mounting angles (deg) as given upstream, each at the robot's centre (the
 #: log gives no offsets), 20-degree beams, 5.11 m meaning no echo.
 UDACITY8_ANGLES = (-90.0, -37.5, -22.5, -7.5, 7.5, 22.5, 37.5, 90.0)
@@ -134,7 +117,7 @@ UDACITY8_ANGLES = (-90.0, -37.5, -22.5, -7.5, 7.5, 22.5, 37.5, 90.0)
 def read_udacity8(measurements: str | Path, poses: str | Path) -> SonarLog:
     """The 8-sonar log and its poses (matched by time stamp, exactly)."""
     mpath, ppath = Path(measurements), Path(poses)
-    m, p = _numbers(mpath, 9), _numbers(ppath, 4)
+    m, p = read_numbers(mpath, 9), read_numbers(ppath, 4)
     mounts = np.column_stack([np.zeros(8), np.zeros(8), np.radians(UDACITY8_ANGLES)])
     ring = SonarRing(mounts, np.radians(20.0), 5.11, 0.0, "udacity-8")
     stamps = {t: k for k, t in enumerate(p[:, 0])}

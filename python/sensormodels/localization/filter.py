@@ -45,7 +45,8 @@ class MonteCarloLocalization:
 
     Parameters
     ----------
-    grid : the map.
+    grid : the map, where random poses are drawn (global starts, recovery); None for a filter
+        whose sensor model is bound to no grid (landmarks): it then starts from a pose.
     sensor_model : any measurement model of the contract (a
         :class:`~sensormodels.LikelihoodFieldModel`, a :class:`~sensormodels.BeamModel`, ...),
         bound to the map already.
@@ -72,7 +73,7 @@ class MonteCarloLocalization:
 
     def __init__(
         self,
-        grid: OccupancyGrid,
+        grid: OccupancyGrid | None,
         sensor_model: SensorModel,
         motion_model: Any,
         n_particles: int,
@@ -105,6 +106,9 @@ class MonteCarloLocalization:
         self.relocalize = relocalize
         self.rng = np.random.default_rng(rng)
         self.fits: list[float] = []
+        #: log p(z_1:t) as the filter estimates it: the sum over updates of the log of the
+        #: weighted mean likelihood (of the tempered likelihood, where tempering is set).
+        self.log_evidence = 0.0
         self.relocalized = self.resampled = 0
         self.applied_tempering = self.tempering
         # (log w_slow, log w_fast) of Table 8.3, None until the first update sets them.
@@ -121,6 +125,8 @@ class MonteCarloLocalization:
 
     def uniform_poses(self, n: int) -> np.ndarray:
         """``n`` poses uniform over the free cells."""
+        if self.grid is None:
+            raise InvalidArgumentError("grid: None; random poses need a map to draw them on")
         free = np.argwhere(self.grid.state == CellState.FREE)
         if free.size == 0:
             raise InvalidArgumentError("grid: no free cells to spread particles over")
@@ -178,6 +184,7 @@ class MonteCarloLocalization:
             # The fit of the scan as scored, before any annealing changes its scale.
             self.log_w = self.recovery.follow(self.log_w, float(logsumexp(self.log_weights + ll)))
         full = self.log_weights + ll
+        self.log_evidence += float(logsumexp(full) - logsumexp(self.log_weights))
         factor = (
             1.0 if self.min_ess is None else annealing_factor(self.log_weights, ll, self.min_ess)
         )

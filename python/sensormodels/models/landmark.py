@@ -13,6 +13,11 @@ omits the -theta in phi_hat (an erratum of the book); eq. 6.40 has it, as here. 
 selects the sensor: ``"range-bearing"``, ``"range"`` (beacons: radio, UWB, active beacons at
 known positions) or ``"bearing"`` (a camera); ``sigma_signature=None`` ignores signatures.
 
+One departure from eq. 6.40, off by default: ranges timed by a signal (UWB radio, acoustic
+beacons) carry a systematic error of the clock's rate and a fixed delay, so the expected range
+is ``range_scale * r_hat + range_bias`` (1 and 0: eq. 6.40). The CMU Plaza beacons read 1.07
+times the surveyed distance; :meth:`LandmarkParams.fit` with ``calibrate=True`` learns the two.
+
 A measurement is an ``(M, 4)`` array of (range, bearing, signature, landmark row): the known
 correspondence is the row of the landmark in the :class:`LandmarkMap`. Columns the sensor does
 not measure may be NaN; a NaN in one it measures, or a row the map does not have, is an error.
@@ -95,10 +100,16 @@ class LandmarkParams:
     sigma_bearing: float = 0.05
     sigma_signature: float | None = None
     kind: str = "range-bearing"
+    range_scale: float = 1.0
+    range_bias: float = 0.0
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise InvalidArgumentError(f"kind: {self.kind!r}; expected one of {KINDS}")
+        object.__setattr__(self, "range_scale", positive("range_scale", self.range_scale))
+        if not np.isfinite(self.range_bias):
+            raise InvalidArgumentError(f"range_bias: {self.range_bias}; expected a finite number")
+        object.__setattr__(self, "range_bias", float(self.range_bias))
         object.__setattr__(self, "sigma_range", positive("sigma_range", self.sigma_range))
         object.__setattr__(self, "sigma_bearing", positive("sigma_bearing", self.sigma_bearing))
         if self.sigma_signature is not None:
@@ -114,6 +125,10 @@ class LandmarkParams:
             self.sigma_signature,
         ]
 
+    def expected_range(self, r_hat: npt.ArrayLike) -> Array:
+        """The range the sensor reads at true distance ``r_hat`` (see the module notes)."""
+        return self.range_scale * np.asarray(r_hat, dtype=float) + self.range_bias
+
     def bind(self, landmarks: LandmarkMap) -> LandmarkModel:
         """The measurement model of these parameters on ``landmarks``."""
         return LandmarkModel(landmarks, self)
@@ -127,30 +142,51 @@ class LandmarkParams:
         *,
         kind: str = "range-bearing",
         signatures: bool = False,
+        calibrate: bool = False,
         sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
     ) -> FitResult[LandmarkParams]:
         """Maximum likelihood sigmas from features ``(M, 4)`` taken at known robot ``poses``
         ``(M, 3)`` (one pose per feature): the RMS of each factor's residual (bearing wrapped),
-        the Gaussians' zero mean kept."""
+        the Gaussians' zero mean kept. With ``calibrate`` the range's scale and bias first, by
+        least squares of the ranges on the true distances (their maximum likelihood)."""
         f = as_float_array("measurements", measurements)
         p = as_poses("poses", poses)
         if f.ndim != 2 or f.shape[1] != 4 or len(f) != len(p):
             raise ShapeError(f"measurements: shape {f.shape} for {len(p)} poses; expected (M, 4)")
         rows = landmarks_rows(f, len(landmarks))
         r_hat, phi_hat = predict(landmarks, compose(p, sensor_pose), rows)
+        scale, bias = _calibration(f[:, 0], r_hat) if calibrate else (1.0, 0.0)
         residuals = {
-            "range": f[:, 0] - r_hat,
+            "range": f[:, 0] - (scale * r_hat + bias),
             "bearing": wrap_angle(f[:, 1] - phi_hat),
             "signature": f[:, 2] - landmarks.signatures[rows],
         }
         used = {"range": kind != "bearing", "bearing": kind != "range", "signature": signatures}
         sigma = {k: float(np.sqrt(np.mean(e**2))) for k, e in residuals.items() if used[k]}
         params = cls(
-            sigma.get("range", 1.0), sigma.get("bearing", 1.0), sigma.get("signature"), kind
+            sigma.get("range", 1.0),
+            sigma.get("bearing", 1.0),
+            sigma.get("signature"),
+            kind,
+            scale,
+            bias,
         )
         # Each Gaussian at its ML sigma: mean log density -log(sigma sqrt(2 pi)) - 1/2.
         ll = sum(-np.log(s * np.sqrt(2 * np.pi)) - 0.5 for s in sigma.values())
         return FitResult(params, True, 1, [float(ll)])
+
+
+def _calibration(ranges: Array, r_hat: Array) -> tuple[float, float]:
+    """Least-squares (scale, bias) of ``ranges`` on ``r_hat``; an error if they cannot be told
+    apart (fewer than two distinct distances)."""
+    if len(r_hat) < 2 or np.ptp(r_hat) <= 1e-9 * max(1.0, float(np.abs(r_hat).max())):
+        raise InvalidArgumentError(
+            "calibrate: the range's scale and bias need features at two or more distances"
+        )
+    scale, bias = np.polynomial.polynomial.polyfit(r_hat, ranges, 1)[::-1]
+    if not scale > 0:
+        raise InvalidArgumentError(f"calibrate: fitted range scale {scale:.3g}; expected > 0")
+    return float(scale), float(bias)
 
 
 def landmarks_rows(features: Array, count: int) -> npt.NDArray[np.int64]:
@@ -208,8 +244,15 @@ class LandmarkModel(PartsModel):
         return np.arange(len(self._features(measurement))), {}
 
     def _core_call(self, f: Array, poses: Array, sensor_pose: Array, per_feature: bool) -> Array:
+        p = self.params
         return _core.landmark_log_likelihood(
-            self.params.sigmas, self._table, f, poses, list(sensor_pose), per_feature
+            p.sigmas,
+            (p.range_scale, p.range_bias),
+            self._table,
+            f,
+            poses,
+            list(sensor_pose),
+            per_feature,
         )
 
     def _evaluate(
@@ -241,7 +284,7 @@ class LandmarkModel(PartsModel):
         out = np.full((n, len(rows), 4), np.nan)
         s_r, s_b, s_s = self.params.sigmas
         if s_r is not None:
-            out[..., 0] = r + rng.normal(0, s_r, r.shape)
+            out[..., 0] = self.params.expected_range(r) + rng.normal(0, s_r, r.shape)
         if s_b is not None:
             out[..., 1] = wrap_angle(phi + rng.normal(0, s_b, phi.shape))
         sig = np.broadcast_to(self.landmarks.signatures, r.shape)
@@ -273,9 +316,10 @@ class LandmarkModel(PartsModel):
 
 
 def _table_6_5(f: Array, m: Array, p: LandmarkParams, n: int, rng: np.random.Generator) -> Array:
-    """[PR] Table 6.5 (``sample_landmark_model_known_correspondence``)."""
+    """[PR] Table 6.5 (``sample_landmark_model_known_correspondence``), the range's
+    calibration undone first."""
     gamma = rng.uniform(0, 2 * np.pi, n)
-    r = f[0] + rng.normal(0, p.sigma_range, n)
+    r = (f[0] + rng.normal(0, p.sigma_range, n) - p.range_bias) / p.range_scale
     phi = f[1] + rng.normal(0, p.sigma_bearing, n)
     x, y = m[0] + r * np.cos(gamma), m[1] + r * np.sin(gamma)
     return np.column_stack([x, y, wrap_angle(gamma - np.pi - phi)])
@@ -314,7 +358,7 @@ def associate(
     r_hat, phi_hat = predict(lm, sensor[None, :], np.arange(len(lm))[None, :])
     sigma = model.params.sigmas
     terms = [
-        (f[:, 0:1] - r_hat[0][None, :], sigma[0]),
+        (f[:, 0:1] - model.params.expected_range(r_hat[0])[None, :], sigma[0]),
         (wrap_angle(f[:, 1:2] - phi_hat[0][None, :]), sigma[1]),
         (f[:, 2:3] - lm.signatures[None, :], sigma[2]),
     ]

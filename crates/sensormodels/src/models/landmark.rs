@@ -9,6 +9,11 @@
 //! leaves the -theta out of phi_hat (an erratum of the book); eq. 6.40 has it, as here. Range-only
 //! (beacons, UWB) and bearing-only (cameras) sensors keep one of the two factors; the signature
 //! factor is used only where a sigma_s is given.
+//!
+//! One departure from eq. 6.40, off by default: a range sensor that times a signal (UWB radio,
+//! sonar beacons) may carry a systematic error, a clock-rate scale and a fixed delay, so the
+//! expected range is `scale * r_hat + bias` (scale 1 and bias 0 are eq. 6.40). The CMU Plaza
+//! beacons read 1.07 times the surveyed distance.
 
 use rayon::prelude::*;
 
@@ -24,6 +29,8 @@ pub struct LandmarkNoise {
     pub sigma_bearing: Option<f64>,
     /// Signature standard deviation, or None to ignore signatures.
     pub sigma_signature: Option<f64>,
+    /// The range's calibration (scale, bias): the expected range is scale * r_hat + bias.
+    pub range_calibration: (f64, f64),
 }
 
 const LOG_SQRT_2PI: f64 = 0.918_938_533_204_672_8;
@@ -45,6 +52,13 @@ impl LandmarkNoise {
                     ));
                 }
             }
+        }
+        let (scale, bias) = self.range_calibration;
+        if !(scale.is_finite() && scale > 0.0 && bias.is_finite()) {
+            return Err(Error::invalid(
+                "range_calibration",
+                format!("({scale}, {bias}); expected a positive scale and a finite bias"),
+            ));
         }
         if self.sigma_range.is_none() && self.sigma_bearing.is_none() {
             return Err(Error::invalid(
@@ -87,6 +101,8 @@ struct Terms {
     inv: [f64; 3],
     on: [bool; 3],
     constant: f64,
+    scale: f64,
+    bias: f64,
 }
 
 impl Terms {
@@ -105,6 +121,8 @@ impl Terms {
             inv: sigmas.map(|s| s.map_or(0.0, |v| 1.0 / v)),
             on: sigmas.map(|s| s.is_some()),
             constant,
+            scale: noise.range_calibration.0,
+            bias: noise.range_calibration.1,
         }
     }
 
@@ -112,7 +130,8 @@ impl Terms {
         let (dx, dy) = (m[0] - sensor.x, m[1] - sensor.y);
         let mut sq = 0.0;
         if self.on[0] {
-            let e = (f[0] - (dx * dx + dy * dy).sqrt()) * self.inv[0];
+            let expected = self.scale * (dx * dx + dy * dy).sqrt() + self.bias;
+            let e = (f[0] - expected) * self.inv[0];
             sq += e * e;
         }
         if self.on[1] {
@@ -226,6 +245,7 @@ mod tests {
             sigma_range: Some(0.1),
             sigma_bearing: Some(0.05),
             sigma_signature: None,
+            range_calibration: (1.0, 0.0),
         };
         // Landmark at (3, 4); robot at the origin facing +y: range 5, bearing atan2(4, 3) - pi/2.
         let lm = [3.0, 4.0, 7.0];
@@ -245,5 +265,27 @@ mod tests {
         assert!(
             log_likelihood(&noise, &lm, &nan, &pose, Pose2::default(), false, &mut out).is_err()
         );
+        // A calibrated sensor peaks at scale * 5 + bias.
+        let calibrated = LandmarkNoise {
+            range_calibration: (1.07, 0.2),
+            ..noise
+        };
+        let long = [1.07 * 5.0 + 0.2, phi, 0.0, 0.0];
+        log_likelihood(
+            &calibrated,
+            &lm,
+            &long,
+            &pose,
+            Pose2::default(),
+            false,
+            &mut out,
+        )
+        .unwrap();
+        assert!((out[0] - peak).abs() < 1e-12);
+        let zero = LandmarkNoise {
+            range_calibration: (0.0, 0.0),
+            ..noise
+        };
+        assert!(zero.validate().is_err());
     }
 }
