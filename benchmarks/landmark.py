@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +35,14 @@ def numpy_eq_6_40(params, landmarks, f, poses) -> np.ndarray:
     return (-0.5 * (e_r**2 + e_b**2) - const).sum(axis=1)
 
 
+def cpu_seconds(run, repeats: int) -> float:
+    """Mean process CPU time of a call (both cores counted)."""
+    start = time.process_time()
+    for _ in range(repeats):
+        run()
+    return (time.process_time() - start) / repeats
+
+
 def main() -> None:
     rng = np.random.default_rng(0)
     landmarks = sm.LandmarkMap.from_arrays(rng.uniform(-20, 20, (50, 2)))
@@ -45,6 +54,8 @@ def main() -> None:
     load = os.getloadavg()
     ours = median_seconds(lambda: model.log_likelihood(f, poses), 15)
     ref = median_seconds(lambda: numpy_eq_6_40(params, landmarks, f, poses), 15)
+    ours_cpu = cpu_seconds(lambda: model.log_likelihood(f, poses), 15)
+    ref_cpu = cpu_seconds(lambda: numpy_eq_6_40(params, landmarks, f, poses), 15)
     np.testing.assert_allclose(
         model.log_likelihood(f, poses), numpy_eq_6_40(params, landmarks, f, poses), rtol=1e-9
     )
@@ -52,11 +63,13 @@ def main() -> None:
         {
             "case": "sensormodels (Rust core)",
             "ms": ours * 1e3,
+            "cpu_ms": ours_cpu * 1e3,
             "M_pose_features_per_s": 2e5 / ours / 1e6,
         },
         {
             "case": "NumPy eq. 6.40, same work",
             "ms": ref * 1e3,
+            "cpu_ms": ref_cpu * 1e3,
             "M_pose_features_per_s": 2e5 / ref / 1e6,
         },
     ]
@@ -76,9 +89,16 @@ def main() -> None:
         f"{load[0]:.2f}, after {result['load_after'][0]:.2f}. 10,000 poses x 20 range-bearing "
         f"features, medians of 15 runs. {TARGET}.",
         "",
-        "| case | ms | M pose-features/s |",
-        "|---|---|---|",
-        *(f"| {r['case']} | {r['ms']:.2f} | {r['M_pose_features_per_s']:.0f} |" for r in rows),
+        "| case | ms (wall, median) | CPU ms (mean) | M pose-features/s |",
+        "|---|---|---|---|",
+        *(
+            f"| {r['case']} | {r['ms']:.2f} | {r['cpu_ms']:.2f} | "
+            f"{r['M_pose_features_per_s']:.0f} |"
+            for r in rows
+        ),
+        "",
+        f"Ratio: {ref / ours:.1f}x the NumPy reference. Two cores; the core's atan2 is its own "
+        "(branch-free, vectorising; within 2e-15 of the C library's).",
     ]
     (out / "landmark.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -19,6 +19,7 @@ use rayon::prelude::*;
 
 use crate::error::{check_len, Error, Result};
 use crate::geometry::{wrap_angle, Pose2};
+use crate::special;
 
 /// Which factors of eq. 6.40 the sensor measures, with their standard deviations.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -135,7 +136,7 @@ impl Terms {
             sq += e * e;
         }
         if self.on[1] {
-            let e = wrap_near(f[1] - (dy.atan2(dx) - sensor.theta)) * self.inv[1];
+            let e = wrap_near(f[1] - (special::atan2(dy, dx) - sensor.theta)) * self.inv[1];
             sq += e * e;
         }
         if self.on[2] {
@@ -210,29 +211,149 @@ pub fn log_likelihood(
         return Ok(());
     }
     let terms = Terms::new(noise);
-    out.par_chunks_mut(width)
+    let pairs = terms.pairs(features, landmarks);
+    out.par_chunks_mut(CHUNK * width)
         .enumerate()
-        .with_min_len(256)
-        .for_each(|(k, row)| {
-            let p = &poses[3 * k..3 * k + 3];
-            if !p.iter().all(|v| v.is_finite()) {
-                row.iter_mut().for_each(|v| *v = f64::NAN);
-                return;
-            }
-            let sensor = Pose2::from_slice(p).compose(&sensor_pose);
-            let term = |f: &[f64]| {
-                let j = f[3] as usize;
-                terms.log_density(f, &landmarks[3 * j..3 * j + 3], &sensor)
-            };
-            if per_feature {
-                for (v, f) in row.iter_mut().zip(features.chunks_exact(4)) {
-                    *v = term(f);
-                }
-            } else {
-                row[0] = features.chunks_exact(4).map(term).sum();
-            }
+        .for_each(|(c, rows)| {
+            let first = c * CHUNK;
+            let sensors = Sensors::new(
+                &poses[3 * first..3 * (first + rows.len() / width)],
+                sensor_pose,
+            );
+            terms.score(&pairs, &sensors, per_feature, rows);
         });
     Ok(())
+}
+
+/// Poses scored together: the loops over them, one factor of one feature at a time, are
+/// branch-free and vectorise.
+const CHUNK: usize = 128;
+
+/// A feature joined with its landmark: the measured range and bearing (wrapped), the
+/// landmark's position, and the feature's pose-independent terms (normalisers, signature).
+#[derive(Debug, Clone, Copy)]
+struct Pair {
+    r: f64,
+    phi: f64,
+    m_x: f64,
+    m_y: f64,
+    constant: f64,
+}
+
+/// The sensor poses of a chunk of robot poses, as columns (headings wrapped), and which of the
+/// robot poses were finite.
+struct Sensors {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    theta: Vec<f64>,
+    finite: Vec<bool>,
+}
+
+impl Sensors {
+    fn new(poses: &[f64], mount: Pose2) -> Self {
+        let n = poses.len() / 3;
+        let mut s = Sensors {
+            x: Vec::with_capacity(n),
+            y: Vec::with_capacity(n),
+            theta: Vec::with_capacity(n),
+            finite: Vec::with_capacity(n),
+        };
+        for p in poses.chunks_exact(3) {
+            let ok = p.iter().all(|v| v.is_finite());
+            let q = if ok {
+                Pose2::from_slice(p).compose(&mount)
+            } else {
+                Pose2::default()
+            };
+            s.x.push(q.x);
+            s.y.push(q.y);
+            s.theta.push(wrap_angle(q.theta));
+            s.finite.push(ok);
+        }
+        s
+    }
+}
+
+impl Terms {
+    fn pairs(&self, features: &[f64], landmarks: &[f64]) -> Vec<Pair> {
+        features
+            .chunks_exact(4)
+            .map(|f| {
+                let j = f[3] as usize;
+                let m = &landmarks[3 * j..3 * j + 3];
+                let e = if self.on[2] {
+                    (f[2] - m[2]) * self.inv[2]
+                } else {
+                    0.0
+                };
+                Pair {
+                    r: f[0],
+                    phi: if self.on[1] { wrap_angle(f[1]) } else { 0.0 },
+                    m_x: m[0],
+                    m_y: m[1],
+                    constant: self.constant - 0.5 * e * e,
+                }
+            })
+            .collect()
+    }
+
+    /// `pair`'s log density from each sensor, into `acc`.
+    fn feature(&self, pair: &Pair, s: &Sensors, acc: &mut [f64]) {
+        acc.iter_mut().for_each(|a| *a = pair.constant);
+        let xy = s.x.iter().zip(&s.y);
+        if self.on[0] {
+            let (scale, bias, inv) = (self.scale, self.bias, self.inv[0]);
+            for (a, (x, y)) in acc.iter_mut().zip(xy.clone()) {
+                let (dx, dy) = (pair.m_x - x, pair.m_y - y);
+                let e = (pair.r - (scale * (dx * dx + dy * dy).sqrt() + bias)) * inv;
+                *a -= 0.5 * e * e;
+            }
+        }
+        if self.on[1] {
+            let inv = self.inv[1];
+            for ((a, (x, y)), theta) in acc.iter_mut().zip(xy).zip(&s.theta) {
+                let (dx, dy) = (pair.m_x - x, pair.m_y - y);
+                let e = wrap_once(pair.phi - (special::atan2(dy, dx) - theta)) * inv;
+                *a -= 0.5 * e * e;
+            }
+        }
+    }
+
+    /// The rows of a chunk: each pose's sum over features, or its term of each feature.
+    fn score(&self, pairs: &[Pair], s: &Sensors, per_feature: bool, rows: &mut [f64]) {
+        let n = s.x.len();
+        let mut acc = vec![0.0; n];
+        let mut sum = vec![0.0; n];
+        for (j, pair) in pairs.iter().enumerate() {
+            self.feature(pair, s, &mut acc);
+            if per_feature {
+                for (k, v) in acc.iter().enumerate() {
+                    rows[k * pairs.len() + j] = *v;
+                }
+            } else {
+                sum.iter_mut().zip(&acc).for_each(|(t, v)| *t += v);
+            }
+        }
+        if !per_feature {
+            rows.copy_from_slice(&sum);
+        }
+        let width = rows.len() / n.max(1);
+        for (k, ok) in s.finite.iter().enumerate() {
+            if !ok {
+                rows[k * width..(k + 1) * width].fill(f64::NAN);
+            }
+        }
+    }
+}
+
+/// `a` in [-3 pi, 3 pi] (a difference of three wrapped angles) wrapped to [-pi, pi] by one
+/// step of 2 pi, a select.
+#[inline]
+fn wrap_once(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let up = if a < -PI { TAU } else { 0.0 };
+    let down = if a > PI { TAU } else { 0.0 };
+    a + up - down
 }
 
 #[cfg(test)]
