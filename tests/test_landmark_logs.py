@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import real, shared
 from scipy import io as sio
 from scipy import stats
 
 import sensormodels as sm
+from conftest import real, shared
 from sensormodels.io.landmarks import LandmarkLog, read_mrclam, read_plaza
 from sensormodels.localization.landmark_tracking import calibrate, track
 from sensormodels.models.landmark import predict
@@ -76,8 +76,9 @@ def test_locate_is_exact_without_noise_and_its_covariance_matches_monte_carlo():
     fix = locate(BEACONS.xy, r, phi, 0.1, 0.01)
     draws = np.array(
         [
-            locate(BEACONS.xy, r + rng.normal(0, 0.1, 4), phi + rng.normal(0, 0.01, 4), 0.1, 0.01)
-            .estimate
+            locate(
+                BEACONS.xy, r + rng.normal(0, 0.1, 4), phi + rng.normal(0, 0.01, 4), 0.1, 0.01
+            ).estimate
             for _ in range(1500)
         ]
     )
