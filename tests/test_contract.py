@@ -243,6 +243,20 @@ def landmark_per_beam(model, features, poses) -> np.ndarray:
     )
 
 
+BEACON = sm.LandmarkParams(0.08, kind="range", range_scale=1.05, range_bias=0.1)
+
+
+def beacon_ranges(grid, pose, rng) -> np.ndarray:
+    return BEACON.bind(LANDMARKS).sample(pose[None], rng)[0]
+
+
+def beacon_per_beam(model, features, poses) -> np.ndarray:
+    """The calibrated range factor of eq. 6.40 (1.05 d + 0.1 m), with scipy's normal density."""
+    m = LANDMARKS.xy[features[:, 3].astype(int)]
+    d = np.hypot(m[None, :, 0] - poses[:, None, 0], m[None, :, 1] - poses[:, None, 1])
+    return stats.norm.logpdf(features[None, :, 0], 1.05 * d + 0.1, BEACON.sigma_range)
+
+
 BEAM = sm.BeamParams(0.75, 0.1, 0.05, 0.1, sigma_hit=0.05, lambda_short=0.8, max_range=6.0)
 FIELD = sm.LikelihoodFieldParams(0.85, 0.15, 0.08, 6.0, max_distance=1.0)
 
@@ -308,6 +322,14 @@ MEASUREMENT_MODELS = [
         landmark_per_beam,
         landmark_features,
         np.zeros((0, 4)),
+    ),
+    MeasurementCase(
+        "landmarks, calibrated range-only beacons",
+        lambda g: BEACON.bind(LANDMARKS),
+        beacon_per_beam,
+        beacon_ranges,
+        np.zeros((0, 4)),
+        identifies=False,  # ranges say nothing of the heading
     ),
 ]
 IDS = [c.name for c in MEASUREMENT_MODELS]

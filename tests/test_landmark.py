@@ -102,3 +102,26 @@ def test_data_association_recovers_the_landmarks_and_gates_the_rest():
     assert got.log_likelihood == pytest.approx(want, rel=1e-9)
     with pytest.raises(sm.InvalidArgumentError, match="gate"):
         associate(model, features, pose, gate=1.5)
+
+
+def test_per_feature_covariance_gives_the_full_gaussian():
+    rng = np.random.default_rng(12)
+    truth = np.array([[0.3, -0.4, 0.8]])
+    f = PARAMS.bind(MAP).sample(truth, rng)[0]
+    a = rng.normal(size=(3, 2, 2))
+    cov2 = a @ a.transpose(0, 2, 1) * 0.01 + np.eye(2) * 1e-3  # correlated range-bearing
+    cov = np.zeros((3, 3, 3))
+    cov[:, :2, :2] = cov2
+    cov[:, 2, 2] = np.nan  # unmeasured: anything
+    poses = truth + rng.normal(0, 0.2, (50, 3))
+    got = PARAMS.bind(MAP).log_likelihood(sm.LandmarkFeatures(f, cov), poses)
+    r_hat, phi_hat = predict(MAP, poses[:, None, :], f[None, :, 3].astype(int))
+    e = np.stack([f[None, :, 0] - r_hat, sm.wrap_angle(f[None, :, 1] - phi_hat)], axis=-1)
+    want = sum(stats.multivariate_normal(np.zeros(2), cov2[k]).logpdf(e[:, k]) for k in range(3))
+    assert got == pytest.approx(want, abs=1e-9)
+    bad = cov.copy()
+    bad[1, :2, :2] = [[0.01, 0.02], [0.02, 0.01]]
+    with pytest.raises(sm.InvalidArgumentError, match="feature 1"):
+        PARAMS.bind(MAP).log_likelihood(sm.LandmarkFeatures(f, bad), poses)
+    with pytest.raises(sm.ShapeError, match="covariance"):
+        sm.LandmarkFeatures(f, cov[:2])

@@ -21,7 +21,7 @@ from .models.compass import CompassModel, CompassParams, CompassReading
 from .models.contract import SensorModel
 from .models.gps import GpsFix, GpsModel, GpsParams, to_local
 from .models.ir_intensity import IrModel, IrParams, IrScan
-from .models.landmark import LandmarkMap, LandmarkModel, LandmarkParams
+from .models.landmark import LandmarkFeatures, LandmarkMap, LandmarkModel, LandmarkParams
 from .models.likelihood_field import LikelihoodFieldModel, LikelihoodFieldParams
 from .models.motion_odometry import OdometryMotionModel
 from .models.motion_velocity import VelocityMotionModel
@@ -63,6 +63,7 @@ __all__ = [
     "IrModel",
     "IrParams",
     "IrScan",
+    "LandmarkFeatures",
     "LandmarkMap",
     "LandmarkModel",
     "LandmarkParams",

@@ -174,6 +174,7 @@ def landmark_log_likelihood(
     poses: _F64,
     sensor_pose: list[float],
     per_feature: bool = False,
+    covariance: _F64 | None = None,
 ) -> _F64: ...
 def accumulate_cones(
     log_odds: _F32,

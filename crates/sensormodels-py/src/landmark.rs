@@ -1,15 +1,17 @@
 //! Glue of the landmark model ([PR] Table 6.4); `calibration` is the range's (scale, bias).
 
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{
+    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
-use sensormodels::models::landmark::{self, LandmarkNoise};
+use sensormodels::models::landmark::{self, Features, LandmarkNoise};
 
 use crate::errors::{pose, run};
 
 /// Log-likelihoods of features (M, 4) against landmarks (L, 3) from poses (N, 3): (N, 1) sums,
 /// or (N, M) per feature.
 #[pyfunction]
-#[pyo3(signature = (sigmas, calibration, landmarks, features, poses, sensor_pose, per_feature=false))]
+#[pyo3(signature = (sigmas, calibration, landmarks, features, poses, sensor_pose, per_feature=false, covariance=None))]
 #[allow(clippy::too_many_arguments)]
 fn landmark_log_likelihood<'py>(
     py: Python<'py>,
@@ -20,6 +22,7 @@ fn landmark_log_likelihood<'py>(
     poses: PyReadonlyArray2<'py, f64>,
     sensor_pose: [f64; 3],
     per_feature: bool,
+    covariance: Option<PyReadonlyArray3<'py, f64>>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let noise = LandmarkNoise {
         sigma_range: sigmas[0],
@@ -34,9 +37,22 @@ fn landmark_log_likelihood<'py>(
         features.as_slice()?,
         poses.as_slice()?,
     );
+    let cov = covariance.as_ref().map(|c| c.as_slice()).transpose()?;
+    let features = Features {
+        values: f,
+        covariance: cov,
+    };
     let out = run(py, || {
         let mut out = vec![0.0; n * width];
-        landmark::log_likelihood(&noise, l, f, p, pose(sensor_pose), per_feature, &mut out)?;
+        landmark::log_likelihood(
+            &noise,
+            l,
+            features,
+            p,
+            pose(sensor_pose),
+            per_feature,
+            &mut out,
+        )?;
         Ok(out)
     })?;
     PyArray1::from_vec(py, out).reshape([n, width])

@@ -172,8 +172,8 @@ class PartsModel(ContractModel):
     A subclass says which parts it scores (:meth:`_usable`) and gives their log densities
     (:meth:`log_parts`, ``(N, K')``), so that the log-likelihood is their sum."""
 
-    #: The measurement type the model scores.
-    measurement: type
+    #: The measurement type (or types) the model scores.
+    measurement: type | tuple[type, ...]
 
     def _evaluate(
         self, measurement: Any, poses: Array, sensor_pose: Array, max_beams: int | None
@@ -201,8 +201,9 @@ class PartsModel(ContractModel):
         """Indices of the parts scored, ``max_beams`` of them evenly spread, and the counts of
         those left out, by reason."""
         if not isinstance(measurement, self.measurement):
+            kinds = self.measurement if isinstance(self.measurement, tuple) else (self.measurement,)
             raise InvalidArgumentError(
-                f"measurement: expected a {self.measurement.__name__}, "
+                f"measurement: expected a {' or '.join(k.__name__ for k in kinds)}, "
                 f"got {type(measurement).__name__}"
             )
         use, left_out = self._usable(measurement)

@@ -21,6 +21,9 @@ times the surveyed distance; :meth:`LandmarkParams.fit` with ``calibrate=True`` 
 A measurement is an ``(M, 4)`` array of (range, bearing, signature, landmark row): the known
 correspondence is the row of the landmark in the :class:`LandmarkMap`. Columns the sensor does
 not measure may be NaN; a NaN in one it measures, or a row the map does not have, is an error.
+A :class:`LandmarkFeatures` adds each feature's own covariance ``(M, 3, 3)`` over (range,
+bearing, signature), used in place of the sigmas (full Gaussians, correlations allowed; the
+sigmas still say which components are measured).
 """
 
 from __future__ import annotations
@@ -176,6 +179,28 @@ class LandmarkParams:
         return FitResult(params, True, 1, [float(ll)])
 
 
+@dataclass(frozen=True)
+class LandmarkFeatures:
+    """Features ``(M, 4)`` (range, bearing, signature, landmark row) with each one's
+    covariance ``(M, 3, 3)`` over (range, bearing, signature)."""
+
+    values: Array
+    covariance: Array
+
+    def __post_init__(self) -> None:
+        v = as_float_array("measurements", self.values)
+        c = as_float_array("covariance", self.covariance)
+        if v.ndim != 2 or v.shape[1] != 4:
+            raise ShapeError(f"measurements: shape {v.shape}; expected (M, 4)")
+        if c.shape != (len(v), 3, 3):
+            raise ShapeError(f"covariance: shape {c.shape}; expected ({len(v)}, 3, 3)")
+        object.__setattr__(self, "values", np.ascontiguousarray(v))
+        object.__setattr__(self, "covariance", np.ascontiguousarray(c))
+
+    def __len__(self) -> int:
+        return len(self.values)
+
+
 def _calibration(ranges: Array, r_hat: Array) -> tuple[float, float]:
     """Least-squares (scale, bias) of ``ranges`` on ``r_hat``; an error if they cannot be told
     apart (fewer than two distinct distances)."""
@@ -214,7 +239,7 @@ class LandmarkModel(PartsModel):
     """[PR] Table 6.4 bound to a :class:`LandmarkMap` (see the module notes):
     ``log_likelihood(measurements (M, 4), poses (N, 3))`` in the Rust core."""
 
-    measurement = np.ndarray
+    measurement = (np.ndarray, LandmarkFeatures)
 
     def __init__(self, landmarks: LandmarkMap, params: LandmarkParams) -> None:
         if not isinstance(landmarks, LandmarkMap):
@@ -233,6 +258,8 @@ class LandmarkModel(PartsModel):
 
     @staticmethod
     def _features(measurement: Any) -> Array:
+        if isinstance(measurement, LandmarkFeatures):
+            return measurement.values
         f = as_float_array("measurements", measurement)
         if f.ndim != 2 or f.shape[1] != 4:
             raise ShapeError(
@@ -243,7 +270,14 @@ class LandmarkModel(PartsModel):
     def _usable(self, measurement: Any) -> tuple[np.ndarray, dict[str, int]]:
         return np.arange(len(self._features(measurement))), {}
 
-    def _core_call(self, f: Array, poses: Array, sensor_pose: Array, per_feature: bool) -> Array:
+    def _core_call(
+        self,
+        f: Array,
+        poses: Array,
+        sensor_pose: Array,
+        per_feature: bool,
+        covariance: Array | None = None,
+    ) -> Array:
         p = self.params
         return _core.landmark_log_likelihood(
             p.sigmas,
@@ -253,21 +287,30 @@ class LandmarkModel(PartsModel):
             poses,
             list(sensor_pose),
             per_feature,
+            covariance,
         )
+
+    def _score(
+        self, measurement: Any, use: np.ndarray, poses: Array, mount: Array, per: bool
+    ) -> Array:
+        f = np.ascontiguousarray(self._features(measurement)[use])
+        cov = None
+        if isinstance(measurement, LandmarkFeatures):
+            cov = np.ascontiguousarray(measurement.covariance[use])
+        return self._core_call(f, np.ascontiguousarray(poses), mount, per, cov)
 
     def _evaluate(
         self, measurement: Any, poses: Array, sensor_pose: Array, max_beams: int | None
     ) -> Array:
         use, _ = self.parts(measurement, max_beams)
-        f = np.ascontiguousarray(self._features(measurement)[use])
-        out: Array = self._core_call(f, poses, sensor_pose, False)[:, 0]
+        out: Array = self._score(measurement, use, poses, sensor_pose, False)[:, 0]
         return out
 
     def log_parts(
         self, measurement: Any, use: np.ndarray, poses: Array, sensor_pose: Array
     ) -> Array:
-        f = np.ascontiguousarray(self._features(measurement)[use])
-        return self._core_call(f, np.ascontiguousarray(poses), sensor_pose, True)
+        out: Array = self._score(measurement, use, poses, sensor_pose, True)
+        return out
 
     def sample(
         self,

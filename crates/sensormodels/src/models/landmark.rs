@@ -19,6 +19,7 @@ use rayon::prelude::*;
 
 use crate::error::{check_len, Error, Result};
 use crate::geometry::{wrap_angle, Pose2};
+use crate::models::landmark_covariance::{feature_noise, FeatureNoise};
 use crate::special;
 
 /// Which factors of eq. 6.40 the sensor measures, with their standard deviations.
@@ -184,13 +185,22 @@ pub fn check_features(features: &[f64], count: usize, noise: &LandmarkNoise) -> 
     Ok(())
 }
 
+/// A measurement: features `(M, 4)` = (r, phi, s, landmark row) and, optionally, each one's
+/// covariance `(M, 3, 3)` over (r, phi, s) in place of the model's sigmas
+/// ([`crate::models::landmark_covariance`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Features<'a> {
+    pub values: &'a [f64],
+    pub covariance: Option<&'a [f64]>,
+}
+
 /// Log-likelihoods of the features from N robot poses `(N, 3)`, `sensor_pose` composed: the sum
 /// over features into `out` (N,), or with `per_feature` each feature's term into `out` (N, M).
 /// NaN for a non-finite pose.
 pub fn log_likelihood(
     noise: &LandmarkNoise,
     landmarks: &[f64],
-    features: &[f64],
+    features: Features<'_>,
     poses: &[f64],
     sensor_pose: Pose2,
     per_feature: bool,
@@ -203,15 +213,19 @@ pub fn log_likelihood(
             "expected (L, 3): x, y, signature",
         ));
     }
-    check_features(features, landmarks.len() / 3, noise)?;
-    let (n, m) = (poses.len() / 3, features.len() / 4);
+    check_features(features.values, landmarks.len() / 3, noise)?;
+    let (n, m) = (poses.len() / 3, features.values.len() / 4);
     let width = if per_feature { m } else { 1 };
     check_len("out", out, n * width)?;
     if width == 0 {
         return Ok(());
     }
     let terms = Terms::new(noise);
-    let pairs = terms.pairs(features, landmarks);
+    let own = match features.covariance {
+        Some(c) => Some(feature_noise(c, m, terms.on)?),
+        None => None,
+    };
+    let pairs = terms.pairs(features.values, landmarks, own.as_deref());
     out.par_chunks_mut(CHUNK * width)
         .enumerate()
         .for_each(|(c, rows)| {
@@ -230,7 +244,8 @@ pub fn log_likelihood(
 const CHUNK: usize = 128;
 
 /// A feature joined with its landmark: the measured range and bearing (wrapped), the
-/// landmark's position, and the feature's pose-independent terms (normalisers, signature).
+/// landmark's position, and the feature's pose-independent terms (normalisers, signature); with
+/// its own covariance, that noise and the raw signature residual.
 #[derive(Debug, Clone, Copy)]
 struct Pair {
     r: f64,
@@ -238,6 +253,7 @@ struct Pair {
     m_x: f64,
     m_y: f64,
     constant: f64,
+    own: Option<(FeatureNoise, f64)>,
 }
 
 /// The sensor poses of a chunk of robot poses, as columns (headings wrapped), and which of the
@@ -275,10 +291,16 @@ impl Sensors {
 }
 
 impl Terms {
-    fn pairs(&self, features: &[f64], landmarks: &[f64]) -> Vec<Pair> {
+    fn pairs(
+        &self,
+        features: &[f64],
+        landmarks: &[f64],
+        own: Option<&[FeatureNoise]>,
+    ) -> Vec<Pair> {
         features
             .chunks_exact(4)
-            .map(|f| {
+            .enumerate()
+            .map(|(k, f)| {
                 let j = f[3] as usize;
                 let m = &landmarks[3 * j..3 * j + 3];
                 let e = if self.on[2] {
@@ -292,6 +314,7 @@ impl Terms {
                     m_x: m[0],
                     m_y: m[1],
                     constant: self.constant - 0.5 * e * e,
+                    own: own.map(|o| (o[k], if self.on[2] { f[2] - m[2] } else { 0.0 })),
                 }
             })
             .collect()
@@ -299,6 +322,9 @@ impl Terms {
 
     /// `pair`'s log density from each sensor, into `acc`.
     fn feature(&self, pair: &Pair, s: &Sensors, acc: &mut [f64]) {
+        if let Some((noise, e_s)) = pair.own {
+            return self.feature_own(pair, &noise, e_s, s, acc);
+        }
         acc.iter_mut().for_each(|a| *a = pair.constant);
         let xy = s.x.iter().zip(&s.y);
         if self.on[0] {
@@ -316,6 +342,34 @@ impl Terms {
                 let e = wrap_once(pair.phi - (special::atan2(dy, dx) - theta)) * inv;
                 *a -= 0.5 * e * e;
             }
+        }
+    }
+
+    /// `pair`'s log density under its own covariance: the residuals first, then the quadratic
+    /// form (unmeasured residuals are 0, their precision too).
+    fn feature_own(
+        &self,
+        pair: &Pair,
+        noise: &FeatureNoise,
+        e_s: f64,
+        s: &Sensors,
+        acc: &mut [f64],
+    ) {
+        let mut e_r = vec![0.0; acc.len()];
+        let mut e_b = vec![0.0; acc.len()];
+        let xy = s.x.iter().zip(&s.y);
+        for (((er, eb), (x, y)), theta) in e_r.iter_mut().zip(e_b.iter_mut()).zip(xy).zip(&s.theta)
+        {
+            let (dx, dy) = (pair.m_x - x, pair.m_y - y);
+            if self.on[0] {
+                *er = pair.r - (self.scale * (dx * dx + dy * dy).sqrt() + self.bias);
+            }
+            if self.on[1] {
+                *eb = wrap_once(pair.phi - (special::atan2(dy, dx) - theta));
+            }
+        }
+        for ((a, er), eb) in acc.iter_mut().zip(&e_r).zip(&e_b) {
+            *a = noise.log_density(*er, *eb, e_s);
         }
     }
 
@@ -360,6 +414,13 @@ fn wrap_once(a: f64) -> f64 {
 mod tests {
     use super::*;
 
+    fn plain(values: &[f64]) -> Features<'_> {
+        Features {
+            values,
+            covariance: None,
+        }
+    }
+
     #[test]
     fn a_feature_seen_where_it_is_scores_the_gaussians_peak() {
         let noise = LandmarkNoise {
@@ -374,18 +435,41 @@ mod tests {
         let f = [5.0, phi, 0.0, 0.0];
         let pose = [0.0, 0.0, std::f64::consts::FRAC_PI_2];
         let mut out = [0.0];
-        log_likelihood(&noise, &lm, &f, &pose, Pose2::default(), false, &mut out).unwrap();
+        log_likelihood(
+            &noise,
+            &lm,
+            plain(&f),
+            &pose,
+            Pose2::default(),
+            false,
+            &mut out,
+        )
+        .unwrap();
         let peak = -(0.1f64.ln()) - (0.05f64.ln()) - 2.0 * LOG_SQRT_2PI;
         assert!((out[0] - peak).abs() < 1e-12);
         // Unknown rows and NaN ranges are refused.
         let bad = [5.0, phi, 0.0, 1.0];
-        assert!(
-            log_likelihood(&noise, &lm, &bad, &pose, Pose2::default(), false, &mut out).is_err()
-        );
+        assert!(log_likelihood(
+            &noise,
+            &lm,
+            plain(&bad),
+            &pose,
+            Pose2::default(),
+            false,
+            &mut out
+        )
+        .is_err());
         let nan = [f64::NAN, phi, 0.0, 0.0];
-        assert!(
-            log_likelihood(&noise, &lm, &nan, &pose, Pose2::default(), false, &mut out).is_err()
-        );
+        assert!(log_likelihood(
+            &noise,
+            &lm,
+            plain(&nan),
+            &pose,
+            Pose2::default(),
+            false,
+            &mut out
+        )
+        .is_err());
         // A calibrated sensor peaks at scale * 5 + bias.
         let calibrated = LandmarkNoise {
             range_calibration: (1.07, 0.2),
@@ -395,7 +479,7 @@ mod tests {
         log_likelihood(
             &calibrated,
             &lm,
-            &long,
+            plain(&long),
             &pose,
             Pose2::default(),
             false,
@@ -408,5 +492,13 @@ mod tests {
             ..noise
         };
         assert!(zero.validate().is_err());
+        // Its own covariance, diagonal with the model's sigmas, scores as the model does.
+        let cov = [0.01, 0.0, 0.0, 0.0, 0.0025, 0.0, 0.0, 0.0, 1.0];
+        let own = Features {
+            values: &f,
+            covariance: Some(&cov),
+        };
+        log_likelihood(&noise, &lm, own, &pose, Pose2::default(), false, &mut out).unwrap();
+        assert!((out[0] - peak).abs() < 1e-12);
     }
 }

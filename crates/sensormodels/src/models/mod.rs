@@ -2,4 +2,5 @@
 
 pub mod beam;
 pub mod landmark;
+pub mod landmark_covariance;
 pub mod likelihood_field;
