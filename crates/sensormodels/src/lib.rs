@@ -10,6 +10,7 @@
 
 pub mod distance;
 pub mod error;
+pub mod features;
 pub mod geometry;
 pub mod grid;
 pub mod mapping;
