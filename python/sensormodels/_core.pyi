@@ -1,6 +1,6 @@
 """Type stubs of the Rust extension (crates/sensormodels-py)."""
 
-from typing import final
+from typing import Any, final
 
 import numpy as np
 from numpy.typing import NDArray
@@ -166,6 +166,7 @@ class Cone:
     def surfaces(self, rays: _F64) -> _F64: ...
     def bytes(self) -> int: ...
 
+def scan_features(ranges: _F64, angles: _F64, settings: tuple[Any, ...]) -> dict[str, Any]: ...
 def landmark_log_likelihood(
     sigmas: list[float | None],
     calibration: tuple[float, float],

@@ -16,6 +16,7 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
+from .cli_features import add_features
 from .cli_landmarks import add_landmarks
 from .cli_simulate import add_simulate, sonar_log_info
 from .errors import FileFormatError, SensorModelsError
@@ -419,6 +420,7 @@ def parser() -> argparse.ArgumentParser:
         add(sub)
     add_simulate(sub, _run)
     add_landmarks(sub, _run)
+    add_features(sub, _run)
     return p
 
 

@@ -5,6 +5,7 @@
 
 mod beam;
 mod errors;
+mod features;
 mod grid;
 mod landmark;
 mod likelihood_field;
@@ -20,6 +21,7 @@ use pyo3::prelude::*;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     grid::register(m)?;
+    features::register(m)?;
     landmark::register(m)?;
     raycast::register(m)?;
     beam::register(m)?;

@@ -2,7 +2,8 @@
 //! ends within `corner_gap` of the intersection (so that a corner hidden behind a gap or an
 //! occlusion is not invented).
 
-use super::{FeatureParams, Line};
+use super::params::FeatureParams;
+use super::split_and_merge::Line;
 
 /// A corner: the intersection point, the angle between the two lines (rad, in [0, pi/2] folded:
 /// pi/2 for a right angle) and the indices of the lines.

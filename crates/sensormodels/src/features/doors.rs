@@ -2,7 +2,8 @@
 //! one line (normals within `door_alignment`, offsets within `door_offset`), through which every
 //! beam of the gap reads beyond the line (or no return): an open door, not a dark patch of wall.
 
-use super::{FeatureParams, Line};
+use super::params::FeatureParams;
+use super::split_and_merge::Line;
 
 /// A door: the middle of the gap, its width and the lines on either side.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -5,7 +5,7 @@
 //! least squares in normal form x cos(alpha) + y sin(alpha) = rho, rho >= 0, with the covariance
 //! of (rho, alpha) from the residuals (Arras & Siegwart 1997, for equal point noise).
 
-use super::FeatureParams;
+use super::params::FeatureParams;
 
 /// A point of the scan in the sensor frame and its beam's index.
 #[derive(Debug, Clone, Copy, PartialEq)]
