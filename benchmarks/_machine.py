@@ -43,3 +43,16 @@ def median_seconds(run: Callable[[], object], repeats: int) -> float:
         run()
         times.append(time.perf_counter() - start)
     return statistics.median(times)
+
+
+def write_results(name: str, result: dict, lines: list[str]) -> None:
+    """``benchmarks/results/<name>.json`` (the result with the machine and the load after the
+    run added) and ``<name>.md`` (the lines), and the lines printed."""
+    import json
+    from pathlib import Path
+
+    result = {"machine": machine(), **result, "load_after": os.getloadavg()}
+    out = Path(__file__).resolve().parent / "results"
+    (out / f"{name}.json").write_text(json.dumps(result, indent=1))
+    (out / f"{name}.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))

@@ -10,7 +10,6 @@ package is C++ without Python bindings), so the table gives the absolute time on
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 import time
@@ -20,7 +19,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 import sensormodels as sm
-from _machine import machine
+from _machine import machine, write_results
 from sensormodels.features import extract_features
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,31 +54,27 @@ def main() -> None:
     counts = np.array([list(extract_features(s).counts().values()) for s in scans])
     ms = float(np.median(per_scan)) * 1e3
     result = {
-        "machine": machine(),
         "load_before": load,
-        "load_after": os.getloadavg(),
         "target": TARGET,
         "scans": len(scans),
         "ms_per_scan": ms,
         "cpu_ms_per_scan": cpu * 1e3,
         "mean_lines_corners_doors": counts.mean(axis=0).tolist(),
     }
-    out = ROOT / "benchmarks" / "results"
-    (out / "features.json").write_text(json.dumps(result, indent=1))
+    after = os.getloadavg()
     m = result["mean_lines_corners_doors"]
     lines = [
         "# Feature extraction benchmark",
         "",
-        f"`python benchmarks/features.py` on {result['machine']}; load average before "
-        f"{load[0]:.2f}, after {result['load_after'][0]:.2f}. {len(scans)} real Intel scans at "
+        f"`python benchmarks/features.py` on {machine()}; load average before "
+        f"{load[0]:.2f}, after {after[0]:.2f}. {len(scans)} real Intel scans at "
         f"360 beams, medians of 5 passes, the Python call included. {TARGET}.",
         "",
         "| ms a scan (wall) | CPU ms a scan | lines | corners | doors (mean a scan) |",
         "|---|---|---|---|---|",
         f"| {ms:.3f} | {cpu * 1e3:.3f} | {m[0]:.1f} | {m[1]:.1f} | {m[2]:.2f} |",
     ]
-    (out / "features.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_results("features", result, lines)
 
 
 if __name__ == "__main__":

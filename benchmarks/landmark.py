@@ -8,7 +8,6 @@ and features) in the same run.
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 import time
@@ -18,7 +17,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 import sensormodels as sm
-from _machine import machine, median_seconds
+from _machine import machine, median_seconds, write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET = "target: >= 100 M pose-features/s"
@@ -74,19 +73,16 @@ def main() -> None:
         },
     ]
     result = {
-        "machine": machine(),
         "load_before": load,
-        "load_after": os.getloadavg(),
         "target": TARGET,
         "rows": rows,
     }
-    out = ROOT / "benchmarks" / "results"
-    (out / "landmark.json").write_text(json.dumps(result, indent=1))
+    after = os.getloadavg()
     lines = [
         "# Landmark model benchmark",
         "",
-        f"`python benchmarks/landmark.py` on {result['machine']}; load average before "
-        f"{load[0]:.2f}, after {result['load_after'][0]:.2f}. 10,000 poses x 20 range-bearing "
+        f"`python benchmarks/landmark.py` on {machine()}; load average before "
+        f"{load[0]:.2f}, after {after[0]:.2f}. 10,000 poses x 20 range-bearing "
         f"features, medians of 15 runs. {TARGET}.",
         "",
         "| case | ms (wall, median) | CPU ms (mean) | M pose-features/s |",
@@ -100,8 +96,7 @@ def main() -> None:
         f"Ratio: {ref / ours:.1f}x the NumPy reference. Two cores; the core's atan2 is its own "
         "(branch-free, vectorising; within 2e-15 of the C library's).",
     ]
-    (out / "landmark.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_results("landmark", result, lines)
 
 
 if __name__ == "__main__":

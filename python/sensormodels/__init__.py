@@ -11,6 +11,7 @@ from .errors import (
     SensorModelsError,
     ShapeError,
 )
+from .features import FeatureParams, ScanFeatures, extract_features
 from .geometry import compose, end_points, inverse, relative, wrap_angle
 from .grid import CellState, OccupancyGrid
 from .io.log import read_log
@@ -23,6 +24,7 @@ from .models.gps import GpsFix, GpsModel, GpsParams, to_local
 from .models.ir_intensity import IrModel, IrParams, IrScan
 from .models.landmark import LandmarkFeatures, LandmarkMap, LandmarkModel, LandmarkParams
 from .models.likelihood_field import LikelihoodFieldModel, LikelihoodFieldParams
+from .models.map_matching import LocalMap, MapMatchingModel, MapMatchingParams
 from .models.motion_odometry import OdometryMotionModel
 from .models.motion_velocity import VelocityMotionModel
 from .models.sonar_beam import SonarBeamModel, SonarBeamParams
@@ -53,6 +55,7 @@ __all__ = [
     "CompassModel",
     "CompassParams",
     "CompassReading",
+    "FeatureParams",
     "FileFormatError",
     "Footprint",
     "GpsFix",
@@ -70,11 +73,15 @@ __all__ = [
     "LaserScan",
     "LikelihoodFieldModel",
     "LikelihoodFieldParams",
+    "LocalMap",
+    "MapMatchingModel",
+    "MapMatchingParams",
     "MapResult",
     "OccupancyGrid",
     "OdometryMotionModel",
     "RayCaster",
     "RingSimulator",
+    "ScanFeatures",
     "ScanLog",
     "SensorModel",
     "SensorModelsError",
@@ -92,6 +99,7 @@ __all__ = [
     "compose",
     "distance_transform",
     "end_points",
+    "extract_features",
     "inverse",
     "lut_memory",
     "read_log",

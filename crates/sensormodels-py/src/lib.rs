@@ -9,6 +9,7 @@ mod features;
 mod grid;
 mod landmark;
 mod likelihood_field;
+mod map_matching;
 mod matching;
 mod motion;
 mod options;
@@ -26,6 +27,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     raycast::register(m)?;
     beam::register(m)?;
     likelihood_field::register(m)?;
+    map_matching::register(m)?;
     matching::register(m)?;
     motion::register(m)?;
     resampling::register(m)?;

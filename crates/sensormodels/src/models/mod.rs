@@ -4,3 +4,4 @@ pub mod beam;
 pub mod landmark;
 pub mod landmark_covariance;
 pub mod likelihood_field;
+pub mod map_matching;
