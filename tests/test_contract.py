@@ -81,6 +81,10 @@ class MeasurementCase:
     measure: Callable[[sm.OccupancyGrid, np.ndarray, np.random.Generator], Any] | None = None
     empty: Any = None
     identifies: bool = True
+    #: For a model whose log-likelihood is not a sum over its parts (map matching's
+    #: correlation): the measurement with ``few`` of its parts kept, evenly spread, which
+    #: ``max_beams=few`` must score as; ``per_beam`` then gives one column, the whole.
+    thin: Callable[[Any, int], Any] | None = None
 
 
 def beam_per_beam(model: sm.BeamModel, scan: sm.LaserScan, poses: np.ndarray) -> np.ndarray:
@@ -257,6 +261,44 @@ def beacon_per_beam(model, features, poses) -> np.ndarray:
     return stats.norm.logpdf(features[None, :, 0], 1.05 * d + 0.1, BEACON.sigma_range)
 
 
+def local_map(grid, pose, rng) -> sm.LocalMap:
+    return sm.LocalMap.cut(grid, pose, 1.5)
+
+
+def thin_local_map(local: sm.LocalMap, few: int) -> sm.LocalMap:
+    """The local map with ``few`` of its known cells kept, evenly spread (row-major order)."""
+    rows, cols = np.nonzero(np.isfinite(local.probability))
+    keep = np.linspace(0, len(rows) - 1, few).round().astype(int)
+    out = np.full(local.probability.shape, np.nan)
+    out[rows[keep], cols[keep]] = local.probability[rows[keep], cols[keep]]
+    return sm.LocalMap(out, local.resolution, local.origin)
+
+
+def map_matching_whole(model, local, poses) -> np.ndarray:
+    """Eq. 6.34 the long way: each known local cell's centre looked up in the global map."""
+    rows, cols = np.nonzero(np.isfinite(local.probability))
+    cx = local.origin[0] + (cols + 0.5) * local.resolution
+    cy = local.origin[1] + (rows + 0.5) * local.resolution
+    lv = local.probability[rows, cols]
+    grid = model.grid
+    glob = np.where(grid.state == 2, np.nan, grid.probability)
+    out = []
+    for x, y, t in poses:
+        wx, wy = x + np.cos(t) * cx - np.sin(t) * cy, y + np.sin(t) * cx + np.cos(t) * cy
+        cell = grid.world_to_cell(np.column_stack([wx, wy]))
+        on = grid.contains(cell)
+        m = np.full(len(lv), np.nan)
+        m[on] = glob[cell[on, 1], cell[on, 0]]
+        both = np.isfinite(m)
+        a, b = m[both], lv[both]
+        mean = (a.sum() + b.sum()) / (2 * len(a))
+        var = np.sum((a - mean) ** 2) * np.sum((b - mean) ** 2)
+        rho = np.sum((a - mean) * (b - mean)) / np.sqrt(var) if var > 0 else 0.0
+        floor = model.params.floor  # eq. 6.34's max(rho, 0), raised to the model's floor
+        out.append(np.log(max(rho, floor)) if both.sum() >= 0.5 * len(lv) else np.log(floor))
+    return np.array(out)[:, None]
+
+
 BEAM = sm.BeamParams(0.75, 0.1, 0.05, 0.1, sigma_hit=0.05, lambda_short=0.8, max_range=6.0)
 FIELD = sm.LikelihoodFieldParams(0.85, 0.15, 0.08, 6.0, max_distance=1.0)
 
@@ -331,6 +373,14 @@ MEASUREMENT_MODELS = [
         np.zeros((0, 4)),
         identifies=False,  # ranges say nothing of the heading
     ),
+    MeasurementCase(
+        "map matching",
+        lambda g: sm.MapMatchingModel(g),
+        map_matching_whole,
+        local_map,
+        sm.LocalMap(np.full((3, 3), np.nan), 0.05, (0.0, 0.0)),
+        thin=thin_local_map,
+    ),
 ]
 IDS = [c.name for c in MEASUREMENT_MODELS]
 
@@ -358,7 +408,8 @@ def test_log_likelihood_is_the_product_of_the_beam_densities_it_claims(case, sce
     got = model.log_likelihood(scan, poses)
     want = case.per_beam(model, scan, poses)
     np.testing.assert_allclose(got, want.sum(axis=1), rtol=1e-5, atol=1e-6)
-    assert model.counts(scan)["scored"] == want.shape[1]
+    if case.thin is None:
+        assert model.counts(scan)["scored"] == want.shape[1]
     if case.identifies:  # the pose the scan was taken from explains it best
         assert np.argmax(got) == 0
 
@@ -375,10 +426,14 @@ def test_batch_equals_one_at_a_time_and_the_shared_options(case, scene):
     few = max(1, min(7, total - 1))
     counts = model.counts(scan, max_beams=few)
     assert counts["scored"] == few and counts["max_beams"] == total - few
-    want = case.per_beam(model, scan, poses)
-    spread = np.linspace(0, want.shape[1] - 1, few).round().astype(int)
     kept = model.log_likelihood(scan, poses, max_beams=few)
-    np.testing.assert_allclose(kept, want[:, spread].sum(axis=1), rtol=1e-5, atol=1e-6)
+    if case.thin is not None:
+        want = case.per_beam(model, case.thin(scan, few), poses)
+        np.testing.assert_allclose(kept, want.sum(axis=1), rtol=1e-5, atol=1e-6)
+    else:
+        want = case.per_beam(model, scan, poses)
+        spread = np.linspace(0, want.shape[1] - 1, few).round().astype(int)
+        np.testing.assert_allclose(kept, want[:, spread].sum(axis=1), rtol=1e-5, atol=1e-6)
     # A mounting pose is the same as moving the robot by it.
     mount = np.array([0.1, -0.05, 0.2])
     moved = model.log_likelihood(scan, sm.compose(poses, mount))

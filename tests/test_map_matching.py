@@ -80,4 +80,9 @@ def test_bad_input_is_named():
     with pytest.raises(sm.ShapeError, match="probability"):
         LocalMap(np.zeros(3), 0.1, (0.0, 0.0))
     empty = LocalMap(np.full((4, 4), np.nan), 0.1, (0.0, 0.0))
-    assert MapMatchingModel(GRID).log_likelihood(empty, [[0.0, 0.0, 0.0]])[0] == -np.inf
+    assert MapMatchingModel(GRID).log_likelihood(empty, [[0.0, 0.0, 0.0]])[0] == 0.0
+    # Off the map: the floor (eq. 6.34's 0 with floor=0).
+    far = LocalMap.cut(GRID, [0.0, 0.0, 0.0], 1.0)
+    exact = MapMatchingModel(GRID, MapMatchingParams(floor=0.0))
+    assert exact.log_likelihood(far, [[100.0, 100.0, 0.0]])[0] == -np.inf
+    assert MapMatchingModel(GRID).log_likelihood(far, [[100.0, 100.0, 0.0]])[0] == np.log(0.01)

@@ -8,10 +8,12 @@ observed are unknown. At a pose x it is laid on the global map and
     rho = sum (m - mean)(l - mean) / sqrt(sum (m - mean)^2 sum (l - mean)^2),
     mean = (sum m + sum l) / (2 N),   p(m_local | x, m) = max(rho, 0),
 
-over the N cells both maps know (eq. 6.34, one mean for both maps). Two additions, both
-parameters of :class:`MapMatchingParams`: a pose where fewer than ``min_overlap`` of the local
-map's known cells fall on known global cells scores ``floor`` (a correlation over a few cells at
-the map's edge is noise, not evidence), and ``floor`` (0 in eq. 6.34) is the least p.
+over the N cells both maps know (eq. 6.34, one mean for both maps). Two departures, both
+parameters of :class:`MapMatchingParams`: ``floor`` (0 in eq. 6.34; 0.01 by default) is the
+least p, for the reason the beam model has z_rand: a particle filter must not lose every
+particle to one local map that matches nowhere (a dynamic obstacle, a glass wall); and a pose
+where fewer than ``min_overlap`` of the local map's known cells fall on known global cells
+scores the floor (a correlation over a few cells at the map's edge is noise, not evidence).
 """
 
 from __future__ import annotations
@@ -97,7 +99,7 @@ class MapMatchingParams:
     cells for the correlation to count; ``floor``: the least p (eq. 6.34: 0)."""
 
     min_overlap: float = 0.5
-    floor: float = 0.0
+    floor: float = 0.01
 
     def __post_init__(self) -> None:
         if not 0.0 < self.min_overlap <= 1.0:
@@ -108,7 +110,9 @@ class MapMatchingParams:
 
 class MapMatchingModel(ContractModel):
     """Eq. 6.34 bound to a global map (see the module notes): ``log_likelihood(local_map,
-    poses)``; ``max_beams`` keeps that many of the local map's known cells, evenly spread."""
+    poses)``; ``max_beams`` keeps that many of the local map's known cells, evenly spread;
+    ``sensor_pose`` is the local map's frame on the robot (0 for :meth:`LocalMap.from_scans`,
+    which already holds the laser's mounting); a local map with no known cell scores 0."""
 
     def __init__(self, grid: OccupancyGrid, params: MapMatchingParams | None = None) -> None:
         if not isinstance(grid, OccupancyGrid):
@@ -142,7 +146,11 @@ class MapMatchingModel(ContractModel):
         self, measurement: Any, poses: Array, sensor_pose: Array, max_beams: int | None
     ) -> Array:
         cells, _ = self._cells(measurement, max_beams)
-        rho, n = self._correlate(cells, np.ascontiguousarray(poses))
+        if len(cells) == 0:  # nothing to score: the log of an empty product
+            return np.where(np.isfinite(poses).all(axis=1), 0.0, np.nan)
+        finite = np.isfinite(poses).all(axis=1)
+        at = compose(np.where(finite[:, None], poses, 0.0), sensor_pose)
+        rho, n = self._correlate(cells, np.ascontiguousarray(np.where(finite[:, None], at, np.nan)))
         enough = n >= self.params.min_overlap * max(len(cells), 1)
         p = np.where(
             enough & np.isfinite(rho), np.maximum(rho, self.params.floor), self.params.floor
