@@ -146,11 +146,12 @@ class MapMatchingModel(ContractModel):
         self, measurement: Any, poses: Array, sensor_pose: Array, max_beams: int | None
     ) -> Array:
         cells, _ = self._cells(measurement, max_beams)
+        finite: np.ndarray = np.isfinite(poses).all(axis=1)
         if len(cells) == 0:  # nothing to score: the log of an empty product
-            return np.where(np.isfinite(poses).all(axis=1), 0.0, np.nan)
-        finite = np.isfinite(poses).all(axis=1)
+            return np.where(finite, 0.0, np.nan)
         at = compose(np.where(finite[:, None], poses, 0.0), sensor_pose)
-        rho, n = self._correlate(cells, np.ascontiguousarray(np.where(finite[:, None], at, np.nan)))
+        at[~finite] = np.nan
+        rho, n = self._correlate(cells, np.ascontiguousarray(at))
         enough = n >= self.params.min_overlap * max(len(cells), 1)
         p = np.where(
             enough & np.isfinite(rho), np.maximum(rho, self.params.floor), self.params.floor
