@@ -146,7 +146,7 @@ class MapMatchingModel(ContractModel):
         self, measurement: Any, poses: Array, sensor_pose: Array, max_beams: int | None
     ) -> Array:
         cells, _ = self._cells(measurement, max_beams)
-        finite: np.ndarray = np.isfinite(poses).all(axis=1)
+        finite = np.asarray(np.isfinite(poses).all(axis=1), dtype=bool)
         if len(cells) == 0:  # nothing to score: the log of an empty product
             return np.where(finite, 0.0, np.nan)
         at = compose(np.where(finite[:, None], poses, 0.0), sensor_pose)
