@@ -168,16 +168,20 @@ class MapMatchingModel(ContractModel):
         return {"scored": len(cells), "max_beams": left}
 
     def global_search(
-        self, local: LocalMap, step: tuple[float, float, float] = (0.1, 0.1, np.radians(5.0))
+        self,
+        local: LocalMap,
+        step: tuple[float, float, float] = (0.1, 0.1, np.radians(5.0)),
+        max_cells: int | None = 2000,
     ) -> tuple[Array, float]:
         """The best pose of a coarse grid over the map's free cells (``step`` m, m, rad) and its
-        correlation: map matching's global localization."""
+        correlation: map matching's global localization, on ``max_cells`` of the local map's
+        known cells, evenly spread (None: all; a coarse grid needs no more)."""
         free = np.argwhere(self.grid.state == 0)
         res, (x0, y0, _) = self.grid.resolution, self.grid.origin
         xy = np.column_stack([x0 + (free[:, 1] + 0.5) * res, y0 + (free[:, 0] + 0.5) * res])
         xy = np.unique(np.round(xy / np.asarray(step[:2])) * np.asarray(step[:2]), axis=0)
         thetas = np.arange(-np.pi, np.pi, step[2])
         poses = np.column_stack([np.repeat(xy, len(thetas), axis=0), np.tile(thetas, len(xy))])
-        score = self._evaluate(local, poses, np.zeros(3), None)
+        score = self._evaluate(local, poses, np.zeros(3), max_cells)
         best = int(np.nanargmax(np.where(np.isfinite(score), score, -np.inf)))
         return poses[best], float(np.exp(score[best]))
