@@ -62,16 +62,17 @@ def walls(name: str, path: Path) -> dict[str, Any]:
     log = sm.read_log(path)
     grid = sm.build_map(log, resolution=0.05).grid
     dist = sm.distance_transform(grid, unknown="free")
-    offsets, counts = [], np.zeros(3)
+    offsets, counts, richest = [], np.zeros(3), (-1, 0)
     for k in range(len(log)):
         f = sm.extract_features(log.scan(k))
         counts += list(f.counts().values())
+        richest = max(richest, (len(f.corners) + len(f.doors), k))
         t = np.linspace(0, 1, 11)[:, None, None]
         pts = (f.lines[None, :, [5, 6]] * (1 - t) + f.lines[None, :, [7, 8]] * t).reshape(-1, 2)
         offsets.append(_lookup(grid, dist, _world(log, k, pts)))
     d = np.concatenate(offsets)
     if name == "Intel":
-        _features_picture(log, grid, 300)
+        _features_picture(log, grid, richest[1])
     return {
         "scans": len(log),
         "lines_per_scan": counts[0] / len(log),
@@ -94,17 +95,17 @@ def _features_picture(log: sm.ScanLog, grid: sm.OccupancyGrid, k: int) -> None:
     beams = np.column_stack(
         [scan.ranges[ok] * np.cos(scan.angles[ok]), scan.ranges[ok] * np.sin(scan.angles[ok])]
     )
-    ax.plot(*_world(log, k, beams).T, ".", ms=2, color="tab:orange", label="beams")
+    ax.plot(*_world(log, k, beams).T, ".", ms=2, color="tab:orange", label="beams", zorder=3)
     for row in f.lines:
         ends = _world(log, k, np.array([row[[5, 6]], row[[7, 8]]]))
-        ax.plot(*ends.T, "-", color="tab:blue", lw=2.5)
+        ax.plot(*ends.T, "-", color="tab:blue", lw=2, zorder=4)
     if len(f.corners):
-        ax.plot(*_world(log, k, f.corners[:, :2]).T, "rs", ms=7, label="corners")
+        ax.plot(*_world(log, k, f.corners[:, :2]).T, "rs", ms=7, label="corners", zorder=5)
     if len(f.doors):
         ax.plot(*_world(log, k, f.doors[:, :2]).T, "gD", ms=8, label="doors")
     p = log.poses[k]
-    ax.set_xlim(p[0] - 9, p[0] + 9)
-    ax.set_ylim(p[1] - 9, p[1] + 9)
+    ax.set_xlim(p[0] - 7, p[0] + 7)
+    ax.set_ylim(p[1] - 7, p[1] + 7)
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title(f"Intel scan {k}: lines (blue), corners, doors on the map")
     fig.tight_layout()

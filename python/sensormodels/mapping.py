@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from scipy.special import expit
 
 from . import _core
 from ._validation import as_float_array, as_pose, as_poses, as_vector, positive
@@ -116,6 +117,13 @@ def _batches(m: int, progress: Callable[[int, int], None] | None) -> list[slice]
     return [slice(first, min(first + batch, m)) for first in range(0, m, max(batch, 1))]
 
 
+def posterior(log_odds: np.ndarray) -> np.ndarray:
+    """The occupancy p = 1 - 1 / (1 + exp(l)) of each cell ([PR] Table 9.1's log odds
+    inverted), by scipy's logistic function: no overflow where thousands of hits pile up."""
+    out: np.ndarray = expit(log_odds.astype(np.float64))
+    return out
+
+
 def build_map(
     scans: ScanLog,
     resolution: float = 0.05,
@@ -170,8 +178,7 @@ def build_map(
         totals += _core.accumulate_scans(log_odds, resolution, list(origin[:2]), *parts, model)
         if progress is not None:
             progress(part.stop, len(scans))
-    # The posterior p = 1 - 1 / (1 + exp(l)) of each cell ([PR] Table 9.1's log odds inverted).
-    probability = 1.0 - 1.0 / (1.0 + np.exp(log_odds.astype(np.float64)))
+    probability = posterior(log_odds)
     thresholds = {"occupied_thresh": occupied_thresh, "free_thresh": free_thresh}
     grid = OccupancyGrid.from_probability(probability, resolution, origin, **thresholds)
     hits, cleared, skipped, off_grid = (int(v) for v in totals)

@@ -16,7 +16,7 @@ from .._validation import as_pose, as_poses, positive
 from ..errors import InvalidArgumentError, ShapeError
 from ..geometry import compose
 from ..grid import FREE_THRESH, OCCUPIED_THRESH, OccupancyGrid
-from ..mapping import MapResult, _inverse_model
+from ..mapping import MapResult, _inverse_model, posterior
 from .ring import SonarLog
 
 
@@ -58,7 +58,7 @@ def build_sonar_map(
     hits, cleared, skipped = _core.accumulate_cones(
         log_odds, resolution, list(origin[:2]), np.ascontiguousarray(sensors), ranges, model
     )
-    probability = 1.0 - 1.0 / (1.0 + np.exp(log_odds.astype(np.float64)))
+    probability = posterior(log_odds)
     grid = OccupancyGrid.from_probability(
         probability, resolution, origin, occupied_thresh=OCCUPIED_THRESH, free_thresh=FREE_THRESH
     )
