@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import sensormodels as sm
-from conftest import DATA
+from conftest import DATA, shared
 from sensormodels.models.map_matching import LocalMap, MapMatchingModel, MapMatchingParams
 
 GRID = sm.OccupancyGrid.from_yaml(DATA / "maps" / "turtlebot3_world.yaml")
@@ -86,3 +86,26 @@ def test_bad_input_is_named():
     exact = MapMatchingModel(GRID, MapMatchingParams(floor=0.0))
     assert exact.log_likelihood(far, [[100.0, 100.0, 0.0]])[0] == -np.inf
     assert MapMatchingModel(GRID).log_likelihood(far, [[100.0, 100.0, 0.0]])[0] == np.log(0.01)
+
+
+def test_the_map_posterior_does_not_overflow_where_hits_pile_up():
+    from sensormodels.mapping import posterior
+
+    with np.errstate(over="raise"):
+        p = posterior(np.array([2000.0, -2000.0, 0.0, np.log(4.0)], dtype=np.float32))
+    assert p == pytest.approx([1.0, 0.0, 0.5, 0.8], abs=1e-7)
+
+
+def test_map_matching_in_the_filter_finds_the_robot_on_a_real_log():
+    # A short global localization on FR079 (small steps between scans): 300 odd scans, the map
+    # of the even ones at 0.2 m, local maps of the last 5.
+    from sensormodels.evaluation.map_matching import run_map_matching
+
+    log = sm.read_log(shared("carmen", "freiburg-079-corrected.log.gz"))
+    odd = log.select(slice(1, 601, 2))
+    grid = sm.build_map(log.select(slice(0, None, 2)), resolution=0.2).grid
+    motion = sm.OdometryMotionModel(0.1, 0.05, 4.0, 0.05)
+    kld = sm.localization.KLDSampling(min_particles=3000)
+    info, est = run_map_matching(odd, grid, motion, rng=0, resolution=0.2, tempering=10.0, kld=kld)
+    err = np.hypot(*(est[-50:, :2] - odd.poses[-50:, :2]).T)
+    assert info["first_within_at_scan"] is not None and np.median(err) < 0.2, info
