@@ -97,6 +97,26 @@ def report(rows: list[dict]) -> None:
         )
     lines += [
         "",
+        "*Within*: 0.2 m and 0.1 rad of the corrected pose; *converged*: within and staying "
+        "within to the end (for map matching only over the last 60-90 scans: the definition "
+        "is met late, not early). Map matching's tempering (10) and its 0.2 m cells were "
+        "chosen on seed 0's first 600 odd scans (tempering 1, 10, 30, 50; cells 0.05 / 0.1 / "
+        "0.2 m): at 1 the correlation's likelihood is too flat to gather the particles "
+        "(never within), and at 0.05-0.1 m a wall one cell thick correlates with the map only "
+        "where the local map lands on it to the cell (at the reference pose rho was "
+        "-0.3 to 0.65 over five scans).",
+        "",
+        "Reading. Both find the robot within the first 15 odd scans. The likelihood field then "
+        "stays within 99.7-99.9 % of the run, at 4.5-21 cm RMSE; map matching stays within "
+        "74-83 %, and between it loses the robot by metres (RMSE after first within 0.85-2.6 "
+        "m) and finds it again. Eq. 6.34 scores a pose by one number for the whole local map, "
+        "a correlation that changes little between a right pose and one a cell off (it has no "
+        "sensor noise in it), so the filter's weights separate hypotheses weakly; and the local "
+        "map of five odd scans is drawn with the raw odometry, whose drift over those ten scans "
+        "(FR079 reverses without reporting it) smears it. The likelihood field scores each beam "
+        "with a noise model of its own. Map matching's use here is the coarse global search "
+        "and a second opinion, not tracking.",
+        "",
         "Per seed:",
         "",
         "| model | seed | first within | share within after | "
