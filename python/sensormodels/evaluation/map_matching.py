@@ -42,8 +42,15 @@ def run_map_matching(
     assert log.poses is not None and log.odometry_end is not None
     model = MapMatchingModel(grid, params)
     mcl = MonteCarloLocalization(
-        grid, model, motion, particles, max_beams=max_cells, tempering=tempering, rng=rng,
-        kld=kld, min_ess=min_ess,
+        grid,
+        model,
+        motion,
+        particles,
+        max_beams=max_cells,
+        tempering=tempering,
+        rng=rng,
+        kld=kld,
+        min_ess=min_ess,
     )
     mcl.initialize_global()
     odo = log.odometry_end
