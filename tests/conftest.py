@@ -38,3 +38,18 @@ def intel_log():
     import sensormodels as sm
 
     return sm.read_log(DATA / "carmen" / "intel-corrected.log.gz")
+
+
+@pytest.fixture(scope="session")
+def demo_run(tmp_path_factory):
+    """``sensormodels demo`` run once for the session: its output directory and what it printed."""
+    import contextlib
+    import io
+
+    from sensormodels.cli import main
+
+    out = tmp_path_factory.mktemp("demo")
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert main(["demo", "--out", str(out), "--data", str(DATA)]) == 0
+    return out, printed.getvalue()

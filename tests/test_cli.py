@@ -51,18 +51,20 @@ def test_map_build_then_info(tmp_path, capsys):
     assert info["occupied"] > 1000 and info["free"] > 10 * info["occupied"]
 
 
-def test_demo_writes_map_and_pictures(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path), "--data", str(DATA)]) == 0
+def test_demo_writes_map_and_pictures(demo_run):
+    out, printed = demo_run
     pictures = ("intel_map.png", "beam_fit.png", "likelihood_field.png", "localization.png")
     for picture in pictures:
-        assert (tmp_path / picture).stat().st_size > 10_000
-    grid = sm.OccupancyGrid.from_yaml(tmp_path / "intel_map.yaml")
+        assert (out / picture).stat().st_size > 10_000
+    grid = sm.OccupancyGrid.from_yaml(out / "intel_map.yaml")
     assert grid.counts()["occupied"] > 1000
-    printed = capsys.readouterr().out
-    assert "held-out score" in printed and "scan-to-map" in printed
-    assert "global localization" in printed and "first within" in printed
-    report = (tmp_path / "report.html").read_text()
-    assert all(f'src="{p}"' in report for p in pictures) and "global localization" in report
+    # Not a terminal: one plain line a fact, none wrapped.
+    assert "\nheld-out score: log-likelihood per beam" in printed and "scan-to-map: " in printed
+    assert "global localization: " in printed and "first within" in printed
+    report = (out / "report.html").read_text()
+    # One self-contained page: the four pictures embedded, the comparison as a table.
+    assert report.count('src="data:image/png;base64,') == 4 and "Global localization" in report
+    assert "<th>model</th>" in report and "nav2 defaults" in report
 
 
 def test_match_json(capsys):

@@ -12,7 +12,7 @@ and the table it prints.
 
 from __future__ import annotations
 
-import html
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -32,6 +32,7 @@ from .mapping import build_map
 from .models.beam import BeamParams
 from .models.likelihood_field import LikelihoodFieldModel, LikelihoodFieldParams
 from .plot import save_field_picture, save_fit_pictures, save_map_picture
+from .report import Section, write_report
 from .scan import ScanLog
 
 INTEL_LOG = Path("carmen") / "intel-corrected.log.gz"
@@ -58,9 +59,10 @@ def find_data(data: Path | None) -> Path:
 
 def beam_model_step(
     log: ScanLog, grid: OccupancyGrid, fit_scans: np.ndarray, score_scans: np.ndarray, out: Path
-) -> tuple[list[tuple[str, str]], BeamParams]:
+) -> tuple[list[tuple[str, str]], BeamParams, Section]:
     """Learn the beam model on ``fit_scans`` and score it and the AMCL defaults on
-    ``score_scans``; write the fit's picture. Returns the rows and the learned model."""
+    ``score_scans``; write the fit's picture. Returns the rows, the learned model and the
+    report's section."""
     t0 = time.perf_counter()
     fit_data = beam_data(log, grid, fit_scans)
     fit = BeamParams.fit(fit_data.z, fit_data.z_exp, log.range_max)
@@ -87,12 +89,42 @@ def beam_model_step(
         ),
         ("fit picture", f"{picture} (histograms at z* = 3 m and 4 m, EM trace)"),
     ]
-    return rows, m
+    section = _beam_section(m, fit, len(fit_data), (learned, nav2, ros1), picture)
+    return rows, m, section
+
+
+def _beam_section(
+    m: BeamParams, fit: Any, beams: int, scores: tuple[float, float, float], picture: Path
+) -> Section:
+    return Section(
+        "Beam model, learned by EM",
+        "The mixture of [PR] Table 6.1 fitted to this robot's own readings explains readings it "
+        "never saw better than the AMCL defaults do (higher is better).",
+        [
+            ("fitted on", f"{beams} beams of scans 1 mod 4, {fit.iterations} iterations"),
+            (
+                "z_hit, z_short, z_max, z_rand",
+                f"{m.z_hit:.3f}, {m.z_short:.3f}, {m.z_max:.3f}, {m.z_rand:.3f}",
+            ),
+            ("sigma_hit, lambda_short", f"{m.sigma_hit:.4f} m, {m.lambda_short:.3g} 1/m"),
+        ],
+        (
+            ["model", "log-likelihood per beam, held-out scans 3 mod 4 (nats)"],
+            [
+                ["learned (EM)", f"{scores[0]:.3f}"],
+                ["nav2 defaults", f"{scores[1]:.3f}"],
+                ["ROS 1 defaults", f"{scores[2]:.3f}"],
+            ],
+        ),
+        picture,
+        "The learned mixture against the histogram of readings at two expected ranges z*, and "
+        "the EM's log-likelihood per beam at each iteration.",
+    )
 
 
 def field_step(
     log: ScanLog, grid: OccupancyGrid, score_scans: np.ndarray, out: Path
-) -> list[tuple[str, str]]:
+) -> tuple[list[tuple[str, str]], Section]:
     """The likelihood field of the map and scan matching on it: scan-to-map of held-out scans
     from a 0.3 m / 10 deg perturbation, scan-to-scan of consecutive pairs; the field picture."""
     from .evaluation.matching import evaluate_scan_to_map, evaluate_scan_to_scan
@@ -119,7 +151,8 @@ def field_step(
     shown = LikelihoodFieldModel(grid, LikelihoodFieldParams(0.9, 0.1, 0.15, log.range_max, 1.0))
     picture = save_field_picture(shown, out / "likelihood_field.png", matches)
     cm, deg = 100.0, 180.0 / np.pi
-    return [
+    section = _field_section(s2m, s2s, picture)
+    rows = [
         ("likelihood field", f"[PR] Table 6.3 on the map, built in {build_ms:.0f} ms"),
         (
             "scan-to-map",
@@ -141,6 +174,42 @@ def field_step(
         ),
         ("field picture", f"{picture} (field at sigma 0.15 m; 5 matched scans over the map)"),
     ]
+    return rows, section
+
+
+def _field_section(s2m: dict[str, Any], s2s: dict[str, Any], picture: Path) -> Section:
+    cm, deg = 100.0, 180.0 / np.pi
+    return Section(
+        "Likelihood field and scan matching",
+        "[PR] Table 6.3's field on the map scores a scan by the distance of its end points to "
+        "the walls; maximising it aligns a scan with the map to about 2 cm.",
+        table=(
+            ["matching", "pairs / scans", "median error (cm)", "median error (deg)"],
+            [
+                [
+                    "scan-to-map, from 0.3 m / 10 deg off",
+                    str(s2m["scans"]),
+                    f"{s2m['translation_error_m']['median'] * cm:.1f}",
+                    f"{s2m['rotation_error_rad']['median'] * deg:.2f}",
+                ],
+                [
+                    "scan-to-scan, consecutive",
+                    str(s2s["pairs"]),
+                    f"{s2s['translation_error_m']['median'] * cm:.1f}",
+                    f"{s2s['rotation_error_rad']['median'] * deg:.2f}",
+                ],
+                [
+                    "point-to-line ICP, consecutive",
+                    str(s2s["pairs"]),
+                    f"{s2s['icp_translation_error_m']['median'] * cm:.1f}",
+                    f"{s2s['icp_rotation_error_rad']['median'] * deg:.2f}",
+                ],
+            ],
+        ),
+        picture=picture,
+        caption="The field (bright near walls, sigma 0.15 m for the picture) with five held-out "
+        "scans before (perturbed) and after matching.",
+    )
 
 
 def localization_step(
@@ -150,7 +219,7 @@ def localization_step(
     fit_scans: np.ndarray,
     out: Path,
     bar: Any,
-) -> list[tuple[str, str]]:
+) -> tuple[list[tuple[str, str]], Section]:
     """Global Monte Carlo localization along the whole log with the learned beam model and the
     global-start settings, 10,000 particles adapting by KLD sampling (3,000 at least), updates
     annealed to keep 30 % of the particles effective, relocalizing where the fit stays below the
@@ -186,7 +255,8 @@ def localization_step(
         if info["converged"]
         else "never settled"
     )
-    return [
+    section = _localization_section(info, picture, len(log), first)
+    rows = [
         (
             "global localization",
             f"10,000 particles spread over the free cells (KLD-adaptive, at least 3,000, median "
@@ -201,36 +271,30 @@ def localization_step(
         ),
         ("localization picture", f"{picture} (estimates, refined by scan matching, and reference)"),
     ]
+    return rows, section
 
 
-def write_report(out: Path, rows: list[tuple[str, str]], pictures: list[str]) -> Path:
-    """``out/report.html``: the table and the pictures."""
-    cells = "\n".join(
-        f"<tr><th>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>" for k, v in rows
+def _localization_section(info: dict[str, Any], picture: Path, scans: int, first: Any) -> Section:
+    return Section(
+        "Global localization",
+        "The particle filter with the learned beam model finds the robot from nowhere on the raw "
+        "odometry and keeps it to a few centimetres of the corrected poses it never sees.",
+        [
+            ("start", "10,000 particles over the free cells, KLD-adaptive (at least 3,000)"),
+            ("first within 0.2 m and 0.1 rad", f"scan {first} of {scans}"),
+            ("share of scans within after that", f"{info['within_after_first']:.1%}"),
+            ("RMSE after first within", f"{info['rmse_after_first_m'] * 100:.1f} cm"),
+            ("relocalizations", str(info["relocalized"])),
+            ("time an update", f"{info['ms_per_update']:.1f} ms"),
+        ],
+        picture=picture,
+        caption="Estimates (refined by scan matching) against the corrected reference poses.",
     )
-    images = "\n".join(
-        f'<figure><img src="{name}" alt="{name}"><figcaption>{name}</figcaption></figure>'
-        for name in pictures
-        if (out / name).is_file()
-    )
-    page = f"""<!doctype html>
-<html><head><meta charset="utf-8"><title>sensormodels demo</title>
-<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto}}
-th{{text-align:left;vertical-align:top;padding-right:1em}}td{{padding-bottom:.4em}}
-img{{max-width:100%}}figure{{margin:1em 0}}</style></head>
-<body><h1>sensormodels demo: the Intel Research Lab log</h1>
-<table>{cells}</table>
-{images}
-</body></html>
-"""
-    path = out / "report.html"
-    path.write_text(page)
-    return path
 
 
 def map_step(
     log: ScanLog, map_scans: np.ndarray, resolution: float, out: Path, console: Console
-) -> tuple[list[tuple[str, str]], OccupancyGrid]:
+) -> tuple[list[tuple[str, str]], OccupancyGrid, Section]:
     """Map the Intel lab from ``map_scans`` ([PR] Table 9.1); write the map and its picture."""
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task("mapping the Intel lab", total=len(map_scans))
@@ -259,32 +323,83 @@ def map_step(
         ("map files", f"{yaml_path}, {yaml_path.with_suffix('.pgm')}"),
         ("picture", f"{picture} (trajectory and scans 0, 300, 600, 900)"),
     ]
-    return rows, grid
+    section = Section(
+        "Map",
+        "The occupancy grid of [PR] Table 9.1 from the even scans at their corrected poses: the "
+        "map every model below is scored on.",
+        [
+            ("size", f"{grid.width} x {grid.height} cells of {resolution} m"),
+            (
+                "cells",
+                f"free {counts['free']}, occupied {counts['occupied']}, "
+                f"unknown {counts['unknown']}",
+            ),
+            ("beams", f"{result.hits} hits, {result.cleared} no-return (clearing only)"),
+        ],
+        picture=picture,
+        caption="The map with the corrected trajectory and scans 0, 300, 600 and 900.",
+    )
+    return rows, grid, section
+
+
+def _console() -> Console:
+    """Rich output on a terminal; plain, unwrapped lines into a file or a pipe."""
+    if sys.stdout.isatty():
+        return Console()
+    return Console(width=200, soft_wrap=True, no_color=True)
+
+
+def _log_section(log: ScanLog) -> tuple[list[tuple[str, str]], Section]:
+    skipped = ", ".join(f"{v} {k} lines" for k, v in log.skipped.items()) or "none"
+    rows = [
+        ("log", f"{log.source}: {len(log)} scans x {log.beams} beams, poses {log.pose_kind}"),
+        ("records not used", f"{skipped} (not laser scans)"),
+    ]
+    section = Section(
+        "The log",
+        "The Intel Research Lab's corrected CARMEN log: the scans, the raw odometry, and the "
+        "SLAM-corrected poses that serve as the reference.",
+        [
+            ("log", f"{Path(log.source).name}: {len(log)} scans x {log.beams} beams"),
+            ("records not used", f"{skipped} (not laser scans)"),
+            ("held-out split", "even scans: map; scans 1 mod 4: fit; scans 3 mod 4: score"),
+        ],
+    )
+    return rows, section
 
 
 def run_demo(out: Path, data: Path | None = None, resolution: float = 0.05) -> int:
     """Run the demo, writing into ``out``; returns the exit status."""
-    console = Console()
+    console = _console()
     data_dir = find_data(data)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     log = read_log(data_dir / INTEL_LOG)
-    rows = [
-        ("log", f"{log.source}: {len(log)} scans x {log.beams} beams, poses {log.pose_kind}"),
-        ("skipped records", ", ".join(f"{k}: {v}" for k, v in log.skipped.items()) or "none"),
-    ]
+    rows, first = _log_section(log)
+    sections = [first]
     map_scans, fit_scans, score_scans = held_out_split(len(log))
-    map_rows, grid = map_step(log, map_scans, resolution, out, console)
-    rows += map_rows
-    beam_rows, beam = beam_model_step(log, grid, fit_scans, score_scans, out)
-    rows += beam_rows
-    rows += field_step(log, grid, score_scans, out)
+    map_rows, grid, section = map_step(log, map_scans, resolution, out, console)
+    rows, sections = rows + map_rows, [*sections, section]
+    beam_rows, beam, section = beam_model_step(log, grid, fit_scans, score_scans, out)
+    rows, sections = rows + beam_rows, [*sections, section]
+    field_rows, section = field_step(log, grid, score_scans, out)
+    rows, sections = rows + field_rows, [*sections, section]
     with Progress(console=console, transient=True) as bar:
-        rows += localization_step(log, grid, beam, fit_scans, out, bar)
-    rows.append(("total time", f"{time.perf_counter() - start:.2f} s"))
-    pictures = ["intel_map.png", "beam_fit.png", "likelihood_field.png", "localization.png"]
-    rows.append(("report", str(write_report(out, rows, pictures))))
-
+        loc_rows, section = localization_step(log, grid, beam, fit_scans, out, bar)
+    rows, sections = rows + loc_rows, [*sections, section]
+    total = time.perf_counter() - start
+    rows.append(("total time", f"{total:.2f} s"))
+    intro = (
+        f"The whole chain on the real data in the repository, in {total:.0f} s: a map, the beam "
+        "model learned from the robot's own readings and scored on readings it never saw, scan "
+        "matching on the likelihood field, and global localization."
+    )
+    commands = ["pip install .", f"sensormodels demo --out {out.name}"]
+    page = write_report(out / "report.html", "sensormodels demo", intro, sections, commands)
+    rows.append(("report", str(page)))
+    if not sys.stdout.isatty():  # a file or a pipe: one plain line a fact
+        print("\n".join(f"{key}: {value}" for key, value in rows))
+        return 0
     table = Table(title="sensormodels demo", show_header=False)
     for key, value in rows:
         table.add_row(key, value)
