@@ -114,17 +114,24 @@ def cmd_map_build(args: argparse.Namespace) -> int:
     return 0
 
 
-def _fit(log: ScanLog, grid: OccupancyGrid, model: str) -> tuple[Any, dict[str, Any], Any]:
+def _fit(
+    log: ScanLog, grid: OccupancyGrid, model: str, stage: Any = lambda text: None
+) -> tuple[Any, dict[str, Any], Any]:
     """The fit of ``model`` (nav2's spelling) to every scan of ``log`` on ``grid``, in-sample;
-    the counts to report, and the beam model's readings with their z* (None for the field)."""
+    the counts to report, and the beam model's readings with their z* (None for the field).
+    ``stage(text)`` is told what runs next (the progress display)."""
     from .learning import beam_data, end_point_distances
     from .models import BeamParams, LikelihoodFieldParams
 
     if model == "beam":
+        stage(f"ray casting z* for {len(log)} scans")
         data = beam_data(log, grid)
+        stage(f"EM on {len(data)} beams")
         beam = BeamParams.fit(data.z, data.z_exp, data.max_range)
         return beam, {"beams": len(data), "skipped": data.skipped}, data
+    stage(f"end-point distances of {len(log)} scans")
     distances = end_point_distances(log, grid)
+    stage(f"EM on {distances.size} end points")
     field = LikelihoodFieldParams.fit(distances, log.range_max)
     return field, {"beams": int(distances.size)}, None
 
@@ -132,9 +139,11 @@ def _fit(log: ScanLog, grid: OccupancyGrid, model: str) -> tuple[Any, dict[str, 
 def cmd_fit(args: argparse.Namespace) -> int:
     from .io.amcl import model_type, settings_for, write_amcl
 
-    log, grid = read_log(args.log), OccupancyGrid.from_yaml(args.map)
     kind = str(model_type(args.model))
-    result, extra, data = _fit(log, grid, kind)
+    with Progress(console=console, transient=True) as bar:
+        task = bar.add_task(f"reading {args.log}", total=None)
+        log, grid = read_log(args.log), OccupancyGrid.from_yaml(args.map)
+        result, extra, data = _fit(log, grid, kind, lambda t: bar.update(task, description=t))
     # The filter's other settings as localize uses them with no file.
     settings = settings_for(result.params)
     params = {k: v for k, v in vars(result.params).items() if k != "core"}
@@ -173,9 +182,12 @@ def cmd_score(args: argparse.Namespace) -> int:
     sensor = settings.laser.bind(grid, caster="exact")
     poses, total = require_poses(log), 0.0
     counts: Counter[str] = Counter()
-    for k in range(len(log)):
-        total += float(sensor.log_likelihood(log.scan(k), poses[k][None])[0])
-        counts.update(sensor.counts(log.scan(k)))
+    with Progress(console=console, transient=True) as bar:
+        task = bar.add_task("scoring", total=len(log))
+        for k in range(len(log)):
+            total += float(sensor.log_likelihood(log.scan(k), poses[k][None])[0])
+            counts.update(sensor.counts(log.scan(k)))
+            bar.update(task, advance=1)
     info = {
         "laser_model_type": settings.laser_model_type,
         "params": args.params,

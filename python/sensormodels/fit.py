@@ -38,7 +38,10 @@ class FitResult(Generic[P]):
 
         if ax is None:
             _, ax = plt.subplots(figsize=(5, 3))
+        from matplotlib.ticker import MaxNLocator
+
         ax.plot(np.arange(len(self.log_likelihood_trace)), self.log_likelihood_trace, "o-", ms=3)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_xlabel("iteration (0 = start)")
         ax.set_ylabel("log-likelihood per beam")
         return ax

@@ -1,4 +1,7 @@
-"""Pictures with matplotlib: maps, trajectories and scans drawn on them."""
+"""Pictures with matplotlib: maps, trajectories and scans drawn on them, in one style
+(:data:`STYLE`, applied by every figure this module makes and by :func:`figure` for the docs'
+own pictures): fonts readable when a figure is shown at a page's width, light grids, maps cropped
+to what is known with a scale bar."""
 
 from __future__ import annotations
 
@@ -10,6 +13,21 @@ import numpy as np
 from .geometry import end_points
 from .grid import CellState, OccupancyGrid
 from .scan import ScanLog
+
+#: The project's figure style (matplotlib rcParams).
+STYLE: dict[str, Any] = {
+    "font.size": 11,
+    "axes.titlesize": 12,
+    "axes.labelsize": 11,
+    "legend.fontsize": 9,
+    "xtick.labelsize": 10,
+    "ytick.labelsize": 10,
+    "axes.grid": True,
+    "grid.alpha": 0.25,
+    "figure.dpi": 100,
+    "savefig.dpi": 110,
+    "image.interpolation": "antialiased",
+}
 
 #: Grey levels of free, occupied and unknown cells, as map_server's images show them.
 STATE_SHADES = {CellState.FREE: 254, CellState.OCCUPIED: 0, CellState.UNKNOWN: 205}
@@ -45,8 +63,11 @@ def plot_map(
         vmin=0,
         vmax=255,
         extent=grid.extent,
-        interpolation="nearest",
+        interpolation="antialiased",
     )
+    _crop_to_known(ax, grid)
+    _scale_bar(ax)
+    ax.grid(False)
     if log is not None:
         at = log.poses if poses is None else poses
         if at is not None:
@@ -61,14 +82,59 @@ def plot_map(
     return ax
 
 
-def _figure(*args: Any, **kwargs: Any) -> tuple[Any, Any]:
-    """A new figure and its axes (``plt.subplots``) on the file-only Agg backend."""
+def figure(*args: Any, **kwargs: Any) -> tuple[Any, Any]:
+    """A new figure and its axes (``plt.subplots``) on the file-only Agg backend, in
+    :data:`STYLE`."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    plt.style.use(STYLE)
     return plt.subplots(*args, **kwargs)
+
+
+_figure = figure
+
+
+def _crop_to_known(ax: Any, grid: OccupancyGrid, margin: float = 1.0) -> None:
+    """The axes' limits: the known cells' bounding box and ``margin`` metres (the whole map
+    where nothing is known)."""
+    rows, cols = np.nonzero(grid.state != CellState.UNKNOWN)
+    if rows.size == 0:
+        return
+    x0, y0, _ = grid.origin
+    r = grid.resolution
+    ax.set_xlim(x0 + cols.min() * r - margin, x0 + (cols.max() + 1) * r + margin)
+    ax.set_ylim(y0 + rows.min() * r - margin, y0 + (rows.max() + 1) * r + margin)
+
+
+def _scale_bar(ax: Any) -> None:
+    """A bar of a round length (about a fifth of the width) in the lower left corner."""
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
+    width = abs(ax.get_xlim()[1] - ax.get_xlim()[0])
+    length = float(min((v for v in (1, 2, 5, 10, 20, 50, 100) if v >= width / 8), default=100))
+    bar = AnchoredSizeBar(
+        ax.transData,
+        length,
+        f"{length:g} m",
+        "lower left",
+        pad=0.5,
+        frameon=True,
+        size_vertical=width / 200,
+    )
+    ax.add_artist(bar)
+
+
+def _map_legend_handles() -> list[Any]:
+    from matplotlib.patches import Patch
+
+    shade = {CellState.FREE: "free", CellState.OCCUPIED: "occupied", CellState.UNKNOWN: "unknown"}
+    return [
+        Patch(facecolor=str(STATE_SHADES[state] / 255), edgecolor="0.4", label=label)
+        for state, label in shade.items()
+    ]
 
 
 def _save(fig: Any, path: str | Path, dpi: int) -> Path:
@@ -81,15 +147,26 @@ def _save(fig: Any, path: str | Path, dpi: int) -> Path:
     return Path(path)
 
 
-def save_map_picture(grid: OccupancyGrid, path: str | Path, **kwargs: Any) -> Path:
-    """Write :func:`plot_map`'s picture to a PNG file."""
+def save_map_picture(
+    grid: OccupancyGrid, path: str | Path, title: str = "occupancy grid", **kwargs: Any
+) -> Path:
+    """Write :func:`plot_map`'s picture to a PNG file, with a title and a legend."""
     fig, ax = _figure(figsize=(8, 8))
     plot_map(grid, ax=ax, **kwargs)
-    return _save(fig, path, dpi=120)
+    handles, _ = ax.get_legend_handles_labels()
+    ax.legend(handles=_map_legend_handles() + handles, loc="upper right")
+    ax.set_title(title)
+    return _save(fig, path, dpi=110)
 
 
 def plot_beam_histogram(
-    model: Any, z: np.ndarray, z_exp: np.ndarray, z_star: float, width: float = 0.05, ax: Any = None
+    model: Any,
+    z: np.ndarray,
+    z_exp: np.ndarray,
+    z_star: float,
+    width: float = 0.05,
+    ax: Any = None,
+    top: float | None = None,
 ) -> Any:
     """The lecture's "Approximation Results" picture: a histogram of the readings whose expected
     range is within ``width`` of ``z_star``, with ``model``'s mixture at z* = ``z_star`` and its
@@ -101,7 +178,7 @@ def plot_beam_histogram(
         _, ax = plt.subplots(figsize=(6, 3.5))
     near = np.abs(z_exp - z_star) <= width
     readings = np.minimum(z[near], model.max_range)
-    top = min(model.max_range, 2.5 * z_star + 1.0)
+    top = min(model.max_range, 2.5 * z_star + 1.0) if top is None else top
     shown = readings[readings <= top]
     # Bins of half a sigma, so the hit peak is resolved.
     bins = int(max(120, min(2000, top / (model.sigma_hit / 2))))
@@ -120,11 +197,23 @@ def plot_beam_histogram(
         ax.plot(grid, w * parts[cause], lw=1, label=f"{cause} ({w:.3f})")
     ax.plot(grid, model.pdf(grid, z_star), "k", lw=1.2, label="mixture")
     far = (readings >= model.max_range).mean() if readings.size else 0.0
-    ax.set_title(f"z* = {z_star:g} m; max readings {far:.1%} (z_max {model.z_max:.3f})")
+    # The max readings' point mass, as a bar of its share at the right edge (off the range axis).
+    ax.bar(
+        top,
+        max(far, 1e-12) * bins / top,
+        width=top / 40,
+        color="tab:purple",
+        alpha=0.6,
+        label=f"max readings, measured {far:.1%} (z_max {model.z_max:.3f})",
+    )
+    ax.set_title(f"z* = {z_star:g} m")
     ax.set_xlabel("measured range z [m]")
-    ax.set_ylabel("p(z | z*)")
-    ax.set_ylim(0, 1.15 * float(np.max(model.pdf(z_star, z_star))))
-    ax.legend(fontsize=7)
+    ax.set_ylabel("p(z | z*) (log scale)")
+    ax.set_yscale("log")
+    peak = float(np.max(model.pdf(z_star, z_star)))
+    ax.set_ylim(1e-4, 2 * peak)
+    ax.set_xlim(0, top * 1.05)
+    ax.legend(loc="upper right")
     return ax
 
 
@@ -158,12 +247,14 @@ def save_fit_pictures(
 ) -> Path:
     """One PNG with the histograms at z* = 3 m and 4 m (the lecture's 300 cm and 400 cm) and the
     EM trace."""
-    fig, axes = _figure(1, 3, figsize=(16, 4))
+    fig, axes = _figure(1, 3, figsize=(13, 4.5), gridspec_kw={"width_ratios": [1, 1, 0.7]})
+    top = min(model.max_range, 2.5 * max(where) + 1.0)  # one range axis for both histograms
     for ax, z_star in zip(axes[:2], where, strict=True):
-        plot_beam_histogram(model, z, z_exp, z_star, ax=ax)
+        plot_beam_histogram(model, z, z_exp, z_star, ax=ax, top=top)
+    axes[1].sharey(axes[0])
     fit.plot(ax=axes[2])
     axes[2].set_title(f"EM: {fit.iterations} iterations")
-    return _save(fig, path, dpi=110)
+    return _save(fig, path, dpi=100)
 
 
 def save_field_picture(
@@ -178,8 +269,21 @@ def save_field_picture(
     grid = model.grid
     fig, axes = _figure(1, 2 if matches else 1, figsize=(14 if matches else 7, 6.5))
     axes = np.atleast_1d(axes)
-    axes[0].imshow(np.exp(model.field), origin="lower", cmap="gray", extent=grid.extent)
+    shown = axes[0].imshow(
+        np.exp(model.field),
+        origin="lower",
+        cmap="gray",
+        extent=grid.extent,
+        interpolation="antialiased",
+    )
+    fig.colorbar(
+        shown, ax=axes[0], fraction=0.046, pad=0.04, label="field: density of an end point [1/m]"
+    )
     axes[0].set_title(f"likelihood field, sigma_hit {model.params.sigma_hit:g} m")
+    axes[0].set_xlabel("x [m]")
+    axes[0].set_ylabel("y [m]")
+    axes[0].grid(False)
+    _crop_to_known(axes[0], grid)
     if matches:
         plot_map(grid, ax=axes[1])
         for before, after, pose in matches:
@@ -196,11 +300,25 @@ def save_localization_picture(
     """The filter's estimates over the map beside the reference trajectory."""
     fig, ax = _figure(figsize=(8, 8))
     plot_map(grid, ax=ax)
-    ax.plot(reference[:, 0], reference[:, 1], "-", color="tab:green", lw=1.5, label="reference")
-    ax.plot(estimates[:, 0], estimates[:, 1], "-", color="tab:red", lw=0.8, label="MCL estimate")
-    ax.plot(*estimates[0, :2], "x", color="tab:red", ms=8)
+    ax.plot(estimates[:, 0], estimates[:, 1], "-", color="tab:red", lw=1.0, label="MCL estimate")
+    ax.plot(reference[:, 0], reference[:, 1], "--", color="tab:green", lw=1.4, label="reference")
+    ax.plot(*estimates[0, :2], "x", color="tab:red", ms=8, label="first estimate")
+    # Where the estimate jumps (global search settling, relocalization): over 1 m a step.
+    step = np.hypot(*np.diff(estimates[:, :2], axis=0).T)
+    jumps = np.flatnonzero(step > 1.0) + 1
+    if jumps.size:
+        ax.plot(
+            estimates[jumps, 0],
+            estimates[jumps, 1],
+            "o",
+            mfc="none",
+            color="tab:orange",
+            ms=8,
+            label=f"jumps > 1 m ({jumps.size})",
+        )
     ax.legend(loc="upper right")
-    return _save(fig, path, dpi=120)
+    ax.set_title("global localization: estimate and reference")
+    return _save(fig, path, dpi=110)
 
 
 def save_particle_gif(
