@@ -35,6 +35,7 @@ from scipy.spatial import cKDTree
 import sensormodels as sm
 from sensormodels.localization import MonteCarloLocalization
 from sensormodels.models.landmark import associate
+from sensormodels.plot import figure
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _logs import IMG, LOGS, ROOT, machine
@@ -87,7 +88,7 @@ def walls(name: str, path: Path) -> dict[str, Any]:
 
 def _features_picture(log: sm.ScanLog, grid: sm.OccupancyGrid, k: int) -> None:
     scan, f = log.scan(k), sm.extract_features(log.scan(k))
-    fig, ax = plt.subplots(figsize=(7, 7))
+    fig, ax = figure(figsize=(7, 7))
     x0, y0, _ = grid.origin
     ext = [x0, x0 + grid.width * grid.resolution, y0, y0 + grid.height * grid.resolution]
     ax.imshow(grid.state == 1, origin="lower", extent=ext, cmap="Greys", alpha=0.6)
@@ -242,7 +243,7 @@ def matching(path: Path, trials: int = 10) -> dict[str, Any]:
 
 
 def _matching_picture(grid, local, found, truth, k) -> None:
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+    fig, axes = figure(1, 2, figsize=(11, 5))
     h, w = local.probability.shape
     axes[0].imshow(
         local.probability,

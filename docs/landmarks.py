@@ -30,6 +30,7 @@ import sensormodels as sm
 from sensormodels.evaluation.landmarks import evaluate_mrclam, evaluate_plaza
 from sensormodels.io.landmarks import read_mrclam, read_plaza
 from sensormodels.models.landmark_epochs import disagreeing_landmarks
+from sensormodels.plot import figure
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _logs import IMG, ROOT, machine
@@ -59,7 +60,7 @@ def plaza(seeds: int) -> dict[str, Any]:
 
 def _plaza_picture(traj: dict[str, np.ndarray]) -> None:
     log = read_plaza(PLAZA)
-    fig, ax = plt.subplots(figsize=(6.5, 7))
+    fig, ax = figure(figsize=(6.5, 7))
     truth, dead, est = traj["truth"], traj["dead_reckoning"], traj["filter"]
     ax.plot(truth[:, 1], truth[:, 2], "k-", lw=1.2, label="ground truth")
     ax.plot(dead[:, 0], dead[:, 1], "-", color="tab:orange", lw=0.8, label="dead reckoning")
@@ -102,7 +103,7 @@ def samples() -> dict[str, Any]:
     f = model.sample(truth, rng=1)[0]
     one = model.sample_poses(f[0], 400, rng=2)
     two = model.sample_poses(f, 400, rng=3)
-    fig, axes = plt.subplots(1, 2, figsize=(10, 5))
+    fig, axes = figure(1, 2, figsize=(10, 5))
     for ax, poses, title in ((axes[0], one, "one feature"), (axes[1], two, "two features")):
         ax.quiver(
             poses[:, 0],
