@@ -70,30 +70,6 @@ impl LandmarkNoise {
         }
         Ok(())
     }
-
-    /// log p(f | c = j, x, m) of one feature `f` = (r, phi, s) of landmark `m` = (x, y, s)
-    /// from sensor pose `sensor`.
-    pub fn log_density(&self, f: &[f64], m: &[f64], sensor: &Pose2) -> f64 {
-        Terms::new(self).log_density(f, m, sensor)
-    }
-}
-
-/// `a` wrapped to [-pi, pi): a difference of two wrapped angles is within one turn of it, so
-/// a step of 2 pi does, cheaper than the remainder of [`wrap_angle`] in the scoring loop.
-fn wrap_near(a: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    let b = if a >= PI {
-        a - TAU
-    } else if a < -PI {
-        a + TAU
-    } else {
-        a
-    };
-    if (-PI..PI).contains(&b) {
-        b
-    } else {
-        wrap_angle(b)
-    }
 }
 
 /// The factors' 1 / sigma and their summed normalisers, computed once per call: the scoring
@@ -126,25 +102,6 @@ impl Terms {
             scale: noise.range_calibration.0,
             bias: noise.range_calibration.1,
         }
-    }
-
-    fn log_density(&self, f: &[f64], m: &[f64], sensor: &Pose2) -> f64 {
-        let (dx, dy) = (m[0] - sensor.x, m[1] - sensor.y);
-        let mut sq = 0.0;
-        if self.on[0] {
-            let expected = self.scale * (dx * dx + dy * dy).sqrt() + self.bias;
-            let e = (f[0] - expected) * self.inv[0];
-            sq += e * e;
-        }
-        if self.on[1] {
-            let e = wrap_near(f[1] - (special::atan2(dy, dx) - sensor.theta)) * self.inv[1];
-            sq += e * e;
-        }
-        if self.on[2] {
-            let e = (f[2] - m[2]) * self.inv[2];
-            sq += e * e;
-        }
-        self.constant - 0.5 * sq
     }
 }
 
@@ -256,6 +213,21 @@ struct Pair {
     own: Option<(FeatureNoise, f64)>,
 }
 
+impl Pair {
+    /// The measured range less the expected (calibrated) range from the sensor at (x, y).
+    #[inline]
+    fn range_residual(&self, scale: f64, bias: f64, x: f64, y: f64) -> f64 {
+        let (dx, dy) = (self.m_x - x, self.m_y - y);
+        self.r - (scale * (dx * dx + dy * dy).sqrt() + bias)
+    }
+
+    /// The measured bearing less the expected one from the sensor at (x, y, theta), wrapped.
+    #[inline]
+    fn bearing_residual(&self, x: f64, y: f64, theta: f64) -> f64 {
+        wrap_once(self.phi - (special::atan2(self.m_y - y, self.m_x - x) - theta))
+    }
+}
+
 /// The sensor poses of a chunk of robot poses, as columns (headings wrapped), and which of the
 /// robot poses were finite.
 struct Sensors {
@@ -303,18 +275,15 @@ impl Terms {
             .map(|(k, f)| {
                 let j = f[3] as usize;
                 let m = &landmarks[3 * j..3 * j + 3];
-                let e = if self.on[2] {
-                    (f[2] - m[2]) * self.inv[2]
-                } else {
-                    0.0
-                };
+                let e_s = if self.on[2] { f[2] - m[2] } else { 0.0 };
+                let e = e_s * self.inv[2];
                 Pair {
                     r: f[0],
                     phi: if self.on[1] { wrap_angle(f[1]) } else { 0.0 },
                     m_x: m[0],
                     m_y: m[1],
                     constant: self.constant - 0.5 * e * e,
-                    own: own.map(|o| (o[k], if self.on[2] { f[2] - m[2] } else { 0.0 })),
+                    own: own.map(|o| (o[k], e_s)),
                 }
             })
             .collect()
@@ -330,16 +299,14 @@ impl Terms {
         if self.on[0] {
             let (scale, bias, inv) = (self.scale, self.bias, self.inv[0]);
             for (a, (x, y)) in acc.iter_mut().zip(xy.clone()) {
-                let (dx, dy) = (pair.m_x - x, pair.m_y - y);
-                let e = (pair.r - (scale * (dx * dx + dy * dy).sqrt() + bias)) * inv;
+                let e = pair.range_residual(scale, bias, *x, *y) * inv;
                 *a -= 0.5 * e * e;
             }
         }
         if self.on[1] {
             let inv = self.inv[1];
             for ((a, (x, y)), theta) in acc.iter_mut().zip(xy).zip(&s.theta) {
-                let (dx, dy) = (pair.m_x - x, pair.m_y - y);
-                let e = wrap_once(pair.phi - (special::atan2(dy, dx) - theta)) * inv;
+                let e = pair.bearing_residual(*x, *y, *theta) * inv;
                 *a -= 0.5 * e * e;
             }
         }
@@ -360,12 +327,11 @@ impl Terms {
         let xy = s.x.iter().zip(&s.y);
         for (((er, eb), (x, y)), theta) in e_r.iter_mut().zip(e_b.iter_mut()).zip(xy).zip(&s.theta)
         {
-            let (dx, dy) = (pair.m_x - x, pair.m_y - y);
             if self.on[0] {
-                *er = pair.r - (self.scale * (dx * dx + dy * dy).sqrt() + self.bias);
+                *er = pair.range_residual(self.scale, self.bias, *x, *y);
             }
             if self.on[1] {
-                *eb = wrap_once(pair.phi - (special::atan2(dy, dx) - theta));
+                *eb = pair.bearing_residual(*x, *y, *theta);
             }
         }
         for ((a, er), eb) in acc.iter_mut().zip(&e_r).zip(&e_b) {
