@@ -180,11 +180,12 @@ class MonteCarloLocalization:
         if np.all(ll == -np.inf):
             return
         fit = float(ll.max()) / (self.tempering * scored)
+        full = self.log_weights + ll
+        log_mean = float(logsumexp(full))  # the weighted mean likelihood of the scan, as scored
         if self.recovery is not None:
             # The fit of the scan as scored, before any annealing changes its scale.
-            self.log_w = self.recovery.follow(self.log_w, float(logsumexp(self.log_weights + ll)))
-        full = self.log_weights + ll
-        self.log_evidence += float(logsumexp(full) - logsumexp(self.log_weights))
+            self.log_w = self.recovery.follow(self.log_w, log_mean)
+        self.log_evidence += log_mean - float(logsumexp(self.log_weights))
         factor = (
             1.0 if self.min_ess is None else annealing_factor(self.log_weights, ll, self.min_ess)
         )
