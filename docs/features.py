@@ -46,11 +46,15 @@ OUT = ROOT / "docs" / "features.json"
 MOTION = sm.OdometryMotionModel(0.1, 0.05, 4.0, 0.05)
 
 
+def _at(pose: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """Points ``(K, 2)`` of the frame ``pose`` in the world."""
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    return pose[:2] + xy @ np.array([[c, s], [-s, c]])
+
+
 def _world(log: sm.ScanLog, k: int, xy: np.ndarray) -> np.ndarray:
     """Sensor-frame points ``(K, 2)`` of scan k in the world, by its corrected pose."""
-    p = sm.compose(log.poses[k], log.sensor_pose)
-    c, s = np.cos(p[2]), np.sin(p[2])
-    return p[:2] + xy @ np.array([[c, s], [-s, c]])
+    return _at(sm.compose(log.poses[k], log.sensor_pose), xy)
 
 
 def _lookup(grid: sm.OccupancyGrid, values: np.ndarray, world: np.ndarray) -> np.ndarray:
@@ -87,11 +91,10 @@ def walls(name: str, path: Path) -> dict[str, Any]:
 
 
 def _features_picture(log: sm.ScanLog, grid: sm.OccupancyGrid, k: int) -> None:
-    scan, f = log.scan(k), sm.extract_features(log.scan(k))
+    scan = log.scan(k)
+    f = sm.extract_features(scan)
     fig, ax = figure(figsize=(7, 7))
-    x0, y0, _ = grid.origin
-    ext = [x0, x0 + grid.width * grid.resolution, y0, y0 + grid.height * grid.resolution]
-    ax.imshow(grid.state == 1, origin="lower", extent=ext, cmap="Greys", alpha=0.6)
+    ax.imshow(grid.state == 1, origin="lower", extent=grid.extent, cmap="Greys", alpha=0.6)
     ok = np.isfinite(scan.ranges)
     beams = np.column_stack(
         [scan.ranges[ok] * np.cos(scan.angles[ok]), scan.ranges[ok] * np.sin(scan.angles[ok])]
@@ -259,19 +262,12 @@ def _matching_picture(grid, local, found, truth, k) -> None:
         ],
     )
     axes[0].set_title(f"local map of Intel scans {k - 4}-{k} (robot frame)")
-    x0, y0, _ = grid.origin
     axes[1].imshow(
-        grid.probability,
-        origin="lower",
-        cmap="Greys",
-        vmin=0,
-        vmax=1,
-        extent=[x0, x0 + grid.width * grid.resolution, y0, y0 + grid.height * grid.resolution],
+        grid.probability, origin="lower", cmap="Greys", vmin=0, vmax=1, extent=grid.extent
     )
     cells = local.cells()
     cells = cells[cells[:, 2] > 0.6]
-    c, s = np.cos(found[2]), np.sin(found[2])
-    world = found[:2] + cells[:, :2] @ np.array([[c, s], [-s, c]])
+    world = _at(found, cells[:, :2])
     axes[1].plot(*world.T, ".", ms=1.5, color="tab:red", label="local map's walls at the best pose")
     axes[1].plot(*truth[:2], "b+", ms=12, label="reference pose")
     axes[1].legend(loc="upper right", fontsize=8)
