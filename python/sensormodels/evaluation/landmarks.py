@@ -119,40 +119,33 @@ def evaluate_mrclam(path: str | Path) -> dict[str, Any]:
     landmarks = next(iter(logs.values())).landmarks
     all_features = np.vstack([log.features for log in logs.values()])
     offsets = np.cumsum([0] + [len(log.times) for log in logs.values()])
-    all_epochs = [
-        e + o for log, o in zip(logs.values(), offsets[:-1], strict=True) for e in log.epochs()
-    ]
-    bad = disagreeing_landmarks(landmarks, all_features, all_epochs)
-
-    def clean(epochs: list[np.ndarray], features: np.ndarray) -> list[np.ndarray]:
-        return [e for e in epochs if not np.isin(features[e, 3].astype(int), bad).any()]
-
-    pooled = fit_from_epochs(landmarks, all_features, clean(all_epochs, all_features))
-    own = {
-        r: fit_from_epochs(landmarks, log.features, clean(log.epochs(), log.features))
-        for r, log in logs.items()
+    # Each robot's epochs as rows of all_features.
+    shifted = {
+        r: [e + o for e in log.epochs()]
+        for (r, log), o in zip(logs.items(), offsets[:-1], strict=True)
     }
+    bad = disagreeing_landmarks(landmarks, all_features, [e for v in shifted.values() for e in v])
+    usable = {
+        r: [e for e in v if not np.isin(all_features[e, 3].astype(int), bad).any()]
+        for r, v in shifted.items()
+    }
+    everyone = [e for v in usable.values() for e in v]
+    pooled = fit_from_epochs(landmarks, all_features, everyone)
+    own = {r: fit_from_epochs(landmarks, all_features, usable[r]) for r in logs}
     robots: dict[str, Any] = {}
     for r, log in logs.items():
-        mine = clean(log.epochs(), log.features)
-        others = [
-            e + o
-            for (q, lg), o in zip(logs.items(), offsets[:-1], strict=True)
-            if q != r
-            for e in lg.epochs()
-        ]
         rest = [q for q in logs if q != r]
         held = (
             own[rest[0]]
             if len(rest) == 1
-            else fit_from_epochs(landmarks, all_features, clean(others, all_features))
+            else fit_from_epochs(landmarks, all_features, [e for q in rest for e in usable[q]])
         ).params
-        nis, dof = epoch_nis(landmarks, log.features, mine, held)
+        nis, dof = epoch_nis(landmarks, all_features, usable[r], held)
         robots[str(r)] = {
             "fitted_on": rest,
             "sigma_range": own[r].params.sigma_range,
             "sigma_bearing": own[r].params.sigma_bearing,
-            "epochs": len(mine),
+            "epochs": len(usable[r]),
             "gross_epochs": own[r].skipped,
             "nis_per_dof": float(np.mean(nis / dof)),
             "within_quantile": _coverage(nis, dof),
@@ -163,7 +156,7 @@ def evaluate_mrclam(path: str | Path) -> dict[str, Any]:
         "sigma_bearing": pooled.params.sigma_bearing,
         "nis_mean": float(np.mean([v["nis_per_dof"] for v in robots.values()])),
         "disagreeing_landmarks": [int(landmarks.ids[b]) for b in bad],
-        "epochs": len(clean(all_epochs, all_features)),
+        "epochs": len(everyone),
         "gross_epochs": pooled.skipped,
         "robots": robots,
     }
