@@ -28,7 +28,7 @@ from .. import _core
 from .._validation import as_float_array, positive
 from ..errors import InvalidArgumentError, ShapeError
 from ..geometry import compose, relative
-from ..grid import OccupancyGrid
+from ..grid import CellState, OccupancyGrid
 from ..mapping import build_map
 from ..scan import ScanLog, spread
 from .contract import Array, ContractModel
@@ -82,7 +82,8 @@ class LocalMap:
         on = grid.contains(cells)
         flat = np.full(n * n, np.nan)
         known = grid.probability[cells[on, 1], cells[on, 0]]
-        flat[on] = np.where(grid.state[cells[on, 1], cells[on, 0]] == 2, np.nan, known)
+        unknown = grid.state[cells[on, 1], cells[on, 0]] == CellState.UNKNOWN
+        flat[on] = np.where(unknown, np.nan, known)
         return cls(flat.reshape(n, n), grid.resolution, (-half, -half))
 
     def cells(self) -> Array:
@@ -120,7 +121,7 @@ class MapMatchingModel(ContractModel):
                 f"grid: expected an OccupancyGrid, got {type(grid).__name__}"
             )
         self.grid, self.params = grid, params or MapMatchingParams()
-        prob = np.where(grid.state == 2, np.nan, grid.probability)  # unknown cells: NaN
+        prob = np.where(grid.state == CellState.UNKNOWN, np.nan, grid.probability)
         self._global = np.ascontiguousarray(prob, dtype=float)
 
     def _cells(self, local: Any, max_beams: int | None) -> tuple[Array, int]:
@@ -152,12 +153,12 @@ class MapMatchingModel(ContractModel):
         at = compose(np.where(finite[:, None], poses, 0.0), sensor_pose)
         at[~finite] = np.nan
         rho, n = self._correlate(cells, np.ascontiguousarray(at))
-        enough = n >= self.params.min_overlap * max(len(cells), 1)
+        enough = n >= self.params.min_overlap * len(cells)
         p = np.where(
             enough & np.isfinite(rho), np.maximum(rho, self.params.floor), self.params.floor
         )
         with np.errstate(divide="ignore"):
-            out: Array = np.where(np.isfinite(poses).all(axis=1), np.log(p), np.nan)
+            out: Array = np.where(finite, np.log(p), np.nan)
         return out
 
     def counts(
