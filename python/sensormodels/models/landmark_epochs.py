@@ -73,10 +73,11 @@ def epoch_residuals(
         k = len(f)
         nis.append(float(np.sum((e[:k] / sigmas[0]) ** 2 + (e[k:] / sigmas[1]) ** 2)))
         dof.append(2 * k - 3)
-        if nis[-1] <= stats.chi2.ppf(GROSS, dof[-1]):
-            parts.append((e[:k], e[k:], h[:k], h[k:]))
-    pooled = [np.concatenate([p[c] for p in parts] or [np.zeros(0)]) for c in range(4)]
-    return EpochResiduals(np.array(nis), np.array(dof, dtype=float), *pooled)
+        parts.append((e[:k], e[k:], h[:k], h[k:]))
+    nis_a, dof_a = np.array(nis), np.array(dof, dtype=float)
+    kept = [p for p, ok in zip(parts, nis_a <= stats.chi2.ppf(GROSS, dof_a), strict=True) if ok]
+    pooled = [np.concatenate([p[c] for p in kept] or [np.zeros(0)]) for c in range(4)]
+    return EpochResiduals(nis_a, dof_a, *pooled)
 
 
 def fit_from_epochs(
