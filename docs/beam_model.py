@@ -15,11 +15,6 @@ import sys
 import time
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
-
 import sensormodels as sm
 from sensormodels import learning, plot
 from sensormodels.evaluation.held_out import held_out_split, mean_log_likelihood
@@ -61,14 +56,12 @@ def held_out(name: str, path: Path) -> dict:
 
 def angle_pictures(name: str, log, grid, data) -> None:
     incidence = learning.incidence_angles(grid, data, log.poses, log.sensor_pose)
-    fig, axes = plt.subplots(1, 2, figsize=(13, 4))
+    fig, axes = plot.figure(1, 2, figsize=(13, 4))
     plot.plot_angle_fits(learning.fit_by_angle(data, data.bearing, 9), "beam bearing", axes[0])
     plot.plot_angle_fits(learning.fit_by_angle(data, incidence, 9), "angle of incidence", axes[1])
     axes[0].set_title(f"{name}: per-bearing fits")
     axes[1].set_title(f"{name}: per-incidence fits")
-    fig.tight_layout()
-    fig.savefig(IMG / f"beam-angles-{name.lower()}.png", dpi=110)
-    plt.close(fig)
+    plot.save(fig, IMG / f"beam-angles-{name.lower()}.png", dpi=110)
 
 
 def main() -> None:

@@ -23,19 +23,15 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 import sensormodels as sm
+from sensormodels import plot
 from sensormodels.localization import MonteCarloLocalization
 from sensormodels.models.landmark import associate
-from sensormodels.plot import figure
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _logs import IMG, LOGS, ROOT, machine
@@ -93,7 +89,7 @@ def walls(name: str, path: Path) -> dict[str, Any]:
 def _features_picture(log: sm.ScanLog, grid: sm.OccupancyGrid, k: int) -> None:
     scan = log.scan(k)
     f = sm.extract_features(scan)
-    fig, ax = figure(figsize=(7, 7))
+    fig, ax = plot.figure(figsize=(7, 7))
     ax.imshow(grid.state == 1, origin="lower", extent=grid.extent, cmap="Greys", alpha=0.6)
     ok = np.isfinite(scan.ranges)
     beams = np.column_stack(
@@ -112,9 +108,7 @@ def _features_picture(log: sm.ScanLog, grid: sm.OccupancyGrid, k: int) -> None:
     ax.set_ylim(p[1] - 7, p[1] + 7)
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title(f"Intel scan {k}: lines (blue), corners, doors on the map")
-    fig.tight_layout()
-    fig.savefig(IMG / "features-intel.png", dpi=110)
-    plt.close(fig)
+    plot.save(fig, IMG / "features-intel.png", dpi=110)
 
 
 def corner_map(log: sm.ScanLog, scans: range, radius: float = 0.25, least: int = 3):
@@ -246,7 +240,7 @@ def matching(path: Path, trials: int = 10) -> dict[str, Any]:
 
 
 def _matching_picture(grid, local, found, truth, k) -> None:
-    fig, axes = figure(1, 2, figsize=(11, 5))
+    fig, axes = plot.figure(1, 2, figsize=(11, 5))
     h, w = local.probability.shape
     axes[0].imshow(
         local.probability,
@@ -272,9 +266,7 @@ def _matching_picture(grid, local, found, truth, k) -> None:
     axes[1].plot(*truth[:2], "b+", ms=12, label="reference pose")
     axes[1].legend(loc="upper right", fontsize=8)
     axes[1].set_title("its best match on the map of the even scans")
-    fig.tight_layout()
-    fig.savefig(IMG / "features-map-matching.png", dpi=110)
-    plt.close(fig)
+    plot.save(fig, IMG / "features-map-matching.png", dpi=110)
 
 
 def report(r: dict[str, Any]) -> None:

@@ -20,17 +20,13 @@ import time
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
 import sensormodels as sm
+from sensormodels import plot
 from sensormodels.evaluation.landmarks import evaluate_mrclam, evaluate_plaza
 from sensormodels.io.landmarks import read_mrclam, read_plaza
 from sensormodels.models.landmark_epochs import disagreeing_landmarks
-from sensormodels.plot import figure
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _logs import IMG, ROOT, machine
@@ -60,7 +56,7 @@ def plaza(seeds: int) -> dict[str, Any]:
 
 def _plaza_picture(traj: dict[str, np.ndarray]) -> None:
     log = read_plaza(PLAZA)
-    fig, ax = figure(figsize=(6.5, 7))
+    fig, ax = plot.figure(figsize=(6.5, 7))
     truth, dead, est = traj["truth"], traj["dead_reckoning"], traj["filter"]
     ax.plot(truth[:, 1], truth[:, 2], "k-", lw=1.2, label="ground truth")
     ax.plot(dead[:, 0], dead[:, 1], "-", color="tab:orange", lw=0.8, label="dead reckoning")
@@ -71,9 +67,7 @@ def _plaza_picture(traj: dict[str, np.ndarray]) -> None:
     ax.set_ylabel("y (m)")
     ax.legend(loc="lower left", fontsize=8)
     ax.set_title("CMU Plaza1: range-only localization, noise learned from the log")
-    fig.tight_layout()
-    fig.savefig(IMG / "landmarks-plaza.png", dpi=110)
-    plt.close(fig)
+    plot.save(fig, IMG / "landmarks-plaza.png", dpi=110)
 
 
 def mrclam() -> dict[str, Any]:
@@ -103,7 +97,7 @@ def samples() -> dict[str, Any]:
     f = model.sample(truth, rng=1)[0]
     one = model.sample_poses(f[0], 400, rng=2)
     two = model.sample_poses(f, 400, rng=3)
-    fig, axes = figure(1, 2, figsize=(10, 5))
+    fig, axes = plot.figure(1, 2, figsize=(10, 5))
     for ax, poses, title in ((axes[0], one, "one feature"), (axes[1], two, "two features")):
         ax.quiver(
             poses[:, 0],
@@ -122,9 +116,7 @@ def samples() -> dict[str, Any]:
         ax.set_xlim(-4, 6)
         ax.set_ylim(-5, 5)
         ax.set_title(f"poses sampled from {title} ([PR] Table 6.5)")
-    fig.tight_layout()
-    fig.savefig(IMG / "landmarks-pose-samples.png", dpi=110)
-    plt.close(fig)
+    plot.save(fig, IMG / "landmarks-pose-samples.png", dpi=110)
     near = np.hypot(*(two[:, :2] - truth[0, :2]).T)
     return {"two_features_median_distance_m": float(np.median(near))}
 

@@ -22,17 +22,12 @@ import dataclasses
 import sys
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
 import sensormodels as sm
-from sensormodels import learning, matching
+from sensormodels import learning, matching, plot
 from sensormodels.evaluation import matching as evaluation_matching
 from sensormodels.evaluation.held_out import held_out_split
-from sensormodels.plot import plot_map
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _logs import IMG, LOGS, ROOT, machine
@@ -122,27 +117,24 @@ def reference_noise(s2s: dict) -> tuple[float, float]:
 
 
 def pictures(name: str, log, grid) -> None:
+    """The field (sigma 0.1 m) beside six scans matched to the map from perturbed starts."""
     model = sm.LikelihoodFieldModel(
         grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.1, log.range_max, 1.0)
     )
-    fig, axes = plt.subplots(1, 2, figsize=(14, 6.5))
-    axes[0].imshow(np.exp(model.field), origin="lower", cmap="gray_r", extent=grid.extent)
-    axes[0].set_title(f"{name}: likelihood field p(z | x, m) of an end point (sigma 0.1 m)")
-    plot_map(grid, ax=axes[1])
     matcher = matching.ScanMatcher(
         sm.LikelihoodFieldModel(grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.05, log.range_max))
     )
     rng = np.random.default_rng(1)
+    matches = []
     for k in np.linspace(10, len(log) - 10, 6).astype(int):
         start = log.poses[k] + [*(0.3 * rng.standard_normal(2)), np.radians(10)]
         result = matcher.match(log.scan(k), start, log.sensor_pose)
-        for pose, style in ((start, "r."), (result.pose, "g.")):
-            pts = sm.end_points(log.ranges[k], log.angles, pose, log.sensor_pose)[0]
-            axes[1].plot(pts[:, 0], pts[:, 1], style, ms=1.5)
-    axes[1].set_title("scan-to-map: scans at their perturbed start (red) and matched (green)")
-    fig.tight_layout()
-    fig.savefig(IMG / f"field-{name.lower()}.png", dpi=100)
-    plt.close(fig)
+        before, after = (
+            sm.end_points(log.ranges[k], log.angles, pose, log.sensor_pose)[0]
+            for pose in (start, result.pose)
+        )
+        matches.append((before, after, result.pose))
+    plot.save_field_picture(model, IMG / f"field-{name.lower()}.png", matches)
 
 
 def main() -> None:

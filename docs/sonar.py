@@ -25,13 +25,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
 import sensormodels as sm
+from sensormodels import plot
 from sensormodels.evaluation.held_out import held_out_split
 from sensormodels.evaluation.localization import score_trajectory
 from sensormodels.io.amcl import settings_for
@@ -123,19 +120,20 @@ def residual_shares(log, grid, opening) -> dict[str, float]:
 
 
 def picture(grid: sm.OccupancyGrid, log: sm.sonar.ring.SonarLog) -> None:
-    fig, ax = plt.subplots(figsize=(6, 5.5))
-    x0, y0 = grid.origin[:2]
-    h, w = grid.state.shape
-    ext = [x0, x0 + w * grid.resolution, y0, y0 + h * grid.resolution]
-    ax.imshow(grid.probability, origin="lower", extent=ext, cmap="gray_r", vmin=0, vmax=1)
+    fig, ax = plot.figure(figsize=(7, 5.5))
+    shown = ax.imshow(
+        grid.probability, origin="lower", extent=grid.extent, cmap="gray_r", vmin=0, vmax=1
+    )
+    fig.colorbar(shown, ax=ax, fraction=0.046, pad=0.04, label="P(occupied)")
     ax.plot(log.poses[:, 0], log.poses[:, 1], "r-", lw=1, label="odometry")
     ax.set_title("Pioneer 3-DX corridor: [PR] Table 9.2 cone map from 8 sonars")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(False)
+    plot.crop_to_known(ax, grid)
+    plot.scale_bar(ax)
     ax.legend(loc="lower right")
-    fig.tight_layout()
-    fig.savefig(IMG / "sonar-pioneer-map.png", dpi=90)
-    plt.close(fig)
+    plot.save(fig, IMG / "sonar-pioneer-map.png")
 
 
 # --- SCITOS -------------------------------------------------------------------------------------
@@ -332,7 +330,7 @@ COLOURS = {
 def error_picture(rows: list[dict[str, Any]]) -> None:
     """Error along each log from the tracking start, per world and model."""
     logs = list(dict.fromkeys(r["log"] for r in rows))
-    fig, axes = plt.subplots(len(logs), 2, figsize=(11, 3.2 * len(logs)), squeeze=False)
+    fig, axes = plot.figure(len(logs), 2, figsize=(11, 3.2 * len(logs)), squeeze=False)
     for i, name in enumerate(logs):
         for j, world in enumerate(WORLDS):
             ax = axes[i, j]
@@ -343,12 +341,10 @@ def error_picture(rows: list[dict[str, Any]]) -> None:
             ax.axhline(0.2, color="k", lw=0.5, ls="--")
             ax.set_title(f"{name}, {world}, tracking start")
             ax.set_xlabel("scan")
-            ax.set_ylabel("position error (m)")
+            ax.set_ylabel("position error [m]")
             ax.set_ylim(1e-3, 30)
             ax.legend(fontsize=7, loc="upper right")
-    fig.tight_layout()
-    fig.savefig(IMG / "sonar-localization.png", dpi=90)
-    plt.close(fig)
+    plot.save(fig, IMG / "sonar-localization.png")
 
 
 def cm(v: float | None) -> str:

@@ -165,6 +165,8 @@ def test_localize_json(tmp_path, capsys):
     assert main([*argv[:-1], *more]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["particles_median"] == 2000 and info["relocalized"] == 910 // 10
+    # The scans it happened at: the 10th, 20th, ... (each window of 10 fits starts afresh).
+    assert info["relocalized_at_scan"] == list(range(9, 910, 10))
     bag = str(DATA / "bags" / "laser_scan_matcher_demo.bag")
     assert main(["localize", bag, "--map", str(tmp_path / "m.yaml")]) == 2
     assert "no reliable poses" in capsys.readouterr().err

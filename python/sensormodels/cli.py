@@ -279,7 +279,9 @@ def cmd_localize(args: argparse.Namespace) -> int:
     if args.plot:
         from .plot import save_localization_picture
 
-        save_localization_picture(grid, args.plot, reference, estimates)
+        save_localization_picture(
+            grid, args.plot, reference, estimates, info["relocalized_at_scan"]
+        )
     if args.gif:
         from .plot import save_particle_gif
 

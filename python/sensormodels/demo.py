@@ -247,7 +247,7 @@ def localization_step(
         relocalize=Relocalization(threshold),
     )
     picture = save_localization_picture(
-        grid, out / "localization.png", require_poses(log), estimates
+        grid, out / "localization.png", require_poses(log), estimates, info["relocalized_at_scan"]
     )
     first = info["first_within_at_scan"]
     rmse = (

@@ -65,8 +65,8 @@ def plot_map(
         extent=grid.extent,
         interpolation="antialiased",
     )
-    _crop_to_known(ax, grid)
-    _scale_bar(ax)
+    crop_to_known(ax, grid)
+    scale_bar(ax)
     ax.grid(False)
     if log is not None:
         at = log.poses if poses is None else poses
@@ -97,7 +97,7 @@ def figure(*args: Any, **kwargs: Any) -> tuple[Any, Any]:
 _figure = figure
 
 
-def _crop_to_known(ax: Any, grid: OccupancyGrid, margin: float = 1.0) -> None:
+def crop_to_known(ax: Any, grid: OccupancyGrid, margin: float = 1.0) -> None:
     """The axes' limits: the known cells' bounding box and ``margin`` metres (the whole map
     where nothing is known)."""
     rows, cols = np.nonzero(grid.state != CellState.UNKNOWN)
@@ -109,7 +109,7 @@ def _crop_to_known(ax: Any, grid: OccupancyGrid, margin: float = 1.0) -> None:
     ax.set_ylim(y0 + rows.min() * r - margin, y0 + (rows.max() + 1) * r + margin)
 
 
-def _scale_bar(ax: Any) -> None:
+def scale_bar(ax: Any) -> None:
     """A bar of a round length (about a fifth of the width) in the lower left corner."""
     from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
 
@@ -137,8 +137,8 @@ def _map_legend_handles() -> list[Any]:
     ]
 
 
-def _save(fig: Any, path: str | Path, dpi: int) -> Path:
-    """Lay ``fig`` out, write it to ``path`` and close it."""
+def save(fig: Any, path: str | Path, dpi: int = 110) -> Path:
+    """Lay ``fig`` out, write it to ``path`` (PNG at ``dpi``) and close it."""
     import matplotlib.pyplot as plt
 
     fig.tight_layout()
@@ -156,7 +156,7 @@ def save_map_picture(
     handles, _ = ax.get_legend_handles_labels()
     ax.legend(handles=_map_legend_handles() + handles, loc="upper right")
     ax.set_title(title)
-    return _save(fig, path, dpi=110)
+    return save(fig, path, dpi=110)
 
 
 def plot_beam_histogram(
@@ -254,7 +254,7 @@ def save_fit_pictures(
     axes[1].sharey(axes[0])
     fit.plot(ax=axes[2])
     axes[2].set_title(f"EM: {fit.iterations} iterations")
-    return _save(fig, path, dpi=100)
+    return save(fig, path, dpi=100)
 
 
 def save_field_picture(
@@ -283,7 +283,7 @@ def save_field_picture(
     axes[0].set_xlabel("x [m]")
     axes[0].set_ylabel("y [m]")
     axes[0].grid(False)
-    _crop_to_known(axes[0], grid)
+    crop_to_known(axes[0], grid)
     if matches:
         plot_map(grid, ax=axes[1])
         for before, after, pose in matches:
@@ -291,34 +291,45 @@ def save_field_picture(
             axes[1].plot(after[:, 0], after[:, 1], "g.", ms=1.5)
             axes[1].plot(*pose[:2], "go", ms=3)
         axes[1].set_title("scan-to-map: start (red), matched (green)")
-    return _save(fig, path, dpi=100)
+    return save(fig, path, dpi=100)
 
 
 def save_localization_picture(
-    grid: OccupancyGrid, path: str | Path, reference: np.ndarray, estimates: np.ndarray
+    grid: OccupancyGrid,
+    path: str | Path,
+    reference: np.ndarray,
+    estimates: np.ndarray,
+    relocalized_at: list[int] | None = None,
 ) -> Path:
-    """The filter's estimates over the map beside the reference trajectory."""
+    """The filter's estimates over the map beside the reference trajectory; the scans where the
+    filter relocalized (``relocalized_at``) marked, and the other jumps of over 1 m a step
+    (global search settling)."""
     fig, ax = _figure(figsize=(8, 8))
     plot_map(grid, ax=ax)
     ax.plot(estimates[:, 0], estimates[:, 1], "-", color="tab:red", lw=1.0, label="MCL estimate")
     ax.plot(reference[:, 0], reference[:, 1], "--", color="tab:green", lw=1.4, label="reference")
     ax.plot(*estimates[0, :2], "x", color="tab:red", ms=8, label="first estimate")
-    # Where the estimate jumps (global search settling, relocalization): over 1 m a step.
     step = np.hypot(*np.diff(estimates[:, :2], axis=0).T)
-    jumps = np.flatnonzero(step > 1.0) + 1
-    if jumps.size:
-        ax.plot(
-            estimates[jumps, 0],
-            estimates[jumps, 1],
-            "o",
-            mfc="none",
-            color="tab:orange",
-            ms=8,
-            label=f"jumps > 1 m ({jumps.size})",
-        )
+    relocalized = np.asarray(relocalized_at or [], dtype=int)
+    jumps = np.setdiff1d(np.flatnonzero(step > 1.0) + 1, relocalized)
+    for at, marker, colour, label in (
+        (jumps, "o", "tab:orange", "jumps > 1 m"),
+        (relocalized, "s", "tab:purple", "relocalized"),
+    ):
+        if at.size:
+            ax.plot(
+                estimates[at, 0],
+                estimates[at, 1],
+                marker,
+                mfc="none",
+                mew=1.5,
+                color=colour,
+                ms=9,
+                label=f"{label} ({at.size})",
+            )
     ax.legend(loc="upper right")
     ax.set_title("global localization: estimate and reference")
-    return _save(fig, path, dpi=110)
+    return save(fig, path, dpi=110)
 
 
 def save_particle_gif(

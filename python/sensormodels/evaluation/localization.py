@@ -128,13 +128,16 @@ def run_localization(
     else:
         mcl.initialize(reference[0], np.diag([0.1, 0.1, 0.05]) ** 2)
     matcher = refiner(grid, log.range_max) if refine else None
-    estimates, counts, seconds = [], [], 0.0
+    estimates, counts, relocalized_at, seconds = [], [], [], 0.0
     for k in range(len(log)):
         start = time.perf_counter()
         if k > 0 and np.isfinite(motion[k]).all():
             mcl.predict(motion[k])
+        before = mcl.relocalized
         mcl.update(log.scan(k))
         seconds += time.perf_counter() - start
+        if mcl.relocalized > before:
+            relocalized_at.append(k)
         estimate = mcl.estimate()[0]
         if matcher is not None:
             estimate = refined(matcher, log.scan(k), estimate, log.sensor_pose)
@@ -149,6 +152,7 @@ def run_localization(
         "ms_per_update": 1e3 * seconds / len(log),
         "particles_median": float(np.median(counts)),
         "relocalized": mcl.relocalized,
+        "relocalized_at_scan": relocalized_at,
     }, est
 
 
