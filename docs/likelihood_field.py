@@ -140,6 +140,11 @@ def pictures(name: str, log, grid) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--pairs", type=int, default=None, help="pairs per log (default all)")
+    parser.add_argument(
+        "--pictures-only",
+        action="store_true",
+        help="redraw the pictures and leave the tables (the full run takes about an hour)",
+    )
     args = parser.parse_args()
     IMG.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(0)
@@ -151,6 +156,9 @@ def main() -> None:
         full = sm.build_map(log, 0.05).grid
         map_scans, _, _ = held_out_split(len(log))
         held = sm.build_map(log.select(map_scans), 0.05).grid
+        if args.pictures_only:
+            pictures(name, log, held)
+            continue
         s2s = evaluation_matching.evaluate_scan_to_scan(log, pairs=args.pairs, keep_poses=True)
         odd = log.select(np.arange(1, len(log), 2))
         s2m = evaluation_matching.evaluate_scan_to_map(odd, held, scans=300)
@@ -161,6 +169,8 @@ def main() -> None:
         pictures(name, log, held)
         rows.append((name, s2s, s2m, odo, sim))
         print(name, s2s["translation_error_m"], s2m["translation_error_m"], odo, flush=True)
+    if args.pictures_only:
+        return
     cm, deg = 100.0, 180.0 / np.pi
     lines = [
         "# Likelihood field and scan matching on real logs",

@@ -124,7 +124,7 @@ def picture(grid: sm.OccupancyGrid, log: sm.sonar.ring.SonarLog) -> None:
     shown = ax.imshow(
         grid.probability, origin="lower", extent=grid.extent, cmap="gray_r", vmin=0, vmax=1
     )
-    fig.colorbar(shown, ax=ax, fraction=0.046, pad=0.04, label="P(occupied)")
+    plot.colour_bar(shown, ax, "P(occupied)")
     ax.plot(log.poses[:, 0], log.poses[:, 1], "r-", lw=1, label="odometry")
     ax.set_title("Pioneer 3-DX corridor: [PR] Table 9.2 cone map from 8 sonars")
     ax.set_xlabel("x [m]")

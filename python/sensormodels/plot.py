@@ -97,10 +97,14 @@ def figure(*args: Any, **kwargs: Any) -> tuple[Any, Any]:
 _figure = figure
 
 
-def crop_to_known(ax: Any, grid: OccupancyGrid, margin: float = 1.0) -> None:
+def crop_to_known(
+    ax: Any, grid: OccupancyGrid, margin: float = 1.0, occupied_only: bool = False
+) -> None:
     """The axes' limits: the known cells' bounding box and ``margin`` metres (the whole map
-    where nothing is known)."""
-    rows, cols = np.nonzero(grid.state != CellState.UNKNOWN)
+    where nothing is known); with ``occupied_only`` the occupied cells' (the building, without
+    the free cells that long rays through windows and doors add around it)."""
+    cells = grid.state == CellState.OCCUPIED if occupied_only else grid.state != CellState.UNKNOWN
+    rows, cols = np.nonzero(cells)
     if rows.size == 0:
         return
     x0, y0, _ = grid.origin
@@ -125,6 +129,14 @@ def scale_bar(ax: Any) -> None:
         size_vertical=width / 200,
     )
     ax.add_artist(bar)
+
+
+def colour_bar(image: Any, ax: Any, label: str) -> Any:
+    """A colour bar for ``image`` beside ``ax``, as tall as the axes."""
+    from mpl_toolkits.axes_grid1 import make_axes_locatable
+
+    side = make_axes_locatable(ax).append_axes("right", size="4%", pad=0.1)
+    return ax.figure.colorbar(image, cax=side, label=label)
 
 
 def _map_legend_handles() -> list[Any]:
@@ -276,16 +288,15 @@ def save_field_picture(
         extent=grid.extent,
         interpolation="antialiased",
     )
-    fig.colorbar(
-        shown, ax=axes[0], fraction=0.046, pad=0.04, label="field: density of an end point [1/m]"
-    )
+    colour_bar(shown, axes[0], "field: density of an end point [1/m]")
     axes[0].set_title(f"likelihood field, sigma_hit {model.params.sigma_hit:g} m")
     axes[0].set_xlabel("x [m]")
     axes[0].set_ylabel("y [m]")
     axes[0].grid(False)
-    crop_to_known(axes[0], grid)
+    crop_to_known(axes[0], grid, occupied_only=True)
     if matches:
         plot_map(grid, ax=axes[1])
+        crop_to_known(axes[1], grid, occupied_only=True)
         for before, after, pose in matches:
             axes[1].plot(before[:, 0], before[:, 1], "r.", ms=1.5)
             axes[1].plot(after[:, 0], after[:, 1], "g.", ms=1.5)
@@ -302,14 +313,14 @@ def save_localization_picture(
     relocalized_at: list[int] | None = None,
 ) -> Path:
     """The filter's estimates over the map beside the reference trajectory; the scans where the
-    filter relocalized (``relocalized_at``) marked, and the other jumps of over 1 m a step
-    (global search settling)."""
+    filter relocalized (``relocalized_at``) marked, and the other jumps (global search
+    settling): steps of the estimate more than 1 m away from the reference's step."""
     fig, ax = _figure(figsize=(8, 8))
     plot_map(grid, ax=ax)
     ax.plot(estimates[:, 0], estimates[:, 1], "-", color="tab:red", lw=1.0, label="MCL estimate")
     ax.plot(reference[:, 0], reference[:, 1], "--", color="tab:green", lw=1.4, label="reference")
     ax.plot(*estimates[0, :2], "x", color="tab:red", ms=8, label="first estimate")
-    step = np.hypot(*np.diff(estimates[:, :2], axis=0).T)
+    step = np.hypot(*(np.diff(estimates[:, :2], axis=0) - np.diff(reference[:, :2], axis=0)).T)
     relocalized = np.asarray(relocalized_at or [], dtype=int)
     jumps = np.setdiff1d(np.flatnonzero(step > 1.0) + 1, relocalized)
     for at, marker, colour, label in (
