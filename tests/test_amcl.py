@@ -138,3 +138,23 @@ def test_presets_serve_both_models_and_nav2_files_are_floats():
     assert all(
         isinstance(v, float) for k, v in doc.items() if k not in ("laser_model_type", "max_beams")
     )
+
+
+@pytest.mark.parametrize("style", ["nav2", "ros1", "flat"])
+def test_every_style_reads_back_as_written(tmp_path, style):
+    motion = sm.OdometryMotionModel(0.01, 0.002, 0.03, 0.004)
+    for laser in (
+        sm.BeamParams(0.7, 0.1, 0.05, 0.15, 0.08, 0.4, 30.0),
+        sm.LikelihoodFieldParams(0.8, 0.2, 0.07, 30.0, 1.5),
+    ):
+        path = write_amcl(tmp_path / f"{style}.yaml", AmclSettings(laser, motion, 90), style)
+        doc = yaml.safe_load(path.read_text())
+        back = read_amcl(path, 30.0)
+        assert back.laser == laser and back.motion == motion and back.max_beams == 90
+        if style == "ros1":
+            # ROS 1 amcl's own names, flat, and its odometry model.
+            assert doc["laser_z_hit"] == laser.z_hit and doc["odom_alpha3"] == 0.03
+            assert doc["laser_max_beams"] == 90 and doc["odom_model_type"] == "diff"
+            assert "z_hit" not in doc and "alpha1" not in doc
+    with pytest.raises(sm.InvalidArgumentError, match="style: 'ros2'"):
+        amcl_parameters(AmclSettings(laser, motion), "ros2")

@@ -115,7 +115,12 @@ def test_fit_intel_log_against_its_own_map(tmp_path, capsys):
     info = json.loads(capsys.readouterr().out)
     params = info["params"]
     assert abs(sum(params[k] for k in ("z_hit", "z_short", "z_max", "z_rand")) - 1) < 1e-9
-    assert info["converged"] and info["beams"] == 910 * 180
+    # EM met its tolerance, but lambda_short ended at the floor of its bracket: not converged.
+    assert not info["converged"] and info["at_bounds"] == ["lambda_short"]
+    assert info["beams"] == 910 * 180
+    # The odometry's alphas, learned on nav2's steps against the corrected poses, in both files.
+    motion = info["motion"]
+    assert motion["steps"] > 800 and all(0 < motion[f"alpha{k}"] < 0.2 for k in range(1, 5))
     # Most readings are explained by the hit cause, within a few cm of the (in-sample) map.
     assert params["z_hit"] > 0.5 and 0.01 < params["sigma_hit"] < 0.2
     amcl = yaml.safe_load(nav2.read_text())["amcl"]["ros__parameters"]
@@ -123,6 +128,7 @@ def test_fit_intel_log_against_its_own_map(tmp_path, capsys):
     # Nav2 declares these as doubles: an integer would be refused.
     assert all(type(v) is float for k, v in amcl.items() if k != "laser_model_type")
     assert amcl["laser_max_range"] == 81.83
+    assert [amcl[f"alpha{k}"] for k in range(1, 5)] == [motion[f"alpha{k}"] for k in range(1, 5)]
 
     # Scoring: the learned parameters (from either file) against the AMCL defaults, in-sample.
     scores = {}

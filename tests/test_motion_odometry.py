@@ -64,3 +64,75 @@ def test_density_is_the_product_of_the_three_gaussians():
 def test_bad_alphas_are_named():
     with pytest.raises(sm.InvalidArgumentError, match="alpha3: -1"):
         OdometryMotionModel(0.1, 0.1, -1.0, 0.1)
+
+
+def simulated_steps(model, count, rng, shortest=0.3):
+    """Reference steps drawn from ``model`` for random motions of ``shortest``-1 m and turns."""
+    gen = np.random.default_rng(rng)
+    before = np.column_stack([gen.uniform(-5, 5, (count, 2)), gen.uniform(-3, 3, count)])
+    motions = np.column_stack(
+        [gen.uniform(shortest, 1.0, count), np.zeros(count), gen.uniform(-1, 1, count)]
+    )
+    after = np.array(
+        [
+            model.sample(b[None], m, rng=k)[0]
+            for k, (b, m) in enumerate(zip(before, motions, strict=True))
+        ]
+    )
+    return before, after, motions
+
+
+def test_fit_recovers_the_alphas_that_drew_the_steps():
+    truth = OdometryMotionModel(0.05, 0.01, 0.02, 0.03)
+    before, after, motions = simulated_steps(truth, 4000, 1)
+    fit, extra = OdometryMotionModel.fit(before, after, motions)
+    assert fit.converged and extra == {} and fit.at_bounds == ()
+    for k in range(1, 5):
+        assert getattr(fit.params, f"alpha{k}") == pytest.approx(getattr(truth, f"alpha{k}"), 0.15)
+    # Steps drawn without noise in the turn say so: alpha1 and alpha2 fall to their bound.
+    still = OdometryMotionModel(0.0, 0.0, 0.02, 0.03)
+    fit = OdometryMotionModel.fit(*simulated_steps(still, 1000, 5))[0]
+    assert fit.at_bounds == ("alpha1", "alpha2")
+
+
+def test_reference_noise_is_told_apart_from_the_motion_noise():
+    truth = OdometryMotionModel(0.01, 0.005, 0.005, 0.01)
+    before, after, motions = simulated_steps(truth, 4000, 2, shortest=0.05)
+    gen = np.random.default_rng(3)
+    # The reference jitters: each end pose off by 2 cm and 0.01 rad of its own.
+    jittered = after + gen.standard_normal(after.shape) * [0.02, 0.02, 0.01]
+    plain = OdometryMotionModel.fit(before, jittered, motions)[0]
+    fit, extra = OdometryMotionModel.fit(before, jittered, motions, reference_noise=True)
+    assert extra["translation_sd_m"] == pytest.approx(0.02, rel=0.2)
+    assert extra["turn_sd_rad"] == pytest.approx(0.01, rel=0.2)
+    # Without the reference's own term its noise inflates the alphas of the translation.
+    assert plain.params.alpha3 > 1.2 * fit.params.alpha3
+    assert fit.params.alpha3 == pytest.approx(0.005, rel=0.3)
+
+
+def test_fit_names_what_it_cannot_use():
+    with pytest.raises(sm.InvalidArgumentError, match="before, after, motions"):
+        OdometryMotionModel.fit(np.zeros((3, 3)), np.zeros((2, 3)), np.zeros((3, 3)))
+    with pytest.raises(sm.InvalidArgumentError, match="no step"):
+        OdometryMotionModel.fit(np.zeros((2, 3)), np.zeros((2, 3)), np.full((2, 3), np.nan))
+    before, after, motions = simulated_steps(OdometryMotionModel(), 200, 4)
+    motions[:5] = np.nan
+    assert OdometryMotionModel.fit(before, after, motions)[0].skipped == 5
+
+
+def test_motion_steps_are_nav2s_updates(intel_log):
+    from sensormodels.geometry import compose
+    from sensormodels.learning import motion_steps
+
+    start, end, motion = motion_steps(intel_log, 0.25, 0.2)
+    per_scan = intel_log.odometry_motion()
+    assert (start[1:] == end[:-1]).all() and (end > start).all()
+    for s, e, m in zip(start[:50], end[:50], motion[:50], strict=True):
+        acc = np.zeros(3)
+        for t in range(s + 1, e + 1):
+            before = acc
+            acc = compose(acc, per_scan[t])
+        np.testing.assert_allclose(acc, m, atol=1e-12)
+        # The step ends at the first scan where it reaches either threshold, not later.
+        assert np.hypot(*m[:2]) >= 0.25 or abs(m[2]) >= 0.2
+        assert e == s + 1 or (np.hypot(*before[:2]) < 0.25 and abs(before[2]) < 0.2)

@@ -19,7 +19,7 @@ from rich.table import Table
 from .cli_features import add_features
 from .cli_landmarks import add_landmarks
 from .cli_simulate import add_simulate, sonar_log_info
-from .errors import FileFormatError, SensorModelsError
+from .errors import FileFormatError, InvalidArgumentError, SensorModelsError
 from .grid import OccupancyGrid
 from .io.log import read_log
 from .mapping import build_map
@@ -137,28 +137,42 @@ def _fit(
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
+    import dataclasses
+
     from .io.amcl import model_type, settings_for, write_amcl
+    from .learning import fit_motion
 
     kind = str(model_type(args.model))
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task(f"reading {args.log}", total=None)
         log, grid = read_log(args.log), OccupancyGrid.from_yaml(args.map)
         result, extra, data = _fit(log, grid, kind, lambda t: bar.update(task, description=t))
-    # The filter's other settings as localize uses them with no file.
+    # The filter's other settings as localize uses them with no file, the motion noise learned
+    # where the log has odometry.
     settings = settings_for(result.params)
     params = {k: v for k, v in vars(result.params).items() if k != "core"}
     info = {
         "laser_model_type": kind,
         "params": params,
         "log_likelihood_per_beam": result.log_likelihood_per_beam,
-        "converged": result.converged,
+        # A fit that ends on a bound of its search is not called converged.
+        "converged": result.converged and not result.at_bounds,
+        "at_bounds": list(result.at_bounds),
         "iterations": result.iterations,
         **extra,
     }
-    if args.out:
-        write_amcl(args.out, settings, nav2=False)
-    if args.nav2:
-        write_amcl(args.nav2, settings, nav2=True)
+    if log.odometry_end is not None:
+        try:
+            motion, counts = fit_motion(log)
+        except InvalidArgumentError as exc:
+            info["motion"] = {"not_learned": str(exc)}
+        else:
+            settings = dataclasses.replace(settings, motion=motion.params)
+            alphas = {f"alpha{k}": getattr(motion.params, f"alpha{k}") for k in range(1, 5)}
+            info["motion"] = alphas | counts | {"at_bounds": list(motion.at_bounds)}
+    for path, style in ((args.out, "flat"), (args.nav2, "nav2"), (args.ros1, "ros1")):
+        if path:
+            write_amcl(path, settings, style)
     if args.plot:
         if data is None:
             raise SensorModelsError("--plot: the fit pictures are of the beam model")
@@ -332,6 +346,7 @@ def _add_fit_and_score(sub: Any) -> None:
     fit.add_argument("--model", choices=("beam", "likelihood-field"), default="beam")
     fit.add_argument("--out", help="write the parameters (this project's yaml, full precision)")
     fit.add_argument("--nav2", help="write a nav2_amcl parameters file (with laser_model_type)")
+    fit.add_argument("--ros1", help="write a ROS 1 amcl parameters file (laser_*, odom_* names)")
     fit.add_argument(
         "--plot", help="write the histograms at z* = 3 m and 4 m with the fit, and the EM trace"
     )

@@ -26,6 +26,9 @@ class FitResult(Generic[P]):
     """Mean log-likelihood per reading after each iteration."""
     skipped: int = 0
     """Readings left out as invalid (NaN, negative)."""
+    at_bounds: tuple[str, ...] = ()
+    """Parameters that ended on a bound of the search (a fit that is not an interior optimum:
+    the model asks for a value the search does not reach)."""
 
     @property
     def log_likelihood_per_beam(self) -> float:

@@ -1,11 +1,12 @@
-"""Learning the beam model from a robot's own log and map.
+"""Learning the beam model from a robot's own log and map, and the odometry's noise.
 
 The readings of a log are paired with their expected ranges z*, ray cast in the map from the
 log's reference poses (the corrected logs' SLAM poses), and handed to the EM fit
 (:func:`sensormodels.models.beam.fit_beam_em`). Here also: per-angle fits (by beam bearing,
 and by angle of incidence on the wall, "different models should be learned for different
 angles at which the sensor beam hits the obstacle"). The held-out protocol that scores them is
-evaluation (:mod:`sensormodels.evaluation.held_out`).
+evaluation (:mod:`sensormodels.evaluation.held_out`). The odometry's alphas are learned on the
+steps a nav2 filter takes (:func:`motion_steps`).
 """
 
 from __future__ import annotations
@@ -19,9 +20,10 @@ import numpy as np
 from . import presets
 from .errors import InvalidArgumentError, SensorModelsError
 from .fit import FitResult
-from .geometry import compose, end_points
+from .geometry import compose, end_points, wrap_angle
 from .grid import OccupancyGrid
 from .models.beam import fit_beam_em
+from .models.motion_odometry import OdometryMotionModel
 from .raycast import RayCaster, distance_transform
 from .scan import BeamClass, ScanLog, classify
 
@@ -185,3 +187,48 @@ def end_point_distances(
     out = np.full(len(pts), float(max_distance))
     out[on] = d[row[on], col[on]]
     return out
+
+
+def motion_steps(
+    log: ScanLog,
+    min_distance: float = presets.NAV2["update_min_d"],
+    min_angle: float = presets.NAV2["update_min_a"],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The steps a nav2 filter would take along ``log``: the odometry's motions composed from
+    scan to scan until they reach ``min_distance`` metres or ``min_angle`` radians (nav2's
+    ``update_min_d`` and ``update_min_a``). Returns the scan each step starts and ends at and its
+    motion (K, 3), in the frame of its start; scans without odometry end a step unmeasured
+    (it is dropped)."""
+    motion = log.odometry_motion()
+    starts, ends, motions = [], [], []
+    start, acc = 0, np.zeros(3)
+    for t in range(1, len(log)):
+        if not np.isfinite(motion[t]).all():
+            start, acc = t, np.zeros(3)
+            continue
+        acc = compose(acc, motion[t])
+        if np.hypot(acc[0], acc[1]) >= min_distance or abs(wrap_angle(acc[2])) >= min_angle:
+            starts.append(start)
+            ends.append(t)
+            motions.append(acc)
+            start, acc = t, np.zeros(3)
+    return np.array(starts, dtype=int), np.array(ends, dtype=int), np.array(motions).reshape(-1, 3)
+
+
+def fit_motion(
+    log: ScanLog,
+    poses: np.ndarray | None = None,
+    scans: np.ndarray | None = None,
+    reference_noise: bool = False,
+) -> tuple[FitResult[OdometryMotionModel], dict[str, float]]:
+    """The odometry's alphas learned by :meth:`OdometryMotionModel.fit` on nav2's steps
+    (:func:`motion_steps`) against ``poses`` (default the log's reference), on the steps that
+    end at one of ``scans`` (default all); the second value holds the count of ``steps`` (and
+    the reference's own noise with ``reference_noise``)."""
+    reference = require_poses(log) if poses is None else np.asarray(poses, dtype=float)
+    start, end, motion = motion_steps(log)
+    if scans is not None:
+        keep = np.isin(end, np.asarray(scans, dtype=int))
+        start, end, motion = start[keep], end[keep], motion[keep]
+    fit, extra = OdometryMotionModel.fit(reference[start], reference[end], motion, reference_noise)
+    return fit, {"steps": len(start), **extra}

@@ -33,6 +33,8 @@ NAV2: dict[str, Any] = {
     "alpha3": 0.2,
     "alpha4": 0.2,
     "max_beams": 60,
+    "update_min_d": 0.25,
+    "update_min_a": 0.2,
     "tempering": 1.0,
     "beam_skip_distance": 0.5,
     "beam_skip_threshold": 0.3,
@@ -47,6 +49,8 @@ ROS1: dict[str, Any] = NAV2 | {
     "z_max": 0.05,
     "z_rand": 0.05,
     "max_beams": 30,
+    "update_min_d": 0.2,
+    "update_min_a": 0.5235987755982988,  # pi / 6
 }
 
 #: The filter's settings when the caller gives none: the likelihood field of [PR] Table 6.3 at

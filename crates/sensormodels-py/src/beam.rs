@@ -196,5 +196,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(beam_logpdf, m)?)?;
     m.add_function(wrap_pyfunction!(beam_log_components, m)?)?;
     m.add_function(wrap_pyfunction!(beam_em, m)?)?;
+    m.add("BEAM_LAMBDA_RANGE", em::LAMBDA_RANGE)?;
     m.add_function(wrap_pyfunction!(beam_scan_log_likelihood, m)?)
 }

@@ -80,6 +80,24 @@ fn odometry_logpdf<'py>(
     Ok(out.into_pyarray(py))
 }
 
+/// Per step, the residuals of [PR] Table 5.5 and the terms multiplying each alpha in their
+/// variances: (N, 15).
+#[pyfunction]
+fn odometry_residuals<'py>(
+    py: Python<'py>,
+    before: PyReadonlyArray2<'py, f64>,
+    after: PyReadonlyArray2<'py, f64>,
+    motions: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let (a, b, m) = (before.as_slice()?, after.as_slice()?, motions.as_slice()?);
+    let out = run(py, || {
+        let mut out = vec![0.0; a.len() / 3 * 15];
+        odometry::residuals(a, b, m, &mut out)?;
+        Ok(out)
+    })?;
+    out.into_pyarray(py).reshape([a.len() / 3, 15])
+}
+
 /// Poses moved by a velocity control (v, w) held for dt, with sampled noise ([PR] Table 5.3).
 #[pyfunction]
 fn velocity_sample<'py>(
@@ -140,6 +158,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<VelocityNoise>()?;
     m.add_function(wrap_pyfunction!(odometry_sample, m)?)?;
     m.add_function(wrap_pyfunction!(odometry_logpdf, m)?)?;
+    m.add_function(wrap_pyfunction!(odometry_residuals, m)?)?;
     m.add_function(wrap_pyfunction!(velocity_sample, m)?)?;
     m.add_function(wrap_pyfunction!(velocity_logpdf, m)?)?;
     m.add_function(wrap_pyfunction!(velocity_controls, m)?)

@@ -41,6 +41,8 @@ ROS1_NAMES = {
     **{f"odom_alpha{k}": f"alpha{k}" for k in range(1, 6)},
     "laser_max_beams": "max_beams",
 }
+#: The styles of parameter file :func:`amcl_parameters` writes.
+STYLES = ("nav2", "ros1", "flat")
 BEAM_KEYS = ("z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short")
 FIELD_KEYS = ("z_hit", "z_rand", "sigma_hit", "laser_likelihood_max_dist")
 
@@ -185,10 +187,13 @@ def read_amcl(
     return settings_from({**(base or presets.NAV2), **doc}, str(said), max_range, str(path))
 
 
-def amcl_parameters(settings: AmclSettings, nav2: bool = True) -> dict[str, Any]:
-    """The parameter document of ``settings``: nav2's (``amcl: ros__parameters:``, nav2's
-    keys only, every value a float where nav2 declares a double: ROS 2 refuses an integer
-    there), or this project's flat file (with ``z_small`` and ``tempering``)."""
+def amcl_parameters(settings: AmclSettings, style: str = "nav2") -> dict[str, Any]:
+    """The parameter document of ``settings`` in ``style``: ``nav2`` (``amcl: ros__parameters:``,
+    nav2's keys only, every value a float where nav2 declares a double: ROS 2 refuses an integer
+    there), ``ros1`` (ROS 1 amcl's flat ``laser_*`` / ``odom_*`` names, ``odom_model_type: diff``)
+    or ``flat`` (this project's file, with ``z_small`` and ``tempering``)."""
+    if style not in STYLES:
+        raise InvalidArgumentError(f"style: {style!r}; expected one of {', '.join(STYLES)}")
     laser = settings.laser
     doc: dict[str, Any] = {"laser_model_type": settings.laser_model_type}
     if isinstance(laser, BeamParams):
@@ -199,19 +204,23 @@ def amcl_parameters(settings: AmclSettings, nav2: bool = True) -> dict[str, Any]
     doc["laser_max_range"] = float(laser.max_range)
     m = settings.motion
     doc.update({f"alpha{k}": float(getattr(m, f"alpha{k}")) for k in range(1, 5)})
-    if nav2:
-        # nav2 has no "every beam": its max_beams is a count (leave nav2's 60 in place).
-        if settings.max_beams is not None:
-            doc["max_beams"] = int(settings.max_beams)
+    if style == "flat":
+        doc["max_beams"] = int(settings.max_beams or 0)
+        if isinstance(laser, BeamParams):
+            doc["z_small"] = laser.z_small
+        return doc | {"tempering": float(settings.tempering)}
+    # nav2 and ROS 1 have no "every beam": max_beams is a count (leave theirs in place).
+    if settings.max_beams is not None:
+        doc["max_beams"] = int(settings.max_beams)
+    if style == "nav2":
         return {"amcl": {"ros__parameters": doc}}
-    doc["max_beams"] = int(settings.max_beams or 0)
-    if isinstance(laser, BeamParams):
-        doc["z_small"] = laser.z_small
-    return doc | {"tempering": float(settings.tempering)}
+    ros1 = {nav2: name for name, nav2 in ROS1_NAMES.items()}
+    return {ros1.get(k, k): v for k, v in doc.items()} | {"odom_model_type": "diff"}
 
 
-def write_amcl(path: str | Path, settings: AmclSettings, nav2: bool = True) -> Path:
-    """Write :func:`amcl_parameters` of ``settings`` to ``path`` (yaml); returns the path."""
+def write_amcl(path: str | Path, settings: AmclSettings, style: str = "nav2") -> Path:
+    """Write :func:`amcl_parameters` of ``settings`` in ``style`` to ``path`` (yaml); returns
+    the path."""
     out = Path(path)
-    out.write_text(yaml.safe_dump(amcl_parameters(settings, nav2), sort_keys=False))
+    out.write_text(yaml.safe_dump(amcl_parameters(settings, style), sort_keys=False))
     return out

@@ -269,7 +269,12 @@ def fit_beam_em(
     core, iterations, converged, trace = _core.beam_em(
         model.core, zz, ee, int(max_iterations), float(tolerance), bool(accelerate)
     )
-    return FitResult(BeamParams._from_core(core), converged, iterations, trace, skipped=skipped)
+    params = BeamParams._from_core(core)
+    # lambda_short at an end of the core's bracket is not an optimum (on the real logs: the
+    # short readings spread evenly below z*, which the exponential fits best as it flattens).
+    low, high = _core.BEAM_LAMBDA_RANGE
+    at_bounds = ("lambda_short",) if not low * 1.001 < params.lambda_short < high / 1.001 else ()
+    return FitResult(params, converged, iterations, trace, skipped=skipped, at_bounds=at_bounds)
 
 
 def fit_beam_ml(

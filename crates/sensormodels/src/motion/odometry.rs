@@ -57,21 +57,24 @@ impl OdometryNoise {
         Ok(())
     }
 
-    /// The variances of (rot1, trans, rot2) for a motion decomposed as `d`, each rotation by
-    /// its distance to 0 or pi.
+    /// The variances of (rot1, trans, rot2) for a motion decomposed as `d`.
     fn variances(&self, d: [f64; 3]) -> [f64; 3] {
-        let turn = |r: f64| {
-            let r = r.abs();
-            let r = r.min(std::f64::consts::PI - r);
-            r * r
-        };
-        let (r1, t, r2) = (turn(d[0]), d[1] * d[1], turn(d[2]));
-        [
-            self.alpha1 * r1 + self.alpha2 * t,
-            self.alpha3 * t + self.alpha4 * (r1 + r2),
-            self.alpha1 * r2 + self.alpha2 * t,
-        ]
+        let alphas = [self.alpha1, self.alpha2, self.alpha3, self.alpha4];
+        variance_terms(d).map(|row| row.iter().zip(alphas).map(|(t, a)| t * a).sum())
     }
+}
+
+/// What multiplies each alpha in the variances of (rot1, trans, rot2) for a motion decomposed
+/// as `d` (rows: the three parts; columns: alpha1 .. alpha4), each rotation by its distance to
+/// 0 or pi. Linear in the alphas, so a fit of them needs these terms once.
+pub fn variance_terms(d: [f64; 3]) -> [[f64; 4]; 3] {
+    let turn = |r: f64| {
+        let r = r.abs();
+        let r = r.min(std::f64::consts::PI - r);
+        r * r
+    };
+    let (r1, t, r2) = (turn(d[0]), d[1] * d[1], turn(d[2]));
+    [[r1, t, 0.0, 0.0], [0.0, 0.0, t, r1 + r2], [r2, t, 0.0, 0.0]]
 }
 
 /// (delta_rot1, delta_trans, delta_rot2) of the motion from `a` to `b` ([PR] Table 5.5, lines
@@ -130,15 +133,40 @@ pub fn logpdf(
     let d = decompose(Pose2::default(), motion);
     let var = noise.variances(d);
     out.par_iter_mut().enumerate().for_each(|(n, o)| {
-        let a = Pose2::from_slice(&before[3 * n..3 * n + 3]);
-        let b = Pose2::from_slice(&after[3 * n..3 * n + 3]);
-        let hat = decompose(a, b);
-        let err = [
-            wrap_angle(d[0] - hat[0]),
-            d[1] - hat[1],
-            wrap_angle(d[2] - hat[2]),
-        ];
+        let err = residual(d, &before[3 * n..3 * n + 3], &after[3 * n..3 * n + 3]);
         *o = err.iter().zip(var).map(|(&e, v)| log_normal(e, v)).sum();
+    });
+    Ok(())
+}
+
+/// The odometry's (rot1, trans, rot2) `d` less those of the move from `before` to `after`.
+fn residual(d: [f64; 3], before: &[f64], after: &[f64]) -> [f64; 3] {
+    let hat = decompose(Pose2::from_slice(before), Pose2::from_slice(after));
+    [
+        wrap_angle(d[0] - hat[0]),
+        d[1] - hat[1],
+        wrap_angle(d[2] - hat[2]),
+    ]
+}
+
+/// For each step n, the residuals of [PR] Table 5.5 (the odometry motion `motions[n]` against
+/// the move from `before[n]` to `after[n]`) and the terms multiplying each alpha in their
+/// variances: 15 numbers a step, 3 residuals then the 3 x 4 terms of [`variance_terms`]. What a
+/// maximum-likelihood fit of the alphas needs, computed once.
+pub fn residuals(before: &[f64], after: &[f64], motions: &[f64], out: &mut [f64]) -> Result<()> {
+    check_len("after", after, before.len())?;
+    check_len("motions", motions, before.len())?;
+    check_len("out", out, before.len() / 3 * 15)?;
+    out.par_chunks_mut(15).enumerate().for_each(|(n, o)| {
+        let d = decompose(
+            Pose2::default(),
+            Pose2::from_slice(&motions[3 * n..3 * n + 3]),
+        );
+        let span = 3 * n..3 * n + 3;
+        o[..3].copy_from_slice(&residual(d, &before[span.clone()], &after[span]));
+        for (row, terms) in variance_terms(d).iter().enumerate() {
+            o[3 + 4 * row..7 + 4 * row].copy_from_slice(terms);
+        }
     });
     Ok(())
 }
@@ -146,6 +174,36 @@ pub fn logpdf(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn residuals_and_terms_give_the_density() {
+        let noise = OdometryNoise {
+            alpha1: 0.05,
+            alpha2: 0.01,
+            alpha3: 0.02,
+            alpha4: 0.03,
+        };
+        let before = [1.0, 2.0, 0.3];
+        let motion = Pose2::new(0.6, 0.1, 0.4);
+        // Exactly the odometry's motion: no residual.
+        let exact = Pose2::from_slice(&before).compose(&motion);
+        let mut out = [0.0; 15];
+        residuals(&before, &[exact.x, exact.y, exact.theta], &[0.6, 0.1, 0.4], &mut out).unwrap();
+        assert!(out[..3].iter().all(|e| e.abs() < 1e-12), "{:?}", &out[..3]);
+        // Elsewhere, the residuals and the terms times the alphas are logpdf's Gaussians.
+        let after = [1.55, 2.3, 0.65];
+        residuals(&before, &after, &[0.6, 0.1, 0.4], &mut out).unwrap();
+        let alphas = [0.05, 0.01, 0.02, 0.03];
+        let mut expected = 0.0;
+        for part in 0..3 {
+            let terms = &out[3 + 4 * part..7 + 4 * part];
+            let v: f64 = terms.iter().zip(alphas).map(|(t, a)| t * a).sum();
+            expected += log_normal(out[part], v);
+        }
+        let mut density = [0.0];
+        logpdf(&noise, &before, &after, motion, &mut density).unwrap();
+        assert!((density[0] - expected).abs() < 1e-12, "{} {expected}", density[0]);
+    }
 
     #[test]
     fn decomposition_recomposes_the_motion() {
