@@ -53,14 +53,16 @@ def test_fit_file_localize_round_trip_is_exact(model, intel_map, tmp_path, capsy
     argv = ["fit", LOG, "--map", str(intel_map), "--model", model, "--json"]
     assert main([*argv, "--out", str(out), "--nav2", str(nav2)]) == 0
     # The fitted model as the command reports it (json keeps every bit of a float).
-    fitted = json.loads(capsys.readouterr().out)["params"]
+    info = json.loads(capsys.readouterr().out)
+    fitted = info["params"]
     kind = sm.BeamModel if model == "beam" else sm.LikelihoodFieldModel
-    for path in (out, nav2):
-        assert main(["localize", LOG, "--map", str(intel_map), "--params", str(path)]) == 0
-        got = captured["settings"].laser
-        assert fields(got) == fitted  # bit for bit
-        assert isinstance(captured["model"], kind)
-        capsys.readouterr()
+    assert main(["localize", LOG, "--map", str(intel_map), "--params", str(out)]) == 0
+    assert fields(captured["settings"].laser) == fitted  # bit for bit
+    assert isinstance(captured["model"], kind)
+    capsys.readouterr()
+    # nav2's file holds the translation, bit for bit (nav2 mode reads it: test_nav2.py).
+    written = yaml.safe_load(nav2.read_text())["amcl"]["ros__parameters"]
+    assert {k: written[k] for k in info["nav2"]["params"]} == info["nav2"]["params"]
     # The project's file also carries the filter's settings; nav2's leaves tempering out.
     flat = yaml.safe_load(out.read_text())
     assert flat["laser_model_type"] == model.replace("-", "_") and "tempering" in flat

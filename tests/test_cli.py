@@ -124,7 +124,13 @@ def test_fit_intel_log_against_its_own_map(tmp_path, capsys):
     # Most readings are explained by the hit cause, within a few cm of the (in-sample) map.
     assert params["z_hit"] > 0.5 and 0.01 < params["sigma_hit"] < 0.2
     amcl = yaml.safe_load(nav2.read_text())["amcl"]["ros__parameters"]
-    assert amcl["laser_model_type"] == "beam" and amcl["z_hit"] == params["z_hit"]
+    # nav2's file holds the translation of the fit into nav2's arithmetic, not the fit's weights;
+    # it gives the reference pose more of nav2's weight than the copy would.
+    translated = info["nav2"]["params"]
+    assert amcl["laser_model_type"] == "beam" and amcl["z_hit"] == translated["z_hit"]
+    assert amcl["z_hit"] != params["z_hit"]
+    faithful = info["nav2"]["faithfulness"]
+    assert faithful["translated"]["mean_log_share"] > faithful["copied"]["mean_log_share"]
     # Nav2 declares these as doubles: an integer would be refused.
     assert all(type(v) is float for k, v in amcl.items() if k != "laser_model_type")
     assert amcl["laser_max_range"] == 81.83
@@ -132,13 +138,12 @@ def test_fit_intel_log_against_its_own_map(tmp_path, capsys):
 
     # Scoring: the learned parameters (from either file) against the AMCL defaults, in-sample.
     scores = {}
-    for params_arg in (str(tmp_path / "p.yaml"), str(nav2), "nav2-defaults", "ros1-defaults"):
+    for params_arg in (str(tmp_path / "p.yaml"), "nav2-defaults", "ros1-defaults"):
         argv = ["score", str(log), "--map", str(tmp_path / "m.yaml"), "--params", params_arg]
         assert main([*argv, "--json"]) == 0
         scores[params_arg] = json.loads(capsys.readouterr().out)
     learned = scores[str(tmp_path / "p.yaml")]["log_likelihood_per_beam"]
     assert learned == pytest.approx(info["log_likelihood_per_beam"], abs=1e-9)
-    assert scores[str(nav2)]["log_likelihood_per_beam"] == pytest.approx(learned, abs=1e-9)
     assert learned > scores["ros1-defaults"]["log_likelihood_per_beam"]
     assert learned > scores["nav2-defaults"]["log_likelihood_per_beam"]
     assert scores["nav2-defaults"]["beams"] == 910 * 180

@@ -16,12 +16,12 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
+from .cli_args import add_log_argument, read_log_of
 from .cli_features import add_features
 from .cli_landmarks import add_landmarks
 from .cli_simulate import add_simulate, sonar_log_info
 from .errors import FileFormatError, InvalidArgumentError, SensorModelsError
 from .grid import OccupancyGrid
-from .io.log import read_log
 from .mapping import build_map
 from .scan import ScanLog
 
@@ -69,7 +69,7 @@ def cmd_log_info(args: argparse.Namespace) -> int:
         info = sonar_log_info(path, args.poses)
     else:
         try:
-            info = _log_info(read_log(path))
+            info = _log_info(read_log_of(args))
         except FileFormatError as laser_error:
             if path.suffix != ".bag":
                 raise
@@ -97,7 +97,7 @@ def cmd_map_info(args: argparse.Namespace) -> int:
 
 
 def cmd_map_build(args: argparse.Namespace) -> int:
-    log = read_log(args.log)
+    log = read_log_of(args)
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task("mapping", total=len(log))
         result = build_map(
@@ -136,20 +136,47 @@ def _fit(
     return field, {"beams": int(distances.size)}, None
 
 
+def _learned_motion(log: ScanLog, info: dict[str, Any]) -> Any:
+    """The odometry's noise learned from ``log`` (None without odometry, or where it cannot be
+    learned: ``info["motion"]`` says why), reported in ``info["motion"]``."""
+    from .learning import fit_motion
+
+    if log.odometry_end is None:
+        return None
+    try:
+        motion, counts = fit_motion(log)
+    except InvalidArgumentError as exc:
+        info["motion"] = {"not_learned": str(exc)}
+        return None
+    alphas = {f"alpha{k}": getattr(motion.params, f"alpha{k}") for k in range(1, 5)}
+    info["motion"] = alphas | counts | {"at_bounds": list(motion.at_bounds)}
+    return motion.params
+
+
+def _nav2_translation(log: ScanLog, grid: OccupancyGrid, learned: Any, kind: str) -> Any:
+    """The learned laser model translated into nav2's numbers (model ``kind`` for a field fit),
+    on up to 300 of the log's scans spread evenly, against 20 poses perturbed around each."""
+    from .nav2 import ranking_set, translate
+
+    scans = np.unique(np.linspace(0, len(log) - 1, min(300, len(log))).astype(int))
+    return translate(learned, ranking_set(log, grid, scans, kind), kind)
+
+
 def cmd_fit(args: argparse.Namespace) -> int:
     import dataclasses
 
     from .io.amcl import model_type, settings_for, write_amcl
-    from .learning import fit_motion
 
     kind = str(model_type(args.model))
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task(f"reading {args.log}", total=None)
-        log, grid = read_log(args.log), OccupancyGrid.from_yaml(args.map)
+        log, grid = read_log_of(args), OccupancyGrid.from_yaml(args.map)
         result, extra, data = _fit(log, grid, kind, lambda t: bar.update(task, description=t))
-    # The filter's other settings as localize uses them with no file, the motion noise learned
-    # where the log has odometry.
-    settings = settings_for(result.params)
+        translation = None
+        if args.nav2 or args.ros1:
+            bar.update(task, description="translating the fit into nav2's numbers")
+            nav2_kind = "beam" if kind == "beam" else args.nav2_model
+            translation = _nav2_translation(log, grid, result.params, nav2_kind)
     params = {k: v for k, v in vars(result.params).items() if k != "core"}
     info = {
         "laser_model_type": kind,
@@ -161,18 +188,17 @@ def cmd_fit(args: argparse.Namespace) -> int:
         "iterations": result.iterations,
         **extra,
     }
-    if log.odometry_end is not None:
-        try:
-            motion, counts = fit_motion(log)
-        except InvalidArgumentError as exc:
-            info["motion"] = {"not_learned": str(exc)}
-        else:
-            settings = dataclasses.replace(settings, motion=motion.params)
-            alphas = {f"alpha{k}": getattr(motion.params, f"alpha{k}") for k in range(1, 5)}
-            info["motion"] = alphas | counts | {"at_bounds": list(motion.at_bounds)}
+    # The filter's other settings as localize uses them with no file, the motion noise learned
+    # where the log has odometry.
+    settings = settings_for(result.params)
+    motion = _learned_motion(log, info)
+    if motion is not None:
+        settings = dataclasses.replace(settings, motion=motion)
+    if translation is not None:
+        info["nav2"] = translation.document()
     for path, style in ((args.out, "flat"), (args.nav2, "nav2"), (args.ros1, "ros1")):
         if path:
-            write_amcl(path, settings, style)
+            write_amcl(path, settings, style, None if translation is None else translation.laser)
     if args.plot:
         if data is None:
             raise SensorModelsError("--plot: the fit pictures are of the beam model")
@@ -188,7 +214,7 @@ def cmd_score(args: argparse.Namespace) -> int:
     from .learning import require_poses
     from .presets import NAMED
 
-    log, grid = read_log(args.log), OccupancyGrid.from_yaml(args.map)
+    log, grid = read_log_of(args), OccupancyGrid.from_yaml(args.map)
     # A preset holds both models: score scores the beam model unless told otherwise.
     model = args.model or ("beam" if args.params in NAMED else None)
     settings = read_amcl(args.params, log.range_max, model)
@@ -220,7 +246,7 @@ def cmd_match(args: argparse.Namespace) -> int:
         evaluate_scan_to_scan,
     )
 
-    log = read_log(args.log)
+    log = read_log_of(args)
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task(f"matching ({args.mode})", total=None)
 
@@ -261,7 +287,7 @@ def cmd_localize(args: argparse.Namespace) -> int:
 
     if args.gif_every < 1:
         raise SensorModelsError(f"--gif-every: {args.gif_every}; expected at least 1 scan")
-    log = read_log(args.log)
+    log = read_log_of(args)
     # Keys a file leaves out are the project's tracking settings (sensormodels-defaults).
     spec = args.params or "sensormodels-defaults"
     settings = read_amcl(spec, log.range_max, args.model, base=presets.TRACKING)
@@ -322,7 +348,7 @@ def _add_demo_and_map(sub: Any) -> None:
         dest="action", required=True
     )
     build = map_cmd.add_parser("build", help="map a log with known (corrected) poses")
-    build.add_argument("log")
+    add_log_argument(build)
     build.add_argument("--resolution", type=float, default=0.05, help="cell side, m")
     build.add_argument(
         "--clear-range", type=float, default=None, help="no-return clearing range, m"
@@ -340,13 +366,20 @@ def _add_fit_and_score(sub: Any) -> None:
     fit = sub.add_parser(
         "fit", help="learn a laser model ([PR] Tables 6.2, 6.3) from a log and a map (in-sample)"
     )
-    fit.add_argument("log")
+    add_log_argument(fit)
     fit.add_argument("--map", required=True, help="map_server MAP.yaml of the log's environment")
     fit.add_argument("--json", action="store_true")
     fit.add_argument("--model", choices=("beam", "likelihood-field"), default="beam")
     fit.add_argument("--out", help="write the parameters (this project's yaml, full precision)")
     fit.add_argument("--nav2", help="write a nav2_amcl parameters file (with laser_model_type)")
     fit.add_argument("--ros1", help="write a ROS 1 amcl parameters file (laser_*, odom_* names)")
+    fit.add_argument(
+        "--nav2-model",
+        choices=("likelihood_field_prob", "likelihood_field"),
+        default="likelihood_field_prob",
+        help="nav2's model for a field fit in the nav2 / ROS 1 file (default "
+        "likelihood_field_prob, the one that multiplies the beams as [PR] Table 6.3)",
+    )
     fit.add_argument(
         "--plot", help="write the histograms at z* = 3 m and 4 m with the fit, and the EM trace"
     )
@@ -355,7 +388,7 @@ def _add_fit_and_score(sub: Any) -> None:
     score = sub.add_parser(
         "score", help="mean log-likelihood per beam of a log under a laser model's parameters"
     )
-    score.add_argument("log")
+    add_log_argument(score)
     score.add_argument("--map", required=True, help="map_server MAP.yaml of the log's environment")
     score.add_argument(
         "--params",
@@ -374,7 +407,7 @@ def _add_fit_and_score(sub: Any) -> None:
 def _add_match(sub: Any) -> None:
     """``match``."""
     match = sub.add_parser("match", help="scan matching on the likelihood field, scored")
-    match.add_argument("log")
+    add_log_argument(match)
     match.add_argument("--map", help="map_server MAP.yaml (scan-to-map)")
     match.add_argument("--mode", choices=("scan-to-scan", "scan-to-map"), default="scan-to-scan")
     match.add_argument("--perturb", default="0.3,0.17", help="scan-to-map start offset: m,rad")
@@ -390,7 +423,7 @@ def _add_match(sub: Any) -> None:
 def _add_localize(sub: Any) -> None:
     """``localize``."""
     loc = sub.add_parser("localize", help="Monte Carlo localization along a log, scored")
-    loc.add_argument("log")
+    add_log_argument(loc)
     loc.add_argument("--map", required=True, help="map_server MAP.yaml")
     loc.add_argument(
         "--model",
@@ -434,7 +467,7 @@ def _add_log(sub: Any) -> None:
         dest="action", required=True
     )
     log_info = log_cmd.add_parser("info", help="scans, beams and geometry of a log")
-    log_info.add_argument("log")
+    add_log_argument(log_info)
     log_info.add_argument("--poses", help="the pose file of an 8-sonar text log")
     log_info.add_argument("--json", action="store_true")
     log_info.set_defaults(func=cmd_log_info)

@@ -8,9 +8,9 @@ from typing import Any
 
 import numpy as np
 
+from .cli_args import add_log_argument, read_log_of
 from .errors import InvalidArgumentError
 from .features import LINE_COLUMNS, ScanFeatures, extract_features
-from .io.log import read_log
 from .scan import LaserScan
 
 
@@ -66,7 +66,7 @@ def _plot(scan: LaserScan, f: ScanFeatures, path: str, title: str) -> None:
 
 
 def cmd_features(args: argparse.Namespace) -> dict[str, Any]:
-    log = read_log(args.log)
+    log = read_log_of(args)
     if args.scan is not None and not 0 <= args.scan < len(log):
         raise InvalidArgumentError(f"--scan: {args.scan}; the log has scans 0..{len(log) - 1}")
     picks = range(len(log)) if args.scan is None else [args.scan]
@@ -85,7 +85,7 @@ def cmd_features(args: argparse.Namespace) -> dict[str, Any]:
 def add_features(sub: Any, run: Any) -> None:
     """The ``features`` command."""
     p = sub.add_parser("features", help="lines, corners and doors of a log's scans")
-    p.add_argument("log", help="a laser log (CARMEN, ROS bag, ...)")
+    add_log_argument(p)
     p.add_argument("--scan", type=int, help="only this scan (0-based)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--plot", help="draw the (first) scan's features to this image")

@@ -10,8 +10,9 @@ so is a file whose model is not the one asked for. A named preset
 Keys a file leaves out come from a base preset (nav2's own defaults unless the caller says).
 
 Deviation from nav2: nav2 combines its (unnormalised) beam terms as ``1 + sum pz^3``; here the
-weights are normalised and the beams multiplied ([PR] Table 6.1). A file written here means in
-nav2 what its numbers say there, which is not yet what was learned (translating is issue 17).
+weights are normalised and the beams multiplied ([PR] Table 6.1). So the nav2 and ROS 1 files
+take the laser's numbers from a translation (:mod:`sensormodels.nav2.export`) where one is
+given, and the library's own file keeps the learned model.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from ..errors import FileFormatError, InvalidArgumentError
 from ..models.beam import BeamParams
 from ..models.likelihood_field import LikelihoodFieldParams
 from ..models.motion_odometry import OdometryMotionModel
+from ..nav2.scoring import Nav2Laser
 
 #: laser_model_type values and the parameter object each gives.
 LASER_MODELS: dict[str, type[BeamParams] | type[LikelihoodFieldParams]] = {
@@ -187,16 +189,22 @@ def read_amcl(
     return settings_from({**(base or presets.NAV2), **doc}, str(said), max_range, str(path))
 
 
-def amcl_parameters(settings: AmclSettings, style: str = "nav2") -> dict[str, Any]:
+def amcl_parameters(
+    settings: AmclSettings, style: str = "nav2", nav2_laser: Nav2Laser | None = None
+) -> dict[str, Any]:
     """The parameter document of ``settings`` in ``style``: ``nav2`` (``amcl: ros__parameters:``,
     nav2's keys only, every value a float where nav2 declares a double: ROS 2 refuses an integer
     there), ``ros1`` (ROS 1 amcl's flat ``laser_*`` / ``odom_*`` names, ``odom_model_type: diff``)
-    or ``flat`` (this project's file, with ``z_small`` and ``tempering``)."""
+    or ``flat`` (this project's file, with ``z_small`` and ``tempering``). ``nav2_laser`` (a
+    translation, :func:`sensormodels.nav2.translate`) gives the laser's numbers and model type
+    of the nav2 and ROS 1 files in place of the learned model's."""
     if style not in STYLES:
         raise InvalidArgumentError(f"style: {style!r}; expected one of {', '.join(STYLES)}")
     laser = settings.laser
     doc: dict[str, Any] = {"laser_model_type": settings.laser_model_type}
-    if isinstance(laser, BeamParams):
+    if nav2_laser is not None and style != "flat":
+        doc = nav2_laser.document()
+    elif isinstance(laser, BeamParams):
         doc.update({k: float(getattr(laser, k)) for k in BEAM_KEYS})
     else:
         doc.update({k: float(getattr(laser, k)) for k in FIELD_KEYS[:3]})
@@ -218,9 +226,24 @@ def amcl_parameters(settings: AmclSettings, style: str = "nav2") -> dict[str, An
     return {ros1.get(k, k): v for k, v in doc.items()} | {"odom_model_type": "diff"}
 
 
-def write_amcl(path: str | Path, settings: AmclSettings, style: str = "nav2") -> Path:
+def write_amcl(
+    path: str | Path,
+    settings: AmclSettings,
+    style: str = "nav2",
+    nav2_laser: Nav2Laser | None = None,
+) -> Path:
     """Write :func:`amcl_parameters` of ``settings`` in ``style`` to ``path`` (yaml); returns
     the path."""
     out = Path(path)
-    out.write_text(yaml.safe_dump(amcl_parameters(settings, style), sort_keys=False))
+    doc = amcl_parameters(settings, style, nav2_laser)
+    out.write_text(yaml.safe_dump(doc, sort_keys=False))
     return out
+
+
+def parameter_document(path: str | Path) -> dict[str, Any]:
+    """The parameters of a nav2, ROS 1 or flat amcl file under nav2's names, as written: what
+    nav2 mode reads (:func:`sensormodels.evaluation.nav2_mode.run_nav2`)."""
+    file = Path(path)
+    if not file.is_file():
+        raise InvalidArgumentError(f"params: {path}: not a file")
+    return _document(file)

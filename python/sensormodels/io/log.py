@@ -5,7 +5,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..errors import InvalidArgumentError
 from ..scan import ScanLog
+
+#: The options only a bag has.
+BAG_OPTIONS = ("topic", "odometry_topic")
 
 
 def read_log(path: str | Path, **options: object) -> ScanLog:
@@ -21,6 +25,11 @@ def read_log(path: str | Path, **options: object) -> ScanLog:
         from .bag import read_bag
 
         return read_bag(path, **options)  # type: ignore[arg-type]
+    given = [k for k in BAG_OPTIONS if k in options]
+    if given:
+        raise InvalidArgumentError(
+            f"{given[0].replace('_', '-')}: {path} is a CARMEN log; only bags have topics"
+        )
     from .carmen import read_carmen
 
     return read_carmen(path, **options)  # type: ignore[arg-type]

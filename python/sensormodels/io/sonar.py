@@ -22,10 +22,10 @@ import numpy as np
 
 from ..errors import FileFormatError
 from ..sonar.ring import SonarLog, SonarRing
+from .ros_odometry import ODOMETRY, stamp, yaw
 from .text_table import read_numbers
 
 POINT_CLOUD = "sensor_msgs/msg/PointCloud"
-ODOMETRY = "nav_msgs/msg/Odometry"
 
 
 def _topic(path: Path, topics: dict[str, str], kind: str, topic: str | None) -> str:
@@ -37,14 +37,6 @@ def _topic(path: Path, topics: dict[str, str], kind: str, topic: str | None) -> 
     if len(found) != 1:
         raise FileFormatError(path, f"expected one {kind} topic, found {found or 'none'}; pass it")
     return found[0]
-
-
-def _stamp(header: Any) -> float:
-    return float(header.stamp.sec) + 1e-9 * float(header.stamp.nanosec)
-
-
-def _yaw(q: Any) -> float:
-    return float(np.arctan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z)))
 
 
 def read_sonar_bag(
@@ -87,15 +79,15 @@ def _sonar_log(path: Path, ring: SonarRing, clouds: list[Any], odometry: list[An
             raise FileFormatError(path, f"a PointCloud of {len(p)} points for a ring of {k}")
         dead += int(np.all(p[k:] == 0, axis=1).sum())
         ranges.append(np.hypot(p[:k, 0] - ring.mounts[:, 0], p[:k, 1] - ring.mounts[:, 1]))
-        stamps.append(_stamp(m.header))
+        stamps.append(stamp(m.header))
     t = np.array(stamps)
     poses = None
     notes = [f"{dead} points of transducers beyond the ring's {k} (all at (0, 0)) left out"]
     if odometry:
-        ot = np.array([_stamp(m.header) for m in odometry])
+        ot = np.array([stamp(m.header) for m in odometry])
         pose = np.array(
             [
-                (m.pose.pose.position.x, m.pose.pose.position.y, _yaw(m.pose.pose.orientation))
+                (m.pose.pose.position.x, m.pose.pose.position.y, yaw(m.pose.pose.orientation))
                 for m in odometry
             ]
         )

@@ -1,0 +1,149 @@
+"""nav2 files under nav2's own scoring: the filter in nav2 mode on held-out halves of the
+corrected logs, with nav2's default file against the files ``fit`` writes. Writes
+``docs/nav2.md`` and ``docs/nav2.json``.
+
+Run from the repository root: ``python docs/nav2.py [--seeds N]`` (``--report-only`` rewrites
+the .md). For each corrected log (Intel from ``data/``, FR079 from ``../shared/data``): the map
+from the even scans (0.05 m, as a map_server map would be given); everything learned on the
+first half of the log (the laser model by EM on its odd scans, the odometry's alphas on its nav2
+steps, the translation into nav2's numbers on its odd scans); the filter in nav2 mode
+(:mod:`sensormodels.evaluation.nav2_mode`) on the second half, from a tracking start (nav2's
+initial covariance around the first reference pose) and from a global start (2,000 particles
+over the free cells), ``N`` seeds each.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import sensormodels as sm
+from sensormodels import learning
+from sensormodels.evaluation.nav2_mode import run_nav2
+from sensormodels.nav2 import ranking_set, translate
+from sensormodels.nav2.export import copied
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _logs import LOGS, ROOT, machine
+
+OUT = ROOT / "docs" / "nav2.json"
+
+
+def files(learn: sm.ScanLog, grid: sm.OccupancyGrid) -> dict[str, dict[str, Any]]:
+    """The parameter documents compared: nav2's defaults (empty: nav2's own), the learned alphas
+    alone, and the fit files of each nav2 model (translated), with one copy for contrast."""
+    odd = np.arange(1, len(learn), 2)
+    field = sm.LikelihoodFieldParams.fit(
+        learning.end_point_distances(learn, grid, odd), learn.range_max
+    ).params
+    data = learning.beam_data(learn, grid, odd)
+    beam = sm.BeamParams.fit(data.z, data.z_exp, learn.range_max).params
+    motion, _ = learning.fit_motion(learn)
+    alphas = {f"alpha{k}": getattr(motion.params, f"alpha{k}") for k in range(1, 5)}
+    out: dict[str, dict[str, Any]] = {"nav2 defaults": {}, "nav2 defaults, learned alphas": alphas}
+    for kind, learned in (
+        ("likelihood_field_prob", field),
+        ("likelihood_field", field),
+        ("beam", beam),
+    ):
+        ranking = ranking_set(learn, grid, odd, kind, rng=1)
+        out[f"fit: {kind}"] = translate(learned, ranking, kind).laser.document() | alphas
+    out["fit: likelihood_field_prob, copied"] = (
+        copied(field, "likelihood_field_prob").document() | alphas
+    )
+    return out
+
+
+def runs(name: str, seeds: int) -> list[dict[str, Any]]:
+    log = sm.read_log(LOGS[name])
+    n = len(log)
+    grid = sm.build_map(log.select(np.arange(0, n, 2)), 0.05).grid
+    learn, held = log.select(np.arange(0, n // 2)), log.select(np.arange(n // 2, n))
+    rows = []
+    for label, doc in files(learn, grid).items():
+        for global_start in (False, True):
+            for seed in range(seeds):
+                t = time.perf_counter()
+                info, _ = run_nav2(held, grid, doc, rng=seed, global_start=global_start)
+                seconds = time.perf_counter() - t
+                rows.append(
+                    info
+                    | {"log": name, "file": label, "doc": doc, "seed": seed}
+                    | {"start": "global" if global_start else "tracking"}
+                    | {"ms_per_update": 1e3 * seconds / info["updates"]}
+                )
+                print(name, label, rows[-1]["start"], seed, info["within_after_first"], flush=True)
+    return rows
+
+
+def _cell(rows: list[dict[str, Any]]) -> str:
+    """converged seeds, median RMSE after the first within (cm), median jumps."""
+    converged = sum(r["converged"] for r in rows)
+    rmse = [r["rmse_after_first_m"] for r in rows if r["rmse_after_first_m"] is not None]
+    within = np.median([r["within_after_first"] or 0.0 for r in rows])
+    cm = f"{100 * np.median(rmse):.1f}" if rmse else "-"
+    jumps = np.median([r["jumps"] for r in rows])
+    return f"{converged}/{len(rows)} | {within:.0%} | {cm} | {jumps:.0f}"
+
+
+def report(rows: list[dict[str, Any]]) -> None:
+    seeds = max(r["seed"] for r in rows) + 1
+    lines = [
+        "# nav2 files under nav2's own scoring",
+        "",
+        f"`python docs/nav2.py --seeds {seeds}` (machine: {machine()['cpu']}, "
+        f"{machine()['cores']} cores). Protocol in the script's notes: learned on the first half "
+        "of each log, the filter in nav2 mode (nav2's scoring, odometry model, update "
+        "thresholds, KLD resampling at every update, no recovery) on the second half.",
+        "",
+        "Per cell: seeds converged (within 0.2 m / 0.1 rad and staying within to the end) | "
+        "median share of updates within from the first within on | median RMSE from the first "
+        "within on (cm) | median jumps (updates where the estimate moved over 1 m more than the "
+        "reference: losing or regaining the robot). nav2 has no relocalization with its "
+        "default alpha_slow = alpha_fast = 0, so jumps are what there is of it.",
+        "",
+        "| log | file | tracking: converged | within | RMSE cm | jumps "
+        "| global: converged | within | RMSE cm | jumps |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for log in dict.fromkeys(r["log"] for r in rows):
+        for label in dict.fromkeys(r["file"] for r in rows if r["log"] == log):
+            cells = [
+                _cell([r for r in rows if (r["log"], r["file"], r["start"]) == (log, label, s)])
+                for s in ("tracking", "global")
+            ]
+            lines.append(f"| {log} | {label} | {cells[0]} | {cells[1]} |")
+    lines += ["", "The files (nav2's names; alphas learned on the first half's nav2 steps):", ""]
+    for log in dict.fromkeys(r["log"] for r in rows):
+        for label in dict.fromkeys(r["file"] for r in rows if r["log"] == log):
+            doc = next(r["doc"] for r in rows if (r["log"], r["file"]) == (log, label))
+            shown = ", ".join(
+                f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in doc.items()
+            )
+            lines.append(f"- {log}, {label}: {shown or 'nav2_amcl defaults'}")
+    (ROOT / "docs" / "nav2.md").write_text("\n".join(lines) + "\n")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--report-only", action="store_true")
+    args = ap.parse_args()
+    rows = json.loads(OUT.read_text()) if OUT.exists() else []
+    if not args.report_only:
+        rows = []
+        for name, path in LOGS.items():
+            if path.is_file():
+                rows += runs(name, args.seeds)
+                OUT.write_text(json.dumps(rows, indent=1))
+    report(rows)
+
+
+if __name__ == "__main__":
+    main()
