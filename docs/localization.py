@@ -10,7 +10,7 @@ the project's filter settings, and nav2_amcl's defaults for every parameter
 (:data:`sensormodels.presets.NAV2`), on the same filter: KLD sampling, updates annealed to keep 30 %
 of the particles effective, half the particles redrawn where the fit stays below what the model
 gives at right poses (:class:`sensormodels.localization.Relocalization`), the heaviest cluster's
-mean refined by scan matching (:func:`sensormodels.evaluation.localization.refiner`).
+mean refined by scan matching (:func:`sensormodels.matching.refiner`).
 """
 
 from __future__ import annotations

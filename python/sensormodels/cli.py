@@ -20,6 +20,7 @@ from .cli_args import add_log_argument, read_log_of
 from .cli_features import add_features
 from .cli_landmarks import add_landmarks
 from .cli_simulate import add_simulate, sonar_log_info
+from .cli_tune import add_tune
 from .errors import FileFormatError, InvalidArgumentError, SensorModelsError
 from .grid import OccupancyGrid
 from .mapping import build_map
@@ -483,6 +484,7 @@ def parser() -> argparse.ArgumentParser:
     add_simulate(sub, _run)
     add_landmarks(sub, _run)
     add_features(sub, _run)
+    add_tune(sub, _run)
     return p
 
 

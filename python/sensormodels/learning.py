@@ -62,8 +62,9 @@ class BeamData:
 
 
 def require_poses(log: ScanLog) -> np.ndarray:
-    """The log's reference poses, or an error saying it has none to learn or score against."""
-    if log.poses is None or log.pose_kind != "corrected":
+    """The log's reference poses (corrected, or tracked on the map by :mod:`sensormodels.tuning`),
+    or an error saying it has none to learn or score against."""
+    if log.poses is None or log.pose_kind not in ("corrected", "tracked"):
         raise SensorModelsError(
             f"{log.source}: no reliable poses (poses: {log.pose_kind}); learning and scoring "
             "need a log with a corrected reference trajectory"

@@ -205,3 +205,25 @@ def laser_odometry(
         if progress is not None:
             progress(k, len(scans) - 1)
     return np.array(poses), results
+
+
+#: The refinement's correlative search window (m, rad) around the particles' mean before
+#: Gauss-Newton: +-0.2 m slid along a corridor where the cloud is long (0.26-0.4 m off on the
+#: Intel log's last scans); without a search, a tracked cloud 13 cm off stayed 13 cm off.
+REFINE = (0.1, 0.05)
+
+
+def refiner(grid: OccupancyGrid, max_range: float) -> ScanMatcher:
+    """The scan matcher that refines a filter's estimate ([PR]'s mean of the particles) to the
+    likelihood field's mode near it (correlative search in :data:`REFINE`, then Gauss-Newton),
+    on a field of sigma 0.05 m."""
+    return ScanMatcher(
+        LikelihoodFieldModel(grid, LikelihoodFieldParams(0.9, 0.1, 0.05, max_range, 1.0))
+    )
+
+
+def refined(
+    matcher: ScanMatcher, scan: LaserScan, mean: np.ndarray, sensor_pose: np.ndarray
+) -> np.ndarray:
+    """The particles' mean moved to the likelihood field's mode near it."""
+    return matcher.match(scan, mean, sensor_pose, REFINE[0], REFINE[1]).pose

@@ -168,8 +168,9 @@ class ScanLog:
         from scan t-1 to scan t; row 0 is NaN (no motion before the first scan).
     sensor_pose : (3,) float64
         The laser's mounting pose on the robot.
-    pose_kind : {"corrected", "odometry", None}
-        What ``poses`` are: a corrected reference trajectory, raw odometry, or absent.
+    pose_kind : {"corrected", "tracked", "odometry", None}
+        What ``poses`` are: a corrected reference trajectory, poses tracked on a map by a
+        filter (:func:`sensormodels.tuning.tune`), raw odometry, or absent.
     source : str
         The file read.
     skipped : dict

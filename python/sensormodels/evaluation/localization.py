@@ -17,8 +17,7 @@ from ..grid import OccupancyGrid
 from ..io.amcl import AmclSettings, read_amcl
 from ..learning import require_poses
 from ..localization import KLDSampling, MonteCarloLocalization, Relocalization
-from ..matching import ScanMatcher
-from ..models import LikelihoodFieldModel, LikelihoodFieldParams
+from ..matching import refined, refiner
 from ..scan import ScanLog
 
 
@@ -52,26 +51,6 @@ def fit_threshold(
     return float(np.quantile(fits, quantile))
 
 
-#: The refinement's correlative search window (m, rad) around the particles' mean before
-#: Gauss-Newton: +-0.2 m slid along a corridor where the cloud is long (0.26-0.4 m off on the
-#: Intel log's last scans); without a search, a tracked cloud 13 cm off stayed 13 cm off.
-REFINE = (0.1, 0.05)
-
-
-def refined(matcher: Any, scan: Any, mean: np.ndarray, sensor_pose: np.ndarray) -> np.ndarray:
-    """The particles' mean moved to the likelihood field's mode near it."""
-    return matcher.match(scan, mean, sensor_pose, REFINE[0], REFINE[1]).pose
-
-
-def refiner(grid: OccupancyGrid, max_range: float) -> Any:
-    """The scan matcher that refines a filter's estimate ([PR]'s mean of the particles) to the
-    likelihood field's mode near it (correlative search in :data:`REFINE`, then Gauss-Newton),
-    on a field of sigma 0.05 m."""
-    return ScanMatcher(
-        LikelihoodFieldModel(grid, LikelihoodFieldParams(0.9, 0.1, 0.05, max_range, 1.0))
-    )
-
-
 def run_localization(
     log: ScanLog,
     grid: OccupancyGrid,
@@ -94,8 +73,9 @@ def run_localization(
     ``settings`` (:func:`sensormodels.io.amcl.read_amcl`; default the sensormodels-defaults
     preset's likelihood field) give the laser model, the odometry
     noise, the beams and the tempering. ``refine`` reports each estimate refined by
-    :func:`refiner` (the particles are left as they are). ``on_step(k, mcl, estimate)`` is
-    called after each scan (for animations). Returns the scores and the (M, 3) estimates."""
+    :func:`~sensormodels.matching.refiner` (the particles are left as they are).
+    ``on_step(k, mcl, estimate)`` is called after each scan (for animations). Returns the
+    scores and the (M, 3) estimates."""
     reference = require_poses(log)
     if log.odometry_end is None:
         raise InvalidArgumentError(f"{log.source}: no odometry to drive the filter")

@@ -1,0 +1,99 @@
+"""``sensormodels tune``: a nav2 parameter file from a recording and its map, without
+ground-truth poses (:mod:`sensormodels.tuning`)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+import numpy as np
+from rich.console import Console
+from rich.progress import Progress
+
+from .cli_args import add_log_argument, read_log_of
+from .grid import OccupancyGrid
+from .io.amcl import AmclSettings, write_amcl
+from .nav2 import ranking_set, translate
+from .tuning import Tuning, tune
+
+console = Console(stderr=True)
+
+
+def _nav2_names(laser: Any, motion: Any) -> dict[str, float]:
+    """A learned model's numbers and the alphas under nav2's names."""
+    keys = ("z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short")
+    out = {k: float(getattr(laser, k)) for k in keys if hasattr(laser, k)}
+    if hasattr(laser, "max_distance"):
+        out["laser_likelihood_max_dist"] = float(laser.max_distance)
+    return out | {f"alpha{k}": float(getattr(motion, f"alpha{k}")) for k in range(1, 5)}
+
+
+def _rounds(tuning: Tuning) -> list[dict[str, Any]]:
+    return [
+        {
+            "params": _nav2_names(r.laser, r.motion),
+            "held_out_log_likelihood_per_beam": r.held_out_log_likelihood_per_beam,
+            "tracked_share": r.tracked_share,
+        }
+        for r in tuning.rounds
+    ]
+
+
+def cmd_tune(args: argparse.Namespace) -> dict[str, Any]:
+    log, grid = read_log_of(args), OccupancyGrid.from_yaml(args.map)
+    kind = "beam" if args.model == "beam" else "likelihood_field"
+    nav2_kind = "beam" if kind == "beam" else args.nav2_model
+    pose = None if args.initial_pose is None else np.asarray(args.initial_pose, float)
+    with Progress(console=console, transient=True) as bar:
+        task = bar.add_task("round 1: localizing", total=None)
+
+        def progress(r: int, done: int, total: int) -> None:
+            bar.update(task, description=f"round {r + 1}: localizing", completed=done, total=total)
+
+        tuning = tune(log, grid, kind, pose, args.rounds, rng=args.seed, progress=progress)
+        bar.update(task, description="translating into nav2's numbers")
+        scans = np.flatnonzero(tuning.confident)
+        scans = scans[np.unique(np.linspace(0, scans.size - 1, min(300, scans.size)).astype(int))]
+        ranking = ranking_set(tuning.tracked, grid, scans, nav2_kind)
+        translation = translate(tuning.laser, ranking, nav2_kind)
+    if args.out:
+        settings = AmclSettings(tuning.laser, tuning.motion)
+        write_amcl(args.out, settings, "ros1" if args.ros1 else "nav2", translation.laser)
+    alphas = {f"alpha{k}": float(getattr(tuning.motion, f"alpha{k}")) for k in range(1, 5)}
+    return {
+        "laser_model_type": nav2_kind,
+        "params": translation.laser.document() | alphas,
+        "rounds": _rounds(tuning),
+        "nav2": translation.document(),
+        "steps": len(tuning.tracked),
+    }
+
+
+def add_tune(sub: Any, run: Any) -> None:
+    """The ``tune`` command."""
+    p = sub.add_parser(
+        "tune",
+        help="a nav2 amcl file learned from a bag and its map, without ground-truth poses",
+    )
+    add_log_argument(p, "a recording with scans and odometry (a ROS bag, or a CARMEN log)")
+    p.add_argument("--map", required=True, help="the map_server MAP.yaml the robot runs on")
+    p.add_argument("--model", choices=("beam", "likelihood-field"), default="likelihood-field")
+    p.add_argument(
+        "--nav2-model",
+        choices=("likelihood_field_prob", "likelihood_field"),
+        default="likelihood_field_prob",
+        help="nav2's model for a field fit (default likelihood_field_prob)",
+    )
+    p.add_argument(
+        "--initial-pose",
+        type=float,
+        nargs=3,
+        metavar=("X", "Y", "YAW"),
+        help="where the recording starts on the map (default: found by global localization)",
+    )
+    p.add_argument("--rounds", type=int, default=5, help="at most this many rounds")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", help="write the amcl parameter file here")
+    p.add_argument("--ros1", action="store_true", help="write ROS 1 amcl's names")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=run(cmd_tune))

@@ -1,0 +1,248 @@
+"""Learning a robot's laser and motion models from a recording without ground-truth poses
+(``sensormodels tune``): an EM over the trajectory.
+
+Each round localizes the recording on the map with the current models, at the scans where nav2
+would update (:func:`nav2_steps`), and learns the models again on the poses it tracked: the laser
+model by its EM ([PR] Tables 6.2, 6.3), the odometry's alphas by maximum likelihood ([PR] Table
+5.5). It stops when no learned number moves by more than ``tolerance`` (relative) between rounds.
+
+How it avoids fitting its own errors:
+
+- the poses are the filter's estimates moved to the mode of a fixed likelihood field (sigma
+  0.05 m, :func:`sensormodels.matching.refiner`): the scan matched to the map, not the model
+  being learned choosing its own poses;
+- only confident scans are learned on: the particle cloud within 0.15 m and 0.05 rad (its
+  covariance's largest position sd and its heading sd) and the matched pose within 0.1 m and
+  0.05 rad of the cloud's mean (the two agree); before the filter first is confident (a global
+  start) nothing is used;
+- the laser model is fitted on every other confident scan and scored on the rest (the held-out
+  log-likelihood per beam each round reports); the alphas are learned on steps whose both ends
+  are confident.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from . import presets
+from .errors import InvalidArgumentError
+from .grid import OccupancyGrid
+from .io.amcl import read_amcl, settings_for
+from .learning import beam_data, end_point_distances, motion_steps
+from .localization import KLDSampling, MonteCarloLocalization
+from .matching import refined, refiner
+from .models.beam import BeamParams
+from .models.likelihood_field import LikelihoodFieldParams
+from .models.motion_odometry import OdometryMotionModel
+from .scan import ScanLog
+
+#: A confident scan: the cloud's position and heading sd, and the matched pose's distance from
+#: the cloud's mean (m, rad).
+CONFIDENT = (0.15, 0.05, 0.1, 0.05)
+
+
+@dataclass(frozen=True)
+class TuneRound:
+    """One round: the models learned from it, their held-out log-likelihood per beam, and the
+    share of the steps it tracked confidently."""
+
+    laser: BeamParams | LikelihoodFieldParams
+    motion: OdometryMotionModel
+    held_out_log_likelihood_per_beam: float
+    tracked_share: float
+
+
+@dataclass(frozen=True)
+class Tuning:
+    """The rounds, and the last round's tracked log (poses of kind ``tracked``) with its
+    confident scans."""
+
+    rounds: list[TuneRound]
+    tracked: ScanLog
+    confident: np.ndarray
+
+    @property
+    def laser(self) -> BeamParams | LikelihoodFieldParams:
+        return self.rounds[-1].laser
+
+    @property
+    def motion(self) -> OdometryMotionModel:
+        return self.rounds[-1].motion
+
+
+def nav2_steps(log: ScanLog) -> ScanLog:
+    """The first scan and the scans where nav2 would update (:func:`motion_steps`), each with
+    the odometry since the one before it."""
+    if log.odometry_end is None:
+        raise InvalidArgumentError(
+            f"{log.source}: no odometry (no Odometry topic, no odom -> base in /tf); "
+            "tune learns the motion model from it"
+        )
+    start, end, _ = motion_steps(log)
+    if end.size == 0:
+        raise InvalidArgumentError(f"{log.source}: the odometry never moves a nav2 step")
+    steps = log.select(np.concatenate([[0], end]))
+    begin = np.vstack([np.full((1, 3), np.nan), log.odometry_end[start]])
+    return replace(steps, odometry_start=begin)
+
+
+def _filter(
+    log: ScanLog, grid: OccupancyGrid, laser: Any, motion: OdometryMotionModel, glob: bool, rng: int
+) -> MonteCarloLocalization:
+    """The library's filter for ``laser`` with ``motion`` (a global start: 10,000 particles,
+    KLD-adaptive from 3,000, annealed; tracking: 3,000, KLD-adaptive from 500)."""
+    settings = settings_for(laser, presets.GLOBAL_START if glob else None)
+    return MonteCarloLocalization(
+        grid,
+        laser.bind(grid),
+        motion,
+        10_000 if glob else 3_000,
+        sensor_pose=log.sensor_pose,
+        max_beams=settings.max_beams,
+        tempering=settings.tempering,
+        rng=rng,
+        kld=KLDSampling(**presets.GLOBAL_KLD) if glob else KLDSampling(),
+        min_ess=0.3 if glob else None,
+    )
+
+
+def track(
+    log: ScanLog,
+    grid: OccupancyGrid,
+    laser: BeamParams | LikelihoodFieldParams,
+    motion: OdometryMotionModel,
+    initial_pose: np.ndarray | None = None,
+    rng: int = 0,
+    progress: Any = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The poses (M, 3) of ``log``'s scans localized on ``grid`` (refined to the map) and which
+    are confident (:data:`CONFIDENT`); a global start where ``initial_pose`` is None."""
+    mcl = _filter(log, grid, laser, motion, initial_pose is None, rng)
+    if initial_pose is None:
+        mcl.initialize_global()
+    else:
+        mcl.initialize(initial_pose, np.diag([0.5, 0.5, np.pi / 12]) ** 2)
+    matcher, moves = refiner(grid, log.range_max), log.odometry_motion()
+    poses, confident = np.full((len(log), 3), np.nan), np.zeros(len(log), dtype=bool)
+    for k in range(len(log)):
+        if k > 0 and np.isfinite(moves[k]).all():
+            mcl.predict(moves[k])
+        mcl.update(log.scan(k))
+        mean, cov = mcl.estimate()
+        poses[k] = refined(matcher, log.scan(k), mean, log.sensor_pose)
+        confident[k] = _confident(mean, cov, poses[k])
+        if progress is not None:
+            progress(k + 1, len(log))
+    # Nothing before the filter is first confident (a global start still searching).
+    confident[: int(np.argmax(confident)) if confident.any() else len(log)] = False
+    return poses, confident
+
+
+def _confident(mean: np.ndarray, cov: np.ndarray, matched: np.ndarray) -> bool:
+    spread, heading, moved, turned = CONFIDENT
+    off = matched - mean
+    return bool(
+        np.sqrt(np.linalg.eigvalsh(cov[:2, :2]).max()) < spread
+        and np.sqrt(cov[2, 2]) < heading
+        and np.hypot(off[0], off[1]) < moved
+        and abs(np.arctan2(np.sin(off[2]), np.cos(off[2]))) < turned
+    )
+
+
+def _learn_laser(
+    tracked: ScanLog, grid: OccupancyGrid, kind: str, fit: np.ndarray, held: np.ndarray
+) -> tuple[BeamParams | LikelihoodFieldParams, float]:
+    """The laser model ``kind`` fitted on scans ``fit`` of ``tracked``, and its mean
+    log-likelihood per beam on scans ``held``."""
+    if kind == "beam":
+        data = beam_data(tracked, grid, fit)
+        beam = BeamParams.fit(data.z, data.z_exp, tracked.range_max).params
+        test = beam_data(tracked, grid, held)
+        return beam, float(beam.logpdf(test.z, test.z_exp).mean())
+    distances = end_point_distances(tracked, grid, fit)
+    field = LikelihoodFieldParams.fit(distances, tracked.range_max).params
+    model, total, beams = field.bind(grid), 0.0, 0
+    for k in held:
+        scan = tracked.scan(int(k))
+        pose = tracked.poses[int(k)][None]  # type: ignore[index]
+        total += float(model.log_likelihood(scan, pose, sensor_pose=tracked.sensor_pose)[0])
+        beams += model.counts(scan)["scored"]
+    return field, total / max(beams, 1)
+
+
+def _learn_motion(tracked: ScanLog, confident: np.ndarray) -> OdometryMotionModel:
+    """The alphas on the steps whose both ends are confident."""
+    both = np.flatnonzero(confident[1:] & confident[:-1]) + 1
+    if both.size < 10:
+        raise InvalidArgumentError(
+            f"{tracked.source}: {both.size} confidently tracked steps; too few to learn the "
+            "motion model (is the map the recording's, the initial pose right?)"
+        )
+    poses, moves = tracked.poses, tracked.odometry_motion()
+    assert poses is not None
+    return OdometryMotionModel.fit(poses[both - 1], poses[both], moves[both])[0].params
+
+
+def _numbers(laser: Any, motion: OdometryMotionModel) -> np.ndarray:
+    keys = ("z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short")
+    values = [getattr(laser, k) for k in keys if hasattr(laser, k)]
+    return np.array(values + [getattr(motion, f"alpha{k}") for k in range(1, 5)])
+
+
+def tune(
+    log: ScanLog,
+    grid: OccupancyGrid,
+    kind: str = "beam",
+    initial_pose: np.ndarray | None = None,
+    rounds: int = 5,
+    tolerance: float = 0.02,
+    rng: int = 0,
+    progress: Any = None,
+) -> Tuning:
+    """Learn the laser model ``kind`` (``beam`` or ``likelihood_field``) and the odometry's
+    alphas from ``log`` (scans and odometry, no poses needed) on ``grid``; the first round
+    localizes with the project's defaults and nav2's alphas. ``progress(round, done, total)``."""
+    steps = nav2_steps(log)
+    laser: Any = read_amcl("sensormodels-defaults", log.range_max, kind).laser
+    motion, out = OdometryMotionModel(), list[TuneRound]()
+    tracked, kept = steps, np.zeros(len(steps), dtype=bool)
+    for r in range(rounds):
+        report = None if progress is None else (lambda d, t, r=r: progress(r, d, t))
+        poses, confident = track(steps, grid, laser, motion, initial_pose, rng, report)
+        if confident.sum() < 20 or (out and confident.mean() < 0.5 * out[-1].tracked_share):
+            if out:  # this round lost the robot: keep what the rounds before learned
+                break
+            raise InvalidArgumentError(
+                f"{log.source}: {int(confident.sum())} of {len(steps)} steps tracked "
+                "confidently; too few to learn from (is the map the recording's, the initial "
+                "pose right?)"
+            )
+        if initial_pose is None:
+            # Later rounds track from where this one was first confident: a global start
+            # again would test the learned (narrower) motion noise on a search it is not for.
+            steps, poses, confident = _from_first_confident(steps, poses, confident)
+            initial_pose = poses[0]
+        tracked, kept = replace(steps, poses=poses, pose_kind="tracked"), confident
+        before = _numbers(laser, motion)
+        ok = np.flatnonzero(confident)
+        laser, held = _learn_laser(tracked, grid, kind, ok[0::2], ok[1::2])
+        motion = _learn_motion(tracked, confident)
+        out.append(TuneRound(laser, motion, held, float(confident.mean())))
+        change = np.abs(_numbers(laser, motion) / np.maximum(np.abs(before), 1e-12) - 1).max()
+        if r > 0 and change < tolerance:
+            break
+    return Tuning(out, tracked, kept)
+
+
+def _from_first_confident(
+    steps: ScanLog, poses: np.ndarray, confident: np.ndarray
+) -> tuple[ScanLog, np.ndarray, np.ndarray]:
+    """The steps from the first confident one on (which has no motion into it)."""
+    first = int(np.argmax(confident))
+    cut = steps.select(slice(first, None))
+    assert cut.odometry_start is not None
+    begin = np.vstack([np.full((1, 3), np.nan), cut.odometry_start[1:]])
+    return replace(cut, odometry_start=begin), poses[first:], confident[first:]
