@@ -9,7 +9,8 @@ first half of the log (the laser model by EM on its odd scans, the odometry's al
 steps, the translation into nav2's numbers on its odd scans); the filter in nav2 mode
 (:mod:`sensormodels.evaluation.nav2_mode`) on the second half, from a tracking start (nav2's
 initial covariance around the first reference pose) and from a global start (2,000 particles
-over the free cells), ``N`` seeds each.
+over the free cells), ``N`` seeds each. The ``tune`` files are learned from the first half's
+scans and odometry alone (``sensormodels.tuning.tune``, a global start, its poses removed).
 """
 
 from __future__ import annotations
@@ -18,16 +19,18 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 import sensormodels as sm
-from sensormodels import learning
+from sensormodels import learning, presets
 from sensormodels.evaluation.nav2_mode import run_nav2
-from sensormodels.nav2 import ranking_set, translate
-from sensormodels.nav2.export import copied
+from sensormodels.nav2 import Nav2Laser, ranking_set, translate
+from sensormodels.nav2.export import copied, faithfulness, learned_log_likelihood
+from sensormodels.tuning import tune
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _logs import LOGS, ROOT, machine
@@ -57,14 +60,68 @@ def files(learn: sm.ScanLog, grid: sm.OccupancyGrid) -> dict[str, dict[str, Any]
     out["fit: likelihood_field_prob, copied"] = (
         copied(field, "likelihood_field_prob").document() | alphas
     )
+    return out | tuned(learn, grid)
+
+
+def tuned(learn: sm.ScanLog, grid: sm.OccupancyGrid) -> dict[str, dict[str, Any]]:
+    """The files ``tune`` writes from the first half's scans and odometry alone (its poses
+    removed; a global start), for each nav2 model."""
+    blind = replace(learn, poses=None, pose_kind=None)
+    out = {}
+    for kind, nav2_kinds in (
+        ("likelihood_field", ("likelihood_field_prob", "likelihood_field")),
+        ("beam", ("beam",)),
+    ):
+        tuning = tune(blind, grid, kind)
+        alphas = {f"alpha{k}": getattr(tuning.motion, f"alpha{k}") for k in range(1, 5)}
+        scans = np.flatnonzero(tuning.confident)
+        for nav2_kind in nav2_kinds:
+            ranking = ranking_set(tuning.tracked, grid, scans, nav2_kind, rng=1)
+            laser = translate(tuning.laser, ranking, nav2_kind).laser
+            out[f"tune: {nav2_kind}"] = laser.document() | alphas
     return out
 
 
-def runs(name: str, seeds: int) -> list[dict[str, Any]]:
+def halves(name: str) -> tuple[sm.ScanLog, sm.ScanLog, sm.OccupancyGrid]:
+    """The log's first and second halves and the map of its even scans."""
     log = sm.read_log(LOGS[name])
     n = len(log)
     grid = sm.build_map(log.select(np.arange(0, n, 2)), 0.05).grid
-    learn, held = log.select(np.arange(0, n // 2)), log.select(np.arange(n // 2, n))
+    return log.select(np.arange(0, n // 2)), log.select(np.arange(n // 2, n)), grid
+
+
+def rankings(name: str) -> list[dict[str, Any]]:
+    """How nav2's default file, the copied and the translated fit rank the reference pose among
+    20 poses 5 cm / 0.03 rad around it, on the second half's even scans (learned on the first
+    half's odd scans)."""
+    learn, held, grid = halves(name)
+    odd = np.arange(1, len(learn), 2)
+    field = sm.LikelihoodFieldParams.fit(
+        learning.end_point_distances(learn, grid, odd), learn.range_max
+    ).params
+    data = learning.beam_data(learn, grid, odd)
+    beam = sm.BeamParams.fit(data.z, data.z_exp, learn.range_max).params
+    rows = []
+    for kind, learned in (
+        ("likelihood_field_prob", field),
+        ("likelihood_field", field),
+        ("beam", beam),
+    ):
+        laser = translate(learned, ranking_set(learn, grid, odd, kind, rng=1), kind).laser
+        test = ranking_set(held, grid, np.arange(0, len(held), 2), kind, rng=2)
+        ll = learned_log_likelihood(learned, test)
+        defaults = Nav2Laser.from_document(presets.NAV2, kind)
+        for label, f in (
+            ("nav2 defaults", defaults),
+            ("copied", copied(learned, kind)),
+            ("translated", laser),
+        ):
+            rows.append({"log": name, "model": kind, "file": label} | faithfulness(f, test, ll))
+    return rows
+
+
+def runs(name: str, seeds: int) -> list[dict[str, Any]]:
+    learn, held, grid = halves(name)
     rows = []
     for label, doc in files(learn, grid).items():
         for global_start in (False, True):
@@ -92,7 +149,29 @@ def _cell(rows: list[dict[str, Any]]) -> str:
     return f"{converged}/{len(rows)} | {within:.0%} | {cm} | {jumps:.0f}"
 
 
-def report(rows: list[dict[str, Any]]) -> None:
+def ranking_lines(ranked: list[dict[str, Any]]) -> list[str]:
+    lines = [
+        "",
+        "## The objective: the reference pose's share of nav2's weight",
+        "",
+        "Held-out scans (the second half's even scans), the reference pose against 20 poses "
+        "perturbed by 5 cm / 0.03 rad: the mean log share of nav2's weight the reference gets "
+        "(the translation's objective), the share of scans where it scores highest, the share "
+        "of pairs it wins, and the rank correlation between nav2's factor and the learned "
+        "model's likelihood over the 21 poses.",
+        "",
+        "| log | nav2 model | file | mean log share | first | pairs won | rank correlation |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in ranked:
+        lines.append(
+            f"| {r['log']} | {r['model']} | {r['file']} | {r['mean_log_share']:.3f} | "
+            f"{r['first_share']:.1%} | {r['pairwise_share']:.1%} | {r['rank_correlation']:.3f} |"
+        )
+    return lines
+
+
+def report(rows: list[dict[str, Any]], ranked: list[dict[str, Any]]) -> None:
     seeds = max(r["seed"] for r in rows) + 1
     lines = [
         "# nav2 files under nav2's own scoring",
@@ -127,6 +206,7 @@ def report(rows: list[dict[str, Any]]) -> None:
                 f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in doc.items()
             )
             lines.append(f"- {log}, {label}: {shown or 'nav2_amcl defaults'}")
+    lines += ranking_lines(ranked)
     (ROOT / "docs" / "nav2.md").write_text("\n".join(lines) + "\n")
 
 
@@ -135,14 +215,18 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--report-only", action="store_true")
     args = ap.parse_args()
-    rows = json.loads(OUT.read_text()) if OUT.exists() else []
+    saved = json.loads(OUT.read_text()) if OUT.exists() else {}
+    rows, ranked = saved.get("runs", []), saved.get("rankings", [])
+    logs = [name for name, path in LOGS.items() if path.is_file()]
     if not args.report_only:
         rows = []
-        for name, path in LOGS.items():
-            if path.is_file():
-                rows += runs(name, args.seeds)
-                OUT.write_text(json.dumps(rows, indent=1))
-    report(rows)
+        for name in logs:
+            rows += runs(name, args.seeds)
+            OUT.write_text(json.dumps({"runs": rows, "rankings": ranked}, indent=1))
+    if not ranked or not args.report_only:
+        ranked = [r for name in logs for r in rankings(name)]
+        OUT.write_text(json.dumps({"runs": rows, "rankings": ranked}, indent=1))
+    report(rows, ranked)
 
 
 if __name__ == "__main__":

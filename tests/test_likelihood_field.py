@@ -212,3 +212,18 @@ def test_fit_on_the_embedded_log_against_a_held_out_map(intel_log):
     )
     # Most end points land within a cell or two of the map's walls.
     assert model.params.z_hit > 0.8 and 0.01 < model.params.sigma_hit < 0.1
+
+
+def test_a_mass_at_zero_distance_meets_the_sigma_floor():
+    """End points placed on the walls by a map matcher: 90 % of the distances exactly 0 (in an
+    occupied cell), the rest spread over the 2 m cap. The unbounded EM drives sigma to nothing;
+    the floor holds it at half a cell and says so."""
+    rng = np.random.default_rng(3)
+    d = np.concatenate([np.zeros(5400), rng.uniform(0, 2, 600)])
+    free = sm.LikelihoodFieldParams.fit(d, 30.0)
+    assert free.params.sigma_hit < 1e-3
+    floored = sm.LikelihoodFieldParams.fit(d, 30.0, min_sigma=0.025)
+    assert floored.params.sigma_hit == pytest.approx(0.025)
+    assert floored.at_bounds == ("sigma_hit",)
+    spread = sm.LikelihoodFieldParams.fit(np.abs(rng.normal(0, 0.05, 6000)), 30.0, min_sigma=0.025)
+    assert spread.at_bounds == () and spread.params.sigma_hit == pytest.approx(0.05, rel=0.1)

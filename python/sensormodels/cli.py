@@ -133,7 +133,7 @@ def _fit(
     stage(f"end-point distances of {len(log)} scans")
     distances = end_point_distances(log, grid)
     stage(f"EM on {distances.size} end points")
-    field = LikelihoodFieldParams.fit(distances, log.range_max)
+    field = LikelihoodFieldParams.fit(distances, log.range_max, min_sigma=grid.resolution / 2)
     return field, {"beams": int(distances.size)}, None
 
 

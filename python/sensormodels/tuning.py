@@ -11,10 +11,13 @@ How it avoids fitting its own errors:
 - the poses are the filter's estimates moved to the mode of a fixed likelihood field (sigma
   0.05 m, :func:`sensormodels.matching.refiner`): the scan matched to the map, not the model
   being learned choosing its own poses;
-- only confident scans are learned on: the particle cloud within 0.15 m and 0.05 rad (its
-  covariance's largest position sd and its heading sd) and the matched pose within 0.1 m and
-  0.05 rad of the cloud's mean (the two agree); before the filter first is confident (a global
-  start) nothing is used;
+- only confident scans are learned on: the matched pose within 0.1 m and 0.05 rad of the
+  cloud's mean (filter and matcher agree), the cloud one place (its largest position sd under
+  0.5 m), and half the scan's end points within 0.1 m of a wall at the matched pose (the scan
+  fits the map there). Nothing asks the cloud's heading to be narrow: after a turn on the spot it
+  is wide by the motion noise, and leaving those steps out would leave out what alpha1 and
+  alpha4 are learned from; before the filter is first confident (a global start) nothing is
+  used;
 - the laser model is fitted on every other confident scan and scored on the rest (the held-out
   log-likelihood per beam each round reports); the alphas are learned on steps whose both ends
   are confident.
@@ -29,6 +32,7 @@ import numpy as np
 
 from . import presets
 from .errors import InvalidArgumentError
+from .geometry import end_points
 from .grid import OccupancyGrid
 from .io.amcl import read_amcl, settings_for
 from .learning import beam_data, end_point_distances, motion_steps
@@ -37,11 +41,12 @@ from .matching import refined, refiner
 from .models.beam import BeamParams
 from .models.likelihood_field import LikelihoodFieldParams
 from .models.motion_odometry import OdometryMotionModel
-from .scan import ScanLog
+from .raycast import distance_transform
+from .scan import BeamClass, ScanLog
 
-#: A confident scan: the cloud's position and heading sd, and the matched pose's distance from
-#: the cloud's mean (m, rad).
-CONFIDENT = (0.15, 0.05, 0.1, 0.05)
+#: A confident scan: the cloud's largest position sd (m), the matched pose's distance from the
+#: cloud's mean (m, rad), and the share of end points within the last distance (m) of a wall.
+CONFIDENT = (0.5, 0.1, 0.05, 0.5, 0.1)
 
 
 @dataclass(frozen=True)
@@ -126,6 +131,7 @@ def track(
     else:
         mcl.initialize(initial_pose, np.diag([0.5, 0.5, np.pi / 12]) ** 2)
     matcher, moves = refiner(grid, log.range_max), log.odometry_motion()
+    walls = distance_transform(grid, unknown="free")
     poses, confident = np.full((len(log), 3), np.nan), np.zeros(len(log), dtype=bool)
     for k in range(len(log)):
         if k > 0 and np.isfinite(moves[k]).all():
@@ -133,7 +139,8 @@ def track(
         mcl.update(log.scan(k))
         mean, cov = mcl.estimate()
         poses[k] = refined(matcher, log.scan(k), mean, log.sensor_pose)
-        confident[k] = _confident(mean, cov, poses[k])
+        fits = _on_walls(log.scan(k), poses[k], log.sensor_pose, grid, walls)
+        confident[k] = _confident(mean, cov, poses[k]) and fits
         if progress is not None:
             progress(k + 1, len(log))
     # Nothing before the filter is first confident (a global start still searching).
@@ -142,14 +149,32 @@ def track(
 
 
 def _confident(mean: np.ndarray, cov: np.ndarray, matched: np.ndarray) -> bool:
-    spread, heading, moved, turned = CONFIDENT
+    """The cloud one place, and the filter's mean where the matcher puts the scan."""
+    spread, moved, turned = CONFIDENT[:3]
     off = matched - mean
     return bool(
         np.sqrt(np.linalg.eigvalsh(cov[:2, :2]).max()) < spread
-        and np.sqrt(cov[2, 2]) < heading
         and np.hypot(off[0], off[1]) < moved
         and abs(np.arctan2(np.sin(off[2]), np.cos(off[2]))) < turned
     )
+
+
+def _on_walls(
+    scan: Any, pose: np.ndarray, sensor_pose: np.ndarray, grid: OccupancyGrid, walls: np.ndarray
+) -> bool:
+    """Whether at least a share of the scan's valid end points lie within a distance of a wall
+    (:data:`CONFIDENT`'s last two) at ``pose``."""
+    share, near = CONFIDENT[3:]
+    valid = scan.classify() == BeamClass.VALID
+    if not valid.any():
+        return False
+    pts = end_points(scan.ranges[valid], scan.angles[valid], pose, sensor_pose)[0]
+    col = np.floor((pts[:, 0] - grid.origin[0]) / grid.resolution).astype(int)
+    row = np.floor((pts[:, 1] - grid.origin[1]) / grid.resolution).astype(int)
+    inside = (col >= 0) & (row >= 0) & (col < grid.width) & (row < grid.height)
+    close = np.zeros(len(pts), dtype=bool)
+    close[inside] = walls[row[inside], col[inside]] < near
+    return bool(close.mean() >= share)
 
 
 def _learn_laser(
@@ -163,7 +188,9 @@ def _learn_laser(
         test = beam_data(tracked, grid, held)
         return beam, float(beam.logpdf(test.z, test.z_exp).mean())
     distances = end_point_distances(tracked, grid, fit)
-    field = LikelihoodFieldParams.fit(distances, tracked.range_max).params
+    field = LikelihoodFieldParams.fit(
+        distances, tracked.range_max, min_sigma=grid.resolution / 2
+    ).params
     model, total, beams = field.bind(grid), 0.0, 0
     for k in held:
         scan = tracked.scan(int(k))

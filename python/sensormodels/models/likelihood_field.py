@@ -104,7 +104,9 @@ class LikelihoodFieldParams:
             distances, max_distance, **options
         )
         params = cls(z_hit, z_rand, sigma, max_range, max_distance, normalize=True)
-        return FitResult(params, converged, iterations, trace)
+        floor = float(options.get("min_sigma", 0.0))
+        at_bounds = ("sigma_hit",) if floor > 0 and sigma <= floor * (1 + 1e-6) else ()
+        return FitResult(params, converged, iterations, trace, at_bounds=at_bounds)
 
 
 class LikelihoodFieldModel(RangeModel):
@@ -226,6 +228,7 @@ def fit_likelihood_field_em(
     sigma_start: float = 0.2,
     max_iterations: int = 500,
     tolerance: float = 1e-9,
+    min_sigma: float = 0.0,
 ) -> tuple[float, float, float, bool, int, list[float]]:
     """EM fit of [PR] Table 6.3's z_hit, z_rand and sigma_hit to end-point distances ``d``
     (metres, each the distance from a reading's end point to the nearest obstacle, capped at
@@ -235,8 +238,11 @@ def fit_likelihood_field_em(
     half-normal of scale sigma_hit truncated there (the distance of a Gaussian end-point error),
     the random part uniform. Responsibilities include the weights; sigma's M-step maximises the
     expected log-likelihood of the truncated half-normal exactly (bounded scalar search), so
-    the log-likelihood never decreases. Returns (z_hit, z_rand, sigma_hit, converged,
-    iterations, trace of the mean log-likelihood per end point).
+    the log-likelihood never decreases. ``min_sigma`` bounds sigma_hit below: pass half the
+    map's cell (distances run between cell centres, so end points that a map matcher has placed
+    on the walls give a mass at exactly 0, whose likelihood grows without bound as sigma
+    shrinks). Returns (z_hit, z_rand, sigma_hit, converged, iterations, trace of the mean
+    log-likelihood per end point).
     """
     dd = as_vector("d", d)
     positive("max_distance", max_distance)
@@ -271,7 +277,7 @@ def fit_likelihood_field_em(
             return -float((r * log_half_normal(s)).sum())
 
         closed = float(np.sqrt((r * dd * dd).sum() / max(r.sum(), 1e-300)))
-        bound = (min(closed, sigma) / 4, max(closed, sigma) * 4)
+        bound = (max(min(closed, sigma) / 4, min_sigma), max(closed, sigma, min_sigma) * 4)
         best = optimize.minimize_scalar(q, bounds=bound, method="bounded", options={"xatol": 1e-10})
         if q(float(best.x)) <= q(sigma):
             sigma = float(best.x)

@@ -1,0 +1,218 @@
+"""``sensormodels tune`` on the raw Intel bag, against what ``fit`` learns from the corrected
+trajectory: writes ``docs/tune.md`` and ``docs/tune.json``.
+
+Run from the repository root: ``python docs/tune.py`` (needs ``../shared/data``). The bag
+(``bags/intel-odom-original.bag.tar.xz``: scans and raw odometry, 13,631 scans, max range 20 m)
+and its map (``maps/intel-benchmark.yaml``), as a Nav2 user has them. The reference: the
+corrected (GMapping) trajectory of ``bags/intel-odom-corrected.bag.tar.xz`` at the raw bag's scan
+stamps, aligned to the map by the rigid transform that best carries it onto 40 of its scans
+matched to the map (the trajectory sits in a frame turned by about 1 degree from the map's,
+0.1-0.4 m off at the lab's far end). ``fit`` learns the same models from the same scans at the
+reference poses (the laser model on every other scan, the alphas on nav2's steps); ``tune``
+learns them from the scans and the odometry alone, from a global start.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import tarfile
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+import sensormodels as sm
+from sensormodels import learning
+from sensormodels.io.ros_odometry import at_stamps
+from sensormodels.matching import ScanMatcher
+from sensormodels.tuning import nav2_steps, tune
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _logs import ROOT, machine
+
+SHARED = ROOT.parent / "shared" / "data"
+OUT = ROOT / "docs" / "tune.json"
+
+
+def bag(name: str, tmp: Path) -> Path:
+    with tarfile.open(SHARED / "bags" / f"{name}.bag.tar.xz") as tar:
+        tar.extractall(tmp / name, filter="data")
+    return next((tmp / name).glob("*.bag"))
+
+
+def corrected_track(path: Path, raw: sm.ScanLog) -> np.ndarray:
+    """The corrected bag's /odom (13,667 poses) as (stamp, x, y, yaw) on the raw bag's clock:
+    its stamps start at the log's 32.9 s, the raw bag's at the epoch; the offset is the one that
+    puts the corrected bag's first scan on the raw scan with the same readings."""
+    from rosbags.highlevel import AnyReader
+
+    from sensormodels.io.ros_odometry import odometry_pose
+
+    with AnyReader([path]) as reader:
+        odom = [c for c in reader.connections if c.topic == "/odom"]
+        track = np.array(
+            [odometry_pose(reader.deserialize(r, c.msgtype)) for c, _, r in reader.messages(odom)]
+        )
+    first = sm.read_log(path).select([0])
+    same = np.abs(np.minimum(raw.ranges, 20) - np.minimum(first.ranges[0], 20)).max(axis=1)
+    track[:, 0] += raw.stamps[int(np.argmin(same))] - first.stamps[0]
+    return track
+
+
+def aligned_reference(raw: sm.ScanLog, track: np.ndarray, grid: sm.OccupancyGrid):
+    """The corrected trajectory at ``raw``'s stamps, carried onto the map (2D Kabsch on the
+    positions of 40 scans matched to it; the heading turned by the same angle)."""
+    poses = at_stamps(track, raw.stamps)
+    field = sm.LikelihoodFieldModel(grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.05, 20.0, 1.0))
+    matcher = ScanMatcher(field)
+    picks = [k for k in np.linspace(0, len(raw) - 1, 40).astype(int) if np.isfinite(poses[k]).all()]
+    found = np.array(
+        [matcher.match(raw.scan(k), poses[k], raw.sensor_pose, 0.6, 0.1).pose for k in picks]
+    )
+    a, b = poses[picks, :2], found[:, :2]
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
+    rot = (u @ vt).T
+    turn = float(np.arctan2(rot[1, 0], rot[0, 0]))
+    out = poses.copy()
+    out[:, :2] = (poses[:, :2] - ca) @ rot.T + cb
+    out[:, 2] = sm.wrap_angle(poses[:, 2] + turn)
+    residual = np.hypot(*((a - ca) @ rot.T + cb - b).T)
+    return out, {
+        "turn_deg": float(np.degrees(turn)),
+        "residual_median_m": float(np.median(residual)),
+    }
+
+
+def fit_reference(raw: sm.ScanLog, poses: np.ndarray, grid: sm.OccupancyGrid, kind: str):
+    """The laser model (every other nav2 step) and the alphas (nav2's steps) at the reference."""
+    steps = nav2_steps(raw)
+    index = np.searchsorted(raw.stamps, steps.stamps)
+    ref = replace(steps, poses=poses[index], pose_kind="corrected")
+    ok = np.flatnonzero(np.isfinite(ref.poses).all(axis=1))[0::2]
+    if kind == "beam":
+        data = learning.beam_data(ref, grid, ok)
+        laser = sm.BeamParams.fit(data.z, data.z_exp, ref.range_max).params
+    else:
+        d = learning.end_point_distances(ref, grid, ok)
+        floor = grid.resolution / 2
+        laser = sm.LikelihoodFieldParams.fit(d, ref.range_max, min_sigma=floor).params
+    both = np.flatnonzero(np.isfinite(ref.poses).all(axis=1))
+    both = both[both > 0]
+    motion = sm.OdometryMotionModel.fit(
+        ref.poses[both - 1], ref.poses[both], ref.odometry_motion()[both]
+    )[0].params
+    return laser, motion
+
+
+NAMES = ("z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short")
+
+
+def numbers(laser, motion) -> dict[str, float]:
+    out = {k: float(getattr(laser, k)) for k in NAMES if hasattr(laser, k)}
+    return out | {f"alpha{k}": float(getattr(motion, f"alpha{k}")) for k in range(1, 5)}
+
+
+def compare(log: sm.ScanLog, reference: np.ndarray, grid: sm.OccupancyGrid) -> dict:
+    """fit at ``reference`` against tune on ``log`` with its poses removed, per laser model."""
+    blind = replace(log, poses=None, pose_kind=None)
+    out = {}
+    for kind in ("beam", "likelihood_field"):
+        laser, motion = fit_reference(log, reference, grid, kind)
+        t = time.perf_counter()
+        tuning = tune(blind, grid, kind)
+        out[kind] = {
+            "fit": numbers(laser, motion),
+            "tune": numbers(tuning.laser, tuning.motion),
+            "rounds": [
+                numbers(r.laser, r.motion)
+                | {"held_out": r.held_out_log_likelihood_per_beam, "tracked": r.tracked_share}
+                for r in tuning.rounds
+            ],
+            "seconds": time.perf_counter() - t,
+        }
+        print(kind, out[kind]["fit"], out[kind]["tune"], flush=True)
+    return out
+
+
+def main() -> None:
+    results: dict = {"machine": machine()}
+    carmen = sm.read_log(ROOT / "data" / "carmen" / "intel-corrected.log.gz")
+    own = sm.build_map(carmen, 0.05).grid
+    results["corrected log"] = compare(carmen, carmen.poses, own)
+    OUT.write_text(json.dumps(results, indent=1))
+    grid = sm.OccupancyGrid.from_yaml(SHARED / "maps" / "intel-benchmark.yaml")
+    with tempfile.TemporaryDirectory() as tmp:
+        raw = sm.read_log(bag("intel-odom-original", Path(tmp)))
+        track = corrected_track(bag("intel-odom-corrected", Path(tmp)), raw)
+    reference, results["alignment"] = aligned_reference(raw, track, grid)
+    results["raw bag"] = compare(raw, reference, grid)
+    OUT.write_text(json.dumps(results, indent=1))
+    report(results)
+
+
+CASES = {
+    "corrected log": (
+        "## The corrected Intel log (data/), its poses removed\n\n"
+        "910 scans about 1 m apart, max range 81.83 m, on the map built from the log itself. "
+        "fit: at the corrected poses; tune: the scans and the raw odometry alone, a global "
+        "start."
+    ),
+    "raw bag": (
+        "## The raw Intel bag and the benchmark map, as a Nav2 user has them\n\n"
+        "13,631 scans, max range 20 m, on `maps/intel-benchmark.yaml`. fit: at the corrected "
+        "trajectory carried onto the map (turned by {turn:.2f} deg; the 40 scans matched to "
+        "the map sit a median {residual:.1f} cm from it after the turn, so these reference "
+        "poses are a few cm off the map: the reference, not tune, limits this comparison); "
+        "tune: the scans and the raw odometry, a global start."
+    ),
+}
+
+
+def report(results) -> None:
+    lines = [
+        "# tune: learning without ground-truth poses",
+        "",
+        f"`python docs/tune.py` (machine: {results['machine']['cpu']}, "
+        f"{results['machine']['cores']} cores). Protocol in the script's notes. Differences: "
+        "weights absolute, the rest relative.",
+        "",
+    ]
+    a = results.get("alignment", {"turn_deg": 0.0, "residual_median_m": 0.0})
+    for case, text in CASES.items():
+        if case not in results:
+            continue
+        turn, residual = a["turn_deg"], 100 * a["residual_median_m"]
+        lines += [text.format(turn=turn, residual=residual), ""]
+        for kind, r in results[case].items():
+            lines += [
+                f"### {kind}",
+                "",
+                f"tune: {len(r['rounds'])} rounds in {r['seconds']:.0f} s.",
+                "",
+            ]
+            lines += [
+                "| number | fit (reference poses) | tune (no poses) | difference |",
+                "|---|---|---|---|",
+            ]
+            for key, value in r["fit"].items():
+                got = r["tune"][key]
+                diff = (
+                    f"{got - value:+.4f}"
+                    if key.startswith("z_")
+                    else f"{100 * (got / value - 1):+.1f} %"
+                )
+                lines.append(f"| {key} | {value:.4g} | {got:.4g} | {diff} |")
+            lines += ["", "| round | " + " | ".join(r["rounds"][0]) + " |"]
+            lines.append("|---" * (len(r["rounds"][0]) + 1) + "|")
+            for i, row in enumerate(r["rounds"], start=1):
+                lines.append(f"| {i} | " + " | ".join(f"{v:.4g}" for v in row.values()) + " |")
+            lines.append("")
+    (ROOT / "docs" / "tune.md").write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,70 @@
+"""``tune``: the laser and motion models learned from scans and odometry alone, against what
+``fit`` learns from the corrected poses, and the inputs it refuses."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import sensormodels as sm
+from conftest import DATA
+from sensormodels import learning
+from sensormodels.cli import main
+from sensormodels.tuning import nav2_steps, tune
+
+
+@pytest.fixture(scope="module")
+def intel(intel_log):
+    return intel_log, sm.build_map(intel_log, 0.05).grid
+
+
+def test_tune_without_poses_learns_what_fit_learns_with_them(intel):
+    log, grid = intel
+    # The poses are taken away: tune sees the scans and the raw odometry only.
+    blind = replace(log, poses=None, pose_kind=None)
+    tuning = tune(blind, grid, "beam", initial_pose=log.poses[0], rounds=3)
+    data = learning.beam_data(log, grid)
+    fitted = sm.BeamParams.fit(data.z, data.z_exp, log.range_max).params
+    learned = tuning.laser
+    for weight in ("z_hit", "z_short", "z_max", "z_rand"):
+        assert getattr(learned, weight) == pytest.approx(getattr(fitted, weight), abs=0.03)
+    assert learned.sigma_hit == pytest.approx(fitted.sigma_hit, rel=0.15)
+    # The rounds track most of the log and do not lose what the first learned.
+    assert all(r.tracked_share > 0.5 for r in tuning.rounds)
+    held = [r.held_out_log_likelihood_per_beam for r in tuning.rounds]
+    assert held[-1] >= held[0] - 0.02
+    # Tracked poses are the map's: within a few cm of the corrected ones where confident.
+    ok = tuning.confident
+    index = np.searchsorted(log.stamps, tuning.tracked.stamps)
+    off = np.hypot(*(tuning.tracked.poses[ok, :2] - log.poses[index][ok, :2]).T)
+    assert np.median(off) < 0.05
+
+
+def test_tune_refuses_a_recording_without_odometry(tmp_path, capsys):
+    log = sm.read_log(DATA / "bags" / "laser_scan_matcher_demo.bag")
+    with pytest.raises(sm.InvalidArgumentError, match="no odometry"):
+        nav2_steps(log)
+    grid = tmp_path / "m.yaml"
+    assert (
+        main(["map", "build", str(DATA / "carmen" / "intel-corrected.log.gz"), "--out", str(grid)])
+        == 0
+    )
+    capsys.readouterr()
+    bag = str(DATA / "bags" / "laser_scan_matcher_demo.bag")
+    assert main(["tune", bag, "--map", str(grid)]) == 2
+    assert "no odometry" in capsys.readouterr().err
+    assert main(["tune", bag, "--map", str(grid), "--topic", "/laser"]) == 2
+    assert "its LaserScan topics: ['/scan']" in capsys.readouterr().err
+
+
+def test_tune_refuses_a_map_it_cannot_decode(tmp_path, capsys):
+    (tmp_path / "m.yaml").write_text(
+        "image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
+    (tmp_path / "m.pgm").write_bytes(b"P5\n10 10\n255\nshort")
+    log = str(DATA / "carmen" / "intel-corrected.log.gz")
+    assert main(["tune", log, "--map", str(tmp_path / "m.yaml")]) == 2
+    assert "cannot decode map image" in capsys.readouterr().err
