@@ -41,6 +41,10 @@ NAV2: dict[str, Any] = {
     "beam_skip_error_threshold": 0.9,
 }
 
+#: nav2_amcl's initial pose spread (x, y, yaw standard deviations: initial_cov 0.5^2, 0.5^2,
+#: (pi / 12)^2), for a start from a given pose.
+NAV2_INITIAL_SD = (0.5, 0.5, 0.2617993877991494)
+
 #: ROS 1 amcl's defaults (amcl_node.cpp, laser_* and odom_* parameters): the beam weights sum
 #: to 1.15.
 ROS1: dict[str, Any] = NAV2 | {

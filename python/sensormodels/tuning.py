@@ -129,7 +129,7 @@ def track(
     if initial_pose is None:
         mcl.initialize_global()
     else:
-        mcl.initialize(initial_pose, np.diag([0.5, 0.5, np.pi / 12]) ** 2)
+        mcl.initialize(initial_pose, np.diag(presets.NAV2_INITIAL_SD) ** 2)
     matcher, moves = refiner(grid, log.range_max), log.odometry_motion()
     walls = distance_transform(grid, unknown="free")
     poses, confident = np.full((len(log), 3), np.nan), np.zeros(len(log), dtype=bool)

@@ -29,9 +29,6 @@ from ..nav2 import Nav2Laser, Nav2LaserModel
 from ..scan import ScanLog
 from .localization import score_trajectory
 
-#: nav2_amcl's initial pose covariance (x, y, yaw standard deviations).
-INITIAL_SD = (0.5, 0.5, np.pi / 12)
-
 
 def nav2_filter(
     doc: dict[str, Any], grid: OccupancyGrid, log: ScanLog, rng: int
@@ -74,7 +71,7 @@ def run_nav2(
     if global_start:
         mcl.initialize_global()
     else:
-        mcl.initialize(reference[0], np.diag(INITIAL_SD) ** 2)
+        mcl.initialize(reference[0], np.diag(presets.NAV2_INITIAL_SD) ** 2)
     mcl.update(log.scan(0))
     estimates, counts = [mcl.estimate()[0]], [len(mcl.particles)]
     for e, m in zip(end, motion, strict=True):
