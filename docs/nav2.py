@@ -149,6 +149,36 @@ def _cell(rows: list[dict[str, Any]]) -> str:
     return f"{converged}/{len(rows)} | {within:.0%} | {cm} | {jumps:.0f}"
 
 
+READING = [
+    "Reading (10 seeds each, measured 2026-12-16):",
+    "",
+    "- Tracking: every learned file tracks far better than nav2's defaults, whose alphas (0.2) "
+    "are meant for a robot that reports no odometry worth trusting: on Intel the defaults are "
+    "within 0.2 m on 1 % of the updates (RMSE 8.7 m), the fit and tune files of the beam and "
+    "field models on 40-100 % at 8-32 cm; on FR079 the defaults end within but are off 67 % of "
+    "the way (RMSE 1.07 m) where the beam and likelihood_field files from fit or tune stay within "
+    "on 81-85 % at 18-23 cm, all 10 seeds converged. Much of it is the alphas: nav2's laser "
+    "defaults with the learned alphas alone reach 22 % / 42 cm (Intel) and 74 % / 25 cm (FR079).",
+    "- Which nav2 model: likelihood_field_prob (the product over the beams, [PR] Table 6.3) is "
+    "the best on Intel (100 % within, 8.4 cm, 10/10) and the worst on FR079 (3/10; it loses the "
+    "robot once in the second half and, with nav2's lack of tempering, does not find it "
+    "again); the cube-sum beam and likelihood_field files are never lost on FR079.",
+    "- Global starts with nav2's 2,000 particles: the learned files are sharper than nav2's "
+    "defaults and converge less often where the defaults do (FR079: defaults 10/10 by the "
+    "criterion, though within only 35 % of the time; tune likelihood_field 6/10, beam 2/10; "
+    "fit beam 4/10). On Intel nothing converges from the defaults (0/10); the learned files "
+    "reach 1-3/10.",
+    "- The objective (table below): the translated files give the reference pose more of nav2's "
+    "weight than nav2's defaults and than the copy on every model and log, and track better "
+    "than the copy (Intel prob 8.4 against 11.1 cm). Across models the share does not foresee "
+    "FR079's prob failure (its share is the best there), which is a matter of the whole run, "
+    "not of single scans. Wins over single pairs (and the share of scans where the reference "
+    "is first) favour the defaults for the cube-sum models: files made to win pairs (tried "
+    "while choosing the objective) flatten the factor until the filter stops following the "
+    "scans (Intel: within 1 %).",
+]
+
+
 def ranking_lines(ranked: list[dict[str, Any]]) -> list[str]:
     lines = [
         "",
@@ -198,7 +228,13 @@ def report(rows: list[dict[str, Any]], ranked: list[dict[str, Any]]) -> None:
                 for s in ("tracking", "global")
             ]
             lines.append(f"| {log} | {label} | {cells[0]} | {cells[1]} |")
-    lines += ["", "The files (nav2's names; alphas learned on the first half's nav2 steps):", ""]
+    lines += [
+        "",
+        *READING,
+        "",
+        "The files (nav2's names; alphas learned on the first half's nav2 steps):",
+        "",
+    ]
     for log in dict.fromkeys(r["log"] for r in rows):
         for label in dict.fromkeys(r["file"] for r in rows if r["log"] == log):
             doc = next(r["doc"] for r in rows if (r["log"], r["file"]) == (log, label))

@@ -188,7 +188,13 @@ mod tests {
         // Exactly the odometry's motion: no residual.
         let exact = Pose2::from_slice(&before).compose(&motion);
         let mut out = [0.0; 15];
-        residuals(&before, &[exact.x, exact.y, exact.theta], &[0.6, 0.1, 0.4], &mut out).unwrap();
+        residuals(
+            &before,
+            &[exact.x, exact.y, exact.theta],
+            &[0.6, 0.1, 0.4],
+            &mut out,
+        )
+        .unwrap();
         assert!(out[..3].iter().all(|e| e.abs() < 1e-12), "{:?}", &out[..3]);
         // Elsewhere, the residuals and the terms times the alphas are logpdf's Gaussians.
         let after = [1.55, 2.3, 0.65];
@@ -202,7 +208,11 @@ mod tests {
         }
         let mut density = [0.0];
         logpdf(&noise, &before, &after, motion, &mut density).unwrap();
-        assert!((density[0] - expected).abs() < 1e-12, "{} {expected}", density[0]);
+        assert!(
+            (density[0] - expected).abs() < 1e-12,
+            "{} {expected}",
+            density[0]
+        );
     }
 
     #[test]
