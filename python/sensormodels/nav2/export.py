@@ -12,9 +12,10 @@ of nav2's weight that the reference pose gets against poses perturbed around it
 (:meth:`~.ranking.RankingSet.mean_log_share`): the reference's posterior weight in nav2's
 arithmetic, in a filter whose particles sit at those candidates. It needs only the reference
 poses of the learning scans. Measured on held-out halves of the Intel and FR079 logs
-(``docs/nav2.md``), this objective orders files as nav2 mode's tracking does, while the share of
-pairs the reference wins (a rank order) does not: files made to win pairs flatten the factor
-until the filter loses track.
+(``docs/nav2.md``): for each nav2 model the translation beats nav2's defaults and the copy on
+this objective and tracks better than the copy, while files made to win pairs of poses (a rank
+order) flatten the factor until the filter loses track. It scores single scans: it does not
+foresee a model that loses the robot once in a run (FR079's likelihood_field_prob).
 
 The weights are kept at nav2's convention of summing to 1 (the four of the beam model; z_hit and
 z_rand of the field models): for the cube sum the share grows with their scale without an
