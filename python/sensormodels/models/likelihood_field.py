@@ -277,8 +277,8 @@ def fit_likelihood_field_em(
             return -float((r * log_half_normal(s)).sum())
 
         closed = float(np.sqrt((r * dd * dd).sum() / max(r.sum(), 1e-300)))
-        bound = (max(min(closed, sigma) / 4, min_sigma), max(closed, sigma, min_sigma) * 4)
+        bound = (min(closed, sigma) / 4, max(closed, sigma) * 4)
         best = optimize.minimize_scalar(q, bounds=bound, method="bounded", options={"xatol": 1e-10})
-        if q(float(best.x)) <= q(sigma):
-            sigma = float(best.x)
+        step = max(float(best.x), min_sigma)  # q is unimodal: a floor not binding changes nothing
+        sigma = step if q(step) <= q(sigma) else sigma
     return w_hit, 1 - w_hit, sigma, converged, iterations, trace
