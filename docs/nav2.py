@@ -16,10 +16,11 @@ scans and odometry alone (``sensormodels.tuning.tune``, a global start, its pose
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -38,29 +39,54 @@ from _logs import LOGS, ROOT, machine
 OUT = ROOT / "docs" / "nav2.json"
 
 
-def files(learn: sm.ScanLog, grid: sm.OccupancyGrid) -> dict[str, dict[str, Any]]:
-    """The parameter documents compared: nav2's defaults (empty: nav2's own), the learned alphas
-    alone, and the fit files of each nav2 model (translated), with one copy for contrast."""
+@dataclass(frozen=True)
+class Learned:
+    """What a log's first half teaches: the halves and the map, each nav2 model's learned laser
+    model (field or beam, fitted on the first half's odd scans) with its translation, and the
+    alphas."""
+
+    learn: sm.ScanLog
+    held: sm.ScanLog
+    grid: sm.OccupancyGrid
+    lasers: dict[str, tuple[Any, Nav2Laser]]
+    alphas: dict[str, float]
+
+
+@functools.cache
+def learned(name: str) -> Learned:
+    """:class:`Learned` of log ``name``, once for the runs and the rankings."""
+    log = sm.read_log(LOGS[name])
+    n = len(log)
+    grid = sm.build_map(log.select(np.arange(0, n, 2)), 0.05).grid
+    learn, held = log.select(np.arange(0, n // 2)), log.select(np.arange(n // 2, n))
     odd = np.arange(1, len(learn), 2)
-    field = sm.LikelihoodFieldParams.fit(
-        learning.end_point_distances(learn, grid, odd), learn.range_max
-    ).params
-    data = learning.beam_data(learn, grid, odd)
-    beam = sm.BeamParams.fit(data.z, data.z_exp, learn.range_max).params
-    motion, _ = learning.fit_motion(learn)
-    alphas = {f"alpha{k}": getattr(motion.params, f"alpha{k}") for k in range(1, 5)}
-    out: dict[str, dict[str, Any]] = {"nav2 defaults": {}, "nav2 defaults, learned alphas": alphas}
-    for kind, learned in (
+    field = learning.fit_laser(learn, grid, "likelihood_field", odd).params
+    beam = learning.fit_laser(learn, grid, "beam", odd).params
+    lasers = {}
+    for kind, model in (
         ("likelihood_field_prob", field),
         ("likelihood_field", field),
         ("beam", beam),
     ):
         ranking = ranking_set(learn, grid, odd, kind, rng=1)
-        out[f"fit: {kind}"] = translate(learned, ranking, kind).laser.document() | alphas
+        lasers[kind] = (model, translate(model, ranking, kind).laser)
+    motion, _ = learning.fit_motion(learn)
+    return Learned(learn, held, grid, lasers, motion.params.document())
+
+
+def files(fit: Learned) -> dict[str, dict[str, Any]]:
+    """The parameter documents compared: nav2's defaults (empty: nav2's own), the learned alphas
+    alone, the fit files of each nav2 model (translated), with one copy for contrast, and the
+    tune files."""
+    alphas = fit.alphas
+    out: dict[str, dict[str, Any]] = {"nav2 defaults": {}, "nav2 defaults, learned alphas": alphas}
+    for kind, (_, laser) in fit.lasers.items():
+        out[f"fit: {kind}"] = laser.document() | alphas
+    field = fit.lasers["likelihood_field_prob"][0]
     out["fit: likelihood_field_prob, copied"] = (
         copied(field, "likelihood_field_prob").document() | alphas
     )
-    return out | tuned(learn, grid)
+    return out | tuned(fit.learn, fit.grid)
 
 
 def tuned(learn: sm.ScanLog, grid: sm.OccupancyGrid) -> dict[str, dict[str, Any]]:
@@ -73,7 +99,7 @@ def tuned(learn: sm.ScanLog, grid: sm.OccupancyGrid) -> dict[str, dict[str, Any]
         ("beam", ("beam",)),
     ):
         tuning = tune(blind, grid, kind)
-        alphas = {f"alpha{k}": getattr(tuning.motion, f"alpha{k}") for k in range(1, 5)}
+        alphas = tuning.motion.document()
         scans = np.flatnonzero(tuning.confident)
         for nav2_kind in nav2_kinds:
             ranking = ranking_set(tuning.tracked, grid, scans, nav2_kind, rng=1)
@@ -82,38 +108,20 @@ def tuned(learn: sm.ScanLog, grid: sm.OccupancyGrid) -> dict[str, dict[str, Any]
     return out
 
 
-def halves(name: str) -> tuple[sm.ScanLog, sm.ScanLog, sm.OccupancyGrid]:
-    """The log's first and second halves and the map of its even scans."""
-    log = sm.read_log(LOGS[name])
-    n = len(log)
-    grid = sm.build_map(log.select(np.arange(0, n, 2)), 0.05).grid
-    return log.select(np.arange(0, n // 2)), log.select(np.arange(n // 2, n)), grid
-
-
 def rankings(name: str) -> list[dict[str, Any]]:
     """How nav2's default file, the copied and the translated fit rank the reference pose among
     20 poses 5 cm / 0.03 rad around it, on the second half's even scans (learned on the first
     half's odd scans)."""
-    learn, held, grid = halves(name)
-    odd = np.arange(1, len(learn), 2)
-    field = sm.LikelihoodFieldParams.fit(
-        learning.end_point_distances(learn, grid, odd), learn.range_max
-    ).params
-    data = learning.beam_data(learn, grid, odd)
-    beam = sm.BeamParams.fit(data.z, data.z_exp, learn.range_max).params
+    fit = learned(name)
+    held = fit.held
     rows = []
-    for kind, learned in (
-        ("likelihood_field_prob", field),
-        ("likelihood_field", field),
-        ("beam", beam),
-    ):
-        laser = translate(learned, ranking_set(learn, grid, odd, kind, rng=1), kind).laser
-        test = ranking_set(held, grid, np.arange(0, len(held), 2), kind, rng=2)
-        ll = learned_log_likelihood(learned, test)
+    for kind, (model, laser) in fit.lasers.items():
+        test = ranking_set(held, fit.grid, np.arange(0, len(held), 2), kind, rng=2)
+        ll = learned_log_likelihood(model, test)
         defaults = Nav2Laser.from_document(presets.NAV2, kind)
         for label, f in (
             ("nav2 defaults", defaults),
-            ("copied", copied(learned, kind)),
+            ("copied", copied(model, kind)),
             ("translated", laser),
         ):
             rows.append({"log": name, "model": kind, "file": label} | faithfulness(f, test, ll))
@@ -121,9 +129,10 @@ def rankings(name: str) -> list[dict[str, Any]]:
 
 
 def runs(name: str, seeds: int) -> list[dict[str, Any]]:
-    learn, held, grid = halves(name)
+    fit = learned(name)
+    held, grid = fit.held, fit.grid
     rows = []
-    for label, doc in files(learn, grid).items():
+    for label, doc in files(fit).items():
         for global_start in (False, True):
             for seed in range(seeds):
                 t = time.perf_counter()

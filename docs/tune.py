@@ -93,13 +93,7 @@ def fit_reference(raw: sm.ScanLog, poses: np.ndarray, grid: sm.OccupancyGrid, ki
     index = np.searchsorted(raw.stamps, steps.stamps)
     ref = replace(steps, poses=poses[index], pose_kind="corrected")
     ok = np.flatnonzero(np.isfinite(ref.poses).all(axis=1))[0::2]
-    if kind == "beam":
-        data = learning.beam_data(ref, grid, ok)
-        laser = sm.BeamParams.fit(data.z, data.z_exp, ref.range_max).params
-    else:
-        d = learning.end_point_distances(ref, grid, ok)
-        floor = grid.resolution / 2
-        laser = sm.LikelihoodFieldParams.fit(d, ref.range_max, min_sigma=floor).params
+    laser = learning.fit_laser(ref, grid, kind, ok).params
     both = np.flatnonzero(np.isfinite(ref.poses).all(axis=1))
     both = both[both > 0]
     motion = sm.OdometryMotionModel.fit(
@@ -113,7 +107,7 @@ NAMES = ("z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short")
 
 def numbers(laser, motion) -> dict[str, float]:
     out = {k: float(getattr(laser, k)) for k in NAMES if hasattr(laser, k)}
-    return out | {f"alpha{k}": float(getattr(motion, f"alpha{k}")) for k in range(1, 5)}
+    return out | motion.document()
 
 
 def compare(log: sm.ScanLog, reference: np.ndarray, grid: sm.OccupancyGrid) -> dict:

@@ -149,7 +149,7 @@ def _learned_motion(log: ScanLog, info: dict[str, Any]) -> Any:
     except InvalidArgumentError as exc:
         info["motion"] = {"not_learned": str(exc)}
         return None
-    alphas = {f"alpha{k}": getattr(motion.params, f"alpha{k}") for k in range(1, 5)}
+    alphas = motion.params.document()
     info["motion"] = alphas | counts | {"at_bounds": list(motion.at_bounds)}
     return motion.params
 

@@ -25,7 +25,7 @@ def _nav2_names(laser: Any, motion: Any) -> dict[str, float]:
     out = {k: float(getattr(laser, k)) for k in keys if hasattr(laser, k)}
     if hasattr(laser, "max_distance"):
         out["laser_likelihood_max_dist"] = float(laser.max_distance)
-    return out | {f"alpha{k}": float(getattr(motion, f"alpha{k}")) for k in range(1, 5)}
+    return out | motion.document()
 
 
 def _rounds(tuning: Tuning) -> list[dict[str, Any]]:
@@ -59,7 +59,7 @@ def cmd_tune(args: argparse.Namespace) -> dict[str, Any]:
     if args.out:
         settings = AmclSettings(tuning.laser, tuning.motion)
         write_amcl(args.out, settings, "ros1" if args.ros1 else "nav2", translation.laser)
-    alphas = {f"alpha{k}": float(getattr(tuning.motion, f"alpha{k}")) for k in range(1, 5)}
+    alphas = tuning.motion.document()
     return {
         "laser_model_type": nav2_kind,
         "params": translation.laser.document() | alphas,

@@ -22,7 +22,8 @@ from .errors import InvalidArgumentError, SensorModelsError
 from .fit import FitResult
 from .geometry import compose, end_points, wrap_angle
 from .grid import OccupancyGrid
-from .models.beam import fit_beam_em
+from .models.beam import BeamParams, fit_beam_em
+from .models.likelihood_field import LikelihoodFieldParams
 from .models.motion_odometry import OdometryMotionModel
 from .raycast import RayCaster, distance_transform
 from .scan import BeamClass, ScanLog, classify
@@ -188,6 +189,21 @@ def end_point_distances(
     out = np.full(len(pts), float(max_distance))
     out[on] = d[row[on], col[on]]
     return out
+
+
+def fit_laser(
+    log: ScanLog, grid: OccupancyGrid, kind: str, scans: np.ndarray | None = None
+) -> FitResult[Any]:
+    """The laser model ``kind`` (``beam`` or ``likelihood_field``) learned from ``scans``
+    (default all) of ``log`` at its reference poses: [PR] Table 6.2's EM on the readings and
+    their z*, or Table 6.3's on the end-point distances with sigma_hit held at least half a cell
+    (poses matched to the map put most end points at distance 0, where the unbounded fit
+    collapses)."""
+    if kind == "beam":
+        data = beam_data(log, grid, scans)
+        return BeamParams.fit(data.z, data.z_exp, log.range_max)
+    distances = end_point_distances(log, grid, scans)
+    return LikelihoodFieldParams.fit(distances, log.range_max, min_sigma=grid.resolution / 2)
 
 
 def motion_steps(

@@ -35,7 +35,7 @@ from .errors import InvalidArgumentError
 from .geometry import end_points
 from .grid import OccupancyGrid
 from .io.amcl import read_amcl, settings_for
-from .learning import beam_data, end_point_distances, motion_steps
+from .learning import beam_data, fit_laser, motion_steps
 from .localization import KLDSampling, MonteCarloLocalization
 from .matching import refined, refiner
 from .models.beam import BeamParams
@@ -182,22 +182,17 @@ def _learn_laser(
 ) -> tuple[BeamParams | LikelihoodFieldParams, float]:
     """The laser model ``kind`` fitted on scans ``fit`` of ``tracked``, and its mean
     log-likelihood per beam on scans ``held``."""
-    if kind == "beam":
-        data = beam_data(tracked, grid, fit)
-        beam = BeamParams.fit(data.z, data.z_exp, tracked.range_max).params
+    laser = fit_laser(tracked, grid, kind, fit).params
+    if isinstance(laser, BeamParams):
         test = beam_data(tracked, grid, held)
-        return beam, float(beam.logpdf(test.z, test.z_exp).mean())
-    distances = end_point_distances(tracked, grid, fit)
-    field = LikelihoodFieldParams.fit(
-        distances, tracked.range_max, min_sigma=grid.resolution / 2
-    ).params
-    model, total, beams = field.bind(grid), 0.0, 0
+        return laser, float(laser.logpdf(test.z, test.z_exp).mean())
+    model, total, beams = laser.bind(grid), 0.0, 0
     for k in held:
         scan = tracked.scan(int(k))
         pose = tracked.poses[int(k)][None]  # type: ignore[index]
         total += float(model.log_likelihood(scan, pose, sensor_pose=tracked.sensor_pose)[0])
         beams += model.counts(scan)["scored"]
-    return field, total / max(beams, 1)
+    return laser, total / max(beams, 1)
 
 
 def _learn_motion(tracked: ScanLog, confident: np.ndarray) -> OdometryMotionModel:
@@ -216,7 +211,7 @@ def _learn_motion(tracked: ScanLog, confident: np.ndarray) -> OdometryMotionMode
 def _numbers(laser: Any, motion: OdometryMotionModel) -> np.ndarray:
     keys = ("z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short")
     values = [getattr(laser, k) for k in keys if hasattr(laser, k)]
-    return np.array(values + [getattr(motion, f"alpha{k}") for k in range(1, 5)])
+    return np.array(values + list(motion.document().values()))
 
 
 def tune(

@@ -210,8 +210,7 @@ def amcl_parameters(
         doc.update({k: float(getattr(laser, k)) for k in FIELD_KEYS[:3]})
         doc["laser_likelihood_max_dist"] = laser.max_distance
     doc["laser_max_range"] = float(laser.max_range)
-    m = settings.motion
-    doc.update({f"alpha{k}": float(getattr(m, f"alpha{k}")) for k in range(1, 5)})
+    doc.update(settings.motion.document())
     if style == "flat":
         doc["max_beams"] = int(settings.max_beams or 0)
         if isinstance(laser, BeamParams):

@@ -53,6 +53,10 @@ class OdometryMotionModel:
             self, "core", _core.OdometryNoise(self.alpha1, self.alpha2, self.alpha3, self.alpha4)
         )
 
+    def document(self) -> dict[str, float]:
+        """alpha1 .. alpha4 under nav2's names."""
+        return {f"alpha{k}": float(getattr(self, f"alpha{k}")) for k in range(1, 5)}
+
     def sample(
         self,
         poses: npt.ArrayLike,
