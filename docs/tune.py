@@ -27,8 +27,8 @@ import numpy as np
 import sensormodels as sm
 from sensormodels import learning
 from sensormodels.io.ros_odometry import at_stamps
-from sensormodels.matching import ScanMatcher
-from sensormodels.tuning import nav2_steps, tune
+from sensormodels.matching import ScanMatcher, refined, refiner
+from sensormodels.tuning import log_likelihood_per_beam, nav2_steps, tune
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _logs import ROOT, machine
@@ -88,17 +88,15 @@ def aligned_reference(raw: sm.ScanLog, track: np.ndarray, grid: sm.OccupancyGrid
 
 
 def fit_reference(raw: sm.ScanLog, poses: np.ndarray, grid: sm.OccupancyGrid, kind: str):
-    """The laser model (every other nav2 step) and the alphas (nav2's steps) at the reference."""
+    """The laser model (every other nav2 step) and the alphas (nav2's steps, as ``fit`` learns
+    them) at the reference ``poses``, one per scan of ``raw``."""
     steps = nav2_steps(raw)
-    index = np.searchsorted(raw.stamps, steps.stamps)
+    # The steps' scans by index (a log's stamps can repeat: by stamp would pick wrong poses).
+    index = np.concatenate([[0], learning.motion_steps(raw)[1]])
     ref = replace(steps, poses=poses[index], pose_kind="corrected")
     ok = np.flatnonzero(np.isfinite(ref.poses).all(axis=1))[0::2]
     laser = learning.fit_laser(ref, grid, kind, ok).params
-    both = np.flatnonzero(np.isfinite(ref.poses).all(axis=1))
-    both = both[both > 0]
-    motion = sm.OdometryMotionModel.fit(
-        ref.poses[both - 1], ref.poses[both], ref.odometry_motion()[both]
-    )[0].params
+    motion = learning.fit_motion(raw, poses)[0].params
     return laser, motion
 
 
@@ -110,17 +108,44 @@ def numbers(laser, motion) -> dict[str, float]:
     return out | motion.document()
 
 
+def matched(raw: sm.ScanLog, poses: np.ndarray, grid: sm.OccupancyGrid) -> np.ndarray:
+    """``poses`` with those of nav2's steps moved to the map's mode by the matcher tune refines
+    its poses with: where the reference is off its map, what tune can at best recover."""
+    out, matcher = poses.copy(), refiner(grid, raw.range_max)
+    for k in np.concatenate([[0], learning.motion_steps(raw)[1]]):
+        if np.isfinite(poses[k]).all():
+            out[k] = refined(matcher, raw.scan(int(k)), poses[k], raw.sensor_pose)
+    return out
+
+
+def held_out(laser, raw: sm.ScanLog, poses: np.ndarray, grid: sm.OccupancyGrid) -> float:
+    """``laser``'s log-likelihood per beam on the odd steps at the reference poses (fit learns
+    on the even ones)."""
+    index = np.concatenate([[0], learning.motion_steps(raw)[1]])
+    ref = replace(nav2_steps(raw), poses=poses[index], pose_kind="corrected")
+    odd = np.flatnonzero(np.isfinite(ref.poses).all(axis=1))[1::2]
+    return log_likelihood_per_beam(laser, ref, grid, odd)
+
+
 def compare(log: sm.ScanLog, reference: np.ndarray, grid: sm.OccupancyGrid) -> dict:
-    """fit at ``reference`` against tune on ``log`` with its poses removed, per laser model."""
+    """fit at ``reference`` and at it matched to the map, against tune on ``log`` with its poses
+    removed, per laser model."""
     blind = replace(log, poses=None, pose_kind=None)
+    on_map = matched(log, reference, grid)
     out = {}
     for kind in ("beam", "likelihood_field"):
         laser, motion = fit_reference(log, reference, grid, kind)
+        laser_m, motion_m = fit_reference(log, on_map, grid, kind)
         t = time.perf_counter()
         tuning = tune(blind, grid, kind)
         out[kind] = {
             "fit": numbers(laser, motion),
+            "fit, matched": numbers(laser_m, motion_m),
             "tune": numbers(tuning.laser, tuning.motion),
+            "held_out": {
+                "fit": held_out(laser, log, reference, grid),
+                "tune": held_out(tuning.laser, log, reference, grid),
+            },
             "rounds": [
                 numbers(r.laser, r.motion)
                 | {"held_out": r.held_out_log_likelihood_per_beam, "tracked": r.tracked_share}
@@ -128,7 +153,7 @@ def compare(log: sm.ScanLog, reference: np.ndarray, grid: sm.OccupancyGrid) -> d
             ],
             "seconds": time.perf_counter() - t,
         }
-        print(kind, out[kind]["fit"], out[kind]["tune"], flush=True)
+        print(kind, out[kind]["fit"], out[kind]["tune"], out[kind]["held_out"], flush=True)
     return out
 
 
@@ -166,6 +191,13 @@ CASES = {
 }
 
 
+def difference(key: str, got: float, value: float) -> str:
+    """Weights absolute, the rest relative."""
+    if key.startswith("z_"):
+        return f"{got - value:+.4f}"
+    return f"{100 * (got / value - 1):+.1f} %"
+
+
 def report(results) -> None:
     lines = [
         "# tune: learning without ground-truth poses",
@@ -188,18 +220,21 @@ def report(results) -> None:
                 f"tune: {len(r['rounds'])} rounds in {r['seconds']:.0f} s.",
                 "",
             ]
+            h = r["held_out"]
             lines += [
-                "| number | fit (reference poses) | tune (no poses) | difference |",
-                "|---|---|---|---|",
+                f"Held out (the odd steps at the reference poses), log-likelihood per beam: fit "
+                f"{h['fit']:.4f}, tune {h['tune']:.4f} ({h['tune'] - h['fit']:+.4f}).",
+                "",
+                "| number | fit (reference poses) | tune (no poses) | difference | fit, reference "
+                "matched to the map | tune's difference from it |",
+                "|---|---|---|---|---|---|",
             ]
             for key, value in r["fit"].items():
-                got = r["tune"][key]
-                diff = (
-                    f"{got - value:+.4f}"
-                    if key.startswith("z_")
-                    else f"{100 * (got / value - 1):+.1f} %"
+                got, on_map = r["tune"][key], r["fit, matched"][key]
+                lines.append(
+                    f"| {key} | {value:.4g} | {got:.4g} | {difference(key, got, value)} | "
+                    f"{on_map:.4g} | {difference(key, got, on_map)} |"
                 )
-                lines.append(f"| {key} | {value:.4g} | {got:.4g} | {diff} |")
             lines += ["", "| round | " + " | ".join(r["rounds"][0]) + " |"]
             lines.append("|---" * (len(r["rounds"][0]) + 1) + "|")
             for i, row in enumerate(r["rounds"], start=1):

@@ -10,6 +10,7 @@ import pytest
 import sensormodels as sm
 from sensormodels.evaluation.localization import fit_threshold, run_localization
 from sensormodels.localization import (
+    AugmentedMCL,
     KLDSampling,
     MonteCarloLocalization,
     Relocalization,
@@ -131,6 +132,37 @@ def test_augmented_mcl_injects_particles_when_the_fit_drops(intel_log):
     assert far.mean() == pytest.approx(share, abs=0.05) and far.mean() > 0.2
     with pytest.raises(sm.InvalidArgumentError, match="recovery"):
         MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), 10, recovery=(0.5, 0.1))
+
+
+def test_nav2s_recovery_averages_over_the_count_and_restarts_after_injecting(intel_log):
+    # [PR]'s w_avg is the mean likelihood; nav2's (pf.c) that over the particle count.
+    nav2 = AugmentedMCL(0.01, 0.5, nav2=True)
+    assert nav2.follow(None, np.log(2.0), 4) == pytest.approx((np.log(0.5), np.log(0.5)))
+    assert AugmentedMCL(0.01, 0.5).follow(None, np.log(2.0), 4) == pytest.approx(
+        (np.log(2.0), np.log(2.0))
+    )
+    grid = sm.build_map(intel_log, 0.05).grid
+    model = sm.LikelihoodFieldModel(
+        grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.1, intel_log.range_max, 1.0)
+    )
+    mcl = MonteCarloLocalization(
+        grid, model, sm.OdometryMotionModel(), 2000, rng=2, recovery=nav2, resample_threshold=0.0
+    )
+    here = intel_log.poses[300]
+    mcl.initialize(here, np.diag([0.02, 0.02, 0.01]) ** 2)
+    mcl.update(intel_log.scan(300))
+    mcl.particles[:, 2] += np.pi / 2  # kidnapped
+    for _ in range(4):
+        mcl.update(intel_log.scan(300))
+    assert mcl.log_w is not None and mcl.log_w[1] < mcl.log_w[0] - 1.0
+    mcl.resample()
+    assert (np.hypot(*(mcl.particles[:, :2] - here[:2]).T) > 2.0).mean() > 0.2
+    assert mcl.log_w is None  # both averages restart from the next scan's
+    mcl.update(intel_log.scan(300))
+    assert mcl.log_w[0] == mcl.log_w[1]
+    before = mcl.particles[:, 0].copy()
+    mcl.resample()  # the averages agree: nothing injected, every particle one of the cloud's
+    assert np.isin(mcl.particles[:, 0], before).all()
 
 
 def test_annealing_keeps_the_effective_sample_size(intel_log):

@@ -86,13 +86,40 @@ def test_fit_recovers_the_alphas_that_drew_the_steps():
     truth = OdometryMotionModel(0.05, 0.01, 0.02, 0.03)
     before, after, motions = simulated_steps(truth, 4000, 1)
     fit, extra = OdometryMotionModel.fit(before, after, motions)
-    assert fit.converged and extra == {} and fit.at_bounds == ()
+    assert fit.converged and fit.at_bounds == ()
+    # Clean steps: the outlier share falls to nothing and the fit is the plain Gaussian one.
+    assert extra["outlier_share"] < 1e-3
+    plain, none = OdometryMotionModel.fit(before, after, motions, outliers=False)
+    assert none == {"outlier_share": 0.0}
+    for k in range(1, 5):
+        name = f"alpha{k}"
+        assert getattr(fit.params, name) == pytest.approx(getattr(plain.params, name), 1e-3)
     for k in range(1, 5):
         assert getattr(fit.params, f"alpha{k}") == pytest.approx(getattr(truth, f"alpha{k}"), 0.15)
     # Steps drawn without noise in the turn say so: alpha1 and alpha2 fall to their bound.
     still = OdometryMotionModel(0.0, 0.0, 0.02, 0.03)
     fit = OdometryMotionModel.fit(*simulated_steps(still, 1000, 5))[0]
     assert fit.at_bounds == ("alpha1", "alpha2")
+
+
+def test_outlier_steps_leave_the_alphas_alone():
+    truth = OdometryMotionModel(0.05, 0.01, 0.02, 0.03)
+    before, after, motions = simulated_steps(truth, 4000, 6)
+    # 5 % of the steps are glitches: a reference pose that jumps up to a metre and a turn.
+    gen = np.random.default_rng(7)
+    bad = gen.random(len(after)) < 0.05
+    after[bad, :2] += gen.uniform(-1, 1, (int(bad.sum()), 2))
+    after[bad, 2] += gen.uniform(-3, 3, int(bad.sum()))
+    fit, extra = OdometryMotionModel.fit(before, after, motions)
+    assert fit.converged
+    assert extra["outlier_share"] == pytest.approx(bad.mean(), abs=0.01)
+    for k in range(1, 5):
+        assert getattr(fit.params, f"alpha{k}") == pytest.approx(getattr(truth, f"alpha{k}"), 0.15)
+    # EM never lowers the mixture's likelihood.
+    assert np.all(np.diff(fit.log_likelihood_trace) > -1e-9)
+    # The plain Gaussian fit is pulled far off by the same glitches.
+    plain = OdometryMotionModel.fit(before, after, motions, outliers=False)[0].params
+    assert plain.alpha1 > 2 * truth.alpha1 and plain.alpha2 > 5 * truth.alpha2
 
 
 def test_reference_noise_is_told_apart_from_the_motion_noise():

@@ -13,6 +13,7 @@ from sensormodels import learning, presets
 from sensormodels.evaluation.held_out import held_out_split
 from sensormodels.evaluation.nav2_mode import nav2_filter
 from sensormodels.io.amcl import AmclSettings, parameter_document, write_amcl
+from sensormodels.localization import AugmentedMCL
 from sensormodels.mapping import build_map
 from sensormodels.nav2 import Nav2Laser, Nav2LaserModel, ranking_set, translate
 
@@ -128,6 +129,10 @@ def test_a_file_reaches_nav2_mode_number_for_number(intel, tmp_path):
         assert mcl.sensor_model.laser == translation.laser  # model type included
         assert mcl.motion_model == motion and mcl.max_beams == 45
         assert mcl.kld is not None and mcl.kld.min_particles == 500 and mcl.n == 2000
+        assert mcl.recovery is None  # nav2's default alpha_slow = alpha_fast = 0
+    # A file that asks for recovery gets nav2's own (averages over the count, restarts).
+    doc = parameter_document(path) | {"recovery_alpha_slow": 0.001, "recovery_alpha_fast": 0.1}
+    assert nav2_filter(doc, grid, log, 0).recovery == AugmentedMCL(0.001, 0.1, nav2=True)
 
 
 def test_bad_nav2_numbers_are_named():

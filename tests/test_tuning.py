@@ -25,21 +25,48 @@ def test_tune_without_poses_learns_what_fit_learns_with_them(intel):
     # The poses are taken away: tune sees the scans and the raw odometry only.
     blind = replace(log, poses=None, pose_kind=None)
     tuning = tune(blind, grid, "beam", initial_pose=log.poses[0], rounds=3)
-    data = learning.beam_data(log, grid)
+    # fit at the corrected poses, on the even scans; both scored on the odd ones.
+    data = learning.beam_data(log, grid, np.arange(0, len(log), 2))
     fitted = sm.BeamParams.fit(data.z, data.z_exp, log.range_max).params
     learned = tuning.laser
     for weight in ("z_hit", "z_short", "z_max", "z_rand"):
         assert getattr(learned, weight) == pytest.approx(getattr(fitted, weight), abs=0.03)
     assert learned.sigma_hit == pytest.approx(fitted.sigma_hit, rel=0.15)
-    # The rounds track most of the log and do not lose what the first learned.
+    test = learning.beam_data(log, grid, np.arange(1, len(log), 2))
+    tuned, own = (m.logpdf(test.z, test.z_exp).mean() for m in (learned, fitted))
+    assert tuned > own - 0.01
+    # The alphas: those fit learns from the corrected poses, within 25 %.
+    alphas = learning.fit_motion(log)[0].params.document()
+    for name, value in tuning.motion.document().items():
+        assert value == pytest.approx(alphas[name], rel=0.25)
+    # The rounds track most of the log.
     assert all(r.tracked_share > 0.5 for r in tuning.rounds)
-    held = [r.held_out_log_likelihood_per_beam for r in tuning.rounds]
-    assert held[-1] >= held[0] - 0.02
     # Tracked poses are the map's: within a few cm of the corrected ones where confident.
     ok = tuning.confident
-    index = np.searchsorted(log.stamps, tuning.tracked.stamps)
+    index = np.concatenate([[0], learning.motion_steps(log)[1]])
     off = np.hypot(*(tuning.tracked.poses[ok, :2] - log.poses[index][ok, :2]).T)
     assert np.median(off) < 0.05
+
+
+def test_steps_of_a_re_anchored_log_compose_its_motions():
+    # The corrected CARMEN logs re-anchor odometry at every scan: each scan's motion runs from
+    # an anchor of its own (here far apart), so a step is the composition of its scans' motions.
+    nan = np.full(3, np.nan)
+    start = np.array([nan, [0.0, 0.0, 0.0], [10.0, 10.0, np.pi / 2]])
+    end = np.array([[5.0, 5.0, 1.0], [0.15, 0.0, 0.0], [10.0, 10.15, np.pi / 2]])
+    log = sm.ScanLog(
+        ranges=np.ones((3, 2)),
+        angle_min=0.0,
+        angle_increment=0.1,
+        range_min=0.1,
+        range_max=20.0,
+        stamps=np.arange(3.0),
+        odometry_start=start,
+        odometry_end=end,
+    )
+    steps = nav2_steps(log)  # nav2's 0.25 m: one step, from scan 0 to scan 2
+    assert len(steps) == 2
+    assert steps.odometry_motion()[1] == pytest.approx([0.3, 0.0, 0.0], abs=1e-12)
 
 
 def test_tune_refuses_a_recording_without_odometry(tmp_path, capsys):

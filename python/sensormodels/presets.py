@@ -35,6 +35,8 @@ NAV2: dict[str, Any] = {
     "max_beams": 60,
     "update_min_d": 0.25,
     "update_min_a": 0.2,
+    "recovery_alpha_slow": 0.0,
+    "recovery_alpha_fast": 0.0,
     "tempering": 1.0,
     "beam_skip_distance": 0.5,
     "beam_skip_threshold": 0.3,

@@ -16,11 +16,17 @@ How it avoids fitting its own errors:
   0.5 m), and half the scan's end points within 0.1 m of a wall at the matched pose (the scan
   fits the map there). Nothing asks the cloud's heading to be narrow: after a turn on the spot it
   is wide by the motion noise, and leaving those steps out would leave out what alpha1 and
-  alpha4 are learned from; before the filter is first confident (a global start) nothing is
-  used;
+  alpha4 are learned from; before the filter has settled (the first of :data:`SETTLED`
+  consecutive confident scans: a global start) nothing is used;
 - the laser model is fitted on every other confident scan and scored on the rest (the held-out
-  log-likelihood per beam each round reports); the alphas are learned on steps whose both ends
-  are confident.
+  log-likelihood per beam each round reports);
+- the alphas are learned on the steps whose both ends fit the map (the last test above), from
+  where the filter has settled on, whether or not the filter was confident there: its confidence
+  depends on the motion noise being learned (a cloud too narrow for a sharp turn lags behind
+  it), so selecting by it leaves out the steps that widen the alphas (on the Intel log from a
+  global start, alpha2 and alpha4 ended 28 % and 20 % lower on the confident steps). The steps
+  where the matcher found a wrong place all the same are the outliers of the alphas' fit
+  (:meth:`OdometryMotionModel.fit`).
 """
 
 from __future__ import annotations
@@ -32,7 +38,7 @@ import numpy as np
 
 from . import presets
 from .errors import InvalidArgumentError
-from .geometry import end_points
+from .geometry import compose, end_points, inverse
 from .grid import OccupancyGrid
 from .io.amcl import read_amcl, settings_for
 from .learning import beam_data, fit_laser, motion_steps
@@ -47,6 +53,9 @@ from .scan import BeamClass, ScanLog
 #: A confident scan: the cloud's largest position sd (m), the matched pose's distance from the
 #: cloud's mean (m, rad), and the share of end points within the last distance (m) of a wall.
 CONFIDENT = (0.5, 0.1, 0.05, 0.5, 0.1)
+
+#: Consecutive confident scans from which a filter has settled (about 10 m of a nav2 log).
+SETTLED = 20
 
 
 @dataclass(frozen=True)
@@ -86,12 +95,16 @@ def nav2_steps(log: ScanLog) -> ScanLog:
             f"{log.source}: no odometry (no Odometry topic, no odom -> base in /tf); "
             "tune learns the motion model from it"
         )
-    start, end, _ = motion_steps(log)
+    _, end, motion = motion_steps(log)
     if end.size == 0:
         raise InvalidArgumentError(f"{log.source}: the odometry never moves a nav2 step")
     steps = log.select(np.concatenate([[0], end]))
-    begin = np.vstack([np.full((1, 3), np.nan), log.odometry_end[start]])
-    return replace(steps, odometry_start=begin)
+    # Each step's odometry starts where its composed motion leads back from its end: a log
+    # whose odometry is re-anchored at every scan (the corrected CARMEN logs re-anchor it at
+    # the corrected pose) has no one frame to take the start's reading from, and taking it
+    # across an anchor would carry the correction into the odometry.
+    begin = compose(log.odometry_end[end], inverse(motion))
+    return replace(steps, odometry_start=np.vstack([np.full((1, 3), np.nan), begin]))
 
 
 def _filter(
@@ -122,9 +135,11 @@ def track(
     initial_pose: np.ndarray | None = None,
     rng: int = 0,
     progress: Any = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """The poses (M, 3) of ``log``'s scans localized on ``grid`` (refined to the map) and which
-    are confident (:data:`CONFIDENT`); a global start where ``initial_pose`` is None."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The poses (M, 3) of ``log``'s scans localized on ``grid`` (refined to the map), which
+    are confident (:data:`CONFIDENT`) and which fit the map (its last two); a global start
+    where ``initial_pose`` is None. Before the filter has settled (:func:`settled`) none is
+    either."""
     mcl = _filter(log, grid, laser, motion, initial_pose is None, rng)
     if initial_pose is None:
         mcl.initialize_global()
@@ -132,20 +147,34 @@ def track(
         mcl.initialize(initial_pose, np.diag(presets.NAV2_INITIAL_SD) ** 2)
     matcher, moves = refiner(grid, log.range_max), log.odometry_motion()
     walls = distance_transform(grid, unknown="free")
-    poses, confident = np.full((len(log), 3), np.nan), np.zeros(len(log), dtype=bool)
+    poses = np.full((len(log), 3), np.nan)
+    confident, fits = np.zeros(len(log), dtype=bool), np.zeros(len(log), dtype=bool)
     for k in range(len(log)):
         if k > 0 and np.isfinite(moves[k]).all():
             mcl.predict(moves[k])
         mcl.update(log.scan(k))
         mean, cov = mcl.estimate()
         poses[k] = refined(matcher, log.scan(k), mean, log.sensor_pose)
-        fits = _on_walls(log.scan(k), poses[k], log.sensor_pose, grid, walls)
-        confident[k] = _confident(mean, cov, poses[k]) and fits
+        fits[k] = _on_walls(log.scan(k), poses[k], log.sensor_pose, grid, walls)
+        confident[k] = _confident(mean, cov, poses[k]) and fits[k]
         if progress is not None:
             progress(k + 1, len(log))
-    # Nothing before the filter is first confident (a global start still searching).
-    confident[: int(np.argmax(confident)) if confident.any() else len(log)] = False
-    return poses, confident
+    # Nothing before the filter has settled (a global start still searching).
+    first = settled(confident)
+    confident[:first], fits[:first] = False, False
+    return poses, confident, fits
+
+
+def settled(confident: np.ndarray, run: int = SETTLED) -> int:
+    """The first scan of the first ``run`` consecutive confident ones (their count if none):
+    a global start is confident now and then at a wrong place before it settles (on the
+    Intel log, scans 3-6 of a global start were confident 6-18 m off)."""
+    count = 0
+    for k, c in enumerate(confident):
+        count = count + 1 if c else 0
+        if count == run:
+            return k - run + 1
+    return len(confident)
 
 
 def _confident(mean: np.ndarray, cov: np.ndarray, matched: np.ndarray) -> bool:
@@ -183,24 +212,32 @@ def _learn_laser(
     """The laser model ``kind`` fitted on scans ``fit`` of ``tracked``, and its mean
     log-likelihood per beam on scans ``held``."""
     laser = fit_laser(tracked, grid, kind, fit).params
+    return laser, log_likelihood_per_beam(laser, tracked, grid, held)
+
+
+def log_likelihood_per_beam(
+    laser: BeamParams | LikelihoodFieldParams, log: ScanLog, grid: OccupancyGrid, scans: Any
+) -> float:
+    """The mean log-likelihood per scored beam of ``laser`` on ``scans`` of ``log`` at its
+    poses."""
     if isinstance(laser, BeamParams):
-        test = beam_data(tracked, grid, held)
-        return laser, float(laser.logpdf(test.z, test.z_exp).mean())
+        test = beam_data(log, grid, scans)
+        return float(laser.logpdf(test.z, test.z_exp).mean())
     model, total, beams = laser.bind(grid), 0.0, 0
-    for k in held:
-        scan = tracked.scan(int(k))
-        pose = tracked.poses[int(k)][None]  # type: ignore[index]
-        total += float(model.log_likelihood(scan, pose, sensor_pose=tracked.sensor_pose)[0])
+    for k in scans:
+        scan = log.scan(int(k))
+        pose = log.poses[int(k)][None]  # type: ignore[index]
+        total += float(model.log_likelihood(scan, pose, sensor_pose=log.sensor_pose)[0])
         beams += model.counts(scan)["scored"]
-    return laser, total / max(beams, 1)
+    return total / max(beams, 1)
 
 
-def _learn_motion(tracked: ScanLog, confident: np.ndarray) -> OdometryMotionModel:
-    """The alphas on the steps whose both ends are confident."""
-    both = np.flatnonzero(confident[1:] & confident[:-1]) + 1
+def _learn_motion(tracked: ScanLog, fits: np.ndarray) -> OdometryMotionModel:
+    """The alphas on the steps whose both ends fit the map."""
+    both = np.flatnonzero(fits[1:] & fits[:-1]) + 1
     if both.size < 10:
         raise InvalidArgumentError(
-            f"{tracked.source}: {both.size} confidently tracked steps; too few to learn the "
+            f"{tracked.source}: {both.size} tracked steps fit the map; too few to learn the "
             "motion model (is the map the recording's, the initial pose right?)"
         )
     poses, moves = tracked.poses, tracked.odometry_motion()
@@ -226,14 +263,17 @@ def tune(
 ) -> Tuning:
     """Learn the laser model ``kind`` (``beam`` or ``likelihood_field``) and the odometry's
     alphas from ``log`` (scans and odometry, no poses needed) on ``grid``; the first round
-    localizes with the project's defaults and nav2's alphas. ``progress(round, done, total)``."""
+    localizes with the project's defaults (``localize``'s, alphas included: nav2's 0.2 make a
+    cloud so wide that the filter is seldom confident long enough to settle).
+    ``progress(round, done, total)``."""
     steps = nav2_steps(log)
-    laser: Any = read_amcl("sensormodels-defaults", log.range_max, kind).laser
-    motion, out = OdometryMotionModel(), list[TuneRound]()
+    start = read_amcl("sensormodels-defaults", log.range_max, kind)
+    laser: Any = start.laser
+    motion, out = start.motion, list[TuneRound]()
     tracked, kept = steps, np.zeros(len(steps), dtype=bool)
     for r in range(rounds):
         report = None if progress is None else (lambda d, t, r=r: progress(r, d, t))
-        poses, confident = track(steps, grid, laser, motion, initial_pose, rng, report)
+        poses, confident, fits = track(steps, grid, laser, motion, initial_pose, rng, report)
         if confident.sum() < 20 or (out and confident.mean() < 0.5 * out[-1].tracked_share):
             if out:  # this round lost the robot: keep what the rounds before learned
                 break
@@ -245,13 +285,13 @@ def tune(
         if initial_pose is None:
             # Later rounds track from where this one was first confident: a global start
             # again would test the learned (narrower) motion noise on a search it is not for.
-            steps, poses, confident = _from_first_confident(steps, poses, confident)
+            steps, poses, confident, fits = _from_first_confident(steps, poses, confident, fits)
             initial_pose = poses[0]
         tracked, kept = replace(steps, poses=poses, pose_kind="tracked"), confident
         before = _numbers(laser, motion)
         ok = np.flatnonzero(confident)
         laser, held = _learn_laser(tracked, grid, kind, ok[0::2], ok[1::2])
-        motion = _learn_motion(tracked, confident)
+        motion = _learn_motion(tracked, fits)
         out.append(TuneRound(laser, motion, held, float(confident.mean())))
         change = np.abs(_numbers(laser, motion) / np.maximum(np.abs(before), 1e-12) - 1).max()
         if r > 0 and change < tolerance:
@@ -260,11 +300,11 @@ def tune(
 
 
 def _from_first_confident(
-    steps: ScanLog, poses: np.ndarray, confident: np.ndarray
-) -> tuple[ScanLog, np.ndarray, np.ndarray]:
+    steps: ScanLog, poses: np.ndarray, confident: np.ndarray, fits: np.ndarray
+) -> tuple[ScanLog, np.ndarray, np.ndarray, np.ndarray]:
     """The steps from the first confident one on (which has no motion into it)."""
     first = int(np.argmax(confident))
     cut = steps.select(slice(first, None))
     assert cut.odometry_start is not None
     begin = np.vstack([np.full((1, 3), np.nan), cut.odometry_start[1:]])
-    return replace(cut, odometry_start=begin), poses[first:], confident[first:]
+    return replace(cut, odometry_start=begin), poses[first:], confident[first:], fits[first:]

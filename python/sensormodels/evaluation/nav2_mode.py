@@ -6,8 +6,10 @@ runs: nav2's laser scoring (:class:`~sensormodels.nav2.Nav2LaserModel`: weights 
 ``1 + sum pz^3``, or by the product for ``likelihood_field_prob``), its odometry model (``diff``:
 [PR] Table 5.6 with nav2's two deviations, the library's own), updates only where the odometry
 has moved ``update_min_d`` or turned ``update_min_a`` since the last, resampling at every update
-with KLD sampling (pf_err 0.05, pf_z 0.99, 500 to ``max_particles``), no recovery (alpha_slow
-and alpha_fast 0), no tempering, the estimate the heaviest cluster's mean; a global start
+with KLD sampling (pf_err 0.05, pf_z 0.99, 500 to ``max_particles``), recovery as nav2 makes
+it where the file sets ``recovery_alpha_slow`` / ``_fast`` (nav2's default 0: none;
+:class:`~sensormodels.localization.AugmentedMCL` with ``nav2``), no tempering, the estimate
+the heaviest cluster's mean; a global start
 spreads ``max_particles`` uniformly over the free cells (nav2's global localization), a tracking
 start draws them around the first reference pose with nav2's initial covariance (0.5 m, 0.5 m,
 pi / 12). Departures: resampling is low-variance ([PR] Table 4.4) where nav2 draws independently;
@@ -23,7 +25,7 @@ import numpy as np
 from .. import presets
 from ..grid import OccupancyGrid
 from ..learning import motion_steps, require_poses
-from ..localization import KLDSampling, MonteCarloLocalization
+from ..localization import AugmentedMCL, KLDSampling, MonteCarloLocalization
 from ..models.motion_odometry import OdometryMotionModel
 from ..nav2 import Nav2Laser, Nav2LaserModel
 from ..scan import ScanLog
@@ -40,6 +42,7 @@ def nav2_filter(
     file_range = float(full.get("laser_max_range", -1.0))
     model = Nav2LaserModel(laser, grid, file_range if file_range > 0 else log.range_max)
     motion = OdometryMotionModel(*(float(full[f"alpha{k}"]) for k in range(1, 5)))
+    slow, fast = float(full["recovery_alpha_slow"]), float(full["recovery_alpha_fast"])
     return MonteCarloLocalization(
         grid,
         model,
@@ -50,6 +53,7 @@ def nav2_filter(
         resample_threshold=1.0,
         rng=rng,
         kld=KLDSampling(min_particles=int(full["min_particles"])),
+        recovery=AugmentedMCL(slow, fast, nav2=True) if slow > 0 or fast > 0 else None,
     )
 
 

@@ -104,10 +104,16 @@ class AugmentedMCL:
     particles drawn uniformly over the free cells instead. With this package's normalised scan
     log-likelihoods the average swings by tens of nats between scans, so injections come often:
     on FR079's global starts it kept 10,000 particles spread and 3 % of scans within
-    (docs/localization.md uses :class:`Relocalization` instead)."""
+    (docs/localization.md uses :class:`Relocalization` instead).
+
+    ``nav2``: nav2_amcl's variant (``pf.c``): its w_avg is the weighted sum of the
+    likelihoods divided by the particle count (its weights sum to 1 where [PR]'s average
+    takes each as 1), and both averages restart from the next scan's after a resampling that
+    drew random particles ("to avoid spiraling off into complete randomness")."""
 
     alpha_slow: float
     alpha_fast: float
+    nav2: bool = False
 
     def __post_init__(self) -> None:
         if not 0.0 < self.alpha_slow < self.alpha_fast <= 1.0:
@@ -116,10 +122,15 @@ class AugmentedMCL:
                 "alpha_fast <= 1"
             )
 
-    def follow(self, log_w: tuple[float, float] | None, log_average: float) -> tuple[float, float]:
+    def follow(
+        self, log_w: tuple[float, float] | None, log_average: float, particles: int
+    ) -> tuple[float, float]:
         """Table 8.3 lines 8-10 in log space (the likelihoods of a whole scan overflow):
-        w <- w + alpha (w_avg - w) for the slow and the fast average; ``log_w`` is
-        (log w_slow, log w_fast), None before the first update."""
+        w <- w + alpha (w_avg - w) for the slow and the fast average, w_avg the weighted mean
+        likelihood ``log_average`` (over nav2's ``particles`` with ``nav2``); ``log_w`` is
+        (log w_slow, log w_fast), None before the first update (and after a reset)."""
+        if self.nav2:
+            log_average -= float(np.log(particles))
         if log_w is None:
             return log_average, log_average
 

@@ -184,7 +184,7 @@ class MonteCarloLocalization:
         log_mean = float(logsumexp(full))  # the weighted mean likelihood of the scan, as scored
         if self.recovery is not None:
             # The fit of the scan as scored, before any annealing changes its scale.
-            self.log_w = self.recovery.follow(self.log_w, log_mean)
+            self.log_w = self.recovery.follow(self.log_w, log_mean, len(self.particles))
         self.log_evidence += log_mean - float(logsumexp(self.log_weights))
         factor = (
             1.0 if self.min_ess is None else annealing_factor(self.log_weights, ll, self.min_ess)
@@ -241,6 +241,8 @@ class MonteCarloLocalization:
         if share > 0:
             fresh = self.rng.random(len(idx)) < share
             self.particles[fresh] = self.uniform_poses(int(fresh.sum()))
+            if self.recovery is not None and self.recovery.nav2:
+                self.log_w = None
         self.log_weights = np.full(len(idx), -np.log(len(idx)))
         self.resampled += 1
 

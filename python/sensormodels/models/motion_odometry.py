@@ -96,25 +96,36 @@ class OdometryMotionModel:
         after: npt.ArrayLike,
         motions: npt.ArrayLike,
         reference_noise: bool = False,
+        outliers: bool = True,
     ) -> tuple[FitResult[OdometryMotionModel], dict[str, float]]:
         """alpha1 .. alpha4 by maximum likelihood of [PR] Table 5.5: each step's reference poses
         ``before`` -> ``after`` (N, 3) against the odometry's motion (``motions`` (N, 3), the
         odometry's end in the frame of its start; NaN rows are skipped and counted).
 
-        Two departures from [PR] Table 5.5's density, both because the reference poses are not
-        exact (a SLAM solution jitters by a few centimetres, also where the robot stands still):
+        Three departures from [PR] Table 5.5's density, because the reference poses are not
+        exact (a SLAM solution jitters by a few centimetres and now and then jumps) and odometry
+        now and then slips:
 
         - a step's rot1 and rot2 are fitted as their sum, the whole turn, whose noise has the
           variance alpha1 (rot1^2 + rot2^2) + 2 alpha2 trans^2 under the model. Where the robot
           turns on the spot the reference's 4 cm of jitter has an arbitrary heading, which makes
           its rot1 anything up to pi (and its rot2 the opposite); the sum is unaffected;
-        - each variance (turn, translation) has a constant of the reference's own added, fitted
-          jointly and returned beside the fit (``turn_sd_rad``, ``translation_sd_m``): without
-          it a residual of 1 cm against a variance of ~0 (a still robot) would decide the fit.
+        - with ``outliers`` (the default) a step is, with a learned probability, an outlier
+          whose turn and translation errors are uniform (over a full turn, and over the range
+          of the translation errors seen): the beam model's z_rand for motions. The alphas are
+          those of the Gaussian part, which is what a filter draws from. Without it, the 4 % of
+          steps of a real log that are glitches (a corrected pose that jumps, a wheel that
+          slips) decide alpha1 and alpha4 (twice the rest's on the Intel log);
+        - with ``reference_noise`` each variance (turn, translation) has a constant of the
+          reference's own added, fitted jointly and returned beside the fit (``turn_sd_rad``,
+          ``translation_sd_m``): without it a residual of 1 cm against a variance of ~0 (a
+          still robot) would decide the fit.
 
-        The alphas are the model's. The variances are linear in all six numbers, so the residuals
-        and terms are computed once in the core; L-BFGS-B on their logs with the exact gradient.
-        ``at_bounds`` names alphas at the lower end of :data:`VARIANCE_RANGE` (0 in effect)."""
+        The variances are linear in the alphas (and constants), so the residuals and terms are
+        computed once in the core; EM over the outlier share, each M-step L-BFGS-B on the logs
+        of the variance factors with the exact gradient. The second value holds
+        ``outlier_share`` (and the reference's noise). ``at_bounds`` names alphas at the lower
+        end of :data:`VARIANCE_RANGE` (0 in effect)."""
         b, a = as_poses("before", before, finite=False), as_poses("after", after, finite=False)
         m = as_poses("motions", motions, finite=False)
         if not (len(a) == len(b) == len(m)):
@@ -124,46 +135,86 @@ class OdometryMotionModel:
         ok = np.isfinite(b).all(1) & np.isfinite(a).all(1) & np.isfinite(m).all(1)
         if not ok.any():
             raise InvalidArgumentError("motions: no step with finite poses and odometry to fit")
-        table = _core.odometry_residuals(b[ok], a[ok], m[ok])
-        errors, terms = table[:, :3], table[:, 3:].reshape(-1, 3, 4)
-        # Each step's whole turn (rot1 + rot2, its noise the sum of theirs) and its translation,
-        # each with a variance of the reference's own (the last two columns).
-        turn = np.arctan2(np.sin(errors[:, 0] + errors[:, 2]), np.cos(errors[:, 0] + errors[:, 2]))
-        residual = np.column_stack([turn, errors[:, 1]]).ravel()
-        rows = np.stack([terms[:, 0] + terms[:, 2], terms[:, 1]], axis=1).reshape(-1, 4)
-        floors = (
-            np.tile(np.eye(2), (int(ok.sum()), 1)) if reference_noise else np.zeros((len(rows), 0))
-        )
-        values, trace, converged, iterations = _fit_variances(residual, np.hstack([rows, floors]))
+        residual, rows = _turn_and_translation(b[ok], a[ok], m[ok], reference_noise)
+        values, share, trace, converged, iterations = _fit_mixture(residual, rows, outliers)
         alphas = values[:4]
         bounds = tuple(f"alpha{k + 1}" for k, v in enumerate(alphas) if v <= VARIANCE_RANGE[0] * 10)
         fit = FitResult(
             cls(*alphas), converged, iterations, trace, skipped=int((~ok).sum()), at_bounds=bounds
         )
-        if not reference_noise:
-            return fit, {}
-        return fit, {"turn_sd_rad": values[4] ** 0.5, "translation_sd_m": values[5] ** 0.5}
+        extra = {"outlier_share": share}
+        if reference_noise:
+            extra |= {"turn_sd_rad": values[4] ** 0.5, "translation_sd_m": values[5] ** 0.5}
+        return fit, extra
 
 
-def _fit_variances(
-    residual: np.ndarray, terms: np.ndarray
-) -> tuple[list[float], list[float], bool, int]:
-    """Maximum likelihood of zero-mean Gaussian residuals whose variances are ``terms @ theta``
-    (theta >= 0); theta, the mean log-likelihood per residual at each evaluation, whether
-    L-BFGS-B converged and its iterations."""
-    e2 = residual * residual
+def _turn_and_translation(
+    before: np.ndarray, after: np.ndarray, motions: np.ndarray, reference_noise: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each step's whole turn error (rot1 + rot2, its variance terms the sum of theirs) and its
+    translation error (N, 2), with their variance terms (N, 2, 4), and with
+    ``reference_noise`` a constant of the reference's own for each (N, 2, 6)."""
+    table = _core.odometry_residuals(before, after, motions)
+    errors, terms = table[:, :3], table[:, 3:].reshape(-1, 3, 4)
+    turn = np.arctan2(np.sin(errors[:, 0] + errors[:, 2]), np.cos(errors[:, 0] + errors[:, 2]))
+    residual = np.column_stack([turn, errors[:, 1]])
+    rows = np.stack([terms[:, 0] + terms[:, 2], terms[:, 1]], axis=1)
+    if reference_noise:
+        rows = np.concatenate([rows, np.broadcast_to(np.eye(2), (len(rows), 2, 2))], axis=2)
+    return residual, rows
+
+
+#: EM's limits for the outlier share: its start, its largest value, the iterations and the
+#: change of any step's responsibility that ends it.
+OUTLIER_EM = {"start": 0.05, "largest": 0.5, "iterations": 200, "tolerance": 1e-6}
+
+
+def _fit_mixture(
+    residual: np.ndarray, terms: np.ndarray, outliers: bool
+) -> tuple[list[float], float, list[float], bool, int]:
+    """Maximum likelihood of steps whose two residuals (N, 2) are zero-mean Gaussians with the
+    variances ``terms @ theta`` (terms (N, 2, K), theta >= 0), or, with ``outliers``, both
+    uniform with a learned probability. Returns theta, the outlier share, the mean
+    log-likelihood per step after each EM iteration, whether it converged and its iterations."""
+    # The outliers' density: a full turn, and the span of the translation errors (1 cm at least).
+    log_uniform = -np.log(2 * np.pi) - np.log(max(np.ptp(residual[:, 1]), 0.01))
+    inlier = np.ones(len(residual))
+    share = OUTLIER_EM["start"] if outliers else 0.0
+    x0 = np.log(np.clip(np.mean(residual**2) / np.maximum(terms.mean(axis=(0, 1)), 1e-12), 1e-6, 1))
     trace: list[float] = []
+    for iteration in range(1, int(OUTLIER_EM["iterations"]) + 1):
+        x0, converged = _weighted_variances(residual, terms, inlier, x0)
+        v = terms @ np.exp(x0)
+        gauss = -0.5 * np.sum(np.log(2 * np.pi * v) + residual**2 / v, axis=1)
+        if not outliers:
+            trace.append(float(gauss.mean()))
+            return [float(t) for t in np.exp(x0)], 0.0, trace, converged, iteration
+        a, b = np.log1p(-share) + gauss, np.log(share) + log_uniform
+        total = np.logaddexp(a, b)
+        trace.append(float(total.mean()))
+        updated = np.exp(a - total)
+        share = float(np.clip(1 - updated.mean(), 1e-9, OUTLIER_EM["largest"]))
+        change, inlier = np.abs(updated - inlier).max(), updated
+        if change < OUTLIER_EM["tolerance"]:
+            break
+    done = converged and change < OUTLIER_EM["tolerance"]
+    return [float(t) for t in np.exp(x0)], share, trace, done, iteration
+
+
+def _weighted_variances(
+    residual: np.ndarray, terms: np.ndarray, weight: np.ndarray, x0: np.ndarray
+) -> tuple[np.ndarray, bool]:
+    """The logs of theta maximizing the ``weight``-ed Gaussian log-likelihood of the residuals
+    (N, 2) with variances ``terms @ theta``, from ``x0``; and whether L-BFGS-B converged."""
+    e2 = residual * residual
 
     def negative(x: np.ndarray) -> tuple[float, np.ndarray]:
         theta = np.exp(x)
         v = terms @ theta
-        value = 0.5 * np.sum(np.log(2 * np.pi * v) + e2 / v)
-        grad = 0.5 * terms.T @ (1 / v - e2 / (v * v))
-        trace.append(-value / len(v))
+        value = 0.5 * np.sum(weight[:, None] * (np.log(2 * np.pi * v) + e2 / v))
+        grad = 0.5 * np.einsum("n,nc,nck->k", weight, 1 / v - e2 / (v * v), terms)
         return value, grad * theta
 
-    # Start with each variance factor explaining the mean square residual alone.
-    x0 = np.log(np.clip(np.mean(e2) / np.maximum(terms.mean(axis=0), 1e-12), 1e-6, 1.0))
-    bounds = [tuple(np.log(VARIANCE_RANGE))] * terms.shape[1]
+    bounds = [tuple(np.log(VARIANCE_RANGE))] * terms.shape[2]
     best = optimize.minimize(negative, x0, jac=True, method="L-BFGS-B", bounds=bounds)
-    return [float(v) for v in np.exp(best.x)], trace, bool(best.success), int(best.nit)
+    return best.x, bool(best.success)
