@@ -31,6 +31,7 @@ from sensormodels import learning, presets
 from sensormodels.evaluation.nav2_mode import run_nav2
 from sensormodels.nav2 import Nav2Laser, ranking_set, translate
 from sensormodels.nav2.export import copied, faithfulness, learned_log_likelihood
+from sensormodels.nav2.sharpness import choose_sharpness
 from sensormodels.tuning import tune
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -91,7 +92,9 @@ def files(fit: Learned) -> dict[str, dict[str, Any]]:
 
 def tuned(learn: sm.ScanLog, grid: sm.OccupancyGrid) -> dict[str, dict[str, Any]]:
     """The files ``tune`` writes from the first half's scans and odometry alone (its poses
-    removed; a global start), for each nav2 model."""
+    removed; a global start), for each nav2 model, the laser as sharp as global starts along
+    the first half allow (:mod:`sensormodels.nav2.sharpness`), and the translated laser as it
+    is."""
     blind = replace(learn, poses=None, pose_kind=None)
     out = {}
     for kind, nav2_kinds in (
@@ -104,7 +107,11 @@ def tuned(learn: sm.ScanLog, grid: sm.OccupancyGrid) -> dict[str, dict[str, Any]
         for nav2_kind in nav2_kinds:
             ranking = ranking_set(tuning.tracked, grid, scans, nav2_kind, rng=1)
             laser = translate(tuning.laser, ranking, nav2_kind).laser
-            out[f"tune: {nav2_kind}"] = laser.document() | alphas
+            sharp = choose_sharpness(laser, alphas, tuning.tracked, grid, tuning.confident)
+            print("sharpness", nav2_kind, sharp.document(), flush=True)
+            out[f"tune: {nav2_kind} (blend {sharp.blend:g})"] = sharp.laser.document() | alphas
+            if sharp.blend < 1:
+                out[f"tune: {nav2_kind}, translated (blend 1)"] = laser.document() | alphas
     return out
 
 

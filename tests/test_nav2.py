@@ -11,11 +11,12 @@ import sensormodels as sm
 from conftest import shared
 from sensormodels import learning, presets
 from sensormodels.evaluation.held_out import held_out_split
-from sensormodels.evaluation.nav2_mode import nav2_filter
 from sensormodels.io.amcl import AmclSettings, parameter_document, write_amcl
 from sensormodels.localization import AugmentedMCL
 from sensormodels.mapping import build_map
 from sensormodels.nav2 import Nav2Laser, Nav2LaserModel, ranking_set, translate
+from sensormodels.nav2.filter import nav2_filter
+from sensormodels.nav2.sharpness import blended, converged
 
 
 @pytest.fixture(scope="module")
@@ -142,3 +143,29 @@ def test_bad_nav2_numbers_are_named():
         Nav2Laser("beam", 0.5, -0.1, 0.2)
     with pytest.raises(sm.InvalidArgumentError, match="sigma_hit"):
         Nav2Laser("likelihood_field", 0.5, 0.5, 0.0)
+
+
+def test_sharpness_blends_toward_nav2s_default_laser():
+    laser = Nav2Laser("beam", 0.9, 0.01, 0.05, 0.02, 0.03, 0.5)
+    assert blended(laser, 1.0) == laser
+    defaults = Nav2Laser.from_document(presets.NAV2, "beam")
+    assert blended(laser, 0.0) == defaults
+    half = blended(laser, 0.5)
+    assert half.laser_model_type == "beam"
+    assert half.z_hit == pytest.approx((0.9 + presets.NAV2["z_hit"]) / 2)
+    assert half.sigma_hit == pytest.approx((0.05 + presets.NAV2["sigma_hit"]) / 2)
+    assert half.lambda_short == pytest.approx((0.5 + presets.NAV2["lambda_short"]) / 2)
+
+
+def test_a_global_start_has_converged_when_its_second_half_is_within():
+    reference = np.zeros((10, 3))
+    usable = np.ones(10, dtype=bool)
+    estimates = reference.copy()
+    estimates[:5] = [3.0, 0.0, 0.0]  # lost in the first half only
+    assert converged(estimates, reference, usable)
+    estimates[6] = [0.25, 0.0, 0.0]  # one of five late scans off: 80 % within
+    assert not converged(estimates, reference, usable)
+    usable[6] = False  # a scan the reference is not sure of does not count
+    assert converged(estimates, reference, usable)
+    estimates[5:, 2] = 0.2  # turned by 0.2 rad: not within
+    assert not converged(estimates, reference, usable)

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 
 import numpy as np
@@ -12,6 +13,7 @@ import sensormodels as sm
 from conftest import DATA
 from sensormodels import learning
 from sensormodels.cli import main
+from sensormodels.io.amcl import parameter_document
 from sensormodels.tuning import nav2_steps, tune
 
 
@@ -95,3 +97,32 @@ def test_tune_refuses_a_map_it_cannot_decode(tmp_path, capsys):
     log = str(DATA / "carmen" / "intel-corrected.log.gz")
     assert main(["tune", log, "--map", str(tmp_path / "m.yaml")]) == 2
     assert "cannot decode map image" in capsys.readouterr().err
+
+
+def test_tune_writes_the_file_and_reports_its_rounds(intel, tmp_path, capsys):
+    log, _ = intel
+    out = tmp_path / "amcl.yaml"
+    grid = tmp_path / "m.yaml"
+    source = str(DATA / "carmen" / "intel-corrected.log.gz")
+    assert main(["map", "build", source, "--out", str(grid)]) == 0
+    capsys.readouterr()
+    pose = [str(v) for v in log.poses[0]]
+    args = ["tune", source, "--map", str(grid), "--initial-pose", *pose, "--rounds", "2"]
+    assert main([*args, "--global-starts", "1", "--out", str(out), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["laser_model_type"] == "likelihood_field_prob"
+    assert 1 <= len(report["rounds"]) <= 2
+    for r in report["rounds"]:
+        assert set(r) == {"params", "held_out_log_likelihood_per_beam", "tracked_share"}
+        assert {"z_hit", "z_rand", "sigma_hit", "alpha1", "alpha4"} <= set(r["params"])
+    names = {"z_hit", "z_rand", "sigma_hit", "laser_likelihood_max_dist"}
+    assert names | {f"alpha{k}" for k in range(1, 5)} <= set(report["params"])
+    # The blend chosen is one tried, and the file holds exactly the reported numbers.
+    sharpness = report["nav2"]["sharpness"]
+    assert sharpness["blend"] in [c["blend"] for c in sharpness["candidates"]]
+    written = parameter_document(out)
+    assert written["laser_model_type"] == report["params"].pop("laser_model_type")
+    for key, value in report["params"].items():
+        assert written[key] == pytest.approx(value, rel=1e-9)
+    assert main([*args, "--global-starts", "-1"]) == 2
+    assert "--global-starts: -1" in capsys.readouterr().err

@@ -11,9 +11,11 @@ from rich.console import Console
 from rich.progress import Progress
 
 from .cli_args import add_log_argument, read_log_of
+from .errors import InvalidArgumentError
 from .grid import OccupancyGrid
 from .io.amcl import AmclSettings, write_amcl
 from .nav2 import ranking_set, translate
+from .nav2.sharpness import choose_sharpness
 from .tuning import Tuning, tune
 
 console = Console(stderr=True)
@@ -40,6 +42,12 @@ def _rounds(tuning: Tuning) -> list[dict[str, Any]]:
 
 
 def cmd_tune(args: argparse.Namespace) -> dict[str, Any]:
+    for name, value, least in (
+        ("--rounds", args.rounds, 1),
+        ("--global-starts", args.global_starts, 0),
+    ):
+        if value < least:
+            raise InvalidArgumentError(f"{name}: {value}; expected an integer >= {least}")
     log, grid = read_log_of(args), OccupancyGrid.from_yaml(args.map)
     kind = "beam" if args.model == "beam" else "likelihood_field"
     nav2_kind = "beam" if kind == "beam" else args.nav2_model
@@ -56,15 +64,23 @@ def cmd_tune(args: argparse.Namespace) -> dict[str, Any]:
         scans = scans[np.unique(np.linspace(0, scans.size - 1, min(300, scans.size)).astype(int))]
         ranking = ranking_set(tuning.tracked, grid, scans, nav2_kind)
         translation = translate(tuning.laser, ranking, nav2_kind)
+        alphas = tuning.motion.document()
+        laser, sharpness = translation.laser, None
+        if args.global_starts > 0:
+            bar.update(task, description="global starts in nav2 mode: how sharp the laser may be")
+            sharpness = choose_sharpness(
+                laser, alphas, tuning.tracked, grid, tuning.confident, args.global_starts, args.seed
+            )
+            laser = sharpness.laser
     if args.out:
         settings = AmclSettings(tuning.laser, tuning.motion)
-        write_amcl(args.out, settings, "ros1" if args.ros1 else "nav2", translation.laser)
-    alphas = tuning.motion.document()
+        write_amcl(args.out, settings, "ros1" if args.ros1 else "nav2", laser)
     return {
         "laser_model_type": nav2_kind,
-        "params": translation.laser.document() | alphas,
+        "params": laser.document() | alphas,
         "rounds": _rounds(tuning),
-        "nav2": translation.document(),
+        "nav2": translation.document()
+        | {"sharpness": None if sharpness is None else sharpness.document()},
         "steps": len(tuning.tracked),
     }
 
@@ -92,6 +108,13 @@ def add_tune(sub: Any, run: Any) -> None:
         help="where the recording starts on the map (default: found by global localization)",
     )
     p.add_argument("--rounds", type=int, default=5, help="at most this many rounds")
+    p.add_argument(
+        "--global-starts",
+        type=int,
+        default=3,
+        help="global starts in nav2 mode that choose how sharp the file's laser may be "
+        "(sensormodels.nav2.sharpness; 0: the translated laser as it is, for tracking only)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", help="write the amcl parameter file here")
     p.add_argument("--ros1", action="store_true", help="write ROS 1 amcl's names")

@@ -241,7 +241,7 @@ def write_amcl(
 
 def parameter_document(path: str | Path) -> dict[str, Any]:
     """The parameters of a nav2, ROS 1 or flat amcl file under nav2's names, as written: what
-    nav2 mode reads (:func:`sensormodels.evaluation.nav2_mode.run_nav2`)."""
+    nav2 mode reads (:func:`sensormodels.nav2.filter.nav2_filter`)."""
     file = Path(path)
     if not file.is_file():
         raise InvalidArgumentError(f"params: {path}: not a file")

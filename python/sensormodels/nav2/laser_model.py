@@ -1,5 +1,5 @@
 """nav2_amcl's laser scoring as a measurement model of the contract, so that the particle filter
-runs in nav2's arithmetic (:func:`sensormodels.evaluation.nav2_mode.run_nav2`).
+runs in nav2's arithmetic (:func:`sensormodels.nav2.filter.nav2_filter`).
 
 What nav2 does before scoring, reproduced here: its laser callback turns readings at or below
 range_min into range_max; it uses every ``(K - 1) // (max_beams - 1)``-th beam; the beam model

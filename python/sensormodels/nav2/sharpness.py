@@ -1,0 +1,96 @@
+"""How sharp a nav2 file's laser may be: the blend of the translated laser (:mod:`.export`)
+with nav2's default laser that still finds the robot from a global start in nav2 mode, on the
+recording itself.
+
+The translation makes nav2's factor as sharp as the learned model says the scans are, which
+is what tracking wants. nav2 has no annealing: a global start puts its 2,000 particles about
+0.5 m and several degrees apart on a large floor, and a factor that sharp gives the one near
+the robot no more weight than a lucky one elsewhere, so the cloud settles on a wrong place
+(FR079's second half: the translated beam and field files found the robot from 1 of 4 global
+starts, nav2's default laser with the learned alphas from 4 of 4). The file's laser is
+therefore the sharpest of the blends ``t * translated + (1 - t) * nav2's default``, number by
+number, ``t`` in :data:`BLENDS`, that converges on every one of a few global starts along the
+recording (the poses ``tune`` tracked are the reference); where none does, the one that
+converges on the most (the sharper on ties).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .. import presets
+from ..grid import OccupancyGrid
+from ..scan import ScanLog
+from .filter import follow
+from .scoring import Nav2Laser
+
+#: The blends tried, sharpest first (1: the translated laser; 0: nav2's default laser).
+BLENDS = (1.0, 0.5, 0.25, 0.1, 0.0)
+
+#: A global start has converged when the estimate is within these (m, rad) of the reference
+#: on this share of the reference's scans in the run's second half.
+CONVERGED = (0.2, 0.1, 0.9)
+
+
+@dataclass(frozen=True)
+class Sharpness:
+    """The blend chosen, its laser, and each blend tried with its global starts converged."""
+
+    laser: Nav2Laser
+    blend: float
+    candidates: list[dict[str, Any]] = field(default_factory=list)
+
+    def document(self) -> dict[str, Any]:
+        """The report: the blend and the candidates (``blend``, ``global_converged``,
+        ``global_starts``)."""
+        return {"blend": self.blend, "candidates": self.candidates}
+
+
+def blended(laser: Nav2Laser, t: float) -> Nav2Laser:
+    """``t * laser + (1 - t) * nav2's default`` for each of the model's numbers."""
+    defaults = Nav2Laser.from_document(presets.NAV2, laser.laser_model_type)
+    keys = [k for k in laser.document() if k != "laser_model_type"]
+    return laser.with_values(
+        **{k: t * getattr(laser, k) + (1 - t) * getattr(defaults, k) for k in keys}
+    )
+
+
+def converged(estimates: np.ndarray, reference: np.ndarray, usable: np.ndarray) -> bool:
+    """Whether ``estimates`` (K, 3) are within :data:`CONVERGED` of ``reference`` on its
+    ``usable`` scans of the second half."""
+    metres, radians, share = CONVERGED
+    off = estimates - reference
+    turn = np.abs(np.arctan2(np.sin(off[:, 2]), np.cos(off[:, 2])))
+    good = (np.hypot(off[:, 0], off[:, 1]) < metres) & (turn < radians)
+    late = usable & (np.arange(len(usable)) >= len(usable) // 2)
+    return bool(late.any() and good[late].mean() >= share)
+
+
+def choose_sharpness(
+    laser: Nav2Laser,
+    alphas: dict[str, float],
+    log: ScanLog,
+    grid: OccupancyGrid,
+    usable: np.ndarray,
+    starts: int = 3,
+    rng: int = 0,
+) -> Sharpness:
+    """The sharpest blend of ``laser`` (with the ``alphas``) that converges on all ``starts``
+    global starts in nav2 mode along ``log`` (its poses the reference where ``usable``)."""
+    assert log.poses is not None
+    best, rows = (-1, 0.0), []
+    for t in BLENDS:
+        doc = blended(laser, t).document() | alphas
+        count = 0
+        for seed in range(starts):
+            scans, estimates, _ = follow(log, grid, doc, None, rng + seed)
+            count += converged(estimates, log.poses[scans], usable[scans])
+        rows.append({"blend": t, "global_converged": count, "global_starts": starts})
+        if count > best[0]:
+            best = (count, t)
+        if count == starts:
+            break
+    return Sharpness(blended(laser, best[1]), best[1], rows)
