@@ -181,3 +181,13 @@ def test_localize_json(tmp_path, capsys):
     bag = str(DATA / "bags" / "laser_scan_matcher_demo.bag")
     assert main(["localize", bag, "--map", str(tmp_path / "m.yaml")]) == 2
     assert "no reliable poses" in capsys.readouterr().err
+
+
+def test_localize_global_alone_converges(tmp_path, capsys):
+    # --global and nothing else: the global-start settings are the defaults.
+    log = str(DATA / "carmen" / "intel-corrected.log.gz")
+    assert main(["map", "build", log, "--out", str(tmp_path / "m.yaml")]) == 0
+    capsys.readouterr()
+    assert main(["localize", log, "--map", str(tmp_path / "m.yaml"), "--global", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["converged"] and info["rmse_m"] < 0.1

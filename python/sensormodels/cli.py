@@ -282,16 +282,24 @@ def cmd_match(args: argparse.Namespace) -> int:
 def cmd_localize(args: argparse.Namespace) -> int:
     from . import presets
     from .evaluation.localization import run_localization
-    from .io.amcl import read_amcl
+    from .io.amcl import read_amcl, settings_for
     from .learning import require_poses
     from .localization import KLDSampling, Relocalization
 
     if args.gif_every < 1:
         raise SensorModelsError(f"--gif-every: {args.gif_every}; expected at least 1 scan")
     log = read_log_of(args)
-    # Keys a file leaves out are the project's tracking settings (sensormodels-defaults).
-    spec = args.params or "sensormodels-defaults"
-    settings = read_amcl(spec, log.range_max, args.model, base=presets.TRACKING)
+    # Keys a file leaves out are the project's tracking settings (sensormodels-defaults), and
+    # for a global start its global-start settings (docs/localization.md).
+    glob = presets.GLOBAL_START if args.global_start else {}
+    if args.params is None:
+        laser = read_amcl("sensormodels-defaults", log.range_max, args.model).laser
+        settings = settings_for(laser, glob)
+    else:
+        settings = read_amcl(args.params, log.range_max, args.model, base=presets.TRACKING | glob)
+    particles = args.particles if args.particles is not None else (10_000 if glob else 5_000)
+    kld = KLDSampling(**presets.GLOBAL_KLD) if glob else (KLDSampling() if args.kld else None)
+    min_ess = args.min_ess if args.min_ess is not None else (0.3 if args.global_start else None)
     grid = OccupancyGrid.from_yaml(args.map)
     reference = require_poses(log)
     frames: list[Any] = []
@@ -307,14 +315,14 @@ def cmd_localize(args: argparse.Namespace) -> int:
             log,
             grid,
             settings,
-            args.particles,
+            particles,
             args.global_start,
             args.seed,
             progress=lambda done, total: bar.update(task, completed=done),
             refine=not args.no_refine,
-            kld=KLDSampling() if args.kld else None,
+            kld=kld,
             on_step=record,
-            min_ess=args.min_ess,
+            min_ess=min_ess,
             relocalize=None if args.relocalize is None else Relocalization(args.relocalize),
         )
     if args.plot:
@@ -436,18 +444,32 @@ def _add_localize(sub: Any) -> None:
         help="settings file (fit --out, a nav2 or ROS 1 amcl yaml: its laser_model_type is "
         "used) or a preset: nav2-defaults, ros1-defaults, sensormodels-defaults",
     )
-    loc.add_argument("--particles", type=int, default=5000)
-    loc.add_argument("--global", dest="global_start", action="store_true", help="global start")
+    loc.add_argument(
+        "--particles", type=int, help="particles (default 5,000; a global start 10,000)"
+    )
+    loc.add_argument(
+        "--global",
+        dest="global_start",
+        action="store_true",
+        help="global start, with the global-start settings where not given (presets."
+        "GLOBAL_START's odometry noise, beams and tempering, --min-ess 0.3, KLD sampling from "
+        "3,000 particles)",
+    )
     loc.add_argument("--seed", type=int, default=0)
     loc.add_argument("--json", action="store_true")
     loc.add_argument("--plot", help="write the estimated trajectory over the map (PNG)")
     loc.add_argument("--gif", help="write an animation of the particle cloud (GIF)")
     loc.add_argument("--gif-every", type=int, default=5, help="scans between GIF frames")
-    loc.add_argument("--kld", action="store_true", help="KLD-adaptive particle count")
+    loc.add_argument(
+        "--kld",
+        action="store_true",
+        help="KLD-adaptive particle count from nav2's 500 (a global start: always, from 3,000)",
+    )
     loc.add_argument(
         "--min-ess",
         type=float,
-        help="anneal updates to keep this fraction of the particles effective (global starts: 0.3)",
+        help="anneal updates to keep this fraction of the particles effective (default: none; "
+        "a global start 0.3)",
     )
     loc.add_argument(
         "--relocalize",

@@ -263,13 +263,17 @@ def tune(
 ) -> Tuning:
     """Learn the laser model ``kind`` (``beam`` or ``likelihood_field``) and the odometry's
     alphas from ``log`` (scans and odometry, no poses needed) on ``grid``; the first round
-    localizes with the project's defaults (``localize``'s, alphas included: nav2's 0.2 make a
-    cloud so wide that the filter is seldom confident long enough to settle).
+    localizes with the project's default laser, and from a global start with nav2's alphas
+    (0.2: a search needs the wide motion noise; with the project's 0.1 / 0.005 / 0.01 / 0.01
+    the likelihood field's global start on the Intel log's first half never found the robot),
+    from ``initial_pose`` with the project's alphas (nav2's make the cloud too wide to be
+    confident :data:`SETTLED` scans running).
     ``progress(round, done, total)``."""
     steps = nav2_steps(log)
     start = read_amcl("sensormodels-defaults", log.range_max, kind)
     laser: Any = start.laser
-    motion, out = start.motion, list[TuneRound]()
+    motion = OdometryMotionModel() if initial_pose is None else start.motion
+    out = list[TuneRound]()
     tracked, kept = steps, np.zeros(len(steps), dtype=bool)
     for r in range(rounds):
         report = None if progress is None else (lambda d, t, r=r: progress(r, d, t))
