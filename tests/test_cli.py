@@ -18,7 +18,7 @@ def test_log_info_json(capsys):
         "scans": 910,
         "beams": 180,
         "range_max": 81.83,
-        "odometry": True,
+        "odometry": "present",
     }
     assert info["angle_min"] == -1.5707963267948966
     assert abs(info["angle_increment"] - 0.017453292519943295) < 1e-15

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -41,3 +43,19 @@ def test_scan_whose_ranges_do_not_match_its_angles():
         sm.LaserScan.from_angles([1, 2, 3], [0.0, 0.1])
     scan = sm.LaserScan.from_angles([1, 2], [0.5, 0.7], range_max=4.0)
     assert scan.angle_increment == pytest.approx(0.2) and scan.range_max == 4.0
+
+
+def test_odometry_that_never_moves_is_reported_absent(intel_log):
+    assert intel_log.odometry_status() == "present"
+    # ODOM lines that only repeat the corrected pose: the odometry stands still while the
+    # robot drives.
+    frozen = dataclasses.replace(
+        intel_log, odometry_start=intel_log.poses.copy(), odometry_end=intel_log.poses.copy()
+    )
+    assert frozen.odometry_status() == "absent"
+    assert dataclasses.replace(
+        intel_log, odometry_start=None, odometry_end=None
+    ).odometry_status() == ("absent")
+    # A robot that stands still most of the time is not absent odometry.
+    parked = dataclasses.replace(frozen, poses=np.repeat(intel_log.poses[:1], len(intel_log), 0))
+    assert parked.odometry_status() == "present"

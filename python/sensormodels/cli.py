@@ -36,7 +36,7 @@ def _log_info(log: ScanLog) -> dict[str, Any]:
         "angle_min": log.angle_min,
         "angle_increment": log.angle_increment,
         "range_max": log.range_max,
-        "odometry": log.odometry_end is not None,
+        "odometry": log.odometry_status(),
         "poses": log.pose_kind,
         "sensor_pose": [float(v) for v in log.sensor_pose],
         "skipped": log.skipped,

@@ -245,6 +245,25 @@ class ScanLog:
             motion[ok] = relative(self.odometry_start[ok], self.odometry_end[ok])
         return motion
 
+    def odometry_status(self) -> str:
+        """``"present"``, or ``"absent"`` where the log has no odometry or its odometry never
+        moves: 90 % or more of the motions into the scans zero (1e-9) while the reference
+        poses (where the log has them) move on most of those steps. Some logs carry ODOM
+        lines that only repeat the corrected pose (an anchor and nothing after it), which
+        read as odometry that stands still while the robot drives."""
+        if self.odometry_start is None or self.odometry_end is None:
+            return "absent"
+        motion = self.odometry_motion()
+        finite = np.isfinite(motion).all(axis=1)
+        still = finite & (np.abs(motion) < 1e-9).all(axis=1)
+        if not finite.any() or still.sum() < 0.9 * finite.sum():
+            return "absent" if not finite.any() else "present"
+        if self.poses is None:
+            return "absent"
+        steps = np.flatnonzero(still[1:]) + 1
+        moved = np.hypot(*(self.poses[steps, :2] - self.poses[steps - 1, :2]).T) > 0.01
+        return "absent" if moved.mean() > 0.5 else "present"
+
     def select(self, indices: Sequence[int] | np.ndarray | slice) -> ScanLog:
         """The log restricted to some scans (in the given order)."""
         pick = np.arange(len(self))[indices]
