@@ -9,7 +9,7 @@ import pytest
 
 import sensormodels as sm
 from conftest import DATA, real
-from sensormodels.io.carmen import infer_geometry
+from sensormodels.io.carmen import infer_geometry, infer_no_return_code, jittered_codes
 
 # (file, scans, beams, no-return code, degrees per beam) from ../shared/data/SOURCES.md.
 LOGS = [
@@ -156,3 +156,21 @@ def test_log_without_lasers(tmp_path):
     path.write_text("ODOM 0 0 0 0 0 0 1 h 1\n")
     with pytest.raises(sm.FileFormatError, match="no ROBOTLASER1 or FLASER records"):
         sm.read_log(path)
+
+
+def test_jittered_no_return_codes_are_found_beside_the_code():
+    gen = np.random.default_rng(0)
+    # Real readings over 0-60 m at the laser's 1 cm, a far wall at 45 m spread over its
+    # centimetres, the code 51.15 and two jittered codes beside it.
+    real = np.round(gen.uniform(0.0, 60.0, 200_000), 2)
+    wall = np.round(gen.normal(45.0, 0.02, 3_000), 2)
+    codes = np.r_[np.full(5_000, 51.15), np.full(300, 51.14), np.full(200, 50.0)]
+    ranges = np.concatenate([real, wall, codes])
+    code = infer_no_return_code(ranges)
+    assert code == 51.15
+    finite = ranges[ranges < code]
+    assert sorted(jittered_codes(finite, code)) == [50.0, 51.14]
+    # Without jitter nothing else is taken: a wall is not a code.
+    clean = np.concatenate([real, wall, np.full(5_000, 51.15)])
+    assert jittered_codes(clean[clean < 51.15], 51.15) == []
+    assert jittered_codes(wall, 45.0) == []

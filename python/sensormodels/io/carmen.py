@@ -16,6 +16,9 @@ Record layouts (CARMEN's logger):
 Lasers report "no return" as a magic reading (SICK LMS: 81.83 or 81.91 m; some logs cap at
 50.0 m). Readings at or above that code become +inf (REP-117). By default the code is the most
 frequent reading of 20 m or more (it must occur at least 10 times); ``no_return_range`` sets it.
+Codes jitter (51.14 beside 51.15, 50.0 beside 51.15, 81.83 beside 81.91): with the code
+inferred, readings within 2 m of it that repeat one value far more often than the readings
+around them are codes too (:func:`jittered_codes`), mapped to +inf and counted in the notes.
 
 "Corrected" logs (the Radish / Freiburg ones in ``data/``) keep the SLAM-corrected pose in the
 FLASER pose fields; the ODOM just before a FLASER holds the odometry-propagated pose, and an ODOM
@@ -43,6 +46,10 @@ LASER_MESSAGES = ("FLASER", "RLASER", "ROBOTLASER1", "ROBOTLASER2")
 #: Minimum number of repetitions for a reading to be taken as the no-return code.
 NO_RETURN_MIN_COUNT = 10
 NO_RETURN_MIN_RANGE = 20.0
+#: How far (m) beside the no-return code a jittered code may lie, and how many times as frequent
+#: as its neighbouring readings it must be (:func:`jittered_codes`).
+NO_RETURN_JITTER = 2.0
+NO_RETURN_SPIKE = 5
 
 
 def _lines(path: Path) -> Iterator[tuple[int, list[str]]]:
@@ -144,6 +151,25 @@ def infer_no_return_code(ranges: np.ndarray) -> float | None:
     values, counts = np.unique(long, return_counts=True)
     best = int(np.argmax(counts))
     return float(values[best]) if counts[best] >= NO_RETURN_MIN_COUNT else None
+
+
+def jittered_codes(ranges: np.ndarray, code: float) -> list[float]:
+    """Readings beside the no-return ``code`` that are codes too (a laser's code with jitter:
+    51.14 beside 51.15, 50.0 beside 51.15, 81.83 beside 81.91): within
+    :data:`NO_RETURN_JITTER` m of it, repeated :data:`NO_RETURN_MIN_COUNT` times or more, and
+    a spike, :data:`NO_RETURN_SPIKE` times as frequent as each reading within 2 cm of it (the
+    code aside): a wall far away spreads its readings over neighbouring centimetres with the
+    laser's noise, a code repeats one value."""
+    near = ranges[np.isfinite(ranges) & (np.abs(ranges - code) <= NO_RETURN_JITTER + 0.05)]
+    values, counts = np.unique(near, return_counts=True)
+    out = []
+    for v, c in zip(values, counts, strict=True):
+        if v == code or c < NO_RETURN_MIN_COUNT or abs(v - code) > NO_RETURN_JITTER:
+            continue
+        around = (np.abs(values - v) <= 0.025) & (values != v) & (values != code)
+        if c >= NO_RETURN_SPIKE * max(int(counts[around].max(initial=0)), 1):
+            out.append(float(v))
+    return out
 
 
 class _Records:
@@ -262,6 +288,11 @@ def _assemble(
         ranges[ranges >= code] = np.inf
         range_max = float(code)
         notes.append(f"readings >= {code} m mapped to +inf (no return)")
+        jitter = [] if no_return_range is not None else jittered_codes(ranges, code)
+        for v in jitter:
+            hits = int((ranges == v).sum())
+            ranges[ranges == v] = np.inf
+            notes.append(f"{hits} readings of {v} m mapped to +inf (no-return code beside {code})")
     else:
         range_max = float(np.nextafter(np.nanmax(ranges), np.inf))
         notes.append("no no-return code found; range_max is just above the longest reading")
