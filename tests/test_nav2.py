@@ -157,15 +157,17 @@ def test_sharpness_blends_toward_nav2s_default_laser():
     assert half.lambda_short == pytest.approx((0.5 + presets.NAV2["lambda_short"]) / 2)
 
 
-def test_a_global_start_has_converged_when_its_second_half_is_within():
-    reference = np.zeros((10, 3))
-    usable = np.ones(10, dtype=bool)
+def test_a_global_start_has_converged_when_it_ends_within():
+    reference = np.zeros((40, 3))
+    usable = np.ones(40, dtype=bool)
     estimates = reference.copy()
-    estimates[:5] = [3.0, 0.0, 0.0]  # lost in the first half only
+    estimates[:36] = [3.0, 0.0, 0.0]  # lost until the last tenth
     assert converged(estimates, reference, usable)
-    estimates[6] = [0.25, 0.0, 0.0]  # one of five late scans off: 80 % within
+    estimates[36:38] = [0.25, 0.0, 0.0]  # two of the last four off: 50 % within
     assert not converged(estimates, reference, usable)
-    usable[6] = False  # a scan the reference is not sure of does not count
+    usable[36] = False  # a scan the reference is not sure of does not count: 67 %
+    assert not converged(estimates, reference, usable)
+    estimates[37] = 0.0  # 3 of 3 usable within
     assert converged(estimates, reference, usable)
-    estimates[5:, 2] = 0.2  # turned by 0.2 rad: not within
+    estimates[36:, 2] = 0.2  # turned by 0.2 rad: not within
     assert not converged(estimates, reference, usable)

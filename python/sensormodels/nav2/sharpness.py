@@ -9,9 +9,9 @@ the robot no more weight than a lucky one elsewhere, so the cloud settles on a w
 (FR079's second half: the translated beam and field files found the robot from 1 of 4 global
 starts, nav2's default laser with the learned alphas from 4 of 4). The file's laser is
 therefore the sharpest of the blends ``t * translated + (1 - t) * nav2's default``, number by
-number, ``t`` in :data:`BLENDS`, that converges on every one of a few global starts along the
-recording (the poses ``tune`` tracked are the reference); where none does, the one that
-converges on the most (the sharper on ties).
+number, ``t`` in :data:`BLENDS`, that converges (:data:`CONVERGED`) on every one of a few
+global starts along the recording (the poses ``tune`` tracked are the reference); where none
+does, the one that converges on the most (the sharper on ties).
 """
 
 from __future__ import annotations
@@ -31,8 +31,9 @@ from .scoring import Nav2Laser
 BLENDS = (1.0, 0.5, 0.25, 0.1, 0.0)
 
 #: A global start has converged when the estimate is within these (m, rad) of the reference
-#: on this share of the reference's scans in the run's second half.
-CONVERGED = (0.2, 0.1, 0.9)
+#: on this share of the reference's usable scans in the run's last tenth: it has the robot at
+#: the end (nav2 mode on FR079 is within 0.2 m on about half of the scans even when it has).
+CONVERGED = (0.2, 0.1, 0.75)
 
 
 @dataclass(frozen=True)
@@ -60,12 +61,12 @@ def blended(laser: Nav2Laser, t: float) -> Nav2Laser:
 
 def converged(estimates: np.ndarray, reference: np.ndarray, usable: np.ndarray) -> bool:
     """Whether ``estimates`` (K, 3) are within :data:`CONVERGED` of ``reference`` on its
-    ``usable`` scans of the second half."""
+    ``usable`` scans of the last tenth."""
     metres, radians, share = CONVERGED
     off = estimates - reference
     turn = np.abs(np.arctan2(np.sin(off[:, 2]), np.cos(off[:, 2])))
     good = (np.hypot(off[:, 0], off[:, 1]) < metres) & (turn < radians)
-    late = usable & (np.arange(len(usable)) >= len(usable) // 2)
+    late = usable & (np.arange(len(usable)) >= len(usable) - max(len(usable) // 10, 1))
     return bool(late.any() and good[late].mean() >= share)
 
 
