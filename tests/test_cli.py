@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 import sensormodels as sm
@@ -189,5 +190,31 @@ def test_localize_global_alone_converges(tmp_path, capsys):
     assert main(["map", "build", log, "--out", str(tmp_path / "m.yaml")]) == 0
     capsys.readouterr()
     assert main(["localize", log, "--map", str(tmp_path / "m.yaml"), "--global", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["converged"] and info["rmse_m"] < 0.1
+
+
+def test_localize_refuses_absent_odometry_and_takes_laser_odometry(intel_log, tmp_path, capsys):
+    # A CARMEN log whose every ODOM is an anchor equal to the corrected pose: its odometry
+    # never moves (absent) while the poses drive.
+    path = tmp_path / "no-odom.log"
+    lines = []
+    for k in range(40):
+        r = " ".join(f"{v:.3f}" for v in np.nan_to_num(intel_log.ranges[k], posinf=81.83))
+        x, y, t = intel_log.poses[k]
+        lines.append(f"FLASER 180 {r} {x} {y} {t} {x} {y} {t} {k}.0 host {k}.0")
+        lines.append(f"ODOM {x} {y} {t} 0 0 0 0 host {k}.0")
+    path.write_text("\n".join(lines) + "\n")
+    grid = tmp_path / "m.yaml"
+    assert (
+        main(["map", "build", str(DATA / "carmen" / "intel-corrected.log.gz"), "--out", str(grid)])
+        == 0
+    )
+    assert main(["log", "info", str(path), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out.splitlines()[-1])["odometry"] == "absent"
+    argv = ["localize", str(path), "--map", str(grid), "--json"]
+    assert main(argv) == 2
+    assert "odometry is absent" in capsys.readouterr().err
+    assert main([*argv, "--motion", "laser"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["converged"] and info["rmse_m"] < 0.1

@@ -279,27 +279,54 @@ def cmd_match(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_localize(args: argparse.Namespace) -> int:
+def _motion_source(log: ScanLog, motion: str) -> ScanLog:
+    """``log`` with the motion source ``localize`` was asked for: its odometry, refused where
+    it is absent (it never moves: the filter would not follow the robot), or laser odometry."""
+    if motion == "laser":
+        from .matching import with_laser_odometry
+
+        with Progress(console=console, transient=True) as bar:
+            task = bar.add_task("laser odometry", total=len(log))
+            return with_laser_odometry(log, lambda done, total: bar.update(task, completed=done))
+    if log.odometry_status() == "absent":
+        raise InvalidArgumentError(
+            f"{log.source}: its odometry is absent (none, or it never moves while the robot "
+            "drives); --motion laser localizes with scan matching's motions instead"
+        )
+    return log
+
+
+def _localize_settings(args: argparse.Namespace, max_range: float) -> tuple[Any, int, Any, Any]:
+    """The filter's settings, particle count, KLD sampling and annealing for ``localize``.
+    Keys a file leaves out are the project's tracking settings (sensormodels-defaults), and for
+    a global start its global-start settings (docs/localization.md)."""
     from . import presets
-    from .evaluation.localization import run_localization
     from .io.amcl import read_amcl, settings_for
+    from .localization import KLDSampling
+
+    glob = presets.GLOBAL_START if args.global_start else {}
+    if args.params is None:
+        laser = read_amcl("sensormodels-defaults", max_range, args.model).laser
+        settings = settings_for(laser, glob)
+    else:
+        settings = read_amcl(args.params, max_range, args.model, base=presets.TRACKING | glob)
+    particles = args.particles if args.particles is not None else (10_000 if glob else 5_000)
+    kld = KLDSampling(**presets.GLOBAL_KLD) if glob else (KLDSampling() if args.kld else None)
+    min_ess = args.min_ess if args.min_ess is not None else (0.3 if glob else None)
+    return settings, particles, kld, min_ess
+
+
+def cmd_localize(args: argparse.Namespace) -> int:
+    from .evaluation.localization import run_localization
     from .learning import require_poses
-    from .localization import KLDSampling, Relocalization
+    from .localization import Relocalization
 
     if args.gif_every < 1:
         raise SensorModelsError(f"--gif-every: {args.gif_every}; expected at least 1 scan")
     log = read_log_of(args)
-    # Keys a file leaves out are the project's tracking settings (sensormodels-defaults), and
-    # for a global start its global-start settings (docs/localization.md).
-    glob = presets.GLOBAL_START if args.global_start else {}
-    if args.params is None:
-        laser = read_amcl("sensormodels-defaults", log.range_max, args.model).laser
-        settings = settings_for(laser, glob)
-    else:
-        settings = read_amcl(args.params, log.range_max, args.model, base=presets.TRACKING | glob)
-    particles = args.particles if args.particles is not None else (10_000 if glob else 5_000)
-    kld = KLDSampling(**presets.GLOBAL_KLD) if glob else (KLDSampling() if args.kld else None)
-    min_ess = args.min_ess if args.min_ess is not None else (0.3 if args.global_start else None)
+    require_poses(log)  # what it is scored against, before any work
+    log = _motion_source(log, args.motion)
+    settings, particles, kld, min_ess = _localize_settings(args, log.range_max)
     grid = OccupancyGrid.from_yaml(args.map)
     reference = require_poses(log)
     frames: list[Any] = []
@@ -446,6 +473,13 @@ def _add_localize(sub: Any) -> None:
     )
     loc.add_argument(
         "--particles", type=int, help="particles (default 5,000; a global start 10,000)"
+    )
+    loc.add_argument(
+        "--motion",
+        choices=("odometry", "laser"),
+        default="odometry",
+        help="the motion source: the log's odometry, or laser odometry (scan-to-scan matching; "
+        "for a log whose odometry is absent)",
     )
     loc.add_argument(
         "--global",

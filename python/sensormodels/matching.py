@@ -17,7 +17,7 @@ Scoring the matches against a log's reference poses is evaluation
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -205,6 +205,25 @@ def laser_odometry(
         if progress is not None:
             progress(k, len(scans) - 1)
     return np.array(poses), results
+
+
+#: Scan matching's search window (m, rad) between scans where there is no odometry to guess from.
+NO_GUESS_WINDOW = {"linear": 1.2, "angular": float(np.radians(40))}
+
+
+def with_laser_odometry(log: ScanLog, progress: Any = None) -> ScanLog:
+    """``log`` with its odometry replaced by laser odometry (:func:`laser_odometry`, searched
+    around the log's odometry where it has some, else around no motion): the motion source for
+    a log whose odometry is absent (:meth:`ScanLog.odometry_status`)."""
+    if log.odometry_status() == "present":
+        trajectory, _ = laser_odometry(log, "odometry", progress)
+    else:
+        # No guess: the search must span a whole step (the corrected logs' are up to 1 m and
+        # 0.6 rad; searched +-0.3 m / 15 deg the first 40 Intel pairs were off 0.45 m median,
+        # +-1.2 m / 40 deg 2.2 cm).
+        trajectory, _ = laser_odometry(log, None, progress, **NO_GUESS_WINDOW)
+    start = np.vstack([np.full((1, 3), np.nan), trajectory[:-1]])
+    return replace(log, odometry_start=start, odometry_end=trajectory)
 
 
 #: The refinement's correlative search window (m, rad) around the particles' mean before
