@@ -212,6 +212,11 @@ def test_localize_refuses_absent_odometry_and_takes_laser_odometry(intel_log, tm
     )
     assert main(["log", "info", str(path), "--json"]) == 0
     assert json.loads(capsys.readouterr().out.splitlines()[-1])["odometry"] == "absent"
+    # fit learns no alphas from it, and says why.
+    assert main(["fit", str(path), "--map", str(grid), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["motion"] == {
+        "not_learned": "the odometry is absent (it never moves)"
+    }
     argv = ["localize", str(path), "--map", str(grid), "--json"]
     assert main(argv) == 2
     assert "odometry is absent" in capsys.readouterr().err

@@ -144,6 +144,9 @@ def _learned_motion(log: ScanLog, info: dict[str, Any]) -> Any:
 
     if log.odometry_end is None:
         return None
+    if log.odometry_status() == "absent":
+        info["motion"] = {"not_learned": "the odometry is absent (it never moves)"}
+        return None
     try:
         motion, counts = fit_motion(log)
     except InvalidArgumentError as exc:
