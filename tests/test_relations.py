@@ -1,0 +1,82 @@
+"""The SLAM benchmark's relation metric (Kümmerle et al. 2009) against a brute-force
+computation with homogeneous matrices, and keyed to the raw benchmark logs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import sensormodels as sm
+from conftest import shared
+from sensormodels.evaluation.relations import (
+    Relations,
+    key_to_raw,
+    key_to_scans,
+    read_relations,
+    relation_errors,
+    score_relations,
+)
+
+
+def matrix(p):
+    c, s = np.cos(p[2]), np.sin(p[2])
+    return np.array([[c, -s, p[0]], [s, c, p[1]], [0.0, 0.0, 1.0]])
+
+
+def test_relation_errors_equal_a_brute_force_computation():
+    gen = np.random.default_rng(0)
+    trajectory = np.column_stack([gen.uniform(-5, 5, (50, 2)), gen.uniform(-np.pi, np.pi, 50)])
+    i, j = gen.integers(0, 50, 200), gen.integers(0, 50, 200)
+    motion = np.column_stack([gen.normal(0, 1, (200, 2)), gen.uniform(-np.pi, np.pi, 200)])
+    t, r = relation_errors(trajectory, i, j, motion)
+    for k in range(200):
+        estimated = np.linalg.inv(matrix(trajectory[i[k]])) @ matrix(trajectory[j[k]])
+        error = np.linalg.inv(matrix(motion[k])) @ estimated
+        assert t[k] == pytest.approx(np.hypot(error[0, 2], error[1, 2]), abs=1e-9)
+        assert r[k] == pytest.approx(abs(np.arctan2(error[1, 0], error[0, 0])), abs=1e-9)
+    # A trajectory that agrees with its relations scores zero.
+    exact = np.array(
+        [
+            np.linalg.solve(matrix(trajectory[a]), matrix(trajectory[b]))
+            for a, b in zip(i, j, strict=True)
+        ]
+    )
+    turn = np.arctan2(exact[:, 1, 0], exact[:, 0, 0])
+    agree = np.column_stack([exact[:, 0, 2], exact[:, 1, 2], turn])
+    t, r = relation_errors(trajectory, i, j, agree)
+    assert t.max() < 1e-9 and r.max() < 1e-9
+
+
+def test_relations_key_to_the_nearest_stamp_and_name_bad_lines(tmp_path):
+    stamps = np.array([10.0, 10.5, 11.0002, 12.0])
+    rel = Relations(np.array([10.5, 11.0, 13.0]), np.array([12.0, 10.0, 12.0]), np.zeros((3, 3)))
+    i, j = key_to_scans(rel, stamps)
+    assert list(i) == [1, 2, -1] and list(j) == [3, 0, 3]
+    bad = tmp_path / "r.relations"
+    bad.write_text("1 2 0 0 0 0 0 0.1\n1 2 0 0 zero 0 0 0.1\n")
+    with pytest.raises(sm.FileFormatError, match="line 2"):
+        read_relations(bad)
+
+
+def test_the_raw_intel_log_keys_every_relation():
+    raw = sm.read_log(shared("slam-benchmark", "intel.clf.gz"))
+    relations = read_relations(shared("slam-benchmark", "intel.relations"))
+    assert len(relations) == 2984
+    i, j = key_to_scans(relations, raw.stamps)
+    assert (i >= 0).all() and (j >= 0).all()
+    # The raw odometry scored: every relation; a few cm between nearby scans (median), metres
+    # across the loops it drifts around (mean).
+    score = score_relations(raw, raw.poses, relations)
+    assert score["relations"] == 2984 and score["skipped"] == 0
+    error = score["translation_error_m"]
+    assert 0.01 < error["median"] < 0.2 and error["mean"] > 1.0
+
+
+def test_a_corrected_log_keys_to_its_raw_log_scan_by_scan():
+    raw = sm.read_log(shared("slam-benchmark", "intel.clf.gz"))
+    corrected = sm.read_log(shared("carmen", "intel-corrected.log.gz"))
+    index = key_to_raw(corrected, raw)
+    assert (index >= 0).all()  # every corrected scan found
+    assert np.all(np.diff(index) > 0)  # in the raw log's order
+    same = raw.ranges[index] == corrected.ranges
+    assert (same | (np.isinf(raw.ranges[index]) & np.isinf(corrected.ranges))).all()
