@@ -3,11 +3,14 @@ computation with homogeneous matrices, and keyed to the raw benchmark logs."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
 import sensormodels as sm
 from conftest import shared
+from sensormodels.cli import main
 from sensormodels.evaluation.relations import (
     Relations,
     key_to_raw,
@@ -80,3 +83,23 @@ def test_a_corrected_log_keys_to_its_raw_log_scan_by_scan():
     assert np.all(np.diff(index) > 0)  # in the raw log's order
     same = raw.ranges[index] == corrected.ranges
     assert (same | (np.isinf(raw.ranges[index]) & np.isinf(corrected.ranges))).all()
+
+
+def test_benchmark_relations_on_the_command_line(capsys):
+    raw = str(shared("slam-benchmark", "intel.clf.gz"))
+    relations = str(shared("slam-benchmark", "intel.relations"))
+    corrected = str(shared("carmen", "intel-corrected.log.gz"))
+    argv = ["benchmark", "relations", "--relations", relations, "--json"]
+    assert main([*argv[:2], corrected, *argv[2:], "--raw", raw]) == 0
+    reference = json.loads(capsys.readouterr().out)
+    # The corrected poses: GMapping's few centimetres, on the relations between its scans.
+    assert reference["keyed_scans"] == 910 and reference["relations"] == 90
+    assert reference["translation_error_m"]["median"] < 0.1
+    assert main([*argv[:2], raw, *argv[2:], "--method", "pairwise", "--pairs", "20"]) == 0
+    pairwise = json.loads(capsys.readouterr().out)
+    assert pairwise["relations"] == 20 and pairwise["ms_per_scan"] > 0
+    for part in (pairwise, pairwise["icp"]):
+        assert set(part["translation_error_m"]) >= {"mean", "std", "median", "p95", "max"}
+        assert part["translation_error_m"]["median"] < 0.05
+    assert main([*argv[:2], raw, *argv[2:], "--method", "pairwise", "--pairs", "0"]) == 2
+    assert "--pairs: 0" in capsys.readouterr().err

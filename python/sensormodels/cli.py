@@ -17,6 +17,7 @@ from rich.progress import Progress
 from rich.table import Table
 
 from .cli_args import add_log_argument, read_log_of
+from .cli_benchmark import add_benchmark
 from .cli_features import add_features
 from .cli_landmarks import add_landmarks
 from .cli_simulate import add_simulate, sonar_log_info
@@ -544,6 +545,7 @@ def parser() -> argparse.ArgumentParser:
     add_landmarks(sub, _run)
     add_features(sub, _run)
     add_tune(sub, _run)
+    add_benchmark(sub, _run)
     return p
 
 
