@@ -19,7 +19,12 @@ PACKAGE = ROOT / "python" / "sensormodels"
 CRATES = [ROOT / "crates" / "sensormodels" / "src", ROOT / "crates" / "sensormodels-py" / "src"]
 MAX_LINES = 60
 #: The applications on top of the library: they may use the evaluation package.
-APPLICATIONS = {"sensormodels.cli", "sensormodels.cli_landmarks", "sensormodels.demo"}
+APPLICATIONS = {
+    "sensormodels.cli",
+    "sensormodels.cli_benchmark",
+    "sensormodels.cli_landmarks",
+    "sensormodels.demo",
+}
 EVALUATION = "sensormodels.evaluation"
 
 
