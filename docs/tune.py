@@ -87,12 +87,17 @@ def aligned_reference(raw: sm.ScanLog, track: np.ndarray, grid: sm.OccupancyGrid
     }
 
 
+def update_scans(raw: sm.ScanLog) -> np.ndarray:
+    """The scans of ``raw`` nav2 updates at (the first and its steps' ends), which
+    :func:`nav2_steps` selects: by index (a log's stamps can repeat)."""
+    return np.concatenate([[0], learning.motion_steps(raw)[1]])
+
+
 def fit_reference(raw: sm.ScanLog, poses: np.ndarray, grid: sm.OccupancyGrid, kind: str):
     """The laser model (every other nav2 step) and the alphas (nav2's steps, as ``fit`` learns
     them) at the reference ``poses``, one per scan of ``raw``."""
     steps = nav2_steps(raw)
-    # The steps' scans by index (a log's stamps can repeat: by stamp would pick wrong poses).
-    index = np.concatenate([[0], learning.motion_steps(raw)[1]])
+    index = update_scans(raw)
     ref = replace(steps, poses=poses[index], pose_kind="corrected")
     ok = np.flatnonzero(np.isfinite(ref.poses).all(axis=1))[0::2]
     laser = learning.fit_laser(ref, grid, kind, ok).params
@@ -112,7 +117,7 @@ def matched(raw: sm.ScanLog, poses: np.ndarray, grid: sm.OccupancyGrid) -> np.nd
     """``poses`` with those of nav2's steps moved to the map's mode by the matcher tune refines
     its poses with: where the reference is off its map, what tune can at best recover."""
     out, matcher = poses.copy(), refiner(grid, raw.range_max)
-    for k in np.concatenate([[0], learning.motion_steps(raw)[1]]):
+    for k in update_scans(raw):
         if np.isfinite(poses[k]).all():
             out[k] = refined(matcher, raw.scan(int(k)), poses[k], raw.sensor_pose)
     return out
@@ -121,7 +126,7 @@ def matched(raw: sm.ScanLog, poses: np.ndarray, grid: sm.OccupancyGrid) -> np.nd
 def held_out(laser, raw: sm.ScanLog, poses: np.ndarray, grid: sm.OccupancyGrid) -> float:
     """``laser``'s log-likelihood per beam on the odd steps at the reference poses (fit learns
     on the even ones)."""
-    index = np.concatenate([[0], learning.motion_steps(raw)[1]])
+    index = update_scans(raw)
     ref = replace(nav2_steps(raw), poses=poses[index], pose_kind="corrected")
     odd = np.flatnonzero(np.isfinite(ref.poses).all(axis=1))[1::2]
     return log_likelihood_per_beam(laser, ref, grid, odd)

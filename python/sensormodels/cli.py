@@ -328,11 +328,10 @@ def cmd_localize(args: argparse.Namespace) -> int:
     if args.gif_every < 1:
         raise SensorModelsError(f"--gif-every: {args.gif_every}; expected at least 1 scan")
     log = read_log_of(args)
-    require_poses(log)  # what it is scored against, before any work
+    reference = require_poses(log)  # what it is scored against, before any work
     log = _motion_source(log, args.motion)
     settings, particles, kld, min_ess = _localize_settings(args, log.range_max)
     grid = OccupancyGrid.from_yaml(args.map)
-    reference = require_poses(log)
     frames: list[Any] = []
 
     def record(k: int, mcl: Any, estimate: np.ndarray) -> None:

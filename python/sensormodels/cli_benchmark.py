@@ -14,12 +14,12 @@ from .errors import InvalidArgumentError
 from .evaluation.relations import (
     key_to_raw,
     key_to_scans,
+    motion_errors,
     read_relations,
-    relation_errors,
     score_relations,
     summary,
 )
-from .geometry import relative, wrap_angle
+from .geometry import relative
 from .icp import point_to_line
 from .io.log import read_log
 from .matching import match_scans
@@ -49,37 +49,26 @@ def _pairwise(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, A
         raise InvalidArgumentError(f"{log.source}: no odometry poses to guess from")
     i, j = key_to_scans(relations, log.stamps)
     ok = np.flatnonzero((i >= 0) & (j >= 0))
-    guess = relative(log.poses[i[ok]], log.poses[j[ok]])
-    off = relative(guess, relations.motion[ok])
-    local = ok[
-        (np.hypot(off[:, 0], off[:, 1]) < LOCAL[0]) & (np.abs(wrap_angle(off[:, 2])) < LOCAL[1])
-    ]
+    guesses = relative(log.poses[i[ok]], log.poses[j[ok]])
+    t_off, r_off = motion_errors(guesses, relations.motion[ok])
+    local = np.flatnonzero((t_off < LOCAL[0]) & (r_off < LOCAL[1]))
     if args.pairs is not None:
         local = local[
             np.unique(np.linspace(0, len(local) - 1, min(args.pairs, len(local))).astype(int))
         ]
     ours, icp, seconds = [], [], 0.0
     for k in local:
-        a, b = log.scan(int(i[k])), log.scan(int(j[k]))
-        g = relative(log.poses[i[k]], log.poses[j[k]])
+        a, b = log.scan(int(i[ok[k]])), log.scan(int(j[ok[k]]))
         t = time.process_time()
-        ours.append(match_scans(a, b, g, log.sensor_pose).pose)
+        ours.append(match_scans(a, b, guesses[k], log.sensor_pose).pose)
         seconds += time.process_time() - t
-        icp.append(point_to_line(a, b, g, log.sensor_pose))
+        icp.append(point_to_line(a, b, guesses[k], log.sensor_pose))
     out: dict[str, Any] = {"relations": len(local)}
     for name, poses in (("matcher", ours), ("icp", icp)):
-        t_err, r_err = _pair_errors(np.array(poses), relations.motion[local])
+        t_err, r_err = motion_errors(np.array(poses), relations.motion[ok[local]])
         part = {"translation_error_m": summary(t_err), "rotation_error_rad": summary(r_err)}
         out |= part if name == "matcher" else {"icp": part}
     return out | {"ms_per_scan": 1e3 * seconds / max(len(local), 1)}
-
-
-def _pair_errors(estimated: np.ndarray, motion: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Each pair's error: its estimated motion as a two-pose trajectory against the relation."""
-    index = np.arange(len(estimated))
-    origins = np.zeros((len(estimated), 3))
-    trajectory = np.concatenate([origins, estimated])
-    return relation_errors(trajectory, index, index + len(estimated), motion)
 
 
 def cmd_relations(args: argparse.Namespace) -> dict[str, Any]:

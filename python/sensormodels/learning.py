@@ -183,11 +183,10 @@ def end_point_distances(
     keep = classify(z, log.range_min, log.range_max) == BeamClass.VALID
     pts = end_points(np.where(keep, z, 0.0), log.angles, poses[idx], log.sensor_pose)[keep]
     d = distance_transform(grid, unknown="free", max_distance=max_distance).astype(np.float64)
-    col = np.floor((pts[:, 0] - grid.origin[0]) / grid.resolution).astype(int)
-    row = np.floor((pts[:, 1] - grid.origin[1]) / grid.resolution).astype(int)
-    on = (col >= 0) & (row >= 0) & (col < grid.width) & (row < grid.height)
+    cells = grid.world_to_cell(pts)
+    on = grid.contains(cells)
     out = np.full(len(pts), float(max_distance))
-    out[on] = d[row[on], col[on]]
+    out[on] = d[cells[on, 1], cells[on, 0]]
     return out
 
 

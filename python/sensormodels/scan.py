@@ -256,8 +256,10 @@ class ScanLog:
         motion = self.odometry_motion()
         finite = np.isfinite(motion).all(axis=1)
         still = finite & (np.abs(motion) < 1e-9).all(axis=1)
-        if not finite.any() or still.sum() < 0.9 * finite.sum():
-            return "absent" if not finite.any() else "present"
+        if not finite.any():
+            return "absent"
+        if still.sum() < 0.9 * finite.sum():
+            return "present"
         if self.poses is None:
             return "absent"
         steps = np.flatnonzero(still[1:]) + 1

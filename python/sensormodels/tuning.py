@@ -198,11 +198,10 @@ def _on_walls(
     if not valid.any():
         return False
     pts = end_points(scan.ranges[valid], scan.angles[valid], pose, sensor_pose)[0]
-    col = np.floor((pts[:, 0] - grid.origin[0]) / grid.resolution).astype(int)
-    row = np.floor((pts[:, 1] - grid.origin[1]) / grid.resolution).astype(int)
-    inside = (col >= 0) & (row >= 0) & (col < grid.width) & (row < grid.height)
+    cells = grid.world_to_cell(pts)
+    inside = grid.contains(cells)
     close = np.zeros(len(pts), dtype=bool)
-    close[inside] = walls[row[inside], col[inside]] < near
+    close[inside] = walls[cells[inside, 1], cells[inside, 0]] < near
     return bool(close.mean() >= share)
 
 

@@ -83,7 +83,12 @@ def relation_errors(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Each relation's translation (m) and rotation (rad) error for ``trajectory`` (M, 3): the
     relation's motion against the trajectory's pose of scan ``j`` in the frame of scan ``i``."""
-    estimated = relative(trajectory[i], trajectory[j])
+    return motion_errors(relative(trajectory[i], trajectory[j]), motion)
+
+
+def motion_errors(estimated: np.ndarray, motion: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The translation (m) and rotation (rad) of ``motion (-) estimated`` for relative poses
+    (N, 3): the error of a pairwise estimate (a scan matcher's) against its relation."""
     error = relative(estimated, motion)
     return np.hypot(error[:, 0], error[:, 1]), np.abs(wrap_angle(error[:, 2]))
 
@@ -126,7 +131,7 @@ def key_to_raw(corrected: ScanLog, raw: ScanLog) -> np.ndarray:
     """The raw log's scan index (M,) of each scan of ``corrected``, by identical ranges (a
     corrected log keeps its scans' ranges but not the raw ipc_timestamps the relations key
     on); -1 where no raw scan has them. Where several raw scans have the same ranges, the
-    first at or after the previous match is taken (the logs run in the same order)."""
+    first after the previous match is taken (the logs run in the same order)."""
     if raw.beams != corrected.beams:
         raise InvalidArgumentError(
             f"{corrected.source}: {corrected.beams} beams, the raw log {raw.beams}; expected the "
@@ -139,7 +144,7 @@ def key_to_raw(corrected: ScanLog, raw: ScanLog) -> np.ndarray:
     for k, row in enumerate(corrected.ranges):
         hits = where.get(np.ascontiguousarray(row).tobytes(), [])
         later = [h for h in hits if h > last]
-        if later or hits:
+        if hits:
             out[k] = later[0] if later else hits[0]
             last = int(out[k])
     return out

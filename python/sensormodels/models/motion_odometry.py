@@ -113,9 +113,10 @@ class OdometryMotionModel:
         - with ``outliers`` (the default) a step is, with a learned probability, an outlier
           whose turn and translation errors are uniform (over a full turn, and over the range
           of the translation errors seen): the beam model's z_rand for motions. The alphas are
-          those of the Gaussian part, which is what a filter draws from. Without it, the 4 % of
-          steps of a real log that are glitches (a corrected pose that jumps, a wheel that
-          slips) decide alpha1 and alpha4 (twice the rest's on the Intel log);
+          those of the Gaussian part, which is what a filter draws from. The corrected Intel
+          log has none (its share ends at 1e-8, the alphas those of the plain fit); on the
+          poses ``tune`` tracks, they are the steps where the matcher found a wrong place, and
+          5 % of simulated glitch steps pull the plain fit's alpha1 and alpha2 2.7x and 24x;
         - with ``reference_noise`` each variance (turn, translation) has a constant of the
           reference's own added, fitted jointly and returned beside the fit (``turn_sd_rad``,
           ``translation_sd_m``): without it a residual of 1 cm against a variance of ~0 (a
