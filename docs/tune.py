@@ -19,13 +19,14 @@ import sys
 import tarfile
 import tempfile
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 import sensormodels as sm
 from sensormodels import learning
+from sensormodels.evaluation.relations import key_to_raw, read_relations, score_relations
 from sensormodels.io.ros_odometry import at_stamps
 from sensormodels.matching import ScanMatcher, refined, refiner
 from sensormodels.tuning import log_likelihood_per_beam, nav2_steps, tune
@@ -132,9 +133,65 @@ def held_out(laser, raw: sm.ScanLog, poses: np.ndarray, grid: sm.OccupancyGrid) 
     return log_likelihood_per_beam(laser, ref, grid, odd)
 
 
-def compare(log: sm.ScanLog, reference: np.ndarray, grid: sm.OccupancyGrid) -> dict:
+@dataclass(frozen=True)
+class Keyed:
+    """The benchmark's relations and the raw log they key to, with the raw scan of each scan of
+    the log compared (identity for the raw bag)."""
+
+    raw: sm.ScanLog
+    keys: np.ndarray
+    relations: object
+
+
+def keyed(log: sm.ScanLog) -> Keyed:
+    """The Intel relations keyed to ``log`` through the raw benchmark log (a corrected log's
+    scans by their readings, the raw bag's by its stamps, which are the raw log's)."""
+    raw = sm.read_log(SHARED / "slam-benchmark" / "intel.clf.gz")
+    relations = read_relations(SHARED / "slam-benchmark" / "intel.relations")
+    keys = np.arange(len(log)) if len(log) == len(raw) else key_to_raw(log, raw)
+    return Keyed(raw, keys, relations)
+
+
+def relation_errors(variants: dict[str, np.ndarray], keyed: Keyed) -> dict[str, dict]:
+    """Each trajectory of ``variants`` (one pose a scan of the log, NaN where it has none)
+    scored by the relations whose two scans it has: count, median translation (m) and
+    rotation (rad) errors."""
+    out = {}
+    for label, poses in variants.items():
+        trajectory = np.full((len(keyed.raw), 3), np.nan)
+        ok = keyed.keys >= 0
+        trajectory[keyed.keys[ok]] = poses[ok]
+        s = score_relations(keyed.raw, trajectory, keyed.relations)
+        out[label] = {
+            "relations": s["relations"],
+            "translation_median_m": s["translation_error_m"]["median"],
+            "translation_squared_mean": s["translation_error_m"]["squared_mean"],
+            "rotation_median_rad": s["rotation_error_rad"]["median"],
+        }
+    return out
+
+
+def pose_accuracy(log, reference, on_map, tuning, keyed: Keyed) -> dict[str, dict]:
+    """How far the reference, the reference matched to the map and tune's poses are from the
+    benchmark's ground truth, on the steps tune learned at (its confident ones; the same
+    relations for all three), and the reference on all its scans."""
+    index = update_scans(log)
+    # tune tracks a contiguous run of the steps: where its first scan's readings are.
+    same = (log.ranges[index] == tuning.tracked.ranges[0]).all(axis=1)
+    first = int(np.argmax(same))
+    index = index[first : first + len(tuning.tracked)][tuning.confident]
+    tuned = np.full((len(log), 3), np.nan)
+    tuned[index] = tuning.tracked.poses[tuning.confident]
+    only = np.isnan(tuned).any(axis=1)
+    at_steps = {"reference": reference.copy(), "reference matched": on_map.copy(), "tune": tuned}
+    for poses in at_steps.values():
+        poses[only] = np.nan
+    return relation_errors(at_steps | {"reference, all scans": reference}, keyed)
+
+
+def compare(log: sm.ScanLog, reference: np.ndarray, grid: sm.OccupancyGrid, keyed: Keyed) -> dict:
     """fit at ``reference`` and at it matched to the map, against tune on ``log`` with its poses
-    removed, per laser model."""
+    removed, per laser model; the poses' accuracy by the benchmark's relations."""
     blind = replace(log, poses=None, pose_kind=None)
     on_map = matched(log, reference, grid)
     out = {}
@@ -157,6 +214,7 @@ def compare(log: sm.ScanLog, reference: np.ndarray, grid: sm.OccupancyGrid) -> d
                 for r in tuning.rounds
             ],
             "seconds": time.perf_counter() - t,
+            "pose_accuracy": pose_accuracy(log, reference, on_map, tuning, keyed),
         }
         print(kind, out[kind]["fit"], out[kind]["tune"], out[kind]["held_out"], flush=True)
     return out
@@ -166,14 +224,14 @@ def main() -> None:
     results: dict = {"machine": machine()}
     carmen = sm.read_log(ROOT / "data" / "carmen" / "intel-corrected.log.gz")
     own = sm.build_map(carmen, 0.05).grid
-    results["corrected log"] = compare(carmen, carmen.poses, own)
+    results["corrected log"] = compare(carmen, carmen.poses, own, keyed(carmen))
     OUT.write_text(json.dumps(results, indent=1))
     grid = sm.OccupancyGrid.from_yaml(SHARED / "maps" / "intel-benchmark.yaml")
     with tempfile.TemporaryDirectory() as tmp:
         raw = sm.read_log(bag("intel-odom-original", Path(tmp)))
         track = corrected_track(bag("intel-odom-corrected", Path(tmp)), raw)
     reference, results["alignment"] = aligned_reference(raw, track, grid)
-    results["raw bag"] = compare(raw, reference, grid)
+    results["raw bag"] = compare(raw, reference, grid, keyed(raw))
     OUT.write_text(json.dumps(results, indent=1))
     report(results)
 
@@ -245,7 +303,38 @@ def report(results) -> None:
             for i, row in enumerate(r["rounds"], start=1):
                 lines.append(f"| {i} | " + " | ".join(f"{v:.4g}" for v in row.values()) + " |")
             lines.append("")
+        lines += accuracy_lines(results[case])
     (ROOT / "docs" / "tune.md").write_text("\n".join(lines) + "\n")
+
+
+def accuracy_lines(case: dict) -> list[str]:
+    """The table of the poses' errors by the benchmark's relations."""
+    rows = {}
+    for kind, r in case.items():
+        acc = r["pose_accuracy"]
+        rows["reference, all its scans"] = acc["reference, all scans"]
+        for label in ("reference", "reference matched"):
+            rows[f"{label}, at {kind} tune's steps"] = acc[label]
+        rows[f"tune ({kind})"] = acc["tune"]
+    lines = [
+        "### The poses against the benchmark's ground truth",
+        "",
+        "The relation error (Kümmerle et al. 2009; `slam-benchmark/intel.relations`, keyed "
+        "through the raw log) of the reference poses fit learns at, of the same matched to the "
+        "map, and of the poses tune learned at, on the relations whose two scans tune learned "
+        "at (its confident steps).",
+        "",
+        "| poses | relations | translation median (cm) | squared mean (cm^2) | rotation median "
+        "(deg) |",
+        "|---|---|---|---|---|",
+    ]
+    for label, a in rows.items():
+        lines.append(
+            f"| {label} | {a['relations']} | {100 * a['translation_median_m']:.2f} | "
+            f"{1e4 * a['translation_squared_mean']:.2f} | "
+            f"{np.degrees(a['rotation_median_rad']):.3f} |"
+        )
+    return [*lines, ""]
 
 
 if __name__ == "__main__":

@@ -13,8 +13,9 @@ import sensormodels as sm
 from conftest import DATA
 from sensormodels import learning
 from sensormodels.cli import main
+from sensormodels.geometry import compose
 from sensormodels.io.amcl import parameter_document
-from sensormodels.tuning import nav2_steps, tune
+from sensormodels.tuning import combined, jumped, nav2_steps, reversed_steps, settled, tune
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +47,7 @@ def test_tune_without_poses_learns_what_fit_learns_with_them(intel):
     # Tracked poses are the map's: within a few cm of the corrected ones where confident.
     ok = tuning.confident
     index = np.concatenate([[0], learning.motion_steps(log)[1]])
-    off = np.hypot(*(tuning.tracked.poses[ok, :2] - log.poses[index][ok, :2]).T)
+    off = np.hypot(*(tuning.tracked.poses[ok, :2] - log.poses[index[: len(ok)]][ok, :2]).T)
     assert np.median(off) < 0.05
 
 
@@ -69,6 +70,70 @@ def test_steps_of_a_re_anchored_log_compose_its_motions():
     steps = nav2_steps(log)  # nav2's 0.25 m: one step, from scan 0 to scan 2
     assert len(steps) == 2
     assert steps.odometry_motion()[1] == pytest.approx([0.3, 0.0, 0.0], abs=1e-12)
+
+
+def test_reversed_steps_drive_each_step_back():
+    log = nav2_steps(_driving_log())
+    back = reversed_steps(log)
+    assert np.array_equal(back.stamps, log.stamps[::-1])
+    ahead, behind = log.odometry_motion(), back.odometry_motion()
+    assert np.isnan(behind[0]).all()
+    for k in range(1, len(log)):
+        # Step k forward, then the reversed log's step out of scan k: back where it began.
+        there_and_back = compose(ahead[k], behind[len(log) - k])
+        assert there_and_back == pytest.approx([0.0, 0.0, 0.0], abs=1e-12)
+
+
+def _driving_log() -> sm.ScanLog:
+    """A robot driving an arc, 0.3 m and 0.05 rad a scan, its odometry in one frame."""
+    n = 12
+    pose = np.zeros((n, 3))
+    for k in range(1, n):
+        pose[k] = compose(pose[k - 1], [0.3, 0.0, 0.05])
+    return sm.ScanLog(
+        ranges=np.ones((n, 2)),
+        angle_min=0.0,
+        angle_increment=0.1,
+        range_min=0.1,
+        range_max=20.0,
+        stamps=np.arange(float(n)),
+        odometry_start=np.vstack([np.full((1, 3), np.nan), pose[:-1]]),
+        odometry_end=pose,
+        poses=pose,
+    )
+
+
+def test_a_pass_settles_after_its_last_jump():
+    log = nav2_steps(_driving_log())
+    poses = log.poses.copy()
+    # The first three steps at a wrong place, facing backwards, following the odometry; then
+    # the filter leaves it for the right one.
+    moves = log.odometry_motion()
+    poses[0] = [5.0, 5.0, np.pi]
+    for k in (1, 2):
+        poses[k] = compose(poses[k - 1], moves[k])
+    jumps = jumped(poses, moves)
+    assert np.flatnonzero(jumps).tolist() == [3]
+    confident = np.ones(len(log), dtype=bool)
+    assert settled(confident, jumps, run=5) == 3
+    assert settled(confident, run=5) == 0
+
+
+def test_two_passes_that_disagree_where_both_are_confident_are_neither():
+    n = 4
+    ahead_poses, behind_poses = np.zeros((n, 3)), np.zeros((n, 3))
+    behind_poses[1] = [2.0, 0.0, 0.0]  # both confident, 2 m apart
+    behind_poses[2] = [0.05, 0.0, 0.01]  # both confident, the same place
+    behind_poses[3] = [1.0, 1.0, 0.0]  # only the backward pass is confident
+    yes = np.ones(n, dtype=bool)
+    ahead = (ahead_poses, np.array([True, True, True, False]), yes)
+    behind = (behind_poses, np.array([False, True, True, True]), yes)
+    poses, confident, fits = combined(ahead, behind)
+    assert confident.tolist() == [True, False, True, True]
+    # Fitting the map at two places is no fit: the last one's passes both fit, 1.4 m apart.
+    assert fits.tolist() == [True, False, True, False]
+    assert poses[2] == pytest.approx(ahead_poses[2])
+    assert poses[3] == pytest.approx(behind_poses[3])
 
 
 def test_tune_refuses_a_recording_without_odometry(tmp_path, capsys):

@@ -2,15 +2,20 @@
 (``sensormodels tune``): an EM over the trajectory.
 
 Each round localizes the recording on the map with the current models, at the scans where nav2
-would update (:func:`nav2_steps`), and learns the models again on the poses it tracked: the laser
-model by its EM ([PR] Tables 6.2, 6.3), the odometry's alphas by maximum likelihood ([PR] Table
-5.5). It stops when no learned number moves by more than ``tolerance`` (relative) between rounds.
+would update (:func:`nav2_steps`), and learns the models again on the poses it tracked: the
+laser model by its EM ([PR] Tables 6.2, 6.3), the odometry's alphas by maximum likelihood ([PR]
+Table 5.5). It stops when no learned number moves by more than ``tolerance`` (relative) between
+rounds.
 
 How it avoids fitting its own errors:
 
 - the poses are the filter's estimates moved to the mode of a fixed likelihood field (sigma
   0.05 m, :func:`sensormodels.matching.refiner`): the scan matched to the map, not the model
   being learned choosing its own poses;
+- the recording is localized twice, forward and backward in time (:func:`track`), and a scan
+  is used only where both passes put it at the same pose: one pass alone can be lost at a
+  place that looks like the right one (a corridor seen facing the other way) and confident
+  there;
 - only confident scans are learned on: the matched pose within 0.1 m and 0.05 rad of the
   cloud's mean (filter and matcher agree), the cloud one place (its largest position sd under
   0.5 m), and half the scan's end points within 0.1 m of a wall at the matched pose (the scan
@@ -38,7 +43,7 @@ import numpy as np
 
 from . import presets
 from .errors import InvalidArgumentError
-from .geometry import compose, end_points, inverse
+from .geometry import compose, end_points, inverse, relative, wrap_angle
 from .grid import OccupancyGrid
 from .io.amcl import read_amcl, settings_for
 from .learning import beam_data, fit_laser, motion_steps
@@ -53,6 +58,10 @@ from .scan import BeamClass, ScanLog
 #: A confident scan: the cloud's largest position sd (m), the matched pose's distance from the
 #: cloud's mean (m, rad), and the share of end points within the last distance (m) of a wall.
 CONFIDENT = (0.5, 0.1, 0.05, 0.5, 0.1)
+
+#: A jump: a step whose tracked poses differ from the odometry's motion by more than this
+#: (m, rad); two of nav2's update steps, never odometry noise.
+JUMP = (0.5, 0.5)
 
 #: Consecutive confident scans from which a filter has settled (about 10 m of a nav2 log).
 SETTLED = 20
@@ -108,15 +117,19 @@ def nav2_steps(log: ScanLog) -> ScanLog:
 
 
 def _filter(
-    log: ScanLog, grid: OccupancyGrid, laser: Any, motion: OdometryMotionModel, glob: bool, rng: int
+    log: ScanLog, grid: OccupancyGrid, laser: Any, motion: OdometryMotionModel | None, rng: int
 ) -> MonteCarloLocalization:
-    """The library's filter for ``laser`` with ``motion`` (a global start: 10,000 particles,
-    KLD-adaptive from 3,000, annealed; tracking: 3,000, KLD-adaptive from 500)."""
+    """The library's filter for ``laser``: a global search where ``motion`` is None (nav2's
+    alphas, 0.2: a search needs the wide motion noise, with the project's 0.1 / 0.005 / 0.01 /
+    0.01 the likelihood field's global start on the Intel log's first half never found the
+    robot; 10,000 particles, KLD-adaptive from 3,000, annealed), else tracking with ``motion``
+    (3,000 particles, KLD-adaptive from 500)."""
+    glob = motion is None
     settings = settings_for(laser, presets.GLOBAL_START if glob else None)
     return MonteCarloLocalization(
         grid,
         laser.bind(grid),
-        motion,
+        OdometryMotionModel() if motion is None else motion,
         10_000 if glob else 3_000,
         sensor_pose=log.sensor_pose,
         max_beams=settings.max_beams,
@@ -133,14 +146,95 @@ def track(
     laser: BeamParams | LikelihoodFieldParams,
     motion: OdometryMotionModel,
     initial_pose: np.ndarray | None = None,
+    final_pose: np.ndarray | None = None,
     rng: int = 0,
     progress: Any = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The poses (M, 3) of ``log``'s scans localized on ``grid`` (refined to the map), which
-    are confident (:data:`CONFIDENT`) and which fit the map (its last two); a global start
-    where ``initial_pose`` is None. Before the filter has settled (:func:`settled`) none is
-    either."""
-    mcl = _filter(log, grid, laser, motion, initial_pose is None, rng)
+    are confident (:data:`CONFIDENT`) and which fit the map (its last two). Localized twice
+    (:func:`_filter`), forward from ``initial_pose`` and backward from ``final_pose`` with
+    ``motion`` (a global start where one is None; before a pass has settled, :func:`settled`,
+    it is neither): a scan's pose is the forward pass's, or the backward pass's where only that
+    one is confident, and a scan where both are confident but put it at different places (over
+    :data:`CONFIDENT`'s middle two) is neither (:func:`combined`). One pass alone is confident
+    at a wrong place where the building repeats itself: on FR079's first half the forward pass
+    was lost, facing backwards, for a third of the way, and confident on 34 of those steps,
+    2-12 m off; with the backward pass, 14 such steps of 659 confident (was 40 of 502)."""
+    half = None if progress is None else (lambda d, t: progress(d, 2 * t))
+    ahead = _pass(log, grid, laser, motion, initial_pose, rng, half)
+    back = None if progress is None else (lambda d, t: progress(len(log) + d, 2 * len(log)))
+    behind = _backward(log, grid, laser, motion, final_pose, ahead, rng, back)
+    return combined(ahead, behind)
+
+
+def combined(
+    ahead: tuple[np.ndarray, ...] | list[np.ndarray],
+    behind: tuple[np.ndarray, ...] | list[np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`track`'s rule for two passes' (poses, confident, fits), both in time order."""
+    off = behind[0] - ahead[0]
+    _, moved, turned = CONFIDENT[:3]
+    apart = (np.hypot(off[:, 0], off[:, 1]) >= moved) | (np.abs(wrap_angle(off[:, 2])) >= turned)
+    use_behind = behind[1] & ~ahead[1]
+    poses = np.where(use_behind[:, None], behind[0], ahead[0])
+    confident = (ahead[1] | behind[1]) & ~(ahead[1] & behind[1] & apart)
+    fits = np.where(use_behind, behind[2], ahead[2]) & ~(ahead[2] & behind[2] & apart)
+    return poses, confident, fits
+
+
+def _backward(
+    log: ScanLog,
+    grid: OccupancyGrid,
+    laser: BeamParams | LikelihoodFieldParams,
+    motion: OdometryMotionModel,
+    final_pose: np.ndarray | None,
+    ahead: tuple[np.ndarray, np.ndarray, np.ndarray],
+    rng: int,
+    progress: Any,
+) -> list[np.ndarray]:
+    """The backward pass of :func:`track`, in ``log``'s order: from ``final_pose`` at the last
+    scan or, where None, from the forward pass's last confident pose (a global start from the
+    end of FR079's first half never settled; a forward pass is confident at its end more often
+    than not, and a backward pass from a wrong pose is rarely confident); a global start where
+    the forward pass was never confident."""
+    last = len(log) - 1
+    if final_pose is None and ahead[1].any():
+        last = len(log) - 1 - int(np.argmax(ahead[1][::-1]))
+        final_pose = ahead[0][last]
+    part = reversed_steps(log.select(np.arange(last + 1)))
+    done = _pass(part, grid, laser, motion, final_pose, rng, progress)
+    poses, confident, fits = (x[::-1] for x in done)
+    pad = len(log) - last - 1
+    return [
+        np.vstack([poses, np.full((pad, 3), np.nan)]),
+        np.concatenate([confident, np.zeros(pad, dtype=bool)]),
+        np.concatenate([fits, np.zeros(pad, dtype=bool)]),
+    ]
+
+
+def reversed_steps(log: ScanLog) -> ScanLog:
+    """``log`` backwards in time: each scan with the odometry from the scan after it."""
+    assert log.odometry_start is not None and log.odometry_end is not None
+    back = log.select(np.arange(len(log))[::-1])
+    nan = np.full((1, 3), np.nan)
+    return replace(
+        back,
+        odometry_start=np.vstack([nan, log.odometry_end[:0:-1]]),
+        odometry_end=np.vstack([log.odometry_end[-1:], log.odometry_start[:0:-1]]),
+    )
+
+
+def _pass(
+    log: ScanLog,
+    grid: OccupancyGrid,
+    laser: BeamParams | LikelihoodFieldParams,
+    motion: OdometryMotionModel,
+    initial_pose: np.ndarray | None,
+    rng: int,
+    progress: Any,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One pass of :func:`track` along ``log`` in its order."""
+    mcl = _filter(log, grid, laser, None if initial_pose is None else motion, rng)
     if initial_pose is None:
         mcl.initialize_global()
     else:
@@ -160,18 +254,30 @@ def track(
         if progress is not None:
             progress(k + 1, len(log))
     # Nothing before the filter has settled (a global start still searching).
-    first = settled(confident)
+    first = settled(confident, jumped(poses, moves))
     confident[:first], fits[:first] = False, False
     return poses, confident, fits
 
 
-def settled(confident: np.ndarray, run: int = SETTLED) -> int:
-    """The first scan of the first ``run`` consecutive confident ones (their count if none):
-    a global start is confident now and then at a wrong place before it settles (on the
-    Intel log, scans 3-6 of a global start were confident 6-18 m off)."""
+def jumped(poses: np.ndarray, moves: np.ndarray) -> np.ndarray:
+    """The scans a pass jumped into: their poses differ from the odometry's motion since the
+    scan before by more than :data:`JUMP`."""
+    step = relative(poses[:-1], poses[1:]) - moves[1:]
+    metres, radians = JUMP
+    big = (np.hypot(step[:, 0], step[:, 1]) > metres) | (np.abs(wrap_angle(step[:, 2])) > radians)
+    return np.concatenate([[False], big])
+
+
+def settled(confident: np.ndarray, jumps: np.ndarray | None = None, run: int = SETTLED) -> int:
+    """The first scan of the first ``run`` consecutive confident ones without a jump
+    (:func:`jumped`) among them (their count if none): a global start is confident now and then
+    at a wrong place before it settles (on the Intel log, scans 3-6 of a global start were
+    confident 6-18 m off; on FR079's first half, 5 steps facing backwards 0.6-3 m off, then a
+    half turn the odometry never made)."""
+    jumps = np.zeros(len(confident), dtype=bool) if jumps is None else jumps
     count = 0
     for k, c in enumerate(confident):
-        count = count + 1 if c else 0
+        count = 0 if not c else (1 if jumps[k] else count + 1)
         if count == run:
             return k - run + 1
     return len(confident)
@@ -262,21 +368,21 @@ def tune(
 ) -> Tuning:
     """Learn the laser model ``kind`` (``beam`` or ``likelihood_field``) and the odometry's
     alphas from ``log`` (scans and odometry, no poses needed) on ``grid``; the first round
-    localizes with the project's default laser, and from a global start with nav2's alphas
-    (0.2: a search needs the wide motion noise; with the project's 0.1 / 0.005 / 0.01 / 0.01
-    the likelihood field's global start on the Intel log's first half never found the robot),
-    from ``initial_pose`` with the project's alphas (nav2's make the cloud too wide to be
-    confident :data:`SETTLED` scans running).
-    ``progress(round, done, total)``."""
+    localizes with the project's default laser and alphas, forward from a global start or from
+    ``initial_pose`` (:func:`track`); later rounds with the models learned, between the first
+    round's first and last confident poses. ``progress(round, done, total)``."""
     steps = nav2_steps(log)
     start = read_amcl("sensormodels-defaults", log.range_max, kind)
     laser: Any = start.laser
-    motion = OdometryMotionModel() if initial_pose is None else start.motion
+    motion = start.motion
     out = list[TuneRound]()
     tracked, kept = steps, np.zeros(len(steps), dtype=bool)
+    final_pose = None
     for r in range(rounds):
         report = None if progress is None else (lambda d, t, r=r: progress(r, d, t))
-        poses, confident, fits = track(steps, grid, laser, motion, initial_pose, rng, report)
+        poses, confident, fits = track(
+            steps, grid, laser, motion, initial_pose, final_pose, rng, report
+        )
         if confident.sum() < 20 or (out and confident.mean() < 0.5 * out[-1].tracked_share):
             if out:  # this round lost the robot: keep what the rounds before learned
                 break
@@ -285,11 +391,13 @@ def tune(
                 "confidently; too few to learn from (is the map the recording's, the initial "
                 "pose right?)"
             )
-        if initial_pose is None:
-            # Later rounds track from where this one was first confident: a global start
-            # again would test the learned (narrower) motion noise on a search it is not for.
-            steps, poses, confident, fits = _from_first_confident(steps, poses, confident, fits)
-            initial_pose = poses[0]
+        if final_pose is None:
+            # Later rounds track from where this one was first and last confident: a global
+            # start again would test the learned (narrower) motion noise on a search it is not
+            # for.
+            cut = initial_pose is None
+            steps, poses, confident, fits = _confident_span(steps, poses, confident, fits, cut)
+            initial_pose, final_pose = poses[0] if cut else initial_pose, poses[-1]
         tracked, kept = replace(steps, poses=poses, pose_kind="tracked"), confident
         before = _numbers(laser, motion)
         ok = np.flatnonzero(confident)
@@ -302,12 +410,17 @@ def tune(
     return Tuning(out, tracked, kept)
 
 
-def _from_first_confident(
-    steps: ScanLog, poses: np.ndarray, confident: np.ndarray, fits: np.ndarray
+def _confident_span(
+    steps: ScanLog, poses: np.ndarray, confident: np.ndarray, fits: np.ndarray, cut_start: bool
 ) -> tuple[ScanLog, np.ndarray, np.ndarray, np.ndarray]:
-    """The steps from the first confident one on (which has no motion into it)."""
-    first = int(np.argmax(confident))
-    cut = steps.select(slice(first, None))
+    """The steps up to the last confident one, and from the first on where ``cut_start``
+    (that one then has no motion into it)."""
+    first = int(np.argmax(confident)) if cut_start else 0
+    span = slice(first, len(confident) - int(np.argmax(confident[::-1])))
+    cut = steps.select(span)
     assert cut.odometry_start is not None
-    begin = np.vstack([np.full((1, 3), np.nan), cut.odometry_start[1:]])
-    return replace(cut, odometry_start=begin), poses[first:], confident[first:], fits[first:]
+    if first > 0:
+        cut = replace(
+            cut, odometry_start=np.vstack([np.full((1, 3), np.nan), cut.odometry_start[1:]])
+        )
+    return cut, poses[span], confident[span], fits[span]
