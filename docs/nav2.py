@@ -109,7 +109,9 @@ def tuned(learn: sm.ScanLog, grid: sm.OccupancyGrid) -> dict[str, dict[str, Any]
             laser = translate(tuning.laser, ranking, nav2_kind).laser
             sharp = choose_sharpness(laser, alphas, tuning.tracked, grid, tuning.confident)
             print("sharpness", nav2_kind, sharp.document(), flush=True)
-            out[f"tune: {nav2_kind} (blend {sharp.blend:g})"] = sharp.laser.document() | alphas
+            out[f"tune: {nav2_kind} (blend {sharp.blend:g})"] = (
+                sharp.laser.document() | sharp.alphas
+            )
             if sharp.blend < 1:
                 out[f"tune: {nav2_kind}, translated (blend 1)"] = laser.document() | alphas
     return out

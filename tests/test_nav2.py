@@ -16,7 +16,7 @@ from sensormodels.localization import AugmentedMCL
 from sensormodels.mapping import build_map
 from sensormodels.nav2 import Nav2Laser, Nav2LaserModel, ranking_set, translate
 from sensormodels.nav2.filter import nav2_filter
-from sensormodels.nav2.sharpness import blended, converged
+from sensormodels.nav2.sharpness import blended, blended_alphas, converged
 
 
 @pytest.fixture(scope="module")
@@ -155,19 +155,26 @@ def test_sharpness_blends_toward_nav2s_default_laser():
     assert half.z_hit == pytest.approx((0.9 + presets.NAV2["z_hit"]) / 2)
     assert half.sigma_hit == pytest.approx((0.05 + presets.NAV2["sigma_hit"]) / 2)
     assert half.lambda_short == pytest.approx((0.5 + presets.NAV2["lambda_short"]) / 2)
+    # The alphas alike: nav2's 0.2 at blend 0.
+    learned = {"alpha1": 0.02, "alpha2": 0.004, "alpha3": 0.006, "alpha4": 0.01}
+    assert blended_alphas(learned, 1.0) == learned
+    assert blended_alphas(learned, 0.0) == {k: 0.2 for k in learned}
+    assert blended_alphas(learned, 0.75)["alpha1"] == pytest.approx(0.75 * 0.02 + 0.25 * 0.2)
 
 
-def test_a_global_start_has_converged_when_it_ends_within():
+def test_a_global_start_has_found_the_robot_when_it_ends_within():
     reference = np.zeros((40, 3))
     usable = np.ones(40, dtype=bool)
     estimates = reference.copy()
     estimates[:36] = [3.0, 0.0, 0.0]  # lost until the last tenth
     assert converged(estimates, reference, usable)
-    estimates[36:38] = [0.25, 0.0, 0.0]  # two of the last four off: 50 % within
+    estimates[36:38] = [0.6, 0.0, 0.0]  # two of the last four off: 50 % within
     assert not converged(estimates, reference, usable)
     usable[36] = False  # a scan the reference is not sure of does not count: 67 %
     assert not converged(estimates, reference, usable)
     estimates[37] = 0.0  # 3 of 3 usable within
     assert converged(estimates, reference, usable)
-    estimates[36:, 2] = 0.2  # turned by 0.2 rad: not within
+    estimates[36:, :2] = 0.3  # 0.42 m off: within (it has the robot; tracking is not this)
+    assert converged(estimates, reference, usable)
+    estimates[36:, 2] = 0.3  # turned by 0.3 rad: not within
     assert not converged(estimates, reference, usable)

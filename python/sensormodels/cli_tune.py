@@ -67,14 +67,14 @@ def cmd_tune(args: argparse.Namespace) -> dict[str, Any]:
         alphas = tuning.motion.document()
         laser, sharpness = translation.laser, None
         if args.global_starts > 0:
-            bar.update(task, description="global starts in nav2 mode: how sharp the laser may be")
+            bar.update(task, description="global starts in nav2 mode: how sharp the file may be")
             sharpness = choose_sharpness(
                 laser, alphas, tuning.tracked, grid, tuning.confident, args.global_starts, args.seed
             )
-            laser = sharpness.laser
+            laser, alphas = sharpness.laser, sharpness.alphas
     if args.out:
         settings = AmclSettings(tuning.laser, tuning.motion)
-        write_amcl(args.out, settings, "ros1" if args.ros1 else "nav2", laser)
+        write_amcl(args.out, settings, "ros1" if args.ros1 else "nav2", laser, alphas)
     return {
         "laser_model_type": nav2_kind,
         "params": laser.document() | alphas,
@@ -112,8 +112,9 @@ def add_tune(sub: Any, run: Any) -> None:
         "--global-starts",
         type=int,
         default=3,
-        help="global starts in nav2 mode that choose how sharp the file's laser may be "
-        "(sensormodels.nav2.sharpness; 0: the translated laser as it is, for tracking only)",
+        help="global starts in nav2 mode that choose how sharp the file may be "
+        "(sensormodels.nav2.sharpness; 0: the translated laser and learned alphas as they are, "
+        "for tracking only)",
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", help="write the amcl parameter file here")

@@ -190,14 +190,18 @@ def read_amcl(
 
 
 def amcl_parameters(
-    settings: AmclSettings, style: str = "nav2", nav2_laser: Nav2Laser | None = None
+    settings: AmclSettings,
+    style: str = "nav2",
+    nav2_laser: Nav2Laser | None = None,
+    nav2_alphas: dict[str, float] | None = None,
 ) -> dict[str, Any]:
     """The parameter document of ``settings`` in ``style``: ``nav2`` (``amcl: ros__parameters:``,
     nav2's keys only, every value a float where nav2 declares a double: ROS 2 refuses an integer
     there), ``ros1`` (ROS 1 amcl's flat ``laser_*`` / ``odom_*`` names, ``odom_model_type: diff``)
     or ``flat`` (this project's file, with ``z_small`` and ``tempering``). ``nav2_laser`` (a
     translation, :func:`sensormodels.nav2.translate`) gives the laser's numbers and model type
-    of the nav2 and ROS 1 files in place of the learned model's."""
+    of the nav2 and ROS 1 files in place of the learned model's, and ``nav2_alphas`` (nav2's
+    names; :mod:`sensormodels.nav2.sharpness`) their alphas."""
     if style not in STYLES:
         raise InvalidArgumentError(f"style: {style!r}; expected one of {', '.join(STYLES)}")
     laser = settings.laser
@@ -211,6 +215,8 @@ def amcl_parameters(
         doc["laser_likelihood_max_dist"] = laser.max_distance
     doc["laser_max_range"] = float(laser.max_range)
     doc.update(settings.motion.document())
+    if nav2_alphas is not None and style != "flat":
+        doc.update({k: float(v) for k, v in nav2_alphas.items()})
     if style == "flat":
         doc["max_beams"] = int(settings.max_beams or 0)
         if isinstance(laser, BeamParams):
@@ -230,11 +236,12 @@ def write_amcl(
     settings: AmclSettings,
     style: str = "nav2",
     nav2_laser: Nav2Laser | None = None,
+    nav2_alphas: dict[str, float] | None = None,
 ) -> Path:
     """Write :func:`amcl_parameters` of ``settings`` in ``style`` to ``path`` (yaml); returns
     the path."""
     out = Path(path)
-    doc = amcl_parameters(settings, style, nav2_laser)
+    doc = amcl_parameters(settings, style, nav2_laser, nav2_alphas)
     out.write_text(yaml.safe_dump(doc, sort_keys=False))
     return out
 
