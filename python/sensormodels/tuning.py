@@ -13,9 +13,10 @@ How it avoids fitting its own errors:
   0.05 m, :func:`sensormodels.matching.refiner`): the scan matched to the map, not the model
   being learned choosing its own poses;
 - the recording is localized twice, forward and backward in time (:func:`track`), and a scan
-  is used only where both passes put it at the same pose: one pass alone can be lost at a
-  place that looks like the right one (a corridor seen facing the other way) and confident
-  there;
+  where both passes are confident but at different places is not used: one pass alone can be
+  lost at a place that looks like the right one (a corridor seen facing the other way) and
+  confident there; a pass has settled only on a run of confident scans without a jump (a step
+  the odometry never made);
 - only confident scans are learned on: the matched pose within 0.1 m and 0.05 rad of the
   cloud's mean (filter and matcher agree), the cloud one place (its largest position sd under
   0.5 m), and half the scan's end points within 0.1 m of a wall at the matched pose (the scan
@@ -159,7 +160,8 @@ def track(
     :data:`CONFIDENT`'s middle two) is neither (:func:`combined`). One pass alone is confident
     at a wrong place where the building repeats itself: on FR079's first half the forward pass
     was lost, facing backwards, for a third of the way, and confident on 34 of those steps,
-    2-12 m off; with the backward pass, 14 such steps of 659 confident (was 40 of 502)."""
+    2-12 m off; with the backward pass and :func:`settled`'s jumps, 9 such steps of 654
+    confident (was 40 of 502)."""
     half = None if progress is None else (lambda d, t: progress(d, 2 * t))
     ahead = _pass(log, grid, laser, motion, initial_pose, rng, half)
     back = None if progress is None else (lambda d, t: progress(len(log) + d, 2 * len(log)))
