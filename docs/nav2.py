@@ -168,29 +168,31 @@ def _cell(rows: list[dict[str, Any]]) -> str:
 
 
 READING = [
-    "Reading (10 seeds each, measured 2026-12-17):",
+    "Reading (10 seeds each, measured 2026-12-17, tune with its two passes and the sharpness "
+    "check blending laser and alphas):",
     "",
     "- Tracking: every learned file tracks far better than nav2's defaults, whose alphas (0.2) "
     "are meant for a robot that reports no odometry worth trusting: on Intel the defaults are "
-    "within 0.2 m on 1 % of the updates (RMSE 8.7 m), the fit and tune files on 54-100 % at "
-    "8.4-24 cm; on FR079 the defaults end within but are off 67 % of the way (RMSE 1.07 m) "
-    "where the tune beam and likelihood_field files stay within on 75-83 % at 20-24 cm, all 10 "
-    "seeds converged. Much of it is the alphas: nav2's laser defaults with the learned alphas "
-    "alone reach 24 % / 42 cm (Intel) and 74 % / 25 cm (FR079).",
-    "- Which nav2 model: likelihood_field_prob (the product over the beams, [PR] Table 6.3) is "
-    "the best on Intel (100 % within, 8.4-8.6 cm, 10/10 for fit and tune) and fragile on FR079 "
-    "(fit 2/10, tune 7/10 at its blend 0.1: a file that loses the robot once does not find it "
-    "again without tempering); the cube-sum beam and likelihood_field files are never lost on "
-    "FR079.",
+    "within 0.2 m on 1 % of the updates (RMSE 8.7 m), the tune prob and beam files at their "
+    "blends on 96 % / 71 % at 10.1 / 21.9 cm, 10/10 converged; on FR079 the defaults end "
+    "within but are off 67 % of the way (RMSE 1.07 m) where the tune prob file (blend 0.5) "
+    "stays within on 100 % at 6.7 cm and the likelihood_field file (blend 0.9) on 79 % at "
+    "22.2 cm, 10/10 converged. Much of it is the alphas: nav2's laser defaults with the learned "
+    "alphas alone reach 24 % / 42 cm (Intel) and 74 % / 25 cm (FR079).",
+    "- Which nav2 model: likelihood_field_prob (the product over the beams, [PR] Table 6.3) "
+    "tracks best on both logs once blended (Intel 10.1 cm, FR079 6.7 cm); unblended it is "
+    "fragile on FR079 (tune 1/10, fit 2/10: a file that loses the robot once does not find it "
+    "again without tempering). The likelihood_field file at Intel's blend 0.75 follows badly "
+    "(36 %, 91 cm): the blend the check chose there is too flat for tracking on that log.",
     "- Global starts with nav2's 2,000 particles: on Intel nothing converges from the defaults "
-    "(0/10) and the tune prob file 4/10; on FR079 the defaults converge on 10/10 by the "
+    "(0/10); the tune beam file (blend 0.75) converges on 10/10 and the prob file on 5/10, "
+    "where the unblended files did on 1-2/10. On FR079 the defaults converge on 10/10 by the "
     "criterion (the last update within; within only 35 % of the time), nav2's laser with the "
-    "learned alphas on 8/10, the tune files on 0-4/10. tune's sharpness check (global starts "
-    "on the learning half) chose blend 0.1 for the field models there and kept the beam "
-    "translation (no blend converged on the learning half); tried afterwards, the field file "
-    "at blend 0.1 converged on 4 of 4 seeds with 10,000 particles and 3 of 4 with 5,000, the "
-    "beam file on 1 of 4 with 10,000: what remains is the particle count of a global search, "
-    "not the laser alone.",
+    "learned alphas on 8/10, the tune files on 1-6/10 (likelihood_field at blend 0.9: 6/10, "
+    "up from 4/10 unblended; prob at 0.5: 3/10; beam unblended: 1/10, its check found no blend "
+    "better on FR079's first half). The check's global starts on the first half do not "
+    "foresee the second: there nav2's defaults themselves found the robot from 0-1 of 3 "
+    "starts.",
     "- The objective (table below): the translated files give the reference pose more of nav2's "
     "weight than nav2's defaults and than the copy on every model and log, and track better "
     "than the copy (Intel prob 8.4 against 11.0 cm). Across models the share does not foresee "
@@ -233,8 +235,9 @@ def report(rows: list[dict[str, Any]], ranked: list[dict[str, Any]]) -> None:
         f"{machine()['cores']} cores). Protocol in the script's notes: learned on the first half "
         "of each log, the filter in nav2 mode (nav2's scoring, odometry model, update "
         "thresholds, KLD resampling at every update, no recovery) on the second half. tune's "
-        "files carry the blend of the translated laser with nav2's default laser that its "
-        "sharpness check chose (sensormodels.nav2.sharpness), beside the translation itself.",
+        "files carry the blend of the learned file (translated laser, learned alphas) with "
+        "nav2's defaults that its sharpness check chose (sensormodels.nav2.sharpness), beside "
+        "the learned file itself (translated, blend 1).",
         "",
         "Per cell: seeds converged (within 0.2 m / 0.1 rad and staying within to the end) | "
         "median share of updates within from the first within on | median RMSE from the first "

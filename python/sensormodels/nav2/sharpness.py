@@ -7,10 +7,11 @@ learned alphas make the motion noise as small as the odometry's, which is what t
 nav2 has no annealing: a global start puts its 2,000 particles about 0.5 m and several degrees
 apart on a large floor, and a factor that sharp gives the one near the robot no more weight
 than a lucky one elsewhere, while small motion noise keeps the cloud from spreading off a wrong
-place, so the cloud settles there (FR079's second half: the translated field file with the
-learned alphas found the robot from 0-4 of 10 global starts; nav2's defaults, whose alphas are
-0.2, from 10 of 10; the field file blended at 0.1 with its alphas as learned from 4 of 10, and
-blended at 0.75 laser and alphas alike from 10 of 10). The file is therefore the sharpest of
+place, so the cloud settles there (FR079's second half, files from the one-pass tune of
+2026-12-16: the translated field file with the learned alphas found the robot from 0-4 of 10
+global starts; nav2's defaults, whose alphas are 0.2, from 10 of 10; the field file blended at
+0.1 with its alphas as learned from 4 of 10, and blended at 0.75 laser and alphas alike from
+10 of 10; docs/nav2.md has today's). The file is therefore the sharpest of
 the blends ``t * learned + (1 - t) * nav2's default``, number by number, laser and alphas,
 ``t`` in :data:`BLENDS`, that finds the robot (:data:`CONVERGED`) on every one of a few global
 starts along the recording (the poses ``tune`` tracked are the reference); where none does,
