@@ -11,11 +11,11 @@ place, so the cloud settles there (FR079's second half, files from the one-pass 
 2026-12-16: the translated field file with the learned alphas found the robot from 0-4 of 10
 global starts; nav2's defaults, whose alphas are 0.2, from 10 of 10; the field file blended at
 0.1 with its alphas as learned from 4 of 10, and blended at 0.75 laser and alphas alike from
-10 of 10; docs/nav2.md has today's). The file is therefore the sharpest of
-the blends ``t * learned + (1 - t) * nav2's default``, number by number, laser and alphas,
+10 of 10; docs/nav2.md has the current tune's). The file is therefore the sharpest of the
+blends ``t * learned + (1 - t) * nav2's default``, number by number, laser and alphas,
 ``t`` in :data:`BLENDS`, that finds the robot (:data:`CONVERGED`) on every one of a few global
-starts along the recording (the poses ``tune`` tracked are the reference); where none does,
-the one that finds it on the most (the sharper on ties).
+starts from the recording's first scan, each with its own seed (the poses ``tune`` tracked are
+the reference); where none does, the one that finds it on the most (the sharper on ties).
 """
 
 from __future__ import annotations
