@@ -26,8 +26,14 @@ import numpy as np
 
 import sensormodels as sm
 from sensormodels import learning
-from sensormodels.evaluation.relations import key_to_raw, read_relations, score_relations
+from sensormodels.evaluation.relations import (
+    key_to_raw,
+    on_raw,
+    read_relations,
+    score_relations,
+)
 from sensormodels.io.ros_odometry import at_stamps
+from sensormodels.learning import update_scans
 from sensormodels.matching import ScanMatcher, refined, refiner
 from sensormodels.tuning import log_likelihood_per_beam, nav2_steps, tune
 
@@ -86,12 +92,6 @@ def aligned_reference(raw: sm.ScanLog, track: np.ndarray, grid: sm.OccupancyGrid
         "turn_deg": float(np.degrees(turn)),
         "residual_median_m": float(np.median(residual)),
     }
-
-
-def update_scans(raw: sm.ScanLog) -> np.ndarray:
-    """The scans of ``raw`` nav2 updates at (the first and its steps' ends), which
-    :func:`nav2_steps` selects: by index (a log's stamps can repeat)."""
-    return np.concatenate([[0], learning.motion_steps(raw)[1]])
 
 
 def fit_reference(raw: sm.ScanLog, poses: np.ndarray, grid: sm.OccupancyGrid, kind: str):
@@ -158,9 +158,7 @@ def relation_errors(variants: dict[str, np.ndarray], keyed: Keyed) -> dict[str, 
     rotation (rad) errors."""
     out = {}
     for label, poses in variants.items():
-        trajectory = np.full((len(keyed.raw), 3), np.nan)
-        ok = keyed.keys >= 0
-        trajectory[keyed.keys[ok]] = poses[ok]
+        trajectory = on_raw(poses, keyed.keys, keyed.raw)
         s = score_relations(keyed.raw, trajectory, keyed.relations)
         out[label] = {
             "relations": s["relations"],
@@ -175,11 +173,7 @@ def pose_accuracy(log, reference, on_map, tuning, keyed: Keyed) -> dict[str, dic
     """How far the reference, the reference matched to the map and tune's poses are from the
     benchmark's ground truth, on the steps tune learned at (its confident ones; the same
     relations for all three), and the reference on all its scans."""
-    index = update_scans(log)
-    # tune tracks a contiguous run of the steps: where its first scan's readings are.
-    same = (log.ranges[index] == tuning.tracked.ranges[0]).all(axis=1)
-    first = int(np.argmax(same))
-    index = index[first : first + len(tuning.tracked)][tuning.confident]
+    index = tuning.scans[tuning.confident]
     tuned = np.full((len(log), 3), np.nan)
     tuned[index] = tuning.tracked.poses[tuning.confident]
     only = np.isnan(tuned).any(axis=1)

@@ -15,7 +15,17 @@ from sensormodels import learning
 from sensormodels.cli import main
 from sensormodels.geometry import compose
 from sensormodels.io.amcl import parameter_document
-from sensormodels.tuning import combined, jumped, nav2_steps, reversed_steps, settled, tune
+from sensormodels.models.motion_odometry import OdometryMotionModel
+from sensormodels.tuning import (
+    TuneRound,
+    combined,
+    jumped,
+    lost,
+    nav2_steps,
+    reversed_steps,
+    settled,
+    tune,
+)
 
 
 @pytest.fixture(scope="module")
@@ -46,8 +56,7 @@ def test_tune_without_poses_learns_what_fit_learns_with_them(intel):
     assert all(r.tracked_share > 0.5 for r in tuning.rounds)
     # Tracked poses are the map's: within a few cm of the corrected ones where confident.
     ok = tuning.confident
-    index = np.concatenate([[0], learning.motion_steps(log)[1]])
-    off = np.hypot(*(tuning.tracked.poses[ok, :2] - log.poses[index[: len(ok)]][ok, :2]).T)
+    off = np.hypot(*(tuning.tracked.poses[ok, :2] - log.poses[tuning.scans[ok], :2]).T)
     assert np.median(off) < 0.05
 
 
@@ -191,3 +200,20 @@ def test_tune_writes_the_file_and_reports_its_rounds(intel, tmp_path, capsys):
         assert written[key] == pytest.approx(value, rel=1e-9)
     assert main([*args, "--global-starts", "-1"]) == 2
     assert "--global-starts: -1" in capsys.readouterr().err
+
+
+def test_a_round_tracking_far_less_than_the_best_has_lost_the_robot():
+    def rounds(*shares):
+        return [
+            TuneRound(
+                sm.BeamParams(0.7, 0.1, 0.1, 0.1, 0.05, 1.0, 10.0), OdometryMotionModel(), 0.0, s
+            )
+            for s in shares
+        ]
+
+    steps = np.zeros(100, dtype=bool)
+    steps[:50] = True  # 50 % of the steps confident
+    assert not lost(steps, rounds())
+    assert not lost(steps, rounds(0.6, 0.55))  # 0.5 >= 0.75 * 0.6
+    assert lost(steps, rounds(0.84, 0.6))  # 0.5 < 0.75 * 0.84 (FR079's round 2)
+    assert lost(steps[:19], rounds())  # 19 confident steps: too few to learn from

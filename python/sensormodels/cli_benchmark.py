@@ -15,6 +15,7 @@ from .evaluation.relations import (
     key_to_raw,
     key_to_scans,
     motion_errors,
+    on_raw,
     read_relations,
     score_relations,
     summary,
@@ -36,10 +37,9 @@ def _reference(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, 
             raise InvalidArgumentError(f"{log.source}: no poses to score")
         return score_relations(log, log.poses, relations)
     raw = read_log(args.raw)
-    index = key_to_raw(log, raw)
-    trajectory = np.full((len(raw), 3), np.nan)
-    trajectory[index[index >= 0]] = log.poses[index >= 0]
-    return score_relations(raw, trajectory, relations) | {"keyed_scans": int((index >= 0).sum())}
+    keys = key_to_raw(log, raw)
+    trajectory = on_raw(log.poses, keys, raw)
+    return score_relations(raw, trajectory, relations) | {"keyed_scans": int((keys >= 0).sum())}
 
 
 def _pairwise(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, Any]:

@@ -231,6 +231,12 @@ def motion_steps(
     return np.array(starts, dtype=int), np.array(ends, dtype=int), np.array(motions).reshape(-1, 3)
 
 
+def update_scans(log: ScanLog) -> np.ndarray:
+    """The scans of ``log`` a nav2 filter updates at with nav2's default thresholds: the first
+    and the ends of :func:`motion_steps`, by index (a log's stamps can repeat)."""
+    return np.concatenate([[0], motion_steps(log)[1]]).astype(int)
+
+
 def fit_motion(
     log: ScanLog,
     poses: np.ndarray | None = None,

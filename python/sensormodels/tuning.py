@@ -47,7 +47,7 @@ from .errors import InvalidArgumentError
 from .geometry import compose, end_points, inverse, relative, wrap_angle
 from .grid import OccupancyGrid
 from .io.amcl import read_amcl, settings_for
-from .learning import beam_data, fit_laser, motion_steps
+from .learning import beam_data, fit_laser, motion_steps, update_scans
 from .localization import KLDSampling, MonteCarloLocalization
 from .matching import refined, refiner
 from .models.beam import BeamParams
@@ -64,8 +64,18 @@ CONFIDENT = (0.5, 0.1, 0.05, 0.5, 0.1)
 #: (m, rad); two of nav2's update steps, never odometry noise.
 JUMP = (0.5, 0.5)
 
+#: A later round is kept only while it tracks at least this share of the best round's
+#: confident steps: one that tracks less with the models learned has been lost part of the way
+#: (FR079's first half: round 2 47 % against round 1's 84 %, its alphas 6x off), and what it
+#: learns there is its own error. Rounds that hold the robot stay within 0.88 of each other
+#: on the corrected Intel log.
+KEPT = 0.75
+
 #: Consecutive confident scans from which a filter has settled (about 10 m of a nav2 log).
 SETTLED = 20
+
+#: What a pass of :func:`track` gives for each scan: the pose (M, 3), confident, fits the map.
+Pass = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -82,11 +92,12 @@ class TuneRound:
 @dataclass(frozen=True)
 class Tuning:
     """The rounds, and the last round's tracked log (poses of kind ``tracked``) with its
-    confident scans."""
+    confident scans and, for each of its scans, the index of the scan of the recording tuned."""
 
     rounds: list[TuneRound]
     tracked: ScanLog
     confident: np.ndarray
+    scans: np.ndarray
 
     @property
     def laser(self) -> BeamParams | LikelihoodFieldParams:
@@ -108,7 +119,7 @@ def nav2_steps(log: ScanLog) -> ScanLog:
     _, end, motion = motion_steps(log)
     if end.size == 0:
         raise InvalidArgumentError(f"{log.source}: the odometry never moves a nav2 step")
-    steps = log.select(np.concatenate([[0], end]))
+    steps = log.select(update_scans(log))
     # Each step's odometry starts where its composed motion leads back from its end: a log
     # whose odometry is re-anchored at every scan (the corrected CARMEN logs re-anchor it at
     # the corrected pose) has no one frame to take the start's reading from, and taking it
@@ -150,7 +161,7 @@ def track(
     final_pose: np.ndarray | None = None,
     rng: int = 0,
     progress: Any = None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> Pass:
     """The poses (M, 3) of ``log``'s scans localized on ``grid`` (refined to the map), which
     are confident (:data:`CONFIDENT`) and which fit the map (its last two). Localized twice
     (:func:`_filter`), forward from ``initial_pose`` and backward from ``final_pose`` with
@@ -169,10 +180,7 @@ def track(
     return combined(ahead, behind)
 
 
-def combined(
-    ahead: tuple[np.ndarray, ...] | list[np.ndarray],
-    behind: tuple[np.ndarray, ...] | list[np.ndarray],
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def combined(ahead: Pass, behind: Pass) -> Pass:
     """:func:`track`'s rule for two passes' (poses, confident, fits), both in time order."""
     off = behind[0] - ahead[0]
     _, moved, turned = CONFIDENT[:3]
@@ -190,10 +198,10 @@ def _backward(
     laser: BeamParams | LikelihoodFieldParams,
     motion: OdometryMotionModel,
     final_pose: np.ndarray | None,
-    ahead: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ahead: Pass,
     rng: int,
     progress: Any,
-) -> list[np.ndarray]:
+) -> Pass:
     """The backward pass of :func:`track`, in ``log``'s order: from ``final_pose`` at the last
     scan or, where None, from the forward pass's last confident pose (a global start from the
     end of FR079's first half never settled; a forward pass is confident at its end more often
@@ -207,11 +215,11 @@ def _backward(
     done = _pass(part, grid, laser, motion, final_pose, rng, progress)
     poses, confident, fits = (x[::-1] for x in done)
     pad = len(log) - last - 1
-    return [
+    return (
         np.vstack([poses, np.full((pad, 3), np.nan)]),
         np.concatenate([confident, np.zeros(pad, dtype=bool)]),
         np.concatenate([fits, np.zeros(pad, dtype=bool)]),
-    ]
+    )
 
 
 def reversed_steps(log: ScanLog) -> ScanLog:
@@ -234,7 +242,7 @@ def _pass(
     initial_pose: np.ndarray | None,
     rng: int,
     progress: Any,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> Pass:
     """One pass of :func:`track` along ``log`` in its order."""
     mcl = _filter(log, grid, laser, None if initial_pose is None else motion, rng)
     if initial_pose is None:
@@ -373,7 +381,7 @@ def tune(
     localizes with the project's default laser and alphas, forward from a global start or from
     ``initial_pose`` (:func:`track`); later rounds with the models learned, between the first
     round's first and last confident poses. ``progress(round, done, total)``."""
-    steps = nav2_steps(log)
+    steps, scans = nav2_steps(log), update_scans(log)
     start = read_amcl("sensormodels-defaults", log.range_max, kind)
     laser: Any = start.laser
     motion = start.motion
@@ -385,7 +393,7 @@ def tune(
         poses, confident, fits = track(
             steps, grid, laser, motion, initial_pose, final_pose, rng, report
         )
-        if confident.sum() < 20 or (out and confident.mean() < 0.5 * out[-1].tracked_share):
+        if lost(confident, out):
             if out:  # this round lost the robot: keep what the rounds before learned
                 break
             raise InvalidArgumentError(
@@ -398,7 +406,9 @@ def tune(
             # start again would test the learned (narrower) motion noise on a search it is not
             # for.
             cut = initial_pose is None
-            steps, poses, confident, fits = _confident_span(steps, poses, confident, fits, cut)
+            span = _confident_span(confident, cut)
+            steps, scans = _cut(steps, span), scans[span]
+            poses, confident, fits = poses[span], confident[span], fits[span]
             initial_pose, final_pose = poses[0] if cut else initial_pose, poses[-1]
         tracked, kept = replace(steps, poses=poses, pose_kind="tracked"), confident
         before = _numbers(laser, motion)
@@ -409,20 +419,28 @@ def tune(
         change = np.abs(_numbers(laser, motion) / np.maximum(np.abs(before), 1e-12) - 1).max()
         if r > 0 and change < tolerance:
             break
-    return Tuning(out, tracked, kept)
+    return Tuning(out, tracked, kept, scans)
 
 
-def _confident_span(
-    steps: ScanLog, poses: np.ndarray, confident: np.ndarray, fits: np.ndarray, cut_start: bool
-) -> tuple[ScanLog, np.ndarray, np.ndarray, np.ndarray]:
-    """The steps up to the last confident one, and from the first on where ``cut_start``
-    (that one then has no motion into it)."""
+def lost(confident: np.ndarray, rounds: list[TuneRound]) -> bool:
+    """Whether a round with these confident steps has lost the robot: under 20 of them, or
+    under :data:`KEPT` of the best earlier round's share."""
+    best = max((r.tracked_share for r in rounds), default=0.0)
+    return bool(confident.sum() < 20 or confident.mean() < KEPT * best)
+
+
+def _confident_span(confident: np.ndarray, cut_start: bool) -> slice:
+    """The steps up to the last confident one, and from the first on where ``cut_start``."""
     first = int(np.argmax(confident)) if cut_start else 0
-    span = slice(first, len(confident) - int(np.argmax(confident[::-1])))
+    return slice(first, len(confident) - int(np.argmax(confident[::-1])))
+
+
+def _cut(steps: ScanLog, span: slice) -> ScanLog:
+    """``steps[span]``; a first step that is not the log's first has no motion into it."""
     cut = steps.select(span)
     assert cut.odometry_start is not None
-    if first > 0:
+    if span.start > 0:
         cut = replace(
             cut, odometry_start=np.vstack([np.full((1, 3), np.nan), cut.odometry_start[1:]])
         )
-    return cut, poses[span], confident[span], fits[span]
+    return cut

@@ -148,3 +148,12 @@ def key_to_raw(corrected: ScanLog, raw: ScanLog) -> np.ndarray:
             out[k] = later[0] if later else hits[0]
             last = int(out[k])
     return out
+
+
+def on_raw(poses: np.ndarray, keys: np.ndarray, raw: ScanLog) -> np.ndarray:
+    """``poses`` (one a scan of a log whose raw scans are ``keys``, :func:`key_to_raw`; -1
+    where none) as a trajectory of ``raw``: one pose a raw scan, NaN where the log has none."""
+    trajectory = np.full((len(raw), 3), np.nan)
+    ok = keys >= 0
+    trajectory[keys[ok]] = poses[ok]
+    return trajectory
