@@ -223,3 +223,30 @@ def test_localize_refuses_absent_odometry_and_takes_laser_odometry(intel_log, tm
     assert main([*argv, "--motion", "laser"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["converged"] and info["rmse_m"] < 0.1
+
+
+def test_json_output_has_no_nan(capsys):
+    from sensormodels.cli import strict_json
+
+    assert strict_json(
+        {"a": float("nan"), "b": [1.0, float("inf")], "c": (np.float64(-np.inf),)}
+    ) == {
+        "a": None,
+        "b": [1.0, None],
+        "c": [None],
+    }
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "FLASER 3 nan nan nan 0 0 0 0 0 0 1.0 host 1.0\n",  # every reading NaN
+        "FLASER 0 0 0 0 0 0 0 1.0 host 1.0\n",  # zero beams
+    ],
+)
+def test_a_log_without_readings_is_an_error_naming_the_file(tmp_path, capsys, text):
+    path = tmp_path / "empty.log"
+    path.write_text(text)
+    assert main(["log", "info", str(path), "--json"]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and "no reading" in err and "Traceback" not in err

@@ -55,9 +55,21 @@ def _map_info(grid: OccupancyGrid) -> dict[str, Any]:
     }
 
 
+def strict_json(value: Any) -> Any:
+    """``value`` with every non-finite float as None: JSON has no NaN or Infinity, and
+    ``json.dumps`` would write them (a log whose readings are all NaN scores NaN)."""
+    if isinstance(value, float):
+        return value if np.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [strict_json(v) for v in value]
+    return value
+
+
 def _print(info: dict[str, Any], as_json: bool, title: str) -> None:
     if as_json:
-        print(json.dumps(info))
+        print(json.dumps(strict_json(info), allow_nan=False))
         return
     table = Table(title=title, show_header=False)
     for key, value in info.items():

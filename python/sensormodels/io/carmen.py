@@ -281,6 +281,10 @@ def _assemble(
         skipped[f"{message} with a beam count other than {beams}"] = len(records) - len(kept)
         records, odom = [records[i] for i in kept], [odom[i] for i in kept]
     ranges = np.stack([r.ranges for r in records])
+    if beams == 0 or np.isnan(ranges).all():
+        raise FileFormatError(
+            path, f"{message}: no reading in {len(records)} records (all NaN or zero beams)"
+        )
     code = no_return_range if no_return_range is not None else infer_no_return_code(ranges)
     if code is None and records[0].max_range is not None:
         code = records[0].max_range
