@@ -166,16 +166,17 @@ def test_localize_json(tmp_path, capsys):
     gif = ["--gif", str(tmp_path / "cloud.gif"), "--gif-every", "100", "--kld"]
     assert main([*argv, "--plot", str(tmp_path / "traj.png"), *gif]) == 0
     info = json.loads(capsys.readouterr().out)
-    asked = {"converged", "converged_at_scan", "rmse_m", "rmse_rad", "ms_per_update"}
-    assert asked <= set(info)
+    asked = {"converged", "converged_at_scan", "rmse_m", "rmse_rad"}
+    assert asked <= set(info) and "ms_per_update" not in info  # output reproducible to the byte
     assert info["converged"] and info["rmse_m"] < 0.1
     assert info["particles_median"] == 500  # KLD: a tracked cloud shrinks to the minimum
     assert (tmp_path / "traj.png").stat().st_size > 10_000
     assert (tmp_path / "cloud.gif").read_bytes()[:6] == b"GIF89a"
     # A threshold no fit reaches: half the particles are redrawn after every 10 scans.
     more = ["--params", "nav2-defaults", "--json", "--no-refine", "--relocalize", "100"]
-    assert main([*argv[:-1], *more]) == 0
+    assert main([*argv[:-1], *more, "--timing"]) == 0
     info = json.loads(capsys.readouterr().out)
+    assert info["ms_per_update"] > 0
     assert info["particles_median"] == 2000 and info["relocalized"] == 910 // 10
     # The scans it happened at: the 10th, 20th, ... (each window of 10 fits starts afresh).
     assert info["relocalized_at_scan"] == list(range(9, 910, 10))

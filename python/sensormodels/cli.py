@@ -377,6 +377,8 @@ def cmd_localize(args: argparse.Namespace) -> int:
         from .plot import save_particle_gif
 
         save_particle_gif(grid, args.gif, frames)
+    if not args.timing:  # the same input and seed print the same bytes
+        del info["ms_per_update"]
     info = {"laser_model_type": settings.laser_model_type, **info}
     _print(info, args.json, f"localization: {args.log}")
     return 0
@@ -506,6 +508,9 @@ def _add_localize(sub: Any) -> None:
     )
     loc.add_argument("--seed", type=int, default=0)
     loc.add_argument("--json", action="store_true")
+    loc.add_argument(
+        "--timing", action="store_true", help="report ms_per_update (wall time: varies run to run)"
+    )
     loc.add_argument("--plot", help="write the estimated trajectory over the map (PNG)")
     loc.add_argument("--gif", help="write an animation of the particle cloud (GIF)")
     loc.add_argument("--gif-every", type=int, default=5, help="scans between GIF frames")
