@@ -98,6 +98,35 @@ def test_all_max_range_scan_leaves_the_weights_and_bad_input(intel_log):
         )
 
 
+@pytest.mark.parametrize(
+    ("argument", "value"),
+    [
+        ("tempering", np.nan),
+        ("tempering", -1.0),
+        ("tempering", 0.0),
+        ("max_beams", 0),
+        ("max_beams", 2.5),
+        ("n_particles", 2.7),
+    ],
+)
+def test_the_filter_refuses_bad_settings_at_construction(argument, value):
+    # Before any update: these used to pass until the first scan (or were truncated).
+    grid = sm.OccupancyGrid(np.zeros((20, 20), dtype=np.uint8), 0.05)
+    model = sm.LikelihoodFieldModel(grid, sm.LikelihoodFieldParams(0.9, 0.1, 0.1, 10.0, 1.0))
+    settings = {"n_particles": 10, argument: value}
+    with pytest.raises(sm.InvalidArgumentError, match=argument):
+        MonteCarloLocalization(grid, model, sm.OdometryMotionModel(), **settings)
+
+
+@pytest.mark.parametrize(
+    "poses", [np.array([[1 + 1j, 0, 0]]), np.array([["1", "0", "0"]]), np.array([[None, 0, 0]])]
+)
+def test_arrays_of_complex_string_or_object_dtype_are_refused(poses):
+    grid = sm.OccupancyGrid(np.zeros((20, 20), dtype=np.uint8), 0.05)
+    with pytest.raises(sm.InvalidArgumentError, match="poses: expected an array of real numbers"):
+        sm.RayCaster(grid, max_range=5.0).cast(poses, np.zeros(3))
+
+
 def test_augmented_mcl_injects_particles_when_the_fit_drops(intel_log):
     grid = sm.build_map(intel_log, 0.05).grid
     model = sm.LikelihoodFieldModel(

@@ -7,13 +7,20 @@ import numpy.typing as npt
 
 from .errors import InvalidArgumentError, ShapeError
 
+#: dtype kinds that are numbers: bool, integers, floats. Complex (its imaginary part would be
+#: dropped), strings (NumPy parses them) and objects are refused.
+REAL_KINDS = "biuf"
+
 
 def as_float_array(name: str, value: npt.ArrayLike) -> np.ndarray:
     """``value`` as a C-contiguous float64 array, or an error naming ``name``."""
     try:
-        return np.ascontiguousarray(value, dtype=np.float64)
+        array = np.asarray(value)
+        if array.dtype.kind not in REAL_KINDS:
+            raise TypeError(f"dtype {array.dtype}")
+        return np.ascontiguousarray(array, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise InvalidArgumentError(f"{name}: expected an array of numbers ({exc})") from None
+        raise InvalidArgumentError(f"{name}: expected an array of real numbers ({exc})") from None
 
 
 def as_poses(name: str, value: npt.ArrayLike, finite: bool = True) -> np.ndarray:
@@ -64,3 +71,14 @@ def positive(name: str, value: float) -> float:
     if not (np.isfinite(value) and value > 0):
         raise InvalidArgumentError(f"{name}: {value}; expected a positive finite number")
     return value
+
+
+def count(name: str, value: object, minimum: int = 1) -> int:
+    """An integer >= ``minimum`` (an integral float such as a yaml's 2000.0 too; 2.7 is not
+    truncated but refused)."""
+    number = value.item() if isinstance(value, np.generic) else value
+    if isinstance(number, float) and number.is_integer():
+        number = int(number)
+    if isinstance(number, bool) or not isinstance(number, int) or number < minimum:
+        raise InvalidArgumentError(f"{name}: {value!r}; expected an integer >= {minimum}")
+    return number

@@ -18,7 +18,7 @@ import numpy.typing as npt
 from scipy.special import logsumexp
 
 from .. import _core, presets
-from .._validation import as_pose
+from .._validation import as_pose, count, positive
 from ..errors import InvalidArgumentError
 from ..geometry import wrap_angle
 from ..grid import CellState, OccupancyGrid
@@ -89,8 +89,9 @@ class MonteCarloLocalization:
         relocalize: Relocalization | None = None,
     ) -> None:
         _check_models(sensor_model, motion_model)
-        if int(n_particles) < 1:
-            raise InvalidArgumentError(f"n_particles: {n_particles}; expected at least 1")
+        n_particles = count("n_particles", n_particles)
+        max_beams = None if max_beams is None else count("max_beams", max_beams)
+        tempering = positive("tempering", tempering)
         if not 0.0 <= resample_threshold <= 1.0:
             raise InvalidArgumentError(
                 f"resample_threshold: {resample_threshold}; expected a fraction in [0, 1]"
@@ -98,7 +99,7 @@ class MonteCarloLocalization:
         if min_ess is not None and not 0.0 < min_ess < 1.0:
             raise InvalidArgumentError(f"min_ess: {min_ess}; expected a fraction in (0, 1)")
         self.grid, self.sensor_model, self.motion_model = grid, sensor_model, motion_model
-        self.n = int(n_particles)
+        self.n = n_particles
         self.sensor_pose = as_pose("sensor_pose", sensor_pose)
         self.max_beams, self.tempering = max_beams, float(tempering)
         self.resample_threshold, self.kld, self.min_ess = float(resample_threshold), kld, min_ess
