@@ -241,6 +241,12 @@ def test_nav2_weights_follow_nav2_amcl_sensor_function():
     # The 0.01 m reading is below range_min: nav2 turns it into a max reading.
     want = 1.0 + sum(pz(z) ** 3 for z in (7.0, 8.0, 9.0, 20.0, 20.0))
     assert got[0] == pytest.approx(want, rel=1e-12)
+    # No pose, no weight; nav2 keeps every (max_beams - 1)-th beam: a count, not 2.5.
+    beam = sm.BeamModel(model, caster)
+    assert np.isnan(beam.nav2_weights(scan, [[np.nan, 1.0, 0.0]], max_beams=5)).all()
+    for bad in (1, 2.5):
+        with pytest.raises(sm.InvalidArgumentError, match="max_beams"):
+            beam.nav2_weights(scan, pose, max_beams=bad)
 
 
 def _scored_world(method="exact", bins=None):

@@ -448,6 +448,7 @@ def test_bad_input_is_the_projects_own_error_naming_the_argument(case, scene):
         ((np.ones(3), poses), {}, "scan|measurement"),
         ((scan, poses), {"tempering": -1.0}, "tempering"),
         ((scan, poses), {"max_beams": 0}, "max_beams"),
+        ((scan, poses), {"max_beams": 2.5}, "max_beams"),  # a count: not truncated
         ((scan, poses), {"sensor_pose": [0.0, np.nan, 0.0]}, "sensor_pose"),
     ]
     for args, kwargs, name in cases:

@@ -143,6 +143,11 @@ def test_nav2_weights_follow_nav2_amcl():
         pz = 0.6 * np.exp(-(z * z) / (2 * 0.2**2)) + 0.4 / 8.0
         p += pz**3
     assert got == pytest.approx(p, rel=1e-12)
+    # No pose, no weight (it was finite: an off-map pose's).
+    both = model.nav2_weights(scan, np.array([pose, [np.nan, 1.2, 0.2]]), max_beams=6)
+    assert both[0] == pytest.approx(p) and np.isnan(both[1])
+    with pytest.raises(sm.InvalidArgumentError, match="max_beams"):
+        model.nav2_weights(scan, pose[None], max_beams=2.5)
 
 
 def test_bad_input_and_degenerate_scans():

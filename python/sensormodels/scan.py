@@ -10,7 +10,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import numpy.typing as npt
 
-from ._validation import as_vector
+from ._validation import as_vector, count
 from .errors import InvalidArgumentError, ShapeError
 from .geometry import end_points, relative
 
@@ -132,11 +132,10 @@ def spread(indices: np.ndarray, max_beams: int | None) -> tuple[np.ndarray, int]
     how many were left out."""
     if max_beams is None:
         return indices, 0
-    if int(max_beams) < 1:
-        raise InvalidArgumentError(f"max_beams: {max_beams}; expected at least 1")
+    max_beams = count("max_beams", max_beams)
     if indices.size <= max_beams:
         return indices, 0
-    kept = indices[np.linspace(0, indices.size - 1, int(max_beams)).round().astype(int)]
+    kept = indices[np.linspace(0, indices.size - 1, max_beams).round().astype(int)]
     return kept, int(indices.size - max_beams)
 
 

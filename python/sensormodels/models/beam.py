@@ -47,7 +47,7 @@ import numpy.typing as npt
 from scipy import optimize, special
 
 from .. import _core, presets
-from .._validation import as_float_array, as_vector, positive
+from .._validation import as_float_array, as_poses, as_vector, count, positive
 from ..errors import InvalidArgumentError
 from ..fit import FitResult
 from ..grid import OccupancyGrid
@@ -409,9 +409,7 @@ class BeamModel(RangeModel):
         """
         if not isinstance(scan, LaserScan):
             raise InvalidArgumentError(f"scan: expected a LaserScan, got {type(scan).__name__}")
-        if int(max_beams) < 2:
-            raise InvalidArgumentError(f"max_beams: {max_beams}; nav2 needs at least 2")
-        step = max((len(scan) - 1) // (int(max_beams) - 1), 1)
+        step = max((len(scan) - 1) // (count("max_beams (nav2: at least 2)", max_beams, 2) - 1), 1)
         idx = np.arange(0, len(scan), step)
         r_max = scan.range_max
         z = np.where(scan.ranges[idx] <= scan.range_min, r_max, scan.ranges[idx])
@@ -424,4 +422,5 @@ class BeamModel(RangeModel):
             pz = pz + np.where(d < 0, short, 0.0) + np.where(z == r_max, p.z_max, 0.0)
             pz = pz + np.where(z < r_max, p.z_rand / r_max, 0.0)
         out: Array = 1.0 + np.nansum(pz**3, axis=1)
+        out[~np.isfinite(as_poses("poses", poses, finite=False)).all(axis=1)] = np.nan
         return out

@@ -28,7 +28,7 @@ import numpy.typing as npt
 from scipy import optimize, special
 
 from .. import _core, presets
-from .._validation import as_pose, as_poses, as_vector, positive
+from .._validation import as_pose, as_poses, as_vector, count, positive
 from ..errors import InvalidArgumentError
 from ..fit import FitResult
 from ..grid import OccupancyGrid
@@ -212,13 +212,15 @@ class LikelihoodFieldModel(RangeModel):
         if not isinstance(scan, LaserScan):
             raise InvalidArgumentError(f"scan: expected a LaserScan, got {type(scan).__name__}")
         ranges = np.where(scan.ranges <= scan.range_min, np.inf, scan.ranges)
+        p = as_poses("poses", poses, finite=False)
         out: Array = self._core.nav2_weights(
-            as_poses("poses", poses, finite=False),
+            p,
             list(as_pose("sensor_pose", sensor_pose)),
             np.ascontiguousarray(scan.angles),
             np.ascontiguousarray(ranges),
-            int(max_beams),
+            count("max_beams (nav2: at least 2)", max_beams, 2),
         )
+        out[~np.isfinite(p).all(axis=1)] = np.nan  # no pose, no weight (was finite)
         return out
 
 
