@@ -32,7 +32,7 @@ from sensormodels.evaluation.nav2_mode import run_nav2
 from sensormodels.nav2 import Nav2Laser, ranking_set, translate
 from sensormodels.nav2.export import copied, faithfulness, learned_log_likelihood
 from sensormodels.nav2.sharpness import choose_sharpness
-from sensormodels.tuning import tune
+from sensormodels.tuning import Tuning, tune
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _logs import LOGS, ROOT, machine
@@ -53,13 +53,19 @@ class Learned:
     alphas: dict[str, float]
 
 
-@functools.cache
-def learned(name: str) -> Learned:
-    """:class:`Learned` of log ``name``, once for the runs and the rankings."""
+def halves(name: str) -> tuple[sm.ScanLog, sm.ScanLog, sm.OccupancyGrid]:
+    """Log ``name``'s first half (learned on), second half (held out) and the map of its even
+    scans."""
     log = sm.read_log(LOGS[name])
     n = len(log)
     grid = sm.build_map(log.select(np.arange(0, n, 2)), 0.05).grid
-    learn, held = log.select(np.arange(0, n // 2)), log.select(np.arange(n // 2, n))
+    return log.select(np.arange(0, n // 2)), log.select(np.arange(n // 2, n)), grid
+
+
+@functools.cache
+def learned(name: str) -> Learned:
+    """:class:`Learned` of log ``name``, once for the runs and the rankings."""
+    learn, held, grid = halves(name)
     odd = np.arange(1, len(learn), 2)
     field = learning.fit_laser(learn, grid, "likelihood_field", odd).params
     beam = learning.fit_laser(learn, grid, "beam", odd).params
@@ -95,18 +101,15 @@ def tuned(learn: sm.ScanLog, grid: sm.OccupancyGrid) -> dict[str, dict[str, Any]
     removed; a global start), for each nav2 model, the laser as sharp as global starts along
     the first half allow (:mod:`sensormodels.nav2.sharpness`), and the translated laser as it
     is."""
-    blind = replace(learn, poses=None, pose_kind=None)
     out = {}
     for kind, nav2_kinds in (
         ("likelihood_field", ("likelihood_field_prob", "likelihood_field")),
         ("beam", ("beam",)),
     ):
-        tuning = tune(blind, grid, kind)
+        tuning = tune(replace(learn, poses=None, pose_kind=None), grid, kind)
         alphas = tuning.motion.document()
-        scans = np.flatnonzero(tuning.confident)
         for nav2_kind in nav2_kinds:
-            ranking = ranking_set(tuning.tracked, grid, scans, nav2_kind, rng=1)
-            laser = translate(tuning.laser, ranking, nav2_kind).laser
+            laser = tune_laser(tuning, grid, nav2_kind)
             sharp = choose_sharpness(laser, alphas, tuning.tracked, grid, tuning.confident)
             print("sharpness", nav2_kind, sharp.document(), flush=True)
             out[f"tune: {nav2_kind} (blend {sharp.blend:g})"] = (
@@ -115,6 +118,13 @@ def tuned(learn: sm.ScanLog, grid: sm.OccupancyGrid) -> dict[str, dict[str, Any]
             if sharp.blend < 1:
                 out[f"tune: {nav2_kind}, translated (blend 1)"] = laser.document() | alphas
     return out
+
+
+def tune_laser(tuning: Tuning, grid: sm.OccupancyGrid, nav2_kind: str) -> Nav2Laser:
+    """The translation of ``tuning``'s laser into nav2's ``nav2_kind``, on its confident
+    steps."""
+    ranking = ranking_set(tuning.tracked, grid, np.flatnonzero(tuning.confident), nav2_kind, rng=1)
+    return translate(tuning.laser, ranking, nav2_kind).laser
 
 
 def rankings(name: str) -> list[dict[str, Any]]:

@@ -251,3 +251,27 @@ def test_a_log_without_readings_is_an_error_naming_the_file(tmp_path, capsys, te
     assert main(["log", "info", str(path), "--json"]) == 2
     err = capsys.readouterr().err
     assert str(path) in err and "no reading" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    ("outputs", "message"),
+    [
+        (["--out", "{map}"], "is --map; not overwritten"),
+        (["--out", "{image}"], "is the image of --map"),
+        (["--out", "{log}"], "is LOG; not overwritten"),
+        (["--out", "{tmp}/a.yaml", "--nav2", "{tmp}/a.yaml"], "also --out's file"),
+        (["--plot", "{tmp}/missing/fit.png"], "no folder"),
+    ],
+)
+def test_outputs_are_checked_before_the_work(tmp_path, capsys, outputs, message):
+    log = tmp_path / "intel.log.gz"
+    log.write_bytes((DATA / "carmen" / "intel-corrected.log.gz").read_bytes())
+    assert main(["map", "build", str(log), "--out", str(tmp_path / "m.yaml")]) == 0
+    capsys.readouterr()
+    names = {"map": tmp_path / "m.yaml", "image": tmp_path / "m.pgm", "log": log, "tmp": tmp_path}
+    before = {p: p.read_bytes() for p in (names["map"], names["image"], log)}
+    argv = ["fit", str(log), "--map", str(names["map"])]
+    assert main([*argv, *(o.format(**names) for o in outputs)]) == 2
+    assert message in capsys.readouterr().err
+    assert all(p.read_bytes() == b for p, b in before.items())  # nothing written
+    assert not (tmp_path / "a.yaml").exists()

@@ -16,7 +16,7 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
-from .cli_args import add_log_argument, read_log_of
+from .cli_args import add_log_argument, check_outputs, read_log_of
 from .cli_benchmark import add_benchmark
 from .cli_features import add_features
 from .cli_landmarks import add_landmarks
@@ -569,6 +569,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; errors are printed as one line naming what was wrong (exit status 2)."""
     args = parser().parse_args(argv)
     try:
+        check_outputs(args)
         return int(args.func(args))
     except (SensorModelsError, OSError) as exc:
         # Plain print: one unwrapped line that scripts can grep.

@@ -1,13 +1,22 @@
 """The command line's log argument, the same for every command that reads a log: the file and,
-for a bag, its LaserScan and Odometry topics."""
+for a bag, its LaserScan and Odometry topics; and the check of a command's output paths before
+its work starts."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
+import yaml
+
+from .errors import InvalidArgumentError
 from .io.log import read_log
 from .scan import ScanLog
+
+#: The options that name a file a command writes, and those that name one it reads.
+OUTPUTS = ("out", "nav2", "ros1", "plot", "gif")
+INPUTS = ("log", "map", "params", "relations", "raw", "poses")
 
 
 def add_log_argument(
@@ -30,3 +39,38 @@ def read_log_of(args: argparse.Namespace) -> ScanLog:
         if getattr(args, key, None) is not None
     }
     return read_log(args.log, **options)
+
+
+def _inputs(args: argparse.Namespace) -> dict[Path, str]:
+    """The files ``args`` reads, by resolved path: a map yaml's image too."""
+    named = {o: v for o in INPUTS if isinstance(v := getattr(args, o, None), str)}
+    out = {Path(v).resolve(): f"--{o}" if o != "log" else "LOG" for o, v in named.items()}
+    for option, value in named.items():
+        if option == "map" and value.endswith((".yaml", ".yml")) and Path(value).is_file():
+            try:
+                image = yaml.safe_load(Path(value).read_text()).get("image")
+            except (yaml.YAMLError, UnicodeDecodeError, AttributeError):
+                continue  # the map reader names what is wrong with it
+            if isinstance(image, str):
+                out[(Path(value).parent / image).resolve()] = f"the image of --map {value}"
+    return out
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Before any work: every output's folder exists, no two outputs are one file, and no
+    output is one of the command's inputs (``fit --out`` onto its ``--map`` destroyed it)."""
+    inputs, seen = _inputs(args), dict[Path, str]()
+    for option in OUTPUTS:
+        value = getattr(args, option, None)
+        if not isinstance(value, str) or getattr(args, "command", None) == "demo":
+            continue  # (demo's --out is a folder it makes)
+        path = Path(value).resolve()
+        if path in inputs:
+            raise InvalidArgumentError(
+                f"--{option} {value}: is {inputs[path]}; not overwritten"
+            )
+        if path in seen:
+            raise InvalidArgumentError(f"--{option} {value}: also {seen[path]}'s file")
+        if not path.parent.is_dir():
+            raise InvalidArgumentError(f"--{option} {value}: no folder {path.parent}")
+        seen[path] = f"--{option}"
