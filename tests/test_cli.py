@@ -261,6 +261,7 @@ def test_a_log_without_readings_is_an_error_naming_the_file(tmp_path, capsys, te
         (["--out", "{log}"], "is LOG; not overwritten"),
         (["--out", "{tmp}/a.yaml", "--nav2", "{tmp}/a.yaml"], "also --out's file"),
         (["--plot", "{tmp}/missing/fit.png"], "no folder"),
+        (["--out", "{tmp}/a.yaml", "--plot", "{tmp}/fit.xyz"], "expected a file name ending"),
     ],
 )
 def test_outputs_are_checked_before_the_work(tmp_path, capsys, outputs, message):
@@ -275,3 +276,23 @@ def test_outputs_are_checked_before_the_work(tmp_path, capsys, outputs, message)
     assert message in capsys.readouterr().err
     assert all(p.read_bytes() == b for p, b in before.items())  # nothing written
     assert not (tmp_path / "a.yaml").exists()
+
+
+def test_an_output_is_written_whole_or_not_at_all(tmp_path):
+    from sensormodels.io.files import atomic
+
+    path = tmp_path / "params.yaml"
+    path.write_text("old")
+    with pytest.raises(RuntimeError), atomic(path) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("the writer failed")  # an interrupted run, a failing plot
+    assert path.read_text() == "old" and sorted(tmp_path.iterdir()) == [path]
+    with atomic(path) as tmp:
+        assert tmp.parent == path.parent and tmp.suffix == ".yaml"
+        tmp.write_text("new")
+    assert path.read_text() == "new" and sorted(tmp_path.iterdir()) == [path]
+    # A map is its yaml and its image: both land, nothing else.
+    grid = sm.OccupancyGrid(np.array([[0, 100], [-1, 0]], dtype=np.int8), 0.1)
+    grid.to_yaml(tmp_path / "m.yaml")
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == ["m.pgm", "m.yaml", "params.yaml"]

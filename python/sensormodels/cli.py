@@ -378,7 +378,7 @@ def cmd_localize(args: argparse.Namespace) -> int:
 
         save_particle_gif(grid, args.gif, frames)
     if not args.timing:  # the same input and seed print the same bytes
-        del info["ms_per_update"]
+        info.pop("ms_per_update", None)
     info = {"laser_model_type": settings.laser_model_type, **info}
     _print(info, args.json, f"localization: {args.log}")
     return 0

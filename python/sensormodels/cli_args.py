@@ -17,6 +17,12 @@ from .scan import ScanLog
 #: The options that name a file a command writes, and those that name one it reads.
 OUTPUTS = ("out", "nav2", "ros1", "plot", "gif")
 INPUTS = ("log", "map", "params", "relations", "raw", "poses")
+#: What each picture option can write, by file name suffix (matplotlib's raster and vector
+#: formats; Pillow's GIF).
+FORMATS = {
+    "plot": (".png", ".pdf", ".svg", ".svgz", ".jpg", ".jpeg", ".eps", ".ps", ".tif", ".tiff"),
+    "gif": (".gif",),
+}
 
 
 def add_log_argument(
@@ -66,11 +72,13 @@ def check_outputs(args: argparse.Namespace) -> None:
             continue  # (demo's --out is a folder it makes)
         path = Path(value).resolve()
         if path in inputs:
-            raise InvalidArgumentError(
-                f"--{option} {value}: is {inputs[path]}; not overwritten"
-            )
+            raise InvalidArgumentError(f"--{option} {value}: is {inputs[path]}; not overwritten")
         if path in seen:
             raise InvalidArgumentError(f"--{option} {value}: also {seen[path]}'s file")
         if not path.parent.is_dir():
             raise InvalidArgumentError(f"--{option} {value}: no folder {path.parent}")
+        if option in FORMATS and path.suffix.lower() not in FORMATS[option]:
+            raise InvalidArgumentError(
+                f"--{option} {value}: expected a file name ending in one of {FORMATS[option]}"
+            )
         seen[path] = f"--{option}"

@@ -11,6 +11,7 @@ import numpy as np
 from .cli_args import add_log_argument, read_log_of
 from .errors import InvalidArgumentError
 from .features import LINE_COLUMNS, ScanFeatures, extract_features
+from .io.files import atomic
 from .scan import LaserScan
 
 
@@ -61,7 +62,8 @@ def _plot(scan: LaserScan, f: ScanFeatures, path: str, title: str) -> None:
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
 
 

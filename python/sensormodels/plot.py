@@ -12,6 +12,7 @@ import numpy as np
 
 from .geometry import end_points
 from .grid import CellState, OccupancyGrid
+from .io.files import atomic
 from .scan import ScanLog
 
 #: The project's figure style (matplotlib rcParams).
@@ -154,7 +155,8 @@ def save(fig: Any, path: str | Path, dpi: int = 110) -> Path:
     import matplotlib.pyplot as plt
 
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
+    with atomic(path) as tmp:
+        fig.savefig(tmp, dpi=dpi)
     plt.close(fig)
     return Path(path)
 
@@ -369,6 +371,9 @@ def save_particle_gif(
         ax.set_title(f"scan {scan}")
         return [cloud, est, ref]
 
-    FuncAnimation(fig, draw, frames=len(frames), blit=True).save(path, writer=PillowWriter(fps=fps))
+    with atomic(path) as tmp:
+        FuncAnimation(fig, draw, frames=len(frames), blit=True).save(
+            tmp, writer=PillowWriter(fps=fps)
+        )
     plt.close(fig)
     return Path(path)

@@ -37,6 +37,7 @@ from . import _core
 from ._validation import as_pose, as_poses, as_vector, positive
 from .errors import FileFormatError, InvalidArgumentError
 from .grid import OccupancyGrid
+from .io.files import atomic
 
 METHODS = ("exact", "bresenham", "marching", "cddt", "pcddt", "lut")
 #: Default budget of a ``lut`` (2 GiB): the 5 cm basement map needs 63 MB at 120 headings,
@@ -143,7 +144,7 @@ class RayCaster:
             raise InvalidArgumentError(f"method: {self.method!r} has no table to save; use 'lut'")
         bins, index, table = parts
         path = Path(path)
-        with path.open("wb") as f:
+        with atomic(path) as tmp, tmp.open("wb") as f:
             np.savez(
                 f,
                 format=np.array(LUT_FORMAT),

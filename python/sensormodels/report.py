@@ -9,6 +9,8 @@ import html
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .io.files import atomic
+
 STYLE = """
 body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;line-height:1.45;
   max-width:60rem;margin:0 auto;padding:1rem;color:#222}
@@ -77,5 +79,6 @@ def write_report(
         + "\n".join(_section(s) for s in sections)
         + f"<h2>Run it again</h2><pre>{rerun}</pre></body></html>\n"
     )
-    path.write_text(page)
+    with atomic(path) as tmp:
+        tmp.write_text(page)
     return path

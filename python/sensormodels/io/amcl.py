@@ -29,6 +29,7 @@ from ..models.beam import BeamParams
 from ..models.likelihood_field import LikelihoodFieldParams
 from ..models.motion_odometry import OdometryMotionModel
 from ..nav2.scoring import Nav2Laser
+from .files import atomic
 
 #: laser_model_type values and the parameter object each gives.
 LASER_MODELS: dict[str, type[BeamParams] | type[LikelihoodFieldParams]] = {
@@ -242,7 +243,8 @@ def write_amcl(
     the path."""
     out = Path(path)
     doc = amcl_parameters(settings, style, nav2_laser, nav2_alphas)
-    out.write_text(yaml.safe_dump(doc, sort_keys=False))
+    with atomic(out) as tmp:
+        tmp.write_text(yaml.safe_dump(doc, sort_keys=False))
     return out
 
 

@@ -25,6 +25,7 @@ import yaml
 from PIL import Image
 
 from ..errors import FileFormatError, InvalidArgumentError
+from .files import atomic
 
 MODES = ("trinary", "scale", "raw")
 REQUIRED_KEYS = ("image", "resolution", "origin")
@@ -112,13 +113,13 @@ def write_map(grid: MapFile, path: str | Path, mode: str = "trinary") -> Path:
         pixels[known & (data <= free_int)] = 254
         pixels[known & (data >= occupied_int)] = 0
         image_path = path.with_suffix(".pgm")
-        Image.fromarray(pixels, mode="L").save(image_path)
+        image = Image.fromarray(pixels, mode="L")
     else:
         gray = np.round(255 * (100 - data.astype(np.float64)) / 100).clip(0, 255).astype(np.uint8)
         alpha = np.where(known, 255, 0).astype(np.uint8)
         gray[~known] = 128
         image_path = path.with_suffix(".png")
-        Image.fromarray(np.stack([gray, alpha], axis=-1), mode="LA").save(image_path)
+        image = Image.fromarray(np.stack([gray, alpha], axis=-1), mode="LA")
     x0, y0, yaw = grid.origin
     text = (
         f"image: {image_path.name}\n"
@@ -129,7 +130,9 @@ def write_map(grid: MapFile, path: str | Path, mode: str = "trinary") -> Path:
         f"occupied_thresh: {grid.occupied_thresh!r}\n"
         f"free_thresh: {grid.free_thresh!r}\n"
     )
-    path.write_text(text)
+    with atomic(image_path) as tmp_image, atomic(path) as tmp_yaml:
+        image.save(tmp_image)
+        tmp_yaml.write_text(text)
     return path
 
 
