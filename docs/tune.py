@@ -215,6 +215,9 @@ def compare(log: sm.ScanLog, reference: np.ndarray, grid: sm.OccupancyGrid, keye
 
 
 def main() -> None:
+    if "--report-only" in sys.argv:
+        report(json.loads(OUT.read_text()))
+        return
     results: dict = {"machine": machine()}
     carmen = sm.read_log(ROOT / "data" / "carmen" / "intel-corrected.log.gz")
     own = sm.build_map(carmen, 0.05).grid
@@ -274,7 +277,7 @@ def report(results) -> None:
             lines += [
                 f"### {kind}",
                 "",
-                f"tune: {len(r['rounds'])} rounds in {r['seconds']:.0f} s.",
+                f"tune: {len(r['rounds'])} round(s) in {r['seconds']:.0f} s.",
                 "",
             ]
             h = r["held_out"]
