@@ -126,6 +126,20 @@ def test_field_files_ros1_names_and_missing_type(tmp_path):
     path.write_text("laser_model_type: beam\nsigma_hit: [1, 2]\n")
     with pytest.raises(sm.InvalidArgumentError, match="sigma_hit"):
         read_amcl(path, 30.0)
+    path.write_text("laser_model_type: beam\nmax_beams: 2.5\n")  # a count, not truncated
+    with pytest.raises(sm.InvalidArgumentError, match="max_beams: 2.5"):
+        read_amcl(path, 30.0)
+
+
+def test_weights_not_summing_to_one_are_scaled_and_said_so(tmp_path):
+    path = tmp_path / "amcl.yaml"
+    doc = {"laser_model_type": "beam", "z_hit": 1.0, "z_short": 0.5, "z_max": 0.25, "z_rand": 0.25}
+    path.write_text(yaml.safe_dump(doc))
+    got = read_amcl(path, 30.0)
+    assert (got.laser.z_hit, got.laser.z_short, got.laser.z_rand) == (0.5, 0.25, 0.125)
+    assert got.notes == (f"{path}: z_hit + z_short + z_max + z_rand = 2; scaled to sum to 1",)
+    path.write_text(yaml.safe_dump(doc | {"z_hit": 0.0}))  # these sum to 1: kept as they are
+    assert read_amcl(path, 30.0).notes == ()
 
 
 def test_presets_serve_both_models_and_nav2_files_are_floats():

@@ -251,6 +251,7 @@ def cmd_score(args: argparse.Namespace) -> int:
         "log_likelihood_per_beam": total / max(counts["scored"], 1),
         "beams": counts.pop("scored", 0),
         "skipped": {k: v for k, v in counts.items() if v},
+        "notes": list(settings.notes),
     }
     _print(info, args.json, f"{settings.laser_model_type} model score: {args.log}")
     return 0
@@ -379,7 +380,7 @@ def cmd_localize(args: argparse.Namespace) -> int:
         save_particle_gif(grid, args.gif, frames)
     if not args.timing:  # the same input and seed print the same bytes
         info.pop("ms_per_update", None)
-    info = {"laser_model_type": settings.laser_model_type, **info}
+    info = {"laser_model_type": settings.laser_model_type, **info, "notes": list(settings.notes)}
     _print(info, args.json, f"localization: {args.log}")
     return 0
 

@@ -59,6 +59,8 @@ class AmclSettings:
     motion: OdometryMotionModel
     max_beams: int | None = presets.NAV2["max_beams"]
     tempering: float = 1.0
+    notes: tuple[str, ...] = ()
+    """What reading the file changed: weights that did not sum to 1, scaled to."""
 
     @property
     def laser_model_type(self) -> str:
@@ -123,10 +125,23 @@ def _laser(
     return LikelihoodFieldParams(z_hit, z_rand, sigma, max_range, distance, normalize=scale)
 
 
+def _scaled(doc: dict[str, Any], kind: str, source: str) -> tuple[str, ...]:
+    """The note that ``doc``'s weights were scaled to sum to 1, where they were: nav2 reads
+    them as they are (its terms are unnormalised), the library's models are mixtures."""
+    keys = BEAM_KEYS[:4] if LASER_MODELS[kind] is BeamParams else FIELD_KEYS[:2]
+    total = sum(_number(doc, k, source) for k in keys)
+    if abs(total - 1) <= 1e-9:
+        return ()
+    return (f"{source}: {' + '.join(keys)} = {total:g}; scaled to sum to 1",)
+
+
 def _filter(doc: dict[str, Any], source: str) -> tuple[OdometryMotionModel, int | None, float]:
     """The filter's settings of ``doc``: odometry noise, beams (None: every beam), tempering."""
     alphas = [_number(doc, f"alpha{k}", source) for k in range(1, 5)]
-    beams = int(_number(doc, "max_beams", source))
+    beams = _number(doc, "max_beams", source)
+    if not beams.is_integer():
+        raise InvalidArgumentError(f"{source}: max_beams: {beams}; expected an integer")
+    beams = int(beams)
     return (
         OdometryMotionModel(*alphas),
         beams if beams > 0 else None,
@@ -137,7 +152,8 @@ def _filter(doc: dict[str, Any], source: str) -> tuple[OdometryMotionModel, int 
 def settings_from(doc: dict[str, Any], kind: str, max_range: float, source: str) -> AmclSettings:
     """The settings of a complete parameter document for laser model ``kind``."""
     try:
-        return AmclSettings(_laser(doc, kind, max_range, source), *_filter(doc, source))
+        laser, notes = _laser(doc, kind, max_range, source), _scaled(doc, kind, source)
+        return AmclSettings(laser, *_filter(doc, source), notes)
     except KeyError as exc:
         raise InvalidArgumentError(f"{source}: missing {exc.args[0]}") from None
 
