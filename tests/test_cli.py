@@ -296,3 +296,28 @@ def test_an_output_is_written_whole_or_not_at_all(tmp_path):
     grid.to_yaml(tmp_path / "m.yaml")
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["m.pgm", "m.yaml", "params.yaml"]
+
+
+def test_fit_and_localize_print_the_same_bytes_at_any_thread_count(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    log = str(DATA / "carmen" / "intel-corrected.log.gz")
+    assert main(["map", "build", log, "--out", str(tmp_path / "m.yaml")]) == 0
+    run = "import sys; from sensormodels.cli import main; sys.exit(main(sys.argv[1:]))"
+    on_map = ["--map", str(tmp_path / "m.yaml"), "--json"]
+    commands = {
+        "fit": ["fit", log, *on_map],
+        "localize": ["localize", log, *on_map, "--particles", "500"],
+    }
+    for name, argv in commands.items():
+        outputs = set()
+        for threads in ("1", "1", "2", "2"):
+            env = os.environ | {"RAYON_NUM_THREADS": threads}
+            done = subprocess.run(
+                [sys.executable, "-c", run, *argv], env=env, capture_output=True, check=True
+            )
+            outputs.add(done.stdout)
+        assert len(outputs) == 1, name
+        assert json.loads(outputs.pop())  # and it is the command's JSON
