@@ -185,6 +185,29 @@ def test_truncated_pgm_is_a_clear_error(tmp_path):
         sm.OccupancyGrid.from_yaml(tmp_path / "m.yaml")
 
 
+@pytest.mark.parametrize(
+    ("image", "match"),
+    [
+        (b"P5\n200000 200000\n255\n" + bytes(1000), "declares 200000 x 200000 = 40,000,000,000"),
+        (b"P5\n2 x\n255\n" + bytes(4), "cannot decode map image"),  # a bad PGM header
+        (b"\x89PNG\r\n\x1a\n\x00\x00\x00\x0dIHDR" + bytes(30), "cannot decode map image"),
+    ],
+)
+def test_an_image_too_large_or_malformed_is_refused_before_decoding(tmp_path, image, match):
+    (tmp_path / "m.pgm").write_bytes(image)  # (Pillow reads a PNG by its signature)
+    (tmp_path / "m.yaml").write_text("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")
+    with pytest.raises(sm.FileFormatError, match=match):
+        sm.OccupancyGrid.from_yaml(tmp_path / "m.yaml")
+
+
+def test_the_pixel_limit_is_raised_on_request(tmp_path):
+    Image.fromarray(np.full((30, 40), 254, dtype=np.uint8)).save(tmp_path / "m.pgm")
+    (tmp_path / "m.yaml").write_text("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")
+    with pytest.raises(sm.FileFormatError, match="over the limit of 1,000"):
+        sm.OccupancyGrid.from_yaml(tmp_path / "m.yaml", max_pixels=1000)
+    assert sm.OccupancyGrid.from_yaml(tmp_path / "m.yaml", max_pixels=1200).width == 40
+
+
 def test_missing_files(tmp_path):
     with pytest.raises(FileNotFoundError, match="map yaml not found"):
         sm.OccupancyGrid.from_yaml(tmp_path / "none.yaml")

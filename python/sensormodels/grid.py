@@ -140,9 +140,10 @@ class OccupancyGrid:
         )
 
     @classmethod
-    def from_yaml(cls, path: str | Path) -> OccupancyGrid:
-        """Read a ROS map_server map (yaml + pgm / png); see :mod:`sensormodels.io.map_server`."""
-        m = map_server.read_map(path)
+    def from_yaml(cls, path: str | Path, max_pixels: int = map_server.MAX_PIXELS) -> OccupancyGrid:
+        """Read a ROS map_server map (yaml + pgm / png), its image at most ``max_pixels``; see
+        :mod:`sensormodels.io.map_server`."""
+        m = map_server.read_map(path, max_pixels)
         try:
             return cls(
                 m.data,

@@ -17,6 +17,8 @@ scale maps as png with transparency for unknown cells.
 
 from __future__ import annotations
 
+import struct
+import zlib
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -45,8 +47,13 @@ class MapFile(NamedTuple):
     free_thresh: float
 
 
-def read_map(path: str | Path) -> MapFile:
-    """Read a map_server yaml and its image.
+#: The most pixels a map image may declare before it is decoded (about 2.5 GB while it is
+#: read): a 1 KB file can declare 200,000 x 200,000; the largest real map seen has 120 M.
+MAX_PIXELS = 250_000_000
+
+
+def read_map(path: str | Path, max_pixels: int = MAX_PIXELS) -> MapFile:
+    """Read a map_server yaml and its image (refused if it declares over ``max_pixels``).
 
     Raises
     ------
@@ -87,7 +94,7 @@ def read_map(path: str | Path) -> MapFile:
     image_path = Path(str(meta["image"]))
     if not image_path.is_absolute():
         image_path = path.parent / image_path
-    total, channels, opaque = _read_image(image_path, with_alpha_in_shade=(mode == "trinary"))
+    total, channels, opaque = _read_image(image_path, mode == "trinary", max_pixels)
     data, probability = _decode(total, channels, opaque, mode, negate, occupied, free)
     x0, y0, yaw = (float(v) for v in origin)
     return MapFile(data[::-1], resolution, (x0, y0, yaw), probability[::-1], occupied, free)
@@ -169,20 +176,33 @@ def _number(
         raise FileFormatError(path, f"{key} {value!r}: expected a number", lines.get(key)) from None
 
 
-def _read_image(path: Path, with_alpha_in_shade: bool) -> tuple[np.ndarray, int, np.ndarray]:
+def _read_image(
+    path: Path, with_alpha_in_shade: bool, max_pixels: int
+) -> tuple[np.ndarray, int, np.ndarray]:
     """Per pixel (image orientation): the sum of the channels that make its shade, their number,
     and whether the pixel is opaque."""
     if not path.is_file():
         raise FileNotFoundError(f"{path}: map image not found")
-    # Real maps exceed Pillow's decompression-bomb guard (gigantic_map.png: 120 M pixels).
+    # Pillow's decompression-bomb guard is replaced by max_pixels, checked on the header before
+    # anything is decoded (real maps exceed Pillow's: gigantic_map.png has 120 M pixels).
     previous = Image.MAX_IMAGE_PIXELS
     Image.MAX_IMAGE_PIXELS = None
     try:
         with Image.open(path) as image:
+            width, height = image.size
+            if width * height > max_pixels:
+                raise FileFormatError(
+                    path,
+                    f"the image declares {width} x {height} = {width * height:,} pixels, over "
+                    f"the limit of {max_pixels:,} (read_map's max_pixels raises it)",
+                )
             image.load()
             has_alpha = image.mode in ("LA", "RGBA", "PA") or "transparency" in image.info
             converted = image.convert("RGBA" if has_alpha else "RGB")
-    except OSError as exc:
+    except FileFormatError:  # (an OSError: not to be wrapped again)
+        raise
+    except (OSError, SyntaxError, ValueError, EOFError, struct.error, zlib.error) as exc:
+        # Pillow's decoders raise all of these for a malformed file (a PNG chunk: SyntaxError).
         raise FileFormatError(path, f"cannot decode map image ({exc})") from None
     finally:
         Image.MAX_IMAGE_PIXELS = previous
