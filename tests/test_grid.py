@@ -168,11 +168,14 @@ def test_from_probability_thresholds():
             r"line 4: mode 'fancy'",
         ),
         ("image: [unclosed\n", "not valid yaml"),
+        ("image: m.pgm\nresolution: 0.05\norigin: [null, 0, 0]\n", r"line 3: origin \[None"),
+        ("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: abc\n", "line 4: negate"),
+        ("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n# caf\xe9\n", "not UTF-8"),
     ],
 )
 def test_bad_yaml_names_file_and_line(tmp_path, yaml_text, match):
     Image.fromarray(np.zeros((2, 2), dtype=np.uint8)).save(tmp_path / "m.pgm")
-    (tmp_path / "m.yaml").write_text(yaml_text)
+    (tmp_path / "m.yaml").write_bytes(yaml_text.encode("latin-1"))  # (one case is not UTF-8)
     with pytest.raises(sm.FileFormatError, match=match):
         sm.OccupancyGrid.from_yaml(tmp_path / "m.yaml")
 

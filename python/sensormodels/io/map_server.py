@@ -71,8 +71,13 @@ def read_map(path: str | Path, max_pixels: int = MAX_PIXELS) -> MapFile:
             path, f"resolution {resolution}: expected a positive number", lines.get("resolution")
         )
     origin = meta["origin"]
-    if not (isinstance(origin, list) and len(origin) == 3):
-        raise FileFormatError(path, f"origin {origin!r}: expected [x, y, yaw]", lines.get("origin"))
+    numbers = isinstance(origin, list) and all(
+        isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v) for v in origin
+    )
+    if not (numbers and len(origin) == 3):
+        raise FileFormatError(
+            path, f"origin {origin!r}: expected [x, y, yaw] of numbers", lines.get("origin")
+        )
     if origin[2] != 0:
         raise FileFormatError(
             path,
@@ -82,7 +87,9 @@ def read_map(path: str | Path, max_pixels: int = MAX_PIXELS) -> MapFile:
     mode = str(meta.get("mode", "trinary"))
     if mode not in MODES:
         raise FileFormatError(path, f"mode {mode!r}: expected one of {MODES}", lines.get("mode"))
-    negate = bool(int(meta.get("negate", 0)))
+    negate = meta.get("negate", 0)
+    if negate not in (0, 1):  # (False and True are 0 and 1)
+        raise FileFormatError(path, f"negate {negate!r}: expected 0 or 1", lines.get("negate"))
     occupied = _number(path, meta, lines, "occupied_thresh", 0.65)
     free = _number(path, meta, lines, "free_thresh", 0.196)
     if not (0 <= free < occupied <= 1):
@@ -95,7 +102,7 @@ def read_map(path: str | Path, max_pixels: int = MAX_PIXELS) -> MapFile:
     if not image_path.is_absolute():
         image_path = path.parent / image_path
     total, channels, opaque = _read_image(image_path, mode == "trinary", max_pixels)
-    data, probability = _decode(total, channels, opaque, mode, negate, occupied, free)
+    data, probability = _decode(total, channels, opaque, mode, bool(negate), occupied, free)
     x0, y0, yaw = (float(v) for v in origin)
     return MapFile(data[::-1], resolution, (x0, y0, yaw), probability[::-1], occupied, free)
 
@@ -147,7 +154,10 @@ def _read_yaml(path: Path) -> tuple[dict[str, Any], dict[str, int]]:
     """The yaml's mapping and the (1-based) line of each top-level key."""
     if not path.is_file():
         raise FileNotFoundError(f"{path}: map yaml not found")
-    text = path.read_text()
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise FileFormatError(path, f"not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     try:
         node = yaml.compose(text)
         meta = yaml.safe_load(text)
