@@ -151,6 +151,20 @@ def test_bad_lines_name_file_and_line(tmp_path, line, match):
         sm.read_log(path)
 
 
+@pytest.mark.parametrize("damage", ["truncated", "corrupt"])
+def test_a_damaged_gzip_stream_names_the_file(tmp_path, damage):
+    packed = bytearray(gzip.compress(b"FLASER 3 1 1 1 0 0 0 0 0 0 1.0 host 1.0\n" * 1000))
+    if damage == "truncated":
+        packed = packed[: len(packed) // 2]
+    else:  # a deflate block's bits changed: zlib.error, not OSError
+        packed[30] ^= 0xFF
+        packed[40] ^= 0xFF
+    path = tmp_path / "damaged.log.gz"
+    path.write_bytes(bytes(packed))
+    with pytest.raises(sm.FileFormatError, match=r"damaged.log.gz: cannot read after line"):
+        sm.read_log(path)
+
+
 def test_log_without_lasers(tmp_path):
     path = tmp_path / "a.log"
     path.write_text("ODOM 0 0 0 0 0 0 1 h 1\n")

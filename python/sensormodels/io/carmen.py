@@ -33,6 +33,7 @@ Records are taken in file order (timestamps are neither monotonic nor unique in 
 from __future__ import annotations
 
 import gzip
+import zlib
 from collections import Counter
 from collections.abc import Iterator
 from pathlib import Path
@@ -54,14 +55,15 @@ NO_RETURN_SPIKE = 5
 
 def _lines(path: Path) -> Iterator[tuple[int, list[str]]]:
     opener = gzip.open if path.suffix == ".gz" else open
+    number = 0
     try:
         with opener(path, "rt", errors="replace") as f:
             for number, line in enumerate(f, start=1):
                 fields = line.split()
                 if fields and not fields[0].startswith("#"):
                     yield number, fields
-    except (OSError, EOFError) as exc:
-        raise FileFormatError(path, f"cannot read ({exc})") from None
+    except (OSError, EOFError, zlib.error) as exc:  # zlib: a corrupt gzip stream
+        raise FileFormatError(path, f"cannot read after line {number} ({exc})") from None
 
 
 def _floats(path: Path, number: int, fields: list[str], what: str) -> np.ndarray:
