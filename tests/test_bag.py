@@ -87,6 +87,24 @@ def test_not_a_bag(tmp_path):
         sm.read_log(path)
 
 
+@pytest.mark.parametrize("seed", range(12))
+def test_a_damaged_ros1_bag_is_the_projects_error_or_reads(tmp_path, seed):
+    # Bytes changed and the file cut short at random (seeded): struct.error, KeyError,
+    # UnicodeDecodeError and rosbags' own errors used to reach the caller.
+    rng = np.random.default_rng(seed)
+    data = bytearray((DATA / "bags" / "laser_scan_sparsifier_demo.bag").read_bytes())
+    at = rng.integers(0, 4096, size=8)  # the bag header, the first chunk's records
+    data_view = np.frombuffer(data, dtype=np.uint8).copy()
+    data_view[at] = rng.integers(0, 256, size=at.size)
+    cut = data_view[: int(rng.integers(13, data_view.size))] if seed % 2 else data_view
+    path = tmp_path / "damaged.bag"
+    path.write_bytes(cut.tobytes())
+    try:
+        sm.read_log(path)
+    except sm.SensorModelsError as exc:
+        assert "damaged.bag" in str(exc)
+
+
 def _scans(store, n):
     LaserScan = store.types["sensor_msgs/msg/LaserScan"]
     Header = store.types["std_msgs/msg/Header"]

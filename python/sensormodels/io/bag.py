@@ -109,7 +109,24 @@ def _read_records(path: Path, topic: str | None) -> _Messages:
     topics = {m.topic: m.msgtype for m in raw}
     chosen = _pick_topic(path, topics, topic)
     store = get_typestore(Stores.ROS1_NOETIC)
-    return _Messages([store.deserialize_ros1(m.data, LASER_SCAN) for m in raw if m.topic == chosen])
+    scans = []
+    for k, m in enumerate(raw):
+        if m.topic == chosen:
+            try:
+                scans.append(store.deserialize_ros1(m.data, LASER_SCAN))
+            except Exception as exc:  # rosbags' SerdeError, struct errors: the message's bytes
+                raise FileFormatError(
+                    path, f"message {k} on {chosen} is not a LaserScan ({type(exc).__name__})"
+                ) from None
+    return _Messages(scans)
+
+
+def _magic(path: Path) -> bytes:
+    """The first bytes of a bag file (a ROS 2 bag is a folder: none), without reading it all."""
+    if not path.is_file():
+        return b""
+    with path.open("rb") as f:
+        return f.read(9)
 
 
 def read_bag(
@@ -127,7 +144,7 @@ def read_bag(
     if not path.exists():
         raise FileNotFoundError(f"{path}: bag not found")
     notes: list[str] = []
-    is_ros1 = path.is_file() and path.read_bytes()[:9] in (b"#ROSBAG V", b"#ROSRECOR")
+    is_ros1 = _magic(path) in (b"#ROSBAG V", b"#ROSRECOR")
     try:
         messages = _read_with_rosbags(path, topic, odometry_topic)
         notes.append("read with rosbags")

@@ -92,8 +92,21 @@ def _time_ns(fields: dict[str, bytes]) -> int:
 
 
 def read_raw_messages(path: str | Path) -> Iterator[RawMessage]:
-    """Every message of a ROS1 bag (2.0 or 1.2), in file order, without using its index."""
+    """Every message of a ROS1 bag (2.0 or 1.2), in file order, without using its index; a
+    malformed record is a :class:`FileFormatError` naming the file."""
     path = Path(path)
+    try:
+        yield from _read(path)
+    except KeyError as exc:
+        raise FileFormatError(path, f"a record lacks its {exc.args[0]!r} field") from None
+    except (struct.error, IndexError, UnicodeDecodeError, ValueError, OSError, EOFError) as exc:
+        if isinstance(exc, FileFormatError):
+            raise
+        why = f"{type(exc).__name__}: {exc}"
+        raise FileFormatError(path, f"malformed record ({why})") from None
+
+
+def _read(path: Path) -> Iterator[RawMessage]:
     buf = path.read_bytes()
     magic, _, _ = buf[:32].partition(b"\n")
     pos = len(magic) + 1
