@@ -219,14 +219,39 @@ def test_lut_save_load_and_memory_limit(tmp_path):
     back = sm.RayCaster.load(path, grid)
     rays = free_rays(grid, 2000, 1)
     np.testing.assert_array_equal(back.cast_rays(rays), rc.cast_rays(rays))
-    need = sm.lut_memory(grid, theta_bins=36)
+    need = sm.lut_memory(grid, theta_bins=36, max_range=5.0)
     with pytest.raises(sm.InvalidArgumentError, match=r"memory_limit: the lookup table would need"):
         sm.RayCaster(grid, "lut", max_range=5.0, theta_bins=36, memory_limit=need - 1)
+    assert sm.RayCaster(grid, "lut", max_range=5.0, theta_bins=36, memory_limit=need).nbytes > 0
     other = sm.OccupancyGrid.from_yaml(DATA / "maps" / "turtlebot3_world.yaml")
     with pytest.raises(sm.FileFormatError, match="saved for a"):
         sm.RayCaster.load(path, other)
     with pytest.raises(sm.InvalidArgumentError, match="has no table to save"):
         sm.RayCaster(grid, "exact").save(tmp_path / "x.npz")
+
+
+def test_memory_is_estimated_before_it_is_taken():
+    grid = sm.OccupancyGrid.from_yaml(DATA / "maps" / "lse_arena.yaml")
+    # A cddt with a huge bin count had no guard at all.
+    with pytest.raises(sm.InvalidArgumentError, match="memory_limit: the transform would need"):
+        sm.RayCaster(grid, "cddt", max_range=5.0, theta_bins=10**7)
+    # A lut's build walked max_range / resolution cells a heading: 1,000 km on this map.
+    near, far = (sm.lut_memory(grid, theta_bins=8, max_range=r) for r in (5.0, 1e6))
+    assert far < 3 * near  # the walks stop at the map's size
+    assert sm.RayCaster(grid, "lut", max_range=1e6, theta_bins=8).nbytes < 3 * near
+    # and what they give stays exact's (1 km: a quantum of 1.5 cm), from cell centres.
+    far_lut = sm.RayCaster(grid, "lut", max_range=1e3, theta_bins=8)
+    free = np.argwhere(grid.state == sm.CellState.FREE)[::97]
+    x0, y0, _ = grid.origin
+    centres = (np.fliplr(free) + 0.5) * grid.resolution + [x0, y0]
+    rays = np.column_stack([centres, np.full(len(free), 3 * 2 * np.pi / 8)])
+    exact = sm.RayCaster(grid, "exact", max_range=1e3).cast_rays(rays)
+    np.testing.assert_allclose(far_lut.cast_rays(rays), exact, atol=0.008)
+    # A cast's output is estimated before it is allocated (1e7 poses x 180 beams: 14.4 GB).
+    small = sm.RayCaster(grid, "exact", max_range=5.0, memory_limit=100_000)
+    with pytest.raises(sm.InvalidArgumentError, match=r"poses: 100 x 180 ranges would take"):
+        small.cast(np.zeros((100, 3)), np.zeros(180))
+    assert small.cast(np.zeros((10, 3)), np.zeros(180)).shape == (10, 180)
 
 
 # --- distance transform ------------------------------------------------------------------------

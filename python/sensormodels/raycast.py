@@ -34,7 +34,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._validation import as_pose, as_poses, as_vector, positive
+from ._validation import as_pose, as_poses, as_vector, count, positive
 from .errors import FileFormatError, InvalidArgumentError
 from .grid import OccupancyGrid
 from .io.files import atomic
@@ -71,7 +71,8 @@ class RayCaster:
         Heading bins of ``cddt`` / ``pcddt`` (over pi, default 180) and ``lut`` (over 2 pi,
         default 120).
     memory_limit : int
-        Bytes a ``lut`` may use; above it the constructor refuses, saying how much it needs.
+        Bytes a ``lut``'s table or a ``cddt`` / ``pcddt`` transform may take, and a cast's
+        output; above it the constructor (or the cast) refuses, saying how much it needs.
 
     Notes
     -----
@@ -99,10 +100,9 @@ class RayCaster:
         self.max_range = positive("max_range", max_range)
         self.unknown = _policy("unknown", unknown, ("occupied", "free"))
         self.off_map = _policy("off_map", off_map, ("max_range", "hit"))
-        bins = DEFAULT_THETA_BINS.get(method, 1) if theta_bins is None else int(theta_bins)
-        if bins < 1:
-            raise InvalidArgumentError(f"theta_bins: {theta_bins}; expected a positive integer")
-        self.theta_bins = bins
+        default = DEFAULT_THETA_BINS.get(method, 1)
+        self.theta_bins = bins = default if theta_bins is None else count("theta_bins", theta_bins)
+        self.memory_limit = count("memory_limit", memory_limit)
         if _lut is not None:
             self._core = _core.RayCaster.from_lut(
                 grid.core, self.max_range, unknown, off_map, bins, _lut[0], _lut[1]
@@ -126,11 +126,22 @@ class RayCaster:
         p = as_poses("poses", poses, finite=False)  # NaN poses give NaN ranges
         a = as_vector("angles", angles)
         mount = as_pose("sensor_pose", sensor_pose)
+        self._check_output("poses", len(p), a.size)
         return self._core.cast(p, a, list(mount))
 
     def cast_rays(self, rays: npt.ArrayLike) -> np.ndarray:
         """Ranges ``(M,)`` of M rays ``(x, y, theta)`` in the world frame."""
-        return self._core.cast_rays(as_poses("rays", rays, finite=False))
+        r = as_poses("rays", rays, finite=False)
+        self._check_output("rays", len(r), 1)
+        return self._core.cast_rays(r)
+
+    def _check_output(self, name: str, n: int, k: int) -> None:
+        """Refuse a cast whose (n, k) float64 output exceeds :attr:`memory_limit`."""
+        if 8 * n * k > self.memory_limit:
+            raise InvalidArgumentError(
+                f"{name}: {n} x {k} ranges would take {8 * n * k / 1e9:.1f} GB, above the "
+                f"memory_limit of {self.memory_limit / 1e9:.1f} GB (cast in batches, or raise it)"
+            )
 
     @property
     def nbytes(self) -> int:
@@ -195,13 +206,14 @@ class RayCaster:
         )
 
 
-def lut_memory(grid: OccupancyGrid, unknown: str = "occupied", theta_bins: int = 120) -> int:
-    """Bytes a ``lut`` caster would need for ``grid``, without building it."""
-    return int(
-        _core.lut_bytes(
-            grid.core, 1.0, _policy("unknown", unknown, ("occupied", "free")), theta_bins
-        )
-    )
+def lut_memory(
+    grid: OccupancyGrid, unknown: str = "occupied", theta_bins: int = 120, max_range: float = 30.0
+) -> int:
+    """Bytes a ``lut`` caster would need for ``grid``, without building it (its build walks
+    grow with ``max_range`` up to the map's size)."""
+    policy = _policy("unknown", unknown, ("occupied", "free"))
+    bins, reach = count("theta_bins", theta_bins), positive("max_range", max_range)
+    return int(_core.lut_bytes(grid.core, reach, policy, bins))
 
 
 def distance_transform(

@@ -69,7 +69,12 @@ fn build(
         "exact" => Caster::Method(Box::new(exact::Exact::new(obs))),
         "bresenham" => Caster::Method(Box::new(bresenham::Bresenham::new(obs))),
         "marching" => Caster::Method(Box::new(marching::Marching::new(obs))),
-        "cddt" | "pcddt" => Caster::Method(Box::new(cddt::Cddt::new(obs, theta_bins, method == "pcddt")?)),
+        "cddt" | "pcddt" => Caster::Method(Box::new(cddt::Cddt::new(
+            obs,
+            theta_bins,
+            method == "pcddt",
+            memory,
+        )?)),
         "lut" => Caster::Lut(lut::Lut::new(obs, theta_bins, memory)?),
         other => {
             return Err(Error::invalid(

@@ -17,7 +17,7 @@
 use rayon::prelude::*;
 
 use super::{check_bins, Obstacles, RayCast, Start};
-use crate::error::Result;
+use crate::error::{Error, Result};
 
 /// One heading bin: its rotation and its slices.
 #[derive(Debug, Clone)]
@@ -51,6 +51,14 @@ pub struct Cddt {
     bins: Vec<Bin>,
 }
 
+/// Bytes a transform may need at its peak, over `bins` headings: per heading its slices (a
+/// u32 start and, while built, an empty list of 24 bytes each; at most width + height + 2 of
+/// them) and each edge cell in at most two slices (an f32 each).
+pub fn estimate_bytes(edges: usize, spec: &crate::grid::GridSpec, bins: usize) -> u64 {
+    let slices = (spec.width + spec.height + 2) as u64;
+    bins as u64 * (slices * (4 + 24) + 2 * edges as u64 * 4)
+}
+
 /// Whether a blocked cell touches an unblocked cell or the border (4-neighbourhood).
 fn is_edge(obs: &Obstacles, i: i64, j: i64) -> bool {
     [(1, 0), (-1, 0), (0, 1), (0, -1)].iter().any(|(di, dj)| {
@@ -61,7 +69,8 @@ fn is_edge(obs: &Obstacles, i: i64, j: i64) -> bool {
 
 impl Cddt {
     /// Builds the transform with `bins` heading bins over [0, pi); `pruned` drops run interiors.
-    pub fn new(obstacles: Obstacles, bins: usize, pruned: bool) -> Result<Self> {
+    /// Refuses, saying what it needs, where [`estimate_bytes`] exceeds `memory_limit`.
+    pub fn new(obstacles: Obstacles, bins: usize, pruned: bool, memory_limit: u64) -> Result<Self> {
         check_bins(bins)?;
         let spec = *obstacles.spec();
         let edges: Vec<(f64, f64)> = (0..spec.len())
@@ -70,6 +79,19 @@ impl Cddt {
             .filter(|&(i, j)| is_edge(&obstacles, i, j))
             .map(|(i, j)| (i as f64 + 0.5, j as f64 + 0.5))
             .collect();
+        let need = estimate_bytes(edges.len(), &spec, bins);
+        if need > memory_limit {
+            return Err(Error::invalid(
+                "memory_limit",
+                format!(
+                    "the transform would need up to {:.1} MB ({} edge cells x {bins} headings), \
+                     above the limit of {:.1} MB",
+                    need as f64 / 1e6,
+                    edges.len(),
+                    memory_limit as f64 / 1e6
+                ),
+            ));
+        }
         let built = (0..bins)
             .into_par_iter()
             .map(|b| {

@@ -82,10 +82,23 @@ pub struct Lut {
 }
 
 /// Bytes a table for `obstacles` with `theta_bins` headings needs: the u16 entries of the
-/// unblocked cells (and of the blocked row) and a u32 index per cell.
+/// unblocked cells (and of the blocked row), a u32 index per cell, and the build's walks (one a
+/// heading, at most two cells per unit of [`walk_length`]).
 pub fn estimate_bytes(obstacles: &Obstacles, theta_bins: usize) -> u64 {
     let free = obstacles.blocked().iter().filter(|b| !**b).count() as u64;
-    (free + 1) * theta_bins as u64 * 2 + obstacles.blocked().len() as u64 * 4
+    let walk = (2.0 * walk_length(obstacles) + 2.0) as u64 * std::mem::size_of::<Step>() as u64;
+    (free + 1) * theta_bins as u64 * 2
+        + obstacles.blocked().len() as u64 * 4
+        + theta_bins as u64 * walk
+}
+
+/// How far (cells) a build walk goes: the range limit, but never past the map (width + height
+/// cells take any ray from a cell off it): a 1,000 km limit on a small map walked 20 M cells a
+/// heading.
+fn walk_length(obstacles: &Obstacles) -> f64 {
+    let spec = obstacles.spec();
+    let max_t = obstacles.max_range() / spec.resolution;
+    max_t.min((spec.width + spec.height) as f64 + 2.0)
 }
 
 /// Range represented by one u16 step: a millimetre where 65.535 m covers `max_range`.
@@ -124,7 +137,7 @@ impl Lut {
         let quantum = quantum_for(obstacles.max_range());
         let walks: Vec<Vec<Step>> = (0..theta_bins)
             .map(|b| b as f64 * std::f64::consts::TAU / theta_bins as f64)
-            .map(|angle| centre_walk(angle.cos(), angle.sin(), max_t, spec.width))
+            .map(|angle| centre_walk(angle.cos(), angle.sin(), walk_length(&obstacles), spec.width))
             .collect();
         let mut table = vec![0u16; rows * theta_bins];
         // Cell-major (all headings of a cell adjacent, so a scan from one pose reads a few cache
