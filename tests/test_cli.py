@@ -321,3 +321,11 @@ def test_fit_and_localize_print_the_same_bytes_at_any_thread_count(tmp_path):
             outputs.add(done.stdout)
         assert len(outputs) == 1, name
         assert json.loads(outputs.pop())  # and it is the command's JSON
+
+
+def test_fit_on_a_map_the_log_does_not_lie_in_is_an_error(capsys):
+    # It exited 0 with a sigma_hit of 3.8 m.
+    log = str(DATA / "carmen" / "intel-corrected.log.gz")
+    assert main(["fit", log, "--map", str(DATA / "maps" / "lse_arena.yaml")]) == 2
+    err = capsys.readouterr().err
+    assert "2% of the end points lie within 0.5 m of a wall" in err and "Traceback" not in err

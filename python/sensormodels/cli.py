@@ -137,17 +137,34 @@ def _fit(
     from .learning import beam_data, end_point_distances
     from .models import BeamParams, LikelihoodFieldParams
 
+    stage(f"end-point distances of {len(log)} scans")
+    distances = end_point_distances(log, grid)
+    _check_on_map(log, grid, distances)
     if model == "beam":
         stage(f"ray casting z* for {len(log)} scans")
         data = beam_data(log, grid)
         stage(f"EM on {len(data)} beams")
         beam = BeamParams.fit(data.z, data.z_exp, data.max_range)
         return beam, {"beams": len(data), "skipped": data.skipped}, data
-    stage(f"end-point distances of {len(log)} scans")
-    distances = end_point_distances(log, grid)
     stage(f"EM on {distances.size} end points")
     field = LikelihoodFieldParams.fit(distances, log.range_max, min_sigma=grid.resolution / 2)
     return field, {"beams": int(distances.size)}, None
+
+
+#: A log lies in a map where at least this share of its end points is within 0.5 m of a wall:
+#: on its own map a log has about 95 %; a log fitted against another map exited 0 with a
+#: sigma_hit of 3.8 m.
+ON_MAP_SHARE = 0.25
+
+
+def _check_on_map(log: ScanLog, grid: OccupancyGrid, distances: np.ndarray) -> None:
+    """Refuse to fit ``log`` on ``grid`` where its poses do not put its scans on the map."""
+    share = float((distances < 0.5).mean()) if distances.size else 0.0
+    if share < ON_MAP_SHARE:
+        raise InvalidArgumentError(
+            f"{log.source}: {share:.0%} of the end points lie within 0.5 m of a wall of the map "
+            f"(expected at least {ON_MAP_SHARE:.0%}); is the map this log's, in its frame?"
+        )
 
 
 def _learned_motion(log: ScanLog, info: dict[str, Any]) -> Any:
