@@ -211,6 +211,15 @@ def test_the_pixel_limit_is_raised_on_request(tmp_path):
     assert sm.OccupancyGrid.from_yaml(tmp_path / "m.yaml", max_pixels=1200).width == 40
 
 
+def test_a_16_bit_pgm_reads_as_its_8_bit_shades(tmp_path):
+    # Occupied, unknown grey (205 * 257), white, free (254 * 257): unknown was read as free.
+    shades = np.array([[0, 205 * 257, 65535, 254 * 257]], dtype=">u2")
+    (tmp_path / "m.pgm").write_bytes(b"P5\n# a comment\n4 1\n65535\n" + shades.tobytes())
+    (tmp_path / "m.yaml").write_text("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")
+    grid = sm.OccupancyGrid.from_yaml(tmp_path / "m.yaml")
+    assert grid.data.tolist() == [[100, -1, 0, 0]]
+
+
 def test_missing_files(tmp_path):
     with pytest.raises(FileNotFoundError, match="map yaml not found"):
         sm.OccupancyGrid.from_yaml(tmp_path / "none.yaml")

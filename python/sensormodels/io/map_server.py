@@ -186,6 +186,24 @@ def _number(
         raise FileFormatError(path, f"{key} {value!r}: expected a number", lines.get(key)) from None
 
 
+def _to_8_bit(image: Image.Image, path: Path) -> Image.Image:
+    """A 16-bit grey image as 8-bit grey, scaled by its maximum value (a PGM's maxval, else
+    65535): converted as it is, its unknown grey 205 * 257 became 255, read as free."""
+    top = _pgm_maxval(path) or 65535
+    grey = np.asarray(image, dtype=np.float64) * (255 / top)
+    return Image.fromarray(np.round(grey).clip(0, 255).astype(np.uint8), mode="L")
+
+
+def _pgm_maxval(path: Path) -> int | None:
+    """The maxval of a PGM's header (P2 / P5), None for another format."""
+    with path.open("rb") as f:
+        head = f.read(256)
+    tokens = b" ".join(line.split(b"#")[0] for line in head.split(b"\n")).split()
+    if len(tokens) < 4 or tokens[0] not in (b"P2", b"P5") or not tokens[3].isdigit():
+        return None
+    return int(tokens[3])
+
+
 def _read_image(
     path: Path, with_alpha_in_shade: bool, max_pixels: int
 ) -> tuple[np.ndarray, int, np.ndarray]:
@@ -208,7 +226,10 @@ def _read_image(
                 )
             image.load()
             has_alpha = image.mode in ("LA", "RGBA", "PA") or "transparency" in image.info
-            converted = image.convert("RGBA" if has_alpha else "RGB")
+            grey: Image.Image = image
+            if image.mode.startswith("I"):  # 16-bit grey: Pillow's convert clips it at 255
+                has_alpha, grey = False, _to_8_bit(image, path)
+            converted = grey.convert("RGBA" if has_alpha else "RGB")
     except FileFormatError:  # (an OSError: not to be wrapped again)
         raise
     except (OSError, SyntaxError, ValueError, EOFError, struct.error, zlib.error) as exc:
