@@ -140,6 +140,12 @@ def test_param_offset_robotlaser_and_skipped_records(tmp_path):
             r"a.log, line 2: FLASER record with 180 readings needs at least 189 fields, got 5",
         ),
         ("FLASER x 1.0\n", r"line 2: beam count 'x'"),
+        # A negative count read the pose from the readings.
+        ("FLASER -2 1 2 3 4 5 6 7 8 9 h 1\n", r"line 2: beam count '-2': expected an integer >= 0"),
+        (
+            "ROBOTLASER1 0 -1.57 3.14 0.01 80 0.1 0 -3 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 h 1\n",
+            r"line 2: beam count '-3'",
+        ),
         ("FLASER 1 abc 0 0 0 0 0 0 1 h 1\n", "line 2: FLASER: expected numbers"),
         ("ODOM 1 2\n", r"line 2: ODOM record needs at least 8 fields, got 3"),
     ],

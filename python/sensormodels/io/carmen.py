@@ -100,9 +100,12 @@ class _Laser:
 
 def _count(path: Path, number: int, text: str, what: str) -> int:
     try:
-        return int(text)
+        n = int(text)
     except ValueError:
-        raise FileFormatError(path, f"{what} {text!r}: expected an integer", number) from None
+        n = -1
+    if n < 0:  # a negative count read the poses from the wrong fields
+        raise FileFormatError(path, f"{what} {text!r}: expected an integer >= 0", number)
+    return n
 
 
 def _parse_flaser(path: Path, number: int, f: list[str]) -> _Laser:
