@@ -329,3 +329,17 @@ def test_fit_on_a_map_the_log_does_not_lie_in_is_an_error(capsys):
     assert main(["fit", log, "--map", str(DATA / "maps" / "lse_arena.yaml")]) == 2
     err = capsys.readouterr().err
     assert "2% of the end points lie within 0.5 m of a wall" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["map", "build", "{log}", "--out", "{tmp}/x.yaml", "--resolution", "1e-5"], "resolution"),
+        (["match", "{log}", "--scans", "-1"], "--scans: -1"),
+    ],
+)
+def test_sizes_and_counts_are_checked_before_the_work(tmp_path, capsys, argv, message):
+    names = {"log": DATA / "carmen" / "intel-corrected.log.gz", "tmp": tmp_path}
+    assert main([a.format(**names) for a in argv]) == 2  # (was a MemoryError, a ValueError)
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {message}") and "Traceback" not in err

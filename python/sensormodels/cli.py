@@ -281,6 +281,8 @@ def cmd_match(args: argparse.Namespace) -> int:
         evaluate_scan_to_scan,
     )
 
+    if args.scans is not None and args.scans < 1:
+        raise InvalidArgumentError(f"--scans: {args.scans}; expected an integer >= 1")
     log = read_log_of(args)
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task(f"matching ({args.mode})", total=None)

@@ -124,6 +124,21 @@ def posterior(log_odds: np.ndarray) -> np.ndarray:
     return out
 
 
+#: Bytes a map's construction may take (its log-odds, posterior and cell states: about 16 a
+#: cell), by default; ``build_map``'s ``memory_limit`` raises it.
+MAP_MEMORY_LIMIT = 4 * 1024**3
+
+
+def _check_size(width: int, height: int, resolution: float, memory_limit: int) -> None:
+    """Refuse a map whose cells would take over ``memory_limit`` bytes to build."""
+    need = 16 * width * height
+    if need > memory_limit:
+        raise InvalidArgumentError(
+            f"resolution: {resolution} m makes a {width} x {height}-cell map ({need / 1e9:.3g} "
+            f"GB to build), above the memory_limit of {memory_limit / 1e9:.3g} GB"
+        )
+
+
 def build_map(
     scans: ScanLog,
     resolution: float = 0.05,
@@ -135,6 +150,7 @@ def build_map(
     occupied_thresh: float = OCCUPIED_THRESH,
     free_thresh: float = FREE_THRESH,
     progress: Callable[[int, int], None] | None = None,
+    memory_limit: int = MAP_MEMORY_LIMIT,
 ) -> MapResult:
     """Build an occupancy grid from scans taken at known poses.
 
@@ -155,6 +171,8 @@ def build_map(
         map_server thresholds turning the posterior into cell states.
     progress : callable(done, total), optional
         Called after each batch of scans.
+    memory_limit : int
+        Bytes the map may take to build (about 16 a cell); a finer resolution is refused.
 
     Returns
     -------
@@ -171,6 +189,7 @@ def build_map(
     width, height, origin = map_extent(
         ranges, angles, robot_poses, mount, scans.range_min, scans.range_max, reach, resolution
     )
+    _check_size(width, height, resolution, memory_limit)
     log_odds, totals = np.zeros((height, width), dtype=np.float32), np.zeros(4, dtype=np.int64)
     model = [l_occ, l_free, scans.range_min, scans.range_max, reach]
     for part in _batches(len(scans), progress):

@@ -51,6 +51,7 @@ def evaluate_scan_to_scan(
     relative poses: ``reference_motion``, ``found`` and ``icp_found``."""
     import time
 
+    from .._validation import count
     from ..icp import point_to_line
     from ..learning import require_poses
 
@@ -58,8 +59,9 @@ def evaluate_scan_to_scan(
     scans = list(log)
     motion = log.odometry_motion() if log.odometry_end is not None else None
     chosen = np.arange(1, len(log))
+    pairs = None if pairs is None else count("pairs", pairs)
     if pairs is not None and pairs < chosen.size:
-        chosen = chosen[np.linspace(0, chosen.size - 1, int(pairs)).round().astype(int)]
+        chosen = chosen[np.linspace(0, chosen.size - 1, pairs).round().astype(int)]
     found, baseline, seconds = [], [], 0.0
     for n, k in enumerate(chosen):
         guess = odometry_guess(motion, k)
