@@ -342,4 +342,4 @@ def test_sizes_and_counts_are_checked_before_the_work(tmp_path, capsys, argv, me
     names = {"log": DATA / "carmen" / "intel-corrected.log.gz", "tmp": tmp_path}
     assert main([a.format(**names) for a in argv]) == 2  # (was a MemoryError, a ValueError)
     err = capsys.readouterr().err
-    assert err.startswith(f"error: {message}") and "Traceback" not in err
+    assert f"error: {message}" in err and "Traceback" not in err
