@@ -76,7 +76,7 @@ def test_ros2_bag(tmp_path):
     assert (len(log), log.beams) == (4, 7)
     np.testing.assert_allclose(log.ranges[2], scans[2].ranges)
     np.testing.assert_allclose(log.stamps, [10.0, 10.1, 10.2, 10.3])
-    with pytest.raises(sm.FileFormatError, match="topic '/rear' not in the bag"):
+    with pytest.raises(sm.InvalidArgumentError, match="topic: '/rear' not in .*LaserScan topics"):
         sm.read_log(path, topic="/rear")
 
 
@@ -222,7 +222,7 @@ def test_bag_odometry_and_mount(tmp_path, odometry_topic):
     source = "the Odometry topic" if odometry_topic else "/tf (odom -> base)"
     assert any(source in n for n in log.notes)
     # A wrong topic names the bag's LaserScan topics.
-    with pytest.raises(sm.FileFormatError, match=r"LaserScan topics: \['/scan'\]"):
+    with pytest.raises(sm.InvalidArgumentError, match=r"LaserScan topics: \['/scan'\]"):
         sm.read_log(tmp_path / "nav2bag", topic="/scan_front")
 
 

@@ -78,12 +78,13 @@ def test_match_json(capsys):
     assert "--map" in capsys.readouterr().err
 
 
-def test_errors_exit_2_with_a_message(tmp_path, capsys):
-    assert main(["map", "info", str(tmp_path / "none.yaml")]) == 2
+def test_data_errors_exit_3_with_a_message(tmp_path, capsys):
+    # A file that cannot be read as what it should be: 3; a usage error: 2 (argparse's too).
+    assert main(["map", "info", str(tmp_path / "none.yaml")]) == 3
     assert "none.yaml: map yaml not found" in capsys.readouterr().err
     bad = tmp_path / "bad.log"
     bad.write_text("FLASER 3 1.0\n")
-    assert main(["log", "info", str(bad)]) == 2
+    assert main(["log", "info", str(bad)]) == 3
     assert "bad.log, line 1" in capsys.readouterr().err
 
 
@@ -248,7 +249,7 @@ def test_json_output_has_no_nan(capsys):
 def test_a_log_without_readings_is_an_error_naming_the_file(tmp_path, capsys, text):
     path = tmp_path / "empty.log"
     path.write_text(text)
-    assert main(["log", "info", str(path), "--json"]) == 2
+    assert main(["log", "info", str(path), "--json"]) == 3
     err = capsys.readouterr().err
     assert str(path) in err and "no reading" in err and "Traceback" not in err
 

@@ -169,7 +169,7 @@ def test_tune_refuses_a_map_it_cannot_decode(tmp_path, capsys):
     )
     (tmp_path / "m.pgm").write_bytes(b"P5\n10 10\n255\nshort")
     log = str(DATA / "carmen" / "intel-corrected.log.gz")
-    assert main(["tune", log, "--map", str(tmp_path / "m.yaml")]) == 2
+    assert main(["tune", log, "--map", str(tmp_path / "m.yaml")]) == 3  # a data error
     assert "cannot decode map image" in capsys.readouterr().err
 
 

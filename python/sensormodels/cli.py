@@ -585,8 +585,14 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+#: Exit statuses: a usage error (a bad option or value, as argparse's own) and a data error (a
+#: file that is missing, unreadable or malformed).
+USAGE_ERROR, DATA_ERROR = 2, 3
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; errors are printed as one line naming what was wrong (exit status 2)."""
+    """Entry point; errors are printed as one line naming what was wrong: exit status 2 for a
+    usage error, 3 for a file that cannot be read as what it should be."""
     args = parser().parse_args(argv)
     try:
         check_outputs(args)
@@ -594,7 +600,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (SensorModelsError, OSError) as exc:
         # Plain print: one unwrapped line that scripts can grep.
         print(f"error: {exc}", file=sys.stderr)
-        return 2
+        data = isinstance(exc, FileFormatError | OSError)
+        return DATA_ERROR if data else USAGE_ERROR
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import FileFormatError
+from ..errors import FileFormatError, InvalidArgumentError
 from ..scan import ScanLog
 from .ros1_records import read_raw_messages
 from .ros_odometry import (
@@ -45,19 +45,23 @@ def _ros2_name(msgtype: str) -> str:
 
 
 def _pick_topic(path: Path, topics: dict[str, str], topic: str | None) -> str:
+    """The LaserScan topic to read: ``topic`` (a usage error where the bag has it not), or the
+    bag's only one (a data error where it has none)."""
     scans = sorted(t for t, kind in topics.items() if _ros2_name(kind) == LASER_SCAN)
     if topic is not None:
         if topic not in topics:
-            raise FileFormatError(
-                path, f"topic {topic!r} not in the bag; its LaserScan topics: {scans or 'none'}"
+            raise InvalidArgumentError(
+                f"topic: {topic!r} not in {path}; its LaserScan topics: {scans or 'none'}"
             )
         if topic not in scans:
-            raise FileFormatError(path, f"topic {topic!r} is {topics[topic]}, not {LASER_SCAN}")
+            raise InvalidArgumentError(
+                f"topic: {topic!r} of {path} is {topics[topic]}, not {LASER_SCAN}"
+            )
         return topic
-    if len(scans) != 1:
-        raise FileFormatError(
-            path, f"expected one LaserScan topic, found {scans or 'none'}; pass topic="
-        )
+    if not scans:
+        raise FileFormatError(path, "no LaserScan topic")
+    if len(scans) > 1:
+        raise InvalidArgumentError(f"topic: {path} has LaserScan topics {scans}; pass one")
     return scans[0]
 
 
@@ -67,10 +71,12 @@ def _odometry_topic(path: Path, topics: dict[str, str], topic: str | None) -> st
     found = sorted(t for t, kind in topics.items() if _ros2_name(kind) == ODOMETRY)
     if topic is not None:
         if topic not in found:
-            raise FileFormatError(path, f"odometry topic {topic!r} not in the bag; it has {found}")
+            raise InvalidArgumentError(
+                f"odometry_topic: {topic!r} not in {path}; its Odometry topics: {found}"
+            )
         return topic
     if len(found) > 1 and "/odom" not in found:
-        raise FileFormatError(path, f"several Odometry topics {found}; pass odometry_topic=")
+        raise InvalidArgumentError(f"odometry_topic: {path} has Odometry topics {found}; pass one")
     return found[0] if len(found) == 1 else ("/odom" if found else None)
 
 
@@ -148,7 +154,7 @@ def read_bag(
     try:
         messages = _read_with_rosbags(path, topic, odometry_topic)
         notes.append("read with rosbags")
-    except FileFormatError:
+    except (FileFormatError, InvalidArgumentError):
         raise
     except Exception as exc:
         if not is_ros1:
