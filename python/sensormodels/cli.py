@@ -25,7 +25,7 @@ from .cli_tune import add_tune
 from .errors import FileFormatError, InvalidArgumentError, SensorModelsError
 from .grid import OccupancyGrid
 from .mapping import build_map
-from .scan import ScanLog
+from .scan import ScanLog, spread
 
 console = Console(stderr=True)
 
@@ -192,7 +192,7 @@ def _nav2_translation(log: ScanLog, grid: OccupancyGrid, learned: Any, kind: str
     on up to 300 of the log's scans spread evenly, against 20 poses perturbed around each."""
     from .nav2 import ranking_set, translate
 
-    scans = np.unique(np.linspace(0, len(log) - 1, min(300, len(log))).astype(int))
+    scans, _ = spread(np.arange(len(log)), 300)
     return translate(learned, ranking_set(log, grid, scans, kind), kind)
 
 

@@ -24,6 +24,7 @@ from .geometry import relative
 from .icp import point_to_line
 from .io.log import read_log
 from .matching import match_scans
+from .scan import spread
 
 #: The relations the pairwise methods are scored on: those whose odometry guess is within
 #: these (m, rad) of the relation (local ones, inside a matcher's search window).
@@ -53,9 +54,7 @@ def _pairwise(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, A
     t_off, r_off = motion_errors(guesses, relations.motion[ok])
     local = np.flatnonzero((t_off < LOCAL[0]) & (r_off < LOCAL[1]))
     if args.pairs is not None:
-        local = local[
-            np.unique(np.linspace(0, len(local) - 1, min(args.pairs, len(local))).astype(int))
-        ]
+        local, _ = spread(local, args.pairs)
     ours, icp, seconds = [], [], 0.0
     for k in local:
         a, b = log.scan(int(i[ok[k]])), log.scan(int(j[ok[k]]))

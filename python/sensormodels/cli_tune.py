@@ -16,6 +16,7 @@ from .grid import OccupancyGrid
 from .io.amcl import AmclSettings, write_amcl
 from .nav2 import ranking_set, translate
 from .nav2.sharpness import choose_sharpness
+from .scan import spread
 from .tuning import Tuning, tune
 
 console = Console(stderr=True)
@@ -60,8 +61,7 @@ def cmd_tune(args: argparse.Namespace) -> dict[str, Any]:
 
         tuning = tune(log, grid, kind, pose, args.rounds, rng=args.seed, progress=progress)
         bar.update(task, description="translating into nav2's numbers")
-        scans = np.flatnonzero(tuning.confident)
-        scans = scans[np.unique(np.linspace(0, scans.size - 1, min(300, scans.size)).astype(int))]
+        scans, _ = spread(np.flatnonzero(tuning.confident), 300)
         ranking = ranking_set(tuning.tracked, grid, scans, nav2_kind)
         translation = translate(tuning.laser, ranking, nav2_kind)
         alphas = tuning.motion.document()

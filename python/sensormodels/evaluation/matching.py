@@ -9,10 +9,12 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import count
 from ..geometry import relative
 from ..grid import OccupancyGrid
 from ..matching import ScanMatcher, laser_odometry, match_scans, odometry_guess
 from ..models import LikelihoodFieldModel, LikelihoodFieldParams
+from ..scan import spread
 
 
 def relative_errors(
@@ -51,17 +53,13 @@ def evaluate_scan_to_scan(
     relative poses: ``reference_motion``, ``found`` and ``icp_found``."""
     import time
 
-    from .._validation import count
     from ..icp import point_to_line
     from ..learning import require_poses
 
     reference = require_poses(log)
     scans = list(log)
     motion = log.odometry_motion() if log.odometry_end is not None else None
-    chosen = np.arange(1, len(log))
-    pairs = None if pairs is None else count("pairs", pairs)
-    if pairs is not None and pairs < chosen.size:
-        chosen = chosen[np.linspace(0, chosen.size - 1, pairs).round().astype(int)]
+    chosen, _ = spread(np.arange(1, len(log)), None if pairs is None else count("pairs", pairs))
     found, baseline, seconds = [], [], 0.0
     for n, k in enumerate(chosen):
         guess = odometry_guess(motion, k)
@@ -113,9 +111,7 @@ def evaluate_scan_to_map(
     )
     matcher = ScanMatcher(model)
     rng = np.random.default_rng(rng)
-    chosen = np.arange(len(log))
-    if scans is not None and scans < chosen.size:
-        chosen = chosen[np.linspace(0, chosen.size - 1, int(scans)).round().astype(int)]
+    chosen, _ = spread(np.arange(len(log)), None if scans is None else count("scans", scans))
     linear, angular = max(0.5, 1.5 * perturb[0]), max(np.radians(20), 1.5 * perturb[1])
     found, unperturbed, seconds = [], [], 0.0
     for n, k in enumerate(chosen):
