@@ -508,9 +508,7 @@ def _add_localize(sub: Any) -> None:
         help="settings file (fit --out, a nav2 or ROS 1 amcl yaml: its laser_model_type is "
         "used) or a preset: nav2-defaults, ros1-defaults, sensormodels-defaults",
     )
-    loc.add_argument(
-        "--particles", type=int, help="particles (default 5,000; a global start 10,000)"
-    )
+    loc.add_argument("--particles", type=int, help="default 5,000; a global start 10,000")
     loc.add_argument(
         "--motion",
         choices=("odometry", "laser"),
@@ -528,9 +526,7 @@ def _add_localize(sub: Any) -> None:
     )
     loc.add_argument("--seed", type=int, default=0)
     loc.add_argument("--json", action="store_true")
-    loc.add_argument(
-        "--timing", action="store_true", help="report ms_per_update (wall time: varies run to run)"
-    )
+    loc.add_argument("--timing", action="store_true", help="report ms_per_update (wall time)")
     loc.add_argument("--plot", help="write the estimated trajectory over the map (PNG)")
     loc.add_argument("--gif", help="write an animation of the particle cloud (GIF)")
     loc.add_argument("--gif-every", type=int, default=5, help="scans between GIF frames")

@@ -129,14 +129,27 @@ def posterior(log_odds: np.ndarray) -> np.ndarray:
 MAP_MEMORY_LIMIT = 4 * 1024**3
 
 
-def _check_size(width: int, height: int, resolution: float, memory_limit: int) -> None:
-    """Refuse a map whose cells would take over ``memory_limit`` bytes to build."""
+def _checked_extent(
+    scans: ScanLog,
+    ranges: np.ndarray,
+    angles: np.ndarray,
+    robot_poses: np.ndarray,
+    mount: np.ndarray,
+    reach: float,
+    resolution: float,
+    memory_limit: int,
+) -> tuple[int, int, tuple[float, float, float]]:
+    """:func:`map_extent`, refused where its cells would take over ``memory_limit`` bytes."""
+    width, height, origin = map_extent(
+        ranges, angles, robot_poses, mount, scans.range_min, scans.range_max, reach, resolution
+    )
     need = 16 * width * height
     if need > memory_limit:
         raise InvalidArgumentError(
             f"resolution: {resolution} m makes a {width} x {height}-cell map ({need / 1e9:.3g} "
             f"GB to build), above the memory_limit of {memory_limit / 1e9:.3g} GB"
         )
+    return width, height, origin
 
 
 def build_map(
@@ -163,8 +176,7 @@ def build_map(
     poses : (M, 3) array, optional
         Robot poses of the scans; default ``scans.poses`` (a corrected log's reference poses).
     clear_range : float, optional
-        How far no-return readings clear free space; default
-        ``min(scans.range_max, 20 m)``.
+        How far no-return readings clear free space; default ``min(scans.range_max, 20 m)``.
     p_occupied, p_free : float
         Inverse sensor model: probability of occupancy of a hit cell and of a crossed cell.
     occupied_thresh, free_thresh : float
@@ -172,7 +184,7 @@ def build_map(
     progress : callable(done, total), optional
         Called after each batch of scans.
     memory_limit : int
-        Bytes the map may take to build (about 16 a cell); a finer resolution is refused.
+        Bytes the map may take to build (16 a cell): a finer resolution is refused.
 
     Returns
     -------
@@ -180,16 +192,14 @@ def build_map(
 
     References
     ----------
-    [PR] Table 9.1 (occupancy_grid_mapping), Table 9.2 (inverse_range_sensor_model).
-    """
+    [PR] Table 9.1 (occupancy_grid_mapping), Table 9.2 (inverse_range_sensor_model)."""
     resolution = positive("resolution", resolution)
     l_occ, l_free = _inverse_model(p_occupied, p_free)
     robot_poses = _robot_poses(scans, poses)
     ranges, angles, mount, reach = _scan_inputs(scans, clear_range)
-    width, height, origin = map_extent(
-        ranges, angles, robot_poses, mount, scans.range_min, scans.range_max, reach, resolution
+    width, height, origin = _checked_extent(
+        scans, ranges, angles, robot_poses, mount, reach, resolution, memory_limit
     )
-    _check_size(width, height, resolution, memory_limit)
     log_odds, totals = np.zeros((height, width), dtype=np.float32), np.zeros(4, dtype=np.int64)
     model = [l_occ, l_free, scans.range_min, scans.range_max, reach]
     for part in _batches(len(scans), progress):

@@ -267,6 +267,16 @@ def read_carmen(
     )
 
 
+def _readings(path: Path, message: str, records: list[_Laser]) -> np.ndarray:
+    """The records' ranges (M, K); an error where there is not one reading."""
+    ranges = np.stack([r.ranges for r in records])
+    if ranges.shape[1] == 0 or np.isnan(ranges).all():
+        raise FileFormatError(
+            path, f"{message}: no reading in {len(records)} records (all NaN or zero beams)"
+        )
+    return ranges
+
+
 def _assemble(
     path: Path,
     message: str,
@@ -285,11 +295,7 @@ def _assemble(
         kept = [i for i, r in enumerate(records) if r.ranges.shape[0] == beams]
         skipped[f"{message} with a beam count other than {beams}"] = len(records) - len(kept)
         records, odom = [records[i] for i in kept], [odom[i] for i in kept]
-    ranges = np.stack([r.ranges for r in records])
-    if beams == 0 or np.isnan(ranges).all():
-        raise FileFormatError(
-            path, f"{message}: no reading in {len(records)} records (all NaN or zero beams)"
-        )
+    ranges = _readings(path, message, records)
     code = no_return_range if no_return_range is not None else infer_no_return_code(ranges)
     if code is None and records[0].max_range is not None:
         code = records[0].max_range
