@@ -33,6 +33,22 @@ OUT = ROOT / "docs" / "nav2_blends.json"
 SHARES = (0.0, 0.25, 0.5, 0.75, 0.9, 1.0)
 
 
+READING = [
+    "Reading (FR079, 10 seeds, measured 2026-12-17): the two halves of the file do different "
+    "things. The alphas carry the tracking: with nav2's own laser (row 0) the RMSE falls from "
+    "107 cm (nav2's 0.2) to 24 cm at s = 0.75, and every row reaches 21-25 cm from s = 0.75 "
+    "on; the learned laser adds at most 3 cm there. The learned laser's share costs global "
+    "starts: at s = 0.75, 10/10 with nav2's laser, 8-9/10 with a quarter to three quarters of "
+    "the learned one, 6/10 with all of it; and the learned alphas alone (s = 1) lose most "
+    "global starts whatever the laser (1-5/10): a cloud that narrow stays where the first "
+    "scans put it. The translated laser (sigma_hit at its 5 mm bound, z_rand 1e-4) is far "
+    "sharper than tracking needs. The sharpness check of sensormodels.nav2.sharpness blends "
+    "laser and alphas by one share along this table's diagonal, where no cell meets both "
+    "targets; the cells that do lie off it (nav2's laser, or a quarter of the learned one, "
+    "with alphas at s = 0.5-0.75).",
+]
+
+
 def cells(name: str, seeds: int) -> list[dict[str, Any]]:
     learn, held, grid = halves(name)
     tuning = tune(replace(learn, poses=None, pose_kind=None), grid, "likelihood_field")
@@ -101,6 +117,7 @@ def report(rows: list[dict[str, Any]]) -> None:
         + (", ".join(f"t {r['laser']:g} / s {r['alphas']:g}" for r in met) or "none")
         + ".",
     ]
+    lines += ["", *READING]
     (ROOT / "docs" / "nav2_blends.md").write_text("\n".join(lines) + "\n")
 
 
