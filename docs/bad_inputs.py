@@ -22,6 +22,7 @@ import numpy as np
 
 import sensormodels as sm
 from sensormodels.cli import main
+from sensormodels.localization import MonteCarloLocalization
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _logs import ROOT
@@ -151,7 +152,11 @@ def _field() -> sm.LikelihoodFieldModel:
 
 
 def _filter(**settings: object) -> object:
-    return sm.MonteCarloLocalization(_grid(), _field(), sm.OdometryMotionModel(), 10, **settings)
+    return MonteCarloLocalization(_grid(), _field(), sm.OdometryMotionModel(), 10, **settings)
+
+
+def _scan() -> sm.LaserScan:
+    return sm.LaserScan.from_angles(np.ones(3), [-0.1, 0.0, 0.1], range_min=0.0, range_max=10.0)
 
 
 #: (what, the call).
@@ -170,18 +175,11 @@ CALLS: list[tuple[str, Callable[[], object]]] = [
     ("MonteCarloLocalization, max_beams 2.5", lambda: _filter(max_beams=2.5)),
     (
         "likelihood field log_likelihood, max_beams 2.5",
-        lambda: _field().log_likelihood(
-            sm.LaserScan.from_angles(np.ones(3), np.zeros(3), range_min=0.0, range_max=10.0),
-            np.zeros((1, 3)),
-            max_beams=2.5,
-        ),
+        lambda: _field().log_likelihood(_scan(), np.zeros((1, 3)), max_beams=2.5),
     ),
     (
         "likelihood field nav2_weights, NaN pose",
-        lambda: _field().nav2_weights(
-            sm.LaserScan.from_angles(np.ones(3), np.zeros(3), range_min=0.0, range_max=10.0),
-            [[np.nan, 0.0, 0.0]],
-        ),
+        lambda: _field().nav2_weights(_scan(), [[np.nan, 0.0, 0.0]]),
     ),
 ]
 

@@ -139,8 +139,8 @@ class RayCaster:
         """Refuse a cast whose (n, k) float64 output exceeds :attr:`memory_limit`."""
         if 8 * n * k > self.memory_limit:
             raise InvalidArgumentError(
-                f"{name}: {n} x {k} ranges would take {8 * n * k / 1e9:.1f} GB, above the "
-                f"memory_limit of {self.memory_limit / 1e9:.1f} GB (cast in batches, or raise it)"
+                f"{name}: {n} x {k} ranges would take {8 * n * k:,} bytes, above the "
+                f"memory_limit of {self.memory_limit:,} (cast in batches, or raise it)"
             )
 
     @property
