@@ -178,31 +178,39 @@ def _cell(rows: list[dict[str, Any]]) -> str:
 
 
 READING = [
-    "Reading (10 seeds each, measured 2026-12-17, tune with its two passes and the sharpness "
-    "check blending laser and alphas):",
+    "Reading (10 seeds each, measured 2026-12-17, tune with its two passes, later rounds kept "
+    "only while they track at least 0.75 of the best round's share, and the sharpness check "
+    "blending laser and alphas):",
     "",
     "- Tracking: every learned file tracks far better than nav2's defaults, whose alphas (0.2) "
     "are meant for a robot that reports no odometry worth trusting: on Intel the defaults are "
     "within 0.2 m on 1 % of the updates (RMSE 8.7 m), the tune prob and beam files at their "
     "blends on 96 % / 71 % at 10.1 / 21.9 cm, 10/10 converged; on FR079 the defaults end "
-    "within but are off 67 % of the way (RMSE 1.07 m) where the tune prob file (blend 0.5) "
-    "stays within on 100 % at 6.7 cm and the likelihood_field file (blend 0.9) on 79 % at "
-    "22.2 cm, 10/10 converged. Much of it is the alphas: nav2's laser defaults with the learned "
-    "alphas alone reach 24 % / 42 cm (Intel) and 74 % / 25 cm (FR079).",
+    "within but are off 67 % of the way (RMSE 1.07 m) where the tune prob file (blend 0.75) "
+    "stays within on 99 % at 6.9 cm and the likelihood_field file (blend 0.5) on 70 % at "
+    "24.6 cm, 10/10 converged. Much of it is the alphas: nav2's laser defaults with the learned "
+    "alphas alone reach 24 % / 42 cm (Intel) and 74 % / 25 cm (FR079); docs/nav2_blends.md "
+    "separates the two on FR079.",
+    "- FR079's tune alphas now come from round 1 alone (0.016, 0.008, 0.0024, 0.012; fit at "
+    "the corrected poses: 0.020, 0.0086, 0.0086, 0.017): round 2, tracked with them, was "
+    "confident on 47 % of the steps against round 1's 84 % and learned an alpha1 of 0.11 "
+    "(the file of 2026-12-16 carried it).",
     "- Which nav2 model: likelihood_field_prob (the product over the beams, [PR] Table 6.3) "
-    "tracks best on both logs once blended (Intel 10.1 cm, FR079 6.7 cm); unblended it is "
-    "fragile on FR079 (tune 1/10, fit 2/10: a file that loses the robot once does not find it "
+    "tracks best on both logs once blended (Intel 10.1 cm, FR079 6.9 cm); unblended it is "
+    "fragile on FR079 (tune 0/10, fit 2/10: a file that loses the robot once does not find it "
     "again without tempering). The likelihood_field file at Intel's blend 0.75 follows badly "
     "(36 %, 91 cm): the blend the check chose there is too flat for tracking on that log.",
     "- Global starts with nav2's 2,000 particles: on Intel nothing converges from the defaults "
     "(0/10); the tune beam file (blend 0.75) converges on 10/10 and the prob file on 5/10, "
     "where the unblended files did on 1-2/10. On FR079 the defaults converge on 10/10 by the "
-    "criterion (the last update within; within only 35 % of the time), nav2's laser with the "
-    "learned alphas on 8/10, the tune files on 1-6/10 (likelihood_field at blend 0.9: 6/10, "
-    "up from 4/10 unblended; prob at 0.5: 3/10; beam unblended: 1/10, its check found no blend "
-    "better on FR079's first half). The check's global starts on the first half do not "
-    "foresee the second: there nav2's defaults themselves found the robot from 0-1 of 3 "
-    "starts.",
+    "criterion (the last update within; within only 35 % of the time), the tune "
+    "likelihood_field file (blend 0.5) on 9/10 (within 69 % of the time), the beam file on "
+    "4/10 (up from 1/10), the prob file on 1/10: one start short for nav2's default model, "
+    "far short for the others. The check's global starts on FR079's first half have little "
+    "power (nav2's defaults find the robot there from 0-1 of 3), and it blends laser and "
+    "alphas by one share, where on FR079 the cells that converge as often as the defaults "
+    "and track 30 % better are off that diagonal (docs/nav2_blends.md: nav2's laser or a "
+    "quarter of the learned one, with alphas at 0.25-0.75 of the learned).",
     "- The objective (table below): the translated files give the reference pose more of nav2's "
     "weight than nav2's defaults and than the copy on every model and log, and track better "
     "than the copy (Intel prob 8.4 against 11.0 cm). Across models the share does not foresee "
