@@ -5,7 +5,8 @@ Each round localizes the recording on the map with the current models, at the sc
 would update (:func:`nav2_steps`), and learns the models again on the poses it tracked: the
 laser model by its EM ([PR] Tables 6.2, 6.3), the odometry's alphas by maximum likelihood ([PR]
 Table 5.5). It stops when no learned number moves by more than ``tolerance`` (relative) between
-rounds.
+rounds, or when a round tracks the robot confidently on under :data:`KEPT` of the best round's
+share (:func:`lost`: that round is dropped, the models of the one before are kept).
 
 How it avoids fitting its own errors:
 
