@@ -135,9 +135,10 @@ impl Lut {
         let spec = *obstacles.spec();
         let max_t = obstacles.max_range() / spec.resolution;
         let quantum = quantum_for(obstacles.max_range());
+        let reach = walk_length(&obstacles);
         let walks: Vec<Vec<Step>> = (0..theta_bins)
             .map(|b| b as f64 * std::f64::consts::TAU / theta_bins as f64)
-            .map(|angle| centre_walk(angle.cos(), angle.sin(), walk_length(&obstacles), spec.width))
+            .map(|angle| centre_walk(angle.cos(), angle.sin(), reach, spec.width))
             .collect();
         let mut table = vec![0u16; rows * theta_bins];
         // Cell-major (all headings of a cell adjacent, so a scan from one pose reads a few cache
