@@ -286,3 +286,41 @@ def test_distance_transform_equals_scipy_on_real_maps(real_grid, unknown):
     np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-4)
     clamped = sm.distance_transform(real_grid, unknown=unknown, max_distance=0.5)
     assert clamped.max() <= 0.5 and np.array_equal(clamped < 0.5, got < 0.5)
+
+
+def test_no_case_aborts_the_process_under_a_4_gb_address_space(tmp_path):
+    # The four inputs that ended the process (a failed allocation's SIGABRT or the OOM killer),
+    # run in a child limited to 4 GB of address space: each is the project's error instead.
+    import subprocess
+    import sys
+
+    (tmp_path / "m.pgm").write_bytes(b"P5\n200000 200000\n255\n" + bytes(1000))
+    (tmp_path / "m.yaml").write_text("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")
+    arena = DATA / "maps" / "lse_arena.yaml"
+    child = f"""
+import resource, numpy as np, sensormodels as sm
+resource.setrlimit(resource.RLIMIT_AS, (4 * 1024**3, 4 * 1024**3))
+grid = sm.OccupancyGrid.from_yaml({str(arena)!r})
+cases = {{
+    "cast 1e7 x 180": lambda: sm.RayCaster(grid).cast(np.zeros((10**7, 3)), np.zeros(180)),
+    "lut, max_range 1e7": lambda: sm.RayCaster(
+        grid, "lut", max_range=1e7, theta_bins=720, memory_limit=2**62
+    ),
+    "cddt, theta_bins 1e8": lambda: sm.RayCaster(grid, "cddt", theta_bins=10**8),
+    "map image 200,000 x 200,000": lambda: sm.OccupancyGrid.from_yaml({str(tmp_path / "m.yaml")!r}),
+}}
+for name, case in cases.items():
+    try:
+        case()
+        print(name, "built")
+    except sm.SensorModelsError as exc:
+        print(name, "refused:", type(exc).__name__)
+"""
+    done = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    lines = done.stdout.splitlines()
+    assert lines[0] == "cast 1e7 x 180 refused: InvalidArgumentError"
+    # The lut's walks stop at the map's size: with the budget lifted it builds within 4 GB.
+    assert lines[1] == "lut, max_range 1e7 built"
+    assert lines[2] == "cddt, theta_bins 1e8 refused: InvalidArgumentError"
+    assert lines[3] == "map image 200,000 x 200,000 refused: FileFormatError"
