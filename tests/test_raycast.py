@@ -288,6 +288,29 @@ def test_distance_transform_equals_scipy_on_real_maps(real_grid, unknown):
     assert clamped.max() <= 0.5 and np.array_equal(clamped < 0.5, got < 0.5)
 
 
+def test_one_memory_budget_holds_where_a_call_names_none(tmp_path, monkeypatch):
+    grid = sm.OccupancyGrid.from_yaml(DATA / "maps" / "lse_arena.yaml")
+    need = sm.lut_memory(grid, theta_bins=36, max_range=5.0)
+    try:
+        sm.set_memory_limit(need - 1)  # the caster, the cast, the map and the image obey it
+        with pytest.raises(sm.InvalidArgumentError, match="memory_limit"):
+            sm.RayCaster(grid, "lut", max_range=5.0, theta_bins=36)
+        with pytest.raises(sm.InvalidArgumentError, match="memory_limit"):
+            sm.RayCaster(grid).cast(np.zeros((need // 800 + 1, 3)), np.zeros(100))
+        assert sm.RayCaster(grid, "lut", max_range=5.0, theta_bins=36, memory_limit=need).nbytes
+        sm.set_memory_limit(1000)
+        with pytest.raises(sm.FileFormatError, match="over the limit of 100 "):
+            sm.OccupancyGrid.from_yaml(DATA / "maps" / "lse_arena.yaml")
+        sm.set_memory_limit(None)
+        monkeypatch.setenv("SENSORMODELS_MEMORY_LIMIT", "3G")
+        assert sm.memory_limit() == 3 * 1024**3
+        monkeypatch.setenv("SENSORMODELS_MEMORY_LIMIT", "lots")
+        with pytest.raises(sm.InvalidArgumentError, match="SENSORMODELS_MEMORY_LIMIT: 'lots'"):
+            sm.memory_limit()
+    finally:
+        sm.set_memory_limit(None)
+
+
 def test_no_case_aborts_the_process_under_a_4_gb_address_space(tmp_path):
     # The four inputs that ended the process (a failed allocation's SIGABRT or the OOM killer),
     # run in a child limited to 4 GB of address space: each is the project's error instead.

@@ -16,6 +16,7 @@ from .geometry import compose, end_points, inverse, relative, wrap_angle
 from .grid import CellState, OccupancyGrid
 from .io.log import read_log
 from .mapping import MapResult, build_map
+from .memory import memory_limit, set_memory_limit
 from .models.beam import BeamModel, BeamParams
 from .models.bumper import BumperModel, BumperParams, BumperReading, Footprint
 from .models.compass import CompassModel, CompassParams, CompassReading
@@ -102,8 +103,10 @@ __all__ = [
     "extract_features",
     "inverse",
     "lut_memory",
+    "memory_limit",
     "read_log",
     "relative",
+    "set_memory_limit",
     "speed_of_sound",
     "time_of_flight",
     "time_of_flight_range",

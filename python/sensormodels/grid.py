@@ -140,7 +140,7 @@ class OccupancyGrid:
         )
 
     @classmethod
-    def from_yaml(cls, path: str | Path, max_pixels: int = map_server.MAX_PIXELS) -> OccupancyGrid:
+    def from_yaml(cls, path: str | Path, max_pixels: int | None = None) -> OccupancyGrid:
         """Read a ROS map_server map (yaml + pgm / png), its image at most ``max_pixels``; see
         :mod:`sensormodels.io.map_server`."""
         m = map_server.read_map(path, max_pixels)

@@ -23,6 +23,7 @@ from ._validation import as_float_array, as_pose, as_poses, as_vector, positive
 from .errors import InvalidArgumentError, ShapeError
 from .geometry import end_points
 from .grid import FREE_THRESH, OCCUPIED_THRESH, OccupancyGrid
+from .memory import memory_limit as budget
 from .scan import BeamClass, ScanLog, classify
 
 DEFAULT_CLEAR_RANGE = 20.0
@@ -124,11 +125,6 @@ def posterior(log_odds: np.ndarray) -> np.ndarray:
     return out
 
 
-#: Bytes a map's construction may take (its log-odds, posterior and cell states: about 16 a
-#: cell), by default; ``build_map``'s ``memory_limit`` raises it.
-MAP_MEMORY_LIMIT = 4 * 1024**3
-
-
 def _checked_extent(
     scans: ScanLog,
     ranges: np.ndarray,
@@ -163,7 +159,7 @@ def build_map(
     occupied_thresh: float = OCCUPIED_THRESH,
     free_thresh: float = FREE_THRESH,
     progress: Callable[[int, int], None] | None = None,
-    memory_limit: int = MAP_MEMORY_LIMIT,
+    memory_limit: int | None = None,
 ) -> MapResult:
     """Build an occupancy grid from scans taken at known poses.
 
@@ -184,7 +180,7 @@ def build_map(
     progress : callable(done, total), optional
         Called after each batch of scans.
     memory_limit : int
-        Bytes the map may take to build (16 a cell): a finer resolution is refused.
+        Bytes the map may take to build (16 a cell; default :mod:`sensormodels.memory`'s).
 
     Returns
     -------
@@ -198,7 +194,7 @@ def build_map(
     robot_poses = _robot_poses(scans, poses)
     ranges, angles, mount, reach = _scan_inputs(scans, clear_range)
     width, height, origin = _checked_extent(
-        scans, ranges, angles, robot_poses, mount, reach, resolution, memory_limit
+        scans, ranges, angles, robot_poses, mount, reach, resolution, budget(memory_limit)
     )
     log_odds, totals = np.zeros((height, width), dtype=np.float32), np.zeros(4, dtype=np.int64)
     model = [l_occ, l_free, scans.range_min, scans.range_max, reach]

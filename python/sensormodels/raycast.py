@@ -38,11 +38,9 @@ from ._validation import as_pose, as_poses, as_vector, count, positive
 from .errors import FileFormatError, InvalidArgumentError
 from .grid import OccupancyGrid
 from .io.files import atomic
+from .memory import memory_limit as budget
 
 METHODS = ("exact", "bresenham", "marching", "cddt", "pcddt", "lut")
-#: Default budget of a ``lut`` (2 GiB): the 5 cm basement map needs 63 MB at 120 headings,
-#: range_libc's tiled huge_map 4.2 GB and gigantic_map 8.9 GB, refused unless the caller raises it.
-DEFAULT_MEMORY_LIMIT = 2 * 1024**3
 DEFAULT_THETA_BINS = {"cddt": 180, "pcddt": 180, "lut": 120}
 LUT_FORMAT = "sensormodels-lut-2"  # 2: cell-major table
 
@@ -70,9 +68,11 @@ class RayCaster:
     theta_bins : int, optional
         Heading bins of ``cddt`` / ``pcddt`` (over pi, default 180) and ``lut`` (over 2 pi,
         default 120).
-    memory_limit : int
+    memory_limit : int, optional
         Bytes a ``lut``'s table or a ``cddt`` / ``pcddt`` transform may take, and a cast's
         output; above it the constructor (or the cast) refuses, saying how much it needs.
+        Default the budget of :mod:`sensormodels.memory` (2 GiB: the 5 cm basement map's lut
+        needs 63 MB at 120 headings, range_libc's tiled huge_map 4.2 GB).
 
     Notes
     -----
@@ -88,7 +88,7 @@ class RayCaster:
         unknown: str = "occupied",
         off_map: str = "max_range",
         theta_bins: int | None = None,
-        memory_limit: int = DEFAULT_MEMORY_LIMIT,
+        memory_limit: int | None = None,
         _lut: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         if not isinstance(grid, OccupancyGrid):
@@ -102,14 +102,14 @@ class RayCaster:
         self.off_map = _policy("off_map", off_map, ("max_range", "hit"))
         default = DEFAULT_THETA_BINS.get(method, 1)
         self.theta_bins = bins = default if theta_bins is None else count("theta_bins", theta_bins)
-        self.memory_limit = count("memory_limit", memory_limit)
+        self.memory_limit = budget(memory_limit)
         if _lut is not None:
             self._core = _core.RayCaster.from_lut(
                 grid.core, self.max_range, unknown, off_map, bins, _lut[0], _lut[1]
             )
         else:
             self._core = _core.RayCaster(
-                grid.core, method, self.max_range, unknown, off_map, bins, int(memory_limit)
+                grid.core, method, self.max_range, unknown, off_map, bins, self.memory_limit
             )
 
     def cast(

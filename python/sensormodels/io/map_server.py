@@ -26,7 +26,9 @@ import numpy as np
 import yaml
 from PIL import Image
 
+from .._validation import count
 from ..errors import FileFormatError, InvalidArgumentError
+from ..memory import memory_limit as budget
 from .files import atomic
 
 MODES = ("trinary", "scale", "raw")
@@ -47,13 +49,15 @@ class MapFile(NamedTuple):
     free_thresh: float
 
 
-#: The most pixels a map image may declare before it is decoded (about 2.5 GB while it is
-#: read): a 1 KB file can declare 200,000 x 200,000; the largest real map seen has 120 M.
-MAX_PIXELS = 250_000_000
+#: Bytes a map image takes a pixel while it is decoded (RGBA, the shade's sum, opacity, the
+#: occupancy): the image may declare at most :mod:`sensormodels.memory`'s budget over this (a
+#: 1 KB file can declare 200,000 x 200,000; the largest real map seen has 120 M pixels).
+BYTES_PER_PIXEL = 10
 
 
-def read_map(path: str | Path, max_pixels: int = MAX_PIXELS) -> MapFile:
-    """Read a map_server yaml and its image (refused if it declares over ``max_pixels``).
+def read_map(path: str | Path, max_pixels: int | None = None) -> MapFile:
+    """Read a map_server yaml and its image (refused if it declares over ``max_pixels``,
+    default the memory budget's share).
 
     Raises
     ------
@@ -101,7 +105,8 @@ def read_map(path: str | Path, max_pixels: int = MAX_PIXELS) -> MapFile:
     image_path = Path(str(meta["image"]))
     if not image_path.is_absolute():
         image_path = path.parent / image_path
-    total, channels, opaque = _read_image(image_path, mode == "trinary", max_pixels)
+    limit = budget() // BYTES_PER_PIXEL if max_pixels is None else count("max_pixels", max_pixels)
+    total, channels, opaque = _read_image(image_path, mode == "trinary", limit)
     data, probability = _decode(total, channels, opaque, mode, bool(negate), occupied, free)
     x0, y0, yaw = (float(v) for v in origin)
     return MapFile(data[::-1], resolution, (x0, y0, yaw), probability[::-1], occupied, free)
@@ -222,7 +227,7 @@ def _read_image(
                 raise FileFormatError(
                     path,
                     f"the image declares {width} x {height} = {width * height:,} pixels, over "
-                    f"the limit of {max_pixels:,} (read_map's max_pixels raises it)",
+                    f"the limit of {max_pixels:,} (max_pixels, or the memory budget, raises it)",
                 )
             image.load()
             has_alpha = image.mode in ("LA", "RGBA", "PA") or "transparency" in image.info

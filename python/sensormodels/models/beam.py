@@ -51,6 +51,7 @@ from .._validation import as_float_array, as_poses, as_vector, count, positive
 from ..errors import InvalidArgumentError
 from ..fit import FitResult
 from ..grid import OccupancyGrid
+from ..memory import memory_limit as budget
 from ..raycast import RayCaster
 from ..scan import BeamClass, LaserScan
 from .contract import Array, Beams, RangeModel
@@ -179,7 +180,7 @@ class BeamParams:
         logs = _core.beam_log_components(self.core, a, b)
         return {c: np.exp(logs[:, k]).reshape(shape) for k, c in enumerate(CAUSES)}
 
-    def table(self, delta: float | None = None, memory_limit: int = 1 << 30) -> _core.BeamTable:
+    def table(self, delta: float | None = None, memory_limit: int | None = None) -> _core.BeamTable:
         """The precomputed log p(z | z*) table of step ``delta`` metres (default sigma_hit / 4),
         cached per model and step. Entries sit on a (z, z*) grid; a reading is shifted to its row
         so that z - z* stays exact and the column is interpolated linearly: the error is at
@@ -188,7 +189,7 @@ class BeamParams:
         delta / 2.
         """
         step = self.sigma_hit / 4 if delta is None else float(delta)
-        return _table(self, step, int(memory_limit))
+        return _table(self, step, budget(memory_limit))
 
     def sample(self, z_exp: npt.ArrayLike, rng: np.random.Generator | int | None = None) -> Array:
         """Readings drawn from the mixture for each expected range (same shape as ``z_exp``)."""

@@ -24,10 +24,10 @@ from .. import _core
 from .._validation import as_poses, positive
 from ..errors import InvalidArgumentError
 from ..grid import OccupancyGrid
+from ..memory import memory_limit as budget
 from .ring import check_opening
 
 BEYOND = ("lost", "bounce")
-DEFAULT_MEMORY_LIMIT = 2 * 1024**3
 
 
 class SonarCone:
@@ -62,7 +62,7 @@ class SonarCone:
         theta_bins: int | None = None,
         unknown: str = "occupied",
         off_map: str = "max_range",
-        memory_limit: int = DEFAULT_MEMORY_LIMIT,
+        memory_limit: int | None = None,
     ) -> None:
         if not isinstance(grid, OccupancyGrid):
             raise InvalidArgumentError(
@@ -87,7 +87,7 @@ class SonarCone:
             self.critical_angle,
             beyond,
             self.theta_bins or 0,
-            int(memory_limit),
+            budget(memory_limit),
         )
 
     def __repr__(self) -> str:
