@@ -107,7 +107,7 @@ def test_wrap_angle():
         (lambda: sm.compose([0, 0], [0, 0, 0]), r"a: expected shape"),
         (
             lambda: sm.end_points([1.0], ["x"], [0.0, 0.0, 0.0]),
-            "angles: expected an array of numbers",
+            "angles: expected an array of real numbers",
         ),
     ],
 )
