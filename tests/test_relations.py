@@ -85,13 +85,23 @@ def test_a_corrected_log_keys_to_its_raw_log_scan_by_scan():
     assert (same | (np.isinf(raw.ranges[index]) & np.isinf(corrected.ranges))).all()
 
 
-def test_benchmark_relations_on_the_command_line(capsys):
+def test_benchmark_relations_on_the_command_line(capsys, tmp_path):
     raw = str(shared("slam-benchmark", "intel.clf.gz"))
     relations = str(shared("slam-benchmark", "intel.relations"))
     corrected = str(shared("carmen", "intel-corrected.log.gz"))
     argv = ["benchmark", "relations", "--relations", relations, "--json"]
-    assert main([*argv[:2], corrected, *argv[2:], "--raw", raw]) == 0
+    out = tmp_path / "trajectory.txt"
+    assert main([*argv[:2], corrected, *argv[2:], "--raw", raw, "--out", str(out)]) == 0
     reference = json.loads(capsys.readouterr().out)
+    # --out: one line a raw scan, ipc_timestamp x y theta; the corrected poses where keyed.
+    written = np.loadtxt(out)
+    raw_log = sm.read_log(raw)
+    assert written.shape == (len(raw_log), 4)
+    np.testing.assert_allclose(written[:, 0], raw_log.stamps, atol=1e-6)
+    keyed = np.isfinite(written[:, 1])
+    assert keyed.sum() == 910
+    first = sm.read_log(corrected).poses[0]
+    np.testing.assert_allclose(written[keyed][0, 1:], first, atol=1e-6)
     # The corrected poses: GMapping's few centimetres, on the relations between its scans.
     assert reference["keyed_scans"] == 910 and reference["relations"] == 90
     assert reference["translation_error_m"]["median"] < 0.1
@@ -103,3 +113,5 @@ def test_benchmark_relations_on_the_command_line(capsys):
         assert part["translation_error_m"]["median"] < 0.05
     assert main([*argv[:2], raw, *argv[2:], "--method", "pairwise", "--pairs", "0"]) == 2
     assert "--pairs: 0" in capsys.readouterr().err
+    assert main([*argv[:2], raw, *argv[2:], "--method", "pairwise", "--out", str(out)]) == 2
+    assert "--out: pairwise" in capsys.readouterr().err

@@ -22,6 +22,7 @@ from .evaluation.relations import (
 )
 from .geometry import relative
 from .icp import point_to_line
+from .io.files import atomic
 from .io.log import read_log
 from .matching import match_scans
 from .scan import spread
@@ -33,14 +34,26 @@ LOCAL = (0.3, np.radians(10))
 
 def _reference(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, Any]:
     """The log's own poses scored; a corrected log through its raw log (``--raw``)."""
+    if log.poses is None:
+        raise InvalidArgumentError(f"{log.source}: no poses to score")
     if args.raw is None:
-        if log.poses is None:
-            raise InvalidArgumentError(f"{log.source}: no poses to score")
+        _write_trajectory(args.out, log, log.poses)
         return score_relations(log, log.poses, relations)
     raw = read_log(args.raw)
     keys = key_to_raw(log, raw)
     trajectory = on_raw(log.poses, keys, raw)
+    _write_trajectory(args.out, raw, trajectory)
     return score_relations(raw, trajectory, relations) | {"keyed_scans": int((keys >= 0).sum())}
+
+
+def _write_trajectory(path: str | None, log: Any, trajectory: np.ndarray) -> None:
+    """``--out``: ``ipc_timestamp x y theta``, one line a scan of ``log`` (nan where it has no
+    pose), the benchmark's trajectory format."""
+    if path is None:
+        return
+    rows = np.column_stack([log.stamps, trajectory])
+    with atomic(path) as tmp:
+        np.savetxt(tmp, rows, fmt="%.6f")
 
 
 def _pairwise(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, Any]:
@@ -74,6 +87,8 @@ def cmd_relations(args: argparse.Namespace) -> dict[str, Any]:
     if args.pairs is not None and args.pairs < 1:
         raise InvalidArgumentError(f"--pairs: {args.pairs}; expected an integer >= 1")
     log, relations = read_log_of(args), read_relations(args.relations)
+    if args.out is not None and args.method == "pairwise":
+        raise InvalidArgumentError("--out: pairwise scores matched pairs; it has no trajectory")
     method = _reference if args.method == "reference" else _pairwise
     return {"method": args.method} | method(args, log, relations)
 
@@ -94,5 +109,6 @@ def add_benchmark(sub: Any, run: Any) -> None:
     )
     p.add_argument("--raw", help="the raw log a corrected LOG is keyed to (reference)")
     p.add_argument("--pairs", type=int, help="pairwise: at most this many relations")
+    p.add_argument("--out", help="reference: write the trajectory (ipc_timestamp x y theta)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run(cmd_relations))
