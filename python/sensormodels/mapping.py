@@ -125,27 +125,16 @@ def posterior(log_odds: np.ndarray) -> np.ndarray:
     return out
 
 
-def _checked_extent(
-    scans: ScanLog,
-    ranges: np.ndarray,
-    angles: np.ndarray,
-    robot_poses: np.ndarray,
-    mount: np.ndarray,
-    reach: float,
-    resolution: float,
-    memory_limit: int,
-) -> tuple[int, int, tuple[float, float, float]]:
-    """:func:`map_extent`, refused where its cells would take over ``memory_limit`` bytes."""
-    width, height, origin = map_extent(
-        ranges, angles, robot_poses, mount, scans.range_min, scans.range_max, reach, resolution
-    )
+def _log_odds_grid(width: int, height: int, resolution: float, memory_limit: int) -> np.ndarray:
+    """The map's zeroed log-odds, refused where its cells would take over ``memory_limit``
+    bytes to build (16 a cell: log-odds, posterior, states)."""
     need = 16 * width * height
     if need > memory_limit:
         raise InvalidArgumentError(
             f"resolution: {resolution} m makes a {width} x {height}-cell map ({need / 1e9:.3g} "
             f"GB to build), above the memory_limit of {memory_limit / 1e9:.3g} GB"
         )
-    return width, height, origin
+    return np.zeros((height, width), dtype=np.float32)
 
 
 def build_map(
@@ -193,18 +182,18 @@ def build_map(
     l_occ, l_free = _inverse_model(p_occupied, p_free)
     robot_poses = _robot_poses(scans, poses)
     ranges, angles, mount, reach = _scan_inputs(scans, clear_range)
-    width, height, origin = _checked_extent(
-        scans, ranges, angles, robot_poses, mount, reach, resolution, budget(memory_limit)
+    width, height, origin = map_extent(
+        ranges, angles, robot_poses, mount, scans.range_min, scans.range_max, reach, resolution
     )
-    log_odds, totals = np.zeros((height, width), dtype=np.float32), np.zeros(4, dtype=np.int64)
+    log_odds = _log_odds_grid(width, height, resolution, budget(memory_limit))
+    totals = np.zeros(4, dtype=np.int64)
     model = [l_occ, l_free, scans.range_min, scans.range_max, reach]
     for part in _batches(len(scans), progress):
         parts = (ranges[part], angles, robot_poses[part], list(mount))
         totals += _core.accumulate_scans(log_odds, resolution, list(origin[:2]), *parts, model)
         if progress is not None:
             progress(part.stop, len(scans))
-    probability = posterior(log_odds)
     thresholds = {"occupied_thresh": occupied_thresh, "free_thresh": free_thresh}
-    grid = OccupancyGrid.from_probability(probability, resolution, origin, **thresholds)
+    grid = OccupancyGrid.from_probability(posterior(log_odds), resolution, origin, **thresholds)
     hits, cleared, skipped, off_grid = (int(v) for v in totals)
     return MapResult(grid, log_odds, hits, cleared, skipped, off_grid)

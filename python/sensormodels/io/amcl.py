@@ -107,9 +107,10 @@ def _as_number(value: Any, key: str, source: str) -> float:
 
 def _laser(
     doc: dict[str, Any], kind: str, max_range: float, source: str
-) -> BeamParams | LikelihoodFieldParams:
-    """The laser model's parameters of ``doc``; the file's laser_max_range where it gives a
-    positive one (nav2: -1 = the scan's), else ``max_range``."""
+) -> tuple[BeamParams | LikelihoodFieldParams, tuple[str, ...]]:
+    """The laser model's parameters of ``doc`` and the note of their scaling (:func:`_scaled`);
+    the file's laser_max_range where it gives a positive one (nav2: -1 = the scan's), else
+    ``max_range``."""
     file_range = doc.get("laser_max_range")
     if file_range is not None and _number(doc, "laser_max_range", source) > 0:
         max_range = float(file_range)
@@ -117,19 +118,22 @@ def _laser(
         w = [_number(doc, k, source) for k in BEAM_KEYS]
         z_small = doc.get("z_small", presets.Z_SMALL)
         z_small = None if z_small is None else _as_number(z_small, "z_small", source)
-        # Weights that already sum to 1 (a file written here) are kept bit for bit.
-        scale = abs(sum(w[:4]) - 1) > 1e-9
-        return BeamParams(w[0], w[1], w[2], w[3], w[4], w[5], max_range, z_small, normalize=scale)
+        notes = _scaled(BEAM_KEYS[:4], w[:4], source)
+        beam = BeamParams(
+            w[0], w[1], w[2], w[3], w[4], w[5], max_range, z_small, normalize=bool(notes)
+        )
+        return beam, notes
     z_hit, z_rand, sigma, distance = (_number(doc, k, source) for k in FIELD_KEYS)
-    scale = abs(z_hit + z_rand - 1) > 1e-9
-    return LikelihoodFieldParams(z_hit, z_rand, sigma, max_range, distance, normalize=scale)
+    notes = _scaled(FIELD_KEYS[:2], [z_hit, z_rand], source)
+    field = LikelihoodFieldParams(z_hit, z_rand, sigma, max_range, distance, normalize=bool(notes))
+    return field, notes
 
 
-def _scaled(doc: dict[str, Any], kind: str, source: str) -> tuple[str, ...]:
-    """The note that ``doc``'s weights were scaled to sum to 1, where they were: nav2 reads
-    them as they are (its terms are unnormalised), the library's models are mixtures."""
-    keys = BEAM_KEYS[:4] if LASER_MODELS[kind] is BeamParams else FIELD_KEYS[:2]
-    total = sum(_number(doc, k, source) for k in keys)
+def _scaled(keys: tuple[str, ...], weights: list[float], source: str) -> tuple[str, ...]:
+    """The note that the weights will be scaled to sum to 1, where they do not (nav2 reads them
+    as they are, its terms unnormalised; the library's models are mixtures); weights that already
+    sum to 1 (a file written here) are kept bit for bit."""
+    total = sum(weights)
     if abs(total - 1) <= 1e-9:
         return ()
     return (f"{source}: {' + '.join(keys)} = {total:g}; scaled to sum to 1",)
@@ -152,7 +156,7 @@ def _filter(doc: dict[str, Any], source: str) -> tuple[OdometryMotionModel, int 
 def settings_from(doc: dict[str, Any], kind: str, max_range: float, source: str) -> AmclSettings:
     """The settings of a complete parameter document for laser model ``kind``."""
     try:
-        laser, notes = _laser(doc, kind, max_range, source), _scaled(doc, kind, source)
+        laser, notes = _laser(doc, kind, max_range, source)
         return AmclSettings(laser, *_filter(doc, source), notes)
     except KeyError as exc:
         raise InvalidArgumentError(f"{source}: missing {exc.args[0]}") from None

@@ -97,11 +97,11 @@ def read_raw_messages(path: str | Path) -> Iterator[RawMessage]:
     path = Path(path)
     try:
         yield from _read(path)
+    except FileFormatError:  # (a ValueError: not to be wrapped again)
+        raise
     except KeyError as exc:
         raise FileFormatError(path, f"a record lacks its {exc.args[0]!r} field") from None
     except (struct.error, IndexError, UnicodeDecodeError, ValueError, OSError, EOFError) as exc:
-        if isinstance(exc, FileFormatError):
-            raise
         why = f"{type(exc).__name__}: {exc}"
         raise FileFormatError(path, f"malformed record ({why})") from None
 

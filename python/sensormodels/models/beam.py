@@ -414,7 +414,8 @@ class BeamModel(RangeModel):
         idx = np.arange(0, len(scan), step)
         r_max = scan.range_max
         z = np.where(scan.ranges[idx] <= scan.range_min, r_max, scan.ranges[idx])
-        z_star = self.caster.cast(poses, scan.angles[idx], sensor_pose)
+        at = as_poses("poses", poses, finite=False)
+        z_star = self.caster.cast(at, scan.angles[idx], sensor_pose)
         p = self.params
         with np.errstate(invalid="ignore", over="ignore"):
             d = z - z_star
@@ -423,5 +424,5 @@ class BeamModel(RangeModel):
             pz = pz + np.where(d < 0, short, 0.0) + np.where(z == r_max, p.z_max, 0.0)
             pz = pz + np.where(z < r_max, p.z_rand / r_max, 0.0)
         out: Array = 1.0 + np.nansum(pz**3, axis=1)
-        out[~np.isfinite(as_poses("poses", poses, finite=False)).all(axis=1)] = np.nan
+        out[~np.isfinite(at).all(axis=1)] = np.nan  # no pose, no weight
         return out
