@@ -194,22 +194,64 @@ def test_methods_agree_with_exact_on_real_maps(real_grid, seed):
         assert err.mean() <= mean_cells, method
 
 
-def test_lut_entries_are_exact_ranges_from_cell_centres(real_grid):
+@pytest.mark.parametrize(("unknown", "off_map"), [("occupied", "max_range"), ("free", "hit")])
+def test_lut_entries_are_exact_ranges_from_cell_centres(real_grid, unknown, off_map):
     # 15 bins: no heading passes exactly through cell corners from a centre, where the world ->
     # grid rounding of a cast from world coordinates may legitimately pick the other corner cell.
-    rc = sm.RayCaster(real_grid, "lut", max_range=10.0, theta_bins=15)
-    exact = sm.RayCaster(real_grid, "exact", max_range=10.0)
-    free = np.argwhere(real_grid.state == sm.CellState.FREE)[::211]
+    # 25 m: the build's walks jump through open space and leave the map (unknown cells free).
+    kw = {"max_range": 25.0, "unknown": unknown, "off_map": off_map}
+    rc = sm.RayCaster(real_grid, "lut", theta_bins=15, **kw)
+    exact = sm.RayCaster(real_grid, "exact", **kw)
+    open_cells = real_grid.state == sm.CellState.FREE
+    if unknown == "free":
+        open_cells |= real_grid.state == sm.CellState.UNKNOWN
+    cells = np.argwhere(open_cells)[::211]
     x0, y0, _ = real_grid.origin
     for b in range(15):
         rays = np.column_stack(
             [
-                x0 + (free[:, 1] + 0.5) * real_grid.resolution,
-                y0 + (free[:, 0] + 0.5) * real_grid.resolution,
-                np.full(len(free), b * 2 * np.pi / 15),
+                x0 + (cells[:, 1] + 0.5) * real_grid.resolution,
+                y0 + (cells[:, 0] + 0.5) * real_grid.resolution,
+                np.full(len(cells), b * 2 * np.pi / 15),
             ]
         )
         np.testing.assert_allclose(rc.cast_rays(rays), exact.cast_rays(rays), atol=0.0005)
+
+
+def test_each_caster_agrees_with_exact_under_either_unknown_policy():
+    # The peers' work (unknown free, rays from anywhere on the map) and AMCL's (unknown blocks,
+    # rays from free cells) on a map with 1.2 M unknown cells: under each policy every caster
+    # meets its documented accuracy against exact under the same policy. Measured (20,000 rays,
+    # 200 cells): within one cell 0.84-0.89 (free) and 0.94-0.96 (occupied, free-cell rays
+    # 0.70-0.78), mean error 1.4-1.8 / 0.3-0.5 cells.
+    grid = sm.OccupancyGrid.from_yaml(DATA / "maps" / "basement_hallways_5cm.yaml")
+    rng = np.random.default_rng(3)
+    x0, y0, _ = grid.origin
+    whole = np.column_stack(
+        [
+            x0 + rng.uniform(0, grid.width * grid.resolution, 20_000),
+            y0 + rng.uniform(0, grid.height * grid.resolution, 20_000),
+            rng.uniform(-np.pi, np.pi, 20_000),
+        ]
+    )
+    max_range = 200 * grid.resolution
+    answers = {}
+    for unknown, rays in (("free", whole), ("occupied", free_rays(grid, 20_000, 3))):
+        exact = sm.RayCaster(grid, "exact", max_range=max_range, unknown=unknown).cast_rays(rays)
+        answers[unknown] = exact
+        for method in METHODS:
+            got = sm.RayCaster(grid, method, max_range=max_range, unknown=unknown).cast_rays(rays)
+            err = np.abs(got - exact) / grid.resolution
+            if method in ("exact", "marching"):
+                assert err.max() <= 1e-9, (method, unknown)
+            else:
+                share, mean_cells = TOLERANCE[method]
+                assert np.mean(err <= 1.0) >= share, (method, unknown)
+                assert err.mean() <= mean_cells, (method, unknown)
+    # The policies differ where it matters: rays from free cells that meet unknown space.
+    free_policy = sm.RayCaster(grid, "exact", max_range=max_range, unknown="free")
+    differ = free_policy.cast_rays(free_rays(grid, 20_000, 3)) != answers["occupied"]
+    assert differ.mean() > 0.05
 
 
 def test_lut_save_load_and_memory_limit(tmp_path):

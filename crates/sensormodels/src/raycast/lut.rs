@@ -9,9 +9,12 @@
 //! centre (up to 0.71 cell) and the heading to the nearest bin (up to pi / theta_bins), so the
 //! error grows with the range; rays that start off the map are cast exactly.
 
+use std::f64::consts::TAU;
+
 use rayon::prelude::*;
 
 use super::exact::Exact;
+use super::marching::{Marching, BLOCKED as BLOCKED_CODE, OFF_MAP};
 use super::traversal::Traversal;
 use super::{check_bins, Obstacles, OffMap, RayCast};
 use crate::error::{check_len, Error, Result};
@@ -19,48 +22,130 @@ use crate::error::{check_len, Error, Result};
 /// Cells per parallel task of the build: a block's entries (cells x headings u16) stay in L2.
 const BUILD_BLOCK: usize = 1024;
 
-/// One cell of a precomputed walk: its offset from the start cell and where the ray enters it.
+/// One cell of a precomputed walk: its offset from the start cell in the bordered grid of
+/// [`Marching`], and where the ray enters it.
 #[derive(Debug, Clone, Copy)]
 struct Step {
-    di: i32,
-    dj: i32,
-    /// `di + dj * width`: the step's offset in the row-major blocked mask.
-    offset: i64,
+    offset: isize,
     t_enter: f64,
 }
 
-/// The cells a ray from a cell's centre at heading (dx, dy) crosses, as offsets from that cell.
-/// They are the same for every cell (the start is always (0.5, 0.5) within it), so the build
-/// walks this list instead of running a traversal per ray.
-fn centre_walk(dx: f64, dy: f64, max_t: f64, width: usize) -> Vec<Step> {
-    let step = |c: super::traversal::Crossing| Step {
-        di: c.i as i32,
-        dj: c.j as i32,
-        offset: c.i + c.j * width as i64,
-        t_enter: c.t_enter,
-    };
-    Traversal::new(0.5, 0.5, dx, dy, max_t).map(step).collect()
+/// The cells a ray from a cell's centre at one heading crosses, as offsets from that cell: the
+/// same for every cell (the start is always (0.5, 0.5) within it), so the build walks this list
+/// instead of running a traversal per ray.
+struct Walk {
+    /// Ends with a step entered at infinity.
+    steps: Vec<Step>,
+    /// `after[k]`: the first step entered at `k` cells or later, for a jump of whole cells.
+    after: Vec<u32>,
+    /// 1 / direction per axis (infinite along an axis the ray does not move on).
+    inv: (f64, f64),
 }
 
-/// Cells to the first blocked cell on `walk` from cell (i, j), with the border policy applied.
-///
-/// Jumping ahead on the distance transform (as ray marching does) was tried here: it helped only
-/// on open maps and cost more than it saved in corridors (willow-full: 5.4 s against 3.0 s).
-fn walk_from(obs: &Obstacles, i: i64, j: i64, walk: &[Step], max_t: f64) -> f64 {
-    let (base, blocked) = (i + j * obs.spec().width as i64, obs.blocked());
-    for step in walk {
-        if !obs.contains(i + i64::from(step.di), j + i64::from(step.dj)) {
-            return if obs.off_map() == OffMap::Hit {
-                step.t_enter.min(max_t)
-            } else {
-                max_t
-            };
+impl Walk {
+    fn new(angle: f64, reach: f64, stride: usize) -> Self {
+        let (dx, dy) = (angle.cos(), angle.sin());
+        let mut steps: Vec<Step> = Traversal::new(0.5, 0.5, dx, dy, reach)
+            .map(|c| Step {
+                offset: (c.i + c.j * stride as i64) as isize,
+                t_enter: c.t_enter,
+            })
+            .collect();
+        // The end: entered at infinity, so every walk stops there.
+        steps.push(Step {
+            offset: 0,
+            t_enter: f64::INFINITY,
+        });
+        // Up to a jump of the largest radius from the last cell.
+        let jumps = reach as usize + 2 + usize::from(u8::MAX);
+        let mut after = Vec::with_capacity(jumps);
+        let mut p = 0;
+        for k in 0..jumps {
+            while steps[p].t_enter < k as f64 {
+                p += 1;
+            }
+            after.push(p as u32);
         }
-        if blocked[(base + step.offset) as usize] {
-            return step.t_enter.min(max_t);
+        Walk {
+            steps,
+            after,
+            inv: (1.0 / dx, 1.0 / dy),
         }
     }
-    max_t
+
+    /// Distance (cells) from the centre of cell (i, j) to where the ray leaves a w x h map.
+    fn exit(&self, i: usize, j: usize, w: usize, h: usize) -> f64 {
+        let axis = |c: usize, n: usize, inv: f64| {
+            let centre = c as f64 + 0.5;
+            if inv > 0.0 {
+                (n as f64 - centre) * inv
+            } else {
+                -centre * inv
+            }
+        };
+        axis(i, w, self.inv.0).min(axis(j, h, self.inv.1))
+    }
+
+    /// One step of `ray`'s walk: its range (cells) once it has one. A free cell's byte is its
+    /// safe radius r in whole cells (see [`Marching`]): no cell the ray enters within r of
+    /// entering this one is blocked, so the walk goes on at the first step entered at r or
+    /// later (the next step where r is 0). Branch-free but for the end: the byte decided
+    /// between a step and a jump before, and that branch was unpredictable.
+    #[inline(always)]
+    fn advance(&self, codes: &[u8], ray: &mut Ray) -> Option<f64> {
+        let step = self.steps[ray.p];
+        if step.t_enter >= ray.end {
+            return Some(ray.miss);
+        }
+        let code = codes[(ray.base as isize + step.offset) as usize];
+        if code >= OFF_MAP {
+            return Some(if code == BLOCKED_CODE {
+                step.t_enter
+            } else {
+                ray.miss
+            });
+        }
+        let k = (step.t_enter + f64::from(code)) as usize;
+        ray.p = (self.after[k] as usize).max(ray.p + 1);
+        None
+    }
+}
+
+/// A ray of the build in flight: its table row, its cell's bordered index, where it leaves the
+/// map or reaches the range limit (cells), its range if it meets nothing, and its walk's step.
+#[derive(Debug, Clone, Copy)]
+struct Ray {
+    row: usize,
+    base: usize,
+    end: f64,
+    miss: f64,
+    p: usize,
+}
+
+/// Rays walked in turn: a walk is a chain of dependent loads (the jump's step, then the cell's
+/// byte), so one ray at a time waits on each; several in turn overlap them (basement_hallways_5cm
+/// with unknown cells free, 108 headings, one thread: 14.1 s of CPU with one ray at a time).
+const LANES: usize = 8;
+
+/// The ranges (cells) of `walk` from the rays `rays` yields, LANES in turn, each written with
+/// `done(row, cells)`.
+fn cast_all(
+    walk: &Walk,
+    codes: &[u8],
+    mut rays: impl Iterator<Item = Ray>,
+    mut done: impl FnMut(usize, f64),
+) {
+    let mut lanes: [Option<Ray>; LANES] = std::array::from_fn(|_| rays.next());
+    while lanes.iter().any(Option::is_some) {
+        for lane in &mut lanes {
+            if let Some(ray) = lane {
+                if let Some(cells) = walk.advance(codes, ray) {
+                    done(ray.row, cells);
+                    *lane = rays.next();
+                }
+            }
+        }
+    }
 }
 
 /// The index of every blocked cell: table row 0 is all zeros, so that a blocked start needs no
@@ -82,13 +167,16 @@ pub struct Lut {
 }
 
 /// Bytes a table for `obstacles` with `theta_bins` headings needs: the u16 entries of the
-/// unblocked cells (and of the blocked row), a u32 index per cell, and the build's walks (one a
-/// heading, at most two cells per unit of [`walk_length`]).
+/// unblocked cells (and of the blocked row), a u32 index per cell, the build's distance
+/// transform and bordered grid (5 bytes a cell), and its walks (one a heading, at most two cells
+/// and one jump entry per unit of [`walk_length`]).
 pub fn estimate_bytes(obstacles: &Obstacles, theta_bins: usize) -> u64 {
     let free = obstacles.blocked().iter().filter(|b| !**b).count() as u64;
-    let walk = (2.0 * walk_length(obstacles) + 2.0) as u64 * std::mem::size_of::<Step>() as u64;
+    let reach = walk_length(obstacles);
+    let walk = (2.0 * reach + 2.0) as u64 * std::mem::size_of::<Step>() as u64
+        + (reach + 257.0) as u64 * 4;
     (free + 1) * theta_bins as u64 * 2
-        + obstacles.blocked().len() as u64 * 4
+        + obstacles.blocked().len() as u64 * 9
         + theta_bins as u64 * walk
 }
 
@@ -104,6 +192,48 @@ fn walk_length(obstacles: &Obstacles) -> f64 {
 /// Range represented by one u16 step: a millimetre where 65.535 m covers `max_range`.
 pub fn quantum_for(max_range: f64) -> f64 {
     (max_range / f64::from(u16::MAX)).max(0.001)
+}
+
+/// The table's rows of `cells` (unblocked, row-major indices), cell-major: all headings of a
+/// cell adjacent, so a scan from one pose reads a few cache lines. Built in parallel blocks of
+/// cells: within a block, one heading at a time over the block's cells, so that heading's walk
+/// and the cells it crosses stay in cache (all headings of one cell and then the next was
+/// slower: the walks did not fit). The walks jump on ray marching's safe radii: cell by cell,
+/// a ray in open space walked up to the whole map (basement_hallways_5cm with unknown cells
+/// free, 108 headings: 40 s of CPU).
+fn fill(table: &mut [u16], cells: &[usize], obstacles: &Obstacles, theta_bins: usize) {
+    let spec = *obstacles.spec();
+    let marching = Marching::new(obstacles.clone());
+    let bordered = marching.bordered();
+    let max_t = obstacles.max_range() / spec.resolution;
+    let quantum = quantum_for(obstacles.max_range()) / spec.resolution;
+    let reach = walk_length(obstacles);
+    let walks: Vec<Walk> = (0..theta_bins)
+        .map(|b| Walk::new(b as f64 * TAU / theta_bins as f64, reach, bordered.stride()))
+        .collect();
+    let hit_border = obstacles.off_map() == OffMap::Hit;
+    table
+        .par_chunks_mut(BUILD_BLOCK * theta_bins)
+        .zip(cells.par_chunks(BUILD_BLOCK))
+        .for_each(|(block, block_cells)| {
+            for (bin, walk) in walks.iter().enumerate() {
+                let rays = block_cells.iter().enumerate().map(|(row, &k)| {
+                    let (i, j) = (k % spec.width, k / spec.width);
+                    let out = walk.exit(i, j, spec.width, spec.height);
+                    Ray {
+                        row,
+                        base: bordered.index(i as i64, j as i64) as usize,
+                        end: out.min(max_t),
+                        miss: if hit_border { out.min(max_t) } else { max_t },
+                        p: 0,
+                    }
+                });
+                cast_all(walk, bordered.codes(), rays, |row, cells| {
+                    block[row * theta_bins + bin] =
+                        (cells / quantum).round().min(f64::from(u16::MAX)) as u16;
+                });
+            }
+        });
 }
 
 impl Lut {
@@ -131,33 +261,8 @@ impl Lut {
                 *slot = cells.len() as u32;
             }
         }
-        let rows = cells.len() + 1;
-        let spec = *obstacles.spec();
-        let max_t = obstacles.max_range() / spec.resolution;
-        let quantum = quantum_for(obstacles.max_range());
-        let reach = walk_length(&obstacles);
-        let walks: Vec<Vec<Step>> = (0..theta_bins)
-            .map(|b| b as f64 * std::f64::consts::TAU / theta_bins as f64)
-            .map(|angle| centre_walk(angle.cos(), angle.sin(), reach, spec.width))
-            .collect();
-        let mut table = vec![0u16; rows * theta_bins];
-        // Cell-major (all headings of a cell adjacent, so a scan from one pose reads a few cache
-        // lines), built in blocks of cells: within a block, one heading at a time over the
-        // block's cells, so that heading's walk and the blocked cells it crosses stay in cache
-        // (all headings of one cell and then the next was slower: the walks did not fit).
-        table[theta_bins..]
-            .par_chunks_mut(BUILD_BLOCK * theta_bins)
-            .zip(cells.par_chunks(BUILD_BLOCK))
-            .for_each(|(block, block_cells)| {
-                for (bin, walk) in walks.iter().enumerate() {
-                    for (row, &k) in block_cells.iter().enumerate() {
-                        let (i, j) = ((k % spec.width) as i64, (k / spec.width) as i64);
-                        let range = walk_from(&obstacles, i, j, walk, max_t) * spec.resolution;
-                        block[row * theta_bins + bin] =
-                            (range / quantum).round().min(f64::from(u16::MAX)) as u16;
-                    }
-                }
-            });
+        let mut table = vec![0u16; (cells.len() + 1) * theta_bins];
+        fill(&mut table[theta_bins..], &cells, &obstacles, theta_bins);
         Ok(Lut::assemble(
             Exact::new(obstacles),
             theta_bins,

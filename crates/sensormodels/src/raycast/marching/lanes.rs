@@ -6,9 +6,9 @@
 use crate::raycast::{GridRay, Obstacles};
 
 /// Byte of a blocked cell.
-const BLOCKED: u8 = 255;
+pub(crate) const BLOCKED: u8 = 255;
 /// Byte of a border cell.
-pub(super) const OFF_MAP: u8 = 254;
+pub(crate) const OFF_MAP: u8 = 254;
 /// Largest safe radius stored.
 const MAX_RADIUS: f32 = 253.0;
 
@@ -67,6 +67,16 @@ impl Bordered {
     /// Bytes held.
     pub fn bytes(&self) -> usize {
         self.cells.len()
+    }
+
+    /// The bytes: [`BLOCKED`], [`OFF_MAP`], or a free cell's safe radius in whole cells.
+    pub(crate) fn codes(&self) -> &[u8] {
+        &self.cells
+    }
+
+    /// Row-major index step of one row.
+    pub(crate) fn stride(&self) -> usize {
+        self.stride
     }
 }
 
@@ -128,7 +138,7 @@ fn mask(c: bool) -> u64 {
 impl Bordered {
     /// Row-major index of map cell (i, j) in the bordered copy.
     #[inline(always)]
-    fn index(&self, i: i64, j: i64) -> isize {
+    pub(crate) fn index(&self, i: i64, j: i64) -> isize {
         ((j + 1) * self.stride as i64 + i + 1) as isize
     }
 

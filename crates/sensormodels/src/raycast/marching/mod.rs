@@ -19,7 +19,7 @@ mod lanes;
 use crate::distance::distance_transform;
 use crate::raycast::exact::walk;
 use crate::raycast::{Obstacles, RayCast, Start};
-use lanes::Bordered;
+pub(crate) use lanes::{Bordered, BLOCKED, OFF_MAP};
 
 /// Distance from any point of a cell to any point of a cell whose centres are d apart: >= d - this.
 const CELL_SPAN: f64 = std::f64::consts::SQRT_2;
@@ -49,6 +49,11 @@ impl Marching {
             distance,
             bordered,
         }
+    }
+
+    /// The bordered byte grid of safe radii it marches on.
+    pub(crate) fn bordered(&self) -> &Bordered {
+        &self.bordered
     }
 
     /// The distance transform it marches on, in cells.
