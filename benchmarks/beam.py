@@ -15,6 +15,14 @@ writes ``benchmarks/results/beam.json`` and ``beam.md`` with the machine it ran 
   benchmark's poses are compared with exact's in the same run: the share within one cell and
   the largest error (the target asks for a caster within one cell of exact).
 
+- **Like for like** with range_libc (``benchmarks/peers.py``), one thread, CPU time: the same
+  scenario with unknown cells free (range_libc has no unknown policy; the scoring table above
+  keeps nav2's unknown-blocks policy), cddt / pcddt / lut at range_libc's 108 headings. range_libc's
+  fused call is compiled out of its package (see ``peers.py``), so its figure is
+  ``calc_range_many`` on the 3.6 M (pose, beam) rays alone, without the sensor model: a lower
+  bound of its fused cost. Ours is the fused ``BeamModel.log_likelihood`` with the table
+  density (cast and score).
+
 Speeds are medians of repeated runs (the machine is shared and noisy).
 """
 
@@ -22,15 +30,21 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import statistics
 import sys
 import time
 from pathlib import Path
+
+# One thread: the like-for-like ratios are per thread (rayon reads this once, at first use).
+os.environ.setdefault("RAYON_NUM_THREADS", "1")
 
 import numpy as np
 from rich.console import Console
 from rich.table import Table
 
 sys.path.insert(0, str(Path(__file__).parent))
+import peers
 import sensormodels as sm
 from _machine import machine, median_seconds
 from sensormodels import learning
@@ -81,7 +95,7 @@ def em_rows(repeats: int, console: Console) -> list[dict]:
 def scoring_rows(repeats: int, poses_n: int, console: Console) -> list[dict]:
     grid = sm.OccupancyGrid.from_yaml(ROOT / "data" / "maps" / "basement_hallways_5cm.yaml")
     r = 500 * grid.resolution
-    model = sm.BeamParams(0.8, 0.1, 0.05, 0.05, sigma_hit=0.1, lambda_short=0.5, max_range=r)
+    model = scenario_model(r)
     rng = np.random.default_rng(1)
     x0, y0, _ = grid.origin
     poses = np.column_stack(
@@ -139,14 +153,108 @@ def scoring_rows(repeats: int, poses_n: int, console: Console) -> list[dict]:
     return rows
 
 
-def report(em: list[dict], scoring: list[dict], poses_n: int, console: Console) -> None:
+def scenario(grid: sm.OccupancyGrid, poses_n: int) -> tuple[np.ndarray, np.ndarray, sm.LaserScan]:
+    """range_libc's particle scenario: poses uniform over the map, 360 bearings, a scan
+    simulated at a free pose with the model's noise (unknown cells free)."""
+    rng = np.random.default_rng(1)
+    x0, y0, _ = grid.origin
+    poses = np.column_stack(
+        [
+            x0 + rng.uniform(0, grid.width * grid.resolution, poses_n),
+            y0 + rng.uniform(0, grid.height * grid.resolution, poses_n),
+            rng.uniform(-np.pi, np.pi, poses_n),
+        ]
+    )
+    angles = np.linspace(-np.pi, np.pi, 360, endpoint=False)
+    r = 500 * grid.resolution
+    exact = sm.RayCaster(grid, "exact", max_range=r, unknown="free")
+    free = np.argwhere(grid.state == sm.CellState.FREE)[12345]
+    at = [[x0 + (free[1] + 0.5) * grid.resolution, y0 + (free[0] + 0.5) * grid.resolution, 0.3]]
+    ranges = scenario_model(r).sample(exact.cast(at, angles)[0], rng)
+    return poses, angles, sm.LaserScan.from_angles(ranges, angles, range_min=0.0, range_max=r)
+
+
+def scenario_model(r: float) -> sm.BeamParams:
+    """The scenario's beam model at max range r."""
+    return sm.BeamParams(0.8, 0.1, 0.05, 0.05, sigma_hit=0.1, lambda_short=0.5, max_range=r)
+
+
+def peer_rows(repeats: int, poses_n: int, console: Console) -> list[dict]:
+    """Fused scoring of ours against range_libc's casts of the same rays, one thread, CPU."""
+    grid = sm.OccupancyGrid.from_yaml(ROOT / "data" / "maps" / "basement_hallways_5cm.yaml")
+    poses, angles, scan = scenario(grid, poses_n)
+    r = 500 * grid.resolution
+    rays = np.column_stack(
+        [np.repeat(poses[:, :2], len(angles), axis=0), (poses[:, 2:] + angles).ravel()]
+    )
+    cells = peers.to_cells(grid, rays).astype(np.float32)
+    want = sm.RayCaster(grid, "exact", max_range=r, unknown="free").cast(poses, angles).ravel()
+    rows = []
+    for method in ("marching", "cddt", "pcddt", "lut"):
+        bins = {"theta_bins": 108} if method != "marching" else {}
+        caster = sm.RayCaster(grid, method, max_range=r, unknown="free", **bins)  # type: ignore[arg-type]
+        bound = sm.BeamModel(scenario_model(r), caster, density="table")
+        bound.log_likelihood(scan, poses[:10])  # table built
+        peer = peers.range_libc_caster(grid, method, "free", 500, 108)
+        ours_cpu, peer_cpu = [], []
+        for _ in range(repeats):
+            start = time.process_time()
+            bound.log_likelihood(scan, poses)
+            ours_cpu.append(time.process_time() - start)
+            if peer is not None:
+                start = time.process_time()
+                peer(cells)
+                peer_cpu.append(time.process_time() - start)
+
+        def within(got: np.ndarray) -> float:
+            return float(np.mean(np.abs(np.asarray(got, float).ravel() - want) <= grid.resolution))
+
+        row = {"caster": method, "ours_cpu_s": statistics.median(ours_cpu)}
+        row["ours_within_one_cell"] = within(caster.cast(poses, angles))
+        if peer is not None:
+            row["peer_cpu_s"] = statistics.median(peer_cpu)
+            row["peer_within_one_cell"] = within(peer(cells) * grid.resolution)
+            row["ratio"] = row["peer_cpu_s"] / row["ours_cpu_s"]
+        rows.append(row)
+        console.print(f"like for like {row}")
+    return rows
+
+
+def peer_lines(rows: list[dict], poses_n: int) -> list[str]:
+    """The like-for-like table as markdown."""
+    skipped = "; ".join(f"{k}: {v}" for k, v in peers.SKIPPED.items()) or "none"
+    lines = [
+        "",
+        f"## Like for like: {poses_n} poses x 360 beams, unknown free, one thread (CPU s)",
+        "",
+        "Ours: fused cast and table density (`BeamModel.log_likelihood`); range_libc: "
+        "`calc_range_many` of the same rays alone (its fused call is compiled out of the "
+        "package: a lower bound of its cost). Ratio = range_libc / ours (target >= 2). Within "
+        f"1 cell: expected ranges against the exact traversal. Peers skipped: {skipped}.",
+        "",
+        "| caster | ours CPU s | range_libc CPU s | ratio | ours within 1 cell | "
+        "range_libc within 1 cell |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        cells = [r["caster"], f"{r['ours_cpu_s']:.3f}", f"{r.get('peer_cpu_s', float('nan')):.3f}"]
+        cells += [f"{r.get('ratio', float('nan')):.2f}", f"{r['ours_within_one_cell']:.3f}"]
+        cells += [f"{r.get('peer_within_one_cell', float('nan')):.3f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def report(
+    em: list[dict], scoring: list[dict], like: list[dict], poses_n: int, console: Console
+) -> None:
     t1 = Table(title="EM fit of the beam model (median s)")
     for c in ("data", "beams", "s", "iterations", "log-lik/beam"):
         t1.add_column(c)
     lines = [
         f"# Beam model benchmark ({time.strftime('%Y-%m-%d')})",
         "",
-        f"`python benchmarks/beam.py`; machine: {machine()}",
+        f"`python benchmarks/beam.py`; machine: {machine()}; one thread (RAYON_NUM_THREADS=1); "
+        f"load average (1, 5, 15 min) after the run {tuple(round(v, 2) for v in os.getloadavg())}",
         "",
         TARGETS,
         "",
@@ -186,13 +294,14 @@ def report(em: list[dict], scoring: list[dict], poses_n: int, console: Console) 
         ]
         t2.add_row(*cells)
         lines.append("| " + " | ".join(cells) + " |")
+    lines += peer_lines(like, poses_n)
     console.print(t1)
     console.print(t2)
+    console.print("\n".join(peer_lines(like, poses_n)))
     out = ROOT / "benchmarks" / "results"
     out.mkdir(parents=True, exist_ok=True)
-    (out / "beam.json").write_text(
-        json.dumps({"machine": machine(), "em": em, "scoring": scoring}, indent=1)
-    )
+    result = {"machine": machine(), "load_after": os.getloadavg(), "em": em, "scoring": scoring}
+    (out / "beam.json").write_text(json.dumps(result | {"like_for_like": like}, indent=1))
     (out / "beam.md").write_text("\n".join(lines) + "\n")
 
 
@@ -204,7 +313,8 @@ def main() -> None:
     console = Console()
     em = em_rows(repeats, console)
     scoring = scoring_rows(repeats, poses_n, console)
-    report(em, scoring, poses_n, console)
+    like = peer_rows(repeats, poses_n, console)
+    report(em, scoring, like, poses_n, console)
 
 
 if __name__ == "__main__":
