@@ -123,11 +123,15 @@ def test_field_files_ros1_names_and_missing_type(tmp_path):
     path.write_text("laser_model_type: sonar\n")
     with pytest.raises(sm.FileFormatError, match="laser_model_type: 'sonar'"):
         read_amcl(path, 30.0)
+    # A bad value in the file is the file's fault: FileFormatError naming the file and the key.
     path.write_text("laser_model_type: beam\nsigma_hit: [1, 2]\n")
-    with pytest.raises(sm.InvalidArgumentError, match="sigma_hit"):
+    with pytest.raises(sm.FileFormatError, match=f"{path}: sigma_hit"):
         read_amcl(path, 30.0)
     path.write_text("laser_model_type: beam\nmax_beams: 2.5\n")  # a count, not truncated
-    with pytest.raises(sm.InvalidArgumentError, match="max_beams: 2.5"):
+    with pytest.raises(sm.FileFormatError, match="max_beams: 2.5"):
+        read_amcl(path, 30.0)
+    path.write_text("laser_model_type: beam\nsigma_hit: -0.2\n")  # the model's own check
+    with pytest.raises(sm.FileFormatError, match="sigma_hit"):
         read_amcl(path, 30.0)
 
 

@@ -198,6 +198,14 @@ def test_bad_openings_are_named(opening):
         sm.SonarRing.uniform(8, opening=opening)
 
 
+@pytest.mark.parametrize("bins", [0, -3, 2.5, "12", np.nan])
+def test_a_cone_table_needs_a_whole_count_of_headings(bins):
+    # 2.5 was truncated to 2 bins; a count is refused unless it is whole (12.0 is 12).
+    with pytest.raises(sm.InvalidArgumentError, match="theta_bins"):
+        sm.SonarCone(room(), 0.5, 5.0, theta_bins=bins)
+    assert sm.SonarCone(room(), 0.5, 5.0, theta_bins=12.0).theta_bins == 12
+
+
 def test_bad_rings_and_schedules_are_named():
     with pytest.raises(sm.InvalidArgumentError, match="mounts"):
         sm.SonarRing(np.zeros((0, 3)))

@@ -207,7 +207,11 @@ def read_amcl(
             f"{path}: laser_model_type: {said}, but the {kind} model was asked for "
             "(leave the model out to use the file's)"
         )
-    return settings_from({**(base or presets.NAV2), **doc}, str(said), max_range, str(path))
+    try:
+        return settings_from({**(base or presets.NAV2), **doc}, str(said), max_range, str(path))
+    except InvalidArgumentError as exc:
+        # A bad value in the file is the file's fault (exit status 3), not the command line's.
+        raise FileFormatError(path, str(exc).removeprefix(f"{path}: ")) from None
 
 
 def amcl_parameters(

@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _core
-from .._validation import as_poses, positive
+from .._validation import as_poses, count, positive
 from ..errors import InvalidArgumentError
 from ..grid import OccupancyGrid
 from ..memory import memory_limit as budget
@@ -70,14 +70,12 @@ class SonarCone:
             )
         if beyond not in BEYOND:
             raise InvalidArgumentError(f"beyond: {beyond!r}; expected one of {BEYOND}")
-        if theta_bins is not None and int(theta_bins) < 1:
-            raise InvalidArgumentError(f"theta_bins: {theta_bins}; expected a positive integer")
         self.grid = grid
         self.opening = check_opening(opening)
         self.max_range = positive("max_range", max_range)
         self.critical_angle = None if critical_angle is None else float(critical_angle)
         self.beyond = beyond
-        self.theta_bins = None if theta_bins is None else int(theta_bins)
+        self.theta_bins = None if theta_bins is None else count("theta_bins", theta_bins)
         self._core = _core.Cone(
             grid.core,
             self.max_range,
