@@ -169,6 +169,7 @@ CALLS: list[tuple[str, Callable[[], object]]] = [
     ),
     ("RayCaster cddt, theta_bins 10**7", lambda: sm.RayCaster(_grid(), "cddt", theta_bins=10**7)),
     ("RayCaster, theta_bins 2.5", lambda: sm.RayCaster(_grid(), "lut", theta_bins=2.5)),
+    ("SonarCone, theta_bins 2.5", lambda: sm.SonarCone(_grid(), 0.5, 5.0, theta_bins=2.5)),
     ("MonteCarloLocalization, tempering NaN", lambda: _filter(tempering=float("nan"))),
     ("MonteCarloLocalization, tempering 0", lambda: _filter(tempering=0.0)),
     ("MonteCarloLocalization, max_beams 0", lambda: _filter(max_beams=0)),
