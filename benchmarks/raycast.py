@@ -153,6 +153,47 @@ def like_for_like(n: int, rounds: int, console: Console) -> list[dict]:
     return rows
 
 
+#: Heading bins of the bin-count table (cddt, pcddt, lut): speed against accuracy.
+BIN_COUNTS = (54, 108, 180, 360)
+
+
+def bin_rows(n: int, rounds: int, console: Console) -> list[dict]:
+    """cddt, pcddt and lut at several bin counts, unknown free, whole-map rays, one thread:
+    build and cast CPU seconds and the share within one cell of exact (the user's choice)."""
+    grid = sm.OccupancyGrid.from_yaml(ROOT / "data" / "maps" / f"{LIKE_FOR_LIKE_MAP}.yaml")
+    rays = query_sets(grid, n, np.random.default_rng(0))["whole"]
+    truth = ours(grid, "exact", "free").cast_rays(rays)
+    rows = []
+    for method in ("cddt", "pcddt", "lut"):
+        for bins in BIN_COUNTS:
+            start = time.process_time()
+            caster = sm.RayCaster(
+                grid, method, max_range=MAX_RANGE_CELLS * grid.resolution, unknown="free",
+                theta_bins=bins,
+            )  # fmt: skip
+            build = time.process_time() - start
+            cast = caster.cast_rays
+            cpu = statistics.median(
+                cpu_and_wall(lambda c=cast: c(rays))[0] for _ in range(rounds)
+            )  # fmt: skip
+            within = float(np.mean(np.abs(cast(rays) - truth) <= grid.resolution))
+            rows.append({"method": method, "bins": bins, "build_cpu_s": build, "cpu_s": cpu})
+            rows[-1] |= {"within_one_cell": within, "mb": caster.nbytes / 1e6}
+            console.print(f"bins: {rows[-1]}")
+    return rows
+
+
+def bin_lines(rows: list[dict]) -> list[str]:
+    """The bin-count table as markdown."""
+    lines = ["| caster | bins | build CPU s | MB | cast CPU s | within 1 cell |"]
+    lines.append("|---|---|---|---|---|---|")
+    for r in rows:
+        cells = [r["method"], str(r["bins"]), f"{r['build_cpu_s']:.2f}", f"{r['mb']:.0f}"]
+        cells += [f"{r['cpu_s']:.3f}", f"{r['within_one_cell']:.3f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
 def walls(n: int, rounds: int) -> dict[str, float]:
     """Ours on the like-for-like queries at the process's RAYON_NUM_THREADS (run as a child):
     median wall seconds by ``unknown|method``."""
@@ -262,6 +303,7 @@ def main() -> None:
     load_before = os.getloadavg()
     peer_rows = like_for_like(n, repeats, console)
     speedups(peer_rows, n, repeats)
+    bins = bin_rows(n, repeats, console)
     rows = [row for name in MAPS for row in ours_rows(name, n, repeats, console)]
     if not args.quick:
         for name in SCALE_MAPS:
@@ -293,7 +335,7 @@ def main() -> None:
                     }
                 )
                 del caster
-    report(rows, peer_rows, console, n, load_before)
+    report(rows, peer_rows, bins, console, n, load_before)
 
 
 def _fmt(v: object, spec: str) -> str:
@@ -359,7 +401,9 @@ def ours_lines(rows: list[dict]) -> list[str]:
     return lines
 
 
-def report(rows: list[dict], peer_rows: list[dict], console: Console, n: int, load: tuple) -> None:
+def report(
+    rows: list[dict], peer_rows: list[dict], bins: list[dict], console: Console, n: int, load: tuple
+) -> None:
     info = machine()
     load_after = os.getloadavg()
     skipped = "; ".join(f"{k}: {v}" for k, v in peers.SKIPPED.items()) or "none"
@@ -383,6 +427,12 @@ def report(rows: list[dict], peer_rows: list[dict], console: Console, n: int, lo
         "",
         *peer_lines(peer_rows),
         "",
+        "## Heading bins: the user's choice of speed against accuracy",
+        "",
+        f"{LIKE_FOR_LIKE_MAP}, unknown free, rays uniform over the whole map, one thread.",
+        "",
+        *bin_lines(bins),
+        "",
         "## Ours on three maps",
         "",
         "M rays/s (median): whole and grid sets cast with unknown free, the free-cell set with "
@@ -401,6 +451,7 @@ def report(rows: list[dict], peer_rows: list[dict], console: Console, n: int, lo
         "load_after": load_after,
         "skipped_peers": peers.SKIPPED,
         "like_for_like": peer_rows,
+        "heading_bins": bins,
         "rows": rows,
     }
     (out / "raycast.json").write_text(json.dumps(result, indent=2) + "\n")
