@@ -89,7 +89,8 @@ def _document(path: Path) -> dict[str, Any]:
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
         raise FileFormatError(path, f"not a yaml parameter file ({exc})") from None
     if isinstance(doc, dict) and "amcl" in doc:
-        doc = (doc["amcl"] or {}).get("ros__parameters", {})
+        node = doc["amcl"] or {}
+        doc = node.get("ros__parameters", {}) if isinstance(node, dict) else None
     if not isinstance(doc, dict):
         raise FileFormatError(path, "expected a mapping of AMCL parameters")
     return {ROS1_NAMES.get(str(k), str(k)): v for k, v in doc.items()}

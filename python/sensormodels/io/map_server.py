@@ -17,6 +17,7 @@ scale maps as png with transparency for unknown cells.
 
 from __future__ import annotations
 
+import math
 import struct
 import zlib
 from pathlib import Path
@@ -75,9 +76,7 @@ def read_map(path: str | Path, max_pixels: int | None = None) -> MapFile:
             path, f"resolution {resolution}: expected a positive number", lines.get("resolution")
         )
     origin = meta["origin"]
-    numbers = isinstance(origin, list) and all(
-        isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v) for v in origin
-    )
+    numbers = isinstance(origin, list) and all(_finite(v) for v in origin)
     if not (numbers and len(origin) == 3):
         raise FileFormatError(
             path, f"origin {origin!r}: expected [x, y, yaw] of numbers", lines.get("origin")
@@ -187,8 +186,18 @@ def _number(
     value: Any = meta.get(key, default)
     try:
         return float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise FileFormatError(path, f"{key} {value!r}: expected a number", lines.get(key)) from None
+
+
+def _finite(value: Any) -> bool:
+    """Whether a yaml value is a finite number (an integer too large for a float is not)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
 
 
 def _to_8_bit(image: Image.Image, path: Path) -> Image.Image:

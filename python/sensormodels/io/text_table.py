@@ -15,8 +15,12 @@ def read_numbers(path: Path, columns: int) -> np.ndarray:
     without rows an error."""
     if not path.is_file():
         raise FileFormatError(path, "no such file")
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError as exc:
+        raise FileFormatError(path, f"not a text table ({exc})") from None
     rows = []
-    for n, line in enumerate(path.read_text().splitlines(), start=1):
+    for n, line in enumerate(text.splitlines(), start=1):
         parts = line.split("#", 1)[0].split()
         if not parts:
             continue
