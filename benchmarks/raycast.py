@@ -51,7 +51,8 @@ SCALE_MAPS = ["huge_map", "gigantic_map"]
 SHARED_MAPS = ROOT.parent / "shared" / "data" / "maps"
 MAX_RANGE_CELLS = 500
 TARGETS = (
-    "targets (basement, whole map): within-one-cell method >= 30 M/s, lut >= 60 M/s, "
+    "the first ray-casting targets, set at two threads (basement, whole map): within-one-cell "
+    "method >= 30 M/s, lut >= 60 M/s, "
     "lut build <= 2 s, distance transform <= 20 ms"
 )
 
@@ -435,9 +436,10 @@ def report(
         "",
         "## Ours on three maps",
         "",
-        "M rays/s (median): whole and grid sets cast with unknown free, the free-cell set with "
-        "unknown blocking; build s and MB of the unknown-free build; errors against exact on "
-        f"the free-cell set, in cells. Scale rows: builds with unknown blocking. {TARGETS}.",
+        "M rays/s (median, one thread): whole and grid sets cast with unknown free, the "
+        "free-cell set with unknown blocking; build s and MB of the unknown-free build; errors "
+        "against exact on the free-cell set, in cells. Scale rows: builds with unknown "
+        f"blocking. {TARGETS}.",
         "",
         *ours_lines(rows),
     ]
