@@ -1,0 +1,85 @@
+"""The Cramér-Rao bound of a pose from one scan: exact answers on a hand-made room, and a Monte
+Carlo of an efficient estimator approaching it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import least_squares
+
+import sensormodels as sm
+from sensormodels.cramer_rao import pose_bound, range_information
+
+SIGMA = 0.02
+
+
+def room() -> sm.OccupancyGrid:
+    """8 m x 5 m inside walls one 0.05 m cell thick, origin (0, 0): walls at x = 0.05 and
+    7.95, y = 0.05 and 4.95 (their inner faces)."""
+    data = np.zeros((100, 160), dtype=np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    return sm.OccupancyGrid(data, 0.05, (0.0, 0.0, 0.0))
+
+
+def gaussian(max_range: float = 20.0) -> sm.BeamParams:
+    return sm.BeamParams(1.0, 0.0, 0.0, 0.0, sigma_hit=SIGMA, lambda_short=1.0, max_range=max_range)
+
+
+def test_a_gaussian_reading_carries_one_over_sigma_squared():
+    assert range_information(gaussian(), [0.5, 3.0, 12.0]) == pytest.approx(1 / SIGMA**2, rel=1e-6)
+    # Outliers dilute it; a beam expecting no return carries nothing.
+    mixed = sm.BeamParams(0.8, 0.05, 0.05, 0.1, sigma_hit=SIGMA, lambda_short=1.0, max_range=20.0)
+    diluted = range_information(mixed, [3.0])[0]
+    assert 0.5 / SIGMA**2 < diluted < 0.85 / SIGMA**2
+    assert (range_information(gaussian(), [20.0, 25.0]) == 0.0).all()
+
+
+def test_four_perpendicular_beams_fix_x_and_y_but_not_the_heading():
+    # Beams along the axes meet the walls head on: each range moves one for one with x or y
+    # (two beams an axis: variance sigma^2 / 2) and not at all with the heading.
+    caster = sm.RayCaster(room(), "exact", max_range=20.0)
+    angles = [0.0, np.pi / 2, np.pi, -np.pi / 2]
+    bound = pose_bound(caster, gaussian(), [3.0, 2.0, 0.0], angles)
+    assert bound[0, 0] == pytest.approx(SIGMA**2 / 2, rel=1e-6)
+    assert bound[1, 1] == pytest.approx(SIGMA**2 / 2, rel=1e-6)
+    assert bound[2, 2] == np.inf
+
+
+def test_a_beam_at_an_angle_to_its_wall_sees_the_heading():
+    # One wall at distance d, beam at bearing a from its normal: z = d / cos(a), and
+    # dz / dtheta = z tan(a); with beams on both sides the heading is fixed.
+    caster = sm.RayCaster(room(), "exact", max_range=20.0)
+    x, a = 3.0, 0.3
+    bound = pose_bound(caster, gaussian(), [x, 2.0, 0.0], [a, -a, np.pi + a, np.pi - a])
+    left, right = x - 0.05, 7.95 - x
+    dz = [right * np.tan(a) / np.cos(a), left * np.tan(a) / np.cos(a)]
+    information = 2 * sum(d**2 for d in dz) / SIGMA**2  # heading only: x-y terms cancel
+    assert np.isfinite(bound[2, 2])
+    assert bound[2, 2] >= 1 / information * (1 - 1e-6)  # the heading shares what x and y hold
+
+
+def test_an_efficient_estimator_approaches_the_bound():
+    # Least squares is the maximum-likelihood estimator under Gaussian noise, and efficient at
+    # small noise: its covariance over many scans approaches the bound.
+    caster = sm.RayCaster(room(), "exact", max_range=20.0)
+    truth = np.array([2.7, 1.9, 0.35])
+    angles = np.linspace(-np.pi, np.pi, 24, endpoint=False)
+    bound = pose_bound(caster, gaussian(), truth, angles)
+    expected = caster.cast([truth], angles)[0]
+    rng = np.random.default_rng(5)
+    estimates = []
+    for _ in range(300):
+        z = expected + rng.normal(0.0, SIGMA, len(angles))
+        fit = least_squares(
+            lambda p, z=z: caster.cast([p], angles)[0] - z, truth, diff_step=1e-6, xtol=1e-12
+        )
+        estimates.append(fit.x)
+    sample = np.cov(np.array(estimates).T)
+    np.testing.assert_allclose(np.diag(sample), np.diag(bound), rtol=0.25)
+    # No estimator beats it: the sample's variances are not below the bound beyond sampling.
+    assert (np.diag(sample) > 0.75 * np.diag(bound)).all()
+
+
+def test_only_exact_casters_are_differentiated():
+    with pytest.raises(sm.InvalidArgumentError, match="exact"):
+        pose_bound(sm.RayCaster(room(), "lut", max_range=20.0), gaussian(), [3, 2, 0], [0.0])
