@@ -5,14 +5,18 @@ Run from the repository root: ``python docs/bad_inputs.py``. Each case makes its
 temporary folder, runs one command (in-process, :func:`sensormodels.cli.main`) or one call, and
 records the exit status or the exception's type and its message's first line. A case answers
 well when the status is 2 (usage) or 3 (data), or the exception is the project's own, and no
-traceback is printed.
+traceback is printed. Every case runs under an address-space limit of 4 GiB (``RLIMIT_AS``, as
+``ulimit -v``; ``--address-space 0`` for none): an input that would make a call allocate
+without asking first ends this script instead of answering.
 """
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import gzip
 import io
+import resource
 import sys
 import tempfile
 from collections.abc import Callable
@@ -213,11 +217,18 @@ def _run_call(call: Callable[[], object]) -> str:
 
 
 def main_report() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--address-space", type=float, default=4.0, help="GiB; 0: no limit")
+    gib = parser.parse_args().address_space
+    if gib > 0:
+        limit = int(gib * 2**30)
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     lines = [
         "# Bad input: what each command and function answers",
         "",
         "`python docs/bad_inputs.py`. Commands: exit status (2 usage, 3 data) and the error "
-        "line; calls: the exception and its message, or what was returned.",
+        "line; calls: the exception and its message, or what was returned. Run under an "
+        f"address-space limit of {gib:g} GiB (RLIMIT_AS; 0: none).",
         "",
         "| input | answer | message |",
         "|---|---|---|",
