@@ -297,6 +297,34 @@ def test_an_output_is_written_whole_or_not_at_all(tmp_path):
     grid.to_yaml(tmp_path / "m.yaml")
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["m.pgm", "m.yaml", "params.yaml"]
+    # A set of outputs: written twice and then failed, the file is as it was before the set.
+    from sensormodels.io.files import all_or_nothing
+
+    with pytest.raises(RuntimeError), all_or_nothing():
+        for text in ("first", "second"):
+            with atomic(path) as tmp:
+                tmp.write_text(text)
+            assert path.read_text() == text  # readable within the set
+        raise RuntimeError("the third output failed")
+    assert path.read_text() == "new" and sorted(p.name for p in tmp_path.iterdir()) == names
+
+
+def test_a_command_that_fails_leaves_none_of_its_outputs(tmp_path, capsys):
+    # fit writes --out and --nav2, then finds --plot impossible (pictures of the beam model
+    # only): the new file is removed, the one it replaced put back.
+    log = DATA / "carmen" / "intel-corrected.log.gz"
+    grid = tmp_path / "m.yaml"
+    assert main(["map", "build", str(log), "--resolution", "0.1", "--out", str(grid)]) == 0
+    (tmp_path / "params.yaml").write_text("old")
+    argv = ["fit", str(log), "--map", str(grid), "--model", "likelihood-field"]
+    outputs = ["--out", str(tmp_path / "params.yaml"), "--nav2", str(tmp_path / "amcl.yaml")]
+    assert main([*argv, *outputs, "--plot", str(tmp_path / "fit.png")]) == 2
+    assert "--plot" in capsys.readouterr().err
+    assert (tmp_path / "params.yaml").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.pgm", "m.yaml", "params.yaml"]
+    # Without the impossible picture both land.
+    assert main([*argv, *outputs]) == 0
+    assert (tmp_path / "params.yaml").read_text() != "old" and (tmp_path / "amcl.yaml").is_file()
 
 
 def test_fit_and_localize_print_the_same_bytes_at_any_thread_count(tmp_path):

@@ -24,6 +24,7 @@ from .cli_simulate import add_simulate, sonar_log_info
 from .cli_tune import add_tune
 from .errors import FileFormatError, InvalidArgumentError, SensorModelsError
 from .grid import OccupancyGrid
+from .io.files import all_or_nothing
 from .mapping import build_map
 from .scan import ScanLog, spread
 
@@ -592,7 +593,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         check_outputs(args)
-        return int(args.func(args))
+        with all_or_nothing():
+            return int(args.func(args))
     except (SensorModelsError, OSError) as exc:
         # Plain print: one unwrapped line that scripts can grep.
         print(f"error: {exc}", file=sys.stderr)
