@@ -1,7 +1,7 @@
 """Fuzzing the readers: mutated copies of real files through every reader of the library. Each
 run must end in a result or in one of the project's errors (``sensormodels.SensorModelsError``:
 a FileFormatError naming the file, ...; or FileNotFoundError naming a file the mutant points to);
-any other exception is a finding, and a crash or an
+any other exception, and any warning, is a finding, and a crash or an
 abort would end this script. Writes ``docs/fuzz.md``.
 
 Run from the repository root: ``python docs/fuzz.py [--executions N] [--seed S]`` (default 20,000
@@ -24,6 +24,7 @@ import sys
 import tempfile
 import time
 import traceback
+import warnings
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -182,6 +183,17 @@ def fuzz(target: Target, executions: int, seed: int, folder: Path) -> Outcome:
     outcome = Outcome()
     path = folder / f"mutant{target.suffix}"
     start = time.perf_counter()
+    with warnings.catch_warnings():
+        # A warning printed is output the user did not ask for: a finding too.
+        warnings.simplefilter("error")
+        _run(target, executions, rng, path, outcome)
+    outcome.seconds = time.perf_counter() - start
+    return outcome
+
+
+def _run(
+    target: Target, executions: int, rng: np.random.Generator, path: Path, outcome: Outcome
+) -> None:
     for k in range(executions):
         path.write_bytes(mutate(target.seed, rng, target.text))
         try:
@@ -197,8 +209,6 @@ def fuzz(target: Target, executions: int, seed: int, folder: Path) -> Outcome:
                 f"({Path(where.filename).name}:{where.lineno})"
             )
         outcome.executions += 1
-    outcome.seconds = time.perf_counter() - start
-    return outcome
 
 
 def report(rows: list[tuple[Target, Outcome]], executions: int, seed: int) -> None:

@@ -76,6 +76,9 @@ def test_an_amcl_key_that_is_not_a_mapping_is_a_format_error(tmp_path):
     path.write_text("amcl: just text\n")
     with pytest.raises(sm.FileFormatError, match="mapping"):
         read_amcl(path, 30.0)
+    path.write_text("laser_model_type: {beam: 1}\n")  # unhashable: a TypeError before
+    with pytest.raises(sm.FileFormatError, match="laser_model_type"):
+        read_amcl(path, 30.0)
 
 
 def test_a_sonar_table_that_is_not_text_is_a_format_error(tmp_path):

@@ -199,7 +199,7 @@ def read_amcl(
     said = doc.get("laser_model_type")
     if said is None:
         raise FileFormatError(path, "laser_model_type: missing; expected beam or likelihood_field")
-    if said not in LASER_MODELS:
+    if not isinstance(said, str) or said not in LASER_MODELS:
         raise FileFormatError(
             path, f"laser_model_type: {said!r}; expected one of {', '.join(LASER_MODELS)}"
         )

@@ -177,8 +177,12 @@ def _to_log(path: Path, messages: list[Any], notes: list[str]) -> ScanLog:
 
     kept = [m for m in messages if geometry(m) == geometry(first)]
     skipped = Counter({"LaserScan with another geometry": len(messages) - len(kept)})
+    # A signalling NaN among the float32 ranges (damaged bytes) raises the invalid flag when
+    # widened; it stays a NaN reading, classified invalid like any other.
+    with np.errstate(invalid="ignore"):
+        ranges = np.stack([np.asarray(m.ranges, dtype=np.float64) for m in kept])
     return ScanLog(
-        ranges=np.stack([np.asarray(m.ranges, dtype=np.float64) for m in kept]),
+        ranges=ranges,
         angle_min=float(first.angle_min),
         angle_increment=float(first.angle_increment),
         range_min=float(first.range_min),
