@@ -1,0 +1,159 @@
+"""How close the scan-to-map matcher comes to the Cramér-Rao bound, on simulated scans with exact
+truth. Writes ``docs/matcher_bound.md`` and ``docs/matcher_bound.json``.
+
+Run from the repository root: ``python docs/matcher_bound.py [--scans N]``. For each log (Intel
+embedded, Freiburg 079 from ``../shared/data`` when present): the map of its scans, then at N of
+its corrected poses a scan simulated on that map (the exact caster's z* at the log's bearings,
+the log's max range), with noise (a) Gaussian, sigma 1 cm, and (b) the beam model learned on the
+log ([PR] Table 6.2's EM: its hits, short, max and random readings). The matcher
+(:class:`sensormodels.matching.ScanMatcher`, the likelihood field of the map with sigma_hit
+the noise's, the correlative search then Gauss-Newton) starts 5 cm / 2 degrees off the truth.
+The bound of each scan (:func:`sensormodels.cramer_rao.pose_bound`) is the covariance no
+unbiased estimator beats; its median translation error is that of draws from N(0, bound) at
+every scan, to compare with the matcher's median. The target of the relations issue: within
+1.3x.
+
+Measured first (2026-12-17): started at the truth itself, the matcher moves 4.4 cm off (Intel,
+scan 500, 1 cm noise), so its error here is a bias of its own, not the noise. The likely cause,
+not yet shown: the likelihood field measures end points against the centres of occupied cells,
+while the ray caster's walls (the simulation's truth) are the cells' boundaries, half a cell
+(2.5 cm) nearer.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import sensormodels as sm
+from sensormodels import learning
+from sensormodels.cramer_rao import pose_bound
+from sensormodels.matching import ScanMatcher
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _logs import LOGS, ROOT, machine
+
+OUT = ROOT / "docs" / "matcher_bound"
+START_OFF = (0.05, 0.05, np.radians(2.0))
+
+
+def noises(log: sm.ScanLog, grid: sm.OccupancyGrid) -> dict[str, sm.BeamParams]:
+    """The two noises: 1 cm Gaussian, and the beam model learned on the log's odd scans."""
+    odd = np.arange(1, len(log), 2)
+    learned = learning.fit_laser(log, grid, "beam", odd).params
+    one_cm = sm.BeamParams(1.0, 0.0, 0.0, 0.0, sigma_hit=0.01, lambda_short=1.0,
+                           max_range=log.range_max)  # fmt: skip
+    return {"1 cm Gaussian": one_cm, "learned beam model": learned}
+
+
+def one_scan(
+    caster: sm.RayCaster, matcher: ScanMatcher, params: sm.BeamParams, log: sm.ScanLog,
+    truth: np.ndarray, rng: np.random.Generator,
+) -> tuple[float, float, np.ndarray]:  # fmt: skip
+    """The matcher's translation and rotation errors on one simulated scan, and the bound."""
+    angles = log.angles
+    expected = caster.cast([truth], angles, sensor_pose=log.sensor_pose)[0]
+    ranges = params.sample(expected, rng)
+    scan = sm.LaserScan.from_angles(ranges, angles, range_min=0.0, range_max=log.range_max)
+    start = truth + rng.choice([-1, 1], 3) * START_OFF
+    got = matcher.match(scan, start, log.sensor_pose).pose
+    off = got - truth
+    turn = float(np.abs(np.arctan2(np.sin(off[2]), np.cos(off[2]))))
+    bound = pose_bound(caster, params, truth, angles, log.sensor_pose)
+    return float(np.hypot(off[0], off[1])), turn, bound
+
+
+def bound_medians(bounds: list[np.ndarray], rng: np.random.Generator) -> tuple[float, float]:
+    """Median translation and rotation error of draws from N(0, bound), 200 a scan."""
+    moves, turns = [], []
+    for b in bounds:
+        if not np.isfinite(np.diag(b)).all():
+            continue
+        draws = rng.multivariate_normal(np.zeros(3), b, 200)
+        moves.append(np.hypot(draws[:, 0], draws[:, 1]))
+        turns.append(np.abs(draws[:, 2]))
+    return float(np.median(np.concatenate(moves))), float(np.median(np.concatenate(turns)))
+
+
+def rows_for(name: str, scans: int) -> list[dict[str, Any]]:
+    log = sm.read_log(LOGS[name])
+    grid = sm.build_map(log, 0.05).grid
+    caster = sm.RayCaster(grid, "exact", max_range=log.range_max)
+    picks = np.linspace(0, len(log) - 1, scans).astype(int)
+    rows = []
+    for label, params in noises(log, grid).items():
+        field = sm.LikelihoodFieldParams(0.9, 0.1, max(params.sigma_hit, 0.01), log.range_max, 1.0)
+        matcher = ScanMatcher(sm.LikelihoodFieldModel(grid, field))
+        rng = np.random.default_rng(0)
+        moves, turns, bounds = [], [], []
+        for k in picks:
+            move, turn, bound = one_scan(caster, matcher, params, log, log.poses[k], rng)
+            moves.append(move)
+            turns.append(turn)
+            bounds.append(bound)
+        bound_move, bound_turn = bound_medians(bounds, rng)
+        rows.append(
+            {
+                "log": name,
+                "noise": label,
+                "sigma_hit": params.sigma_hit,
+                "scans": len(picks),
+                "matcher_median_m": float(np.median(moves)),
+                "matcher_median_rad": float(np.median(turns)),
+                "bound_median_m": bound_move,
+                "bound_median_rad": bound_turn,
+                "ratio_translation": float(np.median(moves)) / bound_move,
+                "ratio_rotation": float(np.median(turns)) / bound_turn,
+            }
+        )
+        print(rows[-1], flush=True)
+    return rows
+
+
+def report(rows: list[dict[str, Any]], scans: int) -> None:
+    lines = [
+        "# The scan-to-map matcher against the Cramér-Rao bound",
+        "",
+        f"`python docs/matcher_bound.py --scans {scans}` ({time.strftime('%Y-%m-%d')}; machine: "
+        f"{machine()}). Simulated scans with exact truth at the logs' corrected poses, on the "
+        "maps of their scans; the matcher from 5 cm / 2 degrees off. Median errors over the "
+        "scans; the bound's median is that of draws from each scan's bound (the script's "
+        "notes). Target (relations issue): the matcher's median within 1.3x the bound's.",
+        "",
+        "| log | noise | sigma_hit | scans | matcher cm | bound cm | ratio | matcher deg | "
+        "bound deg | ratio |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['log']} | {r['noise']} | {r['sigma_hit']:.4f} | {r['scans']} | "
+            f"{100 * r['matcher_median_m']:.2f} | {100 * r['bound_median_m']:.2f} | "
+            f"{r['ratio_translation']:.2f} | {np.degrees(r['matcher_median_rad']):.3f} | "
+            f"{np.degrees(r['bound_median_rad']):.3f} | {r['ratio_rotation']:.2f} |"
+        )
+    OUT.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    OUT.with_suffix(".json").write_text(json.dumps(rows, indent=1) + "\n")
+    print("\n".join(lines))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--scans", type=int, default=100)
+    args = parser.parse_args()
+    rows = []
+    for name, path in LOGS.items():
+        if not path.exists():
+            print(f"{path} absent: {name} skipped")
+            continue
+        rows += rows_for(name, args.scans)
+    report(rows, args.scans)
+
+
+if __name__ == "__main__":
+    main()
