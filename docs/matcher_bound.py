@@ -14,10 +14,11 @@ every scan, to compare with the matcher's median. The target of the relations is
 1.3x.
 
 Measured first (2026-12-17): started at the truth itself, the matcher moves 4.4 cm off (Intel,
-scan 500, 1 cm noise), so its error here is a bias of its own, not the noise. The likely cause,
-not yet shown: the likelihood field measures end points against the centres of occupied cells,
-while the ray caster's walls (the simulation's truth) are the cells' boundaries, half a cell
-(2.5 cm) nearer.
+scan 500, 1 cm noise), so its error here is a bias of its own, not the noise. On noise-free
+scans (Intel, every 60th pose: 16) it moves 3.6 cm (median) and the likelihood field scores its
+pose above the truth on 12 of 16: the field's optimum is off the truth. The likely reason: the
+field measures end points against the centres of occupied cells, while the ray caster's walls
+(the simulation's truth) are the cells' boundaries, half a cell (2.5 cm) nearer.
 """
 
 from __future__ import annotations
