@@ -16,9 +16,11 @@ every scan, to compare with the matcher's median. The target of the relations is
 Measured first (2026-12-17): started at the truth itself, the matcher moves 4.4 cm off (Intel,
 scan 500, 1 cm noise), so its error here is a bias of its own, not the noise. On noise-free
 scans (Intel, every 60th pose: 16) it moves 3.6 cm (median) and the likelihood field scores its
-pose above the truth on 12 of 16: the field's optimum is off the truth. The likely reason: the
-field measures end points against the centres of occupied cells, while the ray caster's walls
-(the simulation's truth) are the cells' boundaries, half a cell (2.5 cm) nearer.
+pose above the truth on 12 of 16: the field's optimum is off the truth. The reason: the field
+measures end points against the centres of occupied cells, while the ray caster's walls are the
+cells' faces, half a cell (2.5 cm) nearer. So the scans are simulated both ways (``WALLS``):
+with walls through the cells' centres the matcher's error falls 4-7x (10 scans: Intel 6.05 to
+0.93 cm at 1 cm noise) and what is left is the matcher's own.
 """
 
 from __future__ import annotations
@@ -41,6 +43,10 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _logs import LOGS, ROOT, machine
 
 OUT = ROOT / "docs" / "matcher_bound"
+#: Where the simulated walls are: the faces of the occupied cells (the ray caster's, and the
+#: beam model's z*), or the planes through their centres (the likelihood field's: a map built
+#: from scans puts end points anywhere in a cell, on average at its centre).
+WALLS = ("cell faces", "cell centres")
 START_OFF = (0.05, 0.05, np.radians(2.0))
 
 
@@ -53,13 +59,34 @@ def noises(log: sm.ScanLog, grid: sm.OccupancyGrid) -> dict[str, sm.BeamParams]:
     return {"1 cm Gaussian": one_cm, "learned beam model": learned}
 
 
+def to_centres(
+    caster: sm.RayCaster, grid: sm.OccupancyGrid, sensor: np.ndarray, angles: np.ndarray,
+    z: np.ndarray,
+) -> np.ndarray:  # fmt: skip
+    """The ranges ``z`` (the caster's: to the face of the first occupied cell) carried on to the
+    plane through that cell's centre parallel to the face: half a cell further along the face's
+    normal, at most one cell along the ray (a grazing ray)."""
+    heading = sensor[2] + angles
+    dx, dy = np.cos(heading), np.sin(heading)
+    gx = (sensor[0] + z * dx - grid.origin[0]) / grid.resolution
+    gy = (sensor[1] + z * dy - grid.origin[1]) / grid.resolution
+    on_x_face = np.abs(gx - np.round(gx)) < np.abs(gy - np.round(gy))
+    normal = np.where(on_x_face, np.abs(dx), np.abs(dy))
+    extra = np.minimum(0.5 * grid.resolution / np.maximum(normal, 1e-9), grid.resolution)
+    return np.where(z < caster.max_range, np.minimum(z + extra, caster.max_range), z)
+
+
 def one_scan(
     caster: sm.RayCaster, matcher: ScanMatcher, params: sm.BeamParams, log: sm.ScanLog,
-    truth: np.ndarray, rng: np.random.Generator,
+    truth: np.ndarray, rng: np.random.Generator, centres: bool,
 ) -> tuple[float, float, np.ndarray]:  # fmt: skip
-    """The matcher's translation and rotation errors on one simulated scan, and the bound."""
+    """The matcher's translation and rotation errors on one simulated scan, and the bound; the
+    walls at the occupied cells' faces (the caster's) or through their centres (the field's)."""
     angles = log.angles
     expected = caster.cast([truth], angles, sensor_pose=log.sensor_pose)[0]
+    if centres:
+        sensor = sm.compose(truth, log.sensor_pose)
+        expected = to_centres(caster, matcher.model.grid, sensor, angles, expected)
     ranges = params.sample(expected, rng)
     scan = sm.LaserScan.from_angles(ranges, angles, range_min=0.0, range_max=log.range_max)
     start = truth + rng.choice([-1, 1], 3) * START_OFF
@@ -88,13 +115,16 @@ def rows_for(name: str, scans: int) -> list[dict[str, Any]]:
     caster = sm.RayCaster(grid, "exact", max_range=log.range_max)
     picks = np.linspace(0, len(log) - 1, scans).astype(int)
     rows = []
-    for label, params in noises(log, grid).items():
+    cases = [(w, label, params) for w in WALLS for label, params in noises(log, grid).items()]
+    for walls, label, params in cases:
         field = sm.LikelihoodFieldParams(0.9, 0.1, max(params.sigma_hit, 0.01), log.range_max, 1.0)
         matcher = ScanMatcher(sm.LikelihoodFieldModel(grid, field))
         rng = np.random.default_rng(0)
         moves, turns, bounds = [], [], []
         for k in picks:
-            move, turn, bound = one_scan(caster, matcher, params, log, log.poses[k], rng)
+            move, turn, bound = one_scan(
+                caster, matcher, params, log, log.poses[k], rng, walls == "cell centres"
+            )
             moves.append(move)
             turns.append(turn)
             bounds.append(bound)
@@ -102,6 +132,7 @@ def rows_for(name: str, scans: int) -> list[dict[str, Any]]:
         rows.append(
             {
                 "log": name,
+                "walls": walls,
                 "noise": label,
                 "sigma_hit": params.sigma_hit,
                 "scans": len(picks),
@@ -127,13 +158,13 @@ def report(rows: list[dict[str, Any]], scans: int) -> None:
         "scans; the bound's median is that of draws from each scan's bound (the script's "
         "notes). Target (relations issue): the matcher's median within 1.3x the bound's.",
         "",
-        "| log | noise | sigma_hit | scans | matcher cm | bound cm | ratio | matcher deg | "
+        "| log | walls | noise | sigma_hit | scans | matcher cm | bound cm | ratio | matcher deg | "
         "bound deg | ratio |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
-            f"| {r['log']} | {r['noise']} | {r['sigma_hit']:.4f} | {r['scans']} | "
+            f"| {r['log']} | {r['walls']} | {r['noise']} | {r['sigma_hit']:.4f} | {r['scans']} | "
             f"{100 * r['matcher_median_m']:.2f} | {100 * r['bound_median_m']:.2f} | "
             f"{r['ratio_translation']:.2f} | {np.degrees(r['matcher_median_rad']):.3f} | "
             f"{np.degrees(r['bound_median_rad']):.3f} | {r['ratio_rotation']:.2f} |"
