@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from ._validation import as_pose, as_vector, positive
+from ._validation import as_pose, as_vector
 from .errors import InvalidArgumentError
 from .models.beam import BeamParams
 from .raycast import RayCaster
@@ -80,7 +80,6 @@ def pose_bound(
 ) -> Array:
     """The Cramér-Rao bound (3, 3) of the pose (x, y, theta) from one scan of beams at bearings
     ``angles`` taken at ``pose`` on the caster's map, under the beam model ``params``."""
-    positive("params.sigma_hit", params.sigma_hit)
     if caster.method not in ("exact", "marching"):
         raise InvalidArgumentError(
             f"caster: {caster.method}; expected an exact one (exact or marching): the bound "
