@@ -136,10 +136,7 @@ def local_grid(
         gap = np.hypot(*(b - a).T)
         near = gap <= join + 3 * np.abs(scan.angle_increment) * scan.ranges[beams][:-1]
         near &= np.diff(beams) == 1
-        steps = np.ceil(gap[near] / (resolution / 2)).astype(int)
-        for p, q, n in zip(a[near], b[near], steps, strict=True):
-            t = np.linspace(0.0, 1.0, n + 1)[:, None]
-            segments.append(p + t * (q - p))
+        segments.append(_joins(a[near], b[near], gap[near], resolution / 2))
     cells_xy = np.concatenate(segments)
     low = pts.min(axis=0) - margin
     size = np.ceil((pts.max(axis=0) + margin - low) / resolution).astype(int)
@@ -147,6 +144,16 @@ def local_grid(
     cells = np.floor((cells_xy - low) / resolution).astype(int)
     data[cells[:, 1], cells[:, 0]] = 100
     return OccupancyGrid(data, resolution, (float(low[0]), float(low[1]), 0.0))
+
+
+def _joins(a: np.ndarray, b: np.ndarray, gap: np.ndarray, step: float) -> np.ndarray:
+    """Points every ``step`` or closer on each segment a[k] -> b[k] (both ends included), for
+    all segments at once (a loop of one linspace a segment was a third of a match's time)."""
+    n = np.ceil(gap / step).astype(int) + 1
+    segment = np.repeat(np.arange(len(n)), n)
+    first = np.cumsum(n) - n
+    t = (np.arange(n.sum()) - first[segment]) / np.maximum(n[segment] - 1, 1)
+    return a[segment] + t[:, None] * (b - a)[segment]
 
 
 def match_scans(
