@@ -20,7 +20,9 @@ pose above the truth on 12 of 16: the field's optimum is off the truth. The reas
 measures end points against the centres of occupied cells, while the ray caster's walls are the
 cells' faces, half a cell (2.5 cm) nearer. So the scans are simulated both ways (``WALLS``):
 with walls through the cells' centres the matcher's error falls 4-7x (10 scans: Intel 6.05 to
-0.93 cm at 1 cm noise) and what is left is the matcher's own.
+0.93 cm at 1 cm noise) and what is left is the matcher's own. The column "then on the squares"
+refines the matcher's pose on the signed distance to the occupied squares
+(:class:`sensormodels.square_distance.SquareDistance`), the surface of the faces' truth.
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ import sensormodels as sm
 from sensormodels import learning
 from sensormodels.cramer_rao import pose_bound
 from sensormodels.matching import ScanMatcher
+from sensormodels.square_distance import SquareDistance
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _logs import LOGS, ROOT, machine
@@ -77,11 +80,12 @@ def to_centres(
 
 
 def one_scan(
-    caster: sm.RayCaster, matcher: ScanMatcher, params: sm.BeamParams, log: sm.ScanLog,
-    truth: np.ndarray, rng: np.random.Generator, centres: bool,
-) -> tuple[float, float, np.ndarray]:  # fmt: skip
-    """The matcher's translation and rotation errors on one simulated scan, and the bound; the
-    walls at the occupied cells' faces (the caster's) or through their centres (the field's)."""
+    caster: sm.RayCaster, matcher: ScanMatcher, squares: SquareDistance, params: sm.BeamParams,
+    log: sm.ScanLog, truth: np.ndarray, rng: np.random.Generator, centres: bool,
+) -> tuple[float, float, float, np.ndarray]:  # fmt: skip
+    """The matcher's translation and rotation errors on one simulated scan, the translation
+    error after the square refinement, and the bound; the walls at the occupied cells' faces
+    (the caster's) or through their centres (the field's)."""
     angles = log.angles
     expected = caster.cast([truth], angles, sensor_pose=log.sensor_pose)[0]
     if centres:
@@ -93,8 +97,10 @@ def one_scan(
     got = matcher.match(scan, start, log.sensor_pose).pose
     off = got - truth
     turn = float(np.abs(np.arctan2(np.sin(off[2]), np.cos(off[2]))))
+    reach = max(squares.grid.resolution, 2 * params.sigma_hit)  # a cell, or two sigma of noise
+    on_squares = squares.refine(scan, got, log.sensor_pose, reach=reach) - truth
     bound = pose_bound(caster, params, truth, angles, log.sensor_pose)
-    return float(np.hypot(off[0], off[1])), turn, bound
+    return float(np.hypot(off[0], off[1])), turn, float(np.hypot(*on_squares[:2])), bound
 
 
 def bound_medians(bounds: list[np.ndarray], rng: np.random.Generator) -> tuple[float, float]:
@@ -113,6 +119,7 @@ def rows_for(name: str, scans: int) -> list[dict[str, Any]]:
     log = sm.read_log(LOGS[name])
     grid = sm.build_map(log, 0.05).grid
     caster = sm.RayCaster(grid, "exact", max_range=log.range_max)
+    squares = SquareDistance(grid)
     picks = np.linspace(0, len(log) - 1, scans).astype(int)
     rows = []
     cases = [(w, label, params) for w in WALLS for label, params in noises(log, grid).items()]
@@ -120,13 +127,14 @@ def rows_for(name: str, scans: int) -> list[dict[str, Any]]:
         field = sm.LikelihoodFieldParams(0.9, 0.1, max(params.sigma_hit, 0.01), log.range_max, 1.0)
         matcher = ScanMatcher(sm.LikelihoodFieldModel(grid, field))
         rng = np.random.default_rng(0)
-        moves, turns, bounds = [], [], []
+        moves, turns, square_moves, bounds = [], [], [], []
         for k in picks:
-            move, turn, bound = one_scan(
-                caster, matcher, params, log, log.poses[k], rng, walls == "cell centres"
+            move, turn, square_move, bound = one_scan(
+                caster, matcher, squares, params, log, log.poses[k], rng, walls == "cell centres"
             )
             moves.append(move)
             turns.append(turn)
+            square_moves.append(square_move)
             bounds.append(bound)
         bound_move, bound_turn = bound_medians(bounds, rng)
         rows.append(
@@ -141,6 +149,8 @@ def rows_for(name: str, scans: int) -> list[dict[str, Any]]:
                 "bound_median_m": bound_move,
                 "bound_median_rad": bound_turn,
                 "ratio_translation": float(np.median(moves)) / bound_move,
+                "squares_median_m": float(np.median(square_moves)),
+                "ratio_squares": float(np.median(square_moves)) / bound_move,
                 "ratio_rotation": float(np.median(turns)) / bound_turn,
             }
         )
@@ -158,15 +168,16 @@ def report(rows: list[dict[str, Any]], scans: int) -> None:
         "scans; the bound's median is that of draws from each scan's bound (the script's "
         "notes). Target (relations issue): the matcher's median within 1.3x the bound's.",
         "",
-        "| log | walls | noise | sigma_hit | scans | matcher cm | bound cm | ratio | matcher deg | "
-        "bound deg | ratio |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| log | walls | noise | sigma_hit | scans | matcher cm | bound cm | ratio | then on the "
+        "squares cm | ratio | matcher deg | bound deg | ratio |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['log']} | {r['walls']} | {r['noise']} | {r['sigma_hit']:.4f} | {r['scans']} | "
             f"{100 * r['matcher_median_m']:.2f} | {100 * r['bound_median_m']:.2f} | "
-            f"{r['ratio_translation']:.2f} | {np.degrees(r['matcher_median_rad']):.3f} | "
+            f"{r['ratio_translation']:.2f} | {100 * r['squares_median_m']:.2f} | "
+            f"{r['ratio_squares']:.2f} | {np.degrees(r['matcher_median_rad']):.3f} | "
             f"{np.degrees(r['bound_median_rad']):.3f} | {r['ratio_rotation']:.2f} |"
         )
     OUT.with_suffix(".md").write_text("\n".join(lines) + "\n")
