@@ -35,13 +35,16 @@ def machine() -> dict[str, str | int | None]:
     }
 
 
-def median_seconds(run: Callable[[], object], repeats: int) -> float:
-    """Median wall time of ``repeats`` calls (the machine is shared and noisy)."""
+def median_seconds(
+    run: Callable[[], object], repeats: int, clock: Callable[[], float] = time.perf_counter
+) -> float:
+    """Median time of ``repeats`` calls (the machine is shared and noisy): wall time, or CPU
+    time with ``clock=time.process_time``."""
     times = []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = clock()
         run()
-        times.append(time.perf_counter() - start)
+        times.append(clock() - start)
     return statistics.median(times)
 
 

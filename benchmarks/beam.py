@@ -47,6 +47,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 import peers
 import sensormodels as sm
 from _machine import machine, median_seconds
+from _poses import uniform_poses
 from sensormodels import learning
 from sensormodels.evaluation.held_out import held_out_split
 from sensormodels.models.beam import fit_beam_em
@@ -98,13 +99,7 @@ def scoring_rows(repeats: int, poses_n: int, console: Console) -> list[dict]:
     model = scenario_model(r)
     rng = np.random.default_rng(1)
     x0, y0, _ = grid.origin
-    poses = np.column_stack(
-        [
-            x0 + rng.uniform(0, grid.width * grid.resolution, poses_n),
-            y0 + rng.uniform(0, grid.height * grid.resolution, poses_n),
-            rng.uniform(-np.pi, np.pi, poses_n),
-        ]
-    )
+    poses = uniform_poses(grid, poses_n, rng)
     free = np.argwhere(grid.state == sm.CellState.FREE)[rng.integers(0, 10**6) % 100_000]
     at = [[x0 + (free[1] + 0.5) * grid.resolution, y0 + (free[0] + 0.5) * grid.resolution, 0.3]]
     angles = np.linspace(-np.pi, np.pi, 360, endpoint=False)
@@ -158,13 +153,7 @@ def scenario(grid: sm.OccupancyGrid, poses_n: int) -> tuple[np.ndarray, np.ndarr
     simulated at a free pose with the model's noise (unknown cells free)."""
     rng = np.random.default_rng(1)
     x0, y0, _ = grid.origin
-    poses = np.column_stack(
-        [
-            x0 + rng.uniform(0, grid.width * grid.resolution, poses_n),
-            y0 + rng.uniform(0, grid.height * grid.resolution, poses_n),
-            rng.uniform(-np.pi, np.pi, poses_n),
-        ]
-    )
+    poses = uniform_poses(grid, poses_n, rng)
     angles = np.linspace(-np.pi, np.pi, 360, endpoint=False)
     r = 500 * grid.resolution
     exact = sm.RayCaster(grid, "exact", max_range=r, unknown="free")

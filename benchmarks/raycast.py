@@ -44,6 +44,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 import peers
 import sensormodels as sm
 from _machine import machine
+from _poses import free_poses, uniform_poses
 
 ROOT = Path(__file__).resolve().parents[1]
 MAPS = ["basement_hallways_5cm", "willow-full-0.05", "synthetic.map"]
@@ -60,22 +61,8 @@ TARGETS = (
 def query_sets(grid: sm.OccupancyGrid, n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
     x0, y0, _ = grid.origin
     res = grid.resolution
-    whole = np.column_stack(
-        [
-            x0 + rng.uniform(0, grid.width * res, n),
-            y0 + rng.uniform(0, grid.height * res, n),
-            rng.uniform(-np.pi, np.pi, n),
-        ]
-    )
-    free = np.argwhere(grid.state == sm.CellState.FREE)
-    pick = free[rng.integers(0, len(free), n)]
-    free_rays = np.column_stack(
-        [
-            x0 + (pick[:, 1] + rng.uniform(0, 1, n)) * res,
-            y0 + (pick[:, 0] + rng.uniform(0, 1, n)) * res,
-            rng.uniform(-np.pi, np.pi, n),
-        ]
-    )
+    whole = uniform_poses(grid, n, rng)
+    free_rays = free_poses(grid, n, rng)
     cols, rows = np.meshgrid(np.arange(0, grid.width, 10), np.arange(0, grid.height, 10))
     headings = np.linspace(0, 2 * np.pi, 40, endpoint=False)
     cx = np.repeat(x0 + (cols.ravel() + 0.5) * res, 40)

@@ -20,10 +20,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import statistics
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 os.environ.setdefault("RAYON_NUM_THREADS", "1")
@@ -36,37 +34,15 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 import sensormodels as sm
-from _machine import machine
+from _machine import machine, median_seconds
+from _poses import free_poses
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED_MAPS = ROOT.parent / "shared" / "data" / "maps"
 MAX_RANGE_CELLS = 500
 #: Bytes a caster may take here: the tiled maps' tables are gigabytes (the machine has 24 GB).
 MEMORY = 6 * 2**30
-
-
-def cpu_seconds(run: Callable[[], object], repeats: int) -> float:
-    """Median CPU seconds of ``repeats`` calls."""
-    times = []
-    for _ in range(repeats):
-        start = time.process_time()
-        run()
-        times.append(time.process_time() - start)
-    return statistics.median(times)
-
-
-def free_poses(grid: sm.OccupancyGrid, n: int, rng: np.random.Generator) -> np.ndarray:
-    """``n`` poses uniform in the free cells, headings uniform."""
-    free = np.argwhere(grid.state == sm.CellState.FREE)
-    pick = free[rng.integers(0, len(free), n)]
-    x0, y0, _ = grid.origin
-    return np.column_stack(
-        [
-            x0 + (pick[:, 1] + rng.uniform(0, 1, n)) * grid.resolution,
-            y0 + (pick[:, 0] + rng.uniform(0, 1, n)) * grid.resolution,
-            rng.uniform(-np.pi, np.pi, n),
-        ]
-    )
+CPU = time.process_time
 
 
 def caster(grid: sm.OccupancyGrid, method: str) -> sm.RayCaster | str:
@@ -111,7 +87,7 @@ def map_rows(repeats: int, n: int, quick: bool) -> list[dict]:
             if isinstance(built, str):
                 rows.append(row | {"note": built})
             else:
-                seconds = cpu_seconds(lambda c=built, r=rays: c.cast_rays(r), repeats)
+                seconds = median_seconds(lambda c=built, r=rays: c.cast_rays(r), repeats, CPU)
                 rows.append(row | {"build_cpu_s": build, "mb": built.nbytes / 1e6})
                 rows[-1]["cpu_s_per_1e5_rays"] = seconds * 1e5 / n
             print(rows[-1], flush=True)
@@ -131,7 +107,7 @@ def scan_rows(repeats: int, quick: bool) -> list[dict]:
         angles = np.linspace(-np.pi, np.pi, k, endpoint=False)
         for method, c in casters.items():
             assert isinstance(c, sm.RayCaster), c
-            seconds = cpu_seconds(lambda c=c, p=poses, a=angles: c.cast(p, a), repeats)
+            seconds = median_seconds(lambda c=c, p=poses, a=angles: c.cast(p, a), repeats, CPU)
             rows.append({"vary": kind, "beams": k, "poses": n, "method": method})
             rows[-1]["cpu_ns_per_ray"] = seconds / (k * n) * 1e9
             print(rows[-1], flush=True)
