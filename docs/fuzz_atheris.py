@@ -20,11 +20,13 @@ from pathlib import Path
 
 import atheris
 
-with atheris.instrument_imports(include=["sensormodels"]):
-    import sensormodels as sm
-
 sys.path.insert(0, str(Path(__file__).parent))
-import fuzz
+# Every reader's module must be first imported here to be instrumented: fuzz.py pulls in the
+# readers (bags, amcl files, relations, sonar) that the package does not import itself.
+with atheris.instrument_imports(include=["sensormodels"]):
+    import fuzz
+
+    import sensormodels as sm
 
 FOLDER = Path(tempfile.mkdtemp())
 FINDINGS = Path("/tmp/fuzz-findings")

@@ -1,31 +1,6 @@
-//! The beam model's EM on arbitrary readings and expected ranges (NaN, inf, negative, huge):
-//! an error or a fit, never a panic; a fit's parameters valid.
+//! cargo-fuzz target of `checks/beam_em.rs` (what is checked is said there).
 #![no_main]
 
-use libfuzzer_sys::fuzz_target;
-use sensormodels::models::beam::em::fit;
-use sensormodels::models::beam::{BeamParams, MaxRange};
+include!("../checks/beam_em.rs");
 
-fuzz_target!(|data: &[u8]| {
-    let values: Vec<f64> = data
-        .chunks_exact(8)
-        .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
-        .collect();
-    let half = values.len() / 2;
-    let (z, z_exp) = (&values[..half], &values[half..2 * half]);
-    let start = BeamParams {
-        z_hit: 0.7,
-        z_short: 0.1,
-        z_max: 0.1,
-        z_rand: 0.1,
-        sigma_hit: 0.2,
-        lambda_short: 0.5,
-        max_range: 10.0,
-        max_mode: MaxRange::Uniform(0.05),
-    };
-    for accelerate in [false, true] {
-        if let Ok(result) = fit(z, z_exp, start, 50, 1e-6, accelerate) {
-            assert!(result.params.validate().is_ok(), "{:?}", result.params);
-        }
-    }
-});
+libfuzzer_sys::fuzz_target!(|data: &[u8]| check(data));

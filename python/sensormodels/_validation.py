@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 import numpy.typing as npt
 
@@ -55,6 +58,13 @@ def as_vector(name: str, value: npt.ArrayLike, finite: bool = True) -> np.ndarra
     return vec
 
 
+def same_shape(names: str, *arrays: np.ndarray) -> None:
+    """Raises unless the arrays (named together in ``names``) have one shape."""
+    if len({a.shape for a in arrays}) > 1:
+        shapes = ", ".join(str(a.shape) for a in arrays)
+        raise ShapeError(f"{names}: shapes {shapes}; expected the same")
+
+
 def check_finite(name: str, array: np.ndarray) -> None:
     """Raises naming the first non-finite entry of ``array``."""
     bad = ~np.isfinite(array)
@@ -65,9 +75,20 @@ def check_finite(name: str, array: np.ndarray) -> None:
         )
 
 
+def real(name: str, value: object) -> float:
+    """One real number as a float (NaN and inf included: the caller checks the range); None,
+    strings, complex numbers and arrays of more than one value are refused."""
+    number = value.item() if isinstance(value, np.ndarray) and value.shape == () else value
+    if isinstance(number, np.generic) and np.asarray(number).dtype.kind in REAL_KINDS:
+        number = number.item()
+    if not isinstance(number, int | float):
+        raise InvalidArgumentError(f"{name}: {value!r}; expected a real number")
+    return float(number)
+
+
 def positive(name: str, value: float) -> float:
     """A positive finite float."""
-    value = float(value)
+    value = real(name, value)
     if not (np.isfinite(value) and value > 0):
         raise InvalidArgumentError(f"{name}: {value}; expected a positive finite number")
     return value
@@ -81,4 +102,35 @@ def count(name: str, value: object, minimum: int = 1) -> int:
         number = int(number)
     if isinstance(number, bool) or not isinstance(number, int) or number < minimum:
         raise InvalidArgumentError(f"{name}: {value!r}; expected an integer >= {minimum}")
+    if number > LARGEST_COUNT:
+        raise InvalidArgumentError(f"{name}: {value!r}; expected an integer below 2^63")
     return number
+
+
+#: The largest count the Rust core takes (a u64 / usize; i64 where NumPy indexes with it).
+LARGEST_COUNT = 2**63 - 1
+
+
+def choice(name: str, value: object, allowed: tuple[str, ...]) -> str:
+    """One of the strings ``allowed``."""
+    if not isinstance(value, str) or value not in allowed:
+        raise InvalidArgumentError(f"{name}: {value!r}; expected one of {allowed}")
+    return value
+
+
+def generator(name: str, rng: object) -> np.random.Generator:
+    """``np.random.default_rng(rng)`` (SPEC 7: None, a seed, a SeedSequence or a Generator),
+    or an error naming ``name``."""
+    try:
+        return np.random.default_rng(rng)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InvalidArgumentError(
+            f"{name}: {rng!r}; expected None, a seed >= 0 or a numpy Generator ({exc})"
+        ) from None
+
+
+def as_path(name: str, value: object) -> Path:
+    """A file path from a string or a path-like object."""
+    if not isinstance(value, str | os.PathLike) or value == "":
+        raise InvalidArgumentError(f"{name}: {value!r}; expected a file path")
+    return Path(value)

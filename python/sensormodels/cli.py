@@ -584,12 +584,12 @@ def parser() -> argparse.ArgumentParser:
 
 #: Exit statuses: a usage error (a bad option or value, as argparse's own) and a data error (a
 #: file that is missing, unreadable or malformed).
-USAGE_ERROR, DATA_ERROR = 2, 3
+USAGE_ERROR, DATA_ERROR, INTERRUPTED = 2, 3, 130
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; errors are printed as one line naming what was wrong: exit status 2 for a
-    usage error, 3 for a file that cannot be read as what it should be."""
+    usage error, 3 for a file that cannot be read as what it should be, 130 for Ctrl-C."""
     args = parser().parse_args(argv)
     try:
         check_outputs(args)
@@ -600,6 +600,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         data = isinstance(exc, FileFormatError | OSError)
         return DATA_ERROR if data else USAGE_ERROR
+    except KeyboardInterrupt:
+        # The outputs were rolled back; the shell's status for a process ended by SIGINT.
+        print("interrupted", file=sys.stderr)
+        return INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -21,6 +21,8 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
+from ._validation import as_float_array, count, real
+from .errors import InvalidArgumentError
 from .scan import LaserScan
 
 Array = npt.NDArray[np.float64]
@@ -69,6 +71,22 @@ class FeatureParams:
     door_alignment: float = np.radians(5.0)
     door_offset: float = 0.1
 
+    def __post_init__(self) -> None:
+        # The types here; the ranges by the core (one place for them), here too so that a bad
+        # value is refused when the object is made, not at its first use.
+        for name, value in asdict(self).items():
+            if name == "min_points":
+                checked: object = count(name, value)
+            elif isinstance(value, tuple):
+                pair = as_float_array(name, value)
+                if pair.shape != (2,):
+                    raise InvalidArgumentError(f"{name}: {value!r}; expected (low, high)")
+                checked = (float(pair[0]), float(pair[1]))
+            else:
+                checked = real(name, value)
+            object.__setattr__(self, name, checked)
+        _core.scan_features(np.zeros(0), np.zeros(0), tuple(asdict(self).values()))
+
 
 @dataclass(frozen=True)
 class ScanFeatures:
@@ -102,6 +120,12 @@ class ScanFeatures:
 
 def extract_features(scan: LaserScan, params: FeatureParams | None = None) -> ScanFeatures:
     """The lines, corners and doors of ``scan`` (see the module notes)."""
+    if not isinstance(scan, LaserScan):
+        raise InvalidArgumentError(f"scan: expected a LaserScan, got {type(scan).__name__}")
+    if params is not None and not isinstance(params, FeatureParams):
+        raise InvalidArgumentError(
+            f"params: expected FeatureParams or None, got {type(params).__name__}"
+        )
     p = params or FeatureParams()
     limits = asdict(p)
     limits["min_range"] = max(p.min_range, scan.range_min)

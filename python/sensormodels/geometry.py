@@ -17,8 +17,9 @@ from .errors import InvalidArgumentError, ShapeError
 
 def wrap_angle(angle: npt.ArrayLike) -> np.ndarray:
     """Angles wrapped into [-pi, pi)."""
-    a = np.asarray(angle, dtype=np.float64)
-    return np.asarray((a + np.pi) % (2 * np.pi) - np.pi)
+    a = as_float_array("angle", angle).reshape(np.shape(angle))
+    with np.errstate(invalid="ignore"):  # inf wraps to NaN: no angle
+        return np.asarray((a + np.pi) % (2 * np.pi) - np.pi)
 
 
 def _pose_array(name: str, value: npt.ArrayLike) -> np.ndarray:

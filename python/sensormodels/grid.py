@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._validation import as_float_array, positive
+from ._validation import as_float_array, as_path, choice, positive
 from .errors import FileFormatError, InvalidArgumentError, ShapeError
 from .io import map_server
 
@@ -158,6 +158,8 @@ class OccupancyGrid:
 
     def to_yaml(self, path: str | Path, mode: str = "trinary") -> Path:
         """Write yaml + image (pgm for trinary, png for scale) that map_server reads back."""
+        path = as_path("path", path)
+        choice("mode", mode, ("trinary", "scale"))
         layers = map_server.MapFile(
             self.data,
             self.resolution,
@@ -241,7 +243,7 @@ class OccupancyGrid:
 
     def contains(self, cells: npt.ArrayLike) -> np.ndarray:
         """Whether each cell ``[column, row]`` lies on the map."""
-        c = np.asarray(cells)
+        c = _points("cells", cells)
         return (
             (c[..., 0] >= 0)
             & (c[..., 0] < self.width)

@@ -103,6 +103,8 @@ def _scan_inputs(
 
 def _robot_poses(scans: ScanLog, poses: npt.ArrayLike | None) -> np.ndarray:
     """The robot poses to map from: ``poses``, or the log's own, one per scan."""
+    if not isinstance(scans, ScanLog):
+        raise InvalidArgumentError(f"scans: expected a ScanLog, got {type(scans).__name__}")
     given = scans.poses if poses is None else poses
     if given is None:
         raise InvalidArgumentError(f"poses: {scans.source} has no poses; pass poses=")

@@ -34,7 +34,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._validation import as_pose, as_poses, as_vector, count, positive
+from ._validation import as_path, as_pose, as_poses, as_vector, choice, count, positive
 from .errors import FileFormatError, InvalidArgumentError
 from .grid import OccupancyGrid
 from .io.files import atomic
@@ -43,12 +43,6 @@ from .memory import memory_limit as budget
 METHODS = ("exact", "bresenham", "marching", "cddt", "pcddt", "lut")
 DEFAULT_THETA_BINS = {"cddt": 180, "pcddt": 180, "lut": 120}
 LUT_FORMAT = "sensormodels-lut-2"  # 2: cell-major table
-
-
-def _policy(name: str, value: str, allowed: tuple[str, ...]) -> str:
-    if value not in allowed:
-        raise InvalidArgumentError(f"{name}: {value!r}; expected one of {allowed}")
-    return value
 
 
 class RayCaster:
@@ -91,15 +85,11 @@ class RayCaster:
         memory_limit: int | None = None,
         _lut: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
-        if not isinstance(grid, OccupancyGrid):
-            raise InvalidArgumentError(
-                f"grid: expected an OccupancyGrid, got {type(grid).__name__}"
-            )
-        self.grid = grid
-        self.method = _policy("method", method, METHODS)
+        self.grid = _grid(grid)
+        self.method = choice("method", method, METHODS)
         self.max_range = positive("max_range", max_range)
-        self.unknown = _policy("unknown", unknown, ("occupied", "free"))
-        self.off_map = _policy("off_map", off_map, ("max_range", "hit"))
+        self.unknown = choice("unknown", unknown, ("occupied", "free"))
+        self.off_map = choice("off_map", off_map, ("max_range", "hit"))
         default = DEFAULT_THETA_BINS.get(method, 1)
         self.theta_bins = bins = default if theta_bins is None else count("theta_bins", theta_bins)
         self.memory_limit = budget(memory_limit)
@@ -172,7 +162,7 @@ class RayCaster:
     @classmethod
     def load(cls, path: str | Path, grid: OccupancyGrid) -> RayCaster:
         """A ``lut`` caster from a table saved by :meth:`save` for this ``grid``."""
-        path = Path(path)
+        path, grid = as_path("path", path), _grid(grid)
         if not path.is_file():
             raise FileNotFoundError(f"{path}: lookup table not found")
         try:
@@ -206,14 +196,20 @@ class RayCaster:
         )
 
 
+def _grid(grid: object) -> OccupancyGrid:
+    if not isinstance(grid, OccupancyGrid):
+        raise InvalidArgumentError(f"grid: expected an OccupancyGrid, got {type(grid).__name__}")
+    return grid
+
+
 def lut_memory(
     grid: OccupancyGrid, unknown: str = "occupied", theta_bins: int = 120, max_range: float = 30.0
 ) -> int:
     """Bytes a ``lut`` caster would need for ``grid``, without building it (its build walks
     grow with ``max_range`` up to the map's size)."""
-    policy = _policy("unknown", unknown, ("occupied", "free"))
+    policy = choice("unknown", unknown, ("occupied", "free"))
     bins, reach = count("theta_bins", theta_bins), positive("max_range", max_range)
-    return int(_core.lut_bytes(grid.core, reach, policy, bins))
+    return int(_core.lut_bytes(_grid(grid).core, reach, policy, bins))
 
 
 def distance_transform(
@@ -225,7 +221,9 @@ def distance_transform(
     ``unknown`` says whether unknown cells count as obstacles; cells off the map do not. Where
     the map has no obstacle at all the distance is inf; ``max_distance`` clamps it.
     """
-    d = _core.distance_transform(grid.core, _policy("unknown", unknown, ("occupied", "free")))
+    unknown = choice("unknown", unknown, ("occupied", "free"))
+    d = _core.distance_transform(_grid(grid).core, unknown)
     if max_distance is not None:
-        np.minimum(d, np.float32(positive("max_distance", max_distance)), out=d)
+        cap = min(positive("max_distance", max_distance), float(np.finfo(np.float32).max))
+        np.minimum(d, np.float32(cap), out=d)
     return d

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import numpy.typing as npt
 
-from ._validation import as_vector, count
+from ._validation import as_float_array, as_vector, count, real
 from .errors import InvalidArgumentError, ShapeError
 from .geometry import end_points, relative
 
@@ -28,6 +28,24 @@ class BeamClass(enum.IntEnum):
     """-inf: a detection too close to the sensor to measure."""
 
 
+def _check_geometry(
+    angle_min: float, angle_increment: float, range_min: float, range_max: float
+) -> None:
+    """A scan's bearings and valid interval (sensor_msgs/LaserScan's fields), each a float."""
+    for name, value in (("angle_min", angle_min), ("angle_increment", angle_increment)):
+        if not np.isfinite(value):
+            raise InvalidArgumentError(f"{name}: {value}; expected a finite number")
+    if abs(angle_increment) > 2 * np.pi:
+        raise InvalidArgumentError(
+            f"angle_increment: {angle_increment}; expected at most a turn (2 pi) in size"
+        )
+    if not (np.isfinite(range_min) and 0 <= range_min < range_max):
+        raise InvalidArgumentError(
+            f"range_min, range_max: ({range_min}, {range_max}); "
+            "expected 0 <= range_min < range_max (range_min finite)"
+        )
+
+
 def classify(ranges: npt.ArrayLike, range_min: float, range_max: float) -> np.ndarray:
     """Classify readings per REP-117; returns an int8 array of :class:`BeamClass` codes.
 
@@ -35,7 +53,9 @@ def classify(ranges: npt.ArrayLike, range_min: float, range_max: float) -> np.nd
     number above it, like CARMEN's 81.83 m) and errors as a reading below ``range_min`` (often
     0.0), so finite readings outside the interval take those meanings.
     """
-    r = np.asarray(ranges, dtype=np.float64)
+    r = as_float_array("ranges", ranges).reshape(np.shape(ranges))
+    range_min, range_max = real("range_min", range_min), real("range_max", range_max)
+    _check_geometry(0.0, 0.0, range_min, range_max)
     out = np.full(r.shape, BeamClass.VALID, dtype=np.int8)
     with np.errstate(invalid="ignore"):
         out[np.isnan(r) | (np.isfinite(r) & (r < range_min))] = BeamClass.INVALID
@@ -76,18 +96,11 @@ class LaserScan:
         ranges = as_vector("ranges", self.ranges, finite=False)
         ranges.setflags(write=False)
         object.__setattr__(self, "ranges", ranges)
-        for name in ("angle_min", "angle_increment", "range_min"):
-            if not np.isfinite(getattr(self, name)):
-                raise InvalidArgumentError(
-                    f"{name}: {getattr(self, name)}; expected a finite number"
-                )
+        for name in ("angle_min", "angle_increment", "range_min", "range_max"):
+            object.__setattr__(self, name, real(name, getattr(self, name)))
+        _check_geometry(self.angle_min, self.angle_increment, self.range_min, self.range_max)
         if self.angle_increment == 0 and ranges.size > 1:
             raise InvalidArgumentError("angle_increment: 0 for several beams; expected non-zero")
-        if not (0 <= self.range_min < self.range_max):
-            raise InvalidArgumentError(
-                f"range_min, range_max: ({self.range_min}, {self.range_max}); "
-                "expected 0 <= range_min < range_max"
-            )
         if self.intensities is not None:
             intensities = as_vector("intensities", self.intensities, finite=False)
             if intensities.shape != ranges.shape:
@@ -192,11 +205,31 @@ class ScanLog:
     notes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        m = self.ranges.shape[0]
-        for name in ("stamps", "poses", "odometry_start", "odometry_end"):
+        for name in ("ranges", "stamps", "poses", "odometry_start", "odometry_end"):
             value = getattr(self, name)
-            if value is not None and value.shape[0] != m:
-                raise InvalidArgumentError(f"{name}: {value.shape[0]} rows for {m} scans")
+            # Float arrays stay as they are (a reader's float32 ranges are not copied).
+            floats = isinstance(value, np.ndarray) and value.dtype.kind == "f"
+            if not floats and (value is not None or name == "ranges"):
+                object.__setattr__(self, name, as_float_array(name, value))
+        if self.ranges.ndim != 2:
+            raise ShapeError(f"ranges: shape {self.ranges.shape}; expected (scans, beams)")
+        for name in ("angle_min", "angle_increment", "range_min", "range_max"):
+            object.__setattr__(self, name, real(name, getattr(self, name)))
+        _check_geometry(self.angle_min, self.angle_increment, self.range_min, self.range_max)
+        m = self.ranges.shape[0]
+        for name, width in (
+            ("stamps", None),
+            ("poses", 3),
+            ("odometry_start", 3),
+            ("odometry_end", 3),
+        ):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if value.ndim != (1 if width is None else 2) or value.shape[0] != m:
+                raise ShapeError(f"{name}: shape {value.shape} for {m} scans")
+            if width is not None and value.shape[1] != width:
+                raise ShapeError(f"{name}: shape {value.shape}; expected ({m}, {width})")
 
     def __len__(self) -> int:
         return int(self.ranges.shape[0])
@@ -213,6 +246,9 @@ class ScanLog:
 
     def scan(self, index: int) -> LaserScan:
         """Scan ``index`` as a :class:`LaserScan`."""
+        index = count("index", index, minimum=-len(self))
+        if index >= len(self):
+            raise InvalidArgumentError(f"index: {index}; the log has {len(self)} scans")
         return LaserScan(
             ranges=self.ranges[index],
             angle_min=self.angle_min,
@@ -267,7 +303,15 @@ class ScanLog:
 
     def select(self, indices: Sequence[int] | np.ndarray | slice) -> ScanLog:
         """The log restricted to some scans (in the given order)."""
-        pick = np.arange(len(self))[indices]
+        try:
+            pick = np.arange(len(self))[indices]
+            if pick.ndim != 1:
+                raise IndexError("one index; expected a sequence of them")
+        except (IndexError, TypeError, ValueError) as exc:
+            raise InvalidArgumentError(
+                f"indices: expected integer indices below {len(self)}, a boolean mask or a slice"
+                f" ({exc})"
+            ) from None
 
         def take(a: np.ndarray | None) -> np.ndarray | None:
             return None if a is None else a[pick]

@@ -5,7 +5,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, P
 use pyo3::prelude::*;
 use sensormodels::models::beam::{self, em, table, BeamSkip, Density, MaxRange};
 
-use crate::errors::{pose, run};
+use crate::errors::{pose, run, run_long};
 use crate::raycast::RayCaster;
 
 /// The beam model's parameters, validated once when built; see `sensormodels.BeamParams`.
@@ -73,7 +73,7 @@ fn beam_logpdf<'py>(
     z_exp: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let (a, b, p) = (z.as_slice()?, z_exp.as_slice()?, &params.inner);
-    let out = run(py, || {
+    let out = run_long(py, a.len(), || {
         let mut out = vec![0.0; a.len()];
         beam::logpdf_many(p, a, b, &mut out)?;
         Ok(out)
@@ -90,7 +90,7 @@ fn beam_log_components<'py>(
     z_exp: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let (a, b, p) = (z.as_slice()?, z_exp.as_slice()?, &params.inner);
-    let out = run(py, || {
+    let out = run_long(py, a.len(), || {
         let mut out = vec![0.0; 4 * a.len()];
         beam::log_components_many(p, a, b, &mut out)?;
         Ok(out)
@@ -111,7 +111,7 @@ fn beam_em<'py>(
     accelerate: bool,
 ) -> PyResult<(Params, usize, bool, Vec<f64>)> {
     let (a, b, p) = (z.as_slice()?, z_exp.as_slice()?, start.inner);
-    let fit = run(py, || {
+    let fit = run_long(py, a.len().saturating_mul(max_iterations), || {
         em::fit(a, b, p, max_iterations, tolerance, accelerate)
     })?;
     let params = Params { inner: fit.params };
@@ -134,7 +134,8 @@ impl BeamTable {
         memory_limit: u64,
     ) -> PyResult<Self> {
         let p = &params.inner;
-        let table = run(py, || table::BeamTable::new(p, delta, memory_limit))?;
+        let cells = (p.max_range / delta).powi(2) as usize;
+        let table = run_long(py, cells, || table::BeamTable::new(p, delta, memory_limit))?;
         Ok(BeamTable { table })
     }
 
@@ -181,7 +182,7 @@ fn beam_scan_log_likelihood<'py>(
         threshold,
         error_threshold,
     });
-    let (out, used) = run(py, || {
+    let (out, used) = run_long(py, p.len() / 3 * a.len(), || {
         let mut out = vec![0.0; p.len() / 3];
         let mount = pose(sensor_pose);
         let used = beam::scan_log_likelihood(density, cast, p, mount, a, r, skip, &mut out)?;

@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use sensormodels::grid::GridSpec;
 use sensormodels::mapping::{self, InverseSensorModel, ScanBatch};
 
-use crate::errors::{pose, run};
+use crate::errors::{pose, run, run_long};
 use crate::options;
 
 /// The core's occupancy grid of cell states (0 free, 1 occupied, 2 unknown), rows from the bottom.
@@ -98,7 +98,7 @@ fn accumulate_scans<'py>(
         range_max: model[3],
         clear_range: model[4],
     };
-    let c = run(py, || {
+    let c = run_long(py, batch.ranges.len(), || {
         let spec = GridSpec::new(width, height, resolution, origin[0], origin[1])?;
         mapping::accumulate_scans(cells, &spec, &batch, &model)
     })?;

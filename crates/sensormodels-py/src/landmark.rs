@@ -6,7 +6,7 @@ use numpy::{
 use pyo3::prelude::*;
 use sensormodels::models::landmark::{self, Features, LandmarkNoise};
 
-use crate::errors::{pose, run};
+use crate::errors::{pose, run_long};
 
 /// Log-likelihoods of features (M, 4) against landmarks (L, 3) from poses (N, 3): (N, 1) sums,
 /// or (N, M) per feature.
@@ -42,7 +42,7 @@ fn landmark_log_likelihood<'py>(
         values: f,
         covariance: cov,
     };
-    let out = run(py, || {
+    let out = run_long(py, n.saturating_mul(m), || {
         let mut out = vec![0.0; n * width];
         landmark::log_likelihood(
             &noise,

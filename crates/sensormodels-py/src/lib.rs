@@ -21,6 +21,7 @@ use pyo3::prelude::*;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    errors::record_main_thread(m.py())?;
     grid::register(m)?;
     features::register(m)?;
     landmark::register(m)?;

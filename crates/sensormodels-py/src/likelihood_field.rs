@@ -5,7 +5,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, P
 use pyo3::prelude::*;
 use sensormodels::models::likelihood_field::{self as lf, FieldParams};
 
-use crate::errors::{pose, run};
+use crate::errors::{pose, run, run_long};
 use crate::grid::Grid;
 use crate::options;
 
@@ -56,7 +56,7 @@ impl LikelihoodField {
         off_map: &str,
     ) -> PyResult<Self> {
         let (grid, params) = (&grid.inner, params.inner);
-        let field = run(py, || {
+        let field = run_long(py, grid.spec().len(), || {
             let unknown = options::unknown_space(unknown)?;
             let off_map = options::off_map_points(off_map)?;
             lf::LikelihoodField::new(grid, params, unknown, off_map)
@@ -87,10 +87,10 @@ impl LikelihoodField {
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, usize)> {
         let (p, a, r) = (poses.as_slice()?, angles.as_slice()?, ranges.as_slice()?);
         let field = &self.field;
-        let (out, used) = run(py, || {
+        let (out, used) = run_long(py, p.len() / 3 * a.len(), || {
             let points = field.scan_points(a, r)?;
             let mut out = vec![0.0; p.len() / 3];
-            field.score(&points, p, pose(sensor_pose), &mut out);
+            field.score(&points, p, pose(sensor_pose), &mut out)?;
             Ok((out, points.len()))
         })?;
         Ok((out.into_pyarray(py), used))
@@ -107,10 +107,10 @@ impl LikelihoodField {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let (p, x, y) = (poses.as_slice()?, xs.as_slice()?, ys.as_slice()?);
         let field = &self.field;
-        let out = run(py, || {
+        let out = run_long(py, p.len() / 3 * x.len(), || {
             let points = field.points(x, y)?;
             let mut out = vec![0.0; p.len() / 3];
-            field.score(&points, p, pose(sensor_pose), &mut out);
+            field.score(&points, p, pose(sensor_pose), &mut out)?;
             Ok(out)
         })?;
         Ok(out.into_pyarray(py))
@@ -145,7 +145,7 @@ impl LikelihoodField {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let (p, a, r) = (poses.as_slice()?, angles.as_slice()?, ranges.as_slice()?);
         let field = &self.field;
-        let out = run(py, || {
+        let out = run_long(py, p.len() / 3 * a.len().min(max_beams), || {
             let mut out = vec![0.0; p.len() / 3];
             lf::nav2::nav2_weights(field, p, pose(sensor_pose), a, r, max_beams, &mut out)?;
             Ok(out)

@@ -6,7 +6,7 @@ use pyo3::prelude::*;
 use sensormodels::grid::GridSpec;
 use sensormodels::models::map_matching;
 
-use crate::errors::run;
+use crate::errors::run_long;
 
 /// Correlations and overlapping cell counts (N, 2) of local cells (K, 3) with the global probabilities (H, W) at poses (N, 3).
 #[pyfunction]
@@ -21,7 +21,7 @@ fn map_correlations<'py>(
     let (h, w) = (global_map.shape()[0], global_map.shape()[1]);
     let (g, l, p) = (global_map.as_slice()?, local.as_slice()?, poses.as_slice()?);
     let n = poses.shape()[0];
-    let out = run(py, || {
+    let out = run_long(py, n.saturating_mul(l.len() / 3), || {
         let spec = GridSpec::new(w, h, resolution, origin[0], origin[1])?;
         let mut out = vec![0.0; 2 * n];
         map_matching::correlations(g, &spec, l, p, &mut out)?;

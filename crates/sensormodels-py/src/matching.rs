@@ -6,7 +6,7 @@ use pyo3::prelude::*;
 use sensormodels::matching::{self, correlative};
 use sensormodels::{Error, Pose2};
 
-use crate::errors::{pose, run};
+use crate::errors::{pose, run, run_long};
 use crate::likelihood_field::LikelihoodField;
 
 /// A scan matcher on one likelihood field: the max-pooled stack built once.
@@ -72,7 +72,10 @@ impl ScanMatcher {
             exhaustive,
             iterations,
         };
-        let m = run(py, || {
+        // Beams times the exhaustive search's candidates: an upper bound on branch and bound's.
+        let side = 2.0 * window[0] / field.spec().resolution + 1.0;
+        let candidates = (2.0 * window[1] / window[2] + 1.0) * side * side;
+        let m = run_long(py, (a.len() as f64 * candidates) as usize, || {
             let points = field.scan_points(a, r)?;
             matching::match_scan(
                 field,

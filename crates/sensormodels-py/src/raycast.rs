@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use sensormodels::raycast::{self, bresenham, cddt, exact, lut, marching, Obstacles, RayCast};
 use sensormodels::Error;
 
-use crate::errors::{pose, run};
+use crate::errors::{pose, run, run_long};
 use crate::grid::Grid;
 use crate::options;
 
@@ -31,7 +31,7 @@ fn distance_transform<'py>(
     unknown: &str,
 ) -> PyResult<Bound<'py, PyArray2<f32>>> {
     let (spec, grid) = (*grid.inner.spec(), &grid.inner);
-    let dist = run(py, || {
+    let dist = run_long(py, spec.len(), || {
         let obs = obstacles(grid, 1.0, unknown, "max_range")?;
         let mut d =
             sensormodels::distance::distance_transform(obs.blocked(), spec.width, spec.height);
@@ -100,7 +100,8 @@ impl RayCaster {
         memory_limit: u64,
     ) -> PyResult<Self> {
         let grid = &grid.inner;
-        let caster = run(py, || {
+        let work = grid.spec().len().saturating_mul(theta_bins.max(1));
+        let caster = run_long(py, work, || {
             build(
                 obstacles(grid, max_range, unknown, off_map)?,
                 method,
@@ -146,7 +147,7 @@ impl RayCaster {
         let (n, k) = (poses.shape()[0], angles.len());
         let (p, a) = (poses.as_slice()?, angles.as_slice()?);
         let caster = self.caster();
-        let out = run(py, || {
+        let out = run_long(py, n.saturating_mul(k), || {
             let mut out = vec![0.0; n * k];
             raycast::cast_poses(caster, p, a, pose(sensor_pose), &mut out)?;
             Ok(out)
@@ -162,7 +163,7 @@ impl RayCaster {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let r = rays.as_slice()?;
         let caster = self.caster();
-        let out = run(py, || {
+        let out = run_long(py, r.len() / 3, || {
             let mut out = vec![0.0; r.len() / 3];
             raycast::cast_rays(caster, r, &mut out)?;
             Ok(out)

@@ -10,9 +10,13 @@ use sensormodels::raycast::{Obstacles, RayCast};
 use sensormodels::sonar::{self, cone, inverse, table};
 
 use crate::beam::{BeamTable, Params};
-use crate::errors::run;
+use crate::errors::run_long;
 use crate::grid::Grid;
 use crate::options;
+
+/// A cone's cast (or inverse update) counted as this many items of work (rays, cells) for
+/// [`run_long`]: it visits the cells of its wedge, tens to hundreds at common openings.
+const CONE_COST: usize = 100;
 
 /// The sonar cone on one grid, exact or as a table; see `sensormodels.SonarCone`.
 #[pyclass(frozen, module = "sensormodels._core")]
@@ -32,7 +36,7 @@ impl Cone {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (m, r) = (rays.shape()[0], rays.as_slice()?);
         let cone = &self.exact;
-        let out = run(py, || {
+        let out = run_long(py, m.saturating_mul(CONE_COST), || {
             let mut out = vec![0.0; width * m];
             f(cone, r, &mut out)?;
             Ok(out)
@@ -67,7 +71,11 @@ impl Cone {
         memory_limit: u64,
     ) -> PyResult<Self> {
         let grid = &grid.inner;
-        let (exact, table) = run(py, || {
+        let work = grid
+            .spec()
+            .len()
+            .saturating_mul(theta_bins.saturating_mul(CONE_COST));
+        let (exact, table) = run_long(py, work, || {
             let obs = Obstacles::new(
                 grid,
                 max_range,
@@ -95,7 +103,7 @@ impl Cone {
         let (n, k) = (poses.shape()[0], mounts.shape()[0]);
         let (p, m) = (poses.as_slice()?, mounts.as_slice()?);
         let cone = self.caster();
-        let out = run(py, || {
+        let out = run_long(py, n.saturating_mul(k).saturating_mul(CONE_COST), || {
             let mut out = vec![0.0; n * k];
             sonar::cast_ring(cone, p, m, &mut out)?;
             Ok(out)
@@ -146,7 +154,7 @@ fn sonar_log_likelihood<'py>(
         None => Density::Exact(&params.inner),
     };
     let cast = cone.caster();
-    let out = run(py, || {
+    let out = run_long(py, r.len().saturating_mul(p.len() / 3 * CONE_COST), || {
         let mut out = vec![0.0; p.len() / 3];
         sonar::ring_log_likelihood(density, cast, p, m, r, &mut out)?;
         Ok(out)
@@ -177,7 +185,7 @@ fn accumulate_cones<'py>(
         beta: model[3],
         z_max: model[4],
     };
-    let c = run(py, || {
+    let c = run_long(py, r.len().saturating_mul(CONE_COST), || {
         let spec =
             sensormodels::grid::GridSpec::new(width, height, resolution, origin[0], origin[1])?;
         inverse::accumulate_cones(cells, &spec, s, r, &model)

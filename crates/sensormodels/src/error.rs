@@ -22,6 +22,9 @@ pub enum Error {
         /// How many were given.
         got: usize,
     },
+    /// The caller raised the call's interrupt flag (Ctrl-C; see [`crate::interrupt`]).
+    #[error("interrupted")]
+    Interrupted,
 }
 
 /// Result with the core's [`Error`].

@@ -13,6 +13,7 @@ pub mod error;
 pub mod features;
 pub mod geometry;
 pub mod grid;
+pub mod interrupt;
 pub mod mapping;
 pub mod matching;
 pub mod models;

@@ -16,6 +16,7 @@ use rayon::prelude::*;
 use crate::error::{check_finite, check_len, Error, Result};
 use crate::geometry::{check_poses, Pose2};
 use crate::grid::GridSpec;
+use crate::interrupt::Interrupt;
 use crate::raycast::traversal::Traversal;
 
 /// The inverse range sensor model's parameters and the scans' validity limits.
@@ -120,6 +121,7 @@ pub fn accumulate_scans(
         return Ok(MappingCounts::default());
     }
     let chunk = m.div_ceil(rayon::current_num_threads().max(1));
+    let stop = Interrupt::current();
     let partials: Vec<(Vec<f32>, MappingCounts)> = (0..m)
         .step_by(chunk)
         .collect::<Vec<_>>()
@@ -128,11 +130,12 @@ pub fn accumulate_scans(
             let mut local = vec![0.0f32; spec.len()];
             let mut counts = MappingCounts::default();
             for s in first..(first + chunk).min(m) {
+                stop.check()?;
                 counts = counts.add(integrate_scan(&mut local, spec, batch, s, model));
             }
-            (local, counts)
+            Ok((local, counts))
         })
-        .collect();
+        .collect::<Result<_>>()?;
     let mut total = MappingCounts::default();
     for (local, counts) in partials {
         log_odds.iter_mut().zip(&local).for_each(|(l, d)| *l += d);

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .._validation import as_path
 from ..errors import InvalidArgumentError
 from ..scan import ScanLog
 
@@ -18,7 +19,7 @@ def read_log(path: str | Path, **options: object) -> ScanLog:
     ``options`` go to :func:`sensormodels.io.carmen.read_carmen` or
     :func:`sensormodels.io.bag.read_bag`.
     """
-    path = Path(path)
+    path = as_path("path", path)
     if not path.exists():
         raise FileNotFoundError(f"{path}: log not found")
     if path.is_dir() or path.suffix in (".bag", ".db3", ".mcap"):

@@ -27,7 +27,7 @@ import numpy as np
 import yaml
 from PIL import Image
 
-from .._validation import count
+from .._validation import as_path, count
 from ..errors import FileFormatError, InvalidArgumentError
 from ..memory import memory_limit as budget
 from .files import atomic
@@ -68,7 +68,7 @@ def read_map(path: str | Path, max_pixels: int | None = None) -> MapFile:
         The yaml lacks a required key or has a bad value (the message gives file and line), or
         the image cannot be decoded (truncated, unknown format).
     """
-    path = Path(path)
+    path = as_path("path", path)
     meta, lines = _read_yaml(path)
     resolution = _number(path, meta, lines, "resolution")
     if not (np.isfinite(resolution) and resolution > 0):

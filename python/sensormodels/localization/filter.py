@@ -18,7 +18,7 @@ import numpy.typing as npt
 from scipy.special import logsumexp
 
 from .. import _core, presets
-from .._validation import as_pose, count, positive
+from .._validation import as_float_array, as_pose, count, generator, positive, real
 from ..errors import InvalidArgumentError
 from ..geometry import wrap_angle
 from ..grid import CellState, OccupancyGrid
@@ -35,7 +35,7 @@ def low_variance_resample(
     weights. Each particle is drawn M w_i times in expectation, with less variance than M
     independent draws."""
     w = np.ascontiguousarray(weights, dtype=float)
-    offset = float(np.random.default_rng(rng).uniform())
+    offset = float(generator("rng", rng).uniform())
     out: np.ndarray = _core.low_variance_resample(w, offset, int(count or w.size))
     return out
 
@@ -92,6 +92,7 @@ class MonteCarloLocalization:
         n_particles = count("n_particles", n_particles)
         max_beams = None if max_beams is None else count("max_beams", max_beams)
         tempering = positive("tempering", tempering)
+        resample_threshold = real("resample_threshold", resample_threshold)
         if not 0.0 <= resample_threshold <= 1.0:
             raise InvalidArgumentError(
                 f"resample_threshold: {resample_threshold}; expected a fraction in [0, 1]"
@@ -105,7 +106,7 @@ class MonteCarloLocalization:
         self.resample_threshold, self.kld, self.min_ess = float(resample_threshold), kld, min_ess
         self.recovery = AugmentedMCL(*recovery) if isinstance(recovery, tuple) else recovery
         self.relocalize = relocalize
-        self.rng = np.random.default_rng(rng)
+        self.rng = generator("rng", rng)
         self.fits: list[float] = []
         #: log p(z_1:t) as the filter estimates it: the sum over updates of the log of the
         #: weighted mean likelihood (of the tempered likelihood, where tempering is set).
@@ -145,7 +146,7 @@ class MonteCarloLocalization:
     def initialize(self, pose: npt.ArrayLike, covariance: npt.ArrayLike) -> None:
         """Particles drawn from a Gaussian around ``pose`` (tracking)."""
         mean = as_pose("pose", pose)
-        cov = np.asarray(covariance, dtype=float)
+        cov = as_float_array("covariance", covariance)
         if cov.shape != (3, 3):
             raise InvalidArgumentError(f"covariance: expected (3, 3), got {cov.shape}")
         self.particles = self.rng.multivariate_normal(mean, cov, self.n)
@@ -157,7 +158,7 @@ class MonteCarloLocalization:
         """Move every particle with the motion model's noise: by the odometry ``motion``
         (dx, dy, dtheta) in the robot frame, or, with the velocity model, by the control
         (v, w, dt). A NaN motion (no odometry for this step) is an error."""
-        m = np.asarray(motion, dtype=float)
+        m = as_float_array("motion", motion)
         if m.shape != (3,) or not np.isfinite(m).all():
             what = getattr(self.motion_model, "control", "(dx, dy, dtheta)")
             raise InvalidArgumentError(f"motion: {m}; expected a finite {what}")

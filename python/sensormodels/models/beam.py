@@ -47,8 +47,17 @@ import numpy.typing as npt
 from scipy import optimize, special
 
 from .. import _core, presets
-from .._validation import as_float_array, as_poses, as_vector, count, positive
-from ..errors import InvalidArgumentError
+from .._validation import (
+    as_float_array,
+    as_poses,
+    as_vector,
+    choice,
+    count,
+    generator,
+    positive,
+    real,
+)
+from ..errors import InvalidArgumentError, ShapeError
 from ..fit import FitResult
 from ..grid import OccupancyGrid
 from ..memory import memory_limit as budget
@@ -83,7 +92,11 @@ def _table(params: BeamParams, delta: float, memory_limit: int) -> _core.BeamTab
 
 def _paired(z: npt.ArrayLike, z_exp: npt.ArrayLike) -> tuple[Array, Array, tuple[int, ...]]:
     """Readings and expected ranges broadcast together, flat and contiguous, and their shape."""
-    a, b = np.broadcast_arrays(as_float_array("z", z), as_float_array("z_exp", z_exp))
+    a, b = as_float_array("z", z), as_float_array("z_exp", z_exp)
+    try:
+        a, b = np.broadcast_arrays(a, b)
+    except ValueError:
+        raise ShapeError(f"z, z_exp: shapes {a.shape} and {b.shape} do not broadcast") from None
     return np.ascontiguousarray(a.ravel()), np.ascontiguousarray(b.ravel()), a.shape
 
 
@@ -126,15 +139,15 @@ class BeamParams:
     """The core's validated copy, which every call into the core takes."""
 
     def __post_init__(self, normalize: bool) -> None:
-        weights = [float(getattr(self, n)) for n in WEIGHTS]
+        weights = [real(n, getattr(self, n)) for n in WEIGHTS]
         if normalize and all(np.isfinite(weights)) and min(weights) >= 0 and sum(weights) > 0:
             weights = [w / sum(weights) for w in weights]
         for name, w in zip(WEIGHTS, weights, strict=True):
             object.__setattr__(self, name, w)
         for name in ("sigma_hit", "lambda_short", "max_range"):
-            object.__setattr__(self, name, float(getattr(self, name)))
+            object.__setattr__(self, name, real(name, getattr(self, name)))
         if self.z_small is not None:
-            object.__setattr__(self, "z_small", float(self.z_small))
+            object.__setattr__(self, "z_small", real("z_small", self.z_small))
         z_hit, z_short, z_max, z_rand = weights
         core = _core.BeamParams(
             z_hit,
@@ -188,12 +201,12 @@ class BeamParams:
         lambda_short * delta / 2 from the short part, with p_max's z_small edge off by up to
         delta / 2.
         """
-        step = self.sigma_hit / 4 if delta is None else float(delta)
+        step = self.sigma_hit / 4 if delta is None else positive("delta", delta)
         return _table(self, step, budget(memory_limit))
 
     def sample(self, z_exp: npt.ArrayLike, rng: np.random.Generator | int | None = None) -> Array:
         """Readings drawn from the mixture for each expected range (same shape as ``z_exp``)."""
-        rng = np.random.default_rng(rng)
+        rng = generator("rng", rng)
         e = np.clip(as_float_array("z_exp", z_exp), 0.0, self.max_range)
         flat = e.ravel()
         cause = rng.choice(4, size=flat.shape, p=self.weights)
@@ -361,8 +374,7 @@ class BeamModel(RangeModel):
             raise InvalidArgumentError(f"params: expected BeamParams, got {type(params).__name__}")
         if not isinstance(caster, RayCaster):
             raise InvalidArgumentError(f"caster: expected a RayCaster, got {type(caster).__name__}")
-        if density not in ("exact", "table"):
-            raise InvalidArgumentError(f"density: {density!r}; expected 'exact' or 'table'")
+        choice("density", density, ("exact", "table"))
         self.params = params
         self.caster = caster
         self._table = params.table(table_delta) if density == "table" else None

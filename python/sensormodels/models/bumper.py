@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .._validation import as_float_array
+from .._validation import as_float_array, generator, positive, real
 from ..errors import InvalidArgumentError, ShapeError
 from ..fit import FitResult
 from ..geometry import compose
@@ -27,7 +27,7 @@ from .contract import Array, PartsModel
 
 
 def _rate(name: str, v: float) -> float:
-    v = float(v)
+    v = real(name, v)
     if not (np.isfinite(v) and 0.0 < v < 1.0):
         raise InvalidArgumentError(f"{name}: {v}; expected a probability in (0, 1)")
     return v
@@ -54,7 +54,7 @@ class BumperParams:
         self, touching: npt.ArrayLike, rng: np.random.Generator | int | None = None
     ) -> npt.NDArray[np.bool_]:
         """Switch states for true contacts."""
-        rng = np.random.default_rng(rng)
+        rng = generator("rng", rng)
         t = np.asarray(touching, bool)
         p_on = np.where(t, 1 - self.false_negative, self.false_positive)
         return rng.uniform(size=t.shape) < p_on
@@ -88,9 +88,12 @@ class Footprint:
     ) -> Footprint:
         """Segments of a round robot: each arc (from, to) radians, sampled every ``spacing``
         metres at ``radius + margin`` (default: a front bumper of two 60-degree halves)."""
-        r = float(radius) + float(margin)
-        if not r > 0:
-            raise InvalidArgumentError(f"radius: {radius}; expected a positive radius")
+        r = positive("radius", radius) + real("margin", margin)
+        if not (np.isfinite(r) and r > 0):
+            raise InvalidArgumentError(f"radius + margin: {r}; expected a positive radius")
+        spacing = positive("spacing", spacing)
+        if spacing < r * 1e-6:
+            raise InvalidArgumentError(f"spacing: {spacing} m; expected 1e-6 of the radius or more")
         segments = []
         for lo, hi in arcs:
             n = max(2, int(np.ceil(abs(hi - lo) * r / spacing)) + 1)

@@ -22,7 +22,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import optimize, special
 
-from .._validation import as_vector, positive
+from .._validation import as_vector, generator, positive, real, same_shape
 from ..errors import InvalidArgumentError
 from ..fit import FitResult
 from ..geometry import wrap_angle
@@ -30,7 +30,7 @@ from .contract import Array, PartsModel
 
 
 def _weight(name: str, w: float) -> float:
-    w = float(w)
+    w = real(name, w)
     if not (np.isfinite(w) and 0.0 <= w < 1.0):
         raise InvalidArgumentError(f"{name}: {w}; expected a weight in [0, 1)")
     return w
@@ -68,7 +68,7 @@ class CompassParams:
 
     def sample(self, heading: npt.ArrayLike, rng: np.random.Generator | int | None = None) -> Array:
         """Readings for each true heading."""
-        rng = np.random.default_rng(rng)
+        rng = generator("rng", rng)
         h = np.asarray(heading, float)
         hit = h + self.offset + rng.vonmises(0.0, self.kappa, h.shape)
         out = np.where(
@@ -85,7 +85,9 @@ class CompassParams:
         tolerance: float = 1e-10,
     ) -> FitResult[CompassParams]:
         """EM fit to readings ``phi`` and true headings (see the module notes)."""
-        x = wrap_angle(as_vector("phi", phi) - as_vector("heading", heading))
+        phi_, heading_ = as_vector("phi", phi), as_vector("heading", heading)
+        same_shape("phi, heading", phi_, heading_)
+        x = wrap_angle(phi_ - heading_)
         params, trace = cls(kappa=10.0, z_outlier=0.1, offset=0.0), []
         for _ in range(int(max_iterations)):
             hit = np.log1p(-params.z_outlier) + log_von_mises(x - params.offset, params.kappa)

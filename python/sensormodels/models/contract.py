@@ -24,7 +24,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 import numpy.typing as npt
 
-from .._validation import as_float_array, as_pose, as_poses
+from .._validation import as_float_array, as_pose, as_poses, real
 from ..errors import InvalidArgumentError
 from ..scan import LaserScan, spread
 
@@ -64,7 +64,7 @@ class Beams:
 
 def check_tempering(tempering: float) -> float:
     """``tempering`` as a float, or an error unless it is a positive finite exponent."""
-    t = float(tempering)
+    t = real("tempering", tempering)
     if not (np.isfinite(t) and t > 0):
         raise InvalidArgumentError(f"tempering: {tempering}; expected a positive exponent")
     return t
@@ -88,7 +88,8 @@ class ContractModel(ABC):
         p = as_poses("poses", poses, finite=False)
         mount = as_pose("sensor_pose", sensor_pose)
         values = self._evaluate(measurement, p, mount, max_beams)
-        return values * t if t != 1.0 else values
+        with np.errstate(over="ignore"):  # a huge exponent takes log p to -inf: its limit
+            return values * t if t != 1.0 else values
 
     @abstractmethod
     def _evaluate(

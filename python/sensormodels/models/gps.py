@@ -17,13 +17,15 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .._validation import as_float_array, positive
+from .._validation import as_float_array, generator, positive, real, same_shape
 from ..errors import InvalidArgumentError, ShapeError
 from ..fit import FitResult
 from .contract import Array, PartsModel
 
 WGS84_A = 6_378_137.0  # m, semi-major axis
 WGS84_F = 1 / 298.257223563
+#: An outlier disc wider than the Earth means nothing (and its area overflows past 1e154 m).
+EARTH_RADIUS = WGS84_A
 
 
 def to_local(lat: npt.ArrayLike, lon: npt.ArrayLike, origin: tuple[float, float]) -> Array:
@@ -31,13 +33,22 @@ def to_local(lat: npt.ArrayLike, lon: npt.ArrayLike, origin: tuple[float, float]
     ellipsoid's meridian and prime-vertical radii of curvature at the origin (a local tangent
     plane; its error grows with the square of the distance, about 1 cm at 1 km from origin
     at mid latitudes)."""
-    lat0, lon0 = np.radians(origin[0]), np.radians(origin[1])
+    o = as_float_array("origin", origin)
+    if o.shape != (2,) or not (np.isfinite(o).all() and abs(o[0]) <= 90):
+        raise InvalidArgumentError(f"origin: {origin!r}; expected (lat, lon) in degrees")
+    lat0, lon0 = np.radians(o[0]), np.radians(o[1])
     e2 = WGS84_F * (2 - WGS84_F)
     w = 1 - e2 * np.sin(lat0) ** 2
     meridian = WGS84_A * (1 - e2) / w**1.5
     prime = WGS84_A / np.sqrt(w)
-    dlat = np.radians(as_float_array("lat", lat)) - lat0
-    dlon = np.radians(as_float_array("lon", lon)) - lon0
+    lat_ = as_float_array("lat", lat).reshape(np.shape(lat))
+    lon_ = as_float_array("lon", lon).reshape(np.shape(lon))
+    for name, v, most in (("lat", lat_, 90.0), ("lon", lon_, 360.0)):
+        if (np.abs(v[np.isfinite(v)]) > most).any():
+            raise InvalidArgumentError(f"{name}: expected degrees within +-{most:g}")
+    if lat_.shape != lon_.shape:
+        raise ShapeError(f"lat, lon: shapes {lat_.shape} and {lon_.shape}; expected the same")
+    dlat, dlon = np.radians(lat_) - lat0, np.radians(lon_) - lon0
     return np.stack([dlon * prime * np.cos(lat0), dlat * meridian], axis=-1)
 
 
@@ -52,15 +63,18 @@ class GpsParams:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "sigma", positive("sigma", self.sigma))
-        object.__setattr__(self, "outlier_radius", positive("outlier_radius", self.outlier_radius))
-        w = float(self.z_outlier)
+        radius = positive("outlier_radius", self.outlier_radius)
+        if radius > EARTH_RADIUS:
+            raise InvalidArgumentError(f"outlier_radius: {radius} m; expected at most 6378 km")
+        object.__setattr__(self, "outlier_radius", radius)
+        w = real("z_outlier", self.z_outlier)
         if not (np.isfinite(w) and 0.0 <= w < 1.0):
             raise InvalidArgumentError(f"z_outlier: {w}; expected a weight in [0, 1)")
         object.__setattr__(self, "z_outlier", w)
 
     def logpdf(self, residual: npt.ArrayLike) -> Array:
         """log p of fixes ``residual`` ``(..., 2)`` metres from the antenna."""
-        r2 = (np.asarray(residual, float) ** 2).sum(axis=-1)
+        r2 = (as_float_array("residual", residual) ** 2).sum(axis=-1)
         s2 = self.sigma**2
         hit = np.log1p(-self.z_outlier) - np.log(2 * np.pi * s2) - r2 / (2 * s2)
         if self.z_outlier == 0:
@@ -71,7 +85,7 @@ class GpsParams:
 
     def sample(self, antenna: npt.ArrayLike, rng: np.random.Generator | int | None = None) -> Array:
         """Fixes ``(..., 2)`` for antenna positions ``(..., 2)``."""
-        rng = np.random.default_rng(rng)
+        rng = generator("rng", rng)
         a = np.asarray(antenna, float)
         n = a.shape[:-1]
         hit = a + rng.normal(0.0, self.sigma, a.shape)
@@ -91,11 +105,13 @@ class GpsParams:
     ) -> FitResult[GpsParams]:
         """EM fit of sigma and z_outlier to ``fixes`` and true antenna positions ``(M, 2)``;
         fixes beyond ``outlier_radius`` are dropped and counted in ``skipped``."""
-        res = as_float_array("fixes", fixes) - as_float_array("antenna", antenna)
+        fixes_, antenna_ = as_float_array("fixes", fixes), as_float_array("antenna", antenna)
+        same_shape("fixes, antenna", fixes_, antenna_)
+        res = fixes_ - antenna_
         if res.ndim != 2 or res.shape[1] != 2:
             raise ShapeError(f"fixes: expected (M, 2) positions, got shape {res.shape}")
         r2 = (res**2).sum(axis=1)
-        keep = r2 <= float(outlier_radius) ** 2
+        keep = np.sqrt(r2) <= cls(outlier_radius=outlier_radius).outlier_radius  # checked
         res, r2 = res[keep], r2[keep]
         params, trace = cls(float(np.sqrt(np.median(r2) / 2)) + 1e-9, 0.1, outlier_radius), []
         for _ in range(int(max_iterations)):

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .._validation import as_poses, as_vector, positive
+from .._validation import as_poses, as_vector, generator, positive
 from ..errors import InvalidArgumentError, ShapeError
 from ..fit import FitResult
 from ..geometry import compose
@@ -62,7 +62,7 @@ class IrParams:
 
     def sample(self, d: npt.ArrayLike, rng: np.random.Generator | int | None = None) -> Array:
         """Intensities for ranges ``d``."""
-        rng = np.random.default_rng(rng)
+        rng = generator("rng", rng)
         mean = self.intensity(d)
         return mean + rng.normal(0.0, self.sigma, mean.shape)
 

@@ -36,13 +36,21 @@ import numpy.typing as npt
 from scipy import stats
 
 from .. import _core
-from .._validation import as_float_array, as_poses, as_vector, positive
+from .._validation import as_float_array, as_poses, as_vector, choice, count, generator, positive
 from ..errors import InvalidArgumentError, ShapeError
 from ..fit import FitResult
 from ..geometry import compose, wrap_angle
 from .contract import Array, PartsModel
 
 KINDS = ("range-bearing", "range", "bearing")
+
+
+def _ids(ids: npt.ArrayLike) -> npt.NDArray[np.int64]:
+    """Landmark ids: integers."""
+    a = np.asarray(ids)
+    if a.dtype.kind not in "iu":
+        raise InvalidArgumentError(f"ids: dtype {a.dtype}; expected integer landmark ids")
+    return a.astype(np.int64)
 
 
 @dataclass(frozen=True)
@@ -68,7 +76,7 @@ class LandmarkMap:
         if not np.isfinite(pos).all():
             raise InvalidArgumentError("xy: landmark positions must be finite")
         n = len(pos)
-        ident = np.arange(n) if ids is None else np.asarray(ids, dtype=np.int64)
+        ident = np.arange(n) if ids is None else _ids(ids)
         sig = np.zeros(n) if signatures is None else as_vector("signatures", signatures)
         if ident.shape != (n,) or sig.shape != (n,):
             raise ShapeError(f"ids, signatures: expected {n} of each")
@@ -107,8 +115,7 @@ class LandmarkParams:
     range_bias: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.kind not in KINDS:
-            raise InvalidArgumentError(f"kind: {self.kind!r}; expected one of {KINDS}")
+        choice("kind", self.kind, KINDS)
         object.__setattr__(self, "range_scale", positive("range_scale", self.range_scale))
         if not np.isfinite(self.range_bias):
             raise InvalidArgumentError(f"range_bias: {self.range_bias}; expected a finite number")
@@ -152,6 +159,9 @@ class LandmarkParams:
         ``(M, 3)`` (one pose per feature): the RMS of each factor's residual (bearing wrapped),
         the Gaussians' zero mean kept. With ``calibrate`` the range's scale and bias first, by
         least squares of the ranges on the true distances (their maximum likelihood)."""
+        if not isinstance(landmarks, LandmarkMap):
+            kind_ = type(landmarks).__name__
+            raise InvalidArgumentError(f"landmarks: expected a LandmarkMap, got {kind_}")
         f = as_float_array("measurements", measurements)
         p = as_poses("poses", poses)
         if f.ndim != 2 or f.shape[1] != 4 or len(f) != len(p):
@@ -320,7 +330,7 @@ class LandmarkModel(PartsModel):
     ) -> Array:
         """Measurements ``(N, L, 4)``: every landmark seen from each pose with the model's
         noise (unmeasured columns NaN)."""
-        rng = np.random.default_rng(rng)
+        rng = generator("rng", rng)
         sensors = compose(as_poses("poses", poses), sensor_pose)
         n, rows = len(sensors), np.arange(len(self.landmarks))
         r, phi = predict(self.landmarks, sensors[:, None, :], rows[None, :])
@@ -345,10 +355,11 @@ class LandmarkModel(PartsModel):
         resampled (systematic). Range-bearing features only."""
         if self.params.kind != "range-bearing":
             raise InvalidArgumentError("kind: pose sampling needs range and bearing")
-        rng = np.random.default_rng(rng)
+        rng = generator("rng", rng)
         f = np.atleast_2d(self._features(np.atleast_2d(features)))
         self._core_call(np.ascontiguousarray(f), np.zeros((1, 3)), np.zeros(3), True)  # checks
-        draws = int(n) if len(f) == 1 else 20 * int(n)
+        n = count("n", n)
+        draws = n if len(f) == 1 else 20 * n
         poses = _table_6_5(f[0], self.landmarks.xy[int(f[0, 3])], self.params, draws, rng)
         if len(f) == 1:
             return poses

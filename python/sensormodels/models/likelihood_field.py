@@ -28,7 +28,7 @@ import numpy.typing as npt
 from scipy import optimize, special
 
 from .. import _core, presets
-from .._validation import as_pose, as_poses, as_vector, count, positive
+from .._validation import as_pose, as_poses, as_vector, choice, count, positive, real
 from ..errors import InvalidArgumentError
 from ..fit import FitResult
 from ..grid import OccupancyGrid
@@ -66,13 +66,13 @@ class LikelihoodFieldParams:
     """The core's validated copy, which the field is built from."""
 
     def __post_init__(self, normalize: bool) -> None:
-        w = [float(self.z_hit), float(self.z_rand)]
+        w = [real("z_hit", self.z_hit), real("z_rand", self.z_rand)]
         if normalize and all(np.isfinite(w)) and min(w) >= 0 and sum(w) > 0:
             w = [v / sum(w) for v in w]
         object.__setattr__(self, "z_hit", w[0])
         object.__setattr__(self, "z_rand", w[1])
         for name in ("sigma_hit", "max_range", "max_distance"):
-            object.__setattr__(self, name, float(getattr(self, name)))
+            object.__setattr__(self, name, real(name, getattr(self, name)))
         values = (*w, self.sigma_hit, self.max_range, self.max_distance)
         object.__setattr__(self, "core", _core.FieldParams(*values))
 
@@ -143,8 +143,8 @@ class LikelihoodFieldModel(RangeModel):
             )
         self.grid = grid
         self.params = params
-        self.unknown = unknown
-        self.off_map = off_map
+        self.unknown = choice("unknown", unknown, ("free", "uniform"))
+        self.off_map = choice("off_map", off_map, ("far", "uniform"))
         self._core = _core.LikelihoodField(grid.core, params.core, unknown, off_map)
 
     def __repr__(self) -> str:
@@ -247,16 +247,15 @@ def fit_likelihood_field_em(
     log-likelihood per end point).
     """
     dd = as_vector("d", d)
-    positive("max_distance", max_distance)
+    big = positive("max_distance", max_distance)  # a Python float: big / sigma may be inf
     if dd.size == 0:
         raise InvalidArgumentError("d: no end points to fit")
     if (dd < 0).any():
         raise InvalidArgumentError("d: distances must be >= 0")
-    dd = np.minimum(dd, max_distance)
-    big = max_distance
+    dd = np.minimum(dd, big)
 
     def log_half_normal(sigma: float) -> np.ndarray:
-        mass = 2 * special.ndtr(big / sigma) - 1
+        mass = 2 * special.ndtr(big / float(sigma)) - 1
         return np.log(2 / (sigma * np.sqrt(2 * np.pi)) / mass) - 0.5 * (dd / sigma) ** 2
 
     w_hit, sigma = 0.5, float(sigma_start)

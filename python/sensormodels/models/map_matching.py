@@ -25,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _core
-from .._validation import as_float_array, positive
+from .._validation import as_float_array, as_pose, as_poses, positive
 from ..errors import InvalidArgumentError, ShapeError
 from ..geometry import compose, relative
 from ..grid import CellState, OccupancyGrid
@@ -57,7 +57,9 @@ class LocalMap:
         """The map of ``scans`` taken at robot ``poses`` (odometry will do: only their motion
         relative to the last matters), in the frame of the last pose; ``mapping`` goes to
         :func:`sensormodels.build_map`."""
-        p = np.asarray(poses, dtype=float)
+        if not isinstance(scans, ScanLog):
+            raise InvalidArgumentError(f"scans: expected a ScanLog, got {type(scans).__name__}")
+        p = as_poses("poses", poses, finite=True)
         if p.shape != (len(scans), 3):
             raise ShapeError(f"poses: shape {p.shape}; expected ({len(scans)}, 3)")
         relative_poses = relative(np.broadcast_to(p[-1], p.shape), p)
@@ -70,12 +72,18 @@ class LocalMap:
     def cut(cls, grid: OccupancyGrid, pose: npt.ArrayLike, size: float) -> LocalMap:
         """The square of side ``size`` m of ``grid`` around ``pose``, in its frame (a local map
         the global map itself would give: the tests' and the global search's exact case)."""
+        if not isinstance(grid, OccupancyGrid):
+            kind = type(grid).__name__
+            raise InvalidArgumentError(f"grid: expected an OccupancyGrid, got {kind}")
+        size = positive("size", size)
+        if size > grid.resolution * (grid.width + grid.height):
+            raise InvalidArgumentError(f"size: {size} m; expected at most the map's extent")
         n = max(2, round(size / grid.resolution))
         half = n * grid.resolution / 2
         centres = (np.arange(n) + 0.5) * grid.resolution - half
         gx, gy = np.meshgrid(centres, centres)
         world = compose(
-            np.asarray(pose, dtype=float),
+            as_pose("pose", pose),
             np.column_stack([gx.ravel(), gy.ravel(), np.zeros(n * n)]),
         )
         cells = grid.world_to_cell(world[:, :2])
@@ -136,7 +144,7 @@ class MapMatchingModel(ContractModel):
     def correlation(self, local: LocalMap, poses: npt.ArrayLike) -> tuple[Array, Array]:
         """rho of eq. 6.34 at each pose and the number of cells it was taken over."""
         cells, _ = self._cells(local, None)
-        return self._correlate(cells, np.ascontiguousarray(np.asarray(poses, dtype=float)))
+        return self._correlate(cells, as_poses("poses", poses, finite=False))
 
     def _correlate(self, cells: Array, poses: Array) -> tuple[Array, Array]:
         x0, y0, _ = self.grid.origin
@@ -177,6 +185,10 @@ class MapMatchingModel(ContractModel):
         """The best pose of a coarse grid over the map's free cells (``step`` m, m, rad) and its
         correlation: map matching's global localization, on ``max_cells`` of the local map's
         known cells, evenly spread (None: all; a coarse grid needs no more)."""
+        steps = as_float_array("step", step)
+        if steps.shape != (3,) or not (np.isfinite(steps).all() and (steps > 0).all()):
+            raise InvalidArgumentError(f"step: {step!r}; expected three positive steps (m, m, rad)")
+        step = tuple(steps)
         free = np.argwhere(self.grid.state == 0)
         res, (x0, y0, _) = self.grid.resolution, self.grid.origin
         xy = np.column_stack([x0 + (free[:, 1] + 0.5) * res, y0 + (free[:, 0] + 0.5) * res])

@@ -24,7 +24,7 @@ import numpy.typing as npt
 from scipy import optimize
 
 from .. import _core, presets
-from .._validation import as_pose, as_poses
+from .._validation import as_pose, as_poses, generator, real
 from ..errors import InvalidArgumentError
 from ..fit import FitResult
 
@@ -48,7 +48,7 @@ class OdometryMotionModel:
 
     def __post_init__(self) -> None:
         for k in range(1, 5):
-            object.__setattr__(self, f"alpha{k}", float(getattr(self, f"alpha{k}")))
+            object.__setattr__(self, f"alpha{k}", real(f"alpha{k}", getattr(self, f"alpha{k}")))
         object.__setattr__(
             self, "core", _core.OdometryNoise(self.alpha1, self.alpha2, self.alpha3, self.alpha4)
         )
@@ -65,7 +65,7 @@ class OdometryMotionModel:
     ) -> np.ndarray:
         """Each pose ``(N, 3)`` moved by ``motion`` with its own noise draw; ``rng`` (a seed or
         a numpy Generator) makes the draw reproducible."""
-        gen = np.random.default_rng(rng)
+        gen = generator("rng", rng)
         seed = int(gen.integers(0, 2**63))
         p = as_poses("poses", poses)
         out: np.ndarray = _core.odometry_sample(self.core, p, list(as_pose("motion", motion)), seed)

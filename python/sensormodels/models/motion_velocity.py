@@ -20,7 +20,8 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _core
-from .._validation import as_poses
+from .._validation import as_float_array, as_poses, generator, positive, real
+from ..errors import InvalidArgumentError
 
 
 @dataclass(frozen=True)
@@ -40,7 +41,7 @@ class VelocityMotionModel:
     """The core's validated copy of the alphas, which every call into the core takes."""
 
     def __post_init__(self) -> None:
-        alphas = [float(getattr(self, f"alpha{k}")) for k in range(1, 7)]
+        alphas = [real(f"alpha{k}", getattr(self, f"alpha{k}")) for k in range(1, 7)]
         for k, a in enumerate(alphas, start=1):
             object.__setattr__(self, f"alpha{k}", a)
         object.__setattr__(self, "core", _core.VelocityNoise(alphas))
@@ -54,10 +55,10 @@ class VelocityMotionModel:
     ) -> np.ndarray:
         """Each pose ``(N, 3)`` moved by ``control`` = (v, w) for ``dt`` seconds with its own
         noise draw; ``rng`` (a seed or a numpy Generator) makes the draw reproducible."""
-        seed = int(np.random.default_rng(rng).integers(0, 2**63))
-        v, w = (float(c) for c in control)
+        seed = int(generator("rng", rng).integers(0, 2**63))
+        v, w = _control(control)
         out: np.ndarray = _core.velocity_sample(
-            self.core, as_poses("poses", poses), (v, w), float(dt), seed
+            self.core, as_poses("poses", poses), (v, w), positive("dt", dt), seed
         )
         return out
 
@@ -72,9 +73,13 @@ class VelocityMotionModel:
         self, before: npt.ArrayLike, after: npt.ArrayLike, control: tuple[float, float], dt: float
     ) -> np.ndarray:
         """log p(after | control, before) for paired poses ``(N, 3)``."""
-        v, w = (float(c) for c in control)
+        v, w = _control(control)
         out: np.ndarray = _core.velocity_logpdf(
-            self.core, as_poses("before", before), as_poses("after", after), (v, w), float(dt)
+            self.core,
+            as_poses("before", before),
+            as_poses("after", after),
+            (v, w),
+            positive("dt", dt),
         )
         return out
 
@@ -86,3 +91,11 @@ class VelocityMotionModel:
             as_poses("before", before), as_poses("after", after), float(dt)
         )
         return out
+
+
+def _control(control: npt.ArrayLike) -> tuple[float, float]:
+    """The control (v, w) as two finite floats."""
+    c = as_float_array("control", control)
+    if c.shape != (2,) or not np.isfinite(c).all():
+        raise InvalidArgumentError(f"control: {control!r}; expected (v, w), two finite numbers")
+    return float(c[0]), float(c[1])

@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _core
-from .._validation import as_pose, as_poses
+from .._validation import as_pose, as_poses, choice, real
 from ..errors import InvalidArgumentError
 from ..fit import FitResult
 from ..geometry import compose
@@ -58,14 +58,13 @@ class SonarBeamParams:
             )
         object.__setattr__(self, "opening", check_opening(self.opening))
         if self.critical_angle is not None:
-            c = float(self.critical_angle)
+            c = real("critical_angle", self.critical_angle)
             if not (0 < c <= np.pi / 2):
                 raise InvalidArgumentError(
                     f"critical_angle: {np.degrees(c):.6g} deg; expected an angle in (0, 90] deg"
                 )
             object.__setattr__(self, "critical_angle", c)
-        if self.beyond not in BEYOND:
-            raise InvalidArgumentError(f"beyond: {self.beyond!r}; expected one of {BEYOND}")
+        choice("beyond", self.beyond, BEYOND)
 
     @property
     def max_range(self) -> float:
@@ -168,8 +167,7 @@ class SonarBeamModel(RangeModel):
             )
         if not isinstance(cone, SonarCone):
             raise InvalidArgumentError(f"cone: expected a SonarCone, got {type(cone).__name__}")
-        if density not in ("exact", "table"):
-            raise InvalidArgumentError(f"density: {density!r}; expected 'exact' or 'table'")
+        choice("density", density, ("exact", "table"))
         self.params = params
         self.cone = cone
         self._table = params.mixture.table() if density == "table" else None

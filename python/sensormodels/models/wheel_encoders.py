@@ -22,8 +22,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy import optimize
 
-from .._validation import as_float_array, as_poses, positive
-from ..errors import InvalidArgumentError
+from .._validation import as_float_array, as_pose, as_poses, generator, positive
+from ..errors import InvalidArgumentError, ShapeError
 from ..fit import FitResult
 from ..geometry import compose, relative, wrap_angle
 
@@ -86,8 +86,11 @@ class WheelEncoderModel:
 
     def dead_reckoning(self, ticks: npt.ArrayLike, start: npt.ArrayLike = (0, 0, 0)) -> Array:
         """Poses ``(T + 1, 3)`` integrated from ``start`` over tick steps ``(T, 2)``."""
-        poses = [np.asarray(start, float)]
-        for m in self.odometry(np.atleast_2d(ticks)):
+        steps = self.odometry(np.atleast_2d(ticks))
+        if steps.ndim != 2:
+            raise ShapeError(f"ticks: shape {(*steps.shape[:-1], 2)}; expected (T, 2) tick steps")
+        poses = [as_pose("start", start)]
+        for m in steps:
             poses.append(compose(poses[-1], m))
         return np.array(poses)
 
@@ -99,7 +102,7 @@ class WheelEncoderModel:
     ) -> Array:
         """Each pose ``(N, 3)`` moved by the ticks ``u`` = (left, right), each wheel with its
         own slip."""
-        rng = np.random.default_rng(rng)
+        rng = generator("rng", rng)
         p = as_poses("poses", poses)
         d = self.travel(u)
         if d.shape != (2,):

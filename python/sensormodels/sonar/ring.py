@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from .._validation import as_float_array, as_poses, as_vector
+from .._validation import as_float_array, as_poses, as_vector, count, real
 from ..errors import InvalidArgumentError, ShapeError
 from ..scan import classify
 
@@ -40,9 +40,13 @@ _P3DX_FRONT = [
 ]
 
 
+#: A ring larger than any built (real ones have 8 to 32): past it ``n`` is a mistake, not a ring.
+MAX_TRANSDUCERS = 10_000
+
+
 def check_opening(opening: float) -> float:
     """An opening angle in (0, 2 pi) radians, or an error naming ``opening``."""
-    a = float(opening)
+    a = real("opening", opening)
     if not (np.isfinite(a) and 0.0 < a < 2 * np.pi):
         raise InvalidArgumentError(
             f"opening: {np.degrees(a):.6g} deg; expected an opening angle in (0, 360) deg"
@@ -70,7 +74,7 @@ class SonarRing:
         mounts = as_poses("mounts", mounts)
         object.__setattr__(self, "mounts", mounts)
         object.__setattr__(self, "opening", check_opening(self.opening))
-        lo, hi = float(self.min_range), float(self.max_range)
+        lo, hi = real("min_range", self.min_range), real("max_range", self.max_range)
         if not (np.isfinite(hi) and hi > 0):
             raise InvalidArgumentError(f"max_range: {hi}; expected a positive range in metres")
         if not (np.isfinite(lo) and 0 <= lo < hi):
@@ -93,9 +97,13 @@ class SonarRing:
     ) -> SonarRing:
         """``n`` transducers evenly spaced on a circle of ``radius``, the first facing ahead,
         counter-clockwise (the lecture's 24 x 15 deg ring by default)."""
-        if int(n) < 1:
-            raise InvalidArgumentError(f"n: {n}; expected a ring of at least one transducer")
-        a = 2 * np.pi * np.arange(int(n)) / int(n)
+        n = count("n", n)
+        if n > MAX_TRANSDUCERS:
+            raise InvalidArgumentError(f"n: {n}; expected at most {MAX_TRANSDUCERS} transducers")
+        radius = real("radius", radius)
+        if not (np.isfinite(radius) and radius >= 0):
+            raise InvalidArgumentError(f"radius: {radius}; expected a finite radius >= 0")
+        a = 2 * np.pi * np.arange(n) / n
         mounts = np.column_stack([radius * np.cos(a), radius * np.sin(a), a])
         return cls(mounts, opening, max_range, min_range, f"uniform-{int(n)}")
 

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .._validation import as_poses, as_vector
+from .._validation import as_poses, as_vector, generator, positive
 from ..errors import InvalidArgumentError
 from ..geometry import compose, wrap_angle
 from ..grid import OccupancyGrid
@@ -73,8 +73,12 @@ def firing_schedule(spec: str | Sequence[Sequence[int]], n: int) -> Schedule:
 def _checked_slots(spec: Sequence[Sequence[int]], n: int) -> Schedule:
     slots: Schedule = []
     fired: dict[int, int] = {}
+    if isinstance(spec, str | bytes) or not isinstance(spec, Sequence | np.ndarray):
+        raise InvalidArgumentError(f"schedule: {spec!r}; expected a name or slots of indices")
     for s, slot in enumerate(spec):
         slots.append([])
+        if isinstance(slot, str | bytes) or not isinstance(slot, Sequence | np.ndarray):
+            raise InvalidArgumentError(f"schedule: slot {s} is {slot!r}; expected indices")
         for k in slot:
             if not (isinstance(k, (int, np.integer)) and 0 <= k < n):
                 raise InvalidArgumentError(
@@ -148,11 +152,14 @@ class RingSimulator:
     ) -> None:
         if not isinstance(ring, SonarRing):
             raise InvalidArgumentError(f"ring: expected a SonarRing, got {type(ring).__name__}")
+        if mixture is not None and not isinstance(mixture, BeamParams):
+            kind = type(mixture).__name__
+            raise InvalidArgumentError(f"mixture: expected BeamParams or None, got {kind}")
         self.ring = ring
         self.mixture = mixture
-        self.speed = speed_of_sound(20.0) if speed is None else float(speed)
+        self.speed = speed_of_sound(20.0) if speed is None else positive("speed", speed)
         self.slot_time = reading_duration(ring.max_range, self.speed)
-        self.one_way = min(float(listening) * ring.opening, 2 * np.pi)
+        self.one_way = min(positive("listening", listening) * ring.opening, 2 * np.pi)
         self.cone = SonarCone(
             grid, ring.opening, ring.max_range, critical_angle=critical_angle, beyond=beyond
         )
@@ -175,7 +182,7 @@ class RingSimulator:
         (standing still). With ``stamps`` (s, increasing), ``poses`` is a trajectory: scans
         follow one another from ``start`` (default the first stamp) to the last stamp, each
         slot firing from the pose interpolated at its time."""
-        rng = np.random.default_rng(rng)
+        rng = generator("rng", rng)
         slots = firing_schedule(schedule, len(self.ring))
         fire, robot = self._firing(as_poses("poses", poses), slots, stamps, start)
         shape = fire.shape

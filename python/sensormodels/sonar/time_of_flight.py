@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from .._validation import as_float_array
+from .._validation import as_float_array, real
 from ..errors import InvalidArgumentError
 
 R = 8.314462618  # J / (mol K), molar gas constant
@@ -39,7 +39,8 @@ def speed_of_sound(
     temperature_c: float = 20.0, relative_humidity: float = 0.0, pressure_pa: float = 101_325.0
 ) -> float:
     """Speed of sound in humid air, m/s (see the module notes for the formula)."""
-    t, h, p = float(temperature_c), float(relative_humidity), float(pressure_pa)
+    t, h = real("temperature_c", temperature_c), real("relative_humidity", relative_humidity)
+    p = real("pressure_pa", pressure_pa)
     if not (np.isfinite(t) and -100.0 < t < 100.0):
         raise InvalidArgumentError(f"temperature_c: {t}; expected degrees Celsius in (-100, 100)")
     if not (np.isfinite(h) and 0.0 <= h <= 1.0):
@@ -47,6 +48,10 @@ def speed_of_sound(
     if not (np.isfinite(p) and p > 0):
         raise InvalidArgumentError(f"pressure_pa: {p}; expected a positive pressure in pascal")
     x = h * float(saturation_vapour_pressure(t)) / p  # mole fraction of water vapour
+    if x >= 1:
+        raise InvalidArgumentError(
+            f"pressure_pa: {p}; below the vapour pressure at {t} deg C and humidity {h}"
+        )
     cv = (1 - x) * 2.5 * R + x * 3.0 * R
     gamma = (cv + R) / cv
     molar_mass = (1 - x) * M_DRY + x * M_WATER
@@ -62,7 +67,7 @@ def wave_speed(medium: str | float = "air", **conditions: float) -> float:
         if medium == "light":
             return SPEED_OF_LIGHT / AIR_REFRACTIVE_INDEX
         raise InvalidArgumentError(f"medium: {medium!r}; expected 'air', 'light' or a speed")
-    v = float(medium)
+    v = real("medium", medium)
     if not (np.isfinite(v) and v > 0):
         raise InvalidArgumentError(f"medium: {medium}; expected a positive speed in m/s")
     return v
@@ -77,7 +82,8 @@ def time_of_flight_range(
         raise InvalidArgumentError(
             f"t: {tt[~(tt >= 0)].ravel()[0]} s; expected times of flight >= 0"
         )
-    return wave_speed(medium, **conditions) * tt / 2.0
+    with np.errstate(over="ignore"):  # inf for a time beyond any range
+        return wave_speed(medium, **conditions) * tt / 2.0
 
 
 def time_of_flight(d: npt.ArrayLike, medium: str | float = "air", **conditions: float) -> Array:
@@ -85,7 +91,8 @@ def time_of_flight(d: npt.ArrayLike, medium: str | float = "air", **conditions: 
     dd = as_float_array("d", d).reshape(np.shape(d))
     if np.any(~(dd >= 0)):
         raise InvalidArgumentError(f"d: {dd[~(dd >= 0)].ravel()[0]} m; expected ranges >= 0")
-    return 2.0 * dd / wave_speed(medium, **conditions)
+    with np.errstate(over="ignore"):  # inf for a range no echo returns from in finite time
+        return 2.0 * dd / wave_speed(medium, **conditions)
 
 
 def reading_duration(max_range: float, medium: str | float = "air", **conditions: float) -> float:

@@ -14,6 +14,7 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::geometry::Pose2;
+use crate::interrupt::Interrupt;
 use crate::models::likelihood_field::{LikelihoodField, ScanPoints};
 
 /// The search window around the guess.
@@ -61,6 +62,13 @@ pub struct Candidate {
     pub dy: i32,
     /// Sum of log p over the end points.
     pub score: f64,
+}
+
+/// Branch and bound's state through the descent: the best leaf so far and the count scored.
+struct Descent<'a> {
+    best: &'a mut Candidate,
+    scored: &'a mut usize,
+    stop: Interrupt,
 }
 
 /// The max-pooled stack of a field's log p table.
@@ -187,11 +195,13 @@ impl Discretised {
     }
 
     /// Every candidate scored at full resolution: the reference branch and bound must equal.
-    pub fn exhaustive(&self, pyramid: &Pyramid) -> Candidate {
+    pub fn exhaustive(&self, pyramid: &Pyramid) -> Result<Candidate> {
         let w = self.window_cells;
+        let stop = Interrupt::current();
         (0..self.angles.len())
             .into_par_iter()
             .map(|a| {
+                stop.check()?;
                 let mut best = Candidate {
                     angle: a,
                     dx: 0,
@@ -211,22 +221,22 @@ impl Discretised {
                         }
                     }
                 }
-                best
+                Ok(best)
             })
-            .reduce(
+            .try_reduce(
                 || Candidate {
                     angle: 0,
                     dx: 0,
                     dy: 0,
                     score: f64::NEG_INFINITY,
                 },
-                |a, b| if b.score > a.score { b } else { a },
+                |a, b| Ok(if b.score > a.score { b } else { a }),
             )
     }
 
     /// Branch and bound from the top level of `pyramid`: the best full-resolution candidate,
     /// and how many candidates were scored at any level.
-    pub fn branch_and_bound(&self, pyramid: &Pyramid) -> (Candidate, usize) {
+    pub fn branch_and_bound(&self, pyramid: &Pyramid) -> Result<(Candidate, usize)> {
         let top = pyramid.depth() - 1;
         let (w, step) = (self.window_cells, 1i32 << top);
         let mut roots = Vec::new();
@@ -246,9 +256,12 @@ impl Discretised {
                 dy += step;
             }
         }
-        roots
-            .par_iter_mut()
-            .for_each(|c| c.score = pyramid.score(top, &self.cells[c.angle], c.dx, c.dy));
+        let stop = Interrupt::current();
+        roots.par_iter_mut().try_for_each(|c| {
+            stop.check()?;
+            c.score = pyramid.score(top, &self.cells[c.angle], c.dx, c.dy);
+            Ok(())
+        })?;
         let mut best = Candidate {
             angle: 0,
             dx: 0,
@@ -256,8 +269,13 @@ impl Discretised {
             score: f64::NEG_INFINITY,
         };
         let mut scored = roots.len();
-        self.descend(pyramid, top, roots, &mut best, &mut scored);
-        (best, scored)
+        let mut search = Descent {
+            best: &mut best,
+            scored: &mut scored,
+            stop,
+        };
+        self.descend(pyramid, top, roots, &mut search)?;
+        Ok((best, scored))
     }
 
     fn descend(
@@ -265,17 +283,17 @@ impl Discretised {
         pyramid: &Pyramid,
         level: usize,
         mut candidates: Vec<Candidate>,
-        best: &mut Candidate,
-        scored: &mut usize,
-    ) {
+        search: &mut Descent,
+    ) -> Result<()> {
         candidates.sort_by(|a, b| b.score.total_cmp(&a.score));
         for c in candidates {
             // Sorted best first: once a bound does not beat the best, none after it can.
-            if c.score <= best.score {
-                return;
+            if c.score <= search.best.score {
+                return Ok(());
             }
+            search.stop.check()?;
             if level == 0 {
-                *best = c;
+                *search.best = c;
                 continue;
             }
             let half = 1i32 << (level - 1);
@@ -292,9 +310,10 @@ impl Discretised {
                     });
                 }
             }
-            *scored += children.len();
-            self.descend(pyramid, level - 1, children, best, scored);
+            *search.scored += children.len();
+            self.descend(pyramid, level - 1, children, search)?;
         }
+        Ok(())
     }
 
     /// Olson's covariance from the score distribution, over the full-resolution candidates
@@ -414,8 +433,8 @@ mod tests {
             let pyramid = Pyramid::new(&f, depth);
             for guess in [Pose2::new(3.2, 2.3, 0.38), Pose2::new(2.9, 2.7, 0.15)] {
                 let scan = Discretised::new(&f, &points, guess, &window).unwrap();
-                let reference = scan.exhaustive(&pyramid);
-                let (found, scored) = scan.branch_and_bound(&pyramid);
+                let reference = scan.exhaustive(&pyramid).unwrap();
+                let (found, scored) = scan.branch_and_bound(&pyramid).unwrap();
                 assert_eq!(
                     (found.angle, found.dx, found.dy),
                     (reference.angle, reference.dx, reference.dy)
@@ -444,7 +463,7 @@ mod tests {
         };
         let pyramid = Pyramid::new(&f, 6);
         let scan = Discretised::new(&f, &points, guess, &window).unwrap();
-        let (best, _) = scan.branch_and_bound(&pyramid);
+        let (best, _) = scan.branch_and_bound(&pyramid).unwrap();
         let coarse = scan.pose(&f, guess, &best);
         assert!((coarse.x - truth.x).abs() <= 0.05 && (coarse.y - truth.y).abs() <= 0.05);
         assert!((coarse.theta - truth.theta).abs() <= 0.01);

@@ -58,9 +58,12 @@ pub fn match_scan(
     let scan = Discretised::new(field, points, sensor, &search.window)?;
     let (best, candidates) = if search.exhaustive {
         let cells = 2 * (search.window.linear / field.spec().resolution).round() as usize + 1;
-        (scan.exhaustive(pyramid), scan.angle_count() * cells * cells)
+        (
+            scan.exhaustive(pyramid)?,
+            scan.angle_count() * cells * cells,
+        )
     } else {
-        scan.branch_and_bound(pyramid)
+        scan.branch_and_bound(pyramid)?
     };
     let coarse_covariance = scan.covariance(pyramid, field, &best, 3);
     let coarse = scan.pose(field, sensor, &best).compose(&mount.inverse());

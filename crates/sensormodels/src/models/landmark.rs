@@ -19,6 +19,7 @@ use rayon::prelude::*;
 
 use crate::error::{check_len, Error, Result};
 use crate::geometry::{wrap_angle, Pose2};
+use crate::interrupt::Interrupt;
 use crate::models::landmark_covariance::{feature_noise, FeatureNoise};
 use crate::special;
 
@@ -183,17 +184,19 @@ pub fn log_likelihood(
         None => None,
     };
     let pairs = terms.pairs(features.values, landmarks, own.as_deref());
+    let stop = Interrupt::current();
     out.par_chunks_mut(CHUNK * width)
         .enumerate()
-        .for_each(|(c, rows)| {
+        .try_for_each(|(c, rows)| {
+            stop.check()?;
             let first = c * CHUNK;
             let sensors = Sensors::new(
                 &poses[3 * first..3 * (first + rows.len() / width)],
                 sensor_pose,
             );
             terms.score(&pairs, &sensors, per_feature, rows);
-        });
-    Ok(())
+            Ok(())
+        })
 }
 
 /// Poses scored together: the loops over them, one factor of one feature at a time, are

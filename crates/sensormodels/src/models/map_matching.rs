@@ -13,6 +13,7 @@ use rayon::prelude::*;
 use crate::error::{check_len, Error, Result};
 use crate::geometry::Pose2;
 use crate::grid::GridSpec;
+use crate::interrupt::Interrupt;
 
 /// The correlation of the local map's known cells `(K, 3)` = (x, y in the robot frame,
 /// occupancy probability) with the global map `global` (`spec`'s cells, row-major from the
@@ -40,10 +41,12 @@ pub fn correlations(
         ));
     }
     check_len("out", out, 2 * (poses.len() / 3))?;
+    let stop = Interrupt::current();
     out.par_chunks_mut(2)
         .enumerate()
         .with_min_len(16)
-        .for_each(|(k, v)| {
+        .try_for_each(|(k, v)| {
+            stop.check()?;
             let p = &poses[3 * k..3 * k + 3];
             let (rho, n) = if p.iter().all(|x| x.is_finite()) {
                 correlation(global, spec, local, Pose2::from_slice(p))
@@ -52,8 +55,8 @@ pub fn correlations(
             };
             v[0] = rho;
             v[1] = n;
-        });
-    Ok(())
+            Ok(())
+        })
 }
 
 fn correlation(global: &[f64], spec: &GridSpec, local: &[f64], pose: Pose2) -> (f64, f64) {

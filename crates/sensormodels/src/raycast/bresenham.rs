@@ -76,14 +76,15 @@ impl RayCast for Bresenham {
                 Some(false) => return max_range,
                 None => {}
             }
-            // AMCL walks one cell past the end cell.
-            if cx == x1 + x_step {
+            // AMCL walks one cell past the end cell. Saturating: a ray from 1e300 m has its
+            // cells at the i64 limit (found by fuzzing: the sum overflowed).
+            if cx == x1.saturating_add(x_step) {
                 return max_range;
             }
-            cx += x_step;
+            cx = cx.saturating_add(x_step);
             error += delta_y;
             if 2 * error >= delta_x {
-                cy += y_step;
+                cy = cy.saturating_add(y_step);
                 error -= delta_x;
             }
         }

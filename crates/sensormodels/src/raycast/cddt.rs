@@ -18,6 +18,7 @@ use rayon::prelude::*;
 
 use super::{check_bins, Obstacles, RayCast, Start};
 use crate::error::{Error, Result};
+use crate::interrupt::Interrupt;
 
 /// One heading bin: its rotation and its slices.
 #[derive(Debug, Clone)]
@@ -92,17 +93,15 @@ impl Cddt {
                 ),
             ));
         }
+        let stop = Interrupt::current();
         let built = (0..bins)
             .into_par_iter()
             .map(|b| {
-                build_bin(
-                    b as f64 * std::f64::consts::PI / bins as f64,
-                    &edges,
-                    &spec,
-                    pruned,
-                )
+                stop.check()?;
+                let theta = b as f64 * std::f64::consts::PI / bins as f64;
+                Ok(build_bin(theta, &edges, &spec, pruned))
             })
-            .collect();
+            .collect::<Result<_>>()?;
         Ok(Cddt {
             obstacles,
             bins: built,

@@ -18,6 +18,7 @@ use super::marching::{Marching, BLOCKED as BLOCKED_CODE, OFF_MAP};
 use super::traversal::Traversal;
 use super::{check_bins, Obstacles, OffMap, RayCast};
 use crate::error::{check_len, Error, Result};
+use crate::interrupt::Interrupt;
 
 /// Cells per parallel task of the build: a block's entries (cells x headings u16) stay in L2.
 const BUILD_BLOCK: usize = 1024;
@@ -201,7 +202,12 @@ pub fn quantum_for(max_range: f64) -> f64 {
 /// slower: the walks did not fit). The walks jump on ray marching's safe radii: cell by cell,
 /// a ray in open space walked up to the whole map (basement_hallways_5cm with unknown cells
 /// free, 108 headings: 40 s of CPU).
-fn fill(table: &mut [u16], cells: &[usize], obstacles: &Obstacles, theta_bins: usize) {
+fn fill(
+    table: &mut [u16],
+    cells: &[usize],
+    obstacles: &Obstacles,
+    theta_bins: usize,
+) -> Result<()> {
     let spec = *obstacles.spec();
     let marching = Marching::new(obstacles.clone());
     let bordered = marching.bordered();
@@ -212,10 +218,12 @@ fn fill(table: &mut [u16], cells: &[usize], obstacles: &Obstacles, theta_bins: u
         .map(|b| Walk::new(b as f64 * TAU / theta_bins as f64, reach, bordered.stride()))
         .collect();
     let hit_border = obstacles.off_map() == OffMap::Hit;
+    let stop = Interrupt::current();
     table
         .par_chunks_mut(BUILD_BLOCK * theta_bins)
         .zip(cells.par_chunks(BUILD_BLOCK))
-        .for_each(|(block, block_cells)| {
+        .try_for_each(|(block, block_cells)| {
+            stop.check()?;
             for (bin, walk) in walks.iter().enumerate() {
                 let rays = block_cells.iter().enumerate().map(|(row, &k)| {
                     let (i, j) = (k % spec.width, k / spec.width);
@@ -233,7 +241,8 @@ fn fill(table: &mut [u16], cells: &[usize], obstacles: &Obstacles, theta_bins: u
                         (cells / quantum).round().min(f64::from(u16::MAX)) as u16;
                 });
             }
-        });
+            Ok(())
+        })
 }
 
 impl Lut {
@@ -262,7 +271,7 @@ impl Lut {
             }
         }
         let mut table = vec![0u16; (cells.len() + 1) * theta_bins];
-        fill(&mut table[theta_bins..], &cells, &obstacles, theta_bins);
+        fill(&mut table[theta_bins..], &cells, &obstacles, theta_bins)?;
         Ok(Lut::assemble(
             Exact::new(obstacles),
             theta_bins,

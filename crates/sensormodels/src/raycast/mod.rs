@@ -22,6 +22,7 @@ use rayon::prelude::*;
 use crate::error::{check_len, Error, Result};
 use crate::geometry::Pose2;
 use crate::grid::{CellState, Grid, GridSpec};
+use crate::interrupt::Interrupt;
 
 /// What an unknown cell is to a ray.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -313,11 +314,13 @@ pub fn cast_poses(
     if k == 0 {
         return Ok(());
     }
-    out.par_chunks_mut(k).enumerate().for_each(|(n, row)| {
+    let stop = Interrupt::current();
+    out.par_chunks_mut(k).enumerate().try_for_each(|(n, row)| {
+        stop.check()?;
         let sensor = Pose2::from_slice(&poses[3 * n..3 * n + 3]).compose(&sensor_pose);
         caster.cast_scan(sensor.x, sensor.y, sensor.theta, angles, row);
-    });
-    Ok(())
+        Ok(())
+    })
 }
 
 /// Ranges `(M,)` of M arbitrary rays `(x, y, theta)`; NaN in a ray gives NaN.
@@ -329,8 +332,12 @@ pub fn cast_rays(caster: &dyn RayCast, rays: &[f64], out: &mut [f64]) -> Result<
         ));
     }
     check_len("out", out, rays.len() / 3)?;
+    let stop = Interrupt::current();
     out.par_chunks_mut(CHUNK)
         .zip(rays.par_chunks(3 * CHUNK))
-        .for_each(|(o, r)| caster.cast_many(r, o));
-    Ok(())
+        .try_for_each(|(o, r)| {
+            stop.check()?;
+            caster.cast_many(r, o);
+            Ok(())
+        })
 }

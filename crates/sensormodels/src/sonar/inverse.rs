@@ -15,6 +15,7 @@
 use crate::error::{check_len, Error, Result};
 use crate::geometry::wrap_angle;
 use crate::grid::GridSpec;
+use crate::interrupt::Interrupt;
 
 /// The parameters of Table 9.2 for a cone.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,7 +70,9 @@ pub fn accumulate_cones(
     check_len("log_odds", log_odds, spec.len())?;
     check_len("sensors", sensors, ranges.len() * 3)?;
     let mut counts = ConeCounts::default();
+    let stop = Interrupt::current();
     for (s, &z) in sensors.chunks_exact(3).zip(ranges) {
+        stop.check()?;
         if z.is_nan() || z < 0.0 || !s.iter().all(|v| v.is_finite()) {
             counts.skipped += 1;
             continue;

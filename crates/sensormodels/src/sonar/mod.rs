@@ -10,6 +10,7 @@ pub mod table;
 use rayon::prelude::*;
 
 use crate::error::{check_len, Error, Result};
+use crate::interrupt::Interrupt;
 use crate::models::beam::Density;
 use crate::raycast::RayCast;
 
@@ -34,14 +35,16 @@ pub fn ring_log_likelihood(
     check_len("ranges", ranges, mounts.len() / 3)?;
     check_len("out", out, poses.len() / 3)?;
     let logp = density.for_readings(ranges);
+    let stop = Interrupt::current();
     out.par_iter_mut()
         .enumerate()
         .with_min_len(64)
-        .for_each(|(n, o)| {
+        .try_for_each(|(n, o)| {
+            stop.check()?;
             let (x, y, theta) = (poses[3 * n], poses[3 * n + 1], poses[3 * n + 2]);
             if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
                 *o = f64::NAN;
-                return;
+                return Ok(());
             }
             let (s, c) = theta.sin_cos();
             *o = mounts
@@ -52,8 +55,8 @@ pub fn ring_log_likelihood(
                     logp(k, cone.cast(tx, ty, theta + m[2]))
                 })
                 .sum();
-        });
-    Ok(())
+            Ok(())
+        })
 }
 
 /// The cone ranges `(N, K)` of K transducers (`mounts`, `(K, 3)`) from N robot poses.
@@ -69,14 +72,16 @@ pub fn cast_ring(cone: &dyn RayCast, poses: &[f64], mounts: &[f64], out: &mut [f
     if k == 0 {
         return Ok(());
     }
-    out.par_chunks_mut(k).enumerate().for_each(|(n, row)| {
+    let stop = Interrupt::current();
+    out.par_chunks_mut(k).enumerate().try_for_each(|(n, row)| {
+        stop.check()?;
         let robot = crate::geometry::Pose2::from_slice(&poses[3 * n..3 * n + 3]);
         for (v, m) in row.iter_mut().zip(mounts.chunks_exact(3)) {
             let t = robot.compose(&crate::geometry::Pose2::from_slice(m));
             *v = cone.cast(t.x, t.y, t.theta);
         }
-    });
-    Ok(())
+        Ok(())
+    })
 }
 
 /// One fixed-width record `(W,)` per ray of `rays` `(M, 3)` (world), computed by `f` in
@@ -93,11 +98,15 @@ fn per_ray<const W: usize>(
         ));
     }
     check_len("out", out, rays.len() / 3 * W)?;
+    let stop = Interrupt::current();
     out.par_chunks_mut(W)
         .zip(rays.par_chunks(3))
         .with_min_len(64)
-        .for_each(|(o, r)| o.copy_from_slice(&f(r[0], r[1], r[2])));
-    Ok(())
+        .try_for_each(|(o, r)| {
+            stop.check()?;
+            o.copy_from_slice(&f(r[0], r[1], r[2]));
+            Ok(())
+        })
 }
 
 /// The exact cone's echo of M transducer poses `(M, 3)` (world): `(range, x, y)` each, the

@@ -8,6 +8,7 @@ use rayon::prelude::*;
 
 use super::cone::Cone;
 use crate::error::{Error, Result};
+use crate::interrupt::Interrupt;
 use crate::raycast::lut::{estimate_bytes, quantum_for};
 use crate::raycast::{check_bins, RayCast};
 
@@ -51,10 +52,12 @@ impl ConeTable {
         let quantum = quantum_for(obs.max_range());
         let mut table = vec![0u16; (cells.len() + 1) * theta_bins];
         let step = std::f64::consts::TAU / theta_bins as f64;
+        let stop = Interrupt::current();
         table[theta_bins..]
             .par_chunks_mut(theta_bins)
             .zip(cells.par_iter())
-            .for_each(|(row, &k)| {
+            .try_for_each(|(row, &k)| {
+                stop.check()?;
                 let (i, j) = (k % spec.width, k / spec.width);
                 let x = spec.origin_x + (i as f64 + 0.5) * spec.resolution;
                 let y = spec.origin_y + (j as f64 + 0.5) * spec.resolution;
@@ -62,7 +65,8 @@ impl ConeTable {
                     let r = cone.cast(x, y, b as f64 * step);
                     *v = (r / quantum).round().min(f64::from(u16::MAX)) as u16;
                 }
-            });
+                Ok(())
+            })?;
         Ok(ConeTable {
             cone,
             theta_bins,

@@ -18,6 +18,7 @@
 use rayon::prelude::*;
 
 use crate::error::{check_len, Error, Result};
+use crate::interrupt::Interrupt;
 use crate::special::{log_sum_exp, normal_cdf};
 
 /// How the max-range cause is represented.
@@ -165,10 +166,14 @@ pub fn logpdf_many(params: &BeamParams, z: &[f64], z_exp: &[f64], out: &mut [f64
     params.validate()?;
     check_len("z_exp", z_exp, z.len())?;
     check_len("out", out, z.len())?;
+    // A check per reading: one load beside a log-sum-exp.
+    let stop = Interrupt::current();
     out.par_iter_mut()
         .zip(z.par_iter().zip(z_exp))
-        .for_each(|(o, (&a, &b))| *o = params.logpdf(a, b));
-    Ok(())
+        .try_for_each(|(o, (&a, &b))| {
+            *o = params.logpdf(a, b);
+            stop.check()
+        })
 }
 
 /// The four cause log densities of paired readings, flat `(M, 4)`.
@@ -181,12 +186,13 @@ pub fn log_components_many(
     params.validate()?;
     check_len("z_exp", z_exp, z.len())?;
     check_len("out", out, 4 * z.len())?;
+    let stop = Interrupt::current();
     out.par_chunks_mut(4)
         .zip(z.par_iter().zip(z_exp))
-        .for_each(|(o, (&a, &b))| {
+        .try_for_each(|(o, (&a, &b))| {
             o.copy_from_slice(&params.log_components(a, b));
-        });
-    Ok(())
+            stop.check()
+        })
 }
 
 /// The parameters the unit tests of the beam model's files share.

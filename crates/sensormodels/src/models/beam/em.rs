@@ -22,6 +22,7 @@ use rayon::prelude::*;
 
 use super::density::{BeamParams, MaxRange};
 use crate::error::{check_len, Error, Result};
+use crate::interrupt::Interrupt;
 use crate::special::{erfc, max_term};
 
 /// Bracket of lambda_short's M-step (1 / m): beyond it the likelihood is flat to precision.
@@ -234,11 +235,16 @@ fn expectation(
     short: &mut [f64],
 ) -> Stats {
     let terms = Terms::new(p);
+    let stop = Interrupt::current();
     z.par_chunks(CHUNK)
         .zip(z_exp.par_chunks(CHUNK))
         .zip(hit.par_chunks_mut(CHUNK).zip(short.par_chunks_mut(CHUNK)))
         .map(|((z, z_exp), (hit, short))| {
             let mut s = Stats::default();
+            if stop.check().is_err() {
+                // Interrupted: the rest is skipped, and `fit` returns at its next check.
+                return s;
+            }
             let mut product = LogProduct::new();
             for i in 0..z.len() {
                 let (zi, ei) = (z[i], z_exp[i]);
@@ -512,7 +518,9 @@ pub fn fit(
     let mut trace = vec![current.log_likelihood() / n];
     let mut converged = false;
     let mut iterations = 0;
+    let stop = Interrupt::current();
     while iterations < max_iterations && !converged {
+        stop.check()?;
         iterations += 1;
         one.at(current.update(z_exp), z, z_exp);
         if accelerate {
@@ -536,6 +544,7 @@ pub fn fit(
         trace.push(current.log_likelihood() / n);
         converged = (trace[trace.len() - 1] - trace[trace.len() - 2]).abs() < tolerance;
     }
+    stop.check()?;
     Ok(EmFit {
         params: current.params,
         iterations,

@@ -10,6 +10,7 @@ use rayon::prelude::*;
 
 use crate::error::{check_len, Error, Result};
 use crate::geometry::Pose2;
+use crate::interrupt::Interrupt;
 use crate::raycast::lut::Lut;
 use crate::raycast::RayCast;
 pub use density::{log_components_many, logpdf_many, BeamParams, MaxRange};
@@ -90,16 +91,16 @@ pub fn scan_log_likelihood(
     };
     match (caster.as_any().downcast_ref::<Lut>(), density, skip) {
         (Some(lut), Density::Table(table), None) => {
-            lut_table_scores(lut, table, &scan, out);
+            lut_table_scores(lut, table, &scan, out)?;
             Ok(angles.len())
         }
         (_, _, None) => {
-            independent_scores(density, caster, &scan, out);
+            independent_scores(density, caster, &scan, out)?;
             Ok(angles.len())
         }
         (_, _, Some(skip)) => {
             check_skip(&skip)?;
-            Ok(skipping_scores(density, caster, &scan, &skip, out))
+            skipping_scores(density, caster, &scan, &skip, out)
         }
     }
 }
@@ -121,23 +122,31 @@ impl Scan<'_> {
 
 /// Every beam scored from every pose, one pose per task (the table's per-scan rows where the
 /// density is the table).
-fn independent_scores(density: Density, caster: &dyn RayCast, scan: &Scan, out: &mut [f64]) {
+fn independent_scores(
+    density: Density,
+    caster: &dyn RayCast,
+    scan: &Scan,
+    out: &mut [f64],
+) -> Result<()> {
     let logp = density.for_readings(scan.ranges);
     let rows = match density {
         Density::Table(t) => t.scan_rows(scan.ranges).map(|rows| (t, rows)),
         Density::Exact(_) => None,
     };
-    out.par_iter_mut().enumerate().for_each_init(
+    let stop = Interrupt::current();
+    out.par_iter_mut().enumerate().try_for_each_init(
         || vec![0.0; scan.angles.len()],
         |z_exp, (n, o)| {
+            stop.check()?;
             let sensor = scan.sensor(n);
             caster.cast_scan(sensor.x, sensor.y, sensor.theta, scan.angles, z_exp);
             *o = match &rows {
                 Some((t, rows)) => t.score_ranges(rows, z_exp),
                 None => z_exp.iter().enumerate().map(|(b, &e)| logp(b, e)).sum(),
             };
+            Ok(())
         },
-    );
+    )
 }
 
 /// Beam skipping in two passes: every (pose, beam) log density and whether the beam agrees,
@@ -148,18 +157,20 @@ fn skipping_scores(
     scan: &Scan,
     skip: &BeamSkip,
     out: &mut [f64],
-) -> usize {
+) -> Result<usize> {
     let logp = density.for_readings(scan.ranges);
     let (n, k) = (out.len(), scan.angles.len());
     let mut logs = vec![0.0f64; n * k];
     let mut agree = vec![false; n * k];
     let max_range = density.max_range();
+    let stop = Interrupt::current();
     logs.par_chunks_mut(k.max(1))
         .zip(agree.par_chunks_mut(k.max(1)))
         .enumerate()
-        .for_each_init(
+        .try_for_each_init(
             || vec![0.0; k],
             |z_exp, (p, (row, flags))| {
+                stop.check()?;
                 let sensor = scan.sensor(p);
                 caster.cast_scan(sensor.x, sensor.y, sensor.theta, scan.angles, z_exp);
                 for b in 0..k {
@@ -167,8 +178,9 @@ fn skipping_scores(
                     let z = scan.ranges[b].min(max_range);
                     flags[b] = (z - z_exp[b]).abs() <= skip.distance;
                 }
+                Ok(())
             },
-        );
+        )?;
     let used = skip.used(&agree, n, k);
     out.par_iter_mut()
         .zip(logs.par_chunks(k.max(1)))
@@ -180,7 +192,7 @@ fn skipping_scores(
                 .map(|(v, _)| v)
                 .sum();
         });
-    used.iter().filter(|u| **u).count()
+    Ok(used.iter().filter(|u| **u).count())
 }
 
 impl BeamSkip {
@@ -205,7 +217,7 @@ impl BeamSkip {
 /// lines), per beam a heading bin, one u16 and two adjacent f32 reads
 /// ([`BeamTable::score_lut_row`]). Poses off the map, and scans the fused loop cannot take, go
 /// the general way.
-fn lut_table_scores(lut: &Lut, table: &BeamTable, scan: &Scan, out: &mut [f64]) {
+fn lut_table_scores(lut: &Lut, table: &BeamTable, scan: &Scan, out: &mut [f64]) -> Result<()> {
     let (angles, ranges) = (scan.angles, scan.ranges);
     let keys = table.scan_keys(angles, ranges, lut.bins_per_radian());
     let shape = LutShape {
@@ -213,7 +225,9 @@ fn lut_table_scores(lut: &Lut, table: &BeamTable, scan: &Scan, out: &mut [f64]) 
         column_scale: (lut.quantum() * table.inv_delta()) as f32,
     };
     let general: Vec<Key> = ranges.iter().map(|&z| table.key(z)).collect();
-    out.par_iter_mut().enumerate().for_each(|(n, o)| {
+    let stop = Interrupt::current();
+    out.par_iter_mut().enumerate().try_for_each(|(n, o)| {
+        stop.check()?;
         let sensor = scan.sensor(n);
         let row = lut.row_start(sensor.x, sensor.y);
         *o = match (&keys, row) {
@@ -234,7 +248,8 @@ fn lut_table_scores(lut: &Lut, table: &BeamTable, scan: &Scan, out: &mut [f64]) 
                     .sum()
             }
         };
-    });
+        Ok(())
+    })
 }
 
 fn check_skip(skip: &BeamSkip) -> Result<()> {

@@ -13,6 +13,7 @@ use rayon::prelude::*;
 
 use super::density::BeamParams;
 use crate::error::{Error, Result};
+use crate::interrupt::Interrupt;
 
 /// log p(z | z*) on a (z, z*) grid, f32. Row 0 holds max readings; row 1 + i the reading
 /// z = i * delta for i < n = ceil(max_range / delta), row 1 + n the limit z -> max_range from
@@ -62,12 +63,18 @@ impl BeamTable {
             ));
         }
         let mut table = vec![0f32; rows * cols];
-        table.par_chunks_mut(cols).enumerate().for_each(|(i, row)| {
-            let z = reading(i, delta, steps, r);
-            for (j, v) in row.iter_mut().enumerate() {
-                *v = params.logpdf(z, (j as f64 * delta).min(r)) as f32;
-            }
-        });
+        let stop = Interrupt::current();
+        table
+            .par_chunks_mut(cols)
+            .enumerate()
+            .try_for_each(|(i, row)| {
+                stop.check()?;
+                let z = reading(i, delta, steps, r);
+                for (j, v) in row.iter_mut().enumerate() {
+                    *v = params.logpdf(z, (j as f64 * delta).min(r)) as f32;
+                }
+                Ok(())
+            })?;
         Ok(BeamTable {
             max_range: r,
             delta,

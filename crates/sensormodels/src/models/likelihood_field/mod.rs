@@ -21,6 +21,7 @@ use crate::distance::distance_transform;
 use crate::error::{check_len, Error, Result};
 use crate::geometry::Pose2;
 use crate::grid::{CellState, Grid, GridSpec};
+use crate::interrupt::Interrupt;
 use kernel::{Kernel, Table};
 
 pub mod kernel;
@@ -158,12 +159,14 @@ impl LikelihoodField {
         let far = *by_square.last().unwrap_or(&border);
         let (cols, rows) = (spec.width + 2, spec.height + 2);
         let mut table = vec![border; cols * rows];
+        let stop = Interrupt::current();
         table
             .par_chunks_mut(cols)
             .skip(1)
             .take(spec.height)
             .enumerate()
-            .for_each(|(j, line)| {
+            .try_for_each(|(j, line)| {
+                stop.check()?;
                 for i in 0..spec.width {
                     let k = j * spec.width + i;
                     let d = cells[k];
@@ -178,7 +181,8 @@ impl LikelihoodField {
                             .unwrap_or(far)
                     };
                 }
-            });
+                Ok(())
+            })?;
         Ok(LikelihoodField {
             params,
             spec,
@@ -247,18 +251,26 @@ impl LikelihoodField {
 
     /// Sum of log p over a scan's end points for each robot pose `(N, 3)` (nearest cell),
     /// `sensor_pose` composed; NaN for a non-finite pose.
-    pub fn score(&self, points: &ScanPoints, poses: &[f64], sensor_pose: Pose2, out: &mut [f64]) {
+    pub fn score(
+        &self,
+        points: &ScanPoints,
+        poses: &[f64],
+        sensor_pose: Pose2,
+        out: &mut [f64],
+    ) -> Result<()> {
         let kernel = Kernel::detect();
         let (mount_sin, mount_cos) = sensor_pose.theta.sin_cos();
+        let stop = Interrupt::current();
         // Blocks of poses per task: a pose of 60 beams is too little work to schedule alone.
         out.par_iter_mut()
             .enumerate()
             .with_min_len(512)
-            .for_each(|(n, o)| {
+            .try_for_each(|(n, o)| {
+                stop.check()?;
                 let (x, y, theta) = (poses[3 * n], poses[3 * n + 1], poses[3 * n + 2]);
                 if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
                     *o = f64::NAN;
-                    return;
+                    return Ok(());
                 }
                 // One sin_cos per pose: the mount's rotation by the angle-sum formulas (trig was
                 // most of a pose's time next to the vector loop over its beams).
@@ -267,7 +279,8 @@ impl LikelihoodField {
                 let sy = y + s * sensor_pose.x + c * sensor_pose.y;
                 let (cos, sin) = (c * mount_cos - s * mount_sin, s * mount_cos + c * mount_sin);
                 *o = kernel.sum(&self.view(), points, self.frame(sx, sy, cos, sin));
-            });
+                Ok(())
+            })
     }
 
     /// The kernels' frame: the sensor's position (x, y) in the bordered table's cell units and

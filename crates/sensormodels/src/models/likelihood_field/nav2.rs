@@ -5,6 +5,7 @@ use rayon::prelude::*;
 use super::LikelihoodField;
 use crate::error::{check_len, Error, Result};
 use crate::geometry::Pose2;
+use crate::interrupt::Interrupt;
 
 /// nav2_amcl's likelihood field scoring (`LikelihoodFieldModel::sensorFunction`), reproduced
 /// for comparison: for every `step`-th beam (step = (K - 1) / (max_beams - 1)), skipping
@@ -39,7 +40,9 @@ pub fn nav2_weights(
         .collect();
     let spec = field.spec;
     let denominator = 2.0 * prm.sigma_hit * prm.sigma_hit;
-    out.par_iter_mut().enumerate().for_each(|(n, o)| {
+    let stop = Interrupt::current();
+    out.par_iter_mut().enumerate().try_for_each(|(n, o)| {
+        stop.check()?;
         let p = Pose2::from_slice(&poses[3 * n..3 * n + 3]).compose(&sensor_pose);
         let mut total = 1.0;
         for &(a, z) in &beams {
@@ -56,6 +59,6 @@ pub fn nav2_weights(
             total += pz * pz * pz;
         }
         *o = total;
-    });
-    Ok(())
+        Ok(())
+    })
 }

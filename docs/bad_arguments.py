@@ -1,0 +1,623 @@
+"""Every public function, constructor and method with each of its arguments replaced in turn by
+each of twelve bad values (None, a string, NaN, inf, -1, 0, 2.5, 1e308, a complex number, an
+empty array, a (2, 2, 2) array, an object array). Writes ``docs/bad_arguments.md``: a row per
+(callable, argument), a column per bad value, each cell what the call answered.
+
+Run from the repository root: ``python docs/bad_arguments.py``. Like ``docs/bad_inputs.py``, it
+runs under an address-space limit of 4 GiB (``--address-space 0`` for none) and gives each call
+20 s. A cell is ``E`` (the project's own error, naming the argument), ``F`` (FileNotFoundError
+naming the path: the documented answer for a missing file), ``·`` (a result: the value
+has a meaning there, such as a negative angle or ``rng=None``), or a finding: ``✗`` and the
+exception's type (anything else raised), ``W`` (a result with a warning) or ``T`` (over 20 s).
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import signal
+import sys
+import tempfile
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import sensormodels as sm
+from sensormodels.localization import MonteCarloLocalization
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _logs import ROOT
+
+BAD: list[tuple[str, object]] = [
+    ("None", None),
+    ("'x'", "x"),
+    ("nan", float("nan")),
+    ("inf", float("inf")),
+    ("-1", -1),
+    ("0", 0),
+    ("2.5", 2.5),
+    ("1e308", 1e308),
+    ("1j", 1j),
+    ("[]", np.empty(0)),
+    ("(2,2,2)", np.zeros((2, 2, 2))),
+    ("object", np.array([object()], dtype=object)),
+]
+SECONDS = 20
+
+
+@dataclass
+class Specimen:
+    """A valid call: ``call(**args)`` returns; each argument is then replaced in turn."""
+
+    name: str
+    call: Callable[..., object]
+    args: dict[str, object]
+
+
+@cache
+def grid() -> sm.OccupancyGrid:
+    data = np.zeros((40, 40), dtype=np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    return sm.OccupancyGrid(data, 0.05)
+
+
+@cache
+def scan() -> sm.LaserScan:
+    return sm.LaserScan(np.full(30, 0.8), -1.5, 0.1, 0.0, 5.0)
+
+
+@cache
+def beam() -> sm.BeamParams:
+    return sm.BeamParams(0.7, 0.1, 0.1, 0.1, 0.05, 1.0, 5.0)
+
+
+@cache
+def field_params() -> sm.LikelihoodFieldParams:
+    return sm.LikelihoodFieldParams(0.9, 0.1, 0.1, 5.0, 1.0)
+
+
+@cache
+def log() -> sm.ScanLog:
+    n = 5
+    return sm.ScanLog(
+        np.full((n, 30), 0.8), -1.5, 0.1, 0.0, 5.0, np.arange(n, dtype=float),
+        poses=np.tile([1.0, 1.0, 0.0], (n, 1)),
+    )  # fmt: skip
+
+
+@cache
+def landmarks() -> sm.LandmarkMap:
+    return sm.LandmarkMap.from_arrays([[2.0, 1.0], [0.0, 3.0]])
+
+
+@cache
+def ring() -> sm.SonarRing:
+    return sm.SonarRing.uniform(8, max_range=5.0)
+
+
+@cache
+def cone() -> sm.SonarCone:
+    return sm.SonarCone(grid(), 0.3, 5.0)
+
+
+POSE = np.array([[1.0, 1.0, 0.3]])
+POSES = np.array([[1.0, 1.0, 0.3], [0.9, 1.1, -0.2]])
+Z = np.array([0.5, 1.0, 4.9])
+
+
+def specimens() -> list[Specimen]:
+    """One valid call of every public callable the package exports, and of their methods."""
+    g, s, b, f = grid(), scan(), beam(), field_params()
+    caster = sm.RayCaster(g, max_range=5.0)
+    field = sm.LikelihoodFieldModel(g, f)
+    model = sm.BeamModel(b, caster)
+    odom = sm.OdometryMotionModel()
+    vel = sm.VelocityMotionModel()
+    lm = sm.LandmarkModel(landmarks(), sm.LandmarkParams())
+    sonar_scan = sm.SonarScan(np.full(8, 1.0), ring())
+    sonar = sm.SonarBeamModel(sm.SonarBeamParams(b), cone())
+    features = np.array([[1.4, 0.5, 0.0, 0.0]])
+    encoder = sm.WheelEncoderModel()
+    local = sm.LocalMap.cut(g, [1.0, 1.0, 0.0], 1.0)
+    S = Specimen
+    return [
+        S(
+            "OccupancyGrid",
+            sm.OccupancyGrid,
+            {"data": np.zeros((4, 4), np.int8), "resolution": 0.1, "origin": (0, 0, 0)},
+        ),
+        S(
+            "OccupancyGrid.from_probability",
+            sm.OccupancyGrid.from_probability,
+            {"probability": np.full((4, 4), 0.5), "resolution": 0.1},
+        ),
+        S("OccupancyGrid.world_to_cell", g.world_to_cell, {"xy": [[0.5, 0.5]]}),
+        S("OccupancyGrid.cell_to_world", g.cell_to_world, {"cells": [[1, 2]]}),
+        S("OccupancyGrid.contains", g.contains, {"cells": [[1, 2]]}),
+        S(
+            "LaserScan",
+            sm.LaserScan,
+            {
+                "ranges": np.ones(3),
+                "angle_min": -0.1,
+                "angle_increment": 0.1,
+                "range_min": 0.0,
+                "range_max": 5.0,
+            },
+        ),
+        S(
+            "LaserScan.from_angles",
+            sm.LaserScan.from_angles,
+            {"ranges": np.ones(3), "angles": [-0.1, 0.0, 0.1]},
+        ),
+        S("classify", sm.classify, {"ranges": Z, "range_min": 0.0, "range_max": 5.0}),
+        S(
+            "end_points",
+            sm.end_points,
+            {
+                "ranges": np.ones((1, 3)),
+                "angles": [-0.1, 0.0, 0.1],
+                "poses": POSE,
+                "sensor_pose": (0, 0, 0),
+            },
+        ),
+        S("compose", sm.compose, {"a": POSE, "b": POSE}),
+        S("relative", sm.relative, {"a": POSE, "b": POSE}),
+        S("inverse", sm.inverse, {"p": POSE}),
+        S("wrap_angle", sm.wrap_angle, {"angle": [4.0]}),
+        S(
+            "RayCaster",
+            sm.RayCaster,
+            {
+                "grid": g,
+                "method": "lut",
+                "max_range": 5.0,
+                "theta_bins": 16,
+                "memory_limit": 1 << 26,
+            },
+        ),
+        S(
+            "RayCaster.cast",
+            caster.cast,
+            {"poses": POSES, "angles": [0.0, 1.0], "sensor_pose": (0, 0, 0)},
+        ),
+        S("RayCaster.cast_rays", caster.cast_rays, {"rays": POSES}),
+        S(
+            "distance_transform",
+            sm.distance_transform,
+            {"grid": g, "unknown": "occupied", "max_distance": 1.0},
+        ),
+        S("lut_memory", sm.lut_memory, {"grid": g, "theta_bins": 16, "max_range": 5.0}),
+        S("memory_limit", sm.memory_limit, {"given": 1 << 30}),
+        S(
+            "BeamParams",
+            sm.BeamParams,
+            {
+                "z_hit": 0.7,
+                "z_short": 0.1,
+                "z_max": 0.1,
+                "z_rand": 0.1,
+                "sigma_hit": 0.05,
+                "lambda_short": 1.0,
+                "max_range": 5.0,
+            },
+        ),
+        S("BeamParams.logpdf", b.logpdf, {"z": Z, "z_exp": Z}),
+        S("BeamParams.sample", b.sample, {"z_exp": Z, "rng": 1}),
+        S("BeamParams.table", b.table, {"delta": 0.05, "memory_limit": 1 << 26}),
+        S(
+            "BeamParams.fit",
+            sm.BeamParams.fit,
+            {"z": np.tile(Z, 50), "z_exp": np.tile(Z, 50), "max_range": 5.0},
+        ),
+        S("BeamModel", sm.BeamModel, {"params": b, "caster": caster, "density": "exact"}),
+        S(
+            "BeamModel.log_likelihood",
+            model.log_likelihood,
+            {
+                "measurement": s,
+                "poses": POSES,
+                "sensor_pose": (0, 0, 0),
+                "max_beams": 10,
+                "tempering": 1.0,
+            },
+        ),
+        S(
+            "BeamModel.nav2_weights",
+            model.nav2_weights,
+            {"scan": s, "poses": POSES, "max_beams": 10},
+        ),
+        S(
+            "LikelihoodFieldParams",
+            sm.LikelihoodFieldParams,
+            {"z_hit": 0.9, "z_rand": 0.1, "sigma_hit": 0.1, "max_range": 5.0, "max_distance": 1.0},
+        ),
+        S(
+            "LikelihoodFieldParams.fit",
+            sm.LikelihoodFieldParams.fit,
+            {"distances": np.linspace(0, 0.5, 100), "max_range": 5.0, "max_distance": 1.0},
+        ),
+        S(
+            "LikelihoodFieldModel",
+            sm.LikelihoodFieldModel,
+            {"grid": g, "params": f, "unknown": "free", "off_map": "far"},
+        ),
+        S(
+            "LikelihoodFieldModel.log_likelihood",
+            field.log_likelihood,
+            {"measurement": s, "poses": POSES, "max_beams": 10, "tempering": 1.0},
+        ),
+        S(
+            "LikelihoodFieldModel.nav2_weights",
+            field.nav2_weights,
+            {"scan": s, "poses": POSES, "max_beams": 10},
+        ),
+        S(
+            "LikelihoodFieldModel.value_and_gradient",
+            field.value_and_gradient,
+            {"scan": s, "pose": [1.0, 1.0, 0.3]},
+        ),
+        S(
+            "OdometryMotionModel",
+            sm.OdometryMotionModel,
+            {"alpha1": 0.1, "alpha2": 0.1, "alpha3": 0.1, "alpha4": 0.1},
+        ),
+        S(
+            "OdometryMotionModel.sample",
+            odom.sample,
+            {"poses": POSES, "motion": [0.1, 0, 0], "rng": 1},
+        ),
+        S(
+            "OdometryMotionModel.logpdf",
+            odom.logpdf,
+            {"before": POSES, "after": POSES + 0.01, "motion": [0.01, 0.01, 0.01]},
+        ),
+        S("VelocityMotionModel", sm.VelocityMotionModel, {"alpha1": 0.1, "alpha2": 0.01}),
+        S(
+            "VelocityMotionModel.sample",
+            vel.sample,
+            {"poses": POSES, "control": (0.5, 0.1), "dt": 0.1, "rng": 1},
+        ),
+        S(
+            "VelocityMotionModel.logpdf",
+            vel.logpdf,
+            {"before": POSES, "after": POSES + 0.01, "control": (0.1, 0.1), "dt": 0.1},
+        ),
+        S(
+            "WheelEncoderModel",
+            sm.WheelEncoderModel,
+            {"ticks_per_revolution": 2048.0, "wheel_radius": 0.05, "wheel_base": 0.3},
+        ),
+        S("WheelEncoderModel.odometry", encoder.odometry, {"ticks": [[100, 120]]}),
+        S("LandmarkMap.from_arrays", sm.LandmarkMap.from_arrays, {"xy": [[2.0, 1.0]], "ids": [7]}),
+        S(
+            "LandmarkParams",
+            sm.LandmarkParams,
+            {"sigma_range": 0.1, "sigma_bearing": 0.05, "kind": "range-bearing"},
+        ),
+        S(
+            "LandmarkModel.log_likelihood",
+            lm.log_likelihood,
+            {"measurement": features, "poses": POSES},
+        ),
+        S("LandmarkModel.sample_poses", lm.sample_poses, {"features": features, "n": 10, "rng": 1}),
+        S("SonarRing.uniform", sm.SonarRing.uniform, {"n": 8, "radius": 0.2, "max_range": 5.0}),
+        S("SonarScan", sm.SonarScan, {"ranges": np.full(8, 1.0), "ring": ring()}),
+        S(
+            "SonarCone",
+            sm.SonarCone,
+            {"grid": g, "opening": 0.3, "max_range": 5.0, "theta_bins": 8},
+        ),
+        S("SonarCone.cast", cone().cast, {"poses": POSES, "mounts": [[0, 0, 0]]}),
+        S(
+            "SonarBeamModel.log_likelihood",
+            sonar.log_likelihood,
+            {"measurement": sonar_scan, "poses": POSES},
+        ),
+        S(
+            "RingSimulator.simulate",
+            sm.RingSimulator(g, ring()).simulate,
+            {"poses": POSES, "schedule": "sequential", "rng": 1},
+        ),
+        S(
+            "speed_of_sound",
+            sm.speed_of_sound,
+            {"temperature_c": 20.0, "relative_humidity": 0.5, "pressure_pa": 101325.0},
+        ),
+        S("time_of_flight", sm.time_of_flight, {"d": Z, "medium": "air"}),
+        S("time_of_flight_range", sm.time_of_flight_range, {"t": [0.01], "medium": "air"}),
+        S("to_local", sm.to_local, {"lat": [48.0], "lon": [11.0], "origin": (48.0, 11.0)}),
+        S("GpsParams", sm.GpsParams, {"sigma": 2.0, "z_outlier": 0.05}),
+        S("CompassParams", sm.CompassParams, {"kappa": 400.0, "z_outlier": 0.05}),
+        S("IrParams", sm.IrParams, {"gain": 0.04, "sigma": 0.01}),
+        S("BumperParams", sm.BumperParams, {"false_positive": 0.01, "false_negative": 0.05}),
+        S("FeatureParams", sm.FeatureParams, {"min_points": 5, "split_distance": 0.05}),
+        S("extract_features", sm.extract_features, {"scan": s, "params": sm.FeatureParams()}),
+        S(
+            "MapMatchingModel.correlation",
+            sm.MapMatchingModel(g).correlation,
+            {"local": local, "poses": POSES},
+        ),
+        S("LocalMap.cut", sm.LocalMap.cut, {"grid": g, "pose": [1.0, 1.0, 0.0], "size": 1.0}),
+        S("build_map", sm.build_map, {"scans": log(), "resolution": 0.05, "clear_range": 4.0}),
+        S("ScanLog.select", log().select, {"indices": [0, 2]}),
+        S("ScanLog.scan", log().scan, {"index": 1}),
+        S(
+            "read_log",
+            sm.read_log,
+            {"path": str(ROOT / "data" / "carmen" / "intel-corrected.log.gz")},
+        ),
+        S(
+            "OccupancyGrid.from_yaml",
+            sm.OccupancyGrid.from_yaml,
+            {"path": str(ROOT / "data" / "maps" / "lse_arena.yaml")},
+        ),
+    ]
+
+
+def more_specimens() -> list[Specimen]:
+    """The other sensors, the fits, files and the particle filter."""
+    g, s, b, f = grid(), scan(), beam(), field_params()
+    S = Specimen
+    rng = np.random.default_rng(0)
+    before = rng.normal(0, 1, (60, 3))
+    motion = rng.normal(0, 0.1, (60, 3))
+    after = sm.compose(before, motion)
+    field = sm.LikelihoodFieldModel(g, f)
+    odom = sm.OdometryMotionModel()
+    folder = Path(tempfile.mkdtemp())
+    caster = sm.RayCaster(g, "lut", max_range=5.0, theta_bins=16)
+    caster_path = caster.save(folder / "caster.npz")
+
+    def particle_filter(**settings: object) -> object:
+        mcl = MonteCarloLocalization(g, field, odom, **settings)
+        mcl.initialize([1.0, 1.0, 0.0], np.diag([0.01, 0.01, 0.01]))
+        mcl.predict([0.01, 0.0, 0.0])
+        mcl.update(s)
+        return mcl.estimate()
+
+    def filter_step(pose: object, covariance: object, motion: object, scan: object) -> object:
+        mcl = MonteCarloLocalization(g, field, odom, 50, rng=1)
+        mcl.initialize(pose, covariance)
+        mcl.predict(motion)
+        mcl.update(scan)
+        return mcl.estimate()
+
+    gps = sm.GpsModel(sm.GpsParams())
+    compass = sm.CompassModel(sm.CompassParams())
+    ir = sm.IrModel(g, sm.IrParams())
+    bumper = sm.BumperModel(g, sm.Footprint.circular(), sm.BumperParams())
+    match = sm.MapMatchingModel(g)
+    local = sm.LocalMap.cut(g, [1.0, 1.0, 0.0], 1.0)
+    return [
+        S(
+            "MonteCarloLocalization",
+            particle_filter,
+            {
+                "n_particles": 50,
+                "max_beams": 10,
+                "tempering": 1.0,
+                "resample_threshold": 0.5,
+                "rng": 1,
+            },
+        ),
+        S(
+            "MonteCarloLocalization.initialize/predict/update",
+            filter_step,
+            {
+                "pose": [1.0, 1.0, 0.0],
+                "covariance": np.diag([0.01, 0.01, 0.01]),
+                "motion": [0.01, 0.0, 0.0],
+                "scan": s,
+            },
+        ),
+        S(
+            "GpsModel.log_likelihood",
+            gps.log_likelihood,
+            {"measurement": sm.GpsFix(1.0, 1.0), "poses": POSES},
+        ),
+        S(
+            "GpsParams.fit",
+            sm.GpsParams.fit,
+            {"fixes": before[:, :2] + 0.5, "antenna": before[:, :2], "outlier_radius": 50.0},
+        ),
+        S(
+            "CompassModel.log_likelihood",
+            compass.log_likelihood,
+            {"measurement": sm.CompassReading(0.3), "poses": POSES},
+        ),
+        S(
+            "CompassParams.fit",
+            sm.CompassParams.fit,
+            {"phi": before[:, 2] + 0.01, "heading": before[:, 2]},
+        ),
+        S(
+            "IrModel.log_likelihood",
+            ir.log_likelihood,
+            {
+                "measurement": sm.IrScan(np.array([0.1]), np.array([[0.0, 0.0, 0.0]])),
+                "poses": POSES,
+            },
+        ),
+        S(
+            "IrParams.fit",
+            sm.IrParams.fit,
+            {"intensity": 0.04 / np.linspace(0.1, 0.7, 50) ** 2, "d": np.linspace(0.1, 0.7, 50)},
+        ),
+        S(
+            "BumperModel.log_likelihood",
+            bumper.log_likelihood,
+            {"measurement": sm.BumperReading(np.array([False, False])), "poses": POSES},
+        ),
+        S(
+            "BumperParams.fit",
+            sm.BumperParams.fit,
+            {"pressed": np.array([True, False] * 20), "touching": np.array([True, False] * 20)},
+        ),
+        S(
+            "Footprint.circular",
+            sm.Footprint.circular,
+            {"radius": 0.25, "margin": 0.01, "spacing": 0.005},
+        ),
+        S(
+            "OdometryMotionModel.fit",
+            sm.OdometryMotionModel.fit,
+            {"before": before, "after": after, "motions": motion},
+        ),
+        S(
+            "WheelEncoderModel.dead_reckoning",
+            sm.WheelEncoderModel().dead_reckoning,
+            {"ticks": [[100, 120]], "start": (0, 0, 0)},
+        ),
+        S(
+            "LandmarkParams.fit",
+            sm.LandmarkParams.fit,
+            {
+                "measurements": np.array([[2.2, 0.2, 0.0, 0.0], [1.4, 0.5, 0.0, 1.0]]),
+                "poses": np.zeros((2, 3)),
+                "landmarks": landmarks(),
+            },
+        ),
+        S(
+            "MapMatchingModel.log_likelihood",
+            match.log_likelihood,
+            {"measurement": local, "poses": POSES},
+        ),
+        S(
+            "MapMatchingModel.global_search",
+            match.global_search,
+            {"local": local, "step": (0.2, 0.2, 0.5), "max_cells": 200},
+        ),
+        S(
+            "LocalMap.from_scans",
+            sm.LocalMap.from_scans,
+            {"scans": log(), "poses": log().poses, "resolution": 0.05},
+        ),
+        S(
+            "ScanLog",
+            sm.ScanLog,
+            {
+                "ranges": np.ones((2, 3)),
+                "angle_min": -0.1,
+                "angle_increment": 0.1,
+                "range_min": 0.0,
+                "range_max": 5.0,
+                "stamps": np.arange(2.0),
+            },
+        ),
+        S(
+            "SonarRing",
+            sm.SonarRing,
+            {"mounts": np.zeros((2, 3)), "opening": 0.3, "max_range": 5.0, "min_range": 0.0},
+        ),
+        S("SonarCone.echo", cone().echo, {"rays": POSES}),
+        S(
+            "SonarBeamParams",
+            sm.SonarBeamParams,
+            {"mixture": b, "opening": 0.3, "critical_angle": 0.5, "beyond": "lost"},
+        ),
+        S(
+            "SonarLikelihoodFieldModel.log_likelihood",
+            sm.SonarLikelihoodFieldModel(g, f).log_likelihood,
+            {"measurement": sm.SonarScan(np.full(8, 1.0), ring()), "poses": POSES},
+        ),
+        S(
+            "RingSimulator",
+            sm.RingSimulator,
+            {"grid": g, "ring": ring(), "mixture": b, "listening": 1.4},
+        ),
+        S("BeamParams.bind", b.bind, {"grid": g, "caster": "marching"}),
+        S("LikelihoodFieldParams.bind", f.bind, {"grid": g, "unknown": "free", "off_map": "far"}),
+        S("RayCaster.load", sm.RayCaster.load, {"path": str(caster_path), "grid": g}),
+        S(
+            "OccupancyGrid.to_yaml",
+            g.to_yaml,
+            {"path": str(folder / "map.yaml"), "mode": "trinary"},
+        ),
+        S("set_memory_limit", sm.set_memory_limit, {"limit": 1 << 32}),
+    ]
+
+
+class _Timeout(Exception):
+    pass
+
+
+def _alarm(signum: int, frame: Any) -> None:
+    raise _Timeout
+
+
+def answer(call: Callable[[], object]) -> str:
+    """The cell for one call."""
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    signal.alarm(SECONDS)
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            call()
+        return "W" if caught else "·"
+    except sm.SensorModelsError:
+        return "E"
+    except FileNotFoundError:
+        return "F"
+    except _Timeout:
+        return "T"
+    except Exception as exc:
+        return f"✗ {type(exc).__name__}"
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def sweep(specimen: Specimen) -> list[tuple[str, list[str]]]:
+    """Rows (argument, cells) of one callable; raises if the valid call itself fails."""
+    specimen.call(**specimen.args)
+    rows = []
+    for name in specimen.args:
+        cells = []
+        for _, value in BAD:
+            args = {**specimen.args, name: value}
+            cells.append(answer(lambda a=args: specimen.call(**a)))
+        rows.append((name, cells))
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--address-space", type=float, default=4.0, help="GiB; 0: no limit")
+    gib = parser.parse_args().address_space
+    if gib > 0:
+        limit = int(gib * 2**30)
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    header = " | ".join(label for label, _ in BAD)
+    table = [f"| callable | argument | {header} |", "|---|---|" + "---|" * len(BAD)]
+    findings = calls = callables = 0
+    for specimen in [*specimens(), *more_specimens()]:
+        callables += 1
+        for name, cells in sweep(specimen):
+            calls += len(cells)
+            findings += sum(c not in ("E", "F", "·") for c in cells)
+            table.append(f"| `{specimen.name}` | {name} | {' | '.join(cells)} |")
+            print(table[-1], flush=True)
+    lines = [
+        "# Bad arguments: every public callable, each argument, twelve bad values",
+        "",
+        f"`python docs/bad_arguments.py` (under a {gib:g} GiB address-space limit). "
+        f"{callables} callables, {calls} calls; findings: **{findings}**. `E`: the project's "
+        "error naming the argument; `F`: FileNotFoundError naming the file (an OSError, as "
+        "documented for a missing file); `·`: a result (the value means something there: a "
+        "negative angle, `rng=None`, an empty batch); `✗`: another exception; `W`: a result "
+        "with a warning; `T`: over 20 s. The commands and the malformed files are in "
+        "[bad_inputs.md](bad_inputs.md).",
+        "",
+        *table,
+    ]
+    (ROOT / "docs" / "bad_arguments.md").write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
