@@ -14,6 +14,9 @@ exception's type (anything else raised), ``W`` (a result with a warning) or ``T`
 from __future__ import annotations
 
 import argparse
+import contextlib
+import enum
+import inspect
 import resource
 import signal
 import sys
@@ -48,6 +51,14 @@ BAD: list[tuple[str, object]] = [
     ("object", np.array([object()], dtype=object)),
 ]
 SECONDS = 20
+
+#: Public callables left out, and why.
+EXEMPT = {
+    "*.log_parts": "the contract's hook a sensor model implements (models/contract.py): "
+    "log_likelihood calls it on arguments it has checked; not an entry point",
+    "*.measurement": "the class of the model's measurement, swept under its own name",
+    "callables without arguments": "nothing to replace (counts(), classify(), ...)",
+}
 
 
 @dataclass
@@ -543,6 +554,228 @@ def more_specimens() -> list[Specimen]:
     ]
 
 
+def rest_specimens() -> list[Specimen]:
+    """The remaining methods: densities and samplers, counts and the contract's hooks."""
+    g, s, b, f = grid(), scan(), beam(), field_params()
+    S = Specimen
+    two = np.array([0.3, 0.6])
+    field = sm.LikelihoodFieldModel(g, f)
+    beam_model = sm.BeamModel(b, sm.RayCaster(g, max_range=5.0))
+    sonar_scan = sm.SonarScan(np.full(8, 1.0), ring())
+    sonar = sm.SonarBeamModel(sm.SonarBeamParams(b), cone())
+    sonar_field = sm.SonarLikelihoodFieldModel(g, f)
+    bumper = sm.BumperModel(g, sm.Footprint.circular(), sm.BumperParams())
+    pressed = sm.BumperReading(np.array([False, False]))
+    compass, heading = sm.CompassModel(sm.CompassParams()), sm.CompassReading(0.3)
+    gps, fix = sm.GpsModel(sm.GpsParams()), sm.GpsFix(1.0, 1.0)
+    ir = sm.IrModel(g, sm.IrParams())
+    ir_scan = sm.IrScan(np.array([0.1]), np.array([[0.0, 0.0, 0.0]]))
+    lm = sm.LandmarkModel(landmarks(), sm.LandmarkParams())
+    features = np.array([[1.4, 0.5, 0.0, 0.0]])
+    match = sm.MapMatchingModel(g)
+    local = sm.LocalMap.cut(g, [1.0, 1.0, 0.0], 1.0)
+    encoder = sm.WheelEncoderModel()
+    ticks = np.array([[100.0, 120.0], [90.0, 80.0]])
+    moved = sm.compose(POSES, encoder.odometry(ticks))
+    sonar_poses = np.tile([1.0, 1.0, 0.0], (2, 1))
+    hooks = [
+        ("BumperModel", bumper, pressed),
+        ("CompassModel", compass, heading),
+        ("GpsModel", gps, fix),
+        ("IrModel", ir, ir_scan),
+        ("LandmarkModel", lm, features),
+    ]
+    counted = [
+        *((name, model, m) for name, model, m in hooks),
+        ("BeamModel", beam_model, s),
+        ("LikelihoodFieldModel", field, s),
+        ("SonarBeamModel", sonar, sonar_scan),
+        ("SonarLikelihoodFieldModel", sonar_field, sonar_scan),
+    ]
+    return [
+        *(
+            S(f"{n}.counts", m.counts, {"measurement": z, "max_beams": 10, "poses": POSES})
+            for n, m, z in counted
+        ),
+        S("MapMatchingModel.counts", match.counts, {"measurement": local, "poses": POSES}),
+        *(S(f"{n}.parts", m.parts, {"measurement": z, "max_beams": 10}) for n, m, z in hooks),
+        *(S(f"{n}.beams", m.beams, {"measurement": z, "max_beams": 10}) for n, m, z in counted[5:]),
+        S("BeamParams.pdf", b.pdf, {"z": Z, "z_exp": Z}),
+        S("BeamParams.components", b.components, {"z": Z, "z_exp": Z}),
+        S(
+            "BumperModel",
+            sm.BumperModel,
+            {"grid": g, "footprint": sm.Footprint.circular(), "params": sm.BumperParams()},
+        ),
+        S("BumperModel.touching", bumper.touching, {"poses": POSES, "sensor_pose": np.zeros(3)}),
+        S(
+            "BumperParams.logpdf",
+            sm.BumperParams().logpdf,
+            {"pressed": [True, False], "touching": [True, True]},
+        ),
+        S("BumperParams.sample", sm.BumperParams().sample, {"touching": [True, False], "rng": 1}),
+        S("BumperReading", sm.BumperReading, {"pressed": np.array([True, False])}),
+        S("CompassModel", sm.CompassModel, {"params": sm.CompassParams()}),
+        S("CompassParams.logpdf", sm.CompassParams().logpdf, {"phi": two, "heading": two}),
+        S("CompassParams.sample", sm.CompassParams().sample, {"heading": two, "rng": 1}),
+        S("CompassReading", sm.CompassReading, {"heading": 0.3}),
+        S("Footprint", sm.Footprint, {"segments": (np.array([[0.2, 0.0], [0.2, 0.1]]),)}),
+        S("GpsFix", sm.GpsFix, {"east": 1.0, "north": 2.0}),
+        S("GpsModel", sm.GpsModel, {"params": sm.GpsParams()}),
+        S("GpsParams.logpdf", sm.GpsParams().logpdf, {"residual": [[0.5, 0.5]]}),
+        S("GpsParams.sample", sm.GpsParams().sample, {"antenna": [[0.5, 0.5]], "rng": 1}),
+        S("IrModel", sm.IrModel, {"grid": g, "params": sm.IrParams()}),
+        S(
+            "IrModel.expected_ranges",
+            ir.expected_ranges,
+            {"mounts": np.zeros((1, 3)), "poses": POSES, "sensor_pose": np.zeros(3)},
+        ),
+        S("IrParams.logpdf", sm.IrParams().logpdf, {"intensity": two, "d": two}),
+        S("IrParams.sample", sm.IrParams().sample, {"d": two, "rng": 1}),
+        S("IrParams.intensity", sm.IrParams().intensity, {"d": two}),
+        S("IrParams.range_of", sm.IrParams().range_of, {"intensity": two}),
+        S("IrScan", sm.IrScan, {"intensity": np.array([0.1]), "mounts": np.zeros((1, 3))}),
+        S(
+            "LandmarkFeatures",
+            sm.LandmarkFeatures,
+            {"values": features, "covariance": np.tile(np.eye(3), (1, 1, 1))},
+        ),
+        S(
+            "LandmarkMap",
+            sm.LandmarkMap,
+            {"ids": np.arange(2), "xy": np.zeros((2, 2)), "signatures": np.zeros(2)},
+        ),
+        S("LandmarkMap.rows", landmarks().rows, {"ids": [1, 0]}),
+        S(
+            "LandmarkModel",
+            sm.LandmarkModel,
+            {"landmarks": landmarks(), "params": sm.LandmarkParams()},
+        ),
+        S("LandmarkModel.sample", lm.sample, {"poses": POSES, "rng": 1, "sensor_pose": (0, 0, 0)}),
+        S("LandmarkParams.bind", sm.LandmarkParams().bind, {"landmarks": landmarks()}),
+        S("LandmarkParams.expected_range", sm.LandmarkParams().expected_range, {"r_hat": two}),
+        S(
+            "LocalMap",
+            sm.LocalMap,
+            {"probability": np.full((4, 4), 0.5), "resolution": 0.05, "origin": (0.0, 0.0)},
+        ),
+        S("MapMatchingModel", sm.MapMatchingModel, {"grid": g, "params": sm.MapMatchingParams()}),
+        S("MapMatchingParams", sm.MapMatchingParams, {"min_overlap": 0.5, "floor": 0.01}),
+        S(
+            "MapResult",
+            sm.MapResult,
+            {
+                "grid": g,
+                "log_odds": np.zeros((40, 40)),
+                "hits": 1,
+                "cleared": 0,
+                "skipped": 0,
+                "off_grid_updates": 0,
+            },
+        ),
+        S(
+            "OccupancyGrid.from_array",
+            sm.OccupancyGrid.from_array,
+            {"data": np.zeros((4, 4), np.int8), "resolution": 0.1, "origin": (0, 0, 0)},
+        ),
+        S(
+            "OdometryMotionModel.propagate",
+            sm.OdometryMotionModel().propagate,
+            {"poses": POSES, "u": [0.1, 0.0, 0.0], "rng": 1},
+        ),
+        S(
+            "RayCaster.save",
+            sm.RayCaster(g, "lut", max_range=5.0, theta_bins=8).save,
+            {"path": str(Path(tempfile.mkdtemp()) / "t.npz")},
+        ),
+        S(
+            "RingSimulator.scan_time",
+            sm.RingSimulator(g, ring()).scan_time,
+            {"schedule": "sequential"},
+        ),
+        S(
+            "ScanFeatures",
+            sm.ScanFeatures,
+            {
+                "lines": np.zeros((0, 13)),
+                "corners": np.zeros((0, 5)),
+                "doors": np.zeros((0, 5)),
+                "points": 0,
+            },
+        ),
+        S(
+            "SonarBeamModel",
+            sm.SonarBeamModel,
+            {"params": sm.SonarBeamParams(b), "cone": cone(), "density": "exact"},
+        ),
+        S("SonarBeamParams.bind", sm.SonarBeamParams(b).bind, {"grid": g, "theta_bins": 8}),
+        S("SonarBeamParams.cone", sm.SonarBeamParams(b).cone, {"grid": g, "theta_bins": 8}),
+        S(
+            "SonarBeamParams.fit",
+            sm.SonarBeamParams.fit,
+            {"scans": [sonar_scan] * 2, "poses": sonar_poses, "grid": g, "opening": 0.3},
+        ),
+        S("SonarCone.surfaces", cone().surfaces, {"rays": POSES}),
+        S(
+            "SonarLikelihoodFieldModel",
+            sm.SonarLikelihoodFieldModel,
+            {"grid": g, "params": f, "unknown": "free", "off_map": "far"},
+        ),
+        S(
+            "VelocityMotionModel.controls",
+            sm.VelocityMotionModel.controls,
+            {"before": POSES, "after": POSES + 0.01, "dt": 0.1},
+        ),
+        S(
+            "VelocityMotionModel.propagate",
+            sm.VelocityMotionModel().propagate,
+            {"poses": POSES, "u": [0.5, 0.1, 0.1], "rng": 1},
+        ),
+        S("WheelEncoderModel.fit", encoder.fit, {"before": POSES, "after": moved, "ticks": ticks}),
+        S(
+            "WheelEncoderModel.logpdf",
+            encoder.logpdf,
+            {"before": POSES, "after": moved, "u": ticks},
+        ),
+        S(
+            "WheelEncoderModel.propagate",
+            encoder.propagate,
+            {"poses": POSES, "u": [100.0, 120.0], "rng": 1},
+        ),
+        S("WheelEncoderModel.slips", encoder.slips, {"before": POSES, "after": moved, "u": ticks}),
+        S("WheelEncoderModel.travel", encoder.travel, {"ticks": ticks}),
+    ]
+
+
+def public_callables() -> list[str]:
+    """Every public function, constructor and method of the package that takes an argument,
+    as the specimens name them, less :data:`EXEMPT`'s."""
+    names = []
+    for name in sm.__all__:
+        obj = getattr(sm, name)
+        if not inspect.isclass(obj):
+            names += [name] if _takes_arguments(obj) else []
+            continue
+        if issubclass(obj, BaseException | enum.Enum) or name == "SensorModel":
+            continue  # errors, enumerations and the contract's Protocol
+        names += [name] if _takes_arguments(obj) else []
+        for method, f in inspect.getmembers(obj, callable):
+            ours = getattr(f, "__module__", "") or ""
+            if method.startswith("_") or inspect.isclass(f) or not ours.startswith("sensormodels"):
+                continue
+            if method != "log_parts" and _takes_arguments(f):
+                names.append(f"{name}.{method}")
+    return names
+
+
+def _takes_arguments(f: Callable[..., object]) -> bool:
+    return any(p not in ("self", "cls") for p in inspect.signature(f).parameters)
+
+
+def all_specimens() -> list[Specimen]:
+    return [*specimens(), *more_specimens(), *rest_specimens()]
+
+
 class _Timeout(Exception):
     pass
 
@@ -574,7 +807,13 @@ def answer(call: Callable[[], object]) -> str:
 
 
 def sweep(specimen: Specimen) -> list[tuple[str, list[str]]]:
-    """Rows (argument, cells) of one callable; raises if the valid call itself fails."""
+    """Rows (argument, cells) of one callable; raises if the valid call itself fails. Runs in
+    a temporary folder: a path argument of 'x' writes there."""
+    with tempfile.TemporaryDirectory() as folder, contextlib.chdir(folder):
+        return _sweep(specimen)
+
+
+def _sweep(specimen: Specimen) -> list[tuple[str, list[str]]]:
     specimen.call(**specimen.args)
     rows = []
     for name in specimen.args:
@@ -596,7 +835,7 @@ def main() -> None:
     header = " | ".join(label for label, _ in BAD)
     table = [f"| callable | argument | {header} |", "|---|---|" + "---|" * len(BAD)]
     findings = calls = callables = 0
-    for specimen in [*specimens(), *more_specimens()]:
+    for specimen in all_specimens():
         callables += 1
         for name, cells in sweep(specimen):
             calls += len(cells)
@@ -612,7 +851,9 @@ def main() -> None:
         "documented for a missing file); `·`: a result (the value means something there: a "
         "negative angle, `rng=None`, an empty batch); `✗`: another exception; `W`: a result "
         "with a warning; `T`: over 20 s. The commands and the malformed files are in "
-        "[bad_inputs.md](bad_inputs.md).",
+        "[bad_inputs.md](bad_inputs.md). Left out: "
+        + "; ".join(f"{k} ({why})" for k, why in EXEMPT.items())
+        + ".",
         "",
         *table,
     ]

@@ -228,7 +228,9 @@ def main_report() -> None:
         "",
         "`python docs/bad_inputs.py`. Commands: exit status (2 usage, 3 data) and the error "
         "line; calls: the exception and its message, or what was returned. Run under an "
-        f"address-space limit of {gib:g} GiB (RLIMIT_AS; 0: none).",
+        f"address-space limit of {gib:g} GiB (RLIMIT_AS; 0: none). Every public function "
+        "and method with each argument replaced by twelve bad values: "
+        "[bad_arguments.md](bad_arguments.md).",
         "",
         "| input | answer | message |",
         "|---|---|---|",

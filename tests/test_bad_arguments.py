@@ -13,7 +13,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "docs"))
 import bad_arguments
 
-SPECIMENS = [*bad_arguments.specimens(), *bad_arguments.more_specimens()]
+SPECIMENS = bad_arguments.all_specimens()
 
 
 @pytest.mark.parametrize("specimen", SPECIMENS, ids=[s.name for s in SPECIMENS])
@@ -26,6 +26,11 @@ def test_bad_arguments_get_the_projects_answers(specimen: bad_arguments.Specimen
         if cell not in ("E", "F", "·")
     ]
     assert findings == []
+
+
+def test_every_public_callable_is_swept() -> None:
+    swept = {s.name for s in SPECIMENS}
+    assert [name for name in bad_arguments.public_callables() if name not in swept] == []
 
 
 def test_the_sweep_reports_a_finding() -> None:

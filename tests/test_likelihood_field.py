@@ -171,7 +171,7 @@ def test_bad_input_and_degenerate_scans():
         sm.LikelihoodFieldModel(grid, sm.LikelihoodFieldParams(0.7, 0.7, 0.15, 8.0))
     with pytest.raises(sm.InvalidArgumentError, match="sigma_hit: 0"):
         sm.LikelihoodFieldModel(grid, sm.LikelihoodFieldParams(0.7, 0.3, 0.0, 8.0))
-    with pytest.raises(sm.InvalidArgumentError, match='unknown: "maybe"'):
+    with pytest.raises(sm.InvalidArgumentError, match="unknown: 'maybe'"):
         sm.LikelihoodFieldModel(grid, sm.LikelihoodFieldParams(0.7, 0.3, 0.1, 8.0), unknown="maybe")
     assert (
         sm.LikelihoodFieldModel(

@@ -389,3 +389,21 @@ for name, case in cases.items():
     assert lines[1] == "lut, max_range 1e7 built"
     assert lines[2] == "cddt, theta_bins 1e8 refused: InvalidArgumentError"
     assert lines[3] == "map image 200,000 x 200,000 refused: FileFormatError"
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_a_heading_many_turns_out_reads_as_its_reduction(method):
+    # Found by fuzzing: lut's bin of a heading near 1e300 rad came out past its table. A
+    # heading thousands of turns out reads as the same heading reduced to [0, 2 pi) (up to the
+    # approximate casters' tolerance); one beyond any meaning (1e300, -7e15 rad: the casters
+    # reduce it differently) still gives a range in [0, max_range].
+    grid = sm.OccupancyGrid(np.pad(np.zeros((30, 30), np.int8), 1, constant_values=100), 0.1)
+    caster = sm.RayCaster(grid, method, max_range=5.0, theta_bins=64)
+    turns = np.array([0.3, 0.3 + 2e4 * np.pi, -2.0 - 2e7 * np.pi])
+    rays = np.column_stack([np.full(3, 1.5), np.full(3, 1.2), turns])
+    reduced = rays.copy()
+    reduced[:, 2] = np.mod(turns, 2 * np.pi)
+    tol = 1e-6 if method in ("exact", "marching") else 2.5 * grid.resolution
+    np.testing.assert_allclose(caster.cast_rays(rays), caster.cast_rays(reduced), atol=tol)
+    wild = caster.cast_rays([[1.5, 1.2, 1e300], [1.5, 1.2, -7e15]])
+    assert np.all((wild >= 0) & (wild <= 5.0))

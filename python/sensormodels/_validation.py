@@ -26,6 +26,21 @@ def as_float_array(name: str, value: npt.ArrayLike) -> np.ndarray:
         raise InvalidArgumentError(f"{name}: expected an array of real numbers ({exc})") from None
 
 
+def as_floats(name: str, value: npt.ArrayLike) -> np.ndarray:
+    """``value`` as float64 of its own shape (a scalar stays 0-d), real numbers only."""
+    return as_float_array(name, value).reshape(np.shape(value))
+
+
+def as_bools(name: str, value: npt.ArrayLike) -> np.ndarray:
+    """``value`` as booleans of its own shape: bools, or the integers 0 and 1."""
+    array = np.asarray(value)
+    if array.dtype.kind == "b":
+        return array
+    if array.dtype.kind in "iu" and np.isin(array, (0, 1)).all():
+        return array.astype(bool)
+    raise InvalidArgumentError(f"{name}: expected booleans (or 0 and 1), got dtype {array.dtype}")
+
+
 def as_poses(name: str, value: npt.ArrayLike, finite: bool = True) -> np.ndarray:
     """An ``(N, 3)`` array of ``[x, y, theta]`` poses (finite unless ``finite=False``); a single
     pose becomes ``(1, 3)``."""
@@ -63,6 +78,15 @@ def same_shape(names: str, *arrays: np.ndarray) -> None:
     if len({a.shape for a in arrays}) > 1:
         shapes = ", ".join(str(a.shape) for a in arrays)
         raise ShapeError(f"{names}: shapes {shapes}; expected the same")
+
+
+def broadcast(names: str, *arrays: np.ndarray) -> list[np.ndarray]:
+    """The arrays broadcast together (names given together in ``names``), or a ShapeError."""
+    try:
+        return list(np.broadcast_arrays(*arrays))
+    except ValueError:
+        shapes = ", ".join(str(a.shape) for a in arrays)
+        raise ShapeError(f"{names}: shapes {shapes} do not broadcast") from None
 
 
 def check_finite(name: str, array: np.ndarray) -> None:

@@ -11,13 +11,13 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._validation import as_float_array, as_pose, as_poses, as_vector, check_finite
+from ._validation import as_float_array, as_floats, as_pose, as_poses, as_vector, check_finite
 from .errors import InvalidArgumentError, ShapeError
 
 
 def wrap_angle(angle: npt.ArrayLike) -> np.ndarray:
     """Angles wrapped into [-pi, pi)."""
-    a = as_float_array("angle", angle).reshape(np.shape(angle))
+    a = as_floats("angle", angle)
     with np.errstate(invalid="ignore"):  # inf wraps to NaN: no angle
         return np.asarray((a + np.pi) % (2 * np.pi) - np.pi)
 

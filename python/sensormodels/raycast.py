@@ -144,7 +144,7 @@ class RayCaster:
         if parts is None:
             raise InvalidArgumentError(f"method: {self.method!r} has no table to save; use 'lut'")
         bins, index, table = parts
-        path = Path(path)
+        path = as_path("path", path)
         with atomic(path) as tmp, tmp.open("wb") as f:
             np.savez(
                 f,

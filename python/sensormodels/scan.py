@@ -10,7 +10,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import numpy.typing as npt
 
-from ._validation import as_float_array, as_vector, count, real
+from ._validation import as_float_array, as_floats, as_vector, count, real
 from .errors import InvalidArgumentError, ShapeError
 from .geometry import end_points, relative
 
@@ -53,7 +53,7 @@ def classify(ranges: npt.ArrayLike, range_min: float, range_max: float) -> np.nd
     number above it, like CARMEN's 81.83 m) and errors as a reading below ``range_min`` (often
     0.0), so finite readings outside the interval take those meanings.
     """
-    r = as_float_array("ranges", ranges).reshape(np.shape(ranges))
+    r = as_floats("ranges", ranges)
     range_min, range_max = real("range_min", range_min), real("range_max", range_max)
     _check_geometry(0.0, 0.0, range_min, range_max)
     out = np.full(r.shape, BeamClass.VALID, dtype=np.int8)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .._validation import as_float_array, generator, positive, real
+from .._validation import as_bools, as_poses, broadcast, generator, positive, real
 from ..errors import InvalidArgumentError, ShapeError
 from ..fit import FitResult
 from ..geometry import compose
@@ -46,7 +46,9 @@ class BumperParams:
 
     def logpdf(self, pressed: npt.ArrayLike, touching: npt.ArrayLike) -> Array:
         """log p(b | touching), broadcasting booleans."""
-        b, t = np.asarray(pressed, bool), np.asarray(touching, bool)
+        b, t = broadcast(
+            "pressed, touching", as_bools("pressed", pressed), as_bools("touching", touching)
+        )
         p_on = np.where(t, 1 - self.false_negative, self.false_positive)
         return np.log(np.where(b, p_on, 1 - p_on))
 
@@ -55,14 +57,14 @@ class BumperParams:
     ) -> npt.NDArray[np.bool_]:
         """Switch states for true contacts."""
         rng = generator("rng", rng)
-        t = np.asarray(touching, bool)
+        t = as_bools("touching", touching)
         p_on = np.where(t, 1 - self.false_negative, self.false_positive)
         return rng.uniform(size=t.shape) < p_on
 
     @classmethod
     def fit(cls, pressed: npt.ArrayLike, touching: npt.ArrayLike) -> FitResult[BumperParams]:
         """The rates' maximum likelihood (add-one smoothed) from states and true contacts."""
-        b, t = np.asarray(pressed, bool).ravel(), np.asarray(touching, bool).ravel()
+        b, t = as_bools("pressed", pressed).ravel(), as_bools("touching", touching).ravel()
         if b.shape != t.shape:
             raise ShapeError(f"pressed, touching: {b.size} states for {t.size} contacts")
         fp = (np.sum(b & ~t) + 1) / (np.sum(~t) + 2)
@@ -115,6 +117,14 @@ class BumperModel(PartsModel):
     measurement = BumperReading
 
     def __init__(self, grid: OccupancyGrid, footprint: Footprint, params: BumperParams) -> None:
+        for name, value, kind in (
+            ("grid", grid, OccupancyGrid),
+            ("footprint", footprint, Footprint),
+        ):
+            if not isinstance(value, kind):
+                raise InvalidArgumentError(
+                    f"{name}: expected {kind.__name__}, got {type(value).__name__}"
+                )
         if not isinstance(params, BumperParams):
             raise InvalidArgumentError(
                 f"params: expected BumperParams, got {type(params).__name__}"
@@ -124,7 +134,7 @@ class BumperModel(PartsModel):
 
     def touching(self, poses: npt.ArrayLike, sensor_pose: Array | None = None) -> Array:
         """``(N, K)``: whether each segment touches an occupied cell at each pose."""
-        p = as_float_array("poses", poses).reshape(-1, 3)
+        p = as_poses("poses", poses)
         mount = np.zeros(3) if sensor_pose is None else sensor_pose
         out = np.zeros((len(p), len(self.footprint.segments)), dtype=bool)
         frame = compose(p, mount)

@@ -22,7 +22,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import optimize, special
 
-from .._validation import as_vector, generator, positive, real, same_shape
+from .._validation import as_floats, as_vector, broadcast, generator, positive, real, same_shape
 from ..errors import InvalidArgumentError
 from ..fit import FitResult
 from ..geometry import wrap_angle
@@ -58,9 +58,14 @@ class CompassParams:
             raise InvalidArgumentError(f"offset: {off}; expected a finite angle")
         object.__setattr__(self, "offset", off)
 
+    # Non-finite or huge inputs give NaN or -inf log densities, their meanings, not warnings.
+    @np.errstate(over="ignore", invalid="ignore")
     def logpdf(self, phi: npt.ArrayLike, heading: npt.ArrayLike) -> Array:
         """log p(phi | heading), broadcasting."""
-        x = wrap_angle(np.asarray(phi, float) - np.asarray(heading, float) - self.offset)
+        phi_, heading_ = broadcast(
+            "phi, heading", as_floats("phi", phi), as_floats("heading", heading)
+        )
+        x = wrap_angle(phi_ - heading_ - self.offset)
         hit = np.log1p(-self.z_outlier) + log_von_mises(x, self.kappa)
         if self.z_outlier == 0:
             return hit
@@ -69,7 +74,7 @@ class CompassParams:
     def sample(self, heading: npt.ArrayLike, rng: np.random.Generator | int | None = None) -> Array:
         """Readings for each true heading."""
         rng = generator("rng", rng)
-        h = np.asarray(heading, float)
+        h = as_floats("heading", heading)
         hit = h + self.offset + rng.vonmises(0.0, self.kappa, h.shape)
         out = np.where(
             rng.uniform(size=h.shape) < self.z_outlier, rng.uniform(-np.pi, np.pi, h.shape), hit

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .._validation import as_float_array, generator, positive, real, same_shape
+from .._validation import as_float_array, as_floats, generator, positive, real, same_shape
 from ..errors import InvalidArgumentError, ShapeError
 from ..fit import FitResult
 from .contract import Array, PartsModel
@@ -41,8 +41,8 @@ def to_local(lat: npt.ArrayLike, lon: npt.ArrayLike, origin: tuple[float, float]
     w = 1 - e2 * np.sin(lat0) ** 2
     meridian = WGS84_A * (1 - e2) / w**1.5
     prime = WGS84_A / np.sqrt(w)
-    lat_ = as_float_array("lat", lat).reshape(np.shape(lat))
-    lon_ = as_float_array("lon", lon).reshape(np.shape(lon))
+    lat_ = as_floats("lat", lat)
+    lon_ = as_floats("lon", lon)
     for name, v, most in (("lat", lat_, 90.0), ("lon", lon_, 360.0)):
         if (np.abs(v[np.isfinite(v)]) > most).any():
             raise InvalidArgumentError(f"{name}: expected degrees within +-{most:g}")
@@ -72,6 +72,8 @@ class GpsParams:
             raise InvalidArgumentError(f"z_outlier: {w}; expected a weight in [0, 1)")
         object.__setattr__(self, "z_outlier", w)
 
+    # Non-finite or huge inputs give NaN or -inf log densities, their meanings, not warnings.
+    @np.errstate(over="ignore", invalid="ignore")
     def logpdf(self, residual: npt.ArrayLike) -> Array:
         """log p of fixes ``residual`` ``(..., 2)`` metres from the antenna."""
         r2 = (as_float_array("residual", residual) ** 2).sum(axis=-1)
@@ -86,7 +88,9 @@ class GpsParams:
     def sample(self, antenna: npt.ArrayLike, rng: np.random.Generator | int | None = None) -> Array:
         """Fixes ``(..., 2)`` for antenna positions ``(..., 2)``."""
         rng = generator("rng", rng)
-        a = np.asarray(antenna, float)
+        a = as_floats("antenna", antenna)
+        if a.shape[-1:] != (2,):
+            raise ShapeError(f"antenna: shape {a.shape}; expected (..., 2) east, north")
         n = a.shape[:-1]
         hit = a + rng.normal(0.0, self.sigma, a.shape)
         radius = self.outlier_radius * np.sqrt(rng.uniform(size=n))

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .._validation import as_poses, as_vector, generator, positive
+from .._validation import as_floats, as_poses, as_vector, broadcast, generator, positive
 from ..errors import InvalidArgumentError, ShapeError
 from ..fit import FitResult
 from ..geometry import compose
@@ -46,18 +46,23 @@ class IrParams:
 
     def intensity(self, d: npt.ArrayLike) -> Array:
         """The noiseless intensity g / d^2 of ranges ``d`` (clipped to the limits)."""
-        return self.gain / np.clip(np.asarray(d, float), self.min_range, self.max_range) ** 2
+        return self.gain / np.clip(as_floats("d", d), self.min_range, self.max_range) ** 2
 
     def range_of(self, intensity: npt.ArrayLike) -> Array:
         """The range sqrt(g / I) of intensities (clipped to the limits; NaN for I <= 0)."""
-        i = np.asarray(intensity, float)
+        i = as_floats("intensity", intensity)
         with np.errstate(divide="ignore", invalid="ignore"):
             d = np.sqrt(self.gain / np.where(i > 0, i, np.nan))
         return np.clip(d, self.min_range, self.max_range)
 
+    # Non-finite or huge inputs give NaN or -inf log densities, their meanings, not warnings.
+    @np.errstate(over="ignore", invalid="ignore")
     def logpdf(self, intensity: npt.ArrayLike, d: npt.ArrayLike) -> Array:
         """log p(I | d*), broadcasting."""
-        r = (np.asarray(intensity, float) - self.intensity(d)) / self.sigma
+        i, expected = broadcast(
+            "intensity, d", as_floats("intensity", intensity), self.intensity(d)
+        )
+        r = (i - expected) / self.sigma
         return -0.5 * r**2 - np.log(self.sigma * np.sqrt(2 * np.pi))
 
     def sample(self, d: npt.ArrayLike, rng: np.random.Generator | int | None = None) -> Array:
@@ -126,6 +131,7 @@ class IrModel(PartsModel):
     def expected_ranges(self, mounts: Array, poses: Array, sensor_pose: Array) -> Array:
         """d* ``(N, K)`` of sensors at ``mounts`` from robot poses."""
         m = compose(sensor_pose, mounts).reshape(-1, 3)
+        poses = as_poses("poses", poses)
         rays = compose(np.repeat(poses, len(m), axis=0), np.tile(m, (len(poses), 1)))
         return self.caster.cast_rays(rays).reshape(len(poses), len(m))
 

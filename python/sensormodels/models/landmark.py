@@ -36,7 +36,16 @@ import numpy.typing as npt
 from scipy import stats
 
 from .. import _core
-from .._validation import as_float_array, as_poses, as_vector, choice, count, generator, positive
+from .._validation import (
+    as_float_array,
+    as_floats,
+    as_poses,
+    as_vector,
+    choice,
+    count,
+    generator,
+    positive,
+)
 from ..errors import InvalidArgumentError, ShapeError
 from ..fit import FitResult
 from ..geometry import compose, wrap_angle
@@ -90,7 +99,7 @@ class LandmarkMap:
     def rows(self, ids: npt.ArrayLike) -> npt.NDArray[np.int64]:
         """The map rows of landmark ``ids``; an unknown id is an error naming it."""
         index = {int(k): r for r, k in enumerate(self.ids)}
-        wanted = np.asarray(ids, dtype=np.int64).ravel()
+        wanted = _ids(ids).ravel()
         missing = sorted({int(k) for k in wanted if int(k) not in index})
         if missing:
             raise InvalidArgumentError(f"ids: {missing} are not landmarks of the map")
@@ -137,7 +146,7 @@ class LandmarkParams:
 
     def expected_range(self, r_hat: npt.ArrayLike) -> Array:
         """The range the sensor reads at true distance ``r_hat`` (see the module notes)."""
-        return self.range_scale * np.asarray(r_hat, dtype=float) + self.range_bias
+        return self.range_scale * as_floats("r_hat", r_hat) + self.range_bias
 
     def bind(self, landmarks: LandmarkMap) -> LandmarkModel:
         """The measurement model of these parameters on ``landmarks``."""

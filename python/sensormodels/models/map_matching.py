@@ -25,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _core
-from .._validation import as_float_array, as_pose, as_poses, positive
+from .._validation import as_float_array, as_pose, as_poses, positive, real
 from ..errors import InvalidArgumentError, ShapeError
 from ..geometry import compose, relative
 from ..grid import CellState, OccupancyGrid
@@ -111,6 +111,8 @@ class MapMatchingParams:
     floor: float = 0.01
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "min_overlap", real("min_overlap", self.min_overlap))
+        object.__setattr__(self, "floor", real("floor", self.floor))
         if not 0.0 < self.min_overlap <= 1.0:
             raise InvalidArgumentError(f"min_overlap: {self.min_overlap}; expected (0, 1]")
         if not 0.0 <= self.floor < 1.0:
@@ -128,6 +130,9 @@ class MapMatchingModel(ContractModel):
             raise InvalidArgumentError(
                 f"grid: expected an OccupancyGrid, got {type(grid).__name__}"
             )
+        if params is not None and not isinstance(params, MapMatchingParams):
+            kind = type(params).__name__
+            raise InvalidArgumentError(f"params: expected MapMatchingParams or None, got {kind}")
         self.grid, self.params = grid, params or MapMatchingParams()
         prob = np.where(grid.state == CellState.UNKNOWN, np.nan, grid.probability)
         self._global = np.ascontiguousarray(prob, dtype=float)

@@ -21,7 +21,7 @@ import numpy.typing as npt
 
 from .. import _core
 from .._validation import as_float_array, as_poses, generator, positive, real
-from ..errors import InvalidArgumentError
+from ..errors import InvalidArgumentError, ShapeError
 
 
 @dataclass(frozen=True)
@@ -66,7 +66,10 @@ class VelocityMotionModel:
         self, poses: npt.ArrayLike, u: npt.ArrayLike, rng: np.random.Generator | int | None = None
     ) -> np.ndarray:
         """:meth:`sample` with the control as the filter's step ``u`` = (v, w, dt)."""
-        v, w, dt = (float(c) for c in np.asarray(u, dtype=float))
+        u_ = as_float_array("u", u)
+        if u_.shape != (3,):
+            raise ShapeError(f"u: shape {u_.shape}; expected (v, w, dt)")
+        v, w, dt = (float(c) for c in u_)
         return self.sample(poses, (v, w), dt, rng)
 
     def logpdf(
@@ -88,7 +91,7 @@ class VelocityMotionModel:
         """``(N, 3)`` velocities (v, w, gamma) that move each pose of ``before`` to ``after``
         in ``dt`` ([PR] Table 5.1, lines 2-8, with the signed radius)."""
         out: np.ndarray = _core.velocity_controls(
-            as_poses("before", before), as_poses("after", after), float(dt)
+            as_poses("before", before), as_poses("after", after), positive("dt", dt)
         )
         return out
 

@@ -118,7 +118,9 @@ class SonarBeamParams:
 
 def _ring_range(scans: Sequence[SonarScan]) -> float:
     """The max range of the one ring all ``scans`` come from."""
-    if len(scans) == 0 or not all(isinstance(s, SonarScan) for s in scans):
+    if not isinstance(scans, Sequence) or len(scans) == 0:
+        raise InvalidArgumentError("scans: expected a non-empty sequence of SonarScan")
+    if not all(isinstance(s, SonarScan) for s in scans):
         raise InvalidArgumentError("scans: expected a non-empty sequence of SonarScan")
     ring = scans[0].ring
     for k, s in enumerate(scans):

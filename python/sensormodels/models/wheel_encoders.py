@@ -116,7 +116,10 @@ class WheelEncoderModel:
         if a.shape != b.shape:
             raise InvalidArgumentError(f"after: {len(b)} poses for {len(a)} before")
         left, right = _travels(relative(a, b).reshape(-1, 3), self.wheel_base)
-        return np.column_stack([left, right]) - self.travel(u)
+        travel = self.travel(u)
+        if travel.shape not in ((2,), (len(a), 2)):
+            raise ShapeError(f"u: shape {travel.shape}; expected ({len(a)}, 2) ticks")
+        return np.column_stack([left, right]) - travel
 
     def fit(
         self, before: npt.ArrayLike, after: npt.ArrayLike, ticks: npt.ArrayLike
@@ -147,4 +150,5 @@ class WheelEncoderModel:
         """log p(wheel travels of before -> after | ticks u): the two slips' Gaussians."""
         sd = self._sd(self.travel(u))
         e = self.slips(before, after, u) / sd
-        return (-0.5 * e**2 - np.log(sd * np.sqrt(2 * np.pi))).sum(axis=1)
+        with np.errstate(invalid="ignore"):  # infinite ticks: NaN, no travel to compare
+            return (-0.5 * e**2 - np.log(sd * np.sqrt(2 * np.pi))).sum(axis=1)

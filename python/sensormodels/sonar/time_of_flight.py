@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from .._validation import as_float_array, real
+from .._validation import as_float_array, as_floats, real
 from ..errors import InvalidArgumentError
 
 R = 8.314462618  # J / (mol K), molar gas constant
@@ -77,7 +77,7 @@ def time_of_flight_range(
     t: npt.ArrayLike, medium: str | float = "air", **conditions: float
 ) -> Array:
     """Range d = v t / 2 of echoes heard ``t`` seconds after the ping (t >= 0)."""
-    tt = as_float_array("t", t).reshape(np.shape(t))
+    tt = as_floats("t", t)
     if np.any(~(tt >= 0)):
         raise InvalidArgumentError(
             f"t: {tt[~(tt >= 0)].ravel()[0]} s; expected times of flight >= 0"
@@ -88,7 +88,7 @@ def time_of_flight_range(
 
 def time_of_flight(d: npt.ArrayLike, medium: str | float = "air", **conditions: float) -> Array:
     """The inverse: seconds t = 2 d / v until the echo of an obstacle ``d`` metres away."""
-    dd = as_float_array("d", d).reshape(np.shape(d))
+    dd = as_floats("d", d)
     if np.any(~(dd >= 0)):
         raise InvalidArgumentError(f"d: {dd[~(dd >= 0)].ravel()[0]} m; expected ranges >= 0")
     with np.errstate(over="ignore"):  # inf for a range no echo returns from in finite time

@@ -353,7 +353,7 @@ impl Lut {
     /// integer modulo cost more).
     fn bin_of(&self, theta: f64) -> usize {
         let bins = self.theta_bins as f64;
-        let k = (theta * self.bins_per_radian).round();
+        let k = self.heading_in_bins(theta).round();
         let mut bin = k - bins * (k / bins).floor();
         if bin >= bins {
             bin -= bins;
@@ -391,6 +391,19 @@ impl Lut {
     /// Heading bins per radian: bin b holds heading b / bins_per_radian.
     pub fn bins_per_radian(&self) -> f64 {
         self.bins_per_radian
+    }
+
+    /// A heading in bins (not yet wrapped into [0, bins)). Far from zero the product alone
+    /// loses the bin in rounding (found by fuzzing: a heading of 1e300 rad gave a bin past the
+    /// table), so there the angle is first reduced to [0, 2 pi); the branch costs nothing for
+    /// the headings a robot has.
+    pub fn heading_in_bins(&self, theta: f64) -> f64 {
+        let theta = if theta.abs() < 1e6 {
+            theta
+        } else {
+            theta.rem_euclid(TAU)
+        };
+        theta * self.bins_per_radian
     }
 
     /// Metres per u16 step of the table's entries.

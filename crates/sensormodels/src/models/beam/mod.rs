@@ -236,7 +236,7 @@ fn lut_table_scores(lut: &Lut, table: &BeamTable, scan: &Scan, out: &mut [f64]) 
                 lut.entries(),
                 row,
                 shape,
-                sensor.theta * lut.bins_per_radian(),
+                lut.heading_in_bins(sensor.theta),
             ),
             _ => {
                 let mut z_exp = vec![0.0; angles.len()];
