@@ -67,7 +67,7 @@ pub fn check(data: &[u8]) {
     rays.truncate(rays.len() / 3 * 3);
     let mut want = vec![0.0; rays.len() / 3];
     exact.cast_many(&rays, &mut want);
-    for caster in &casters {
+    for (c, caster) in casters.iter().enumerate() {
         let mut got = vec![0.0; rays.len() / 3];
         caster.cast_many(&rays, &mut got);
         for (k, (g, r)) in got.iter().zip(rays.chunks_exact(3)).enumerate() {
@@ -78,7 +78,7 @@ pub fn check(data: &[u8]) {
                 } else {
                     g.is_nan()
                 },
-                "range {g} of ray {r:?}"
+                "caster {c} (marching, bresenham, cddt, pcddt, lut): range {g} of ray {r:?}"
             );
             if caster.as_any().is::<Marching>() && finite {
                 assert!(

@@ -1,5 +1,6 @@
 //! The one conversion of core errors (and caught panics) into the exceptions of
-//! `sensormodels.errors`, and [`run`], through which every call into the core goes.
+//! `sensormodels.errors`, and [`run`] / [`run_long`], through which every call into the core
+//! goes (the second also stops on Ctrl-C).
 
 use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
@@ -77,8 +78,8 @@ pub fn run<T: Send>(
 }
 
 /// Calls of at least this many items (rays, beams, cells, readings) are watched for Ctrl-C:
-/// the hand-off to a pool thread costs a few microseconds (benchmarks/interrupt.py), well
-/// under 1% of such a call; below it a call ends within milliseconds anyway.
+/// the hand-off to a pool thread cost 12-14 us on a trivial call here (0.5 us unwatched), under
+/// 1% of such a call (benchmarks/interrupt.py); below it a call ends within milliseconds.
 const WATCH_WORK: usize = 100_000;
 
 /// [`run`] for a call of `work` items: on the main thread, and from [`WATCH_WORK`] items, a

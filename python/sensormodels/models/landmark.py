@@ -55,10 +55,13 @@ KINDS = ("range-bearing", "range", "bearing")
 
 
 def _ids(ids: npt.ArrayLike) -> npt.NDArray[np.int64]:
-    """Landmark ids: integers."""
+    """Landmark ids: integers (integral floats too, as a text file's columns read)."""
     a = np.asarray(ids)
-    if a.dtype.kind not in "iu":
-        raise InvalidArgumentError(f"ids: dtype {a.dtype}; expected integer landmark ids")
+    integral = a.dtype.kind == "f" and bool(np.all(np.isfinite(a) & (a == np.round(a))))
+    if a.dtype.kind not in "iu" and not integral:
+        raise InvalidArgumentError(f"ids: {a.dtype} values; expected integer landmark ids")
+    if integral and a.size and np.abs(a).max() >= 2**63:
+        raise InvalidArgumentError("ids: expected integer landmark ids below 2^63")
     return a.astype(np.int64)
 
 

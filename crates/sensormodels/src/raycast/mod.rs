@@ -205,7 +205,7 @@ impl Obstacles {
             (None, OffMap::MaxRange) => Start::Done(self.max_range),
             (Some((t_in, _)), OffMap::Hit) if t_in > 0.0 => Start::Done(0.0),
             (Some((t_in, t_out)), _) => {
-                let max_t = self.max_range / self.spec.resolution;
+                let max_t = self.max_cells();
                 Start::Ray(GridRay {
                     gx,
                     gy,
@@ -217,6 +217,17 @@ impl Obstacles {
                 })
             }
         }
+    }
+
+    /// `max_range` in cells, rounded down where needed so that it does not come back above
+    /// `max_range` in metres (found by fuzzing: 50 m at some resolutions read 50.00000000000001;
+    /// every caster's range is at most this many cells times the resolution).
+    fn max_cells(&self) -> f64 {
+        let mut cells = self.max_range / self.spec.resolution;
+        while cells * self.spec.resolution > self.max_range {
+            cells = cells.next_down();
+        }
+        cells
     }
 
     /// Range in cells of a ray that met nothing on the map: the border, or `max_range`.
