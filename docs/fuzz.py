@@ -136,8 +136,13 @@ def targets(folder: Path) -> list[Target]:
     params = folder / "seed_amcl.yaml"
     write_amcl(params, sm.io.amcl.settings_for(sm.LikelihoodFieldParams(0.9, 0.1, 0.05, 30.0)))
 
+    written: list[Path] = []
+
     def read_image(path: Path) -> object:
-        fixed_yaml.write_text(re.sub(r"image:.*", f"image: {path}", yaml_text))
+        # The yaml is rewritten only when the image's path changes: a fuzzer feeds one path.
+        if written != [path]:
+            fixed_yaml.write_text(re.sub(r"image:.*", f"image: {path}", yaml_text))
+            written[:] = [path]
         return read_map(fixed_yaml)
 
     relations = b"".join(

@@ -28,7 +28,8 @@ with atheris.instrument_imports(include=["sensormodels"]):
 
     import sensormodels as sm
 
-FOLDER = Path(tempfile.mkdtemp())
+# In memory where the system has it: every execution writes its input (slow on a busy disk).
+FOLDER = Path(tempfile.mkdtemp(dir="/dev/shm" if Path("/dev/shm").is_dir() else None))
 FINDINGS = Path("/tmp/fuzz-findings")
 COUNTS: Counter = Counter()
 
