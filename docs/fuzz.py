@@ -1,7 +1,8 @@
 """Fuzzing the readers: mutated copies of real files through every reader of the library. Each
-run must end in a result or in one of the project's errors (``sensormodels.SensorModelsError``:
-a FileFormatError naming the file, ...; or FileNotFoundError naming a file the mutant points to);
-any other exception, and any warning, is a finding, and a crash or an
+run must end in a result or in the readers' error, a FileFormatError naming the file (or
+FileNotFoundError naming a file the mutant points to); any other exception, the project's other
+errors too (a reader's input is a file, not an argument), and any warning, is a finding, and a
+crash or an
 abort would end this script. Writes ``docs/fuzz.md``.
 
 Run from the repository root: ``python docs/fuzz.py [--executions N] [--seed S]`` (default 20,000
@@ -204,7 +205,7 @@ def _run(
         try:
             target.read(path)
             outcome.results += 1
-        except (sm.SensorModelsError, FileNotFoundError) as exc:
+        except (sm.FileFormatError, FileNotFoundError) as exc:
             # A missing file (a map's image) is Python's own error, naming the path.
             outcome.errors[type(exc).__name__] += 1
         except Exception as exc:  # every other exception is what this looks for
@@ -224,7 +225,9 @@ def report(rows: list[tuple[Target, Outcome]], executions: int, seed: int) -> No
         f"({time.strftime('%Y-%m-%d')}). "
         "Mutated copies of the project's files through each reader (the script's notes give "
         "the mutations): every run must end in a result or in one of the project's errors; "
-        "anything else is a finding.",
+        "anything else is a finding. The coverage-guided runs of a million executions a "
+        "target (atheris for these readers, cargo-fuzz for the Rust core) are in "
+        "[fuzz_long_runs.md](fuzz_long_runs.md).",
         "",
         "| reader | executions | results | project errors | other exceptions | s |",
         "|---|---|---|---|---|---|",

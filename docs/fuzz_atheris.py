@@ -1,6 +1,6 @@
 """Coverage-guided fuzzing of one reader with atheris (libFuzzer for Python: it keeps the inputs
 that reach new lines of the readers' code and mutates those). Complements ``docs/fuzz.py``'s
-blind mutations; the same rule: every input ends in a result or in one of the project's errors.
+blind mutations; the same rule: every input ends in a result or in a FileFormatError.
 
 Run from the repository root, with atheris installed (``pip install atheris``):
 ``python docs/fuzz_atheris.py READER [libFuzzer flags, e.g. -runs=100000]``, READER one of the
@@ -54,7 +54,7 @@ def main() -> None:
                 warnings.simplefilter("error")
                 target.read(path)
             COUNTS["results"] += 1
-        except (sm.SensorModelsError, FileNotFoundError) as exc:
+        except (sm.FileFormatError, FileNotFoundError) as exc:
             COUNTS[type(exc).__name__] += 1
         except Exception as exc:  # the findings
             where = traceback.extract_tb(exc.__traceback__)[-1]

@@ -263,3 +263,24 @@ def test_the_intel_benchmark_bag_reads_as_a_nav2_user_has_it():
     steps = np.hypot(*np.diff(log.odometry_end[:-1, :2], axis=0).T)
     # About 5 cm of odometry a scan.
     assert np.isnan(log.odometry_end[-1]).all() and 0.02 < np.median(steps) < 0.1
+
+
+@pytest.mark.parametrize(
+    ("field", "value"), [("angle_min", float("nan")), ("angle_increment", 7.0), ("range_min", -1.0)]
+)
+def test_a_bag_whose_scans_have_no_geometry_is_a_file_error(tmp_path, field, value):
+    # Found by fuzzing: such a bag's log was refused as an argument error, not naming the file.
+    from dataclasses import replace
+
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS1_NOETIC)
+    path = tmp_path / "odd.bag"
+    with Writer(path) as writer:
+        conn = writer.add_connection("/scan", "sensor_msgs/msg/LaserScan", typestore=store)
+        for i, msg in enumerate(_scans(store, 3)):
+            odd = replace(msg, **{field: value})
+            writer.write(conn, 10**9 + i, store.serialize_ros1(odd, "sensor_msgs/msg/LaserScan"))
+    with pytest.raises(sm.FileFormatError, match=f"odd.bag: .*{field}"):
+        sm.read_log(path)

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..errors import FileFormatError, InvalidArgumentError
 from ..scan import ScanLog
+from .files import as_file_error
 from .ros1_records import read_raw_messages
 from .ros_odometry import (
     ODOMETRY,
@@ -181,16 +182,19 @@ def _to_log(path: Path, messages: list[Any], notes: list[str]) -> ScanLog:
     # widened; it stays a NaN reading, classified invalid like any other.
     with np.errstate(invalid="ignore"):
         ranges = np.stack([np.asarray(m.ranges, dtype=np.float64) for m in kept])
-    return ScanLog(
-        ranges=ranges,
-        angle_min=float(first.angle_min),
-        angle_increment=float(first.angle_increment),
-        range_min=float(first.range_min),
-        range_max=float(first.range_max),
-        stamps=np.array([stamp(m.header) for m in kept]),
-        source=str(path),
-        skipped={k: v for k, v in skipped.items() if v},
-        notes=tuple(notes),
+    return as_file_error(
+        path,
+        lambda: ScanLog(
+            ranges=ranges,
+            angle_min=float(first.angle_min),
+            angle_increment=float(first.angle_increment),
+            range_min=float(first.range_min),
+            range_max=float(first.range_max),
+            stamps=np.array([stamp(m.header) for m in kept]),
+            source=str(path),
+            skipped={k: v for k, v in skipped.items() if v},
+            notes=tuple(notes),
+        ),
     )
 
 

@@ -42,6 +42,7 @@ import numpy as np
 
 from ..errors import FileFormatError, InvalidArgumentError
 from ..scan import ScanLog
+from .files import as_file_error
 
 LASER_MESSAGES = ("FLASER", "RLASER", "ROBOTLASER1", "ROBOTLASER2")
 #: Minimum number of repetitions for a reading to be taken as the no-return code.
@@ -320,21 +321,24 @@ def _assemble(
     mount = (
         records[0].mount if records[0].mount is not None else _mount(message, params, laser_offset)
     )
-    return ScanLog(
-        ranges=ranges,
-        angle_min=angle_min,
-        angle_increment=increment,
-        range_min=0.0,
-        range_max=range_max,
-        stamps=np.array([r.stamp for r in records]),
-        poses=np.stack([r.pose for r in records]),
-        odometry_start=np.stack([o[0] for o in odom]),
-        odometry_end=np.stack([o[1] for o in odom]),
-        sensor_pose=mount,
-        pose_kind="corrected" if anchors and anchors >= len(records) // 2 else "odometry",
-        source=str(path),
-        skipped=skipped,
-        notes=tuple(notes),
+    return as_file_error(
+        path,
+        lambda: ScanLog(
+            ranges=ranges,
+            angle_min=angle_min,
+            angle_increment=increment,
+            range_min=0.0,
+            range_max=range_max,
+            stamps=np.array([r.stamp for r in records]),
+            poses=np.stack([r.pose for r in records]),
+            odometry_start=np.stack([o[0] for o in odom]),
+            odometry_end=np.stack([o[1] for o in odom]),
+            sensor_pose=mount,
+            pose_kind="corrected" if anchors and anchors >= len(records) // 2 else "odometry",
+            source=str(path),
+            skipped=skipped,
+            notes=tuple(notes),
+        ),
     )
 
 

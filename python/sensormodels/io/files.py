@@ -5,10 +5,15 @@ from __future__ import annotations
 
 import os
 import uuid
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
 from pathlib import Path
+from typing import TypeVar
+
+from ..errors import FileFormatError, InvalidArgumentError, ShapeError
+
+T = TypeVar("T")
 
 #: The files written in the current :func:`all_or_nothing` block, in order, each with the
 #: backup of what it replaced (None where it was new).
@@ -64,3 +69,13 @@ def all_or_nothing() -> Iterator[None]:
                 backup.unlink(missing_ok=True)
     finally:
         _WRITTEN.reset(token)
+
+
+def as_file_error(path: str | Path, build: Callable[[], T]) -> T:
+    """``build()``, a refusal of what a file held (an argument or shape error from the object
+    built of it, such as a scan geometry of NaN) raised as the reader's: a FileFormatError
+    naming ``path``."""
+    try:
+        return build()
+    except (InvalidArgumentError, ShapeError) as exc:
+        raise FileFormatError(path, str(exc)) from None
