@@ -291,27 +291,12 @@ def _assemble(
     laser_offset: float | None,
 ) -> ScanLog:
     beams = records[0].ranges.shape[0]
-    notes = []
     if any(r.ranges.shape[0] != beams for r in records):
         kept = [i for i, r in enumerate(records) if r.ranges.shape[0] == beams]
         skipped[f"{message} with a beam count other than {beams}"] = len(records) - len(kept)
         records, odom = [records[i] for i in kept], [odom[i] for i in kept]
     ranges = _readings(path, message, records)
-    code = no_return_range if no_return_range is not None else infer_no_return_code(ranges)
-    if code is None and records[0].max_range is not None:
-        code = records[0].max_range
-    if code is not None:
-        ranges[ranges >= code] = np.inf
-        range_max = float(code)
-        notes.append(f"readings >= {code} m mapped to +inf (no return)")
-        jitter = [] if no_return_range is not None else jittered_codes(ranges, code)
-        for v in jitter:
-            hits = int((ranges == v).sum())
-            ranges[ranges == v] = np.inf
-            notes.append(f"{hits} readings of {v} m mapped to +inf (no-return code beside {code})")
-    else:
-        range_max = float(np.nextafter(np.nanmax(ranges), np.inf))
-        notes.append("no no-return code found; range_max is just above the longest reading")
+    range_max, notes = _mark_no_returns(ranges, no_return_range, records[0].max_range)
     if records[0].geometry is not None:
         angle_min, increment = records[0].geometry
     else:
@@ -340,6 +325,27 @@ def _assemble(
             notes=tuple(notes),
         ),
     )
+
+
+def _mark_no_returns(
+    ranges: np.ndarray, no_return_range: float | None, record_max: float | None
+) -> tuple[float, list[str]]:
+    """Readings at the no-return code (given, else inferred, else the records' own max range)
+    set to +inf in place; range_max, and the notes saying what was mapped."""
+    code = no_return_range if no_return_range is not None else infer_no_return_code(ranges)
+    if code is None and record_max is not None:
+        code = record_max
+    if code is None:
+        top = float(np.nextafter(np.nanmax(ranges), np.inf))
+        return top, ["no no-return code found; range_max is just above the longest reading"]
+    ranges[ranges >= code] = np.inf
+    notes = [f"readings >= {code} m mapped to +inf (no return)"]
+    jitter = [] if no_return_range is not None else jittered_codes(ranges, code)
+    for v in jitter:
+        hits = int((ranges == v).sum())
+        ranges[ranges == v] = np.inf
+        notes.append(f"{hits} readings of {v} m mapped to +inf (no-return code beside {code})")
+    return float(code), notes
 
 
 def _mount(message: str, params: dict[str, str], laser_offset: float | None) -> np.ndarray:
