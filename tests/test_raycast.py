@@ -3,6 +3,9 @@ against ``exact`` on the real maps, the distance transform against brute force a
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -12,6 +15,9 @@ from scipy import ndimage
 import sensormodels as sm
 from conftest import DATA
 from sensormodels.raycast import METHODS
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from _poses import free_poses, uniform_poses
 
 APPROXIMATE = ("bresenham", "cddt", "pcddt", "lut")
 
@@ -166,17 +172,7 @@ def real_grid(request):
 
 
 def free_rays(grid, n, seed):
-    rng = np.random.default_rng(seed)
-    free = np.argwhere(grid.state == sm.CellState.FREE)
-    pick = free[rng.integers(0, len(free), n)]
-    x0, y0, _ = grid.origin
-    return np.column_stack(
-        [
-            x0 + (pick[:, 1] + rng.uniform(0, 1, n)) * grid.resolution,
-            y0 + (pick[:, 0] + rng.uniform(0, 1, n)) * grid.resolution,
-            rng.uniform(-np.pi, np.pi, n),
-        ]
-    )
+    return free_poses(grid, n, np.random.default_rng(seed))
 
 
 @settings(max_examples=5, deadline=None)
@@ -225,15 +221,7 @@ def test_each_caster_agrees_with_exact_under_either_unknown_policy():
     # 200 cells): within one cell 0.84-0.89 (free) and 0.94-0.96 (occupied, free-cell rays
     # 0.70-0.78), mean error 1.4-1.8 / 0.3-0.5 cells.
     grid = sm.OccupancyGrid.from_yaml(DATA / "maps" / "basement_hallways_5cm.yaml")
-    rng = np.random.default_rng(3)
-    x0, y0, _ = grid.origin
-    whole = np.column_stack(
-        [
-            x0 + rng.uniform(0, grid.width * grid.resolution, 20_000),
-            y0 + rng.uniform(0, grid.height * grid.resolution, 20_000),
-            rng.uniform(-np.pi, np.pi, 20_000),
-        ]
-    )
+    whole = uniform_poses(grid, 20_000, np.random.default_rng(3))
     max_range = 200 * grid.resolution
     answers = {}
     for unknown, rays in (("free", whole), ("occupied", free_rays(grid, 20_000, 3))):
