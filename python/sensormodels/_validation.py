@@ -135,6 +135,13 @@ def count(name: str, value: object, minimum: int = 1) -> int:
 LARGEST_COUNT = 2**63 - 1
 
 
+def of_type(name: str, value: object, kind: type, what: str, optional: bool = False) -> None:
+    """Raises unless ``value`` is a ``kind`` (or None where ``optional``); ``what`` is how the
+    message names what was expected ("an OccupancyGrid", "BeamParams or None")."""
+    if not (isinstance(value, kind) or (optional and value is None)):
+        raise InvalidArgumentError(f"{name}: expected {what}, got {type(value).__name__}")
+
+
 def choice(name: str, value: object, allowed: tuple[str, ...]) -> str:
     """One of the strings ``allowed``."""
     if not isinstance(value, str) or value not in allowed:

@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._validation import as_float_array, count, real
+from ._validation import as_float_array, count, of_type, real
 from .errors import InvalidArgumentError
 from .scan import LaserScan
 
@@ -120,12 +120,8 @@ class ScanFeatures:
 
 def extract_features(scan: LaserScan, params: FeatureParams | None = None) -> ScanFeatures:
     """The lines, corners and doors of ``scan`` (see the module notes)."""
-    if not isinstance(scan, LaserScan):
-        raise InvalidArgumentError(f"scan: expected a LaserScan, got {type(scan).__name__}")
-    if params is not None and not isinstance(params, FeatureParams):
-        raise InvalidArgumentError(
-            f"params: expected FeatureParams or None, got {type(params).__name__}"
-        )
+    of_type("scan", scan, LaserScan, "a LaserScan")
+    of_type("params", params, FeatureParams, "FeatureParams or None", optional=True)
     p = params or FeatureParams()
     limits = asdict(p)
     limits["min_range"] = max(p.min_range, scan.range_min)

@@ -19,7 +19,7 @@ import numpy.typing as npt
 from scipy.special import expit
 
 from . import _core
-from ._validation import as_float_array, as_pose, as_poses, as_vector, positive
+from ._validation import as_float_array, as_pose, as_poses, as_vector, of_type, positive
 from .errors import InvalidArgumentError, ShapeError
 from .geometry import end_points
 from .grid import FREE_THRESH, OCCUPIED_THRESH, OccupancyGrid
@@ -103,8 +103,7 @@ def _scan_inputs(
 
 def _robot_poses(scans: ScanLog, poses: npt.ArrayLike | None) -> np.ndarray:
     """The robot poses to map from: ``poses``, or the log's own, one per scan."""
-    if not isinstance(scans, ScanLog):
-        raise InvalidArgumentError(f"scans: expected a ScanLog, got {type(scans).__name__}")
+    of_type("scans", scans, ScanLog, "a ScanLog")
     given = scans.poses if poses is None else poses
     if given is None:
         raise InvalidArgumentError(f"poses: {scans.source} has no poses; pass poses=")

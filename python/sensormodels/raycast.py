@@ -34,7 +34,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._validation import as_path, as_pose, as_poses, as_vector, choice, count, positive
+from ._validation import as_path, as_pose, as_poses, as_vector, choice, count, of_type, positive
 from .errors import FileFormatError, InvalidArgumentError
 from .grid import OccupancyGrid
 from .io.files import atomic
@@ -196,9 +196,8 @@ class RayCaster:
         )
 
 
-def _grid(grid: object) -> OccupancyGrid:
-    if not isinstance(grid, OccupancyGrid):
-        raise InvalidArgumentError(f"grid: expected an OccupancyGrid, got {type(grid).__name__}")
+def _grid(grid: OccupancyGrid) -> OccupancyGrid:
+    of_type("grid", grid, OccupancyGrid, "an OccupancyGrid")
     return grid
 
 

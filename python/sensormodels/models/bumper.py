@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .._validation import as_bools, as_poses, broadcast, generator, positive, real
+from .._validation import as_bools, as_poses, broadcast, generator, of_type, positive, real
 from ..errors import InvalidArgumentError, ShapeError
 from ..fit import FitResult
 from ..geometry import compose
@@ -117,14 +117,8 @@ class BumperModel(PartsModel):
     measurement = BumperReading
 
     def __init__(self, grid: OccupancyGrid, footprint: Footprint, params: BumperParams) -> None:
-        for name, value, kind in (
-            ("grid", grid, OccupancyGrid),
-            ("footprint", footprint, Footprint),
-        ):
-            if not isinstance(value, kind):
-                raise InvalidArgumentError(
-                    f"{name}: expected {kind.__name__}, got {type(value).__name__}"
-                )
+        of_type("grid", grid, OccupancyGrid, "OccupancyGrid")
+        of_type("footprint", footprint, Footprint, "Footprint")
         if not isinstance(params, BumperParams):
             raise InvalidArgumentError(
                 f"params: expected BumperParams, got {type(params).__name__}"

@@ -44,6 +44,7 @@ from .._validation import (
     choice,
     count,
     generator,
+    of_type,
     positive,
 )
 from ..errors import InvalidArgumentError, ShapeError
@@ -171,9 +172,7 @@ class LandmarkParams:
         ``(M, 3)`` (one pose per feature): the RMS of each factor's residual (bearing wrapped),
         the Gaussians' zero mean kept. With ``calibrate`` the range's scale and bias first, by
         least squares of the ranges on the true distances (their maximum likelihood)."""
-        if not isinstance(landmarks, LandmarkMap):
-            kind_ = type(landmarks).__name__
-            raise InvalidArgumentError(f"landmarks: expected a LandmarkMap, got {kind_}")
+        of_type("landmarks", landmarks, LandmarkMap, "a LandmarkMap")
         f = as_float_array("measurements", measurements)
         p = as_poses("poses", poses)
         if f.ndim != 2 or f.shape[1] != 4 or len(f) != len(p):

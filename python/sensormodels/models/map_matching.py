@@ -25,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _core
-from .._validation import as_float_array, as_pose, as_poses, positive, real
+from .._validation import as_float_array, as_pose, as_poses, of_type, positive, real
 from ..errors import InvalidArgumentError, ShapeError
 from ..geometry import compose, relative
 from ..grid import CellState, OccupancyGrid
@@ -57,8 +57,7 @@ class LocalMap:
         """The map of ``scans`` taken at robot ``poses`` (odometry will do: only their motion
         relative to the last matters), in the frame of the last pose; ``mapping`` goes to
         :func:`sensormodels.build_map`."""
-        if not isinstance(scans, ScanLog):
-            raise InvalidArgumentError(f"scans: expected a ScanLog, got {type(scans).__name__}")
+        of_type("scans", scans, ScanLog, "a ScanLog")
         p = as_poses("poses", poses, finite=True)
         if p.shape != (len(scans), 3):
             raise ShapeError(f"poses: shape {p.shape}; expected ({len(scans)}, 3)")
@@ -72,9 +71,7 @@ class LocalMap:
     def cut(cls, grid: OccupancyGrid, pose: npt.ArrayLike, size: float) -> LocalMap:
         """The square of side ``size`` m of ``grid`` around ``pose``, in its frame (a local map
         the global map itself would give: the tests' and the global search's exact case)."""
-        if not isinstance(grid, OccupancyGrid):
-            kind = type(grid).__name__
-            raise InvalidArgumentError(f"grid: expected an OccupancyGrid, got {kind}")
+        of_type("grid", grid, OccupancyGrid, "an OccupancyGrid")
         size = positive("size", size)
         if size > grid.resolution * (grid.width + grid.height):
             raise InvalidArgumentError(f"size: {size} m; expected at most the map's extent")
@@ -130,9 +127,7 @@ class MapMatchingModel(ContractModel):
             raise InvalidArgumentError(
                 f"grid: expected an OccupancyGrid, got {type(grid).__name__}"
             )
-        if params is not None and not isinstance(params, MapMatchingParams):
-            kind = type(params).__name__
-            raise InvalidArgumentError(f"params: expected MapMatchingParams or None, got {kind}")
+        of_type("params", params, MapMatchingParams, "MapMatchingParams or None", optional=True)
         self.grid, self.params = grid, params or MapMatchingParams()
         prob = np.where(grid.state == CellState.UNKNOWN, np.nan, grid.probability)
         self._global = np.ascontiguousarray(prob, dtype=float)

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .._validation import as_poses, as_vector, generator, positive
+from .._validation import as_poses, as_vector, generator, of_type, positive
 from ..errors import InvalidArgumentError
 from ..geometry import compose, wrap_angle
 from ..grid import OccupancyGrid
@@ -152,9 +152,7 @@ class RingSimulator:
     ) -> None:
         if not isinstance(ring, SonarRing):
             raise InvalidArgumentError(f"ring: expected a SonarRing, got {type(ring).__name__}")
-        if mixture is not None and not isinstance(mixture, BeamParams):
-            kind = type(mixture).__name__
-            raise InvalidArgumentError(f"mixture: expected BeamParams or None, got {kind}")
+        of_type("mixture", mixture, BeamParams, "BeamParams or None", optional=True)
         self.ring = ring
         self.mixture = mixture
         self.speed = speed_of_sound(20.0) if speed is None else positive("speed", speed)
