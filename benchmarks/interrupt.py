@@ -26,40 +26,57 @@ from _machine import write_results
 from sensormodels.models.beam import fit_beam_em
 
 
-def _room(cells: int = 2000) -> sm.OccupancyGrid:
+def room(cells: int = 2000) -> sm.OccupancyGrid:
+    """An empty square of ``cells`` a side at 5 cm: rays of up to 2 * cells cells."""
     return sm.OccupancyGrid(np.zeros((cells, cells), dtype=np.int8), 0.05)
 
 
-def _rays(n: int) -> np.ndarray:
+def rays(n: int) -> np.ndarray:
+    """``n`` rays (x, y, theta) over the first 100 m square, the same every time."""
     rng = np.random.default_rng(0)
     return np.column_stack(
         [rng.uniform(0, 100, n), rng.uniform(0, 100, n), rng.uniform(-np.pi, np.pi, n)]
     )
 
 
-def long_calls() -> dict[str, Callable[[], object]]:
-    """Calls of tens of seconds, one per kind of loop the core checks in."""
-    caster = sm.RayCaster(_room(), "exact", max_range=200.0, unknown="free")
-    rays = _rays(6_000_000)
-    params = sm.BeamParams(0.7, 0.1, 0.1, 0.1, 0.2, 0.1, max_range=200.0)
-    beam = sm.BeamModel(params, caster)
+# The long calls, each built by its own function (the tests of Ctrl-C build one at a time).
+def long_cast() -> Callable[[], object]:
+    """6e6 rays of up to 2,000 cells: 12 s on the 2-core machine."""
+    caster = sm.RayCaster(room(), "exact", max_range=200.0, unknown="free")
+    many = rays(6_000_000)
+    return lambda: caster.cast_rays(many)
+
+
+def long_beam() -> Callable[[], object]:
+    """200,000 poses x 100 beams of up to 2,000 cells: 32 s."""
+    caster = sm.RayCaster(room(), "exact", max_range=200.0, unknown="free")
+    beam = sm.BeamModel(sm.BeamParams(0.7, 0.1, 0.1, 0.1, 0.2, 0.1, max_range=200.0), caster)
     scan = sm.LaserScan(np.full(100, 50.0), -np.pi / 2, np.pi / 99, 0.0, 200.0)
-    poses = _rays(200_000)
+    poses = rays(200_000)
+    return lambda: beam.log_likelihood(scan, poses, max_beams=None)
+
+
+def long_em() -> Callable[[], object]:
+    """3e6 readings and 300 iterations that do not converge (tolerance 0): 40 s."""
     rng = np.random.default_rng(1)
     z_exp = rng.uniform(0.5, 9.0, 3_000_000)
     z = np.clip(z_exp + rng.normal(0, 0.1, z_exp.size), 0, 10)
+    return lambda: fit_beam_em(z, z_exp, 10.0, max_iterations=300, tolerance=0.0, accelerate=False)
+
+
+def long_lut() -> Callable[[], object]:
+    """The lut of basement_hallways_5cm at 720 headings."""
     grid = sm.OccupancyGrid.from_yaml(Path("data/maps/basement_hallways_5cm.yaml"))
+    return lambda: sm.RayCaster(grid, "lut", max_range=30.0, unknown="free", theta_bins=720)
+
+
+def long_calls() -> dict[str, Callable[[], object]]:
+    """Calls of tens of seconds, one per kind of loop the core checks in."""
     return {
-        "RayCaster.cast_rays, 6e6 rays": lambda: caster.cast_rays(rays),
-        "BeamModel.log_likelihood, 2e5 poses x 100 beams": lambda: beam.log_likelihood(
-            scan, poses, max_beams=None
-        ),
-        "fit_beam_em, 3e6 readings x 300 iterations": lambda: fit_beam_em(
-            z, z_exp, 10.0, max_iterations=300, tolerance=0.0, accelerate=False
-        ),
-        "RayCaster(lut) build, basement, 720 bins": lambda: sm.RayCaster(
-            grid, "lut", max_range=30.0, unknown="free", theta_bins=720
-        ),
+        "RayCaster.cast_rays, 6e6 rays": long_cast(),
+        "BeamModel.log_likelihood, 2e5 poses x 100 beams": long_beam(),
+        "fit_beam_em, 3e6 readings x 300 iterations": long_em(),
+        "RayCaster(lut) build, basement, 720 bins": long_lut(),
     }
 
 
@@ -88,15 +105,15 @@ def hand_off_cost(rounds: int) -> dict[str, float]:
     """One call at the watching threshold (100,000 rays on an empty map) on the main thread,
     watched, and the same on a worker thread, not watched, in alternating rounds: the
     difference of the medians is what watching costs a call (wall time)."""
-    caster = sm.RayCaster(_room(200), "exact", max_range=2.0, unknown="free")
-    rays = _rays(100_000) / 10
-    rays[:, 2] *= 10
+    caster = sm.RayCaster(room(200), "exact", max_range=2.0, unknown="free")
+    near = rays(100_000) / 10
+    near[:, 2] *= 10
     watched: list[float] = []
     unwatched: list[float] = []
 
     def timed(into: list[float]) -> None:
         start = time.perf_counter()
-        caster.cast_rays(rays)
+        caster.cast_rays(near)
         into.append(time.perf_counter() - start)
 
     for _ in range(rounds):

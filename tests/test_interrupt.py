@@ -19,7 +19,6 @@ import pytest
 
 import sensormodels as sm
 from sensormodels import cli
-from sensormodels.models.beam import fit_beam_em
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import interrupt
@@ -30,44 +29,12 @@ LATENCY_LIMIT = 1.5
 DELAY = 0.3
 
 
-def _empty_room() -> sm.OccupancyGrid:
-    return sm.OccupancyGrid(np.zeros((2000, 2000), dtype=np.int8), 0.05)
-
-
-def _rays(n: int) -> np.ndarray:
-    rng = np.random.default_rng(0)
-    return np.column_stack(
-        [rng.uniform(0, 100, n), rng.uniform(0, 100, n), rng.uniform(-np.pi, np.pi, n)]
-    )
-
-
-def _cast() -> Callable[[], object]:
-    # Rays of up to 2,000 cells: 6e6 of them take 12 s on this 2-core machine.
-    caster = sm.RayCaster(_empty_room(), "exact", max_range=200.0, unknown="free")
-    rays = _rays(6_000_000)
-    return lambda: caster.cast_rays(rays)
-
-
-def _beam_scores() -> Callable[[], object]:
-    # 200,000 poses x 100 beams of up to 2,000 cells each: 32 s.
-    params = sm.BeamParams(0.7, 0.1, 0.1, 0.1, 0.2, 0.1, max_range=200.0)
-    caster = sm.RayCaster(_empty_room(), "exact", max_range=200.0, unknown="free")
-    model = sm.BeamModel(params, caster)
-    scan = sm.LaserScan(np.full(100, 50.0), -np.pi / 2, np.pi / 99, 0.0, 200.0)
-    poses = _rays(200_000)
-    return lambda: model.log_likelihood(scan, poses, max_beams=None)
-
-
-def _em() -> Callable[[], object]:
-    # 3e6 readings and 300 iterations that do not converge (tolerance 0): 40 s.
-    rng = np.random.default_rng(1)
-    z_exp = rng.uniform(0.5, 9.0, 3_000_000)
-    z = np.clip(z_exp + rng.normal(0, 0.1, z_exp.size), 0, 10)
-    return lambda: fit_beam_em(z, z_exp, 10.0, max_iterations=300, tolerance=0.0, accelerate=False)
-
-
 @pytest.mark.skipif(sys.platform == "win32", reason="SIGINT by os.kill is POSIX")
-@pytest.mark.parametrize("make", [_cast, _beam_scores, _em], ids=["cast", "beam", "em"])
+@pytest.mark.parametrize(
+    "make",
+    [interrupt.long_cast, interrupt.long_beam, interrupt.long_em],
+    ids=["cast", "beam", "em"],
+)
 def test_ctrl_c_stops_a_long_core_call(make: Callable[[], Callable[[], object]]) -> None:
     seconds = interrupt.latency(make(), DELAY)
     assert seconds is not None, "the call ended before the signal"
@@ -77,8 +44,8 @@ def test_ctrl_c_stops_a_long_core_call(make: Callable[[], Callable[[], object]])
 @pytest.mark.skipif(sys.platform == "win32", reason="SIGINT by os.kill is POSIX")
 def test_a_call_on_another_thread_runs_to_its_end() -> None:
     """Ctrl-C is the main thread's: a worker thread's call in flight finishes with its result."""
-    caster = sm.RayCaster(_empty_room(), "exact", max_range=200.0, unknown="free")
-    rays = _rays(300_000)
+    caster = sm.RayCaster(interrupt.room(), "exact", max_range=200.0, unknown="free")
+    rays = interrupt.rays(300_000)
     expected = caster.cast_rays(rays)
     results: list[np.ndarray] = []
     worker = threading.Thread(target=lambda: results.append(caster.cast_rays(rays)))
