@@ -27,7 +27,6 @@ import numpy as np
 import sensormodels as sm
 from sensormodels import learning
 from sensormodels.evaluation.relations import (
-    key_to_raw,
     on_raw,
     read_relations,
     score_relations,
@@ -35,6 +34,7 @@ from sensormodels.evaluation.relations import (
 from sensormodels.io.ros_odometry import at_stamps
 from sensormodels.learning import update_scans
 from sensormodels.matching import ScanMatcher, refined, refiner
+from sensormodels.scan import key_to_raw
 from sensormodels.tuning import log_likelihood_per_beam, nav2_steps, tune
 
 sys.path.insert(0, str(Path(__file__).parent))

@@ -13,12 +13,12 @@ from conftest import shared
 from sensormodels.cli import main
 from sensormodels.evaluation.relations import (
     Relations,
-    key_to_raw,
     key_to_scans,
     read_relations,
     relation_errors,
     score_relations,
 )
+from sensormodels.scan import key_to_raw
 
 
 def matrix(p):

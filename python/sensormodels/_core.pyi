@@ -113,6 +113,36 @@ def beam_em(
     tolerance: float,
     accelerate: bool,
 ) -> tuple[BeamParams, int, bool, list[float]]: ...
+def beam_em_pooled(
+    start: BeamParams,
+    z: list[_F64],
+    z_exp: list[_F64],
+    max_range: list[float],
+    max_iterations: int,
+    tolerance: float,
+    accelerate: bool,
+) -> tuple[BeamParams, int, bool, list[float]]: ...
+def beam_em_with(
+    source: object,
+    readings: int,
+    start: BeamParams,
+    max_iterations: int,
+    tolerance: float,
+    accelerate: bool,
+) -> tuple[BeamParams, int, bool, list[float]]: ...
+
+class BeamEmChunk:
+    def __new__(cls, z: _F64, z_exp: _F64, max_range: float) -> BeamEmChunk: ...
+    def __len__(self) -> int: ...
+    def expectation(self, params: BeamParams) -> list[float]: ...
+    def hit_mass(self, at: BeamParams, sigma: float) -> list[float]: ...
+    def lambda_sums(self, at: BeamParams, l: float) -> list[float]: ...
+
+BEAM_EM_BLOCK: int
+
+def field_em_expectation(
+    d: _F64, max_distance: float, w_hit: float, sigma: float
+) -> list[float]: ...
 
 @final
 class FieldParams:

@@ -12,7 +12,6 @@ import numpy as np
 from .cli_args import add_log_argument, read_log_of
 from .errors import InvalidArgumentError
 from .evaluation.relations import (
-    key_to_raw,
     key_to_scans,
     motion_errors,
     on_raw,
@@ -25,7 +24,7 @@ from .icp import point_to_line
 from .io.files import atomic
 from .io.log import read_log
 from .matching import match_scans
-from .scan import spread
+from .scan import key_to_raw, spread
 
 #: The relations the pairwise methods are scored on: those whose odometry guess is within
 #: these (m, rad) of the relation (local ones, inside a matcher's search window).

@@ -324,3 +324,45 @@ class ScanLog:
             odometry_start=take(self.odometry_start),
             odometry_end=take(self.odometry_end),
         )
+
+
+def key_to_raw(corrected: ScanLog, raw: ScanLog) -> np.ndarray:
+    """The raw log's scan index (M,) of each scan of ``corrected``, by identical ranges (a
+    corrected log keeps its scans' ranges but not the raw ipc_timestamps the relations key
+    on); -1 where no raw scan has them. Where several raw scans have the same ranges, the
+    first after the previous match is taken (the logs run in the same order)."""
+    if raw.beams != corrected.beams:
+        raise InvalidArgumentError(
+            f"{corrected.source}: {corrected.beams} beams, the raw log {raw.beams}; expected the "
+            "same laser"
+        )
+    where: dict[bytes, list[int]] = {}
+    for k, row in enumerate(raw.ranges):
+        where.setdefault(np.ascontiguousarray(row).tobytes(), []).append(k)
+    out, last = np.full(len(corrected), -1), -1
+    for k, row in enumerate(corrected.ranges):
+        hits = where.get(np.ascontiguousarray(row).tobytes(), [])
+        later = [h for h in hits if h > last]
+        if hits:
+            out[k] = later[0] if later else hits[0]
+            last = int(out[k])
+    return out
+
+
+def with_poses_of(raw: ScanLog, corrected: ScanLog) -> ScanLog:
+    """The scans of ``raw`` (a log with odometry only, as a robot recorded it) that ``corrected``
+    also holds (:func:`key_to_raw`), with the corrected log's poses: what a raw log can be
+    learned from. An error if none is shared."""
+    if corrected.poses is None or corrected.pose_kind != "corrected":
+        raise InvalidArgumentError(
+            f"{corrected.source}: not a corrected log (poses: {corrected.pose_kind})"
+        )
+    keys = key_to_raw(corrected, raw)
+    kept = keys >= 0
+    if not kept.any():
+        raise InvalidArgumentError(
+            f"{corrected.source}: none of its {len(corrected)} scans is a scan of {raw.source}"
+        )
+    out = raw.select(keys[kept])
+    skipped = {**out.skipped, "scans without a corrected pose": len(raw) - int(kept.sum())}
+    return replace(out, poses=corrected.poses[kept], pose_kind="corrected", skipped=skipped)

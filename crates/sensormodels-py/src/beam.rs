@@ -1,9 +1,9 @@
-//! Glue of the beam model ([PR] Tables 6.1, 6.2): its parameters, densities, table, EM fit and
-//! the scoring of scans.
+//! Glue of the beam model ([PR] Table 6.1): its parameters, densities, table and the scoring
+//! of scans (its EM: `beam_em`).
 
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
-use sensormodels::models::beam::{self, em, table, BeamSkip, Density, MaxRange};
+use sensormodels::models::beam::{self, table, BeamSkip, Density, MaxRange};
 
 use crate::errors::{pose, run, run_long};
 use crate::raycast::RayCaster;
@@ -98,26 +98,6 @@ fn beam_log_components<'py>(
     out.into_pyarray(py).reshape([a.len(), 4])
 }
 
-/// EM fit of the beam model ([PR] Table 6.2, corrected; see the core's `em`) from `start`:
-/// returns (params, iterations, converged, trace).
-#[pyfunction]
-fn beam_em<'py>(
-    py: Python<'py>,
-    start: PyRef<'py, Params>,
-    z: PyReadonlyArray1<'py, f64>,
-    z_exp: PyReadonlyArray1<'py, f64>,
-    max_iterations: usize,
-    tolerance: f64,
-    accelerate: bool,
-) -> PyResult<(Params, usize, bool, Vec<f64>)> {
-    let (a, b, p) = (z.as_slice()?, z_exp.as_slice()?, start.inner);
-    let fit = run_long(py, a.len().saturating_mul(max_iterations), || {
-        em::fit(a, b, p, max_iterations, tolerance, accelerate)
-    })?;
-    let params = Params { inner: fit.params };
-    Ok((params, fit.iterations, fit.converged, fit.trace))
-}
-
 /// The beam model's log p(z | z*) precomputed on a (z, z*) grid of step `delta` metres.
 #[pyclass(frozen, module = "sensormodels._core")]
 pub struct BeamTable {
@@ -196,7 +176,5 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<BeamTable>()?;
     m.add_function(wrap_pyfunction!(beam_logpdf, m)?)?;
     m.add_function(wrap_pyfunction!(beam_log_components, m)?)?;
-    m.add_function(wrap_pyfunction!(beam_em, m)?)?;
-    m.add("BEAM_LAMBDA_RANGE", em::LAMBDA_RANGE)?;
     m.add_function(wrap_pyfunction!(beam_scan_log_likelihood, m)?)
 }

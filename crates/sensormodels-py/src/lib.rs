@@ -4,6 +4,7 @@
 //! goes through [`errors::run`] (errors and panics become exceptions).
 
 mod beam;
+mod beam_em;
 mod errors;
 mod features;
 mod grid;
@@ -27,6 +28,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     landmark::register(m)?;
     raycast::register(m)?;
     beam::register(m)?;
+    beam_em::register(m)?;
     likelihood_field::register(m)?;
     map_matching::register(m)?;
     matching::register(m)?;

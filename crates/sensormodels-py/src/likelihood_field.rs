@@ -154,7 +154,28 @@ impl LikelihoodField {
     }
 }
 
+/// The E-step of the likelihood field's EM over distances `d` at (w_hit, sigma): the sums
+/// [log-likelihood, sum e_hit, sum e_hit d^2], each as (hi, lo) (see the core's `em`).
+#[pyfunction]
+fn field_em_expectation<'py>(
+    py: Python<'py>,
+    d: PyReadonlyArray1<'py, f64>,
+    max_distance: f64,
+    w_hit: f64,
+    sigma: f64,
+) -> PyResult<Vec<f64>> {
+    let d = d.as_slice()?;
+    let sums = run_long(py, d.len(), || {
+        lf::em::expectation(d, max_distance, w_hit, sigma)
+    })?;
+    Ok(sums
+        .iter()
+        .flat_map(|s| <[f64; 2]>::from(s.parts()))
+        .collect())
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Params>()?;
+    m.add_function(wrap_pyfunction!(field_em_expectation, m)?)?;
     m.add_class::<LikelihoodField>()
 }

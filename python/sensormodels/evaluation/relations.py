@@ -127,29 +127,6 @@ def score_relations(log: ScanLog, trajectory: np.ndarray, relations: Relations) 
     }
 
 
-def key_to_raw(corrected: ScanLog, raw: ScanLog) -> np.ndarray:
-    """The raw log's scan index (M,) of each scan of ``corrected``, by identical ranges (a
-    corrected log keeps its scans' ranges but not the raw ipc_timestamps the relations key
-    on); -1 where no raw scan has them. Where several raw scans have the same ranges, the
-    first after the previous match is taken (the logs run in the same order)."""
-    if raw.beams != corrected.beams:
-        raise InvalidArgumentError(
-            f"{corrected.source}: {corrected.beams} beams, the raw log {raw.beams}; expected the "
-            "same laser"
-        )
-    where: dict[bytes, list[int]] = {}
-    for k, row in enumerate(raw.ranges):
-        where.setdefault(np.ascontiguousarray(row).tobytes(), []).append(k)
-    out, last = np.full(len(corrected), -1), -1
-    for k, row in enumerate(corrected.ranges):
-        hits = where.get(np.ascontiguousarray(row).tobytes(), [])
-        later = [h for h in hits if h > last]
-        if hits:
-            out[k] = later[0] if later else hits[0]
-            last = int(out[k])
-    return out
-
-
 def on_raw(poses: np.ndarray, keys: np.ndarray, raw: ScanLog) -> np.ndarray:
     """``poses`` (one a scan of a log whose raw scans are ``keys``, :func:`key_to_raw`; -1
     where none) as a trajectory of ``raw``: one pose a raw scan, NaN where the log has none."""

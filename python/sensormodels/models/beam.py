@@ -39,6 +39,7 @@ from the normalisation, as the lecture's "Approximation" slide says), as a cross
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import InitVar, dataclass, field
 from typing import Any
 
@@ -231,17 +232,21 @@ class BeamParams:
         return fit_beam_em(z, z_exp, max_range, **options)
 
 
-def _inputs(z: npt.ArrayLike, z_exp: npt.ArrayLike, max_range: float) -> tuple[Array, Array, int]:
+def clean_readings(
+    z: npt.ArrayLike, z_exp: npt.ArrayLike, max_range: float
+) -> tuple[Array, Array, float, int]:
+    """The valid readings clipped to ``max_range``, their expected ranges, the max range and
+    the number of readings dropped as invalid (NaN, negative)."""
     zz = as_vector("z", z, finite=False)
     ee = as_vector("z_exp", z_exp)
     if zz.shape != ee.shape:
         raise InvalidArgumentError(f"z, z_exp: {zz.size} readings for {ee.size} expected ranges")
-    positive("max_range", max_range)
+    r = positive("max_range", max_range)
     keep = ~np.isnan(zz) & (zz >= 0)
     if not keep.any():
         raise InvalidArgumentError(f"z: no valid readings to fit ({zz.size} NaN or negative)")
     skipped = int(zz.size - keep.sum())
-    return np.minimum(zz[keep], max_range), np.clip(ee[keep], 0.0, max_range), skipped
+    return np.minimum(zz[keep], r), np.clip(ee[keep], 0.0, r), r, skipped
 
 
 def _mean_log_likelihood(params: BeamParams, z: Array, z_exp: Array) -> float:
@@ -249,9 +254,9 @@ def _mean_log_likelihood(params: BeamParams, z: Array, z_exp: Array) -> float:
 
 
 def fit_beam_em(
-    z: npt.ArrayLike,
-    z_exp: npt.ArrayLike,
-    max_range: float,
+    z: npt.ArrayLike | Sequence[npt.ArrayLike],
+    z_exp: npt.ArrayLike | Sequence[npt.ArrayLike],
+    max_range: float | Sequence[float],
     z_small: float | None = Z_SMALL,
     start: BeamParams | None = None,
     max_iterations: int = 500,
@@ -267,28 +272,78 @@ def fit_beam_em(
     them, one EM step from there, kept only if it is no worse than the plain steps): the same
     fixed point in a fraction of the steps, and the trace still never decreases.
 
+    Pooled: ``z``, ``z_exp`` and ``max_range`` may be sequences with one entry a log — one fit
+    of all their readings, each log at its laser's max range, the other parameters shared
+    (the result carries the largest max range). It is the fit :func:`sensormodels.fleet.fit`
+    makes on many machines, to the bit.
+
     References
     ----------
     [PR] Table 6.2 (learn_intrinsic_parameters), with the corrections in the module notes.
     """
-    zz, ee, skipped = _inputs(z, z_exp, max_range)
-    model = start or BeamParams(
-        0.6, 0.1, 0.1, 0.2, sigma_hit=0.5, lambda_short=1.0, max_range=max_range, z_small=z_small
-    )
-    if model.max_range != max_range or model.z_small != z_small:
+    pooled = _is_pooled(z)
+    if pooled:
+        logs = _pooled_readings(z, z_exp, max_range)  # type: ignore[arg-type]
+    else:
+        logs = [clean_readings(z, z_exp, max_range)]  # type: ignore[arg-type]
+    r = max(log[2] for log in logs)
+    model = start or em_start(r, z_small)
+    if model.max_range != r or model.z_small != z_small:
         raise InvalidArgumentError(
             f"start: max_range {model.max_range} and z_small {model.z_small} must be the fit's "
-            f"{max_range} and {z_small}"
+            f"{r} and {z_small}"
         )
-    core, iterations, converged, trace = _core.beam_em(
-        model.core, zz, ee, int(max_iterations), float(tolerance), bool(accelerate)
-    )
-    params = BeamParams._from_core(core)
-    # lambda_short at an end of the core's bracket is not an optimum (on the real logs: the
-    # short readings spread evenly below z*, which the exponential fits best as it flattens).
+    options = (int(max_iterations), float(tolerance), bool(accelerate))
+    if pooled:
+        zs, es, rs = [x[0] for x in logs], [x[1] for x in logs], [x[2] for x in logs]
+        core, iterations, converged, trace = _core.beam_em_pooled(model.core, zs, es, rs, *options)
+    else:
+        core, iterations, converged, trace = _core.beam_em(
+            model.core, logs[0][0], logs[0][1], *options
+        )
+    skipped = sum(log[3] for log in logs)
+    return beam_fit_result(BeamParams._from_core(core), converged, iterations, trace, skipped)
+
+
+def em_start(max_range: float, z_small: float | None = Z_SMALL) -> BeamParams:
+    """The EM's default start: broad (sigma_hit 0.5 m, lambda_short 1 / m), every cause
+    weighted, so that none starts without support."""
+    return BeamParams(0.6, 0.1, 0.1, 0.2, 0.5, 1.0, max_range=max_range, z_small=z_small)
+
+
+def beam_fit_result(
+    params: BeamParams, converged: bool, iterations: int, trace: list[float], skipped: int = 0
+) -> FitResult[BeamParams]:
+    """The outcome of the beam EM, ``lambda_short`` named where it ended on a bound of the
+    core's bracket: not an optimum (on the real logs: the short readings spread evenly below
+    z*, which the exponential fits best as it flattens)."""
     low, high = _core.BEAM_LAMBDA_RANGE
     at_bounds = ("lambda_short",) if not low * 1.001 < params.lambda_short < high / 1.001 else ()
     return FitResult(params, converged, iterations, trace, skipped=skipped, at_bounds=at_bounds)
+
+
+def _is_pooled(z: Any) -> bool:
+    """Whether ``z`` is a sequence of logs' readings, not one log's."""
+    return isinstance(z, (list, tuple)) and len(z) > 0 and np.ndim(z[0]) == 1
+
+
+def _pooled_readings(
+    z: Sequence[npt.ArrayLike], z_exp: Any, max_range: Any
+) -> list[tuple[Array, Array, float, int]]:
+    """:func:`clean_readings` of each log of a pooled fit (``max_range``: one, or one a log)."""
+    ranges = [max_range] * len(z) if np.ndim(max_range) == 0 else list(max_range)
+    if not (isinstance(z_exp, (list, tuple)) and len(z_exp) == len(z) == len(ranges)):
+        raise InvalidArgumentError(
+            f"z, z_exp, max_range: {len(z)} logs' readings; expected as many expected ranges "
+            "and max ranges (or one max range)"
+        )
+    out = []
+    for k, (a, b, r) in enumerate(zip(z, z_exp, ranges, strict=True)):
+        try:
+            out.append(clean_readings(a, b, r))
+        except InvalidArgumentError as exc:
+            raise InvalidArgumentError(f"log {k}: {exc}") from None
+    return out
 
 
 def fit_beam_ml(
@@ -300,7 +355,7 @@ def fit_beam_ml(
 ) -> FitResult[BeamParams]:
     """Direct maximum-likelihood fit (SLSQP): z_hit, z_short, z_max free in [0, 1] with their sum
     at most 1, z_rand = 1 - their sum, log sigma_hit and log lambda_short free."""
-    zz, ee, skipped = _inputs(z, z_exp, max_range)
+    zz, ee, _, skipped = clean_readings(z, z_exp, max_range)
     first = start or fit_beam_em(zz, ee, max_range, z_small, max_iterations=5).params
 
     def unpack(x: Array) -> BeamParams:

@@ -20,6 +20,8 @@ normalised density of the reading: compare scores under one model, not across mo
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import InitVar, dataclass, field
 from typing import Any
 
@@ -252,34 +254,64 @@ def fit_likelihood_field_em(
         raise InvalidArgumentError("d: no end points to fit")
     if (dd < 0).any():
         raise InvalidArgumentError("d: distances must be >= 0")
-    dd = np.minimum(dd, big)
+    dd = np.ascontiguousarray(np.minimum(dd, big))
 
-    def log_half_normal(sigma: float) -> np.ndarray:
-        mass = 2 * special.ndtr(big / float(sigma)) - 1
-        return np.log(2 / (sigma * np.sqrt(2 * np.pi)) / mass) - 0.5 * (dd / sigma) ** 2
+    def expectation(w_hit: float, sigma: float) -> list[list[float]]:
+        return [_core.field_em_expectation(dd, big, w_hit, sigma)]
 
-    w_hit, sigma = 0.5, float(sigma_start)
-    log_rand = -np.log(big)
-    trace: list[float] = []
-    converged = False
-    iterations = 0
-    for iterations in range(1, max_iterations + 1):  # noqa: B007 (the count is reported)
-        hit = np.log(w_hit) + log_half_normal(sigma)
-        rand = np.log1p(-w_hit) + log_rand if w_hit < 1 else np.full(dd.shape, -np.inf)
-        total = np.logaddexp(hit, rand)
-        trace.append(float(total.mean()))
-        if len(trace) > 1 and abs(trace[-1] - trace[-2]) < tolerance:
-            converged = True
-            break
-        r = np.exp(hit - total)
-        w_hit = float(np.clip(r.mean(), 1e-12, 1 - 1e-12))
+    return field_em(expectation, dd.size, big, sigma_start, max_iterations, tolerance, min_sigma)
 
-        def q(s: float, r: np.ndarray = r) -> float:
-            return -float((r * log_half_normal(s)).sum())
 
-        closed = float(np.sqrt((r * dd * dd).sum() / max(r.sum(), 1e-300)))
-        bound = (min(closed, sigma) / 4, max(closed, sigma) * 4)
-        best = optimize.minimize_scalar(q, bounds=bound, method="bounded", options={"xatol": 1e-10})
-        step = max(float(best.x), min_sigma)  # q is unimodal: a floor not binding changes nothing
-        sigma = step if q(step) <= q(sigma) else sigma
-    return w_hit, 1 - w_hit, sigma, converged, iterations, trace
+def _sigma_step(r_sum: float, rd_sum: float, sigma: float, big: float, min_sigma: float) -> float:
+    """The M-step of sigma_hit: the maximum of the truncated half-normal's expected
+    log-likelihood (bounded scalar search around the closed form), held at least
+    ``min_sigma``, kept only if it does not lower the expected log-likelihood."""
+
+    def q(s: float) -> float:
+        mass = 2 * special.ndtr(big / float(s)) - 1
+        return -(r_sum * math.log(2 / (s * math.sqrt(2 * math.pi)) / mass) - 0.5 * rd_sum / s**2)
+
+    closed = math.sqrt(rd_sum / max(r_sum, 1e-300))
+    bound = (min(closed, sigma) / 4, max(closed, sigma) * 4)
+    best = optimize.minimize_scalar(q, bounds=bound, method="bounded", options={"xatol": 1e-10})
+    step = max(float(best.x), min_sigma)  # q is unimodal: a floor not binding changes nothing
+    return step if q(step) <= q(sigma) else sigma
+
+
+def field_em(
+    expectation: Callable[[float, float], Sequence[Sequence[float]]],
+    n: int,
+    max_distance: float,
+    sigma_start: float = 0.2,
+    max_iterations: int = 500,
+    tolerance: float = 1e-9,
+    min_sigma: float = 0.0,
+    start: tuple[float, float, list[float], bool] | None = None,
+    after: Callable[[float, float, list[float], bool], None] | None = None,
+) -> tuple[float, float, float, bool, int, list[float]]:
+    """:func:`fit_likelihood_field_em` over ``n`` distances wherever they are:
+    ``expectation(w_hit, sigma)`` returns the E-step's sums of each chunk of them (the core's
+    ``field_em_expectation``: the log-likelihood, sum e_hit and sum e_hit d^2, each as a
+    (hi, lo) pair), added here exactly (``math.fsum``), so the fit is the same however the
+    distances are split (:mod:`sensormodels.fleet` sums them on Dask workers). The M-step
+    needs nothing else: the truncated half-normal's expected log-likelihood is
+    ``R log(2 / (s sqrt(2 pi) mass(s))) - S / (2 s^2)`` with R = sum e_hit, S = sum e_hit d^2.
+
+    ``start`` (w_hit, sigma, trace, converged) goes on from a saved iteration; ``after`` is
+    told the same after each (both :mod:`sensormodels.fleet`'s checkpoints)."""
+    big = float(max_distance)
+    w_hit, sigma, trace, converged = start or (0.5, float(sigma_start), [], False)
+    trace = list(trace)
+    while not converged and len(trace) < max_iterations:
+        chunks = expectation(w_hit, sigma)
+        log_likelihood, r_sum, rd_sum = (
+            math.fsum(v for c in chunks for v in c[2 * k : 2 * k + 2]) for k in range(3)
+        )
+        trace.append(log_likelihood / n)
+        converged = len(trace) > 1 and abs(trace[-1] - trace[-2]) < tolerance
+        if not converged:
+            w_hit = float(np.clip(r_sum / n, 1e-12, 1 - 1e-12))
+            sigma = _sigma_step(r_sum, rd_sum, sigma, big, min_sigma)
+        if after:
+            after(w_hit, sigma, trace, converged)
+    return w_hit, 1 - w_hit, sigma, converged, len(trace), trace

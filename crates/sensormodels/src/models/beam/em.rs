@@ -17,6 +17,13 @@
 //! Written for speed (1e6 readings in well under a second): the E-step skips the truncation
 //! normalisers where they are 1 to double precision (z* more than 8.5 sigma from both ends; the
 //! Gaussian's mass beyond 8.5 sigma is below 1e-16) and causes without support.
+//!
+//! Every sum the EM takes adds across readings: the E-step's ([`Stats`]) and the M-step's passes
+//! (sigma's truncation sums, lambda's score) at an E-step's responsibilities. [`fit_with`] asks a
+//! [`Sums`] source for them, so one EM serves readings in memory ([`Readings`], [`fit`]) and
+//! readings spread over many machines (the Python binding's source: `sensormodels.fleet`).
+
+use std::borrow::Cow;
 
 use rayon::prelude::*;
 
@@ -47,8 +54,9 @@ pub struct EmFit {
     pub trace: Vec<f64>,
 }
 
-/// Sums of one E-step.
-#[derive(Debug, Clone, Copy, Default)]
+/// Sums of one E-step over a block of readings, the sufficient statistics of the M-step's
+/// closed forms; the blocks' are added as [`Totals`].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 struct Stats {
     log_likelihood: f64,
     responsibility: [f64; 4],
@@ -61,17 +69,150 @@ struct Stats {
 }
 
 impl Stats {
-    fn add(mut self, o: Stats) -> Stats {
-        self.log_likelihood += o.log_likelihood;
-        for k in 0..4 {
-            self.responsibility[k] += o.responsibility[k];
+    const LEN: usize = 10;
+
+    /// The sums in [`Totals`]' order.
+    fn to_array(self) -> [f64; Stats::LEN] {
+        let [a, b, c, d] = self.responsibility;
+        let (s0, s1) = self.short_score;
+        [
+            self.log_likelihood,
+            a,
+            b,
+            c,
+            d,
+            self.hit_squares,
+            self.hit_log_mass,
+            self.short_z,
+            s0,
+            s1,
+        ]
+    }
+
+    fn from_array(v: [f64; Stats::LEN]) -> Stats {
+        Stats {
+            log_likelihood: v[0],
+            responsibility: [v[1], v[2], v[3], v[4]],
+            hit_squares: v[5],
+            hit_log_mass: v[6],
+            short_z: v[7],
+            short_score: (v[8], v[9]),
         }
-        self.hit_squares += o.hit_squares;
-        self.hit_log_mass += o.hit_log_mass;
-        self.short_z += o.short_z;
-        self.short_score.0 += o.short_score.0;
-        self.short_score.1 += o.short_score.1;
-        self
+    }
+}
+
+/// A sum kept as an unevaluated pair hi + lo, added by Knuth's TwoSum (error-free): sums of
+/// blocks of readings added in any grouping give the same `hi` but in the rarest ties (their
+/// difference is below 1e-32 of the sum), so a fit does not depend on how its readings are
+/// split among workers, as long as each log is cut at multiples of [`BLOCK`]. Written here:
+/// two lines of arithmetic, not worth a dependency.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Sum2 {
+    hi: f64,
+    lo: f64,
+}
+
+impl Sum2 {
+    /// The sum of one number.
+    pub fn of(x: f64) -> Sum2 {
+        Sum2 { hi: x, lo: 0.0 }
+    }
+
+    /// The sum of both.
+    #[allow(clippy::should_implement_trait)]
+    pub fn add(self, o: Sum2) -> Sum2 {
+        let s = self.hi + o.hi;
+        let v = s - self.hi;
+        let e = (self.hi - (s - v)) + (o.hi - v) + self.lo + o.lo;
+        let hi = s + e;
+        Sum2 {
+            hi,
+            lo: e - (hi - s),
+        }
+    }
+
+    /// The sum, rounded.
+    pub fn value(self) -> f64 {
+        self.hi
+    }
+
+    /// The pair (hi, lo), for sending; [`Sum2::from_parts`] takes it back.
+    pub fn parts(self) -> (f64, f64) {
+        (self.hi, self.lo)
+    }
+
+    /// The sum of [`Sum2::parts`].
+    pub fn from_parts(hi: f64, lo: f64) -> Sum2 {
+        Sum2 { hi, lo }
+    }
+}
+
+/// Readings summed alone before their sums are added as [`Sum2`]: a log cut into chunks of
+/// whole blocks sums to the same as the log in one piece.
+pub const BLOCK: usize = CHUNK;
+
+/// Two sums of one M-step pass ([`hit_mass_sums`], [`lambda_sums`]).
+pub type PairSum = [Sum2; 2];
+
+/// The sums of two sets of readings.
+pub fn add_pairs(a: PairSum, b: PairSum) -> PairSum {
+    [a[0].add(b[0]), a[1].add(b[1])]
+}
+
+fn values(s: PairSum) -> (f64, f64) {
+    (s[0].value(), s[1].value())
+}
+
+/// The E-step's sums over any set of readings: its blocks' [`Stats`] added as [`Sum2`].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Totals([Sum2; Stats::LEN]);
+
+impl Totals {
+    /// The number of values of [`Totals::to_array`].
+    pub const LEN: usize = 2 * Stats::LEN;
+
+    fn of(block: &Stats) -> Totals {
+        Totals(block.to_array().map(Sum2::of))
+    }
+
+    /// The sums of two sets of readings.
+    #[allow(clippy::should_implement_trait)]
+    pub fn add(self, o: Totals) -> Totals {
+        Totals(std::array::from_fn(|k| self.0[k].add(o.0[k])))
+    }
+
+    fn stats(&self) -> Stats {
+        Stats::from_array(self.0.map(Sum2::value))
+    }
+
+    /// The sum of the log-likelihoods.
+    pub fn log_likelihood(&self) -> f64 {
+        self.0[0].value()
+    }
+
+    /// The sums of the responsibilities of hit, short, max and rand.
+    pub fn responsibilities(&self) -> [f64; 4] {
+        std::array::from_fn(|k| self.0[1 + k].value())
+    }
+
+    /// The sums as numbers, each (hi, lo): log-likelihood, the four responsibilities, hit
+    /// squares, hit log mass, short z, the lambda score's two sums.
+    pub fn to_array(self) -> [f64; Totals::LEN] {
+        std::array::from_fn(|k| {
+            let (hi, lo) = self.0[k / 2].parts();
+            if k % 2 == 0 {
+                hi
+            } else {
+                lo
+            }
+        })
+    }
+
+    /// The sums of [`Totals::to_array`]'s numbers.
+    pub fn from_array(v: [f64; Totals::LEN]) -> Totals {
+        Totals(std::array::from_fn(|k| {
+            Sum2::from_parts(v[2 * k], v[2 * k + 1])
+        }))
     }
 }
 
@@ -233,7 +374,7 @@ fn expectation(
     z_exp: &[f64],
     hit: &mut [f64],
     short: &mut [f64],
-) -> Stats {
+) -> Totals {
     let terms = Terms::new(p);
     let stop = Interrupt::current();
     z.par_chunks(CHUNK)
@@ -265,16 +406,16 @@ fn expectation(
             s.log_likelihood += product.ln();
             s
         })
-        // Chunk sums added in order (a rayon reduce associates as the work was split, so its
-        // last bits change from run to run): the same fit at any thread count.
+        // Block sums added as Sum2, in order (a rayon reduce associates as the work was split,
+        // so its last bits change from run to run): the same fit at any thread count.
         .collect::<Vec<_>>()
-        .into_iter()
-        .fold(Stats::default(), Stats::add)
+        .iter()
+        .fold(Totals::default(), |sum, block| sum.add(Totals::of(block)))
 }
 
-/// Sum of the pairs `f(a_i, b_i)` (None: left out) by fixed chunks added in order: the same
-/// bits at any thread count.
-fn pair_sum(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> Option<(f64, f64)> + Sync) -> (f64, f64) {
+/// Sum of the pairs `f(a_i, b_i)` (None: left out) by blocks added as [`Sum2`], in order: the
+/// same bits at any thread count and however a log is cut at whole blocks.
+fn pair_sum(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> Option<(f64, f64)> + Sync) -> PairSum {
     let add = |s: (f64, f64), v: (f64, f64)| (s.0 + v.0, s.1 + v.1);
     a.par_chunks(CHUNK)
         .zip(b.par_chunks(CHUNK))
@@ -286,7 +427,9 @@ fn pair_sum(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> Option<(f64, f64)> + S
         })
         .collect::<Vec<_>>()
         .into_iter()
-        .fold((0.0, 0.0), add)
+        .fold(PairSum::default(), |sum, (x, y)| {
+            add_pairs(sum, [Sum2::of(x), Sum2::of(y)])
+        })
 }
 
 /// Expected complete-data log-likelihood of the hit part at `sigma`, up to a constant;
@@ -297,7 +440,7 @@ fn sigma_q(sigma: f64, stats: &Stats, log_mass_sum: f64) -> f64 {
 
 /// Over the readings near an end (elsewhere the mass is 1 and its derivative 0): the sum of
 /// e_hit log(mass) and the sum T of e_hit sigma (d mass / d sigma) / mass, at `sigma`.
-fn hit_mass_sums(sigma: f64, hit: &[f64], z_exp: &[f64], r: f64) -> (f64, f64) {
+fn hit_mass_sums(sigma: f64, hit: &[f64], z_exp: &[f64], r: f64) -> PairSum {
     let pdf = |x: f64| (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt();
     pair_sum(hit, z_exp, |h, e| {
         if !(h > 0.0 && (e <= FAR * sigma || r - e <= FAR * sigma)) {
@@ -309,15 +452,176 @@ fn hit_mass_sums(sigma: f64, hit: &[f64], z_exp: &[f64], r: f64) -> (f64, f64) {
     })
 }
 
+/// The lambda score's sums at `l`, in one pass over the readings: sum e_short z* / (e^x - 1)
+/// and sum e_short z*^2 e^x / (e^x - 1)^2 at x = l z* (see [`lambda_root`]).
+fn lambda_sums(short: &[f64], z_exp: &[f64], l: f64) -> PairSum {
+    pair_sum(short, z_exp, |r, e| {
+        if !(r > 0.0 && e > 0.0 && l * e < 40.0) {
+            return None;
+        }
+        let x = l * e;
+        let m = if x > 1e-3 { x.exp() - 1.0 } else { x.exp_m1() };
+        Some((r * e / m, r * e * e * (m + 1.0) / (m * m)))
+    })
+}
+
+/// Where the readings are: the sums an EM iteration needs, over readings held in one slice
+/// ([`Readings`]) or spread over many machines (the Python binding's source, which adds the
+/// sums of chunks on Dask workers). Every sum adds across readings, so the EM below is the same
+/// for both: the E-step's [`Stats`], and the M-step's passes (sigma's and lambda's) at the
+/// responsibilities of an E-step, named by the parameters it was taken at.
+pub trait Sums {
+    /// The error of a source (a core error, or a remote one).
+    type Error: From<Error>;
+    /// The number of readings.
+    fn readings(&self) -> usize;
+    /// The E-step's sums at `p`.
+    fn expectation(&mut self, p: &BeamParams) -> std::result::Result<Totals, Self::Error>;
+    /// [`hit_mass_sums`] at `sigma`, the responsibilities those of the E-step at `at`.
+    fn hit_mass(
+        &mut self,
+        at: &BeamParams,
+        sigma: f64,
+    ) -> std::result::Result<PairSum, Self::Error>;
+    /// [`lambda_sums`] at `l`, the responsibilities those of the E-step at `at`.
+    fn lambda(&mut self, at: &BeamParams, l: f64) -> std::result::Result<PairSum, Self::Error>;
+}
+
+/// Readings and their expected ranges in memory (borrowed, or owned where they outlive a call:
+/// a chunk on a worker), with the hit and short responsibilities of the last E-step kept for
+/// the M-step's passes (an M-step at other parameters redoes it).
+pub struct Readings<'a> {
+    z: Cow<'a, [f64]>,
+    z_exp: Cow<'a, [f64]>,
+    max_range: f64,
+    at: Option<BeamParams>,
+    totals: Totals,
+    hit: Vec<f64>,
+    short: Vec<f64>,
+}
+
+impl<'a> Readings<'a> {
+    /// Readings `z` (valid, clipped to `max_range`) with expected ranges `z_exp` in
+    /// [0, max_range].
+    pub fn new(
+        z: impl Into<Cow<'a, [f64]>>,
+        z_exp: impl Into<Cow<'a, [f64]>>,
+        max_range: f64,
+    ) -> Result<Self> {
+        let (z, z_exp) = (z.into(), z_exp.into());
+        check_readings(&z, &z_exp, max_range)?;
+        let len = z.len();
+        Ok(Readings {
+            z,
+            z_exp,
+            max_range,
+            at: None,
+            totals: Totals::default(),
+            hit: vec![0.0; len],
+            short: vec![0.0; len],
+        })
+    }
+
+    /// The readings and their expected ranges.
+    pub fn data(&self) -> (&[f64], &[f64]) {
+        (&self.z, &self.z_exp)
+    }
+
+    /// The max range the readings are clipped to.
+    pub fn max_range(&self) -> f64 {
+        self.max_range
+    }
+
+    /// The responsibilities at `p` (at these readings' max range: a pooled fit shares the
+    /// other parameters among lasers of different ranges), from the last E-step if it was
+    /// taken there; the parameters used.
+    fn at(&mut self, p: &BeamParams) -> Result<BeamParams> {
+        let p = BeamParams {
+            max_range: self.max_range,
+            ..*p
+        };
+        if self.at != Some(p) {
+            p.validate()?;
+            self.totals = expectation(&p, &self.z, &self.z_exp, &mut self.hit, &mut self.short);
+            self.at = Some(p);
+        }
+        Interrupt::current().check()?;
+        Ok(p)
+    }
+}
+
+impl Sums for Readings<'_> {
+    type Error = Error;
+
+    fn readings(&self) -> usize {
+        self.z.len()
+    }
+
+    fn expectation(&mut self, p: &BeamParams) -> Result<Totals> {
+        self.at(p)?;
+        Ok(self.totals)
+    }
+
+    fn hit_mass(&mut self, at: &BeamParams, sigma: f64) -> Result<PairSum> {
+        let at = self.at(at)?;
+        Ok(hit_mass_sums(sigma, &self.hit, &self.z_exp, at.max_range))
+    }
+
+    fn lambda(&mut self, at: &BeamParams, l: f64) -> Result<PairSum> {
+        self.at(at)?;
+        Ok(lambda_sums(&self.short, &self.z_exp, l))
+    }
+}
+
+/// Readings of several logs fitted as one (a pooled fit): each log's sums added, in order; each
+/// log at its own laser's max range.
+pub struct Pooled<'a>(pub Vec<Readings<'a>>);
+
+impl Sums for Pooled<'_> {
+    type Error = Error;
+
+    fn readings(&self) -> usize {
+        self.0.iter().map(|r| r.readings()).sum()
+    }
+
+    fn expectation(&mut self, p: &BeamParams) -> Result<Totals> {
+        let mut total = Totals::default();
+        for log in &mut self.0 {
+            total = total.add(log.expectation(p)?);
+        }
+        Ok(total)
+    }
+
+    fn hit_mass(&mut self, at: &BeamParams, sigma: f64) -> Result<PairSum> {
+        let mut total = PairSum::default();
+        for log in &mut self.0 {
+            total = add_pairs(total, log.hit_mass(at, sigma)?);
+        }
+        Ok(total)
+    }
+
+    fn lambda(&mut self, at: &BeamParams, l: f64) -> Result<PairSum> {
+        let mut total = PairSum::default();
+        for log in &mut self.0 {
+            total = add_pairs(total, log.lambda(at, l)?);
+        }
+        Ok(total)
+    }
+}
+
 /// The M-step of sigma_hit for the Gaussian truncated to [0, max_range]: the stationary point
 /// of the expected log-likelihood, sigma^2 = S / (n + T(sigma)) with S = sum e_hit (z - z*)^2,
 /// n = sum e_hit (Table 6.2's closed form is T = 0, the untruncated Gaussian), by fixed-point
 /// iteration from the closed form; kept only if it does not lower the expected log-likelihood.
-fn sigma_step(p: &BeamParams, stats: &Stats, hit: &[f64], z_exp: &[f64]) -> f64 {
-    let (n, squares, r) = (stats.responsibility[0], stats.hit_squares, p.max_range);
+fn sigma_step<S: Sums>(
+    p: &BeamParams,
+    stats: &Stats,
+    source: &mut S,
+) -> std::result::Result<f64, S::Error> {
+    let (n, squares) = (stats.responsibility[0], stats.hit_squares);
     let mut sigma = (squares / n).sqrt();
     if sigma.is_nan() || sigma <= 0.0 {
-        return p.sigma_hit;
+        return Ok(p.sigma_hit);
     }
     // Secant steps on h(sigma) = sqrt(S / (n + T(sigma))) - sigma, the first a plain
     // fixed-point step: superlinear, three or four passes over the readings near the ends.
@@ -329,11 +633,11 @@ fn sigma_step(p: &BeamParams, stats: &Stats, hit: &[f64], z_exp: &[f64]) -> f64 
             f64::NAN
         }
     };
-    let mut sums = hit_mass_sums(sigma, hit, z_exp, r);
+    let mut sums = values(source.hit_mass(p, sigma)?);
     let mut value = h(sigma, sums.1);
     let mut previous: Option<(f64, f64)> = None;
     for _ in 0..12 {
-        if !value.is_finite() || value.abs() <= 1e-9 * sigma {
+        if !value.is_finite() || value.abs() <= 1e-15 * sigma {
             break;
         }
         let step = match previous {
@@ -342,26 +646,16 @@ fn sigma_step(p: &BeamParams, stats: &Stats, hit: &[f64], z_exp: &[f64]) -> f64 
         };
         previous = Some((sigma, value));
         sigma = (sigma + step).max(0.5 * sigma);
-        sums = hit_mass_sums(sigma, hit, z_exp, r);
+        sums = values(source.hit_mass(p, sigma)?);
         value = h(sigma, sums.1);
     }
-    if sigma_q(sigma, stats, sums.0) >= sigma_q(p.sigma_hit, stats, stats.hit_log_mass) {
-        sigma
-    } else {
-        p.sigma_hit
-    }
+    let keep = sigma_q(sigma, stats, sums.0) >= sigma_q(p.sigma_hit, stats, stats.hit_log_mass);
+    Ok(if keep { sigma } else { p.sigma_hit })
 }
 
-/// The lambda score g and its derivative g' at `l`, in one pass over the readings.
-fn lambda_score(short: &[f64], z_exp: &[f64], total: f64, short_z: f64, l: f64) -> (f64, f64) {
-    let (a, b) = pair_sum(short, z_exp, |r, e| {
-        if !(r > 0.0 && e > 0.0 && l * e < 40.0) {
-            return None;
-        }
-        let x = l * e;
-        let m = if x > 1e-3 { x.exp() - 1.0 } else { x.exp_m1() };
-        Some((r * e / m, r * e * e * (m + 1.0) / (m * m)))
-    });
+/// The lambda score g and its derivative g' at `l` from [`lambda_sums`]' `(a, b)`, for
+/// `total` = sum e_short and `short_z` = sum e_short z.
+fn lambda_score(total: f64, short_z: f64, l: f64, (a, b): (f64, f64)) -> (f64, f64) {
     (total / l - short_z - a, -total / (l * l) + b)
 }
 
@@ -370,26 +664,28 @@ fn lambda_score(short: &[f64], z_exp: &[f64], total: f64, short_z: f64, l: f64) 
 /// (bisection in log lambda where Newton would leave it); an end of [`LAMBDA_RANGE`] when the
 /// root lies beyond it. The ends are evaluated only when the iteration heads for them: from a
 /// warm start (the previous EM iteration's lambda) the root takes two or three passes.
-fn lambda_root(
-    short: &[f64],
-    z_exp: &[f64],
+/// `sums(l)` is [`lambda_sums`] at `l`; the start's may come with the E-step's.
+fn lambda_root<E>(
     total: f64,
     short_z: f64,
     start: (f64, Option<(f64, f64)>),
-) -> f64 {
-    let score = |l: f64| lambda_score(short, z_exp, total, short_z, l);
+    mut sums: impl FnMut(f64) -> std::result::Result<PairSum, E>,
+) -> std::result::Result<f64, E> {
+    let mut score = |l: f64| sums(l).map(|s| lambda_score(total, short_z, l, values(s)));
     let (floor, ceiling) = LAMBDA_RANGE;
     // The bracket [lo, hi] holds the root once both ends are known to have the right sign.
     let (mut lo, mut hi) = (floor, ceiling);
     let (mut lo_known, mut hi_known) = (false, false);
-    // The first score, at the start, may come with the E-step's sums.
-    let (l0, sums) = start;
+    let (l0, first_sums) = start;
     let mut l = l0.clamp(floor, ceiling);
-    let mut first = sums
+    let mut first = first_sums
         .filter(|_| l == l0)
-        .map(|(a, b)| (total / l - short_z - a, -total / (l * l) + b));
+        .map(|s| lambda_score(total, short_z, l, s));
     for _ in 0..200 {
-        let (g, dg) = first.take().unwrap_or_else(|| score(l));
+        let (g, dg) = match first.take() {
+            Some(v) => v,
+            None => score(l)?,
+        };
         if g > 0.0 {
             (lo, lo_known) = (l, true);
         } else {
@@ -400,14 +696,14 @@ fn lambda_root(
             newton
         } else if !hi_known {
             // The root lies above l: check the ceiling before bisecting towards it.
-            if score(ceiling).0 >= 0.0 {
-                return ceiling;
+            if score(ceiling)?.0 >= 0.0 {
+                return Ok(ceiling);
             }
             hi_known = true;
             (lo * hi).sqrt()
         } else if !lo_known {
-            if score(floor).0 <= 0.0 {
-                return floor;
+            if score(floor)?.0 <= 0.0 {
+                return Ok(floor);
             }
             lo_known = true;
             (lo * hi).sqrt()
@@ -416,42 +712,30 @@ fn lambda_root(
         };
         // Newton converges quadratically: a step of 1e-8 leaves an error near 1e-16.
         if (next - l).abs() <= 1e-8 * l || hi - lo <= 1e-12 * hi {
-            return next.clamp(floor, ceiling);
+            return Ok(next.clamp(floor, ceiling));
         }
         l = next;
     }
-    l
+    Ok(l)
 }
 
-/// One E-step's outcome: the parameters it was taken at, its sums and the per-reading hit and
-/// short responsibilities the M-step needs.
+/// One E-step's outcome: the parameters it was taken at and its sums.
+#[derive(Clone, Copy)]
 struct Expected {
     params: BeamParams,
     stats: Stats,
-    hit: Vec<f64>,
-    short: Vec<f64>,
 }
 
 impl Expected {
-    fn new(len: usize, params: BeamParams) -> Self {
-        Expected {
-            params,
-            stats: Stats::default(),
-            hit: vec![0.0; len],
-            short: vec![0.0; len],
-        }
-    }
-
-    /// The E-step at `params`, into this buffer.
-    fn at(&mut self, params: BeamParams, z: &[f64], z_exp: &[f64]) {
-        self.params = params;
-        self.stats = expectation(&params, z, z_exp, &mut self.hit, &mut self.short);
+    /// The E-step at `params`.
+    fn at<S: Sums>(params: BeamParams, source: &mut S) -> std::result::Result<Self, S::Error> {
+        let stats = source.expectation(&params)?.stats();
+        Ok(Expected { params, stats })
     }
 
     /// The M-step from this E-step: the EM update of its parameters.
-    fn update(&self, z_exp: &[f64]) -> BeamParams {
-        let n = self.hit.len() as f64;
-        maximisation(&self.params, &self.stats, &self.hit, &self.short, z_exp, n)
+    fn update<S: Sums>(&self, source: &mut S) -> std::result::Result<BeamParams, S::Error> {
+        maximisation(&self.params, &self.stats, source)
     }
 
     fn log_likelihood(&self) -> f64 {
@@ -494,14 +778,7 @@ fn extrapolate(p0: &BeamParams, p1: &BeamParams, p2: &BeamParams) -> Option<Beam
 }
 
 /// EM fit of the beam model to readings `z` (valid, clipped to max_range) with expected ranges
-/// `z_exp` (in [0, max_range]), from `start`; stops when the mean log-likelihood per reading
-/// changes by less than `tolerance` from one iteration to the next, or after `max_iterations`.
-///
-/// With `accelerate`, an iteration is a SQUAREM cycle (Varadhan & Roland 2008): two EM steps,
-/// an extrapolation along them and one more EM step from there, kept only if its
-/// log-likelihood is at least that of the first plain step (else the second plain step is
-/// taken), so the trace still never decreases; same fixed point as plain EM, in a fraction of
-/// the steps (a deviation from [PR] for speed only).
+/// `z_exp` (in [0, max_range]), from `start`: [`fit_with`] on the readings in memory.
 pub fn fit(
     z: &[f64],
     z_exp: &[f64],
@@ -510,11 +787,34 @@ pub fn fit(
     tolerance: f64,
     accelerate: bool,
 ) -> Result<EmFit> {
-    check_inputs(z, z_exp, &start)?;
-    let n = z.len() as f64;
-    let mut current = Expected::new(z.len(), start);
-    current.at(start, z, z_exp);
-    let (mut one, mut two) = (Expected::new(z.len(), start), Expected::new(z.len(), start));
+    start.validate()?;
+    let mut readings = Readings::new(z, z_exp, start.max_range)?;
+    fit_with(&mut readings, start, max_iterations, tolerance, accelerate)
+}
+
+/// EM fit of the beam model to the readings of `source` from `start`; stops when the mean
+/// log-likelihood per reading changes by less than `tolerance` from one iteration to the next,
+/// or after `max_iterations`. The same iterations whether the readings are in one slice or on
+/// many machines: only the order in which the sums are added differs.
+///
+/// With `accelerate`, an iteration is a SQUAREM cycle (Varadhan & Roland 2008): two EM steps,
+/// an extrapolation along them and one more EM step from there, kept only if its
+/// log-likelihood is at least that of the first plain step (else the second plain step is
+/// taken), so the trace still never decreases; same fixed point as plain EM, in a fraction of
+/// the steps (a deviation from [PR] for speed only).
+pub fn fit_with<S: Sums>(
+    source: &mut S,
+    start: BeamParams,
+    max_iterations: usize,
+    tolerance: f64,
+    accelerate: bool,
+) -> std::result::Result<EmFit, S::Error> {
+    start.validate()?;
+    let n = source.readings() as f64;
+    if n == 0.0 {
+        return Err(Error::invalid("z", "no readings to fit").into());
+    }
+    let mut current = Expected::at(start, source)?;
     let mut trace = vec![current.log_likelihood() / n];
     let mut converged = false;
     let mut iterations = 0;
@@ -522,25 +822,12 @@ pub fn fit(
     while iterations < max_iterations && !converged {
         stop.check()?;
         iterations += 1;
-        one.at(current.update(z_exp), z, z_exp);
-        if accelerate {
-            let base = current.params;
-            let second = one.update(z_exp);
-            let candidate = extrapolate(&base, &one.params, &second);
-            if let Some(p) = candidate {
-                // `two` takes the extrapolated point's E-step, `current` the EM step from it.
-                two.at(p, z, z_exp);
-                current.at(two.update(z_exp), z, z_exp);
-            }
-            // Kept if no worse than the first plain step (so the trace never decreases), else
-            // the second plain step. A NaN (a wild extrapolation) is rejected too.
-            let worse = current.log_likelihood() < one.log_likelihood();
-            if candidate.is_none() || worse || current.log_likelihood().is_nan() {
-                current.at(second, z, z_exp);
-            }
+        let one = Expected::at(current.update(source)?, source)?;
+        current = if accelerate {
+            squarem(current.params, one, source)?
         } else {
-            std::mem::swap(&mut current, &mut one);
-        }
+            one
+        };
         trace.push(current.log_likelihood() / n);
         converged = (trace[trace.len() - 1] - trace[trace.len() - 2]).abs() < tolerance;
     }
@@ -553,13 +840,31 @@ pub fn fit(
     })
 }
 
-fn check_inputs(z: &[f64], z_exp: &[f64], start: &BeamParams) -> Result<()> {
-    start.validate()?;
+/// The rest of a SQUAREM cycle from `base` after its first plain step `one`: the extrapolated
+/// point's EM step if it is no worse than `one` (so the trace never decreases), else the
+/// second plain step. A NaN (a wild extrapolation) is rejected too.
+fn squarem<S: Sums>(
+    base: BeamParams,
+    one: Expected,
+    source: &mut S,
+) -> std::result::Result<Expected, S::Error> {
+    let second = one.update(source)?;
+    if let Some(p) = extrapolate(&base, &one.params, &second) {
+        let from = Expected::at(p, source)?;
+        let candidate = Expected::at(from.update(source)?, source)?;
+        if candidate.log_likelihood() >= one.log_likelihood() {
+            return Ok(candidate);
+        }
+    }
+    Expected::at(second, source)
+}
+
+/// Readings in [0, max_range] and as many expected ranges, also in [0, max_range].
+pub fn check_readings(z: &[f64], z_exp: &[f64], r: f64) -> Result<()> {
     check_len("z_exp", z_exp, z.len())?;
     if z.is_empty() {
         return Err(Error::invalid("z", "no readings to fit"));
     }
-    let r = start.max_range;
     if let Some(bad) = z.iter().position(|&v| !(0.0..=r).contains(&v)) {
         return Err(Error::invalid(
             "z",
@@ -580,27 +885,25 @@ fn check_inputs(z: &[f64], z_exp: &[f64], start: &BeamParams) -> Result<()> {
 
 /// The M-step: weights from the responsibilities, sigma by the checked closed form, lambda by
 /// the exact root.
-fn maximisation(
+fn maximisation<S: Sums>(
     p: &BeamParams,
     stats: &Stats,
-    hit: &[f64],
-    short: &[f64],
-    z_exp: &[f64],
-    n: f64,
-) -> BeamParams {
+    source: &mut S,
+) -> std::result::Result<BeamParams, S::Error> {
     let mut next = *p;
+    let n = source.readings() as f64;
     let w = stats.responsibility.map(|v| v / n);
     let sum: f64 = w.iter().sum();
     [next.z_hit, next.z_short, next.z_max, next.z_rand] = w.map(|v| v / sum);
     if stats.responsibility[0] > 0.0 {
-        next.sigma_hit = sigma_step(p, stats, hit, z_exp);
+        next.sigma_hit = sigma_step(p, stats, source)?;
     }
     let n_short = stats.responsibility[1];
     if n_short > 0.0 {
         let start = (p.lambda_short, Some(stats.short_score));
-        next.lambda_short = lambda_root(short, z_exp, n_short, stats.short_z, start);
+        next.lambda_short = lambda_root(n_short, stats.short_z, start, |l| source.lambda(p, l))?;
     }
-    next
+    Ok(next)
 }
 
 #[cfg(test)]
@@ -617,14 +920,15 @@ mod tests {
         let short = vec![1.0; 400];
         let total = 400.0;
         let short_z: f64 = z.iter().sum();
-        let l = lambda_root(&short, &z_exp, total, short_z, (1.0, None));
+        let sums = |l: f64| Ok::<_, ()>(lambda_sums(&short, &z_exp, l));
+        let l = lambda_root(total, short_z, (1.0, None), sums).unwrap();
         let g = total / l - short_z - z_exp.iter().map(|e| e / (l * e).exp_m1()).sum::<f64>();
         assert!(g.abs() < 1e-6 * total, "g({l}) = {g}");
         // Uniform readings on [0, z*]: the likelihood grows as lambda -> 0, the bracket's floor.
         let uniform: Vec<f64> = (0..400).map(|i| 2.0 * (i as f64 + 0.5) / 400.0).collect();
         let sum: f64 = uniform.iter().sum();
         assert_eq!(
-            lambda_root(&short, &z_exp, total, sum * 1.01, (1.0, None)),
+            lambda_root(total, sum * 1.01, (1.0, None), sums).unwrap(),
             LAMBDA_RANGE.0
         );
     }

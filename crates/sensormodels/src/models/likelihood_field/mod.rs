@@ -24,6 +24,7 @@ use crate::grid::{CellState, Grid, GridSpec};
 use crate::interrupt::Interrupt;
 use kernel::{Kernel, Table};
 
+pub mod em;
 pub mod kernel;
 pub mod nav2;
 
