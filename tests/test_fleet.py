@@ -220,3 +220,26 @@ def test_logs_by_url_and_bad_arguments(intel):
         fleet.fit([INTEL], on_error="ignore")
     with pytest.raises(sm.InvalidArgumentError, match="log 1"):
         fit_beam_em([data.z, np.array([np.nan])], [data.z_exp, np.array([1.0])], log.range_max)
+
+
+def test_the_command_line_prints_the_fit_and_names_bad_logs_and_schedulers(intel, capsys, tmp_path):
+    from sensormodels.cli import main
+
+    log, _, data, _ = intel
+    assert main(["fleet", "fit", INTEL, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    want = fit_beam_em(data.z, data.z_exp, log.range_max)
+    group = out["groups"][INTEL]
+    assert group["params"]["sigma_hit"] == want.params.sigma_hit
+    assert group["readings"] == len(data) and group["iterations"] == want.iterations
+    assert group["at_bounds"] == ["lambda_short"] and group["converged"] is False
+    missing = str(tmp_path / "missing.log")
+    assert main(["fleet", "fit", INTEL, missing]) == 3
+    err = capsys.readouterr().err
+    assert err.count(missing) == 1 and "log not found" in err
+    assert main(["fleet", "fit", INTEL, missing, "--on-error", "skip", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["failed"] == {missing: "log not found"}
+    assert main(["fleet", "fit", INTEL, "--scheduler", "nonsense"]) == 2
+    assert "--scheduler nonsense" in capsys.readouterr().err
+    assert main(["fleet", "fit", INTEL, "--reference", "nonsense"]) == 2
+    assert "RAW_LOG=CORRECTED_LOG" in capsys.readouterr().err

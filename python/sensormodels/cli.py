@@ -19,6 +19,7 @@ from rich.table import Table
 from .cli_args import add_log_argument, check_outputs, read_log_of
 from .cli_benchmark import add_benchmark
 from .cli_features import add_features
+from .cli_fleet import add_fleet
 from .cli_landmarks import add_landmarks
 from .cli_simulate import add_simulate, sonar_log_info
 from .cli_tune import add_tune
@@ -579,6 +580,7 @@ def parser() -> argparse.ArgumentParser:
     add_features(sub, _run)
     add_tune(sub, _run)
     add_benchmark(sub, _run)
+    add_fleet(sub, _run)
     return p
 
 

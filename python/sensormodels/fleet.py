@@ -42,10 +42,10 @@ from .models.likelihood_field import LikelihoodFieldParams, field_em
 #: sums to the same as the log in one piece.
 BLOCK: int = _core.BEAM_EM_BLOCK
 
-#: Readings a chunk (64 blocks, 262,144): a pass's sums are 20 numbers a chunk, so the network
-#: carries 160 bytes per quarter million readings; the chunk's work (a few ms) outweighs the
-#: scheduler's (about 1 ms a task).
-CHUNK = 64 * BLOCK
+#: Readings a chunk (1,024 blocks, 4.2 M; 134 MB on its worker with the kept responsibilities):
+#: a pass costs a chunk about 25 ms of one core here, ten times what Dask spends on a task
+#: (2-3 ms measured on this 2-core machine: benchmarks/fleet.py); its sums are 20 numbers.
+CHUNK = 1024 * BLOCK
 
 #: The ways to group logs by name: each its own model, one model a map, one for all.
 GROUPINGS = ("log", "map", "pooled")
@@ -259,7 +259,7 @@ def _prepare(
             d = np.minimum(end_point_distances(log, grid, max_distance=big), big)
             pieces = [np.ascontiguousarray(d[a : a + chunk]) for a in range(0, len(d), chunk)]
     except (SensorModelsError, OSError, ValueError) as exc:
-        return _Prepared(spec, error=str(exc)), []
+        return _Prepared(spec, error=str(exc).removeprefix(f"{spec.path}: ")), []
     n = sum(len(p) for p in pieces)
     return _Prepared(spec, [], n, float(log.range_max), float(grid.resolution)), pieces
 
