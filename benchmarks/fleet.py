@@ -42,7 +42,7 @@ class Counted:
 
     def __init__(self, runner: type) -> None:
         self.runner, self.prepared = runner, 0.0
-        self.passes = self.tasks = self.sent = self.received = 0
+        self.passes = self.tasks = self.sent = self.received = self.chunks = 0
 
     def __enter__(self) -> Counted:
         prepare, sums = self.runner.prepare, self.runner.sums
@@ -54,9 +54,12 @@ class Counted:
 
         def counted_sums(runner, chunks, method, *args):
             out = sums(runner, chunks, method, *args)
+            # Dask: one task a worker holding chunks; here, one call a chunk.
+            tasks = len(getattr(runner, "placed", None) or chunks)
             self.passes += 1
-            self.tasks += len(chunks)
-            self.sent += len(chunks) * len(pickle.dumps((method, args)))
+            self.chunks = len(chunks)
+            self.tasks += tasks
+            self.sent += tasks * len(pickle.dumps((method, args)))
             self.received += sum(len(pickle.dumps(list(r))) for r in out)
             return out
 
@@ -105,9 +108,9 @@ def estimate(
     chunks = -(-n // chunk)
     passes = counted.passes / iterations
     compute = per_reading_s * n / (100 * 16)
-    scheduler = passes * chunks * per_task_s
-    sent = counted.sent / counted.tasks * chunks * passes
-    back = counted.received / counted.tasks * chunks * passes
+    scheduler = passes * 100 * per_task_s  # one task a worker a pass
+    sent = counted.sent / counted.tasks * 100 * passes  # a task's arguments, a worker a pass
+    back = counted.received / counted.passes / counted.chunks * chunks * passes
     memory = n * 32 / 100  # z, z*, and the kept hit and short responsibilities: 4 float64
     return [
         f"- readings: {n:.3g} (1,000 robots x 10 h x 40 Hz x 360 beams); {chunks:,} chunks of "
@@ -117,10 +120,9 @@ def estimate(
         f"- work an iteration: {passes:.1f} passes x {per_reading_s * 1e9:.1f} ns a reading a "
         f"pass on one core (measured here, the E-step's pass the dearest) -> about "
         f"{compute * passes:,.0f} s on 1,600 cores",
-        f"- the scheduler: {passes * chunks:,.0f} tasks an iteration at {per_task_s * 1e3:.1f} ms "
-        f"each (Dask's cost a task measured here, one scheduler) -> {scheduler:,.0f} s, against "
-        f"{compute * passes:,.0f} s of work: larger chunks (2^26 readings: a quarter) or a "
-        "tree of reductions where it dominates",
+        f"- the scheduler: one task a worker a pass, {passes * 100:,.0f} tasks an iteration at "
+        f"{per_task_s * 1e3:.1f} ms each (a pass's cost measured here, every task through one "
+        f"scheduler) -> {scheduler:,.0f} s, against {compute * passes:,.0f} s of work",
         f"- network an iteration: {sent / 1e6:,.1f} MB of tasks out, {back / 1e6:,.1f} MB of sums "
         "back, plus Dask's framing (a few hundred bytes a task): nothing against the data, which "
         "never moves after the first read",
@@ -150,8 +152,7 @@ def main() -> None:
         rows[f"{readings:,} readings"] = row
     passes = counted.passes / iterations
     per_reading = row["fleet, in this process"] / passes / readings
-    tasks = counted.tasks / iterations
-    per_task = (row["fleet, 1 worker(s)"] - row["fleet, in this process"]) / tasks
+    per_task = (row["fleet, 1 worker(s)"] - row["fleet, in this process"]) / passes
     lines = [
         f"# The fleet's EM on Dask ({time.strftime('%Y-%m-%d')})",
         "",
@@ -177,8 +178,8 @@ def main() -> None:
         "",
         "## A fleet, on paper",
         "",
-        f"Dask's cost a task (1 worker against this process, at {args.copies} copies): "
-        f"{per_task * 1e3:.2f} ms.",
+        f"Dask's cost a pass (1 worker, one task a pass, against this process, at "
+        f"{args.copies} copies): {per_task * 1e3:.2f} ms.",
         "",
         *estimate(per_reading, per_task, counted, iterations),
     ]

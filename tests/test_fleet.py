@@ -243,3 +243,21 @@ def test_the_command_line_prints_the_fit_and_names_bad_logs_and_schedulers(intel
     assert "--scheduler nonsense" in capsys.readouterr().err
     assert main(["fleet", "fit", INTEL, "--reference", "nonsense"]) == 2
     assert "RAW_LOG=CORRECTED_LOG" in capsys.readouterr().err
+
+
+def test_a_refit_from_the_last_fit_starts_there():
+    for model in ("beam", "likelihood_field"):
+        first = fleet.fit([INTEL], model=model, chunk_readings=SMALL).groups[INTEL]
+        again = fleet.fit([INTEL], model=model, start={INTEL: first.params}).groups[INTEL]
+        # From the fixed point, the first change is below the tolerance: one SQUAREM cycle
+        # (beam), two E-steps (the field, whose iterations count E-steps).
+        assert again.iterations <= 2 < first.iterations
+        assert again.log_likelihood_trace[0] == pytest.approx(
+            first.log_likelihood_per_beam, abs=1e-9
+        )
+    with pytest.raises(sm.InvalidArgumentError, match="start: BeamParams for group"):
+        fleet.fit([INTEL], model="likelihood_field", start=first_beam())
+
+
+def first_beam() -> sm.BeamParams:
+    return sm.BeamParams(0.7, 0.1, 0.1, 0.1, 0.1, 1.0, max_range=81.83)

@@ -131,6 +131,7 @@ def fit(
     max_iterations: int = 500,
     tolerance: float = 1e-9,
     topic: str | None = None,
+    start: Any = None,
 ) -> FleetFit:
     """Learn ``model`` (``"beam"`` or ``"likelihood_field"``) for each group of ``logs`` (see
     :func:`fleet_logs` for ``maps``, ``references`` and ``group_by``) on the Dask ``client``'s
@@ -139,7 +140,9 @@ def fit(
     ``checkpoint``: a JSON file written after every iteration, from which a fit started
     again goes on. ``progress(group, iteration, log-likelihood per reading)`` is called after
     each iteration. ``chunk_readings`` is rounded up to whole blocks; ``topic`` is the bags'
-    LaserScan topic."""
+    LaserScan topic. ``start``: the parameters to start from (a ``BeamParams`` or
+    ``LikelihoodFieldParams``, or a mapping of group name to one; a group's own max range is
+    kept): a refit as logs arrive, from the last fit."""
     kind = choice("model", model, ("beam", "likelihood_field"))
     choice("on_error", on_error, ("fail", "skip"))
     chunk = -(-count("chunk_readings", chunk_readings) // BLOCK) * BLOCK
@@ -158,15 +161,26 @@ def fit(
     for name, group in members.items():
         report = None if progress is None else functools.partial(progress, name)
         save = functools.partial(saved.save, name)
-        results[name] = fitter(
-            _Run(runner, group, *options, saved.state(name, group), save, report)
-        )
+        first = _start(start, name, kind)
+        run = _Run(runner, group, *options, saved.state(name, group), save, report, first)
+        results[name] = fitter(run)
     return FleetFit(
         results,
         {k: [p.spec.path for p in g] for k, g in members.items()},
         {k: sum(p.readings for p in g) for k, g in members.items()},
         failed,
     )
+
+
+def _start(start: Any, name: str, kind: str) -> Any:
+    """The parameters ``name``'s fit starts from: ``start``'s for it, or None."""
+    one = start.get(name) if isinstance(start, Mapping) else start
+    want = BeamParams if kind == "beam" else LikelihoodFieldParams
+    if one is not None and not isinstance(one, want):
+        raise InvalidArgumentError(
+            f"start: {type(one).__name__} for group {name!r}; expected {want.__name__}"
+        )
+    return one
 
 
 def _members(
@@ -293,10 +307,14 @@ class _Local:
 class _Dask:
     """The fleet's work on a Dask client's workers: each log read by one task, its chunks
     split off as tasks of their own (so that Dask can place and, when a worker is lost,
-    remake each), spread over the workers, and every pass one task a chunk."""
+    remake each) and spread over the workers; every pass one task a worker, over the chunks it
+    holds (one a chunk would cost the scheduler 2-3 ms a chunk a pass here: at a fleet's
+    millions of chunks, more than the work)."""
 
     def __init__(self, client: Any) -> None:
         self.client = client
+        self.placed: dict[str | None, list[int]] = {}
+        self.placed_for = 0  # the id of the chunk list placed
 
     def prepare(
         self, specs: list[FleetLog], kind: str, chunk: int, topic: str | None
@@ -314,8 +332,33 @@ class _Dask:
         return out
 
     def sums(self, chunks: list[Any], method: str, *args: Any) -> list[list[float]]:
-        tasks = self.client.map(_call, chunks, method=method, args=args, pure=False)
-        return self.client.gather(tasks)
+        if method in ("expectation", "field") or self.placed_for != id(chunks):
+            # Where the chunks are, asked again at each E-step (a lost worker's are elsewhere).
+            self.placed, self.placed_for = {}, id(chunks)
+            holders = self.client.who_has(chunks)
+            for k, c in enumerate(chunks):
+                self.placed.setdefault((holders.get(c.key) or [None])[0], []).append(k)
+        tasks = [
+            self.client.submit(
+                _call_many,
+                [chunks[k] for k in ks],
+                method,
+                args,
+                pure=False,
+                workers=None if worker is None else [worker],
+                allow_other_workers=True,
+            )
+            for worker, ks in self.placed.items()
+        ]
+        out: list[list[float]] = [[] for _ in chunks]
+        for ks, sums in zip(self.placed.values(), self.client.gather(tasks), strict=True):
+            for k, v in zip(ks, sums, strict=True):
+                out[k] = v
+        return out
+
+
+def _call_many(chunks: list[Any], method: str, args: tuple[Any, ...]) -> list[list[float]]:
+    return [_call(c, method, args) for c in chunks]
 
 
 def _piece(log: tuple[_Prepared, list[Any]], k: int) -> Any:
@@ -362,6 +405,7 @@ class _Run:
     state: _State
     save: Callable[[_State], None]
     report: Callable[[int, float], None] | None
+    start: Any = None
 
     @property
     def chunks(self) -> list[Any]:
@@ -386,8 +430,8 @@ def _fit_beam(run: _Run) -> FitResult[BeamParams]:
     """The beam EM of a group (its logs pooled), one iteration a call of the core's EM, each
     from the last: the iterations of one call of it (the same steps, one E-step more each)."""
     source = _BeamSource(run.runner, run.chunks)
-    saved = run.state.params
-    params = _core.BeamParams(*saved) if saved else em_start(run.max_range).core
+    saved, first = run.state.params, run.start or em_start(run.max_range)
+    params = _core.BeamParams(*saved) if saved else replace(first, max_range=run.max_range).core
     steps = 0 if run.max_iterations == 0 else 1
     while run.state.params is None or not (
         run.state.converged or run.state.iterations >= run.max_iterations
@@ -426,6 +470,8 @@ def _fit_field(run: _Run) -> FitResult[LikelihoodFieldParams]:
     saved, start = run.state, None
     if saved.params is not None:
         start = (float(saved.params[0]), float(saved.params[1]), saved.trace, saved.converged)
+    elif run.start is not None:
+        start = (run.start.z_hit, run.start.sigma_hit, [], False)
     z_hit, z_rand, sigma, converged, iterations, trace = field_em(
         expectation,
         run.readings,
