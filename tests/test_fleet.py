@@ -261,3 +261,22 @@ def test_a_refit_from_the_last_fit_starts_there():
 
 def first_beam() -> sm.BeamParams:
     return sm.BeamParams(0.7, 0.1, 0.1, 0.1, 0.1, 1.0, max_range=81.83)
+
+
+def test_a_pooled_fit_weighs_each_log_alike_on_request(intel):
+    log, _, data, _ = intel
+    half = len(data) // 2
+    z, e = [data.z, data.z[:half]], [data.z_exp, data.z_exp[:half]]
+    r = log.range_max
+    plain = fit_beam_em(z, e, r)
+    assert fit_beam_em(z, e, r, log_weights=[1.0, 1.0]).params == plain.params
+    # Every log alike: the half log counts twice, as if it were pooled twice.
+    alike = fit_beam_em(z, e, r, log_weights="alike").params
+    twice = fit_beam_em([*z, data.z[:half]], [*e, data.z_exp[:half]], r).params
+    assert alike.sigma_hit == pytest.approx(twice.sigma_hit, rel=1e-7)
+    assert alike.z_hit == pytest.approx(twice.z_hit, abs=1e-8)
+    assert alike.sigma_hit != pytest.approx(plain.params.sigma_hit, rel=1e-4)
+    with pytest.raises(sm.InvalidArgumentError, match="only for a pooled fit"):
+        fit_beam_em(data.z, data.z_exp, r, log_weights="alike")
+    with pytest.raises(sm.InvalidArgumentError, match="weight 0 is 0"):
+        fit_beam_em(z, e, r, log_weights=[0.0, 1.0])

@@ -121,6 +121,7 @@ def beam_em_pooled(
     max_iterations: int,
     tolerance: float,
     accelerate: bool,
+    weights: list[float] | None = None,
 ) -> tuple[BeamParams, int, bool, list[float]]: ...
 def beam_em_with(
     source: object,

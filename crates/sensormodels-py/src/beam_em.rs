@@ -32,9 +32,11 @@ pub fn beam_em<'py>(
     Ok(fit_values(fit))
 }
 
-/// The pooled EM fit of several logs' readings (each at its laser's max range) from `start`:
-/// returns (params, iterations, converged, trace).
+/// The pooled EM fit of several logs' readings (each at its laser's max range, its readings
+/// weighted by `weights`, default 1) from `start`: returns (params, iterations, converged,
+/// trace).
 #[pyfunction]
+#[pyo3(signature = (start, z, z_exp, max_range, max_iterations, tolerance, accelerate, weights=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn beam_em_pooled<'py>(
     py: Python<'py>,
@@ -45,6 +47,7 @@ pub fn beam_em_pooled<'py>(
     max_iterations: usize,
     tolerance: f64,
     accelerate: bool,
+    weights: Option<Vec<f64>>,
 ) -> PyResult<(Params, usize, bool, Vec<f64>)> {
     let z: Vec<&[f64]> = z.iter().map(|a| a.as_slice()).collect::<Result<_, _>>()?;
     let z_exp: Vec<&[f64]> = z_exp
@@ -65,13 +68,11 @@ pub fn beam_em_pooled<'py>(
         let logs = (0..z.len())
             .map(|k| em::Readings::new(z[k], z_exp[k], max_range[k]))
             .collect::<sensormodels::Result<Vec<_>>>()?;
-        em::fit_with(
-            &mut em::Pooled(logs),
-            p,
-            max_iterations,
-            tolerance,
-            accelerate,
-        )
+        let mut pooled = match weights {
+            Some(w) => em::Pooled::weighted(logs, w)?,
+            None => em::Pooled::new(logs),
+        };
+        em::fit_with(&mut pooled, p, max_iterations, tolerance, accelerate)
     })?;
     Ok(fit_values(fit))
 }

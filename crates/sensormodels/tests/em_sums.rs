@@ -59,7 +59,7 @@ fn a_fit_over_pieces_is_the_fit_over_the_whole() {
             .windows(2)
             .map(|w| Readings::new(&z[w[0]..w[1]], &z_exp[w[0]..w[1]], r).unwrap())
             .collect();
-        let split = fit_with(&mut Pooled(pieces), params(r), 200, 1e-10, accelerate).unwrap();
+        let split = fit_with(&mut Pooled::new(pieces), params(r), 200, 1e-10, accelerate).unwrap();
         assert!(whole.converged && split.converged);
         assert_eq!(whole.iterations, split.iterations);
         // Cut at whole blocks, the sums are the same to the bit: so is every step of the fit.

@@ -262,6 +262,7 @@ def fit_beam_em(
     max_iterations: int = 500,
     tolerance: float = 1e-9,
     accelerate: bool = True,
+    log_weights: Sequence[float] | str | None = None,
 ) -> FitResult[BeamParams]:
     """EM fit of the beam model to readings ``z`` with expected ranges ``z_exp`` (1-D, metres).
 
@@ -275,7 +276,9 @@ def fit_beam_em(
     Pooled: ``z``, ``z_exp`` and ``max_range`` may be sequences with one entry a log — one fit
     of all their readings, each log at its laser's max range, the other parameters shared
     (the result carries the largest max range). It is the fit :func:`sensormodels.fleet.fit`
-    makes on many machines, to the bit.
+    makes on many machines, to the bit. ``log_weights`` weighs each log's readings: one
+    number a log, or ``"alike"`` for every log alike however many readings it has (1 / its
+    readings); default every reading alike.
 
     References
     ----------
@@ -296,7 +299,12 @@ def fit_beam_em(
     options = (int(max_iterations), float(tolerance), bool(accelerate))
     if pooled:
         zs, es, rs = [x[0] for x in logs], [x[1] for x in logs], [x[2] for x in logs]
-        core, iterations, converged, trace = _core.beam_em_pooled(model.core, zs, es, rs, *options)
+        weights = _log_weights(log_weights, [x.size for x in zs])
+        core, iterations, converged, trace = _core.beam_em_pooled(
+            model.core, zs, es, rs, *options, weights
+        )
+    elif log_weights is not None:
+        raise InvalidArgumentError("log_weights: only for a pooled fit (z a sequence of logs)")
     else:
         core, iterations, converged, trace = _core.beam_em(
             model.core, logs[0][0], logs[0][1], *options
@@ -320,6 +328,19 @@ def beam_fit_result(
     low, high = _core.BEAM_LAMBDA_RANGE
     at_bounds = ("lambda_short",) if not low * 1.001 < params.lambda_short < high / 1.001 else ()
     return FitResult(params, converged, iterations, trace, skipped=skipped, at_bounds=at_bounds)
+
+
+def _log_weights(weights: Sequence[float] | str | None, sizes: list[int]) -> list[float] | None:
+    """A pooled fit's weight of each log's readings (None: 1 each)."""
+    if weights is None:
+        return None
+    if isinstance(weights, str):
+        choice("log_weights", weights, ("alike",))
+        return [1.0 / n for n in sizes]
+    out = [real(f"log_weights[{k}]", w) for k, w in enumerate(weights)]
+    if len(out) != len(sizes):
+        raise InvalidArgumentError(f"log_weights: {len(out)} weights for {len(sizes)} logs")
+    return out
 
 
 def _is_pooled(z: Any) -> bool:

@@ -131,6 +131,14 @@ impl Sum2 {
         }
     }
 
+    /// The sum times `w` (exact for w = 1).
+    pub fn scaled(self, w: f64) -> Sum2 {
+        if w == 1.0 {
+            return self;
+        }
+        Sum2::of(self.hi * w).add(Sum2::of(self.lo * w))
+    }
+
     /// The sum, rounded.
     pub fn value(self) -> f64 {
         self.hi
@@ -153,6 +161,11 @@ pub const BLOCK: usize = CHUNK;
 
 /// Two sums of one M-step pass ([`hit_mass_sums`], [`lambda_sums`]).
 pub type PairSum = [Sum2; 2];
+
+/// A pass's sums times `w`.
+fn scale_pairs(a: PairSum, w: f64) -> PairSum {
+    [a[0].scaled(w), a[1].scaled(w)]
+}
 
 /// The sums of two sets of readings.
 pub fn add_pairs(a: PairSum, b: PairSum) -> PairSum {
@@ -179,6 +192,11 @@ impl Totals {
     #[allow(clippy::should_implement_trait)]
     pub fn add(self, o: Totals) -> Totals {
         Totals(std::array::from_fn(|k| self.0[k].add(o.0[k])))
+    }
+
+    /// The sums times `w` (a pooled log's weight).
+    pub fn scaled(self, w: f64) -> Totals {
+        Totals(self.0.map(|s| s.scaled(w)))
     }
 
     fn stats(&self) -> Stats {
@@ -475,6 +493,11 @@ pub trait Sums {
     type Error: From<Error>;
     /// The number of readings.
     fn readings(&self) -> usize;
+    /// The readings' total weight, which the weights and the trace are per (their number,
+    /// unless the source weighs them).
+    fn weight(&self) -> f64 {
+        self.readings() as f64
+    }
     /// The E-step's sums at `p`.
     fn expectation(&mut self, p: &BeamParams) -> std::result::Result<Totals, Self::Error>;
     /// [`hit_mass_sums`] at `sigma`, the responsibilities those of the E-step at `at`.
@@ -573,39 +596,78 @@ impl Sums for Readings<'_> {
     }
 }
 
-/// Readings of several logs fitted as one (a pooled fit): each log's sums added, in order; each
-/// log at its own laser's max range.
-pub struct Pooled<'a>(pub Vec<Readings<'a>>);
+/// Readings of several logs fitted as one (a pooled fit): each log's sums added, in order, each
+/// log at its own laser's max range and with a weight (1: every reading counts alike; 1 / its
+/// readings: every log counts alike, however long).
+pub struct Pooled<'a> {
+    logs: Vec<Readings<'a>>,
+    weights: Vec<f64>,
+}
+
+impl<'a> Pooled<'a> {
+    /// The logs, every reading weighted alike.
+    pub fn new(logs: Vec<Readings<'a>>) -> Self {
+        let weights = vec![1.0; logs.len()];
+        Pooled { logs, weights }
+    }
+
+    /// The logs, each log's readings weighted by its weight (finite, > 0).
+    pub fn weighted(logs: Vec<Readings<'a>>, weights: Vec<f64>) -> Result<Self> {
+        check_len("weights", &weights, logs.len())?;
+        if let Some(bad) = weights.iter().position(|w| !(w.is_finite() && *w > 0.0)) {
+            let text = format!(
+                "weight {bad} is {}; expected a finite number > 0",
+                weights[bad]
+            );
+            return Err(Error::invalid("weights", text));
+        }
+        Ok(Pooled { logs, weights })
+    }
+
+    /// Each log's sums of `f`, weighted, added in order.
+    fn sum<T>(
+        &mut self,
+        zero: T,
+        add: impl Fn(T, T) -> T,
+        scale: impl Fn(T, f64) -> T,
+        mut f: impl FnMut(&mut Readings<'a>) -> Result<T>,
+    ) -> Result<T> {
+        let mut total = zero;
+        for (log, &w) in self.logs.iter_mut().zip(&self.weights) {
+            total = add(total, scale(f(log)?, w));
+        }
+        Ok(total)
+    }
+}
 
 impl Sums for Pooled<'_> {
     type Error = Error;
 
     fn readings(&self) -> usize {
-        self.0.iter().map(|r| r.readings()).sum()
+        self.logs.iter().map(|r| r.readings()).sum()
+    }
+
+    fn weight(&self) -> f64 {
+        let each = self.logs.iter().zip(&self.weights);
+        each.map(|(r, w)| r.readings() as f64 * w).sum()
     }
 
     fn expectation(&mut self, p: &BeamParams) -> Result<Totals> {
-        let mut total = Totals::default();
-        for log in &mut self.0 {
-            total = total.add(log.expectation(p)?);
-        }
-        Ok(total)
+        self.sum(Totals::default(), Totals::add, Totals::scaled, |log| {
+            log.expectation(p)
+        })
     }
 
     fn hit_mass(&mut self, at: &BeamParams, sigma: f64) -> Result<PairSum> {
-        let mut total = PairSum::default();
-        for log in &mut self.0 {
-            total = add_pairs(total, log.hit_mass(at, sigma)?);
-        }
-        Ok(total)
+        self.sum(PairSum::default(), add_pairs, scale_pairs, |log| {
+            log.hit_mass(at, sigma)
+        })
     }
 
     fn lambda(&mut self, at: &BeamParams, l: f64) -> Result<PairSum> {
-        let mut total = PairSum::default();
-        for log in &mut self.0 {
-            total = add_pairs(total, log.lambda(at, l)?);
-        }
-        Ok(total)
+        self.sum(PairSum::default(), add_pairs, scale_pairs, |log| {
+            log.lambda(at, l)
+        })
     }
 }
 
@@ -810,7 +872,7 @@ pub fn fit_with<S: Sums>(
     accelerate: bool,
 ) -> std::result::Result<EmFit, S::Error> {
     start.validate()?;
-    let n = source.readings() as f64;
+    let n = source.weight();
     if n == 0.0 {
         return Err(Error::invalid("z", "no readings to fit").into());
     }
@@ -891,7 +953,7 @@ fn maximisation<S: Sums>(
     source: &mut S,
 ) -> std::result::Result<BeamParams, S::Error> {
     let mut next = *p;
-    let n = source.readings() as f64;
+    let n = source.weight();
     let w = stats.responsibility.map(|v| v / n);
     let sum: f64 = w.iter().sum();
     [next.z_hit, next.z_short, next.z_max, next.z_rand] = w.map(|v| v / sum);
