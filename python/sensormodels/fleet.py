@@ -113,7 +113,8 @@ def _group(log: FleetLog, group_by: Any) -> str:
             raise InvalidArgumentError(f"group_by: no group for {log.path}")
         return str(group_by[log.path])
     way = choice("group_by", group_by, GROUPINGS)
-    return {"log": log.path, "map": str(log.map), "pooled": "pooled"}[way]
+    # A log without a map has its own, built from it: its own group.
+    return {"log": log.path, "map": log.map or log.path, "pooled": "pooled"}[way]
 
 
 def fit(
@@ -255,7 +256,8 @@ def _prepare(
 ) -> tuple[_Prepared, list[Any]]:
     """On a worker: the log read, its readings (the beam model's, with z* ray cast, cleaned as
     the single-machine fit cleans them) or end-point distances, cut into chunks of ``chunk``
-    readings. A log that cannot be read gives its error, not an exception (Dask would retry)."""
+    readings. A log that cannot be read gives its error, not an exception: the other logs are
+    still read, and ``on_error`` decides."""
     from .learning import beam_data, end_point_distances
 
     try:
