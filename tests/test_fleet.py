@@ -125,6 +125,18 @@ def test_the_shared_logs_by_log_and_pooled_on_two_workers_are_the_single_machine
     assert_close(pooled.groups["pooled"].params, fit_beam_em(zs, es, ranges).params)
     assert pooled.readings["pooled"] == sum(len(z) for z in zs)
     assert len(set(ranges)) == 3  # pooled over lasers of 50, 81.83 and 81.91 m
+    # The likelihood field, by log (to the bit) and pooled (against the distances joined: their
+    # blocks fall elsewhere, so to the rounding of the sums).
+    field = fleet.fit(logs, client=client, model="likelihood_field")
+    for spec, (log, grid, _, d) in zip(logs, readings, strict=True):
+        want = sm.LikelihoodFieldParams.fit(d, log.range_max, min_sigma=grid.resolution / 2)
+        assert field.groups[spec.path].params == want.params
+    joined = fleet.fit(logs, client=client, model="likelihood_field", group_by="pooled")
+    both = np.concatenate([d for _, _, _, d in readings])
+    want = sm.LikelihoodFieldParams.fit(both, max(ranges), min_sigma=0.025)
+    got = joined.groups["pooled"].params
+    assert got.sigma_hit == pytest.approx(want.params.sigma_hit, rel=1e-6)
+    assert got.z_hit == pytest.approx(want.params.z_hit, abs=1e-8)
 
 
 def assert_close(got, want) -> None:
