@@ -772,8 +772,36 @@ def _takes_arguments(f: Callable[..., object]) -> bool:
     return any(p not in ("self", "cls") for p in inspect.signature(f).parameters)
 
 
+def fleet_specimens() -> list[Specimen]:
+    """The fleet's fit (in this process; the embedded log, one iteration) and its log list."""
+    from sensormodels import fleet
+
+    log = str(ROOT / "data" / "carmen" / "intel-corrected.log.gz")
+    args = {
+        "logs": [log],
+        "maps": None,
+        "client": None,
+        "group_by": "pooled",
+        "model": "likelihood_field",
+        "references": None,
+        "on_error": "fail",
+        "checkpoint": None,
+        "progress": None,
+        "chunk_readings": 40_960,
+        "max_iterations": 1,
+        "tolerance": 1e-9,
+        "topic": None,
+        "start": None,
+    }
+    lists = {"logs": [log], "maps": None, "references": None, "group_by": "log"}
+    return [
+        Specimen("fleet.fit", fleet.fit, args),
+        Specimen("fleet.fleet_logs", fleet.fleet_logs, lists),
+    ]
+
+
 def all_specimens() -> list[Specimen]:
-    return [*specimens(), *more_specimens(), *rest_specimens()]
+    return [*specimens(), *more_specimens(), *rest_specimens(), *fleet_specimens()]
 
 
 class _Timeout(Exception):

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from . import _core, presets
-from ._validation import choice, count
+from ._validation import as_path, choice, count, of_type, real
 from .errors import FileFormatError, InvalidArgumentError, SensorModelsError
 from .fit import FitResult
 from .grid import OccupancyGrid
@@ -85,9 +85,16 @@ def fleet_logs(
     """The logs as :class:`FleetLog`: ``maps`` one for all, one a log, or by log path;
     ``references`` by log path; ``group_by`` one of :data:`GROUPINGS`, a function of the log,
     or a mapping of log path to group name."""
-    if isinstance(logs, (str, Path)) or not logs:
+    if isinstance(logs, (str, Path)) or not isinstance(logs, Sequence) or not logs:
         raise InvalidArgumentError("logs: expected a non-empty sequence of logs")
+    bad = [x for x in logs if not isinstance(x, (str, Path, FleetLog))]
+    if bad:
+        raise InvalidArgumentError(f"logs: {bad[0]!r}; expected paths, URLs or FleetLogs")
     specs = [x if isinstance(x, FleetLog) else FleetLog(str(x)) for x in logs]
+    if not (maps is None or isinstance(maps, (str, Path, Sequence, Mapping))):
+        raise InvalidArgumentError(f"maps: {maps!r}; expected a map, a sequence or a mapping")
+    if not (references is None or isinstance(references, Mapping)):
+        raise InvalidArgumentError(f"references: {references!r}; expected a mapping or None")
     if isinstance(maps, (str, Path)):
         specs = [replace(s, map=s.map or str(maps)) for s in specs]
     elif isinstance(maps, Mapping):
@@ -147,6 +154,7 @@ def fit(
     kind = choice("model", model, ("beam", "likelihood_field"))
     choice("on_error", on_error, ("fail", "skip"))
     chunk = -(-count("chunk_readings", chunk_readings) // BLOCK) * BLOCK
+    _check_options(client, progress, checkpoint, tolerance, topic)
     specs = fleet_logs(logs, maps, references, group_by)
     runner = _Dask(client) if client is not None else _Local()
     prepared = runner.prepare(specs, kind, chunk, topic)
@@ -171,6 +179,19 @@ def fit(
         {k: sum(p.readings for p in g) for k, g in members.items()},
         failed,
     )
+
+
+def _check_options(client: Any, progress: Any, checkpoint: Any, tolerance: Any, topic: Any) -> None:
+    """The options :func:`fit` hands on unread, checked before any work."""
+    if client is not None and not all(hasattr(client, m) for m in ("submit", "map", "gather")):
+        raise InvalidArgumentError(f"client: expected a Dask client, got {type(client).__name__}")
+    if progress is not None and not callable(progress):
+        raise InvalidArgumentError(f"progress: expected a function, got {type(progress).__name__}")
+    if checkpoint is not None:
+        as_path("checkpoint", checkpoint)
+    if not real("tolerance", tolerance) >= 0:
+        raise InvalidArgumentError(f"tolerance: {tolerance!r}; expected a number >= 0")
+    of_type("topic", topic, str, "a topic name or None", optional=True)
 
 
 def _start(start: Any, name: str, kind: str) -> Any:
