@@ -144,7 +144,7 @@ def main() -> None:
         row = {"single-machine fit (fit_beam_em)": single}
         row["fleet, in this process"], _, counted = em_seconds(logs, None, args.repeats)
         for workers in (1, 2):
-            with LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None) as c:
+            with LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=":0") as c:
                 with Client(c) as client:
                     row[f"fleet, {workers} worker(s)"], _, counted = em_seconds(
                         logs, client, args.repeats
