@@ -48,6 +48,7 @@ def client():
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
     )
     with distributed.Client(cluster) as c:
+        c.wait_for_workers(2, timeout=120)  # a cluster that never starts fails, not hangs
         yield c
     cluster.close()
 
