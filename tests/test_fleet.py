@@ -20,6 +20,9 @@ from sensormodels.mapping import build_map
 from sensormodels.models.beam import fit_beam_em
 from sensormodels.scan import with_poses_of
 
+# A Dask cluster that stops answering fails its test, not the whole run (pytest-timeout).
+pytestmark = pytest.mark.timeout(600)
+
 INTEL = str(DATA / "carmen" / "intel-corrected.log.gz")
 #: Small chunks, so that even the embedded log is many chunks on several workers.
 SMALL = 5 * fleet.BLOCK
