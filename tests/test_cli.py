@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -138,17 +139,28 @@ def test_fit_intel_log_against_its_own_map(tmp_path, capsys):
     assert amcl["laser_max_range"] == 81.83
     assert [amcl[f"alpha{k}"] for k in range(1, 5)] == [motion[f"alpha{k}"] for k in range(1, 5)]
 
-    # Scoring: the learned parameters (from either file) against the AMCL defaults, in-sample.
-    scores = {}
-    for params_arg in (str(tmp_path / "p.yaml"), "nav2-defaults", "ros1-defaults"):
-        argv = ["score", str(log), "--map", str(tmp_path / "m.yaml"), "--params", params_arg]
-        assert main([*argv, "--json"]) == 0
-        scores[params_arg] = json.loads(capsys.readouterr().out)
-    learned = scores[str(tmp_path / "p.yaml")]["log_likelihood_per_beam"]
+    # Scoring: the learned parameters against the AMCL defaults, side by side, in-sample.
+    files = [str(tmp_path / "p.yaml"), "nav2-defaults", "ros1-defaults"]
+    argv = ["score", str(log), "--map", str(tmp_path / "m.yaml"), "--params", *files]
+    assert main([*argv, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["held_out"] is False and out["beams"] == 910 * 180
+    scores = {s["params"]: s for s in out["scores"]}
+    assert list(scores) == files
+    learned = scores[files[0]]["log_likelihood_per_beam"]
     assert learned == pytest.approx(info["log_likelihood_per_beam"], abs=1e-9)
     assert learned > scores["ros1-defaults"]["log_likelihood_per_beam"]
     assert learned > scores["nav2-defaults"]["log_likelihood_per_beam"]
     assert scores["nav2-defaults"]["beams"] == 910 * 180
+    # Held out: scans 3 mod 4 on a map of the even scans; the learned file still wins there.
+    assert main(["score", str(log), "--params", *files, "--held-out", "--json"]) == 0
+    held = json.loads(capsys.readouterr().out)
+    assert held["held_out"] is True and held["map"] == "built from the even scans"
+    assert held["beams"] == 227 * 180  # scans 3, 7, ..., 907
+    per = [s["log_likelihood_per_beam"] for s in held["scores"]]
+    assert per[0] > per[1] and per[0] > per[2] and per[0] < learned
+    assert main(["score", str(log), "--params", "nav2-defaults"]) == 2
+    assert "--map: required" in capsys.readouterr().err
     assert main(["score", str(log), "--map", str(tmp_path / "m.yaml"), "--params", "x"]) == 2
     assert "params: x: not a file" in capsys.readouterr().err
 
@@ -372,3 +384,37 @@ def test_sizes_and_counts_are_checked_before_the_work(tmp_path, capsys, argv, me
     assert main([a.format(**names) for a in argv]) == 2  # (was a MemoryError, a ValueError)
     err = capsys.readouterr().err
     assert f"error: {message}" in err and "Traceback" not in err
+
+
+def test_fit_held_out_and_pooled(tmp_path, capsys):
+    log = str(DATA / "carmen" / "intel-corrected.log.gz")
+    # Held out: learned on scans 1 mod 4 on a map of the even scans, scored on scans 3 mod 4.
+    learned = str(tmp_path / "p.yaml")
+    assert main(["fit", log, "--held-out", "--out", learned, "--json"]) == 0
+    held = json.loads(capsys.readouterr().out)
+    assert held["held_out"] is True and held["maps"] == ["built from the even scans"]
+    assert held["beams"] == 228 * 180  # scans 1, 5, ..., 909
+    # The held-out figure is score --held-out's of the file written (the same split and map).
+    assert main(["score", log, "--params", learned, "--held-out", "--json"]) == 0
+    scored = json.loads(capsys.readouterr().out)["scores"][0]["log_likelihood_per_beam"]
+    assert held["held_out_log_likelihood_per_beam"] == pytest.approx(scored, abs=1e-12)
+    assert main(["fit", log, "--json"]) == 2  # no map, not held out
+    assert "--map: required" in capsys.readouterr().err
+    # Pooled: one model of two logs (here the log and its copy: the readings twice).
+    twin = tmp_path / "twin.log.gz"
+    twin.write_bytes(Path(log).read_bytes())
+    assert main(["map", "build", log, "--out", str(tmp_path / "m.yaml")]) == 0
+    capsys.readouterr()
+    argv = ["fit", log, str(twin), "--map", str(tmp_path / "m.yaml"), "--json"]
+    assert main(argv) == 0
+    pooled = json.loads(capsys.readouterr().out)
+    assert pooled["logs"] == [log, str(twin)] and pooled["beams"] == 2 * 910 * 180
+    assert main(["fit", log, "--map", str(tmp_path / "m.yaml"), "--json"]) == 0
+    alone = json.loads(capsys.readouterr().out)
+    assert pooled["params"]["sigma_hit"] == pytest.approx(alone["params"]["sigma_hit"], rel=1e-7)
+    assert "alpha1" in alone["motion"] and "motion" not in pooled
+    assert main([*argv, "--nav2", str(tmp_path / "a.yaml")]) == 2
+    assert "--nav2: of one log's fit" in capsys.readouterr().err
+    three = ["--map", "a.yaml", "--map", "b.yaml", "--map", "c.yaml"]
+    assert main(["fit", log, str(twin), *three]) == 2
+    assert "--map: 3 maps for 2 logs" in capsys.readouterr().err

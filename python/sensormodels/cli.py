@@ -4,10 +4,12 @@ localize, simulate."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from collections import Counter
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +18,7 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
-from .cli_args import add_log_argument, check_outputs, read_log_of
+from .cli_args import add_log_argument, check_outputs, read_log_of, read_logs_of
 from .cli_benchmark import add_benchmark
 from .cli_features import add_features
 from .cli_fleet import add_fleet
@@ -24,6 +26,7 @@ from .cli_landmarks import add_landmarks
 from .cli_simulate import add_simulate, sonar_log_info
 from .cli_tune import add_tune
 from .errors import FileFormatError, InvalidArgumentError, SensorModelsError
+from .evaluation.held_out import held_out_split
 from .grid import OccupancyGrid
 from .io.files import all_or_nothing
 from .mapping import build_map
@@ -131,26 +134,41 @@ def cmd_map_build(args: argparse.Namespace) -> int:
 
 
 def _fit(
-    log: ScanLog, grid: OccupancyGrid, model: str, stage: Any = lambda text: None
+    logs: list[ScanLog],
+    grids: list[OccupancyGrid],
+    scans: list[np.ndarray | None],
+    model: str,
+    stage: Any = lambda text: None,
 ) -> tuple[Any, dict[str, Any], Any]:
-    """The fit of ``model`` (nav2's spelling) to every scan of ``log`` on ``grid``, in-sample;
-    the counts to report, and the beam model's readings with their z* (None for the field).
-    ``stage(text)`` is told what runs next (the progress display)."""
+    """The fit of ``model`` (nav2's spelling) to ``scans`` (None: every scan) of each log on its
+    grid, pooled where there are several (each log at its laser's max range); the counts to
+    report, and the beam model's readings with their z* (one log's; None for the field or a
+    pool). ``stage(text)`` is told what runs next (the progress display)."""
     from .learning import beam_data, end_point_distances
     from .models import BeamParams, LikelihoodFieldParams
+    from .models.beam import fit_beam_em
 
-    stage(f"end-point distances of {len(log)} scans")
-    distances = end_point_distances(log, grid)
-    _check_on_map(log, grid, distances)
+    stage("end-point distances")
+    distances = [end_point_distances(*x) for x in zip(logs, grids, scans, strict=True)]
+    for log, grid, d in zip(logs, grids, distances, strict=True):
+        _check_on_map(log, grid, d)
     if model == "beam":
-        stage(f"ray casting z* for {len(log)} scans")
-        data = beam_data(log, grid)
-        stage(f"EM on {len(data)} beams")
-        beam = BeamParams.fit(data.z, data.z_exp, data.max_range)
-        return beam, {"beams": len(data), "skipped": data.skipped}, data
-    stage(f"EM on {distances.size} end points")
-    field = LikelihoodFieldParams.fit(distances, log.range_max, min_sigma=grid.resolution / 2)
-    return field, {"beams": int(distances.size)}, None
+        stage("ray casting z*")
+        datas = [beam_data(*x) for x in zip(logs, grids, scans, strict=True)]
+        stage(f"EM on {sum(len(d) for d in datas)} beams")
+        if len(datas) == 1:
+            beam = BeamParams.fit(datas[0].z, datas[0].z_exp, datas[0].max_range)
+        else:
+            zs, es = [d.z for d in datas], [d.z_exp for d in datas]
+            beam = fit_beam_em(zs, es, [d.max_range for d in datas])
+        skipped = sum((Counter(d.skipped) for d in datas), Counter[str]())
+        extra = {"beams": sum(len(d) for d in datas), "skipped": dict(skipped)}
+        return beam, extra, datas[0] if len(datas) == 1 else None
+    d = np.concatenate(distances)
+    stage(f"EM on {d.size} end points")
+    floor = min(g.resolution for g in grids) / 2
+    field = LikelihoodFieldParams.fit(d, max(x.range_max for x in logs), min_sigma=floor)
+    return field, {"beams": int(d.size)}, None
 
 
 #: A log lies in a map where at least this share of its end points is within 0.5 m of a wall:
@@ -199,24 +217,31 @@ def _nav2_translation(log: ScanLog, grid: OccupancyGrid, learned: Any, kind: str
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
-    import dataclasses
-
     from .io.amcl import model_type, settings_for, write_amcl
 
     kind = str(model_type(args.model))
+    pooled = len(args.log) > 1
+    if pooled and (args.nav2 or args.ros1 or args.plot):
+        option = "--nav2" if args.nav2 else "--ros1" if args.ros1 else "--plot"
+        raise InvalidArgumentError(f"{option}: of one log's fit (this fit pools {len(args.log)})")
     with Progress(console=console, transient=True) as bar:
-        task = bar.add_task(f"reading {args.log}", total=None)
-        log, grid = read_log_of(args), OccupancyGrid.from_yaml(args.map)
-        result, extra, data = _fit(log, grid, kind, lambda t: bar.update(task, description=t))
+        task = bar.add_task(f"reading {', '.join(args.log)}", total=None)
+        logs = read_logs_of(args)
+        maps = _maps_of(args, logs)
+        fit_scans = [None if not args.held_out else held_out_split(len(x))[1] for x in logs]
+        stage = lambda t: bar.update(task, description=t)  # noqa: E731
+        result, extra, data = _fit(logs, [m.grid for m in maps], fit_scans, kind, stage)
         translation = None
         if args.nav2 or args.ros1:
             bar.update(task, description="translating the fit into nav2's numbers")
             nav2_kind = "beam" if kind == "beam" else args.nav2_model
-            translation = _nav2_translation(log, grid, result.params, nav2_kind)
+            translation = _nav2_translation(logs[0], maps[0].grid, result.params, nav2_kind)
+        held = _held_out_scores(result.params, logs, maps) if args.held_out else None
     params = {k: v for k, v in vars(result.params).items() if k != "core"}
     info = {
         "laser_model_type": kind,
         "params": params,
+        "held_out": bool(args.held_out),
         "log_likelihood_per_beam": result.log_likelihood_per_beam,
         # A fit that ends on a bound of its search is not called converged.
         "converged": result.converged and not result.at_bounds,
@@ -224,10 +249,14 @@ def cmd_fit(args: argparse.Namespace) -> int:
         "iterations": result.iterations,
         **extra,
     }
+    if held is not None:
+        info |= {"held_out_log_likelihood_per_beam": held, "maps": [m.where for m in maps]}
+    if pooled:
+        info["logs"] = list(args.log)
     # The filter's other settings as localize uses them with no file, the motion noise learned
-    # where the log has odometry.
+    # where the log has odometry (one log's: a pool learns the laser only).
     settings = settings_for(result.params)
-    motion = _learned_motion(log, info)
+    motion = None if pooled else _learned_motion(logs[0], info)
     if motion is not None:
         settings = dataclasses.replace(settings, motion=motion)
     if translation is not None:
@@ -241,39 +270,122 @@ def cmd_fit(args: argparse.Namespace) -> int:
         from .plot import save_fit_pictures
 
         save_fit_pictures(result.params, data.z, data.z_exp, result, args.plot)
-    _print(info, args.json, f"{kind} model fit: {args.log}")
+    _print(info, args.json, f"{kind} model fit: {', '.join(args.log)}")
     return 0
+
+
+@dataclass(frozen=True)
+class _Map:
+    """A log's map: given (``--map``), or built from its even scans for a held-out fit."""
+
+    grid: OccupancyGrid
+    where: str
+
+
+def _maps_of(args: argparse.Namespace, logs: list[ScanLog]) -> list[_Map]:
+    """One map a log: the ``--map`` given for all or for each; with ``--held-out`` and no
+    ``--map``, each built from its log's even scans (the held-out protocol's)."""
+    given = args.map or []
+    if len(given) not in (0, 1, len(logs)):
+        raise InvalidArgumentError(
+            f"--map: {len(given)} maps for {len(logs)} logs; expected 1 or {len(logs)}"
+        )
+    if not given and not args.held_out:
+        raise InvalidArgumentError("--map: required (without --held-out, the log's map)")
+    if not given:
+        built = [build_map(x.select(held_out_split(len(x))[0]), 0.05).grid for x in logs]
+        return [_Map(g, "built from the even scans") for g in built]
+    paths = given * len(logs) if len(given) == 1 else given
+    return [_Map(OccupancyGrid.from_yaml(p), p) for p in paths]
+
+
+def _held_out_scores(laser: Any, logs: list[ScanLog], maps: list[_Map]) -> float:
+    """The mean log-likelihood per beam of ``laser`` on the logs' held-out scans (3 mod 4), at
+    their reference poses, each log at its laser's max range."""
+    from .learning import require_poses
+
+    total = beams = 0.0
+    for log, m in zip(logs, maps, strict=True):
+        at = dataclasses.replace(laser, max_range=log.range_max)
+        scans = held_out_split(len(log))[2]
+        per, n, _ = _score_laser(at, log, m.grid, require_poses(log), scans)
+        total, beams = total + per * n, beams + n
+    return total / max(beams, 1)
 
 
 def cmd_score(args: argparse.Namespace) -> int:
-    from .io.amcl import read_amcl
     from .learning import require_poses
+
+    log = read_log_of(args)
+    poses = require_poses(log)
+    scans, where = np.arange(len(log)), "given"
+    if args.held_out:
+        # The held-out protocol's scored scans (3 mod 4); its map from the even scans unless
+        # the user gives one.
+        map_scans, _, scans = held_out_split(len(log))
+        if args.map is None:
+            grid, where = build_map(log.select(map_scans), 0.05).grid, "built from the even scans"
+    elif args.map is None:
+        raise InvalidArgumentError("--map: required (without --held-out, the log's map)")
+    if args.map is not None:
+        grid = OccupancyGrid.from_yaml(args.map)
+    scores = [_score(log, grid, poses, scans, params, args.model) for params in args.params]
+    info = {
+        "held_out": bool(args.held_out),
+        "map": where,
+        "scans": "3 mod 4 (held out)" if args.held_out else "all",
+        "beams": scores[0]["beams"],
+        "scores": scores,
+    }
+    _print(info, args.json, f"score: {args.log}")
+    return 0
+
+
+def _score(
+    log: ScanLog,
+    grid: OccupancyGrid,
+    poses: np.ndarray,
+    scans: np.ndarray,
+    params: str,
+    model: str | None,
+) -> dict[str, Any]:
+    """The score of the parameter file (or preset) ``params``: see :func:`_score_laser`."""
+    from .io.amcl import read_amcl
     from .presets import NAMED
 
-    log, grid = read_log_of(args), OccupancyGrid.from_yaml(args.map)
     # A preset holds both models: score scores the beam model unless told otherwise.
-    model = args.model or ("beam" if args.params in NAMED else None)
-    settings = read_amcl(args.params, log.range_max, model)
-    # Every beam of every scan at its reference pose, z* by exact ray casting for the beam model.
-    sensor = settings.laser.bind(grid, caster="exact")
-    poses, total = require_poses(log), 0.0
-    counts: Counter[str] = Counter()
-    with Progress(console=console, transient=True) as bar:
-        task = bar.add_task("scoring", total=len(log))
-        for k in range(len(log)):
-            total += float(sensor.log_likelihood(log.scan(k), poses[k][None])[0])
-            counts.update(sensor.counts(log.scan(k)))
-            bar.update(task, advance=1)
-    info = {
+    settings = read_amcl(params, log.range_max, model or ("beam" if params in NAMED else None))
+    per_beam, beams, skipped = _score_laser(settings.laser, log, grid, poses, scans, params)
+    return {
+        "params": params,
         "laser_model_type": settings.laser_model_type,
-        "params": args.params,
-        "log_likelihood_per_beam": total / max(counts["scored"], 1),
-        "beams": counts.pop("scored", 0),
-        "skipped": {k: v for k, v in counts.items() if v},
+        "log_likelihood_per_beam": per_beam,
+        "beams": beams,
+        "skipped": skipped,
         "notes": list(settings.notes),
     }
-    _print(info, args.json, f"{settings.laser_model_type} model score: {args.log}")
-    return 0
+
+
+def _score_laser(
+    laser: Any,
+    log: ScanLog,
+    grid: OccupancyGrid,
+    poses: np.ndarray,
+    scans: np.ndarray,
+    name: str = "the fit",
+) -> tuple[float, int, dict[str, int]]:
+    """The mean log-likelihood per beam of ``scans`` at their reference poses under ``laser``
+    (z* by exact ray casting for the beam model), the beams scored and those skipped."""
+    sensor = laser.bind(grid, caster="exact")
+    total, counts = 0.0, Counter[str]()
+    with Progress(console=console, transient=True) as bar:
+        task = bar.add_task(f"scoring {name}", total=len(scans))
+        for k in scans:
+            total += float(sensor.log_likelihood(log.scan(int(k)), poses[k][None])[0])
+            counts.update(sensor.counts(log.scan(int(k))))
+            bar.update(task, advance=1)
+    beams = counts.pop("scored", 0)
+    return total / max(beams, 1), beams, {k: v for k, v in counts.items() if v}
 
 
 def cmd_match(args: argparse.Namespace) -> int:
@@ -439,10 +551,23 @@ def _add_demo_and_map(sub: Any) -> None:
 def _add_fit_and_score(sub: Any) -> None:
     """``fit`` and ``score``."""
     fit = sub.add_parser(
-        "fit", help="learn a laser model ([PR] Tables 6.2, 6.3) from a log and a map (in-sample)"
+        "fit",
+        help="learn a laser model ([PR] Tables 6.2, 6.3) from a log and a map (in-sample, or "
+        "held out), pooled over several logs",
     )
-    add_log_argument(fit)
-    fit.add_argument("--map", required=True, help="map_server MAP.yaml of the log's environment")
+    add_log_argument(fit, many=True)
+    fit.add_argument(
+        "--map",
+        action="append",
+        help="map_server MAP.yaml of the log's environment: one for all logs or one a log "
+        "(required but with --held-out, which builds each log's from its even scans)",
+    )
+    fit.add_argument(
+        "--held-out",
+        action="store_true",
+        help="the held-out protocol: learn on scans 1 mod 4 and score on scans 3 mod 4, the map "
+        "from the even scans unless given",
+    )
     fit.add_argument("--json", action="store_true")
     fit.add_argument("--model", choices=("beam", "likelihood-field"), default="beam")
     fit.add_argument("--out", help="write the parameters (this project's yaml, full precision)")
@@ -464,11 +589,23 @@ def _add_fit_and_score(sub: Any) -> None:
         "score", help="mean log-likelihood per beam of a log under a laser model's parameters"
     )
     add_log_argument(score)
-    score.add_argument("--map", required=True, help="map_server MAP.yaml of the log's environment")
+    score.add_argument(
+        "--map",
+        help="map_server MAP.yaml of the log's environment (required but with --held-out, "
+        "which builds it from the log's even scans when not given)",
+    )
     score.add_argument(
         "--params",
         required=True,
-        help="params.yaml (from fit --out), a nav2_amcl yaml, nav2-defaults or ros1-defaults",
+        nargs="+",
+        help="params.yaml files (from fit --out), nav2_amcl yamls or presets (nav2-defaults, "
+        "ros1-defaults, ...): each scored, side by side",
+    )
+    score.add_argument(
+        "--held-out",
+        action="store_true",
+        help="score only the held-out protocol's scans (3 mod 4: neither fitted on by a "
+        "held-out fit, on scans 1 mod 4, nor mapped, from the even scans)",
     )
     score.add_argument(
         "--model",

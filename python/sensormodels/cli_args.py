@@ -26,10 +26,13 @@ FORMATS = {
 
 
 def add_log_argument(
-    parser: Any, help: str = "a laser log: CARMEN, or a ROS 1 / ROS 2 bag"
+    parser: Any, help: str = "a laser log: CARMEN, or a ROS 1 / ROS 2 bag", many: bool = False
 ) -> None:
-    """``log``, ``--topic`` and ``--odometry-topic`` on ``parser``."""
-    parser.add_argument("log", help=help)
+    """``log`` (one or, with ``many``, several), ``--topic`` and ``--odometry-topic`` on
+    ``parser``."""
+    parser.add_argument(
+        "log", help=help + (" (several: pooled)" if many else ""), nargs="+" if many else None
+    )
     parser.add_argument("--topic", help="a bag's LaserScan topic (default: its only one)")
     parser.add_argument(
         "--odometry-topic",
@@ -39,19 +42,31 @@ def add_log_argument(
 
 def read_log_of(args: argparse.Namespace) -> ScanLog:
     """The log the command line names, with its topics where it gives them."""
-    options = {
+    return read_log(args.log, **_topics(args))
+
+
+def read_logs_of(args: argparse.Namespace) -> list[ScanLog]:
+    """The logs the command line names (``add_log_argument(many=True)``), with their topics."""
+    return [read_log(path, **_topics(args)) for path in args.log]
+
+
+def _topics(args: argparse.Namespace) -> dict[str, str]:
+    return {
         key: getattr(args, key)
         for key in ("topic", "odometry_topic")
         if getattr(args, key, None) is not None
     }
-    return read_log(args.log, **options)
 
 
 def _inputs(args: argparse.Namespace) -> dict[Path, str]:
     """The files ``args`` reads, by resolved path: a map yaml's image too."""
-    named = {o: v for o in INPUTS if isinstance(v := getattr(args, o, None), str)}
-    out = {Path(v).resolve(): f"--{o}" if o != "log" else "LOG" for o, v in named.items()}
-    for option, value in named.items():
+    named = []
+    for option in INPUTS:
+        value = getattr(args, option, None)
+        for v in value if isinstance(value, list) else [value]:
+            named += [(option, v)] if isinstance(v, str) else []
+    out = {Path(v).resolve(): f"--{o}" if o != "log" else "LOG" for o, v in named}
+    for option, value in named:
         if option == "map" and value.endswith((".yaml", ".yml")) and Path(value).is_file():
             try:
                 image = yaml.safe_load(Path(value).read_text()).get("image")
