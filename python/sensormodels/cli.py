@@ -548,8 +548,8 @@ def _add_demo_and_map(sub: Any) -> None:
     info.set_defaults(func=cmd_map_info)
 
 
-def _add_fit_and_score(sub: Any) -> None:
-    """``fit`` and ``score``."""
+def _add_fit(sub: Any) -> None:
+    """``fit``."""
     fit = sub.add_parser(
         "fit",
         help="learn a laser model ([PR] Tables 6.2, 6.3) from a log and a map (in-sample, or "
@@ -585,6 +585,9 @@ def _add_fit_and_score(sub: Any) -> None:
     )
     fit.set_defaults(func=cmd_fit)
 
+
+def _add_score(sub: Any) -> None:
+    """``score``."""
     score = sub.add_parser(
         "score", help="mean log-likelihood per beam of a log under a laser model's parameters"
     )
@@ -710,7 +713,7 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sensormodels", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
 
-    for add in (_add_demo_and_map, _add_fit_and_score, _add_match, _add_localize, _add_log):
+    for add in (_add_demo_and_map, _add_fit, _add_score, _add_match, _add_localize, _add_log):
         add(sub)
     add_simulate(sub, _run)
     add_landmarks(sub, _run)
