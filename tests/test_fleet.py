@@ -296,3 +296,14 @@ def test_a_pooled_fit_weighs_each_log_alike_on_request(intel):
         fit_beam_em(data.z, data.z_exp, r, log_weights="alike")
     with pytest.raises(sm.InvalidArgumentError, match="weight 0 is 0"):
         fit_beam_em(z, e, r, log_weights=[0.0, 1.0])
+
+
+def test_the_command_line_spells_the_field_as_fit_does(intel, capsys):
+    from sensormodels.cli import main
+
+    log, grid, _, distances = intel
+    assert main(["fleet", "fit", INTEL, "--model", "likelihood-field", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    want = sm.LikelihoodFieldParams.fit(distances, log.range_max, min_sigma=grid.resolution / 2)
+    assert out["model"] == "likelihood_field"
+    assert out["groups"][INTEL]["params"]["sigma_hit"] == want.params.sigma_hit

@@ -75,6 +75,7 @@ def _document(result: FleetFit, model: str) -> dict[str, Any]:
 def cmd_fleet_fit(args: argparse.Namespace) -> dict[str, Any]:
     from . import fleet
 
+    model = args.model.replace("-", "_")  # the command line's spelling, as fit's
     maps = _maps(args.logs, args.maps)
     references = _references(args.reference or [])
     client = _client(args.scheduler)
@@ -91,7 +92,7 @@ def cmd_fleet_fit(args: argparse.Namespace) -> dict[str, Any]:
                 maps,
                 client=client,
                 group_by=args.group_by,
-                model=args.model,
+                model=model,
                 references=references,
                 on_error=args.on_error,
                 checkpoint=args.checkpoint,
@@ -100,7 +101,7 @@ def cmd_fleet_fit(args: argparse.Namespace) -> dict[str, Any]:
     finally:
         if client is not None:
             client.close()
-    return _document(result, args.model)
+    return _document(result, model)
 
 
 def add_fleet(sub: Any, run: Any) -> None:
@@ -132,7 +133,9 @@ def add_fleet(sub: Any, run: Any) -> None:
         default="log",
         help="one model a log (default), a map, or one for all",
     )
-    fit.add_argument("--model", choices=["beam", "likelihood_field"], default="beam")
+    fit.add_argument(
+        "--model", choices=("beam", "likelihood-field"), default="beam", help="as fit's --model"
+    )
     fit.add_argument("--scheduler", help="a Dask scheduler's address (default: run here)")
     fit.add_argument(
         "--on-error",
