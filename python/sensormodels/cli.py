@@ -161,8 +161,10 @@ def _fit(
         else:
             zs, es = [d.z for d in datas], [d.z_exp for d in datas]
             beam = fit_beam_em(zs, es, [d.max_range for d in datas])
-        skipped = sum((Counter(d.skipped) for d in datas), Counter[str]())
-        extra = {"beams": sum(len(d) for d in datas), "skipped": dict(skipped)}
+        # The logs' skipped beams by kind, zero counts kept (as one log's).
+        kinds = dict.fromkeys(k for d in datas for k in d.skipped)
+        skipped = {k: sum(d.skipped.get(k, 0) for d in datas) for k in kinds}
+        extra = {"beams": sum(len(d) for d in datas), "skipped": skipped}
         return beam, extra, datas[0] if len(datas) == 1 else None
     d = np.concatenate(distances)
     stage(f"EM on {d.size} end points")
@@ -227,7 +229,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task(f"reading {', '.join(args.log)}", total=None)
         logs = read_logs_of(args)
-        maps = _maps_of(args, logs)
+        maps = _maps_of(args.map or [], args.held_out, logs)
         fit_scans = [None if not args.held_out else held_out_split(len(x))[1] for x in logs]
         stage = lambda t: bar.update(task, description=t)  # noqa: E731
         result, extra, data = _fit(logs, [m.grid for m in maps], fit_scans, kind, stage)
@@ -282,15 +284,14 @@ class _Map:
     where: str
 
 
-def _maps_of(args: argparse.Namespace, logs: list[ScanLog]) -> list[_Map]:
-    """One map a log: the ``--map`` given for all or for each; with ``--held-out`` and no
-    ``--map``, each built from its log's even scans (the held-out protocol's)."""
-    given = args.map or []
+def _maps_of(given: list[str], held_out: bool, logs: list[ScanLog]) -> list[_Map]:
+    """One map a log: the ``--map`` ``given`` for all or for each; ``held_out`` and none
+    given, each built from its log's even scans (the held-out protocol's)."""
     if len(given) not in (0, 1, len(logs)):
         raise InvalidArgumentError(
             f"--map: {len(given)} maps for {len(logs)} logs; expected 1 or {len(logs)}"
         )
-    if not given and not args.held_out:
+    if not given and not held_out:
         raise InvalidArgumentError("--map: required (without --held-out, the log's map)")
     if not given:
         built = [build_map(x.select(held_out_split(len(x))[0]), 0.05).grid for x in logs]
@@ -318,21 +319,13 @@ def cmd_score(args: argparse.Namespace) -> int:
 
     log = read_log_of(args)
     poses = require_poses(log)
-    scans, where = np.arange(len(log)), "given"
-    if args.held_out:
-        # The held-out protocol's scored scans (3 mod 4); its map from the even scans unless
-        # the user gives one.
-        map_scans, _, scans = held_out_split(len(log))
-        if args.map is None:
-            grid, where = build_map(log.select(map_scans), 0.05).grid, "built from the even scans"
-    elif args.map is None:
-        raise InvalidArgumentError("--map: required (without --held-out, the log's map)")
-    if args.map is not None:
-        grid = OccupancyGrid.from_yaml(args.map)
-    scores = [_score(log, grid, poses, scans, params, args.model) for params in args.params]
+    # Held out: the protocol's scored scans (3 mod 4), on its map unless the user gives one.
+    scans = held_out_split(len(log))[2] if args.held_out else np.arange(len(log))
+    (m,) = _maps_of([args.map] if args.map else [], args.held_out, [log])
+    scores = [_score(log, m.grid, poses, scans, params, args.model) for params in args.params]
     info = {
         "held_out": bool(args.held_out),
-        "map": where,
+        "map": "given" if args.map else m.where,
         "scans": "3 mod 4 (held out)" if args.held_out else "all",
         "beams": scores[0]["beams"],
         "scores": scores,

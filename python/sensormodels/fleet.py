@@ -36,7 +36,7 @@ from .fit import FitResult
 from .grid import OccupancyGrid
 from .io.files import atomic
 from .models.beam import BeamParams, beam_fit_result, clean_readings, em_start
-from .models.likelihood_field import LikelihoodFieldParams, field_em
+from .models.likelihood_field import LikelihoodFieldParams, field_em, field_fit_result
 
 #: Readings summed alone before their sums are added exactly: a log cut at multiples of it
 #: sums to the same as the log in one piece.
@@ -495,7 +495,7 @@ def _fit_field(run: _Run) -> FitResult[LikelihoodFieldParams]:
         start = (float(saved.params[0]), float(saved.params[1]), saved.trace, saved.converged)
     elif run.start is not None:
         start = (run.start.z_hit, run.start.sigma_hit, [], False)
-    z_hit, z_rand, sigma, converged, iterations, trace = field_em(
+    fitted = field_em(
         expectation,
         run.readings,
         big,
@@ -505,9 +505,7 @@ def _fit_field(run: _Run) -> FitResult[LikelihoodFieldParams]:
         start=start,
         after=after,
     )
-    params = LikelihoodFieldParams(z_hit, z_rand, sigma, run.max_range, big, normalize=True)
-    at_bounds = ("sigma_hit",) if sigma <= min_sigma * (1 + 1e-6) else ()
-    return FitResult(params, converged, iterations, trace, at_bounds=at_bounds)
+    return field_fit_result(fitted, run.max_range, big, min_sigma)
 
 
 class _Checkpoint:
@@ -518,24 +516,27 @@ class _Checkpoint:
     def __init__(self, path: str | Path | None, kind: str) -> None:
         self.path, self.kind = (None if path is None else Path(path)), kind
         self.groups: dict[str, dict[str, Any]] = {}
+        # Each group's logs and readings, which its saved state must have been fitted on.
+        self.identity: dict[str, dict[str, Any]] = {}
         if self.path is not None and self.path.exists():
             try:
                 saved = json.loads(self.path.read_text())
-                self.groups = dict(saved["groups"]) if saved["model"] == kind else {}
+                self.groups, model = dict(saved["groups"]), saved["model"]
             except (ValueError, KeyError, TypeError) as exc:
                 raise FileFormatError(self.path, f"not a fleet checkpoint ({exc})") from None
-            if saved["model"] != kind:
-                raise FileFormatError(self.path, f"a checkpoint of a {saved['model']} fit")
+            if model != kind:
+                raise FileFormatError(self.path, f"a checkpoint of a {model} fit")
 
     def state(self, name: str, group: list[_Prepared]) -> _State:
-        self.current = {
+        identity = {
             "logs": [p.spec.path for p in group],
             "readings": sum(p.readings for p in group),
         }
+        self.identity[name] = identity
         saved = self.groups.get(name)
         if saved is None:
             return _State()
-        if {k: saved.get(k) for k in self.current} != self.current:
+        if {k: saved.get(k) for k in identity} != identity:
             raise FileFormatError(
                 str(self.path),
                 f"group {name!r} was saved with other logs or readings "
@@ -546,6 +547,6 @@ class _Checkpoint:
     def save(self, name: str, state: _State) -> None:
         if self.path is None:
             return
-        self.groups[name] = {**self.current, **vars(state)}
+        self.groups[name] = {**self.identity[name], **vars(state)}
         with atomic(self.path) as tmp:
             tmp.write_text(json.dumps({"model": self.kind, "groups": self.groups}))

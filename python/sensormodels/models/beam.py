@@ -285,6 +285,8 @@ def fit_beam_em(
     [PR] Table 6.2 (learn_intrinsic_parameters), with the corrections in the module notes.
     """
     pooled = _is_pooled(z)
+    if log_weights is not None and not pooled:
+        raise InvalidArgumentError("log_weights: only for a pooled fit (z a sequence of logs)")
     if pooled:
         logs = _pooled_readings(z, z_exp, max_range)  # type: ignore[arg-type]
     else:
@@ -303,8 +305,6 @@ def fit_beam_em(
         core, iterations, converged, trace = _core.beam_em_pooled(
             model.core, zs, es, rs, *options, weights
         )
-    elif log_weights is not None:
-        raise InvalidArgumentError("log_weights: only for a pooled fit (z a sequence of logs)")
     else:
         core, iterations, converged, trace = _core.beam_em(
             model.core, logs[0][0], logs[0][1], *options

@@ -102,13 +102,9 @@ class LikelihoodFieldParams:
         """Learn z_hit, z_rand and sigma_hit by EM from end-point distances of a real log
         (:func:`sensormodels.learning.end_point_distances`); ``options`` go to
         :func:`fit_likelihood_field_em`, which says what mixture the distances follow."""
-        z_hit, z_rand, sigma, converged, iterations, trace = fit_likelihood_field_em(
-            distances, max_distance, **options
-        )
-        params = cls(z_hit, z_rand, sigma, max_range, max_distance, normalize=True)
+        fitted = fit_likelihood_field_em(distances, max_distance, **options)
         floor = float(options.get("min_sigma", 0.0))
-        at_bounds = ("sigma_hit",) if floor > 0 and sigma <= floor * (1 + 1e-6) else ()
-        return FitResult(params, converged, iterations, trace, at_bounds=at_bounds)
+        return field_fit_result(fitted, max_range, max_distance, floor)
 
 
 class LikelihoodFieldModel(RangeModel):
@@ -224,6 +220,20 @@ class LikelihoodFieldModel(RangeModel):
         )
         out[~np.isfinite(p).all(axis=1)] = np.nan  # no pose, no weight (was finite)
         return out
+
+
+def field_fit_result(
+    fitted: tuple[float, float, float, bool, int, list[float]],
+    max_range: float,
+    max_distance: float,
+    min_sigma: float,
+) -> FitResult[LikelihoodFieldParams]:
+    """The outcome of the field's EM (:func:`field_em`'s tuple), sigma_hit named where it
+    ended on its floor ``min_sigma``."""
+    z_hit, z_rand, sigma, converged, iterations, trace = fitted
+    params = LikelihoodFieldParams(z_hit, z_rand, sigma, max_range, max_distance, normalize=True)
+    at_bounds = ("sigma_hit",) if min_sigma > 0 and sigma <= min_sigma * (1 + 1e-6) else ()
+    return FitResult(params, converged, iterations, trace, at_bounds=at_bounds)
 
 
 def fit_likelihood_field_em(
