@@ -9,6 +9,12 @@ scans: the model learned on each log (itself included), the model pooled on the 
 :func:`~sensormodels.models.beam.fit_beam_em` with sequences; every reading weighted alike, and
 every log alike), and the nav2 and ROS 1 AMCL defaults (normalised). A model is scored at the
 scored log's max range.
+
+The second table: the richer models learned on each log's fit scans, scored on its held-out
+scans: [PR]'s one sigma_hit, the range law (sigma = sigma_hit + sigma_hit_slope z*), a model a
+bin of incidence angle (:class:`~sensormodels.models.beam_incidence.IncidenceParams`), the one
+:func:`~sensormodels.learning.select_beam_model` chooses on the fit scans alone, and the range
+law pooled on the other three logs.
 """
 
 from __future__ import annotations
@@ -43,10 +49,33 @@ def split(path: Path) -> dict:
     map_scans, fit_scans, score_scans = held_out_split(len(log))
     grid = build_map(log.select(map_scans), 0.05).grid
     return {
+        "log": log,
+        "grid": grid,
+        "fit_scans": fit_scans,
         "range": log.range_max,
         "fit": learning.beam_data(log, grid, fit_scans),
         "score": learning.beam_data(log, grid, score_scans),
     }
+
+
+def richer(logs: dict) -> list:
+    """Per log: the held-out score of each richer model, the selection, the pooled law."""
+    rows = []
+    for target, d in logs.items():
+        scores = {}
+        for name in learning.CANDIDATES:
+            model = learning.fit_candidate(name, d["fit"], d["grid"], d["log"])
+            scores[name] = learning.score_candidate(model, d["score"], d["grid"], d["log"])
+        chosen = learning.select_beam_model(d["log"], d["grid"], d["fit_scans"])
+        scores["selected"] = learning.score_candidate(chosen.model, d["score"], d["grid"], d["log"])
+        others = [n for n in logs if n != target]
+        pool = [[logs[n]["fit"].z for n in others], [logs[n]["fit"].z_exp for n in others]]
+        law = fit_beam_em(*pool, [logs[n]["range"] for n in others], sigma_law="linear").params
+        scores["pooled law"] = mean_log_likelihood(at_range(law, d["range"]), d["score"])
+        nav2 = read_amcl("nav2-defaults", d["range"], "beam").laser
+        scores["nav2-defaults"] = mean_log_likelihood(nav2, d["score"])
+        rows.append((target, chosen, scores))
+    return rows
 
 
 def at_range(params: sm.BeamParams, max_range: float) -> sm.BeamParams:
@@ -75,7 +104,7 @@ def main() -> None:
         for key in ("nav2-defaults", "ros1-defaults"):
             scores[key] = mean_log_likelihood(read_amcl(key, d["range"], "beam").laser, d["score"])
         rows.append((target, len(d["score"]), (pooled, alike), scores))
-    write(rows, list(logs), time.perf_counter() - start)
+    write(rows, richer(logs), list(logs), time.perf_counter() - start)
 
 
 #: The columns after the per-log models: the two pools and the AMCL defaults.
@@ -129,7 +158,43 @@ def reading(rows: list, names: list[str]) -> list[str]:
     ]
 
 
-def write(rows: list, names: list[str], seconds: float) -> None:
+RICHER = {
+    "constant": "one sigma_hit",
+    "linear": "range law",
+    "incidence": "per incidence bin",
+    "selected": "selected on the fit scans",
+    "pooled law": "range law pooled on the other three",
+    "nav2-defaults": "nav2 defaults",
+}
+
+
+def richer_table(rows: list) -> list[str]:
+    """The richer models' table and what it says, counted."""
+    head = [*RICHER.values(), "chosen (validation scores)"]
+    lines = ["| scored on | " + " | ".join(head) + " |", "|---|" + "---|" * len(head)]
+    for target, chosen, s in rows:
+        picks = ", ".join(f"{k} {v:.3f}" for k, v in chosen.scores.items())
+        cells = [f"{s[k]:.3f}" for k in RICHER]
+        lines.append(f"| {target} | " + " | ".join(cells) + f" | {chosen.name} ({picks}) |")
+
+    def wins(key: str, other: str) -> int:
+        return sum(1 for _, _, s in rows if s[key] > s[other])
+
+    n = len(rows)
+    return [
+        *lines,
+        "",
+        f"- The selected model beats one sigma_hit on {wins('selected', 'constant')} of {n} logs "
+        f"and nav2's defaults on {wins('selected', 'nav2-defaults')} of {n}; the range law "
+        f"beats one sigma_hit on {wins('linear', 'constant')} of {n}, the incidence bins beat "
+        f"the range law on {wins('incidence', 'linear')} of {n}.",
+        f"- The range law pooled on the other three beats nav2's defaults on "
+        f"{wins('pooled law', 'nav2-defaults')} of {n} logs, and the one sigma_hit learned on "
+        f"the log itself on {wins('pooled law', 'constant')} of {n}.",
+    ]
+
+
+def write(rows: list, rich: list, names: list[str], seconds: float) -> None:
     m = machine()
     lines = [
         "# The beam model on logs it was not learned on",
@@ -143,6 +208,15 @@ def write(rows: list, names: list[str], seconds: float) -> None:
         "",
         *reading(rows, names),
         "",
+        "## Richer models: the noise growing with range and with incidence",
+        "",
+        "Nats per beam on each log's held-out scans, each model learned on the log's fit "
+        "scans (the pooled one on the other logs' fit scans). Chosen: the model "
+        "`learning.select_beam_model` picks on the fit scans alone (learned on every other fit "
+        "scan, scored on the rest).",
+        "",
+        *richer_table(rich),
+        "",
         "The pooled models (each from the three logs other than the one scored):",
         "",
     ]
@@ -153,6 +227,21 @@ def write(rows: list, names: list[str], seconds: float) -> None:
                 f"z_max {p.z_max:.4f}, z_rand {p.z_rand:.4f}, sigma_hit {p.sigma_hit:.4f} m, "
                 f"lambda_short {p.lambda_short:.3g}"
             )
+    lines += ["", "The models chosen, learned on each log's fit scans:", ""]
+    for target, chosen, _ in rich:
+        m = chosen.model
+        if isinstance(m, sm.BeamParams):
+            lines.append(
+                f"- {target}, {chosen.name}: sigma_hit {m.sigma_hit:.4f} m, slope "
+                f"{m.sigma_hit_slope:.4f} m/m"
+            )
+            continue
+        bins = "; ".join(
+            f"{b['incidence_deg'][0]:g}-{b['incidence_deg'][1]:g} deg: "
+            f"{100 * b['sigma_hit']:.1f} cm + {1000 * b['sigma_hit_slope']:.1f} mm/m"
+            for b in m.describe()
+        )
+        lines.append(f"- {target}, {chosen.name}: {bins}")
     (ROOT / "docs" / "transfer.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -28,19 +28,20 @@ def models(draw, point_mass=None):
         lambda_short=draw(st.floats(0.05, 5.0)),
         max_range=max_range,
         z_small=z_small,
+        sigma_hit_slope=draw(st.sampled_from([0.0, 0.0, 0.004, 0.05])),
         normalize=True,
     )
 
 
 def integral(model, z_exp):
     """Integral over [0, max_range] on a grid refined around z* and the max part."""
-    r = model.max_range
+    r, sigma = model.max_range, float(model.sigma([z_exp])[0])
     # Break the grid where the density jumps: z* (end of p_short) and the max part.
     edges = [
         0.0,
-        max(z_exp - 8 * model.sigma_hit, 0.0),
+        max(z_exp - 8 * sigma, 0.0),
         z_exp,
-        min(z_exp + 8 * model.sigma_hit, r),
+        min(z_exp + 8 * sigma, r),
         r,
     ]
     if model.z_small is not None:
@@ -111,10 +112,10 @@ def test_broadcasting_and_components():
     assert c["rand"] == pytest.approx(0.1) and c["max"] == 0.0
 
 
-@pytest.mark.parametrize("z_exp", [0.8, 3.0, 9.5])
-def test_samples_pass_a_ks_test_against_the_pdf(z_exp):
+@pytest.mark.parametrize(("z_exp", "slope"), [(0.8, 0.0), (3.0, 0.0), (9.5, 0.0), (9.5, 0.05)])
+def test_samples_pass_a_ks_test_against_the_pdf(z_exp, slope):
     model = sm.BeamParams(
-        0.6, 0.15, 0.1, 0.15, sigma_hit=0.3, lambda_short=0.7, max_range=10.0, z_small=0.2
+        0.6, 0.15, 0.1, 0.15, 0.3, 0.7, max_range=10.0, z_small=0.2, sigma_hit_slope=slope
     )
     samples = model.sample(np.full(20_000, z_exp), rng=1)
     grid = np.sort(np.concatenate([np.linspace(0, 10, 200_001), [z_exp]]))

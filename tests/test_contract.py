@@ -17,6 +17,7 @@ below; a property that does not apply to a model says why in the case.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -93,6 +94,22 @@ def beam_per_beam(model: sm.BeamModel, scan: sm.LaserScan, poses: np.ndarray) ->
     z = np.where(kind == sm.BeamClass.NO_RETURN, np.inf, scan.ranges)[keep]
     exact = sm.RayCaster(model.caster.grid, "exact", max_range=model.params.max_range)
     return model.params.logpdf(z, exact.cast(poses, scan.angles[keep]))
+
+
+def incidence_per_beam(model, scan: sm.LaserScan, poses: np.ndarray) -> np.ndarray:
+    """The exact caster's z*, each beam's incidence from the model's wall normals (checked on
+    a known wall in test_learning), and its bin's density."""
+    kind = scan.classify()
+    keep = (kind == sm.BeamClass.VALID) | (kind == sm.BeamClass.NO_RETURN)
+    z = np.where(kind == sm.BeamClass.NO_RETURN, np.inf, scan.ranges)[keep]
+    exact = sm.RayCaster(model.caster.grid, "exact", max_range=6.0)
+    z_exp = exact.cast(poses, scan.angles[keep])
+    headings = poses[:, 2:3] + scan.angles[keep][None, :]
+    origins = np.repeat(poses[:, :2], keep.sum(), axis=0)
+    phi = model.normals.incidence(origins, headings.ravel(), z_exp.ravel(), 6.0)
+    return model.params.logpdf(
+        np.broadcast_to(np.minimum(z, 6.0), z_exp.shape), z_exp, phi.reshape(z_exp.shape)
+    )
 
 
 def field_per_beam(model: sm.LikelihoodFieldModel, scan, poses) -> np.ndarray:
@@ -300,6 +317,12 @@ def map_matching_whole(model, local, poses) -> np.ndarray:
 
 
 BEAM = sm.BeamParams(0.75, 0.1, 0.05, 0.1, sigma_hit=0.05, lambda_short=0.8, max_range=6.0)
+BEAM_LAW = dataclasses.replace(BEAM, sigma_hit=0.03, sigma_hit_slope=0.01)
+INCIDENCE = sm.IncidenceParams(
+    (0.0, 0.5, 1.0, np.pi / 2),
+    (BEAM, BEAM_LAW, dataclasses.replace(BEAM, sigma_hit=0.1, z_hit=0.65, z_rand=0.2)),
+    dataclasses.replace(BEAM, sigma_hit=0.2),
+)
 FIELD = sm.LikelihoodFieldParams(0.85, 0.15, 0.08, 6.0, max_distance=1.0)
 
 #: Every measurement model of the project. Add new ones here.
@@ -314,6 +337,12 @@ MEASUREMENT_MODELS = [
         lambda g: sm.BeamModel(BEAM, sm.RayCaster(g, "marching", max_range=6.0)),
         beam_per_beam,
     ),
+    MeasurementCase(
+        "beam, range law",
+        lambda g: sm.BeamModel(BEAM_LAW, sm.RayCaster(g, "exact", max_range=6.0)),
+        beam_per_beam,
+    ),
+    MeasurementCase("beam per incidence bin", lambda g: INCIDENCE.bind(g), incidence_per_beam),
     MeasurementCase(
         "likelihood field", lambda g: sm.LikelihoodFieldModel(g, FIELD), field_per_beam
     ),
@@ -563,6 +592,16 @@ DENSITIES = [
         beam_draw,
         lambda z, e, p: sm.BeamParams.fit(z, e, p.max_range).params,
         ("z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short"),
+        total=beam_total,
+        cdf=beam_cdf,
+        tolerance={"lambda_short": 0.1},
+    ),
+    DensityCase(
+        "beam p(z | z*), range law",
+        BEAM_LAW,
+        beam_draw,
+        lambda z, e, p: sm.BeamParams.fit(z, e, p.max_range, sigma_law="linear").params,
+        ("z_hit", "z_short", "z_max", "z_rand", "sigma_hit", "lambda_short", "sigma_hit_slope"),
         total=beam_total,
         cdf=beam_cdf,
         tolerance={"lambda_short": 0.1},

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy import optimize
@@ -76,6 +78,50 @@ def test_em_and_direct_ml_agree():
     assert em.params.sigma_hit == pytest.approx(ml.params.sigma_hit, rel=0.01)
     assert em.params.lambda_short == pytest.approx(ml.params.lambda_short, rel=0.02)
     assert em.log_likelihood_per_beam == pytest.approx(ml.log_likelihood_per_beam, abs=1e-4)
+
+
+LAW = sm.BeamParams(
+    0.7, 0.1, 0.05, 0.15, 0.03, 0.5, max_range=25.0, z_small=0.05, sigma_hit_slope=0.012
+)
+
+
+def test_em_recovers_the_range_law_it_sampled_from():
+    """sigma = sigma_hit + sigma_hit_slope z*: from 3 cm at 0 to 27 cm at 20 m."""
+    rng = np.random.default_rng(5)
+    z_exp = rng.uniform(0.5, 20.0, 400_000)
+    z = LAW.sample(z_exp, rng)
+    result = fit_beam_em(z, z_exp, 25.0, sigma_law="linear")
+    fitted = result.params
+    assert result.converged and np.all(np.diff(result.log_likelihood_trace) >= -1e-12)
+    np.testing.assert_allclose(fitted.weights, LAW.weights, atol=0.01)
+    assert fitted.sigma_hit == pytest.approx(0.03, rel=0.05)
+    assert fitted.sigma_hit_slope == pytest.approx(0.012, rel=0.02)
+    # One sigma for all ranges fits these readings worse, by a clear margin.
+    constant = fit_beam_em(z, z_exp, 25.0)
+    assert constant.params.sigma_hit_slope == 0.0
+    assert result.log_likelihood_per_beam > constant.log_likelihood_per_beam + 0.1
+
+
+def test_em_and_direct_ml_agree_on_the_range_law():
+    rng = np.random.default_rng(6)
+    z_exp = rng.uniform(0.3, 20.0, 40_000)
+    z = LAW.sample(z_exp, rng)
+    em = fit_beam_em(z, z_exp, 25.0, sigma_law="linear")
+    ml = fit_beam_ml(z, z_exp, 25.0, sigma_law="linear")
+    assert em.params.sigma_hit == pytest.approx(ml.params.sigma_hit, rel=0.01)
+    assert em.params.sigma_hit_slope == pytest.approx(ml.params.sigma_hit_slope, rel=0.01)
+    np.testing.assert_allclose(em.params.weights, ml.params.weights, atol=2e-3)
+    assert em.log_likelihood_per_beam >= ml.log_likelihood_per_beam - 1e-6
+
+
+def test_the_law_is_the_callers_choice():
+    with pytest.raises(sm.InvalidArgumentError, match="sigma_law"):
+        fit_beam_em([1.0, 2.0], [1.0, 2.0], 10.0, sigma_law="quadratic")
+    sloped = dataclasses.replace(sm.models.beam.em_start(25.0, 0.05), sigma_hit_slope=0.01)
+    with pytest.raises(sm.InvalidArgumentError, match="constant law has none"):
+        fit_beam_em([1.0, 2.0], [1.0, 2.0], 25.0, start=sloped)
+    with pytest.raises(sm.InvalidArgumentError, match="sigma_hit_slope"):
+        sm.BeamParams(0.7, 0.1, 0.05, 0.15, 0.03, 0.5, 25.0, sigma_hit_slope=-0.01)
 
 
 def test_fit_input_errors():

@@ -1,5 +1,5 @@
 // The beam model's EM on arbitrary readings and expected ranges (NaN, inf, negative, huge):
-// an error or a fit, never a panic; a fit's parameters valid.
+// an error or a fit, never a panic; a fit's parameters valid (both sigma laws).
 // Shared by the cargo-fuzz target and the stable smoke test
 // (`crates/sensormodels/tests/fuzz_smoke.rs`), which `include!` it.
 
@@ -20,11 +20,16 @@ pub fn check(data: &[u8]) {
         z_max: 0.1,
         z_rand: 0.1,
         sigma_hit: 0.2,
+        sigma_hit_slope: 0.0,
         lambda_short: 0.5,
         max_range: 10.0,
         max_mode: MaxRange::Uniform(0.05),
     };
-    for accelerate in [false, true] {
+    for (accelerate, slope) in [(false, 0.0), (true, 0.0), (true, 0.01)] {
+        let start = BeamParams {
+            sigma_hit_slope: slope,
+            ..start
+        };
         if let Ok(result) = fit(z, z_exp, start, 50, 1e-6, accelerate) {
             assert!(result.params.validate().is_ok(), "{:?}", result.params);
         }

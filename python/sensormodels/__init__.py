@@ -18,6 +18,7 @@ from .io.log import read_log
 from .mapping import MapResult, build_map
 from .memory import memory_limit, set_memory_limit
 from .models.beam import BeamModel, BeamParams
+from .models.beam_incidence import IncidenceBeamModel, IncidenceParams
 from .models.bumper import BumperModel, BumperParams, BumperReading, Footprint
 from .models.compass import CompassModel, CompassParams, CompassReading
 from .models.contract import SensorModel
@@ -62,6 +63,8 @@ __all__ = [
     "GpsFix",
     "GpsModel",
     "GpsParams",
+    "IncidenceBeamModel",
+    "IncidenceParams",
     "InternalError",
     "InvalidArgumentError",
     "IrModel",

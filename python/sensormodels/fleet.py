@@ -404,6 +404,9 @@ class _BeamSource:
     def lambda_sums(self, params: Any, l: float) -> list[list[float]]:  # noqa: E741 (lambda)
         return self.runner.sums(self.chunks, "lambda_sums", params.values(), l)
 
+    def hit_law(self, params: Any, sigma: float, slope: float) -> list[list[float]]:
+        return self.runner.sums(self.chunks, "hit_law", params.values(), sigma, slope)
+
 
 @dataclass
 class _State:

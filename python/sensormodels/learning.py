@@ -18,11 +18,13 @@ from typing import Any
 import numpy as np
 
 from . import presets
+from ._validation import choice
 from .errors import InvalidArgumentError, SensorModelsError
 from .fit import FitResult
 from .geometry import compose, end_points, wrap_angle
 from .grid import OccupancyGrid
 from .models.beam import BeamParams, fit_beam_em
+from .models.beam_incidence import IncidenceParams, WallNormals
 from .models.likelihood_field import LikelihoodFieldParams
 from .models.motion_odometry import OdometryMotionModel
 from .raycast import RayCaster, distance_transform
@@ -111,29 +113,11 @@ def beam_data(
 def incidence_angles(
     grid: OccupancyGrid, data: BeamData, poses: np.ndarray, sensor_pose: np.ndarray
 ) -> np.ndarray:
-    """Angle between each beam and the normal of the wall it is expected to hit, in [0, pi/2]
-    (0 = head-on); NaN for beams that hit nothing (z* at max range) or where the wall's
-    direction is undefined. The normal is the gradient of the distance transform one and a half
-    cells in front of the expected end point, in free space."""
-    d = distance_transform(grid, unknown="occupied", max_distance=10 * grid.resolution)
-    gy, gx = (np.asarray(g) for g in np.gradient(d.astype(np.float64)))
-    x0, y0, _ = grid.origin
+    """Angle between each beam of ``data`` and the normal of the wall it is expected to hit, in
+    [0, pi/2] (0 = head-on); NaN for beams that hit nothing (z* at max range) or where the
+    wall's direction is undefined (:class:`~sensormodels.models.beam_incidence.WallNormals`)."""
     sensor = compose(poses[data.scan], np.asarray(sensor_pose, dtype=float))
-    sx, sy = sensor[:, 0], sensor[:, 1]
-    ux, uy = np.cos(data.heading), np.sin(data.heading)
-    back = data.z_exp - 1.5 * grid.resolution
-    px, py = sx + back * ux, sy + back * uy
-    col = np.floor((px - x0) / grid.resolution).astype(int)
-    row = np.floor((py - y0) / grid.resolution).astype(int)
-    inside = (col >= 0) & (row >= 0) & (col < grid.width) & (row < grid.height)
-    nx = np.zeros_like(px)
-    ny = np.zeros_like(py)
-    nx[inside], ny[inside] = gx[row[inside], col[inside]], gy[row[inside], col[inside]]
-    norm = np.hypot(nx, ny)
-    cos = np.abs(ux * nx + uy * ny) / np.where(norm > 0, norm, np.nan)
-    angle = np.arccos(np.clip(cos, 0.0, 1.0))
-    angle[~inside | (data.z_exp >= data.max_range) | ~(norm > 0)] = np.nan
-    return angle
+    return WallNormals(grid).incidence(sensor[:, :2], data.heading, data.z_exp, data.max_range)
 
 
 @dataclass(frozen=True)
@@ -188,6 +172,65 @@ def end_point_distances(
     out = np.full(len(pts), float(max_distance))
     out[on] = d[cells[on, 1], cells[on, 0]]
     return out
+
+
+#: The beam models :func:`select_beam_model` chooses among: [PR]'s one sigma_hit, the range law,
+#: and a model a bin of incidence angle (each bin of the range law).
+CANDIDATES = ("constant", "linear", "incidence")
+
+
+@dataclass(frozen=True)
+class Selection:
+    """The beam model :func:`select_beam_model` chose (``name``), fitted on all the scans it
+    was given, and each candidate's validation score (mean log-likelihood a beam)."""
+
+    name: str
+    model: BeamParams | IncidenceParams
+    scores: dict[str, float]
+
+
+def fit_candidate(
+    name: str, data: BeamData, grid: OccupancyGrid, log: ScanLog
+) -> BeamParams | IncidenceParams:
+    """The beam model ``name`` (one of :data:`CANDIDATES`) learned from ``data``, readings of
+    ``log`` on ``grid``."""
+    if name == "incidence":
+        phi = incidence_angles(grid, data, require_poses(log), log.sensor_pose)
+        return IncidenceParams.fit(data.z, data.z_exp, phi, data.max_range)
+    return fit_beam_em(data.z, data.z_exp, data.max_range, sigma_law=name).params
+
+
+def score_candidate(
+    model: BeamParams | IncidenceParams, data: BeamData, grid: OccupancyGrid, log: ScanLog
+) -> float:
+    """Mean log p(z | z*) a beam of ``data`` under ``model`` (the incidence from ``grid``)."""
+    if isinstance(model, IncidenceParams):
+        phi = incidence_angles(grid, data, require_poses(log), log.sensor_pose)
+        return float(model.logpdf(data.z, data.z_exp, phi).mean())
+    return float(model.logpdf(data.z, data.z_exp).mean())
+
+
+def select_beam_model(
+    log: ScanLog,
+    grid: OccupancyGrid,
+    scans: np.ndarray | None = None,
+    candidates: tuple[str, ...] = CANDIDATES,
+) -> Selection:
+    """The richest beam model only where it wins: each candidate learned on every other scan of
+    ``scans`` (default all) and scored on the rest, the best refitted on all of them. The
+    candidates nest (a constant sigma is the range law with slope 0, one law is every bin's),
+    so a richer model loses only where the data do not support it."""
+    for name in candidates:
+        choice("candidates", name, CANDIDATES)
+    idx = np.arange(len(log)) if scans is None else np.asarray(scans, dtype=int)
+    if len(idx) < 2:
+        raise InvalidArgumentError(f"scans: {len(idx)}; expected at least 2 to validate on")
+    learn, check = beam_data(log, grid, idx[0::2]), beam_data(log, grid, idx[1::2])
+    scores = {
+        n: score_candidate(fit_candidate(n, learn, grid, log), check, grid, log) for n in candidates
+    }
+    best = max(scores, key=scores.__getitem__)
+    return Selection(best, fit_candidate(best, beam_data(log, grid, idx), grid, log), scores)
 
 
 def fit_laser(

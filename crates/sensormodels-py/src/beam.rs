@@ -14,13 +14,15 @@ pub struct Params {
     pub inner: beam::BeamParams,
 }
 
-/// (z_hit, z_short, z_max, z_rand, sigma_hit, lambda_short, max_range, z_small).
-type ParamValues = (f64, f64, f64, f64, f64, f64, f64, Option<f64>);
+/// (z_hit, z_short, z_max, z_rand, sigma_hit, lambda_short, max_range, z_small,
+/// sigma_hit_slope).
+type ParamValues = (f64, f64, f64, f64, f64, f64, f64, Option<f64>, f64);
 
 #[pymethods]
 impl Params {
     /// `z_small` None: the point mass at max_range.
     #[new]
+    #[pyo3(signature = (z_hit, z_short, z_max, z_rand, sigma_hit, lambda_short, max_range, z_small, sigma_hit_slope=0.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -32,6 +34,7 @@ impl Params {
         lambda_short: f64,
         max_range: f64,
         z_small: Option<f64>,
+        sigma_hit_slope: f64,
     ) -> PyResult<Self> {
         let inner = beam::BeamParams {
             z_hit,
@@ -39,6 +42,7 @@ impl Params {
             z_max,
             z_rand,
             sigma_hit,
+            sigma_hit_slope,
             lambda_short,
             max_range,
             max_mode: z_small.map_or(MaxRange::PointMass, MaxRange::Uniform),
@@ -60,7 +64,7 @@ impl Params {
             p.lambda_short,
             p.max_range,
         );
-        (w.0, w.1, w.2, w.3, s, l, r, z_small)
+        (w.0, w.1, w.2, w.3, s, l, r, z_small, p.sigma_hit_slope)
     }
 }
 

@@ -6,7 +6,7 @@
 use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyTuple, PyType};
-use sensormodels::models::beam::em::{self, PairSum, Sum2, Sums, Totals};
+use sensormodels::models::beam::em::{self, LawSum, PairSum, PassSum, Sum2, Sums, Totals};
 use sensormodels::models::beam::BeamParams;
 use sensormodels::Error;
 
@@ -85,7 +85,7 @@ fn fit_values(fit: em::EmFit) -> (Params, usize, bool, Vec<f64>) {
 /// Readings (valid, clipped to `max_range`) with their expected ranges, held where they are
 /// summed: the beam EM's sums at given parameters, the last E-step's responsibilities kept
 /// for the M-step's passes. Sums come as (hi, lo) pairs ([`Sum2`]): E-step 20 numbers, a pass
-/// 4. Pickled as its data (the responsibilities are remade where it lands).
+/// 4 (the sigma law's 12). Pickled as its data (the responsibilities are remade where it lands).
 #[pyclass(module = "sensormodels._core", name = "BeamEmChunk")]
 pub struct EmChunk {
     inner: em::Readings<'static>,
@@ -133,6 +133,20 @@ impl EmChunk {
         Ok(pair_values(run_long(py, n, || inner.lambda(&p, l))?))
     }
 
+    /// The sigma law's sums at (`sigma`, `slope`), at the E-step of `at`.
+    fn hit_law(
+        &mut self,
+        py: Python<'_>,
+        at: PyRef<'_, Params>,
+        sigma: f64,
+        slope: f64,
+    ) -> PyResult<Vec<f64>> {
+        let (p, n, inner) = (at.inner, self.inner.readings(), &mut self.inner);
+        Ok(pair_values(run_long(py, n, || {
+            inner.hit_law(&p, (sigma, slope))
+        })?))
+    }
+
     fn __reduce__<'py>(
         &self,
         py: Python<'py>,
@@ -144,9 +158,9 @@ impl EmChunk {
     }
 }
 
-fn pair_values(s: PairSum) -> Vec<f64> {
-    let ((a, b), (c, d)) = (s[0].parts(), s[1].parts());
-    vec![a, b, c, d]
+/// A pass's sums as numbers, each (hi, lo).
+fn pair_values<const N: usize>(s: PassSum<N>) -> Vec<f64> {
+    s.iter().flat_map(|v| <[f64; 2]>::from(v.parts())).collect()
 }
 
 /// A failure of a Python source: the core's, or the source's own exception.
@@ -167,8 +181,8 @@ impl From<PyErr> for SourceError {
     }
 }
 
-/// A Python object whose methods `expectation(params)`, `hit_mass(params, sigma)` and
-/// `lambda_sums(params, l)` return the sums of its chunks, one sequence of numbers a chunk in
+/// A Python object whose methods `expectation(params)`, `hit_mass(params, sigma)`,
+/// `lambda_sums(params, l)` and `hit_law(params, sigma, slope)` return the sums of its chunks, one sequence of numbers a chunk in
 /// [`EmChunk`]'s layout; they are added here, in the order given.
 struct PySource<'py> {
     source: Bound<'py, PyAny>,
@@ -198,14 +212,25 @@ impl<'py> PySource<'py> {
         Ok(sums)
     }
 
-    fn pairs(&self, method: &str, at: &BeamParams, x: f64) -> Result<PairSum, SourceError> {
-        let args = (Params { inner: *at }, x).into_pyobject(self.source.py())?;
-        let sums = self.chunks::<4>(method, args)?;
-        let pair = |v: [f64; 4]| [Sum2::from_parts(v[0], v[1]), Sum2::from_parts(v[2], v[3])];
+    /// The chunks' pass sums of `method` called with `args` (`M` = 2 `N` numbers a chunk).
+    fn pass<const N: usize, const M: usize>(
+        &self,
+        method: &str,
+        args: Bound<'py, PyTuple>,
+    ) -> Result<PassSum<N>, SourceError> {
+        let sums = self.chunks::<M>(method, args)?;
+        let pass = |v: [f64; M]| -> PassSum<N> {
+            std::array::from_fn(|k| Sum2::from_parts(v[2 * k], v[2 * k + 1]))
+        };
         Ok(sums
             .into_iter()
-            .map(pair)
-            .fold(PairSum::default(), em::add_pairs))
+            .map(pass)
+            .fold([Sum2::default(); N], em::add_sums))
+    }
+
+    fn pairs(&self, method: &str, at: &BeamParams, x: f64) -> Result<PairSum, SourceError> {
+        let args = (Params { inner: *at }, x).into_pyobject(self.source.py())?;
+        self.pass::<2, 4>(method, args)
     }
 }
 
@@ -231,6 +256,11 @@ impl Sums for PySource<'_> {
 
     fn lambda(&mut self, at: &BeamParams, l: f64) -> Result<PairSum, SourceError> {
         self.pairs("lambda_sums", at, l)
+    }
+
+    fn hit_law(&mut self, at: &BeamParams, law: (f64, f64)) -> Result<LawSum, SourceError> {
+        let args = (Params { inner: *at }, law.0, law.1).into_pyobject(self.source.py())?;
+        self.pass::<6, 12>("hit_law", args)
     }
 }
 
@@ -269,5 +299,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(beam_em_with, m)?)?;
     m.add("BEAM_LAMBDA_RANGE", em::LAMBDA_RANGE)?;
     m.add("BEAM_EM_BLOCK", em::BLOCK)?;
+    m.add("BEAM_SLOPE_FLOOR", em::SLOPE_FLOOR)?;
     Ok(())
 }

@@ -12,6 +12,7 @@ fn params(max_range: f64) -> BeamParams {
         z_max: 0.1,
         z_rand: 0.2,
         sigma_hit: 0.5,
+        sigma_hit_slope: 0.0,
         lambda_short: 1.0,
         max_range,
         max_mode: MaxRange::Uniform(0.05),

@@ -61,6 +61,7 @@ fn beam_params() -> BeamParams {
         z_max: 0.1,
         z_rand: 0.1,
         sigma_hit: 0.05,
+        sigma_hit_slope: 0.0,
         lambda_short: 1.0,
         max_range: 5.0,
         max_mode: MaxRange::PointMass,

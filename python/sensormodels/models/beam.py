@@ -5,12 +5,19 @@ A reading z of a beam whose expected range is z* is a mixture of four causes (le
 
     p(z | z*) = z_hit p_hit + z_short p_short + z_max p_max + z_rand p_rand
 
-with p_hit a Gaussian N(z*, sigma_hit^2) truncated to [0, max_range], p_short an exponential of
+with p_hit a Gaussian N(z*, sigma^2) truncated to [0, max_range], p_short an exponential of
 rate lambda_short truncated to [0, z*], p_max the lecture's narrow uniform of width ``z_small`` at
 max_range (``z_small=None``: [PR]'s point mass), p_rand uniform on [0, max_range). Both truncation
 normalisers are exact, so the density integrates to 1 over [0, max_range]. Readings at or above
 max_range, and +inf (REP-117 no return), are max readings; NaN and negative readings have density
 0 (log density -inf). The densities are computed in the Rust core, in log space.
+
+The hit Gaussian's standard deviation follows a range law, sigma = sigma_hit + sigma_hit_slope
+z*: on real lasers the error grows with range (the robot's and the beam's angular jitter move
+the end point in proportion to z*; measured on the project's four logs, the law's held-out
+log-likelihood is 0.01-0.06 nats a beam above one sigma's, docs/transfer.md), and one sigma_hit
+is overconfident far away. Deviation from [PR]: eq. 6.4 has one sigma_hit, the slope's default
+0.
 
 :class:`BeamParams` holds the parameters and this density; :class:`BeamModel` binds them to a ray
 caster, so that it scores whole scans from poses, p(z | x, m) (the contract of
@@ -29,15 +36,18 @@ Learning: ``fit_beam_em`` is the expectation-maximisation of [PR] Table 6.2
   Table 6.2's closed form ignores the truncated exponential's normaliser and is biased (on 1e6
   readings sampled with lambda = 0.5 it converges to 0.70).
 
-sigma_hit's update is Table 6.2's closed form, which ignores the Gaussian's truncation to
-[0, max_range]; it is kept only when it does not lower the expected log-likelihood (otherwise the
-previous sigma stays), so the iteration never decreases the log-likelihood (generalised EM).
+sigma_hit's update is the stationary point of the expected log-likelihood of the Gaussian
+truncated to [0, max_range] (Table 6.2's closed form ignores the truncation); it is kept only
+when it does not lower that likelihood (otherwise the previous sigma stays), so the iteration
+never decreases the log-likelihood (generalised EM). ``sigma_law="linear"`` learns the range
+law's sigma_hit and slope together, by Fisher scoring on the same expected log-likelihood.
 ``fit_beam_ml`` maximises the likelihood directly (scipy.optimize, n - 1 free weights and the last
 from the normalisation, as the lecture's "Approximation" slide says), as a cross-check.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from collections.abc import Sequence
 from dataclasses import InitVar, dataclass, field
@@ -112,7 +122,7 @@ class BeamParams:
     z_hit, z_short, z_max, z_rand : float
         Weights of the four causes: >= 0, summing to 1 within 1e-9 (or pass ``normalize=True``).
     sigma_hit : float
-        Standard deviation of the hit Gaussian, metres (> 0).
+        Standard deviation of the hit Gaussian at z* = 0, metres (> 0).
     lambda_short : float
         Rate of the short-reading exponential, 1 / m (> 0).
     max_range : float
@@ -121,6 +131,9 @@ class BeamParams:
         Width of p_max's narrow uniform below max_range (the lecture's z_small), or None for a
         point mass at max_range. Log-likelihoods under the two differ by log(z_small) per max
         reading: compare scores under one convention only.
+    sigma_hit_slope : float
+        Growth of the hit Gaussian's standard deviation with the expected range (m per m,
+        >= 0): sigma = sigma_hit + sigma_hit_slope z*. Default 0, [PR]'s one sigma_hit.
 
     References
     ----------
@@ -135,6 +148,7 @@ class BeamParams:
     lambda_short: float
     max_range: float
     z_small: float | None = Z_SMALL
+    sigma_hit_slope: float = 0.0
     normalize: InitVar[bool] = False
     core: Any = field(init=False, repr=False, compare=False, hash=False)
     """The core's validated copy, which every call into the core takes."""
@@ -145,7 +159,7 @@ class BeamParams:
             weights = [w / sum(weights) for w in weights]
         for name, w in zip(WEIGHTS, weights, strict=True):
             object.__setattr__(self, name, w)
-        for name in ("sigma_hit", "lambda_short", "max_range"):
+        for name in ("sigma_hit", "lambda_short", "max_range", "sigma_hit_slope"):
             object.__setattr__(self, name, real(name, getattr(self, name)))
         if self.z_small is not None:
             object.__setattr__(self, "z_small", real("z_small", self.z_small))
@@ -159,6 +173,7 @@ class BeamParams:
             self.lambda_short,
             self.max_range,
             self.z_small,
+            self.sigma_hit_slope,
         )
         object.__setattr__(self, "core", core)
 
@@ -166,12 +181,19 @@ class BeamParams:
     def _from_core(cls, core: Any) -> BeamParams:
         """The parameters of a validated core object (what the core's fit returns)."""
         v = core.values()
-        return cls(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7])
+        return cls(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8])
 
     def bind(self, grid: OccupancyGrid, *, caster: str = "marching") -> BeamModel:
         """The measurement model of these parameters on ``grid``: z* cast by a ``caster``
         :class:`~sensormodels.RayCaster` of the parameters' max range."""
         return BeamModel(self, RayCaster(grid, caster, max_range=self.max_range))
+
+    def sigma(self, z_exp: npt.ArrayLike) -> Array:
+        """The hit Gaussian's standard deviation at expected range ``z_exp`` (clipped to
+        [0, max_range]): sigma_hit + sigma_hit_slope z*."""
+        e = np.clip(as_float_array("z_exp", z_exp), 0.0, self.max_range)
+        out: Array = self.sigma_hit + self.sigma_hit_slope * e
+        return out
 
     @property
     def weights(self) -> Array:
@@ -212,7 +234,7 @@ class BeamParams:
         flat = e.ravel()
         cause = rng.choice(4, size=flat.shape, p=self.weights)
         u = rng.uniform(size=flat.shape)
-        r, s, lam = self.max_range, self.sigma_hit, self.lambda_short
+        r, s, lam = self.max_range, self.sigma(flat), self.lambda_short
         # hit: inverse CDF of the Gaussian truncated to [0, max_range]
         lo, hi = special.ndtr(-flat / s), special.ndtr((r - flat) / s)
         hit = np.clip(flat + s * special.ndtri(lo + u * (hi - lo)), 0.0, r)
@@ -263,6 +285,7 @@ def fit_beam_em(
     tolerance: float = 1e-9,
     accelerate: bool = True,
     log_weights: Sequence[float] | str | None = None,
+    sigma_law: str = "constant",
 ) -> FitResult[BeamParams]:
     """EM fit of the beam model to readings ``z`` with expected ranges ``z_exp`` (1-D, metres).
 
@@ -280,6 +303,11 @@ def fit_beam_em(
     number a log, or ``"alike"`` for every log alike however many readings it has (1 / its
     readings); default every reading alike.
 
+    ``sigma_law``: ``"constant"`` learns [PR]'s one sigma_hit (the start's slope must be 0);
+    ``"linear"`` learns the range law sigma = sigma_hit + sigma_hit_slope z* (a start without a
+    slope starts at :data:`SLOPE_START`). Which law a log's data support is
+    :func:`sensormodels.learning.select_beam_model`'s held-out choice.
+
     References
     ----------
     [PR] Table 6.2 (learn_intrinsic_parameters), with the corrections in the module notes.
@@ -292,7 +320,7 @@ def fit_beam_em(
     else:
         logs = [clean_readings(z, z_exp, max_range)]  # type: ignore[arg-type]
     r = max(log[2] for log in logs)
-    model = start or em_start(r, z_small)
+    model = _law_start(start or em_start(r, z_small), choice("sigma_law", sigma_law, SIGMA_LAWS))
     if model.max_range != r or model.z_small != z_small:
         raise InvalidArgumentError(
             f"start: max_range {model.max_range} and z_small {model.z_small} must be the fit's "
@@ -313,6 +341,25 @@ def fit_beam_em(
     return beam_fit_result(BeamParams._from_core(core), converged, iterations, trace, skipped)
 
 
+#: The laws of the hit Gaussian's standard deviation :func:`fit_beam_em` learns.
+SIGMA_LAWS = ("constant", "linear")
+#: The range law's start slope where the start has none: 5 mm of sigma a metre of range, the
+#: order the project's logs show (4-20 mm / m).
+SLOPE_START = 0.005
+
+
+def _law_start(start: BeamParams, law: str) -> BeamParams:
+    """The EM's start for ``law``: the core learns the slope of a start that has one."""
+    if law == "constant" and start.sigma_hit_slope > 0:
+        raise InvalidArgumentError(
+            f"start: sigma_hit_slope {start.sigma_hit_slope}; the constant law has none "
+            "(pass sigma_law='linear')"
+        )
+    if law == "linear" and start.sigma_hit_slope == 0:
+        return dataclasses.replace(start, sigma_hit_slope=SLOPE_START)
+    return start
+
+
 def em_start(max_range: float, z_small: float | None = Z_SMALL) -> BeamParams:
     """The EM's default start: broad (sigma_hit 0.5 m, lambda_short 1 / m), every cause
     weighted, so that none starts without support."""
@@ -327,6 +374,8 @@ def beam_fit_result(
     z*, which the exponential fits best as it flattens)."""
     low, high = _core.BEAM_LAMBDA_RANGE
     at_bounds = ("lambda_short",) if not low * 1.001 < params.lambda_short < high / 1.001 else ()
+    if 0 < params.sigma_hit_slope <= _core.BEAM_SLOPE_FLOOR * 1.001:
+        at_bounds += ("sigma_hit_slope",)
     return FitResult(params, converged, iterations, trace, skipped=skipped, at_bounds=at_bounds)
 
 
@@ -373,17 +422,24 @@ def fit_beam_ml(
     max_range: float,
     z_small: float | None = Z_SMALL,
     start: BeamParams | None = None,
+    sigma_law: str = "constant",
 ) -> FitResult[BeamParams]:
     """Direct maximum-likelihood fit (SLSQP): z_hit, z_short, z_max free in [0, 1] with their sum
-    at most 1, z_rand = 1 - their sum, log sigma_hit and log lambda_short free."""
+    at most 1, z_rand = 1 - their sum, log sigma_hit and log lambda_short free, and with
+    ``sigma_law="linear"`` log sigma_hit_slope: the EM's cross-check."""
     zz, ee, _, skipped = clean_readings(z, z_exp, max_range)
-    first = start or fit_beam_em(zz, ee, max_range, z_small, max_iterations=5).params
+    options = {"max_iterations": 5, "sigma_law": sigma_law}
+    first = start or fit_beam_em(zz, ee, max_range, z_small, **options).params
+    linear = sigma_law == "linear"
 
     def unpack(x: Array) -> BeamParams:
         w = [float(v) for v in np.clip(x[:3], 0.0, 1.0)]
         rest = max(1.0 - sum(w), 0.0)
         sigma, lam = float(np.exp(x[3])), float(np.exp(x[4]))
-        return BeamParams(w[0], w[1], w[2], rest, sigma, lam, max_range, z_small, normalize=True)
+        slope = float(np.exp(x[5])) if linear else 0.0
+        return BeamParams(
+            w[0], w[1], w[2], rest, sigma, lam, max_range, z_small, slope, normalize=True
+        )
 
     def objective(x: Array) -> float:
         return -_mean_log_likelihood(unpack(x), zz, ee)
@@ -395,13 +451,14 @@ def fit_beam_ml(
             first.z_max,
             np.log(first.sigma_hit),
             np.log(first.lambda_short),
+            *([np.log(first.sigma_hit_slope)] if linear else []),
         ]
     )
     result = optimize.minimize(
         objective,
         x0,
         method="SLSQP",
-        bounds=[(0, 1)] * 3 + [(np.log(1e-4), np.log(1e3))] * 2,
+        bounds=[(0, 1)] * 3 + [(np.log(1e-4), np.log(1e3))] * 2 + [(np.log(1e-9), 0.0)] * linear,
         constraints=[{"type": "ineq", "fun": lambda x: 1.0 - x[:3].sum()}],
         options={"ftol": 1e-12, "maxiter": 500},
     )

@@ -3,7 +3,11 @@
 //!
 //! p(z | z*) = z_hit p_hit + z_short p_short + z_max p_max + z_rand p_rand,
 //!
-//! - p_hit: a Gaussian N(z*, sigma_hit^2) truncated to [0, max_range] (eq. 6.4-6.6);
+//! - p_hit: a Gaussian N(z*, sigma^2) truncated to [0, max_range] (eq. 6.4-6.6), of standard
+//!   deviation sigma = sigma_hit + sigma_hit_slope z*: the error grows with range on many
+//!   lasers (pose and bearing jitter move the end point by an amount proportional to z*), and
+//!   one sigma_hit is overconfident far away. Deviation from [PR]: eq. 6.4 has one sigma_hit
+//!   (the slope 0, the default);
 //! - p_short: an exponential of rate lambda_short truncated to [0, z*] (eq. 6.7-6.9);
 //! - p_max: the lecture's narrow uniform of width z_small at max_range ("Max range" slide), or a
 //!   point mass at max_range ([PR] eq. 6.10, its indicator); with the point mass a max reading is
@@ -41,8 +45,10 @@ pub struct BeamParams {
     pub z_max: f64,
     /// Weight of random readings.
     pub z_rand: f64,
-    /// Standard deviation of the hit Gaussian, metres.
+    /// Standard deviation of the hit Gaussian at z* = 0, metres.
     pub sigma_hit: f64,
+    /// Growth of the hit Gaussian's standard deviation with z* (metres per metre, >= 0).
+    pub sigma_hit_slope: f64,
     /// Rate of the short-reading exponential, 1 / metres.
     pub lambda_short: f64,
     /// The sensor's maximum range, metres.
@@ -84,6 +90,10 @@ impl BeamParams {
             ));
         }
         positive("sigma_hit", self.sigma_hit)?;
+        if !(self.sigma_hit_slope.is_finite() && self.sigma_hit_slope >= 0.0) {
+            let text = format!("{}; expected a finite number >= 0", self.sigma_hit_slope);
+            return Err(Error::invalid("sigma_hit_slope", text));
+        }
         positive("lambda_short", self.lambda_short)?;
         positive("max_range", self.max_range)?;
         if let MaxRange::Uniform(z_small) = self.max_mode {
@@ -96,6 +106,12 @@ impl BeamParams {
             }
         }
         Ok(())
+    }
+
+    /// The hit Gaussian's standard deviation for expected range `z_exp` (in [0, max_range]).
+    #[inline(always)]
+    pub fn sigma_at(&self, z_exp: f64) -> f64 {
+        self.sigma_hit + self.sigma_hit_slope * z_exp
     }
 
     /// Log densities of the four causes at reading `z` for expected range `z_exp`, in the order
@@ -113,7 +129,7 @@ impl BeamParams {
             return [f64::NEG_INFINITY, f64::NEG_INFINITY, 0.0, f64::NEG_INFINITY];
         }
         let z_exp = z_exp.clamp(0.0, r);
-        let s = self.sigma_hit;
+        let s = self.sigma_at(z_exp);
         // Gaussian truncated to [0, max_range]: divide by its mass there.
         let mass = normal_cdf((r - z_exp) / s) - normal_cdf(-z_exp / s);
         let u = (z - z_exp) / s;
@@ -204,6 +220,7 @@ pub(crate) fn test_params(max_mode: MaxRange) -> BeamParams {
         z_max: 0.05,
         z_rand: 0.15,
         sigma_hit: 0.2,
+        sigma_hit_slope: 0.0,
         lambda_short: 0.5,
         max_range: 10.0,
         max_mode,

@@ -9,10 +9,14 @@
 //!   Newton): Table 6.2's closed form ignores the truncation to [0, z*] and is biased (on 1e6
 //!   readings sampled with lambda = 0.5 it converges to 0.70).
 //!
-//! sigma_hit's update is Table 6.2's closed form, which ignores the Gaussian's truncation to
-//! [0, max_range]; it is kept only when it does not lower the expected complete-data
-//! log-likelihood (otherwise sigma stays), so no iteration decreases the log-likelihood
-//! (generalised EM).
+//! sigma_hit's update is the stationary point of the expected complete-data log-likelihood of
+//! the Gaussian truncated to [0, max_range] (Table 6.2's closed form, which ignores the
+//! truncation, is its first step); it is kept only when it does not lower that
+//! likelihood (otherwise sigma stays), so no iteration decreases the log-likelihood
+//! (generalised EM). With the range law (a start whose sigma_hit_slope is > 0: sigma =
+//! sigma_hit + sigma_hit_slope z*, a deviation from [PR] eq. 6.4) both are learned by
+//! Fisher scoring on the same expected log-likelihood ([`law_step`]); a start without a slope
+//! learns the constant sigma_hit of [PR].
 //!
 //! Written for speed (1e6 readings in well under a second): the E-step skips the truncation
 //! normalisers where they are 1 to double precision (z* more than 8.5 sigma from both ends; the
@@ -159,17 +163,23 @@ impl Sum2 {
 /// whole blocks sums to the same as the log in one piece.
 pub const BLOCK: usize = CHUNK;
 
+/// The sums of one M-step pass.
+pub type PassSum<const N: usize> = [Sum2; N];
+
 /// Two sums of one M-step pass ([`hit_mass_sums`], [`lambda_sums`]).
-pub type PairSum = [Sum2; 2];
+pub type PairSum = PassSum<2>;
+
+/// The six sums of a pass of the sigma law's step ([`hit_law_sums`]).
+pub type LawSum = PassSum<6>;
 
 /// A pass's sums times `w`.
-fn scale_pairs(a: PairSum, w: f64) -> PairSum {
-    [a[0].scaled(w), a[1].scaled(w)]
+fn scale_sums<const N: usize>(a: PassSum<N>, w: f64) -> PassSum<N> {
+    a.map(|s| s.scaled(w))
 }
 
 /// The sums of two sets of readings.
-pub fn add_pairs(a: PairSum, b: PairSum) -> PairSum {
-    [a[0].add(b[0]), a[1].add(b[1])]
+pub fn add_sums<const N: usize>(a: PassSum<N>, b: PassSum<N>) -> PassSum<N> {
+    std::array::from_fn(|k| a[k].add(b[k]))
 }
 
 fn values(s: PairSum) -> (f64, f64) {
@@ -282,8 +292,9 @@ impl LogProduct {
 struct Terms {
     r: f64,
     sigma: f64,
-    inv_sigma: f64,
+    slope: f64,
     lambda: f64,
+    /// z_hit / sqrt(2 pi): the hit density's scale times sigma.
     hit_scale: f64,
     short_scale: f64,
     rand: f64,
@@ -309,9 +320,9 @@ impl Terms {
         Terms {
             r: p.max_range,
             sigma: p.sigma_hit,
-            inv_sigma: 1.0 / p.sigma_hit,
+            slope: p.sigma_hit_slope,
             lambda: p.lambda_short,
-            hit_scale: p.z_hit / (p.sigma_hit * (2.0 * std::f64::consts::PI).sqrt()),
+            hit_scale: p.z_hit / (2.0 * std::f64::consts::PI).sqrt(),
             short_scale: p.z_short * p.lambda_short,
             rand: p.z_rand / p.max_range,
             max_lo,
@@ -324,11 +335,13 @@ impl Terms {
     fn reading(&self, zi: f64, ei: f64) -> Reading {
         let (mut e, mut tail, mut short_m1) = ([0.0; 4], 0.0, 0.0);
         if !(self.point_mass && zi >= self.r) {
-            let u = (zi - ei) * self.inv_sigma;
-            tail = tails(ei, self.sigma, self.r);
+            let sigma = self.sigma + self.slope * ei;
+            let inv_sigma = 1.0 / sigma;
+            let u = (zi - ei) * inv_sigma;
+            tail = tails(ei, sigma, self.r);
             // Beyond 38.6 sigma the Gaussian is below the smallest double.
             if u.abs() < 38.6 {
-                e[0] = self.hit_scale * (-0.5 * u * u).exp() / (1.0 - tail);
+                e[0] = self.hit_scale * inv_sigma * (-0.5 * u * u).exp() / (1.0 - tail);
             }
             if ei > 0.0 && zi <= ei && self.short_scale > 0.0 {
                 // exp is cheaper than exp_m1 and exact enough where x is not tiny.
@@ -431,23 +444,27 @@ fn expectation(
         .fold(Totals::default(), |sum, block| sum.add(Totals::of(block)))
 }
 
-/// Sum of the pairs `f(a_i, b_i)` (None: left out) by blocks added as [`Sum2`], in order: the
-/// same bits at any thread count and however a log is cut at whole blocks.
-fn pair_sum(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> Option<(f64, f64)> + Sync) -> PairSum {
-    let add = |s: (f64, f64), v: (f64, f64)| (s.0 + v.0, s.1 + v.1);
-    a.par_chunks(CHUNK)
-        .zip(b.par_chunks(CHUNK))
-        .map(|(a, b)| {
-            a.iter()
-                .zip(b)
-                .filter_map(|(&x, &y)| f(x, y))
-                .fold((0.0, 0.0), add)
+/// Sum over readings `0..n` of `f(i)` (None: left out) by blocks of [`CHUNK`] added as
+/// [`Sum2`], in order: the same bits at any thread count and however a log is cut at whole
+/// blocks.
+fn block_sums<const N: usize>(
+    n: usize,
+    f: impl Fn(usize) -> Option<[f64; N]> + Sync,
+) -> PassSum<N> {
+    (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|b| {
+            let each = (b * CHUNK..n.min((b + 1) * CHUNK)).filter_map(&f);
+            each.fold([0.0; N], |s, v| std::array::from_fn(|k| s[k] + v[k]))
         })
         .collect::<Vec<_>>()
         .into_iter()
-        .fold(PairSum::default(), |sum, (x, y)| {
-            add_pairs(sum, [Sum2::of(x), Sum2::of(y)])
-        })
+        .fold([Sum2::default(); N], |sum, v| add_sums(sum, v.map(Sum2::of)))
+}
+
+/// Sum of the pairs `f(a_i, b_i)` (None: left out): [`block_sums`] of two slices.
+fn pair_sum(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> Option<(f64, f64)> + Sync) -> PairSum {
+    block_sums(a.len(), |i| f(a[i], b[i]).map(|(x, y)| [x, y]))
 }
 
 /// Expected complete-data log-likelihood of the hit part at `sigma`, up to a constant;
@@ -456,10 +473,14 @@ fn sigma_q(sigma: f64, stats: &Stats, log_mass_sum: f64) -> f64 {
     -0.5 * stats.hit_squares / (sigma * sigma) - stats.responsibility[0] * sigma.ln() - log_mass_sum
 }
 
+/// The standard normal density.
+fn pdf(x: f64) -> f64 {
+    (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt()
+}
+
 /// Over the readings near an end (elsewhere the mass is 1 and its derivative 0): the sum of
 /// e_hit log(mass) and the sum T of e_hit sigma (d mass / d sigma) / mass, at `sigma`.
 fn hit_mass_sums(sigma: f64, hit: &[f64], z_exp: &[f64], r: f64) -> PairSum {
-    let pdf = |x: f64| (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt();
     pair_sum(hit, z_exp, |h, e| {
         if !(h > 0.0 && (e <= FAR * sigma || r - e <= FAR * sigma)) {
             return None;
@@ -467,6 +488,35 @@ fn hit_mass_sums(sigma: f64, hit: &[f64], z_exp: &[f64], r: f64) -> PairSum {
         let (a, b) = (e / sigma, (r - e) / sigma);
         let mass = 1.0 - tails(e, sigma, r);
         Some((h * mass.ln(), -h * (pdf(a) * a + pdf(b) * b) / mass))
+    })
+}
+
+/// The sums of the sigma law's step at sigma_i = `sigma` + `slope` z*_i (see [`law_step`]):
+/// the hit part's expected complete-data log-likelihood Q = sum e_hit (-u^2 / 2 - ln sigma_i
+/// - ln mass_i) with u = (z - z*) / sigma_i (the Gaussian truncated to [0, r]), its gradient in
+/// (sigma, slope), and its Fisher information there (2 e_hit / sigma_i^2 times 1, z*, z*^2).
+fn hit_law_sums(
+    (sigma, slope): (f64, f64),
+    hit: &[f64],
+    (z, z_exp): (&[f64], &[f64]),
+    r: f64,
+) -> LawSum {
+    block_sums(hit.len(), |i| {
+        let (h, e) = (hit[i], z_exp[i]);
+        if !(h > 0.0) {
+            return None;
+        }
+        let s = sigma + slope * e;
+        let u = (z[i] - e) / s;
+        let (mut q, mut g) = (h * (-0.5 * u * u - s.ln()), h * (u * u - 1.0) / s);
+        if e <= FAR * s || r - e <= FAR * s {
+            let (a, b) = (e / s, (r - e) / s);
+            let mass = 1.0 - tails(e, s, r);
+            q -= h * mass.ln();
+            g += h * (pdf(a) * a + pdf(b) * b) / (s * mass);
+        }
+        let f = 2.0 * h / (s * s);
+        Some([q, g, g * e, f, f * e, f * e * e])
     })
 }
 
@@ -508,6 +558,13 @@ pub trait Sums {
     ) -> std::result::Result<PairSum, Self::Error>;
     /// [`lambda_sums`] at `l`, the responsibilities those of the E-step at `at`.
     fn lambda(&mut self, at: &BeamParams, l: f64) -> std::result::Result<PairSum, Self::Error>;
+    /// [`hit_law_sums`] at (`sigma`, `slope`), the responsibilities those of the E-step at
+    /// `at`.
+    fn hit_law(
+        &mut self,
+        at: &BeamParams,
+        law: (f64, f64),
+    ) -> std::result::Result<LawSum, Self::Error>;
 }
 
 /// Readings and their expected ranges in memory (borrowed, or owned where they outlive a call:
@@ -594,6 +651,12 @@ impl Sums for Readings<'_> {
         self.at(at)?;
         Ok(lambda_sums(&self.short, &self.z_exp, l))
     }
+
+    fn hit_law(&mut self, at: &BeamParams, law: (f64, f64)) -> Result<LawSum> {
+        let at = self.at(at)?;
+        let data = (&self.z[..], &self.z_exp[..]);
+        Ok(hit_law_sums(law, &self.hit, data, at.max_range))
+    }
 }
 
 /// Readings of several logs fitted as one (a pooled fit): each log's sums added, in order, each
@@ -659,14 +722,20 @@ impl Sums for Pooled<'_> {
     }
 
     fn hit_mass(&mut self, at: &BeamParams, sigma: f64) -> Result<PairSum> {
-        self.sum(PairSum::default(), add_pairs, scale_pairs, |log| {
+        self.sum(PairSum::default(), add_sums, scale_sums, |log| {
             log.hit_mass(at, sigma)
         })
     }
 
     fn lambda(&mut self, at: &BeamParams, l: f64) -> Result<PairSum> {
-        self.sum(PairSum::default(), add_pairs, scale_pairs, |log| {
+        self.sum(PairSum::default(), add_sums, scale_sums, |log| {
             log.lambda(at, l)
+        })
+    }
+
+    fn hit_law(&mut self, at: &BeamParams, law: (f64, f64)) -> Result<LawSum> {
+        self.sum(LawSum::default(), add_sums, scale_sums, |log| {
+            log.hit_law(at, law)
         })
     }
 }
@@ -713,6 +782,53 @@ fn sigma_step<S: Sums>(
     }
     let keep = sigma_q(sigma, stats, sums.0) >= sigma_q(p.sigma_hit, stats, stats.hit_log_mass);
     Ok(if keep { sigma } else { p.sigma_hit })
+}
+
+/// Floor of a learned sigma_hit_slope: a slope the data push to 0 stays free (a slope of 0 is
+/// the constant law, which [`maximisation`] keeps constant).
+pub const SLOPE_FLOOR: f64 = 1e-9;
+
+/// The M-step of the sigma law sigma_i = sigma_hit + sigma_hit_slope z*_i: Q of
+/// [`hit_law_sums`] maximised over both by Fisher scoring from the current law (the Gaussian's
+/// expected information in place of the Hessian: positive definite wherever the z* differ),
+/// each step halved until Q does not decrease, sigma_hit kept above half its value and the
+/// slope above [`SLOPE_FLOOR`]. From a warm start (the last EM iteration's law) two to four
+/// passes over the readings.
+fn law_step<S: Sums>(p: &BeamParams, source: &mut S) -> std::result::Result<(f64, f64), S::Error> {
+    let mut law = (p.sigma_hit, p.sigma_hit_slope);
+    let mut sums = source.hit_law(p, law)?.map(Sum2::value);
+    for _ in 0..30 {
+        let [_, g0, g1, f00, f01, f11] = sums;
+        let det = f00 * f11 - f01 * f01;
+        let step = if det > 0.0 {
+            ((f11 * g0 - f01 * g1) / det, (f00 * g1 - f01 * g0) / det)
+        } else {
+            (g0 / f00, 0.0)
+        };
+        let mut t = 1.0;
+        let accepted = loop {
+            let next = (
+                (law.0 + t * step.0).max(0.5 * law.0),
+                (law.1 + t * step.1).max(SLOPE_FLOOR),
+            );
+            let at = source.hit_law(p, next)?.map(Sum2::value);
+            if at[0] >= sums[0] {
+                break Some((next, at));
+            }
+            t *= 0.5;
+            if t < 1e-3 {
+                break None;
+            }
+        };
+        let Some((next, at)) = accepted else { break };
+        let small = (next.0 - law.0).abs() <= 1e-12 * law.0
+            && (next.1 - law.1).abs() <= 1e-12 * law.1.max(1e-6);
+        (law, sums) = (next, at);
+        if small || !step.0.is_finite() {
+            break;
+        }
+    }
+    Ok(law)
 }
 
 /// The lambda score g and its derivative g' at `l` from [`lambda_sums`]' `(a, b)`, for
@@ -805,8 +921,14 @@ impl Expected {
     }
 }
 
-/// The parameters as a vector for extrapolation: the weights, log sigma, log lambda.
-fn to_vector(p: &BeamParams) -> [f64; 6] {
+/// The parameters as a vector for extrapolation: the weights, log sigma, log lambda and log
+/// slope (0 for the constant law, which stays constant).
+fn to_vector(p: &BeamParams) -> [f64; 7] {
+    let slope = if p.sigma_hit_slope > 0.0 {
+        p.sigma_hit_slope.ln()
+    } else {
+        0.0
+    };
     [
         p.z_hit,
         p.z_short,
@@ -814,6 +936,7 @@ fn to_vector(p: &BeamParams) -> [f64; 6] {
         p.z_rand,
         p.sigma_hit.ln(),
         p.lambda_short.ln(),
+        slope,
     ]
 }
 
@@ -821,21 +944,24 @@ fn to_vector(p: &BeamParams) -> [f64; 6] {
 /// iterates, or None when it gives no valid parameters (all weights clipped to 0).
 fn extrapolate(p0: &BeamParams, p1: &BeamParams, p2: &BeamParams) -> Option<BeamParams> {
     let (x0, x1, x2) = (to_vector(p0), to_vector(p1), to_vector(p2));
-    let r: [f64; 6] = std::array::from_fn(|k| x1[k] - x0[k]);
-    let v: [f64; 6] = std::array::from_fn(|k| x2[k] - 2.0 * x1[k] + x0[k]);
-    let norm = |a: &[f64; 6]| a.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let r: [f64; 7] = std::array::from_fn(|k| x1[k] - x0[k]);
+    let v: [f64; 7] = std::array::from_fn(|k| x2[k] - 2.0 * x1[k] + x0[k]);
+    let norm = |a: &[f64; 7]| a.iter().map(|x| x * x).sum::<f64>().sqrt();
     if norm(&v) == 0.0 {
         return None;
     }
     // alpha = -1 is the plain second EM iterate; only steps beyond it are worth the check.
     let alpha = (-norm(&r) / norm(&v)).min(-1.0);
-    let x: [f64; 6] = std::array::from_fn(|k| x0[k] - 2.0 * alpha * r[k] + alpha * alpha * v[k]);
+    let x: [f64; 7] = std::array::from_fn(|k| x0[k] - 2.0 * alpha * r[k] + alpha * alpha * v[k]);
     let w: [f64; 4] = std::array::from_fn(|k| x[k].max(0.0));
     let sum: f64 = w.iter().sum();
     let mut p = *p0;
     [p.z_hit, p.z_short, p.z_max, p.z_rand] = w.map(|v| v / sum);
     p.sigma_hit = x[4].exp();
     p.lambda_short = x[5].exp().clamp(LAMBDA_RANGE.0, LAMBDA_RANGE.1);
+    if p0.sigma_hit_slope > 0.0 {
+        p.sigma_hit_slope = x[6].exp().max(SLOPE_FLOOR);
+    }
     p.validate().ok().map(|_| p)
 }
 
@@ -957,7 +1083,9 @@ fn maximisation<S: Sums>(
     let w = stats.responsibility.map(|v| v / n);
     let sum: f64 = w.iter().sum();
     [next.z_hit, next.z_short, next.z_max, next.z_rand] = w.map(|v| v / sum);
-    if stats.responsibility[0] > 0.0 {
+    if stats.responsibility[0] > 0.0 && p.sigma_hit_slope > 0.0 {
+        (next.sigma_hit, next.sigma_hit_slope) = law_step(p, source)?;
+    } else if stats.responsibility[0] > 0.0 {
         next.sigma_hit = sigma_step(p, stats, source)?;
     }
     let n_short = stats.responsibility[1];
