@@ -178,3 +178,15 @@ def test_every_style_reads_back_as_written(tmp_path, style):
             assert "z_hit" not in doc and "alpha1" not in doc
     with pytest.raises(sm.InvalidArgumentError, match="style: 'ros2'"):
         amcl_parameters(AmclSettings(laser, motion), "ros2")
+
+
+def test_the_range_law_lives_in_the_flat_file_and_nowhere_nav2_cannot_say_it(tmp_path):
+    motion = sm.OdometryMotionModel(0.01, 0.002, 0.03, 0.004)
+    law = sm.BeamParams(0.7, 0.1, 0.05, 0.15, 0.03, 0.4, 30.0, sigma_hit_slope=0.008)
+    path = write_amcl(tmp_path / "flat.yaml", AmclSettings(law, motion), "flat")
+    assert yaml.safe_load(path.read_text())["sigma_hit_slope"] == 0.008
+    assert read_amcl(path, 30.0).laser == law
+    for style in ("nav2", "ros1"):
+        with pytest.raises(sm.InvalidArgumentError, match="sigma_hit_slope of 0.008 has no"):
+            write_amcl(tmp_path / f"{style}.yaml", AmclSettings(law, motion), style)
+        assert not (tmp_path / f"{style}.yaml").exists()

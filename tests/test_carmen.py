@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import gzip
 
 import numpy as np
@@ -194,3 +195,53 @@ def test_jittered_no_return_codes_are_found_beside_the_code():
     clean = np.concatenate([real, wall, np.full(5_000, 51.15)])
     assert jittered_codes(clean[clean < 51.15], 51.15) == []
     assert jittered_codes(wall, 45.0) == []
+
+
+def test_odom_velocities_are_read_and_make_velocity_controls(tmp_path):
+    """tv, rv of the last ODOM before each scan (an anchor repeats the pose, not a reading of
+    the velocities); controls are the mean of two scans' velocities over their stamps."""
+    path = tmp_path / "v.log"
+    path.write_text(
+        "ODOM 0 0 0 0.2 0.1 0 0.0 h 0\n"
+        "FLASER 2 1.0 2.0 0 0 0 0 0 0 1.0 h 1.0\n"
+        "ODOM 0 0 0 9 9 0 0 h 0\n"  # the anchor: the FLASER's pose
+        "ODOM 0.1 0 0 0.4 0.3 0 1.1 h 1.1\n"
+        "FLASER 2 1.0 2.0 0.1 0 0 0.1 0 0 1.25 h 1.25\n"
+        "FLASER 2 1.0 2.0 0.1 0 0 0.1 0 0 5.0 h 5.0\n"
+    )
+    log = sm.read_log(path)
+    np.testing.assert_array_equal(log.velocities, [[0.2, 0.1], [0.4, 0.3], [0.4, 0.3]])
+    assert log.velocity_status() == "present"
+    controls = log.velocity_controls()
+    assert np.isnan(controls[0]).all()
+    np.testing.assert_allclose(controls[1], [0.3, 0.2, 0.25])
+    assert np.isnan(controls[2]).all()  # 3.75 s between the scans: more than max_dt
+    np.testing.assert_allclose(log.velocity_controls(max_dt=4.0)[2], [0.4, 0.3, 3.75])
+    assert log.select([0, 1]).velocity_controls()[1, 2] == pytest.approx(0.25)
+
+
+def test_logs_writing_zero_velocities_say_so(intel_log):
+    # The corrected CARMEN logs write tv = rv = 0 on every ODOM.
+    assert intel_log.velocity_status() == "absent"
+    with pytest.raises(sm.InvalidArgumentError, match="reports no velocities"):
+        dataclasses.replace(intel_log, velocities=None).velocity_controls()
+
+
+def test_the_raw_fr079_velocities_drive_the_velocity_motion_model():
+    """The FR079 benchmark log reports tv in m/s but rv in units 1/479 of rad/s (fitted against
+    the corrected poses); calibrated, the velocity model tracks its first 600 scans."""
+    from sensormodels.evaluation.localization import run_localization
+    from sensormodels.learning import fit_velocity_scale
+    from sensormodels.mapping import build_map
+    from sensormodels.scan import with_poses_of
+
+    raw = sm.read_log(real("slam-benchmark", "fr079.clf.gz"))
+    corrected = sm.read_log(real("carmen", "freiburg-079-corrected.log.gz"))
+    log = with_poses_of(raw, corrected)
+    assert raw.velocity_status() == "present"
+    k_v, k_w = fit_velocity_scale(log)
+    assert k_v == pytest.approx(1.0, abs=0.02) and 400 < k_w < 560
+    part = dataclasses.replace(log, velocities=log.velocities * [k_v, k_w]).select(range(600))
+    grid = build_map(corrected, 0.05).grid
+    info, _ = run_localization(part, grid, particles=2000, velocity=sm.VelocityMotionModel())
+    assert info["converged"] and info["rmse_m"] < 0.1

@@ -418,3 +418,44 @@ def test_fit_held_out_and_pooled(tmp_path, capsys):
     three = ["--map", "a.yaml", "--map", "b.yaml", "--map", "c.yaml"]
     assert main(["fit", log, str(twin), *three]) == 2
     assert "--map: 3 maps for 2 logs" in capsys.readouterr().err
+
+
+def test_fit_learns_the_range_law_and_chooses_it_where_it_wins(tmp_path, capsys):
+    log = str(DATA / "carmen" / "intel-corrected.log.gz")
+    runs = {}
+    for law in ("constant", "linear", "auto"):
+        out = str(tmp_path / f"{law}.yaml")
+        argv = ["fit", log, "--held-out", "--sigma-law", law, "--out", out, "--json"]
+        assert main(argv) == 0
+        runs[law] = json.loads(capsys.readouterr().out)
+        # The flat file carries the law; score reads it back and scores what fit did.
+        assert main(["score", log, "--params", out, "--held-out", "--json"]) == 0
+        scored = json.loads(capsys.readouterr().out)["scores"][0]["log_likelihood_per_beam"]
+        assert runs[law]["held_out_log_likelihood_per_beam"] == pytest.approx(scored, abs=1e-12)
+    assert runs["constant"]["params"]["sigma_hit_slope"] == 0.0
+    assert runs["linear"]["params"]["sigma_hit_slope"] > 0.001
+    held = {k: v["held_out_log_likelihood_per_beam"] for k, v in runs.items()}
+    assert held["linear"] > held["constant"]
+    # auto: the law that scored higher on every other fit scan, learned on the rest.
+    scores = runs["auto"]["sigma_law_scores"]
+    assert runs["auto"]["sigma_law"] == max(scores, key=scores.get)
+    assert runs["auto"]["params"] == runs[runs["auto"]["sigma_law"]]["params"]
+    assert (
+        main(["fit", log, "--held-out", "--model", "likelihood-field", "--sigma-law", "linear"])
+        == 2
+    )
+    assert "--sigma-law linear: of the beam model's fit" in capsys.readouterr().err
+
+
+def test_localize_by_velocities_is_refused_where_the_log_reports_none(tmp_path, capsys):
+    log = str(DATA / "carmen" / "intel-corrected.log.gz")
+    assert main(["map", "build", log, "--out", str(tmp_path / "m.yaml")]) == 0
+    capsys.readouterr()
+    argv = ["localize", log, "--map", str(tmp_path / "m.yaml")]
+    assert main([*argv, "--motion", "velocity"]) == 2
+    assert "reports no velocities (none, or zeros)" in capsys.readouterr().err
+    assert main([*argv, "--velocity-scale", "1", "2"]) == 2
+    assert "--velocity-scale: of --motion velocity" in capsys.readouterr().err
+    assert main(["log", "info", log, "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["velocities"] == "absent" and "velocity_scale" not in info

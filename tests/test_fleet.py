@@ -307,3 +307,14 @@ def test_the_command_line_spells_the_field_as_fit_does(intel, capsys):
     want = sm.LikelihoodFieldParams.fit(distances, log.range_max, min_sigma=grid.resolution / 2)
     assert out["model"] == "likelihood_field"
     assert out["groups"][INTEL]["params"]["sigma_hit"] == want.params.sigma_hit
+
+
+def test_the_range_law_on_two_workers_is_the_single_machine_fit(intel, client):
+    log, _, data, _ = intel
+    got = fleet.fit([INTEL], client=client, chunk_readings=SMALL, sigma_law="linear")
+    want = fit_beam_em(data.z, data.z_exp, log.range_max, sigma_law="linear")
+    assert want.params.sigma_hit_slope > 0.001
+    assert got.groups[INTEL].params == want.params
+    assert got.groups[INTEL].log_likelihood_trace == want.log_likelihood_trace
+    with pytest.raises(sm.InvalidArgumentError, match="sigma_law: 'linear' is the beam"):
+        fleet.fit([INTEL], model="likelihood_field", sigma_law="linear")

@@ -30,24 +30,39 @@ from .evaluation.held_out import held_out_split
 from .grid import OccupancyGrid
 from .io.files import all_or_nothing
 from .mapping import build_map
+from .models.motion_velocity import VelocityMotionModel
 from .scan import ScanLog, spread
 
 console = Console(stderr=True)
 
 
 def _log_info(log: ScanLog) -> dict[str, Any]:
-    return {
+    return _velocity_scale(log) | {
         "scans": len(log),
         "beams": log.beams,
         "angle_min": log.angle_min,
         "angle_increment": log.angle_increment,
         "range_max": log.range_max,
         "odometry": log.odometry_status(),
+        "velocities": log.velocity_status(),
         "poses": log.pose_kind,
         "sensor_pose": [float(v) for v in log.sensor_pose],
         "skipped": log.skipped,
         "notes": list(log.notes),
     }
+
+
+def _velocity_scale(log: ScanLog) -> dict[str, Any]:
+    """The factors that bring the log's reported velocities to m/s and rad/s against its
+    reference poses (:func:`~sensormodels.learning.fit_velocity_scale`), where it has both."""
+    from .learning import fit_velocity_scale
+
+    if log.velocity_status() == "absent" or log.pose_kind not in ("corrected", "tracked"):
+        return {}
+    try:
+        return {"velocity_scale": list(fit_velocity_scale(log))}
+    except InvalidArgumentError as exc:
+        return {"velocity_scale": str(exc)}
 
 
 def _map_info(grid: OccupancyGrid) -> dict[str, Any]:
@@ -139,12 +154,14 @@ def _fit(
     scans: list[np.ndarray | None],
     model: str,
     stage: Any = lambda text: None,
+    sigma_law: str = "constant",
 ) -> tuple[Any, dict[str, Any], Any]:
     """The fit of ``model`` (nav2's spelling) to ``scans`` (None: every scan) of each log on its
-    grid, pooled where there are several (each log at its laser's max range); the counts to
-    report, and the beam model's readings with their z* (one log's; None for the field or a
-    pool). ``stage(text)`` is told what runs next (the progress display)."""
-    from .learning import beam_data, end_point_distances
+    grid, pooled where there are several (each log at its laser's max range), the beam model's
+    sigma_hit by ``sigma_law``; the counts to report, and the beam model's readings with their
+    z* (one log's; None for the field or a pool). ``stage(text)`` is told what runs next (the
+    progress display)."""
+    from .learning import beam_data, end_point_distances, select_beam_model
     from .models import BeamParams, LikelihoodFieldParams
     from .models.beam import fit_beam_em
 
@@ -156,15 +173,21 @@ def _fit(
         stage("ray casting z*")
         datas = [beam_data(*x) for x in zip(logs, grids, scans, strict=True)]
         stage(f"EM on {sum(len(d) for d in datas)} beams")
+        extra: dict[str, Any] = {}
+        if sigma_law == "auto":
+            chosen = select_beam_model(logs[0], grids[0], scans[0], ("constant", "linear"))
+            sigma_law, extra["sigma_law_scores"] = chosen.name, chosen.scores
         if len(datas) == 1:
-            beam = BeamParams.fit(datas[0].z, datas[0].z_exp, datas[0].max_range)
+            beam = BeamParams.fit(
+                datas[0].z, datas[0].z_exp, datas[0].max_range, sigma_law=sigma_law
+            )
         else:
             zs, es = [d.z for d in datas], [d.z_exp for d in datas]
-            beam = fit_beam_em(zs, es, [d.max_range for d in datas])
+            beam = fit_beam_em(zs, es, [d.max_range for d in datas], sigma_law=sigma_law)
         # The logs' skipped beams by kind, zero counts kept (as one log's).
         kinds = dict.fromkeys(k for d in datas for k in d.skipped)
         skipped = {k: sum(d.skipped.get(k, 0) for d in datas) for k in kinds}
-        extra = {"beams": sum(len(d) for d in datas), "skipped": skipped}
+        extra |= {"sigma_law": sigma_law, "beams": sum(len(d) for d in datas), "skipped": skipped}
         return beam, extra, datas[0] if len(datas) == 1 else None
     d = np.concatenate(distances)
     stage(f"EM on {d.size} end points")
@@ -223,16 +246,20 @@ def cmd_fit(args: argparse.Namespace) -> int:
 
     kind = str(model_type(args.model))
     pooled = len(args.log) > 1
-    if pooled and (args.nav2 or args.ros1 or args.plot):
+    if pooled and (args.nav2 or args.ros1 or args.plot or args.sigma_law == "auto"):
         option = "--nav2" if args.nav2 else "--ros1" if args.ros1 else "--plot"
+        option = "--sigma-law auto" if args.sigma_law == "auto" else option
         raise InvalidArgumentError(f"{option}: of one log's fit (this fit pools {len(args.log)})")
+    if kind != "beam" and args.sigma_law != "constant":
+        raise InvalidArgumentError(f"--sigma-law {args.sigma_law}: of the beam model's fit")
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task(f"reading {', '.join(args.log)}", total=None)
         logs = read_logs_of(args)
         maps = _maps_of(args.map or [], args.held_out, logs)
         fit_scans = [None if not args.held_out else held_out_split(len(x))[1] for x in logs]
         stage = lambda t: bar.update(task, description=t)  # noqa: E731
-        result, extra, data = _fit(logs, [m.grid for m in maps], fit_scans, kind, stage)
+        grids = [m.grid for m in maps]
+        result, extra, data = _fit(logs, grids, fit_scans, kind, stage, args.sigma_law)
         translation = None
         if args.nav2 or args.ros1:
             bar.update(task, description="translating the fit into nav2's numbers")
@@ -422,9 +449,17 @@ def cmd_match(args: argparse.Namespace) -> int:
     return 0
 
 
-def _motion_source(log: ScanLog, motion: str) -> ScanLog:
+def _motion_source(log: ScanLog, motion: str, scale: list[float] | None = None) -> ScanLog:
     """``log`` with the motion source ``localize`` was asked for: its odometry, refused where
-    it is absent (it never moves: the filter would not follow the robot), or laser odometry."""
+    it is absent (it never moves: the filter would not follow the robot), laser odometry, or
+    its velocities times ``scale``."""
+    if scale is not None and motion != "velocity":
+        raise InvalidArgumentError("--velocity-scale: of --motion velocity")
+    if motion == "velocity":
+        if log.velocity_status() == "absent":
+            raise InvalidArgumentError(f"{log.source}: it reports no velocities (none, or zeros)")
+        assert log.velocities is not None
+        return dataclasses.replace(log, velocities=log.velocities * np.asarray(scale or [1, 1]))
     if motion == "laser":
         from .matching import with_laser_odometry
 
@@ -468,7 +503,7 @@ def cmd_localize(args: argparse.Namespace) -> int:
         raise SensorModelsError(f"--gif-every: {args.gif_every}; expected at least 1 scan")
     log = read_log_of(args)
     reference = require_poses(log)  # what it is scored against, before any work
-    log = _motion_source(log, args.motion)
+    log = _motion_source(log, args.motion, args.velocity_scale)
     settings, particles, kld, min_ess = _localize_settings(args, log.range_max)
     grid = OccupancyGrid.from_yaml(args.map)
     frames: list[Any] = []
@@ -493,6 +528,7 @@ def cmd_localize(args: argparse.Namespace) -> int:
             on_step=record,
             min_ess=min_ess,
             relocalize=None if args.relocalize is None else Relocalization(args.relocalize),
+            velocity=VelocityMotionModel() if args.motion == "velocity" else None,
         )
     if args.plot:
         from .plot import save_localization_picture
@@ -563,6 +599,14 @@ def _add_fit(sub: Any) -> None:
     )
     fit.add_argument("--json", action="store_true")
     fit.add_argument("--model", choices=("beam", "likelihood-field"), default="beam")
+    fit.add_argument(
+        "--sigma-law",
+        choices=("constant", "linear", "auto"),
+        default="constant",
+        help="the beam model's sigma_hit: constant ([PR]), linear in z* (sigma_hit + "
+        "sigma_hit_slope z*), or auto: the one that scores higher on every other fit scan when "
+        "learned on the rest (one log)",
+    )
     fit.add_argument("--out", help="write the parameters (this project's yaml, full precision)")
     fit.add_argument("--nav2", help="write a nav2_amcl parameters file (with laser_model_type)")
     fit.add_argument("--ros1", help="write a ROS 1 amcl parameters file (laser_*, odom_* names)")
@@ -646,10 +690,19 @@ def _add_localize(sub: Any) -> None:
     loc.add_argument("--particles", type=int, help="default 5,000; a global start 10,000")
     loc.add_argument(
         "--motion",
-        choices=("odometry", "laser"),
+        choices=("odometry", "laser", "velocity"),
         default="odometry",
-        help="the motion source: the log's odometry, or laser odometry (scan-to-scan matching; "
-        "for a log whose odometry is absent)",
+        help="the motion source: the log's odometry, laser odometry (scan-to-scan matching; "
+        "for a log whose odometry is absent), or the velocities it reports ([PR] Table 5.3's "
+        "velocity motion model, its default noise)",
+    )
+    loc.add_argument(
+        "--velocity-scale",
+        nargs=2,
+        type=float,
+        metavar=("K_V", "K_W"),
+        help="with --motion velocity: factors bringing the reported v and w to m/s and rad/s "
+        "(log info reports them against a corrected log's poses)",
     )
     loc.add_argument(
         "--global",

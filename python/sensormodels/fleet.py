@@ -35,7 +35,14 @@ from .errors import FileFormatError, InvalidArgumentError, SensorModelsError
 from .fit import FitResult
 from .grid import OccupancyGrid
 from .io.files import atomic
-from .models.beam import BeamParams, beam_fit_result, clean_readings, em_start
+from .models.beam import (
+    SIGMA_LAWS,
+    BeamParams,
+    beam_fit_result,
+    clean_readings,
+    em_start,
+    law_start,
+)
 from .models.likelihood_field import LikelihoodFieldParams, field_em, field_fit_result
 
 #: Readings summed alone before their sums are added exactly: a log cut at multiples of it
@@ -140,6 +147,7 @@ def fit(
     tolerance: float = 1e-9,
     topic: str | None = None,
     start: Any = None,
+    sigma_law: str = "constant",
 ) -> FleetFit:
     """Learn ``model`` (``"beam"`` or ``"likelihood_field"``) for each group of ``logs`` (see
     :func:`fleet_logs` for ``maps``, ``references`` and ``group_by``) on the Dask ``client``'s
@@ -150,8 +158,12 @@ def fit(
     each iteration. ``chunk_readings`` is rounded up to whole blocks; ``topic`` is the bags'
     LaserScan topic. ``start``: the parameters to start from (a ``BeamParams`` or
     ``LikelihoodFieldParams``, or a mapping of group name to one; a group's own max range is
-    kept): a refit as logs arrive, from the last fit."""
+    kept): a refit as logs arrive, from the last fit. ``sigma_law``: the beam model's law of
+    sigma_hit, as :func:`~sensormodels.models.beam.fit_beam_em` takes it."""
     kind = choice("model", model, ("beam", "likelihood_field"))
+    law = choice("sigma_law", sigma_law, SIGMA_LAWS)
+    if kind != "beam" and law != "constant":
+        raise InvalidArgumentError(f"sigma_law: {sigma_law!r} is the beam model's only")
     choice("on_error", on_error, ("fail", "skip"))
     chunk = -(-count("chunk_readings", chunk_readings) // BLOCK) * BLOCK
     _check_options(client, progress, checkpoint, tolerance, topic)
@@ -171,7 +183,7 @@ def fit(
         report = None if progress is None else functools.partial(progress, name)
         save = functools.partial(saved.save, name)
         first = _start(start, name, kind)
-        run = _Run(runner, group, *options, saved.state(name, group), save, report, first)
+        run = _Run(runner, group, *options, saved.state(name, group), save, report, first, law)
         results[name] = fitter(run)
     return FleetFit(
         results,
@@ -432,6 +444,7 @@ class _Run:
     save: Callable[[_State], None]
     report: Callable[[int, float], None] | None
     start: Any = None
+    sigma_law: str = "constant"
 
     @property
     def chunks(self) -> list[Any]:
@@ -456,7 +469,7 @@ def _fit_beam(run: _Run) -> FitResult[BeamParams]:
     """The beam EM of a group (its logs pooled), one iteration a call of the core's EM, each
     from the last: the iterations of one call of it (the same steps, one E-step more each)."""
     source = _BeamSource(run.runner, run.chunks)
-    saved, first = run.state.params, run.start or em_start(run.max_range)
+    saved, first = run.state.params, law_start(run.start or em_start(run.max_range), run.sigma_law)
     params = _core.BeamParams(*saved) if saved else replace(first, max_range=run.max_range).core
     steps = 0 if run.max_iterations == 0 else 1
     while run.state.params is None or not (

@@ -21,7 +21,7 @@ from . import presets
 from ._validation import choice
 from .errors import InvalidArgumentError, SensorModelsError
 from .fit import FitResult
-from .geometry import compose, end_points, wrap_angle
+from .geometry import compose, end_points, relative, wrap_angle
 from .grid import OccupancyGrid
 from .models.beam import BeamParams, fit_beam_em
 from .models.beam_incidence import IncidenceParams, WallNormals
@@ -278,6 +278,24 @@ def update_scans(log: ScanLog) -> np.ndarray:
     """The scans of ``log`` a nav2 filter updates at with nav2's default thresholds: the first
     and the ends of :func:`motion_steps`, by index (a log's stamps can repeat)."""
     return np.concatenate([[0], motion_steps(log)[1]]).astype(int)
+
+
+def fit_velocity_scale(log: ScanLog, max_dt: float = 1.0) -> tuple[float, float]:
+    """The factors (k_v, k_w) that turn the velocities ``log`` reports into m/s and rad/s:
+    the least-squares fit of the reference poses' steps (forward motion, turn) to v dt and
+    w dt over the steps with a velocity control (:meth:`ScanLog.velocity_controls`). A log
+    in SI units gives about (1, 1); the raw FR079 benchmark log's tv is in m/s (0.994) but its
+    rv is not rad/s (479: its turns are 1/479 of what its poses turn)."""
+    reference = require_poses(log)
+    controls = log.velocity_controls(max_dt)[1:]
+    step = relative(reference[:-1], reference[1:])
+    ok = np.isfinite(controls).all(axis=1) & np.isfinite(step).all(axis=1)
+    v, w = controls[ok, 0] * controls[ok, 2], controls[ok, 1] * controls[ok, 2]
+    if not ((v**2).sum() > 0 and (w**2).sum() > 0):
+        raise InvalidArgumentError(f"{log.source}: no moving steps with velocities to fit")
+    k_v = float((v * step[ok, 0]).sum() / (v**2).sum())
+    k_w = float((w * step[ok, 2]).sum() / (w**2).sum())
+    return k_v, k_w
 
 
 def fit_motion(

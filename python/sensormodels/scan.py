@@ -178,6 +178,10 @@ class ScanLog:
     odometry_start, odometry_end : (M, 3) float64 or None
         The raw odometry readings [PR] Table 5.6 takes as u_t = (x̄_{t-1}, x̄_t) for the motion
         from scan t-1 to scan t; row 0 is NaN (no motion before the first scan).
+    velocities : (M, 2) float64 or None
+        The velocities (v m/s, w rad/s) the odometry reported at each scan (its last reading
+        before the scan: CARMEN's ODOM tv, rv), for the velocity motion model
+        (:meth:`velocity_controls`); NaN where none was reported.
     sensor_pose : (3,) float64
         The laser's mounting pose on the robot.
     pose_kind : {"corrected", "tracked", "odometry", None}
@@ -198,6 +202,7 @@ class ScanLog:
     poses: np.ndarray | None = None
     odometry_start: np.ndarray | None = None
     odometry_end: np.ndarray | None = None
+    velocities: np.ndarray | None = None
     sensor_pose: np.ndarray = field(default_factory=lambda: np.zeros(3))
     pose_kind: str | None = None
     source: str = ""
@@ -205,7 +210,7 @@ class ScanLog:
     notes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        for name in ("ranges", "stamps", "poses", "odometry_start", "odometry_end"):
+        for name in ("ranges", "stamps", "poses", "odometry_start", "odometry_end", "velocities"):
             value = getattr(self, name)
             # Float arrays stay as they are (a reader's float32 ranges are not copied).
             floats = isinstance(value, np.ndarray) and value.dtype.kind == "f"
@@ -222,6 +227,7 @@ class ScanLog:
             ("poses", 3),
             ("odometry_start", 3),
             ("odometry_end", 3),
+            ("velocities", 2),
         ):
             value = getattr(self, name)
             if value is None:
@@ -280,6 +286,29 @@ class ScanLog:
             motion[ok] = relative(self.odometry_start[ok], self.odometry_end[ok])
         return motion
 
+    def velocity_controls(self, max_dt: float = 1.0) -> np.ndarray:
+        """(M, 3) controls (v, w, dt) of the velocity motion model ([PR] Table 5.3) into each
+        scan: the mean of the velocities reported at scan t-1 and at scan t, held for the
+        time between their stamps. Row 0, and rows whose dt is not in (0, ``max_dt``] s
+        (a log's stamps can repeat or jump) or whose velocities are missing, are NaN."""
+        if self.velocities is None:
+            raise InvalidArgumentError(f"{self.source}: this log reports no velocities")
+        out = np.full((len(self), 3), np.nan)
+        dt = np.diff(self.stamps)
+        ok = (dt > 0) & (dt <= max_dt) & np.isfinite(self.velocities).all(axis=1)[1:]
+        ok &= np.isfinite(self.velocities).all(axis=1)[:-1]
+        mean = (self.velocities[1:] + self.velocities[:-1]) / 2
+        out[1:][ok] = np.column_stack([mean[ok], dt[ok]])
+        return out
+
+    def velocity_status(self) -> str:
+        """``"present"``, or ``"absent"`` where the log reports no velocities or only zeros
+        (the corrected CARMEN logs write tv = rv = 0 on every ODOM)."""
+        v = self.velocities
+        if v is None or not np.isfinite(v).any() or not (np.abs(v[np.isfinite(v)]) > 0).any():
+            return "absent"
+        return "present"
+
     def odometry_status(self) -> str:
         """``"present"``, or ``"absent"`` where the log has no odometry or its odometry never
         moves: 90 % or more of the motions into the scans zero (1e-9) while the reference
@@ -323,6 +352,7 @@ class ScanLog:
             poses=take(self.poses),
             odometry_start=take(self.odometry_start),
             odometry_end=take(self.odometry_end),
+            velocities=take(self.velocities),
         )
 
 

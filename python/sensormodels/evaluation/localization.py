@@ -18,6 +18,7 @@ from ..io.amcl import AmclSettings, read_amcl
 from ..learning import require_poses
 from ..localization import KLDSampling, MonteCarloLocalization, Relocalization
 from ..matching import refined, refiner
+from ..models.motion_velocity import VelocityMotionModel
 from ..scan import ScanLog
 
 
@@ -65,6 +66,7 @@ def run_localization(
     recovery: tuple[float, float] | None = None,
     min_ess: float | None = None,
     relocalize: Relocalization | None = None,
+    velocity: VelocityMotionModel | None = None,
 ) -> tuple[dict[str, Any], np.ndarray]:
     """Localize along ``log`` on ``grid`` from its raw odometry, scored against its reference
     poses (which the filter never sees): converged = within 0.2 m and 0.1 rad of the reference
@@ -74,12 +76,16 @@ def run_localization(
     preset's likelihood field) give the laser model, the odometry
     noise, the beams and the tempering. ``refine`` reports each estimate refined by
     :func:`~sensormodels.matching.refiner` (the particles are left as they are).
-    ``on_step(k, mcl, estimate)`` is called after each scan (for animations). Returns the
+    ``on_step(k, mcl, estimate)`` is called after each scan (for animations). ``velocity``
+    (a :class:`~sensormodels.VelocityMotionModel`) drives the filter by the velocities the
+    log reports instead ([PR] Table 5.3 on :meth:`ScanLog.velocity_controls`). Returns the
     scores and the (M, 3) estimates."""
     reference = require_poses(log)
-    if log.odometry_end is None:
+    if velocity is None and log.odometry_end is None:
         raise InvalidArgumentError(f"{log.source}: no odometry to drive the filter")
-    motion = log.odometry_motion()
+    if velocity is not None and log.velocity_status() == "absent":
+        raise InvalidArgumentError(f"{log.source}: no velocities to drive the filter")
+    motion = log.odometry_motion() if velocity is None else log.velocity_controls()
     settings = settings or read_amcl("sensormodels-defaults", log.range_max)
     sensor = settings.laser.bind(grid)
     x, y = grid.extent[:2], grid.extent[2:]
@@ -92,7 +98,7 @@ def run_localization(
     mcl = MonteCarloLocalization(
         grid,
         sensor,
-        settings.motion,
+        settings.motion if velocity is None else velocity,
         particles,
         sensor_pose=log.sensor_pose,
         max_beams=settings.max_beams,

@@ -120,8 +120,9 @@ def _laser(
         z_small = doc.get("z_small", presets.Z_SMALL)
         z_small = None if z_small is None else _as_number(z_small, "z_small", source)
         notes = _scaled(BEAM_KEYS[:4], w[:4], source)
+        slope = _as_number(doc.get("sigma_hit_slope", 0.0), "sigma_hit_slope", source)
         beam = BeamParams(
-            w[0], w[1], w[2], w[3], w[4], w[5], max_range, z_small, normalize=bool(notes)
+            w[0], w[1], w[2], w[3], w[4], w[5], max_range, z_small, slope, normalize=bool(notes)
         )
         return beam, notes
     z_hit, z_rand, sigma, distance = (_number(doc, k, source) for k in FIELD_KEYS)
@@ -231,6 +232,12 @@ def amcl_parameters(
     if style not in STYLES:
         raise InvalidArgumentError(f"style: {style!r}; expected one of {', '.join(STYLES)}")
     laser = settings.laser
+    slope = laser.sigma_hit_slope if isinstance(laser, BeamParams) else 0.0
+    if style != "flat" and nav2_laser is None and slope > 0:
+        raise InvalidArgumentError(
+            f"settings: a sigma_hit_slope of {slope:g} has no {style} name (nav2's beam model has "
+            "one sigma_hit): translate it (sensormodels.nav2.translate) or write the flat file"
+        )
     doc: dict[str, Any] = {"laser_model_type": settings.laser_model_type}
     if nav2_laser is not None and style != "flat":
         doc = nav2_laser.document()
@@ -247,6 +254,7 @@ def amcl_parameters(
         doc["max_beams"] = int(settings.max_beams or 0)
         if isinstance(laser, BeamParams):
             doc["z_small"] = laser.z_small
+            doc["sigma_hit_slope"] = float(laser.sigma_hit_slope)
         return doc | {"tempering": float(settings.tempering)}
     # nav2 and ROS 1 have no "every beam": max_beams is a count (leave theirs in place).
     if settings.max_beams is not None:

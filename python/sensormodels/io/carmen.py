@@ -9,7 +9,8 @@ Record layouts (CARMEN's logger):
 - ``ROBOTLASER1 type start_angle fov resolution max_range accuracy remission_mode n r1 .. rn
   m e1 .. em laser_x laser_y laser_theta robot_x robot_y robot_theta tv rv forward_safety
   side_safety turn_axis ipc_timestamp hostname logger_timestamp``.
-- ``ODOM x y theta tv rv accel ipc_timestamp hostname logger_timestamp``.
+- ``ODOM x y theta tv rv accel ipc_timestamp hostname logger_timestamp``: the velocities tv, rv
+  are read too (``ScanLog.velocities``; the corrected logs write 0 there).
 - ``PARAM name value ...``: ``robot_frontlaser_offset`` / ``robot_rearlaser_offset`` give the
   laser's forward offset on the robot (a FLASER's pose fields already include it).
 
@@ -180,16 +181,19 @@ def jittered_codes(ranges: np.ndarray, code: float) -> list[float]:
 
 class _Records:
     """The records of a log as they are read: laser scans by kind with the odometry (start,
-    end) of each, PARAMs, and counts of what is skipped. An ``ODOM`` equal to the pose of the
+    end) of each and the velocities (tv, rv) of the last ODOM before it, PARAMs, and counts of
+    what is skipped. An ``ODOM`` equal to the pose of the
     laser record just before it re-anchors that laser's odometry (the corrected logs)."""
 
     def __init__(self) -> None:
         self.lasers: dict[str, list[_Laser]] = {m: [] for m in LASER_MESSAGES}
-        self.odom: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {m: [] for m in LASER_MESSAGES}
+        # Per laser record: its odometry (start, end) and the velocities last reported.
+        self.odom: dict[str, list[tuple[np.ndarray, ...]]] = {m: [] for m in LASER_MESSAGES}
         self.anchor: dict[str, np.ndarray] = {}
         self.params: dict[str, str] = {}
         self.skipped: Counter[str] = Counter()
         self.last_odom = np.full(3, np.nan)
+        self.last_velocity = np.full(2, np.nan)  # ODOM's tv, rv
         self.anchors = 0
         self.after_laser: tuple[str, np.ndarray] | None = None  # the laser just read, its pose
 
@@ -198,17 +202,21 @@ class _Records:
         kind = f[0]
         if kind == "ODOM":
             _need(path, number, f, 8, "")
-            self.last_odom = _floats(path, number, f[1:8], kind)[:3]
+            values = _floats(path, number, f[1:8], kind)
+            self.last_odom = values[:3]
             after = self.after_laser
             if after is not None and np.array_equal(self.last_odom, after[1]):
                 self.anchor[after[0]] = self.last_odom  # re-anchored at the corrected pose
                 self.anchors += 1
+            else:  # an anchor repeats the pose, not a reading of the velocities
+                self.last_velocity = values[3:5]
             self.after_laser = None
         elif kind in LASER_MESSAGES:
             parse = _parse_flaser if kind in ("FLASER", "RLASER") else _parse_robotlaser
             record = parse(path, number, f)
             self.lasers[kind].append(record)
-            self.odom[kind].append((self.anchor.get(kind, np.full(3, np.nan)), self.last_odom))
+            start = self.anchor.get(kind, np.full(3, np.nan))
+            self.odom[kind].append((start, self.last_odom, self.last_velocity))
             self.anchor[kind] = self.last_odom  # replaced if an anchoring ODOM follows
             self.after_laser = (kind, record.pose)
         elif kind == "PARAM":
@@ -282,7 +290,7 @@ def _assemble(
     path: Path,
     message: str,
     records: list[_Laser],
-    odom: list[tuple[np.ndarray, np.ndarray]],
+    odom: list[tuple[np.ndarray, ...]],
     params: dict[str, str],
     skipped: dict[str, int],
     anchors: int,
@@ -318,6 +326,7 @@ def _assemble(
             poses=np.stack([r.pose for r in records]),
             odometry_start=np.stack([o[0] for o in odom]),
             odometry_end=np.stack([o[1] for o in odom]),
+            velocities=np.stack([o[2] for o in odom]),
             sensor_pose=mount,
             pose_kind="corrected" if anchors and anchors >= len(records) // 2 else "odometry",
             source=str(path),

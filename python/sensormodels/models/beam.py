@@ -320,7 +320,7 @@ def fit_beam_em(
     else:
         logs = [clean_readings(z, z_exp, max_range)]  # type: ignore[arg-type]
     r = max(log[2] for log in logs)
-    model = _law_start(start or em_start(r, z_small), choice("sigma_law", sigma_law, SIGMA_LAWS))
+    model = law_start(start or em_start(r, z_small), choice("sigma_law", sigma_law, SIGMA_LAWS))
     if model.max_range != r or model.z_small != z_small:
         raise InvalidArgumentError(
             f"start: max_range {model.max_range} and z_small {model.z_small} must be the fit's "
@@ -348,7 +348,7 @@ SIGMA_LAWS = ("constant", "linear")
 SLOPE_START = 0.005
 
 
-def _law_start(start: BeamParams, law: str) -> BeamParams:
+def law_start(start: BeamParams, law: str) -> BeamParams:
     """The EM's start for ``law``: the core learns the slope of a start that has one."""
     if law == "constant" and start.sigma_hit_slope > 0:
         raise InvalidArgumentError(
