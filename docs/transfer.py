@@ -30,6 +30,7 @@ from sensormodels.evaluation.held_out import held_out_split, mean_log_likelihood
 from sensormodels.io.amcl import read_amcl
 from sensormodels.mapping import build_map
 from sensormodels.models.beam import fit_beam_em
+from sensormodels.models.likelihood_field import distance_log_likelihood
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _logs import ROOT, machine
@@ -56,6 +57,41 @@ def split(path: Path) -> dict:
         "fit": learning.beam_data(log, grid, fit_scans),
         "score": learning.beam_data(log, grid, score_scans),
     }
+
+
+def field_laws(logs: dict) -> list:
+    """Per log: the likelihood field's held-out score (its distances' mixture) with one sigma
+    and with the range law, each learned on the fit scans, and the law chosen there."""
+    rows = []
+    for target, d in logs.items():
+        log, grid, scans = d["log"], d["grid"], held_out_split(len(d["log"]))[2]
+        dist, z = (
+            learning.end_point_distances(log, grid, scans),
+            learning.end_point_ranges(log, scans),
+        )
+        scores = {}
+        for law in ("constant", "linear"):
+            params = learning.fit_field(log, grid, d["fit_scans"], law).params
+            scores[law] = distance_log_likelihood(params, dist, z)
+            scores[f"{law} params"] = params
+        scores["chosen"] = learning.select_field_law(log, grid, d["fit_scans"])[0]
+        rows.append((target, scores))
+    return rows
+
+
+def field_table(rows: list) -> list[str]:
+    lines = [
+        "| scored on | one sigma_hit | range law | gain | chosen on the fit scans | law |",
+        "|---|---|---|---|---|---|",
+    ]
+    for target, s in rows:
+        p = s["linear params"]
+        lines.append(
+            f"| {target} | {s['constant']:.4f} | {s['linear']:.4f} | "
+            f"{s['linear'] - s['constant']:+.4f} | {s['chosen']} | "
+            f"{100 * p.sigma_hit:.2f} cm + {1000 * p.sigma_hit_slope:.1f} mm/m |"
+        )
+    return lines
 
 
 def richer(logs: dict) -> list:
@@ -104,7 +140,7 @@ def main() -> None:
         for key in ("nav2-defaults", "ros1-defaults"):
             scores[key] = mean_log_likelihood(read_amcl(key, d["range"], "beam").laser, d["score"])
         rows.append((target, len(d["score"]), (pooled, alike), scores))
-    write(rows, richer(logs), list(logs), time.perf_counter() - start)
+    write(rows, (richer(logs), field_laws(logs)), list(logs), time.perf_counter() - start)
 
 
 #: The columns after the per-log models: the two pools and the AMCL defaults.
@@ -194,7 +230,8 @@ def richer_table(rows: list) -> list[str]:
     ]
 
 
-def write(rows: list, rich: list, names: list[str], seconds: float) -> None:
+def write(rows: list, richer_rows: tuple, names: list[str], seconds: float) -> None:
+    rich, fields = richer_rows
     m = machine()
     lines = [
         "# The beam model on logs it was not learned on",
@@ -216,6 +253,15 @@ def write(rows: list, rich: list, names: list[str], seconds: float) -> None:
         "scan, scored on the rest).",
         "",
         *richer_table(rich),
+        "",
+        "## The likelihood field's range law",
+        "",
+        "Mean log-likelihood an end point of each log's held-out scans under the distance "
+        "mixture the field's EM fits (`models.likelihood_field.distance_log_likelihood`), one "
+        "sigma_hit against sigma_hit + sigma_hit_slope z (z the reading), each learned on the "
+        "fit scans; chosen: `learning.select_field_law` on the fit scans alone.",
+        "",
+        *field_table(fields),
         "",
         "The pooled models (each from the three logs other than the one scored):",
         "",

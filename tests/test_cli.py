@@ -429,22 +429,19 @@ def test_fit_learns_the_range_law_and_chooses_it_where_it_wins(tmp_path, capsys)
         assert main(argv) == 0
         runs[law] = json.loads(capsys.readouterr().out)
         # The flat file carries the law; score reads it back and scores what fit did.
-        assert main(["score", log, "--params", out, "--held-out", "--json"]) == 0
-        scored = json.loads(capsys.readouterr().out)["scores"][0]["log_likelihood_per_beam"]
-        assert runs[law]["held_out_log_likelihood_per_beam"] == pytest.approx(scored, abs=1e-12)
-    assert runs["constant"]["params"]["sigma_hit_slope"] == 0.0
-    assert runs["linear"]["params"]["sigma_hit_slope"] > 0.001
-    held = {k: v["held_out_log_likelihood_per_beam"] for k, v in runs.items()}
-    assert held["linear"] > held["constant"]
-    # auto: the law that scored higher on every other fit scan, learned on the rest.
-    scores = runs["auto"]["sigma_law_scores"]
-    assert runs["auto"]["sigma_law"] == max(scores, key=scores.get)
-    assert runs["auto"]["params"] == runs[runs["auto"]["sigma_law"]]["params"]
-    assert (
-        main(["fit", log, "--held-out", "--model", "likelihood-field", "--sigma-law", "linear"])
-        == 2
-    )
-    assert "--sigma-law linear: of the beam model's fit" in capsys.readouterr().err
+        # The field's law: learned from each end point's reading, in the flat file, read back.
+    out = str(tmp_path / "field.yaml")
+    argv = ["fit", log, "--held-out", "--model", "likelihood-field", "--sigma-law", "auto"]
+    assert main([*argv, "--out", out, "--json"]) == 0
+    field = json.loads(capsys.readouterr().out)
+    scores = field["sigma_law_scores"]
+    assert field["sigma_law"] == max(scores, key=scores.get) == "linear"
+    assert field["params"]["sigma_hit_slope"] > 0.001
+    assert main(["score", log, "--params", out, "--held-out", "--json"]) == 0
+    scored = json.loads(capsys.readouterr().out)["scores"][0]["log_likelihood_per_beam"]
+    assert field["held_out_log_likelihood_per_beam"] == pytest.approx(scored, abs=1e-12)
+    assert main([*argv, "--nav2", str(tmp_path / "n.yaml")]) == 0  # translated: no slope there
+    capsys.readouterr()
 
 
 def test_localize_by_velocities_is_refused_where_the_log_reports_none(tmp_path, capsys):

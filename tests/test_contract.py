@@ -122,6 +122,21 @@ def field_per_beam(model: sm.LikelihoodFieldModel, scan, poses) -> np.ndarray:
     return out.reshape(len(poses), -1)
 
 
+def field_law_per_beam(model: sm.LikelihoodFieldModel, scan, poses) -> np.ndarray:
+    """The range law the long way: each end point's cell distance (max_distance off the map)
+    and the Gaussian of sigma_hit + slope z at it, beside the uniform."""
+    p = model.params
+    keep = (scan.classify() == sm.BeamClass.VALID) & (scan.ranges < p.max_range)
+    points = sm.end_points(scan.ranges[keep], scan.angles[keep], poses)
+    cells = np.floor(model.grid.world_to_cell(points.reshape(-1, 2))).astype(int)
+    d = np.full(len(cells), p.max_distance)
+    on = model.grid.contains(cells)
+    d[on] = model.distance[cells[on, 1], cells[on, 0]]
+    sigma = np.tile(p.sigma_hit + p.sigma_hit_slope * scan.ranges[keep], len(poses))
+    gauss = np.exp(-0.5 * (d / sigma) ** 2) / (sigma * np.sqrt(2 * np.pi))
+    return np.log(p.z_hit * gauss + p.z_rand / p.max_range).reshape(len(poses), -1)
+
+
 RING = sm.SonarRing.uniform(12, radius=0.1, max_range=6.0, min_range=0.05)
 SONAR = sm.SonarBeamParams(sm.BeamParams(0.8, 0.1, 0.05, 0.05, 0.05, 0.8, 6.0), np.radians(15))
 IR = sm.IrParams(gain=0.04, sigma=0.01, min_range=0.04, max_range=0.8)
@@ -324,6 +339,7 @@ INCIDENCE = sm.IncidenceParams(
     dataclasses.replace(BEAM, sigma_hit=0.2),
 )
 FIELD = sm.LikelihoodFieldParams(0.85, 0.15, 0.08, 6.0, max_distance=1.0)
+FIELD_LAW = dataclasses.replace(FIELD, sigma_hit=0.04, sigma_hit_slope=0.02)
 
 #: Every measurement model of the project. Add new ones here.
 MEASUREMENT_MODELS = [
@@ -345,6 +361,11 @@ MEASUREMENT_MODELS = [
     MeasurementCase("beam per incidence bin", lambda g: INCIDENCE.bind(g), incidence_per_beam),
     MeasurementCase(
         "likelihood field", lambda g: sm.LikelihoodFieldModel(g, FIELD), field_per_beam
+    ),
+    MeasurementCase(
+        "likelihood field, range law",
+        lambda g: sm.LikelihoodFieldModel(g, FIELD_LAW),
+        field_law_per_beam,
     ),
     MeasurementCase(
         "sonar beam, exact cone",
@@ -569,6 +590,17 @@ def compass_cdf(p: sm.CompassParams, phi: np.ndarray, heading: float) -> np.ndar
     return np.interp(phi, grid, cum / cum[-1])
 
 
+def field_law_draw(p: sm.LikelihoodFieldParams, n: int, rng: np.random.Generator):
+    """The range law's distances: each reading's half-normal of sigma_hit + slope z."""
+    z = rng.uniform(0.3, p.max_range - 0.3, n)
+    sigma = p.sigma_hit + p.sigma_hit_slope * z
+    hit = np.abs(rng.normal(0, 1, n)) * sigma
+    while (far := hit >= p.max_distance).any():  # truncated at max_distance
+        hit[far] = np.abs(rng.normal(0, 1, int(far.sum()))) * sigma[far]
+    rand = rng.uniform(0, p.max_distance, n)
+    return np.where(rng.uniform(size=n) < p.z_hit, hit, rand), z
+
+
 def ir_draw(p: sm.IrParams, n: int, rng: np.random.Generator):
     d = rng.uniform(p.min_range, p.max_range, n)
     return p.sample(d, rng), d
@@ -624,6 +656,18 @@ DENSITIES = [
         ("z_hit", "z_rand", "sigma_hit"),
         why="[PR] Table 6.3 is not a density of the reading (it says so); its fit is of the "
         "distances' mixture, which the library does not sample",
+    ),
+    DensityCase(
+        "likelihood field end-point distances, range law",
+        FIELD_LAW,
+        field_law_draw,
+        lambda d, z, p: (
+            sm.LikelihoodFieldParams.fit(
+                d, p.max_range, p.max_distance, ranges=z, sigma_law="linear"
+            ).params
+        ),
+        ("z_hit", "z_rand", "sigma_hit", "sigma_hit_slope"),
+        why="as the constant field: the mixture of the distances is fitted, not sampled",
     ),
     DensityCase(
         "compass heading, von Mises with outliers",

@@ -152,7 +152,13 @@ def field_em_expectation(
 @final
 class FieldParams:
     def __new__(
-        cls, z_hit: float, z_rand: float, sigma_hit: float, max_range: float, max_distance: float
+        cls,
+        z_hit: float,
+        z_rand: float,
+        sigma_hit: float,
+        max_range: float,
+        max_distance: float,
+        sigma_hit_slope: float = 0.0,
     ) -> FieldParams: ...
 
 @final

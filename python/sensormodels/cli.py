@@ -161,7 +161,13 @@ def _fit(
     sigma_hit by ``sigma_law``; the counts to report, and the beam model's readings with their
     z* (one log's; None for the field or a pool). ``stage(text)`` is told what runs next (the
     progress display)."""
-    from .learning import beam_data, end_point_distances, select_beam_model
+    from .learning import (
+        beam_data,
+        end_point_distances,
+        end_point_ranges,
+        select_beam_model,
+        select_field_law,
+    )
     from .models import BeamParams, LikelihoodFieldParams
     from .models.beam import fit_beam_em
 
@@ -191,9 +197,14 @@ def _fit(
         return beam, extra, datas[0] if len(datas) == 1 else None
     d = np.concatenate(distances)
     stage(f"EM on {d.size} end points")
+    extra: dict[str, Any] = {}
+    if sigma_law == "auto":
+        sigma_law, extra["sigma_law_scores"] = select_field_law(logs[0], grids[0], scans[0])
+    z = np.concatenate([end_point_ranges(x, s) for x, s in zip(logs, scans, strict=True)])
     floor = min(g.resolution for g in grids) / 2
-    field = LikelihoodFieldParams.fit(d, max(x.range_max for x in logs), min_sigma=floor)
-    return field, {"beams": int(d.size)}, None
+    top = max(x.range_max for x in logs)
+    field = LikelihoodFieldParams.fit(d, top, ranges=z, sigma_law=sigma_law, min_sigma=floor)
+    return field, extra | {"sigma_law": sigma_law, "beams": int(d.size)}, None
 
 
 #: A log lies in a map where at least this share of its end points is within 0.5 m of a wall:
@@ -250,8 +261,6 @@ def cmd_fit(args: argparse.Namespace) -> int:
         option = "--nav2" if args.nav2 else "--ros1" if args.ros1 else "--plot"
         option = "--sigma-law auto" if args.sigma_law == "auto" else option
         raise InvalidArgumentError(f"{option}: of one log's fit (this fit pools {len(args.log)})")
-    if kind != "beam" and args.sigma_law != "constant":
-        raise InvalidArgumentError(f"--sigma-law {args.sigma_law}: of the beam model's fit")
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task(f"reading {', '.join(args.log)}", total=None)
         logs = read_logs_of(args)
@@ -603,9 +612,9 @@ def _add_fit(sub: Any) -> None:
         "--sigma-law",
         choices=("constant", "linear", "auto"),
         default="constant",
-        help="the beam model's sigma_hit: constant ([PR]), linear in z* (sigma_hit + "
-        "sigma_hit_slope z*), or auto: the one that scores higher on every other fit scan when "
-        "learned on the rest (one log)",
+        help="sigma_hit: constant ([PR]), linear in the range (sigma_hit + sigma_hit_slope z*, "
+        "the field's in the reading z), or auto: the one that scores higher on every other fit "
+        "scan when learned on the rest (one log)",
     )
     fit.add_argument("--out", help="write the parameters (this project's yaml, full precision)")
     fit.add_argument("--nav2", help="write a nav2_amcl parameters file (with laser_model_type)")

@@ -25,7 +25,7 @@ from .geometry import compose, end_points, relative, wrap_angle
 from .grid import OccupancyGrid
 from .models.beam import BeamParams, fit_beam_em
 from .models.beam_incidence import IncidenceParams, WallNormals
-from .models.likelihood_field import LikelihoodFieldParams
+from .models.likelihood_field import LikelihoodFieldParams, distance_log_likelihood
 from .models.motion_odometry import OdometryMotionModel
 from .raycast import RayCaster, distance_transform
 from .scan import BeamClass, ScanLog, classify
@@ -162,9 +162,7 @@ def end_point_distances(
     occupied cell of ``grid``, the cell's value as the likelihood field looks it up; end points
     off the map count as ``max_distance``. For :meth:`LikelihoodFieldParams.fit`."""
     poses = require_poses(log)
-    idx = np.arange(len(log)) if scans is None else np.asarray(scans, dtype=int)
-    z = log.ranges[idx]
-    keep = classify(z, log.range_min, log.range_max) == BeamClass.VALID
+    idx, z, keep = _end_point_readings(log, scans)
     pts = end_points(np.where(keep, z, 0.0), log.angles, poses[idx], log.sensor_pose)[keep]
     d = distance_transform(grid, unknown="free", max_distance=max_distance).astype(np.float64)
     cells = grid.world_to_cell(pts)
@@ -233,6 +231,55 @@ def select_beam_model(
     return Selection(best, fit_candidate(best, beam_data(log, grid, idx), grid, log), scores)
 
 
+def _end_point_readings(
+    log: ScanLog, scans: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The scans' indices, their readings (S, K) and which are valid, non-max: the readings
+    the likelihood field scores."""
+    idx = np.arange(len(log)) if scans is None else np.asarray(scans, dtype=int)
+    z = log.ranges[idx]
+    return idx, z, classify(z, log.range_min, log.range_max) == BeamClass.VALID
+
+
+def end_point_ranges(log: ScanLog, scans: np.ndarray | None = None) -> np.ndarray:
+    """The readings of :func:`end_point_distances`' end points, in its order (for the field's
+    range law)."""
+    _, z, keep = _end_point_readings(log, scans)
+    return np.asarray(z[keep], dtype=float)
+
+
+def fit_field(
+    log: ScanLog,
+    grid: OccupancyGrid,
+    scans: np.ndarray | None = None,
+    sigma_law: str = "constant",
+) -> FitResult[LikelihoodFieldParams]:
+    """Table 6.3's field learned from ``scans`` of ``log`` at its reference poses (its
+    end-point distances, sigma_hit held at least half a cell: poses matched to the map put
+    most end points at distance 0, where the unbounded fit collapses), with ``sigma_law``."""
+    d = end_point_distances(log, grid, scans)
+    z = end_point_ranges(log, scans) if sigma_law == "linear" else None
+    floor = grid.resolution / 2
+    return LikelihoodFieldParams.fit(
+        d, log.range_max, ranges=z, sigma_law=sigma_law, min_sigma=floor
+    )
+
+
+def select_field_law(
+    log: ScanLog, grid: OccupancyGrid, scans: np.ndarray | None = None
+) -> tuple[str, dict[str, float]]:
+    """The field's law that scores higher (:func:`distance_log_likelihood`) on every other
+    scan of ``scans`` when learned on the rest, and each law's score."""
+    idx = np.arange(len(log)) if scans is None else np.asarray(scans, dtype=int)
+    learn, check = idx[0::2], idx[1::2]
+    d, z = end_point_distances(log, grid, check), end_point_ranges(log, check)
+    scores = {}
+    for law in ("constant", "linear"):
+        params = fit_field(log, grid, learn, law).params
+        scores[law] = distance_log_likelihood(params, d, z)
+    return max(scores, key=scores.__getitem__), scores
+
+
 def fit_laser(
     log: ScanLog, grid: OccupancyGrid, kind: str, scans: np.ndarray | None = None
 ) -> FitResult[Any]:
@@ -244,8 +291,7 @@ def fit_laser(
     if kind == "beam":
         data = beam_data(log, grid, scans)
         return BeamParams.fit(data.z, data.z_exp, log.range_max)
-    distances = end_point_distances(log, grid, scans)
-    return LikelihoodFieldParams.fit(distances, log.range_max, min_sigma=grid.resolution / 2)
+    return fit_field(log, grid, scans)
 
 
 def motion_steps(

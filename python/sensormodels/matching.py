@@ -70,6 +70,7 @@ class ScanMatcher:
             raise InvalidArgumentError(
                 f"model: expected a LikelihoodFieldModel, got {type(model).__name__}"
             )
+        model.require_constant("ScanMatcher")
         self.model = model
         self._core = _core.ScanMatcher(model._core, int(depth))
 
@@ -156,6 +157,21 @@ def _joins(a: np.ndarray, b: np.ndarray, gap: np.ndarray, step: float) -> np.nda
     return a[segment] + t[:, None] * (b - a)[segment]
 
 
+#: Scan-to-scan matching's reach (m): readings beyond it are left out. Far end points are few
+#: (on the project's logs under 1 % beyond 20 m; 3 % on ACES, a 50 m laser) and each costs grid
+#: cells in proportion to its range squared: without a reach a 50 m laser's local grid held up
+#: to 6.2 M cells (1.2 s a pair) against Intel's 0.3 M. At 20 m the median and p95 errors on
+#: the four logs are those without a reach (within 0.3 mm and 3 mm); at 10-15 m the p95 grows
+#: on ACES and CSAIL (benchmarks/results/long_range.md).
+MATCH_RANGE = 20.0
+
+
+def within(scan: LaserScan, reach: float) -> LaserScan:
+    """``scan`` with its readings at ``reach`` or beyond read as max-range readings (its
+    range_max lowered to it), which matching and the field skip."""
+    return replace(scan, range_max=min(scan.range_max, reach))
+
+
 def match_scans(
     reference: LaserScan,
     scan: LaserScan,
@@ -165,10 +181,15 @@ def match_scans(
     sigma_hit: float = 0.03,
     linear: float = 0.3,
     angular: float = np.radians(15),
+    max_range: float | None = MATCH_RANGE,
 ) -> MatchResult:
     """Scan-to-scan: the pose of ``scan``'s robot frame in ``reference``'s, from a likelihood
     field on the reference's end points (:func:`local_grid`, sigma_hit ``sigma_hit``), searched
-    around ``guess`` (for instance the odometry's relative motion)."""
+    around ``guess`` (for instance the odometry's relative motion). Readings of either scan at
+    ``max_range`` or beyond are left out (None: every reading), so that the local grid and the
+    work of a pair do not grow with the laser's range (:data:`MATCH_RANGE`)."""
+    if max_range is not None:
+        reference, scan = (within(s, positive("max_range", max_range)) for s in (reference, scan))
     grid = local_grid(reference, sensor_pose, resolution, margin=max(1.0, 2 * linear))
     params = LikelihoodFieldParams(
         0.95, 0.05, sigma_hit, max(reference.range_max, scan.range_max), 0.5

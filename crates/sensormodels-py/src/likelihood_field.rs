@@ -19,6 +19,7 @@ pub struct Params {
 #[pymethods]
 impl Params {
     #[new]
+    #[pyo3(signature = (z_hit, z_rand, sigma_hit, max_range, max_distance, sigma_hit_slope=0.0))]
     fn new(
         py: Python<'_>,
         z_hit: f64,
@@ -26,11 +27,13 @@ impl Params {
         sigma_hit: f64,
         max_range: f64,
         max_distance: f64,
+        sigma_hit_slope: f64,
     ) -> PyResult<Self> {
         let inner = FieldParams {
             z_hit,
             z_rand,
             sigma_hit,
+            sigma_hit_slope,
             max_range,
             max_distance,
         };

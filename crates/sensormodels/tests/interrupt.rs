@@ -73,6 +73,7 @@ fn field() -> LikelihoodField {
         z_hit: 0.9,
         z_rand: 0.1,
         sigma_hit: 0.1,
+        sigma_hit_slope: 0.0,
         max_range: 5.0,
         max_distance: 1.0,
     };

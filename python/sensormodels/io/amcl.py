@@ -127,7 +127,10 @@ def _laser(
         return beam, notes
     z_hit, z_rand, sigma, distance = (_number(doc, k, source) for k in FIELD_KEYS)
     notes = _scaled(FIELD_KEYS[:2], [z_hit, z_rand], source)
-    field = LikelihoodFieldParams(z_hit, z_rand, sigma, max_range, distance, normalize=bool(notes))
+    slope = _as_number(doc.get("sigma_hit_slope", 0.0), "sigma_hit_slope", source)
+    field = LikelihoodFieldParams(
+        z_hit, z_rand, sigma, max_range, distance, slope, normalize=bool(notes)
+    )
     return field, notes
 
 
@@ -232,11 +235,11 @@ def amcl_parameters(
     if style not in STYLES:
         raise InvalidArgumentError(f"style: {style!r}; expected one of {', '.join(STYLES)}")
     laser = settings.laser
-    slope = laser.sigma_hit_slope if isinstance(laser, BeamParams) else 0.0
+    slope = laser.sigma_hit_slope
     if style != "flat" and nav2_laser is None and slope > 0:
         raise InvalidArgumentError(
-            f"settings: a sigma_hit_slope of {slope:g} has no {style} name (nav2's beam model has "
-            "one sigma_hit): translate it (sensormodels.nav2.translate) or write the flat file"
+            f"settings: a sigma_hit_slope of {slope:g} has no {style} name (nav2's laser models "
+            "have one sigma_hit): translate it (sensormodels.nav2.translate) or write the flat file"
         )
     doc: dict[str, Any] = {"laser_model_type": settings.laser_model_type}
     if nav2_laser is not None and style != "flat":
@@ -254,7 +257,7 @@ def amcl_parameters(
         doc["max_beams"] = int(settings.max_beams or 0)
         if isinstance(laser, BeamParams):
             doc["z_small"] = laser.z_small
-            doc["sigma_hit_slope"] = float(laser.sigma_hit_slope)
+        doc["sigma_hit_slope"] = float(laser.sigma_hit_slope)
         return doc | {"tempering": float(settings.tempering)}
     # nav2 and ROS 1 have no "every beam": max_beams is a count (leave theirs in place).
     if settings.max_beams is not None:

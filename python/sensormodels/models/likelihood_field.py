@@ -16,6 +16,13 @@ in unknown cells by the field (unknown is free space), ``"uniform"`` by 1 / z_ma
 ``model_unknown_space``); ``off_map="far"`` scores end points off the map by the field at
 ``max_distance`` (as nav2_amcl), ``"uniform"`` by 1 / z_max. Like [PR], the field is not a
 normalised density of the reading: compare scores under one model, not across models.
+
+The range law, as the beam model's: sigma = sigma_hit + sigma_hit_slope z, z the beam's own
+reading (the end point's error grows with range; on the project's four logs the law scores
+0.006-0.022 nats an end point above one sigma on held-out scans). Deviation from [PR]: one
+sigma_hit there (the slope's default 0). The field then reads each cell's squared distance and
+each end point's own row of log p (two reads a beam, in the core); the scan matcher and the
+gradient take the constant field only.
 """
 
 from __future__ import annotations
@@ -56,6 +63,8 @@ class LikelihoodFieldParams:
         random part is 1 / max_range.
     max_distance : float
         Distances are capped here, metres (nav2's ``laser_likelihood_max_dist``, default 2).
+    sigma_hit_slope : float
+        Growth of sigma with the reading (m per m, >= 0): sigma = sigma_hit + slope z.
     """
 
     z_hit: float
@@ -63,6 +72,7 @@ class LikelihoodFieldParams:
     sigma_hit: float
     max_range: float
     max_distance: float = presets.NAV2["laser_likelihood_max_dist"]
+    sigma_hit_slope: float = 0.0
     normalize: InitVar[bool] = False
     core: Any = field(init=False, repr=False, compare=False, hash=False)
     """The core's validated copy, which the field is built from."""
@@ -73,9 +83,9 @@ class LikelihoodFieldParams:
             w = [v / sum(w) for v in w]
         object.__setattr__(self, "z_hit", w[0])
         object.__setattr__(self, "z_rand", w[1])
-        for name in ("sigma_hit", "max_range", "max_distance"):
+        for name in ("sigma_hit", "max_range", "max_distance", "sigma_hit_slope"):
             object.__setattr__(self, name, real(name, getattr(self, name)))
-        values = (*w, self.sigma_hit, self.max_range, self.max_distance)
+        values = (*w, self.sigma_hit, self.max_range, self.max_distance, self.sigma_hit_slope)
         object.__setattr__(self, "core", _core.FieldParams(*values))
 
     def bind(
@@ -97,13 +107,23 @@ class LikelihoodFieldParams:
         distances: npt.ArrayLike,
         max_range: float,
         max_distance: float = presets.NAV2["laser_likelihood_max_dist"],
+        ranges: npt.ArrayLike | None = None,
+        sigma_law: str = "constant",
         **options: Any,
     ) -> FitResult[LikelihoodFieldParams]:
         """Learn z_hit, z_rand and sigma_hit by EM from end-point distances of a real log
         (:func:`sensormodels.learning.end_point_distances`); ``options`` go to
-        :func:`fit_likelihood_field_em`, which says what mixture the distances follow."""
-        fitted = fit_likelihood_field_em(distances, max_distance, **options)
+        :func:`fit_likelihood_field_em`, which says what mixture the distances follow.
+        ``sigma_law="linear"`` learns the range law too, from each distance's reading
+        ``ranges`` (:func:`fit_field_law_em`)."""
+        law = choice("sigma_law", sigma_law, ("constant", "linear"))
         floor = float(options.get("min_sigma", 0.0))
+        if law == "linear":
+            if ranges is None:
+                raise InvalidArgumentError("ranges: the range law learns from each reading")
+            *fitted, slope = fit_field_law_em(distances, ranges, max_distance, **options)
+            return field_fit_result(tuple(fitted), max_range, max_distance, floor, slope)  # type: ignore[arg-type]
+        fitted = fit_likelihood_field_em(distances, max_distance, **options)
         return field_fit_result(fitted, max_range, max_distance, floor)
 
 
@@ -156,7 +176,7 @@ class LikelihoodFieldModel(RangeModel):
     @property
     def field(self) -> npt.NDArray[np.float32]:
         """log p of an end point in each cell, ``(height, width)`` float32, row 0 at the
-        bottom."""
+        bottom (of a reading at z = 0 under the range law)."""
         return self._core.table()[1:-1, 1:-1]
 
     @property
@@ -184,7 +204,9 @@ class LikelihoodFieldModel(RangeModel):
         self, scan: LaserScan, pose: npt.ArrayLike, sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0)
     ) -> tuple[float, Array]:
         """The bilinear sum of log p at one robot pose and its gradient with respect to
-        (x, y, theta), analytic: the field interpolated between cell centres."""
+        (x, y, theta), analytic: the field interpolated between cell centres (one sigma_hit:
+        the range law's field has no gradient here)."""
+        self.require_constant("value_and_gradient")
         beams = self.beams(scan)
         value, grad = self._core.value_gradient(
             list(as_pose("pose", pose)),
@@ -193,6 +215,15 @@ class LikelihoodFieldModel(RangeModel):
             beams.ranges,
         )
         return float(value), np.asarray(grad)
+
+    def require_constant(self, what: str) -> None:
+        """An error naming ``what`` where the field is the range law's (its callers read the
+        constant field's table)."""
+        if self.params.sigma_hit_slope > 0:
+            raise InvalidArgumentError(
+                f"{what}: the field of one sigma_hit (this one's sigma_hit_slope is "
+                f"{self.params.sigma_hit_slope:g})"
+            )
 
     def nav2_weights(
         self,
@@ -227,11 +258,14 @@ def field_fit_result(
     max_range: float,
     max_distance: float,
     min_sigma: float,
+    slope: float = 0.0,
 ) -> FitResult[LikelihoodFieldParams]:
-    """The outcome of the field's EM (:func:`field_em`'s tuple), sigma_hit named where it
-    ended on its floor ``min_sigma``."""
+    """The outcome of the field's EM (:func:`field_em`'s tuple, and the range law's slope),
+    sigma_hit named where it ended on its floor ``min_sigma``."""
     z_hit, z_rand, sigma, converged, iterations, trace = fitted
-    params = LikelihoodFieldParams(z_hit, z_rand, sigma, max_range, max_distance, normalize=True)
+    params = LikelihoodFieldParams(
+        z_hit, z_rand, sigma, max_range, max_distance, slope, normalize=True
+    )
     at_bounds = ("sigma_hit",) if min_sigma > 0 and sigma <= min_sigma * (1 + 1e-6) else ()
     return FitResult(params, converged, iterations, trace, at_bounds=at_bounds)
 
@@ -270,6 +304,109 @@ def fit_likelihood_field_em(
         return [_core.field_em_expectation(dd, big, w_hit, sigma)]
 
     return field_em(expectation, dd.size, big, sigma_start, max_iterations, tolerance, min_sigma)
+
+
+def fit_field_law_em(
+    d: npt.ArrayLike,
+    z: npt.ArrayLike,
+    max_distance: float,
+    sigma_start: float = 0.2,
+    max_iterations: int = 500,
+    tolerance: float = 1e-9,
+    min_sigma: float = 0.0,
+) -> tuple[float, float, float, bool, int, list[float], float]:
+    """:func:`fit_likelihood_field_em` with the range law: the half-normal's scale of distance
+    i is sigma_hit + sigma_hit_slope z_i (``z`` the readings the distances belong to). The
+    M-step of (sigma_hit, slope) is Fisher scoring on the expected log-likelihood of the
+    truncated half-normals, each step halved until it does not decrease (generalised EM: the
+    trace never decreases). In NumPy, not the core: every pass touches every end point (about
+    0.1 s an iteration a million end points here). Returns :func:`fit_likelihood_field_em`'s
+    tuple and the slope."""
+    dd, zz = as_vector("d", d), as_vector("z", z)
+    if dd.shape != zz.shape:
+        raise InvalidArgumentError(f"d, z: {dd.size} distances for {zz.size} readings")
+    big = positive("max_distance", max_distance)
+    if dd.size == 0 or (dd < 0).any() or (zz < 0).any():
+        raise InvalidArgumentError("d, z: expected end-point distances and readings >= 0")
+    dd = np.minimum(dd, big)
+    w, law, trace, converged = 0.5, (float(sigma_start), 0.005), [], False
+    while not converged and len(trace) < max_iterations:
+        ll, r = _law_expectation(dd, zz, big, w, law)
+        trace.append(ll / dd.size)
+        converged = len(trace) > 1 and abs(trace[-1] - trace[-2]) < tolerance
+        if not converged:
+            w = float(np.clip(r.mean(), 1e-12, 1 - 1e-12))
+            law = _law_step(r, dd, zz, big, law, max(min_sigma, 1e-9))
+    return w, 1 - w, law[0], converged, len(trace), trace, law[1]
+
+
+def distance_log_likelihood(
+    params: LikelihoodFieldParams, d: npt.ArrayLike, z: npt.ArrayLike | None = None
+) -> float:
+    """Mean log-likelihood an end point of distances ``d`` (readings ``z``; needed for the
+    range law) under the mixture the field's EM fits (:func:`fit_likelihood_field_em`): what a
+    held-out comparison of field models scores."""
+    dd = np.minimum(as_vector("d", d), params.max_distance)
+    zz = np.zeros_like(dd) if z is None else as_vector("z", z)
+    if params.sigma_hit_slope > 0 and z is None:
+        raise InvalidArgumentError("z: the range law scores each distance at its reading")
+    law = (params.sigma_hit, params.sigma_hit_slope)
+    return _law_expectation(dd, zz, params.max_distance, params.z_hit, law)[0] / dd.size
+
+
+def _law_expectation(
+    d: Array, z: Array, big: float, w: float, law: tuple[float, float]
+) -> tuple[float, Array]:
+    """The log-likelihood and the hit responsibilities at weight ``w`` and the law."""
+    log_hit = np.log(w) + _law_terms(d, z, big, law)[0]
+    log_rand = np.log1p(-w) - np.log(big)
+    total = np.logaddexp(log_hit, log_rand)
+    return float(total.sum()), np.exp(log_hit - total)
+
+
+def _law_terms(
+    d: Array, z: Array, big: float, law: tuple[float, float]
+) -> tuple[Array, Array, Array]:
+    """Per distance: log of the truncated half-normal, its derivative in sigma, and sigma."""
+    s = law[0] + law[1] * z
+    u = big / (s * np.sqrt(2))
+    mass = special.erf(u)
+    log_p = np.log(2 / (s * np.sqrt(2 * np.pi))) - np.log(mass) - 0.5 * (d / s) ** 2
+    # d log(mass) / d sigma = -(2 / sqrt(pi)) e^(-u^2) u / (sigma mass)
+    dmass = -2 / np.sqrt(np.pi) * np.exp(-(u**2)) * u / (s * mass)
+    return log_p, (d * d) / s**3 - 1 / s - dmass, s
+
+
+def _law_step(
+    r: Array, d: Array, z: Array, big: float, law: tuple[float, float], floor: float
+) -> tuple[float, float]:
+    """Fisher scoring of sum r log p over (sigma_hit, slope) from ``law``, sigma_hit held at
+    least ``floor`` and the slope at least 0."""
+
+    def q(at: tuple[float, float]) -> float:
+        return float((r * _law_terms(d, z, big, at)[0]).sum())
+
+    current = q(law)
+    for _ in range(20):
+        _, g, s = _law_terms(d, z, big, law)
+        f = 2 * r / s**2
+        grad = np.array([(r * g).sum(), (r * g * z).sum()])
+        fisher = np.array([[f.sum(), (f * z).sum()], [(f * z).sum(), (f * z * z).sum()]])
+        step = np.linalg.lstsq(fisher, grad, rcond=None)[0]
+        t = 1.0
+        while t > 1e-3:
+            trial = (max(law[0] + t * step[0], floor, 0.5 * law[0]), max(law[1] + t * step[1], 0.0))
+            value = q(trial)
+            if value >= current:
+                break
+            t *= 0.5
+        else:
+            return law
+        small = abs(trial[0] - law[0]) <= 1e-10 * law[0] and abs(trial[1] - law[1]) <= 1e-12
+        law, current = trial, value
+        if small:
+            break
+    return law
 
 
 def _sigma_step(r_sum: float, rd_sum: float, sigma: float, big: float, min_sigma: float) -> float:

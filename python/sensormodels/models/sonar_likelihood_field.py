@@ -47,6 +47,9 @@ class SonarLikelihoodFieldModel(RangeModel):
     ) -> None:
         # The field checks the grid and the parameters.
         self.field_model = LikelihoodFieldModel(grid, params, unknown=unknown, off_map=off_map)
+        # A sonar's end points are given from the robot, not from each transducer: the range
+        # law would take the wrong reading.
+        self.field_model.require_constant("SonarLikelihoodFieldModel")
         self.params = params
 
     def __repr__(self) -> str:

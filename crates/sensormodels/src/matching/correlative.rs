@@ -411,6 +411,7 @@ mod tests {
             z_hit: 0.9,
             z_rand: 0.1,
             sigma_hit: 0.05,
+            sigma_hit_slope: 0.0,
             max_range: 20.0,
             max_distance: 1.0,
         };

@@ -459,7 +459,9 @@ fn block_sums<const N: usize>(
         })
         .collect::<Vec<_>>()
         .into_iter()
-        .fold([Sum2::default(); N], |sum, v| add_sums(sum, v.map(Sum2::of)))
+        .fold([Sum2::default(); N], |sum, v| {
+            add_sums(sum, v.map(Sum2::of))
+        })
 }
 
 /// Sum of the pairs `f(a_i, b_i)` (None: left out): [`block_sums`] of two slices.

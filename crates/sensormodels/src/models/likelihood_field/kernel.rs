@@ -20,6 +20,9 @@ pub struct ScanPoints {
     pub x: Vec<f32>,
     /// y of each end point.
     pub y: Vec<f32>,
+    /// For a range-law field: each point's row of log p and the weight of the next (see the
+    /// field's range law); empty otherwise.
+    pub rows: Vec<(u32, f32)>,
 }
 
 impl ScanPoints {
@@ -81,7 +84,7 @@ impl Kernel {
 impl Table<'_> {
     /// Index of the cell holding (gx, gy) (bordered cell units), clamped into the table.
     #[inline]
-    fn index(&self, gx: f32, gy: f32) -> usize {
+    pub(super) fn index(&self, gx: f32, gy: f32) -> usize {
         let i = (gx.floor().max(0.0) as usize).min(self.cols - 1);
         let j = (gy.floor().max(0.0) as usize).min(self.rows - 1);
         j * self.cols + i

@@ -8,6 +8,13 @@
 //! readings are skipped. The field is precomputed once per grid from the exact distance
 //! transform as a table of log p per cell, so scoring a beam is one table read.
 //!
+//! The range law (a deviation from [PR], whose sigma_hit is one number): sigma = sigma_hit +
+//! sigma_hit_slope z, with z the beam's own reading, for the end-point error grows with range as
+//! the beam model's does. The per-cell table then cannot hold log p (each beam has its own
+//! sigma): the field keeps each cell's squared distance in cells, and each scan's end points
+//! carry their own row of log p by squared distance ([`ScanPoints`]), so a beam still costs
+//! two reads; the scan matcher and the gradient use the constant field only.
+//!
 //! Choices where [PR] is silent: end points in unknown cells are scored by the field (unknown is
 //! free space) or, as Beluga's `model_unknown_space` does, by the uniform 1 / z_max; end points
 //! off the map by the field at `max_distance` (as nav2_amcl) or by 1 / z_max.
@@ -55,8 +62,10 @@ pub struct FieldParams {
     pub z_hit: f64,
     /// Weight of the random (uniform) part.
     pub z_rand: f64,
-    /// Standard deviation of the hit Gaussian, metres.
+    /// Standard deviation of the hit Gaussian at z = 0, metres.
     pub sigma_hit: f64,
+    /// Growth of the hit Gaussian's standard deviation with the reading z (m per m, >= 0).
+    pub sigma_hit_slope: f64,
     /// The sensor's maximum range z_max, metres.
     pub max_range: f64,
     /// Largest distance looked up, metres (nav2's `laser_likelihood_max_dist`).
@@ -89,7 +98,18 @@ impl FieldParams {
                 ));
             }
         }
+        if !(self.sigma_hit_slope.is_finite() && self.sigma_hit_slope >= 0.0) {
+            let text = format!("{}; expected a finite number >= 0", self.sigma_hit_slope);
+            return Err(Error::invalid("sigma_hit_slope", text));
+        }
         Ok(())
+    }
+
+    /// The number of squared cell distances [`Self::log_density_by_square`] covers at
+    /// `resolution`: up to max_distance and one beyond.
+    pub fn squares(&self, resolution: f64) -> usize {
+        let cap_cells = self.max_distance / resolution;
+        (cap_cells * cap_cells).ceil() as usize + 2
     }
 
     /// log p at each squared distance between cell centres, in cells squared, up to
@@ -97,16 +117,29 @@ impl FieldParams {
     /// so the field reads log p from this table: one exp and one ln per possible distance
     /// instead of per cell (the build is then the distance transform and one pass).
     pub fn log_density_by_square(&self, resolution: f64) -> Vec<f32> {
-        let cap_cells = self.max_distance / resolution;
-        (0..=(cap_cells * cap_cells).ceil() as usize + 1)
-            .map(|k| self.log_density((k as f64).sqrt() * resolution) as f32)
+        self.log_density_row(resolution, self.sigma_hit)
+    }
+
+    /// log p by squared cell distance (as [`Self::log_density_by_square`]) at hit scale `sigma`.
+    fn log_density_row(&self, resolution: f64, sigma: f64) -> Vec<f32> {
+        (0..self.squares(resolution))
+            .map(|k| self.log_density_with((k as f64).sqrt() * resolution, sigma) as f32)
             .collect()
     }
 
-    /// log p of an end point at distance `d` (metres) from the nearest obstacle.
+    /// log p of an end point at distance `d` (metres) from the nearest obstacle, for a
+    /// reading at z = 0 (sigma_hit).
     pub fn log_density(&self, d: f64) -> f64 {
+        self.log_density_with(d, self.sigma_hit)
+    }
+
+    /// log p of an end point at distance `d` of a reading `z` (the range law's sigma).
+    pub fn log_density_at(&self, d: f64, z: f64) -> f64 {
+        self.log_density_with(d, self.sigma_hit + self.sigma_hit_slope * z)
+    }
+
+    fn log_density_with(&self, d: f64, s: f64) -> f64 {
         let d = d.min(self.max_distance);
-        let s = self.sigma_hit;
         let gauss = (-0.5 * (d / s) * (d / s)).exp() / (s * (2.0 * std::f64::consts::PI).sqrt());
         (self.z_hit * gauss + self.z_rand / self.max_range).ln()
     }
@@ -134,6 +167,31 @@ pub struct LikelihoodField {
     table: Vec<f32>,
     /// Distance to the nearest occupied cell, metres, capped at max_distance (unbordered).
     distance: Vec<f32>,
+    /// The range law's field (None for one sigma_hit).
+    law: Option<Law>,
+}
+
+/// A cell scored by the uniform 1 / z_max in the range law's squares (an unknown cell, or
+/// off the map, where the options say so).
+const UNIFORM: u32 = u32::MAX;
+
+/// Ratio of one range-law row's sigma to the last's: log p is interpolated linearly in
+/// log sigma between rows, off by ln(STEP)^2 / 8 times its second derivative there, which is
+/// largest (tens) where the Gaussian meets the uniform, 3-4 sigma out: about 2e-5 nats a beam
+/// (1.01 was off by 9e-4 nats a scan of 40 beams against the exact density).
+const STEP: f64 = 1.002;
+
+/// Most entries of the range law's rows (f32): 1 GiB.
+const MOST_ROW_ENTRIES: usize = 1 << 28;
+
+/// The field of the range law: each bordered cell's squared distance in cells (capped at the
+/// last square, or [`UNIFORM`]), and log p by square for sigma = sigma_hit STEP^b, b = 0, 1, ...
+/// up to the sigma at max_range.
+#[derive(Debug, Clone)]
+struct Law {
+    squares: Vec<u32>,
+    per_row: usize,
+    rows: Vec<f32>,
 }
 
 impl LikelihoodField {
@@ -159,6 +217,9 @@ impl LikelihoodField {
         let by_square = params.log_density_by_square(spec.resolution);
         let far = *by_square.last().unwrap_or(&border);
         let (cols, rows) = (spec.width + 2, spec.height + 2);
+        let law = (params.sigma_hit_slope > 0.0)
+            .then(|| Law::new(grid, &params, &cells, unknown, off_map))
+            .transpose()?;
         let mut table = vec![border; cols * rows];
         let stop = Interrupt::current();
         table
@@ -191,7 +252,13 @@ impl LikelihoodField {
             rows,
             table,
             distance,
+            law,
         })
+    }
+
+    /// Whether the field is the range law's (sigma grows with the reading).
+    pub fn has_range_law(&self) -> bool {
+        self.law.is_some()
     }
 
     /// The model's parameters.
@@ -231,7 +298,24 @@ impl LikelihoodField {
                 y.push((z * a.sin() * inv) as f32);
             }
         }
-        Ok(ScanPoints { x, y })
+        Ok(self.with_rows(ScanPoints {
+            x,
+            y,
+            ..ScanPoints::default()
+        }))
+    }
+
+    /// `points` with each point's range-law rows (its range from the sensor), where the field
+    /// is the range law's.
+    fn with_rows(&self, mut points: ScanPoints) -> ScanPoints {
+        if let Some(law) = &self.law {
+            let res = self.spec.resolution;
+            for (&x, &y) in points.x.iter().zip(&points.y) {
+                let z = f64::from(x).hypot(f64::from(y)) * res;
+                points.rows.push(law.row_of(&self.params, z));
+            }
+        }
+        points
     }
 
     /// End points given in the sensor frame in metres (`xs`, `ys`), as the kernels read them:
@@ -247,7 +331,11 @@ impl LikelihoodField {
         let (x, y) = keep
             .map(|(x, y)| ((x * inv) as f32, (y * inv) as f32))
             .unzip();
-        Ok(ScanPoints { x, y })
+        Ok(self.with_rows(ScanPoints {
+            x,
+            y,
+            ..ScanPoints::default()
+        }))
     }
 
     /// Sum of log p over a scan's end points for each robot pose `(N, 3)` (nearest cell),
@@ -279,7 +367,11 @@ impl LikelihoodField {
                 let sx = x + c * sensor_pose.x - s * sensor_pose.y;
                 let sy = y + s * sensor_pose.x + c * sensor_pose.y;
                 let (cos, sin) = (c * mount_cos - s * mount_sin, s * mount_cos + c * mount_sin);
-                *o = kernel.sum(&self.view(), points, self.frame(sx, sy, cos, sin));
+                let frame = self.frame(sx, sy, cos, sin);
+                *o = match &self.law {
+                    Some(law) => law.sum(&self.view(), points, frame, &self.params),
+                    None => kernel.sum(&self.view(), points, frame),
+                };
                 Ok(())
             })
     }
@@ -373,6 +465,93 @@ impl LikelihoodField {
     }
 }
 
+impl Law {
+    /// The range law's squares of `grid` (exact cell distances `cells`) and rows.
+    fn new(
+        grid: &Grid,
+        params: &FieldParams,
+        cells: &[f32],
+        unknown: UnknownSpace,
+        off_map: OffMapPoint,
+    ) -> Result<Law> {
+        let spec = grid.spec();
+        let per_row = params.squares(spec.resolution);
+        let top = params.sigma_hit + params.sigma_hit_slope * params.max_range;
+        let count = ((top / params.sigma_hit).ln() / STEP.ln()).ceil() as usize + 2;
+        if count.saturating_mul(per_row) > MOST_ROW_ENTRIES {
+            let text = format!(
+                "{}: {count} rows of {per_row} squared distances exceed {MOST_ROW_ENTRIES} \
+                 entries (a coarser grid, a smaller max_distance or slope)",
+                params.sigma_hit_slope
+            );
+            return Err(Error::invalid("sigma_hit_slope", text));
+        }
+        let rows: Vec<f32> = (0..count)
+            .into_par_iter()
+            .flat_map_iter(|b| {
+                let sigma = params.sigma_hit * STEP.powi(b as i32);
+                params.log_density_row(spec.resolution, sigma)
+            })
+            .collect();
+        let border = match off_map {
+            OffMapPoint::Far => (per_row - 1) as u32,
+            OffMapPoint::Uniform => UNIFORM,
+        };
+        let (cols, height) = (spec.width + 2, spec.height + 2);
+        let mut squares = vec![border; cols * height];
+        for j in 0..spec.height {
+            for i in 0..spec.width {
+                let k = j * spec.width + i;
+                let d = cells[k];
+                let uniform =
+                    unknown == UnknownSpace::Uniform && grid.cells()[k] == CellState::Unknown;
+                squares[(j + 1) * cols + i + 1] = if uniform {
+                    UNIFORM
+                } else {
+                    ((d * d).round() as usize).min(per_row - 1) as u32
+                };
+            }
+        }
+        Ok(Law {
+            squares,
+            per_row,
+            rows,
+        })
+    }
+
+    /// Where a reading of range `z` reads its log p: the row below its sigma and the weight
+    /// of the row above (linear in log sigma).
+    fn row_of(&self, params: &FieldParams, z: f64) -> (u32, f32) {
+        let ratio = (params.sigma_hit + params.sigma_hit_slope * z) / params.sigma_hit;
+        let at = (ratio.ln() / STEP.ln()).max(0.0);
+        let last = (self.rows.len() / self.per_row - 2) as f64;
+        let b = at.floor().min(last);
+        (b as u32, (at - b).min(1.0) as f32)
+    }
+
+    /// Sum of log p at the cells of `points` in `frame` (as the kernels' sums), each point
+    /// at its own sigma.
+    fn sum(&self, table: &Table, points: &ScanPoints, frame: [f32; 4], p: &FieldParams) -> f64 {
+        let [px, py, c, s] = frame;
+        let uniform = -p.max_range.ln();
+        let mut total = 0.0;
+        for k in 0..points.x.len() {
+            let (ex, ey) = (points.x[k], points.y[k]);
+            let cell = table.index(px + c * ex - s * ey, py + s * ex + c * ey);
+            let sq = self.squares[cell];
+            total += if sq == UNIFORM {
+                uniform
+            } else {
+                let (b, w) = points.rows[k];
+                let at = b as usize * self.per_row + sq as usize;
+                let (lo, hi) = (self.rows[at], self.rows[at + self.per_row]);
+                f64::from(lo + w * (hi - lo))
+            };
+        }
+        total
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -395,6 +574,7 @@ mod tests {
             z_hit: 0.8,
             z_rand: 0.2,
             sigma_hit: 0.4,
+            sigma_hit_slope: 0.0,
             max_range: 10.0,
             max_distance: 2.0,
         }
@@ -420,6 +600,51 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn range_law_scores_each_end_point_at_its_own_sigma() {
+        // The law's sum against brute force: each end point's cell, its distance to the wall
+        // in column 10, log p at sigma_hit + slope z; unknown and off-map cells uniform.
+        let law = FieldParams {
+            sigma_hit: 0.1,
+            sigma_hit_slope: 0.05,
+            ..params()
+        };
+        let grid = room();
+        let f =
+            LikelihoodField::new(&grid, law, UnknownSpace::Uniform, OffMapPoint::Uniform).unwrap();
+        assert!(f.has_range_law());
+        let angles: Vec<f64> = (0..40).map(|k| -2.0 + 0.1 * k as f64).collect();
+        let ranges: Vec<f64> = (0..40).map(|k| 0.2 + 0.16 * k as f64).collect();
+        let pts = f.scan_points(&angles, &ranges).unwrap();
+        let pose = Pose2::new(1.13, 3.41, 0.37);
+        let mut got = [0.0];
+        f.score(
+            &pts,
+            &[pose.x, pose.y, pose.theta],
+            Pose2::new(0.0, 0.0, 0.0),
+            &mut got,
+        )
+        .unwrap();
+        let mut want = 0.0;
+        for (a, z) in angles.iter().zip(&ranges) {
+            let (x, y) = (
+                pose.x + z * (pose.theta + a).cos(),
+                pose.y + z * (pose.theta + a).sin(),
+            );
+            let (i, j) = (((x + 1.0) / 0.5).floor(), ((y - 2.0) / 0.5).floor());
+            want += if !(0.0..12.0).contains(&i) || !(0.0..9.0).contains(&j) || (i, j) == (2.0, 2.0)
+            {
+                -(10.0f64).ln()
+            } else {
+                law.log_density_at(((10.0 - i).abs() * 0.5).min(2.0), *z)
+            };
+        }
+        assert!((got[0] - want).abs() < 1e-3, "{} vs {want}", got[0]);
+        // Slope 0 is the constant field, to the table's f32.
+        let flat = LikelihoodField::new(&grid, params(), UnknownSpace::Free, OffMapPoint::Far);
+        assert!(!flat.unwrap().has_range_law());
     }
 
     #[test]
