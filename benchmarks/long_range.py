@@ -113,26 +113,19 @@ def main() -> None:
     present = {n: p for n, p in LOGS.items() if p.exists()}
     missing = sorted(set(LOGS) - set(present))
     logs = {n: sm.read_log(p) for n, p in present.items()}
-    costs = {
-        n: {str(r): pair_costs(log, args.pairs, r) for r in (None, MATCH_RANGE)}
-        for n, log in logs.items()
-    }
-    errors = {n: {str(r): accuracy(log, args.pairs, r) for r in REACHES} for n, log in logs.items()}
-    wide = [n for n, log in logs.items() if log.beams >= 360]
-    updates = {
-        n: {
-            f"{c}, {b or 'all'} beams": beam_update(logs[n], c, b)
-            for c in ("marching", "cddt")
-            for b in (60, None)
-        }
-        for n in wide
-    }
+    costs, errors, updates = {}, {}, {}
+    for n, log in logs.items():
+        costs[n] = {str(r): pair_costs(log, args.pairs, r) for r in (None, MATCH_RANGE)}
+        errors[n] = {str(r): accuracy(log, args.pairs, r) for r in REACHES}
+        if log.beams >= 360:
+            runs = [(c, d, b) for c, d in CASTERS for b in (60, None)]
+            updates[n] = {
+                f"{c}, {d} density, {b or 'all'} beams": beam_update(log, c, d, b)
+                for c, d, b in runs
+            }
     lines = report(costs, errors, updates, logs, load, missing, args.pairs)
-    write_results(
-        "long_range",
-        {"load_before": load, "pairs": costs, "accuracy": errors, "beam_updates": updates},
-        lines,
-    )
+    result = {"load_before": load, "pairs": costs, "accuracy": errors, "beam_updates": updates}
+    write_results("long_range", result, lines)
 
 
 def shown(reach: str) -> str:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import enum
 import inspect
 import resource
@@ -224,7 +225,7 @@ def specimens() -> list[Specimen]:
         S(
             "BeamParams.fit",
             sm.BeamParams.fit,
-            {"z": np.tile(Z, 50), "z_exp": np.tile(Z, 50), "max_range": 5.0},
+            {"z": np.tile(Z, 50), "z_exp": np.tile(Z, 50), "max_range": 5.0, "sigma_law": "linear"},
         ),
         S("BeamModel", sm.BeamModel, {"params": b, "caster": caster, "density": "exact"}),
         S(
@@ -251,7 +252,13 @@ def specimens() -> list[Specimen]:
         S(
             "LikelihoodFieldParams.fit",
             sm.LikelihoodFieldParams.fit,
-            {"distances": np.linspace(0, 0.5, 100), "max_range": 5.0, "max_distance": 1.0},
+            {
+                "distances": np.linspace(0, 0.5, 100),
+                "max_range": 5.0,
+                "max_distance": 1.0,
+                "ranges": np.linspace(0.5, 4.5, 100),
+                "sigma_law": "linear",
+            },
         ),
         S(
             "LikelihoodFieldModel",
@@ -800,8 +807,63 @@ def fleet_specimens() -> list[Specimen]:
     ]
 
 
+def range_law_specimens() -> list[Specimen]:
+    """The range law's and the incidence model's callables, and the log's velocity controls."""
+    S, b, g = Specimen, beam(), grid()
+    edges = (0.0, 0.5, np.pi / 2)
+    incidence = sm.IncidenceParams(edges, (b, b), b)
+    model = incidence.bind(g)
+    field = sm.LikelihoodFieldModel(g, field_params())
+    angles = np.tile(Z, 50)
+    return [
+        S("BeamParams.sigma", b.sigma, {"z_exp": Z}),
+        S("IncidenceParams", sm.IncidenceParams, {"edges": edges, "bins": (b, b), "unresolved": b}),
+        S("IncidenceParams.bin_of", incidence.bin_of, {"incidence": Z}),
+        S("IncidenceParams.logpdf", incidence.logpdf, {"z": Z, "z_exp": Z, "incidence": Z}),
+        S(
+            "IncidenceParams.fit",
+            sm.IncidenceParams.fit,
+            {
+                "z": angles,
+                "z_exp": angles,
+                "incidence": angles / 4,
+                "max_range": 5.0,
+                "edges": edges,
+                "sigma_law": "linear",
+                "min_beams": 20,
+            },
+        ),
+        S("IncidenceParams.bind", incidence.bind, {"grid": g, "caster": "marching"}),
+        S(
+            "IncidenceBeamModel",
+            sm.IncidenceBeamModel,
+            {"params": incidence, "caster": model.caster},
+        ),
+        S(
+            "IncidenceBeamModel.log_likelihood",
+            model.log_likelihood,
+            {"measurement": scan(), "poses": POSES, "max_beams": 10, "tempering": 1.0},
+        ),
+        S("IncidenceBeamModel.counts", model.counts, {"measurement": scan(), "poses": POSES}),
+        S("IncidenceBeamModel.beams", model.beams, {"measurement": scan(), "max_beams": 10}),
+        S("LikelihoodFieldModel.require_constant", field.require_constant, {"what": "x"}),
+        S("ScanLog.velocity_controls", velocity_log().velocity_controls, {"max_dt": 1.0}),
+    ]
+
+
+@cache
+def velocity_log() -> sm.ScanLog:
+    return dataclasses.replace(log(), velocities=np.tile([0.2, 0.1], (len(log()), 1)))
+
+
 def all_specimens() -> list[Specimen]:
-    return [*specimens(), *more_specimens(), *rest_specimens(), *fleet_specimens()]
+    return [
+        *specimens(),
+        *more_specimens(),
+        *rest_specimens(),
+        *fleet_specimens(),
+        *range_law_specimens(),
+    ]
 
 
 class _Timeout(Exception):

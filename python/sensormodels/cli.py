@@ -197,14 +197,14 @@ def _fit(
         return beam, extra, datas[0] if len(datas) == 1 else None
     d = np.concatenate(distances)
     stage(f"EM on {d.size} end points")
-    extra: dict[str, Any] = {}
+    found: dict[str, Any] = {}
     if sigma_law == "auto":
-        sigma_law, extra["sigma_law_scores"] = select_field_law(logs[0], grids[0], scans[0])
+        sigma_law, found["sigma_law_scores"] = select_field_law(logs[0], grids[0], scans[0])
     z = np.concatenate([end_point_ranges(x, s) for x, s in zip(logs, scans, strict=True)])
     floor = min(g.resolution for g in grids) / 2
     top = max(x.range_max for x in logs)
     field = LikelihoodFieldParams.fit(d, top, ranges=z, sigma_law=sigma_law, min_sigma=floor)
-    return field, extra | {"sigma_law": sigma_law, "beams": int(d.size)}, None
+    return field, found | {"sigma_law": sigma_law, "beams": int(d.size)}, None
 
 
 #: A log lies in a map where at least this share of its end points is within 0.5 m of a wall:
@@ -681,22 +681,8 @@ def _add_match(sub: Any) -> None:
     match.set_defaults(func=cmd_match)
 
 
-def _add_localize(sub: Any) -> None:
-    """``localize``."""
-    loc = sub.add_parser("localize", help="Monte Carlo localization along a log, scored")
-    add_log_argument(loc)
-    loc.add_argument("--map", required=True, help="map_server MAP.yaml")
-    loc.add_argument(
-        "--model",
-        choices=("likelihood-field", "beam"),
-        help="the laser model (default: the file's laser_model_type, else likelihood-field)",
-    )
-    loc.add_argument(
-        "--params",
-        help="settings file (fit --out, a nav2 or ROS 1 amcl yaml: its laser_model_type is "
-        "used) or a preset: nav2-defaults, ros1-defaults, sensormodels-defaults",
-    )
-    loc.add_argument("--particles", type=int, help="default 5,000; a global start 10,000")
+def _add_motion_source(loc: Any) -> None:
+    """``localize``'s motion source."""
     loc.add_argument(
         "--motion",
         choices=("odometry", "laser", "velocity"),
@@ -713,6 +699,25 @@ def _add_localize(sub: Any) -> None:
         help="with --motion velocity: factors bringing the reported v and w to m/s and rad/s "
         "(log info reports them against a corrected log's poses)",
     )
+
+
+def _add_localize(sub: Any) -> None:
+    """``localize``."""
+    loc = sub.add_parser("localize", help="Monte Carlo localization along a log, scored")
+    add_log_argument(loc)
+    loc.add_argument("--map", required=True, help="map_server MAP.yaml")
+    loc.add_argument(
+        "--model",
+        choices=("likelihood-field", "beam"),
+        help="the laser model (default: the file's laser_model_type, else likelihood-field)",
+    )
+    loc.add_argument(
+        "--params",
+        help="settings file (fit --out, a nav2 or ROS 1 amcl yaml: its laser_model_type is "
+        "used) or a preset: nav2-defaults, ros1-defaults, sensormodels-defaults",
+    )
+    loc.add_argument("--particles", type=int, help="default 5,000; a global start 10,000")
+    _add_motion_source(loc)
     loc.add_argument(
         "--global",
         dest="global_start",

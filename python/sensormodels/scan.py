@@ -10,7 +10,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import numpy.typing as npt
 
-from ._validation import as_float_array, as_floats, as_vector, count, real
+from ._validation import as_float_array, as_floats, as_vector, count, positive, real
 from .errors import InvalidArgumentError, ShapeError
 from .geometry import end_points, relative
 
@@ -293,6 +293,7 @@ class ScanLog:
         (a log's stamps can repeat or jump) or whose velocities are missing, are NaN."""
         if self.velocities is None:
             raise InvalidArgumentError(f"{self.source}: this log reports no velocities")
+        max_dt = positive("max_dt", max_dt)
         out = np.full((len(self), 3), np.nan)
         dt = np.diff(self.stamps)
         ok = (dt > 0) & (dt <= max_dt) & np.isfinite(self.velocities).all(axis=1)[1:]

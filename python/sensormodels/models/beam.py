@@ -319,13 +319,7 @@ def fit_beam_em(
         logs = _pooled_readings(z, z_exp, max_range)  # type: ignore[arg-type]
     else:
         logs = [clean_readings(z, z_exp, max_range)]  # type: ignore[arg-type]
-    r = max(log[2] for log in logs)
-    model = law_start(start or em_start(r, z_small), choice("sigma_law", sigma_law, SIGMA_LAWS))
-    if model.max_range != r or model.z_small != z_small:
-        raise InvalidArgumentError(
-            f"start: max_range {model.max_range} and z_small {model.z_small} must be the fit's "
-            f"{r} and {z_small}"
-        )
+    model = _checked_start(start, max(log[2] for log in logs), z_small, sigma_law)
     options = (int(max_iterations), float(tolerance), bool(accelerate))
     if pooled:
         zs, es, rs = [x[0] for x in logs], [x[1] for x in logs], [x[2] for x in logs]
@@ -346,6 +340,22 @@ SIGMA_LAWS = ("constant", "linear")
 #: The range law's start slope where the start has none: 5 mm of sigma a metre of range, the
 #: order the project's logs show (4-20 mm / m).
 SLOPE_START = 0.005
+
+
+def _checked_start(
+    start: BeamParams | None, max_range: float, z_small: float | None, sigma_law: str
+) -> BeamParams:
+    """The EM's start (``start``, else :func:`em_start`) for ``sigma_law``, or an error where
+    it is not of the fit's max range and max-range convention."""
+    model = law_start(
+        start or em_start(max_range, z_small), choice("sigma_law", sigma_law, SIGMA_LAWS)
+    )
+    if model.max_range != max_range or model.z_small != z_small:
+        raise InvalidArgumentError(
+            f"start: max_range {model.max_range} and z_small {model.z_small} must be the fit's "
+            f"{max_range} and {z_small}"
+        )
+    return model
 
 
 def law_start(start: BeamParams, law: str) -> BeamParams:
@@ -373,7 +383,9 @@ def beam_fit_result(
     core's bracket: not an optimum (on the real logs: the short readings spread evenly below
     z*, which the exponential fits best as it flattens)."""
     low, high = _core.BEAM_LAMBDA_RANGE
-    at_bounds = ("lambda_short",) if not low * 1.001 < params.lambda_short < high / 1.001 else ()
+    at_bounds: tuple[str, ...] = ()
+    if not low * 1.001 < params.lambda_short < high / 1.001:
+        at_bounds = ("lambda_short",)
     if 0 < params.sigma_hit_slope <= _core.BEAM_SLOPE_FLOOR * 1.001:
         at_bounds += ("sigma_hit_slope",)
     return FitResult(params, converged, iterations, trace, skipped=skipped, at_bounds=at_bounds)
@@ -428,8 +440,10 @@ def fit_beam_ml(
     at most 1, z_rand = 1 - their sum, log sigma_hit and log lambda_short free, and with
     ``sigma_law="linear"`` log sigma_hit_slope: the EM's cross-check."""
     zz, ee, _, skipped = clean_readings(z, z_exp, max_range)
-    options = {"max_iterations": 5, "sigma_law": sigma_law}
-    first = start or fit_beam_em(zz, ee, max_range, z_small, **options).params
+    first = (
+        start
+        or fit_beam_em(zz, ee, max_range, z_small, max_iterations=5, sigma_law=sigma_law).params
+    )
     linear = sigma_law == "linear"
 
     def unpack(x: Array) -> BeamParams:

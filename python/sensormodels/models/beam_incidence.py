@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from .._validation import as_float_array, choice, count
+from .._validation import as_float_array, as_vector, choice, count
 from ..errors import InvalidArgumentError, ShapeError
 from ..geometry import compose
 from ..grid import OccupancyGrid
@@ -40,6 +40,14 @@ from .contract import Array, Beams, RangeModel
 #: Bin edges of the angle of incidence (radians): finer towards grazing, where the noise grows
 #: fastest (tan phi).
 EDGES = tuple(float(v) for v in np.radians([0, 20, 40, 55, 65, 75, 90]))
+
+
+def _edges(edges: Any) -> np.ndarray:
+    """Bin edges as increasing angles >= 0, or an error naming them."""
+    e = as_vector("edges", edges)
+    if e.size < 2 or not (np.diff(e) > 0).all() or e[0] < 0:
+        raise InvalidArgumentError(f"edges: {edges}; expected increasing angles >= 0")
+    return e
 
 
 class WallNormals:
@@ -96,9 +104,9 @@ class IncidenceParams:
     unresolved: BeamParams
 
     def __post_init__(self) -> None:
-        e = np.asarray(self.edges, dtype=float)
-        if e.ndim != 1 or e.size < 2 or not (np.diff(e) > 0).all() or e[0] < 0:
-            raise InvalidArgumentError(f"edges: {self.edges}; expected increasing angles >= 0")
+        e = _edges(self.edges)
+        if not isinstance(self.bins, tuple | list):
+            raise InvalidArgumentError(f"bins: {type(self.bins).__name__}; expected BeamParams")
         if len(self.bins) != e.size - 1:
             raise InvalidArgumentError(f"bins: {len(self.bins)} models for {e.size - 1} bins")
         models = (*self.bins, self.unresolved)
@@ -152,8 +160,9 @@ class IncidenceParams:
             raise ShapeError(f"z, z_exp, incidence: {zz.size}, {ee.size}, {phi.size} readings")
         law = choice("sigma_law", sigma_law, SIGMA_LAWS)
         least = count("min_beams", min_beams, 1)
+        bins = len(_edges(edges)) - 1
         everything = fit_beam_em(zz, ee, max_range, sigma_law=law).params
-        probe = cls(edges, (everything,) * (len(edges) - 1), everything)
+        probe = cls(edges, (everything,) * bins, everything)
         k = probe.bin_of(phi)
 
         def one(at: np.ndarray) -> BeamParams:
@@ -161,8 +170,7 @@ class IncidenceParams:
                 return everything
             return fit_beam_em(zz[at], ee[at], max_range, sigma_law=law).params
 
-        bins = tuple(one(k == b) for b in range(len(edges) - 1))
-        return cls(edges, bins, one(k == -1))
+        return cls(edges, tuple(one(k == b) for b in range(bins)), one(k == -1))
 
     def bind(self, grid: OccupancyGrid, *, caster: str = "marching") -> IncidenceBeamModel:
         """The measurement model on ``grid``: z* cast by a ``caster`` ray caster of the

@@ -121,8 +121,11 @@ class LikelihoodFieldParams:
         if law == "linear":
             if ranges is None:
                 raise InvalidArgumentError("ranges: the range law learns from each reading")
-            *fitted, slope = fit_field_law_em(distances, ranges, max_distance, **options)
-            return field_fit_result(tuple(fitted), max_range, max_distance, floor, slope)  # type: ignore[arg-type]
+            w, rest, sigma, converged, iterations, trace, slope = fit_field_law_em(
+                distances, ranges, max_distance, **options
+            )
+            fitted = (w, rest, sigma, converged, iterations, trace)
+            return field_fit_result(fitted, max_range, max_distance, floor, slope)
         fitted = fit_likelihood_field_em(distances, max_distance, **options)
         return field_fit_result(fitted, max_range, max_distance, floor)
 
@@ -329,7 +332,8 @@ def fit_field_law_em(
     if dd.size == 0 or (dd < 0).any() or (zz < 0).any():
         raise InvalidArgumentError("d, z: expected end-point distances and readings >= 0")
     dd = np.minimum(dd, big)
-    w, law, trace, converged = 0.5, (float(sigma_start), 0.005), [], False
+    w, law, converged = 0.5, (float(sigma_start), 0.005), False
+    trace: list[float] = []
     while not converged and len(trace) < max_iterations:
         ll, r = _law_expectation(dd, zz, big, w, law)
         trace.append(ll / dd.size)
@@ -369,11 +373,13 @@ def _law_terms(
 ) -> tuple[Array, Array, Array]:
     """Per distance: log of the truncated half-normal, its derivative in sigma, and sigma."""
     s = law[0] + law[1] * z
-    u = big / (s * np.sqrt(2))
+    with np.errstate(over="ignore"):  # a huge max_distance: u = inf, the mass 1
+        u = big / (s * np.sqrt(2))
     mass = special.erf(u)
     log_p = np.log(2 / (s * np.sqrt(2 * np.pi))) - np.log(mass) - 0.5 * (d / s) ** 2
-    # d log(mass) / d sigma = -(2 / sqrt(pi)) e^(-u^2) u / (sigma mass)
-    dmass = -2 / np.sqrt(np.pi) * np.exp(-(u**2)) * u / (s * mass)
+    # d log(mass) / d sigma = -(2 / sqrt(pi)) e^(-u^2) u / (sigma mass), 0 in f64 beyond u = 27
+    near = np.minimum(u, 27.0)
+    dmass = np.where(u < 27, -2 / np.sqrt(np.pi) * np.exp(-(near**2)) * near / (s * mass), 0.0)
     return log_p, (d * d) / s**3 - 1 / s - dmass, s
 
 
