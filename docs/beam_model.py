@@ -133,7 +133,8 @@ def main() -> None:
             "One EM fit per bin of beam bearing (left) and of angle of incidence on the wall, "
             "from the distance-transform gradient (right; 0 = head-on). sigma_hit grows "
             "steeply towards grazing incidence, as the lecture says a model per angle should "
-            "capture.",
+            "capture: `models/beam_incidence.py` is that model, scoring as any other (each bin "
+            "with the range law; docs/transfer.md scores it held out).",
             "",
         ]
     (ROOT / "docs" / "beam-model.md").write_text("\n".join(lines))

@@ -93,3 +93,43 @@ def test_defaults_and_parameter_files(tmp_path):
         read_amcl(amcl, 30.0)
     with pytest.raises(sm.InvalidArgumentError, match="not a file"):
         read_amcl(tmp_path / "none.yaml", 30.0)
+
+
+def test_incidence_params_learn_each_bin_and_send_the_few_to_the_fit_of_all():
+    rng = np.random.default_rng(8)
+    n = 60_000
+    phi = rng.uniform(0, np.pi / 2, n)
+    phi[:3000] = np.nan  # no wall: the unresolved model's
+    phi[3000:3100] = 1.5  # the last bin: 100 readings, fewer than min_beams
+    phi[3100:] = np.clip(phi[3100:], 0, 1.4)
+    z_exp = rng.uniform(1.0, 8.0, n)
+    sigma = np.select([np.isnan(phi), phi < 0.7], [0.2, 0.03], 0.1)
+    hit = rng.uniform(size=n) < 0.9
+    z = np.where(hit, z_exp + rng.normal(0, sigma), rng.uniform(0, 20, n))
+    edges = (0.0, 0.7, 1.45, np.pi / 2)
+    fitted = sm.IncidenceParams.fit(z, z_exp, phi, 20.0, edges, "constant", min_beams=2000)
+    got = [m.sigma_hit for m in fitted.bins]
+    assert got[0] == pytest.approx(0.03, rel=0.05) and got[1] == pytest.approx(0.1, rel=0.05)
+    assert fitted.bins[2] == sm.BeamParams.fit(z, z_exp, 20.0).params  # too few: the fit of all
+    assert fitted.unresolved.sigma_hit == pytest.approx(0.2, rel=0.1)
+    np.testing.assert_array_equal(
+        fitted.bin_of([np.nan, 0.0, 0.69, 0.7, np.pi / 2]), [-1, 0, 0, 1, 2]
+    )
+    # Scored: each reading by its bin's model.
+    want = np.where(phi < 0.7, fitted.bins[0].logpdf(z, z_exp), fitted.bins[1].logpdf(z, z_exp))
+    want = np.where(np.isnan(phi), fitted.unresolved.logpdf(z, z_exp), want)
+    want = np.where(phi == 1.5, fitted.bins[2].logpdf(z, z_exp), want)
+    np.testing.assert_allclose(fitted.logpdf(z, z_exp, phi), want, rtol=1e-12)
+    with pytest.raises(sm.InvalidArgumentError, match="edges"):
+        sm.IncidenceParams((0.5, 0.2), (fitted.unresolved,), fitted.unresolved)
+
+
+def test_select_beam_model_refits_the_best_on_every_scan_it_was_given(intel_log):
+    grid = sm.build_map(intel_log.select(np.arange(0, len(intel_log), 2)), 0.05).grid
+    scans = np.arange(1, len(intel_log), 4)
+    chosen = learning.select_beam_model(intel_log, grid, scans, ("constant", "linear"))
+    assert chosen.name == max(chosen.scores, key=chosen.scores.get)
+    data = learning.beam_data(intel_log, grid, scans)
+    assert chosen.model == learning.fit_candidate(chosen.name, data, grid, intel_log)
+    with pytest.raises(sm.InvalidArgumentError, match="candidates"):
+        learning.select_beam_model(intel_log, grid, scans, ("quadratic",))

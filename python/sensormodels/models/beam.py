@@ -486,6 +486,15 @@ def fit_beam_ml(
     )
 
 
+def scorable_readings(scan: LaserScan) -> tuple[np.ndarray, Array, dict[str, int]]:
+    """The beams the beam model scores (valid and no-return readings, the no-returns as max
+    readings: +inf), and the count of the rest."""
+    kind = scan.classify()
+    use = np.flatnonzero((kind == BeamClass.VALID) | (kind == BeamClass.NO_RETURN))
+    ranges = np.where(kind[use] == BeamClass.NO_RETURN, np.inf, scan.ranges[use])
+    return use, ranges, {"invalid": len(scan) - use.size}
+
+
 class BeamModel(RangeModel):
     """[PR] Table 6.1 as a measurement model: :class:`BeamParams` bound to a ray caster, so that
     ``log_likelihood(scan, poses)`` is p(z | x, m) with z* cast from each pose in the same Rust
@@ -531,10 +540,7 @@ class BeamModel(RangeModel):
         return f"BeamModel({self.params!r}, {self.caster!r})"
 
     def _scorable(self, scan: LaserScan) -> tuple[np.ndarray, Array, dict[str, int]]:
-        kind = scan.classify()
-        use = np.flatnonzero((kind == BeamClass.VALID) | (kind == BeamClass.NO_RETURN))
-        ranges = np.where(kind[use] == BeamClass.NO_RETURN, np.inf, scan.ranges[use])
-        return use, ranges, {"invalid": len(scan) - use.size}
+        return scorable_readings(scan)
 
     def _score(self, beams: Beams, poses: Array, sensor_pose: Array) -> tuple[Array, int]:
         values, used = _core.beam_scan_log_likelihood(

@@ -33,8 +33,8 @@ from ..errors import InvalidArgumentError, ShapeError
 from ..geometry import compose
 from ..grid import OccupancyGrid
 from ..raycast import RayCaster, distance_transform
-from ..scan import BeamClass, LaserScan
-from .beam import SIGMA_LAWS, BeamParams, fit_beam_em
+from ..scan import LaserScan
+from .beam import SIGMA_LAWS, BeamParams, fit_beam_em, scorable_readings
 from .contract import Array, Beams, RangeModel
 
 #: Bin edges of the angle of incidence (radians): finer towards grazing, where the noise grows
@@ -213,10 +213,7 @@ class IncidenceBeamModel(RangeModel):
         return f"IncidenceBeamModel({len(self.params.bins)} bins, {self.caster!r})"
 
     def _scorable(self, scan: LaserScan) -> tuple[np.ndarray, Array, dict[str, int]]:
-        kind = scan.classify()
-        use = np.flatnonzero((kind == BeamClass.VALID) | (kind == BeamClass.NO_RETURN))
-        ranges = np.where(kind[use] == BeamClass.NO_RETURN, np.inf, scan.ranges[use])
-        return use, ranges, {"invalid": len(scan) - use.size}
+        return scorable_readings(scan)
 
     def _score(self, beams: Beams, poses: Array, sensor_pose: Array) -> tuple[Array, int]:
         finite = np.isfinite(poses).all(axis=1)
