@@ -494,9 +494,10 @@ fn hit_mass_sums(sigma: f64, hit: &[f64], z_exp: &[f64], r: f64) -> PairSum {
 }
 
 /// The sums of the sigma law's step at sigma_i = `sigma` + `slope` z*_i (see [`law_step`]):
-/// the hit part's expected complete-data log-likelihood Q = sum e_hit (-u^2 / 2 - ln sigma_i
-/// - ln mass_i) with u = (z - z*) / sigma_i (the Gaussian truncated to [0, r]), its gradient in
-/// (sigma, slope), and its Fisher information there (2 e_hit / sigma_i^2 times 1, z*, z*^2).
+/// the hit part's expected complete-data log-likelihood
+/// Q = sum e_hit (-u^2 / 2 - ln sigma_i - ln mass_i) with u = (z - z*) / sigma_i (the Gaussian
+/// truncated to [0, r]), its gradient in (sigma, slope), and its Fisher information there
+/// (2 e_hit / sigma_i^2 times 1, z*, z*^2).
 fn hit_law_sums(
     (sigma, slope): (f64, f64),
     hit: &[f64],
@@ -505,7 +506,7 @@ fn hit_law_sums(
 ) -> LawSum {
     block_sums(hit.len(), |i| {
         let (h, e) = (hit[i], z_exp[i]);
-        if !(h > 0.0) {
+        if h.is_nan() || h <= 0.0 {
             return None;
         }
         let s = sigma + slope * e;
