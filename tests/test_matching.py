@@ -144,3 +144,15 @@ def test_bad_input(matcher, intel_log):
     np.testing.assert_allclose(r.correlative_pose, intel_log.poses[0], atol=1e-12)
     with pytest.raises(sm.InvalidArgumentError, match="model"):
         matching.ScanMatcher("not a model")  # type: ignore[arg-type]
+
+
+def test_laser_odometry_on_a_local_map_of_one_scan_is_scan_to_scan(intel_log):
+    from sensormodels.matching import laser_odometry, local_map_odometry
+
+    part = intel_log.select(range(40))
+    one = local_map_odometry(part, window=1)
+    np.testing.assert_allclose(one, laser_odometry(part)[0], atol=1e-9)
+    # Ten scans in the map: each step within a few cm of the reference's.
+    ten = local_map_odometry(part, window=10)
+    step = sm.relative(ten[:-1], ten[1:]) - sm.relative(part.poses[:-1], part.poses[1:])
+    assert np.median(np.hypot(step[:, 0], step[:, 1])) < 0.03

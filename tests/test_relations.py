@@ -115,3 +115,29 @@ def test_benchmark_relations_on_the_command_line(capsys, tmp_path):
     assert "--pairs: 0" in capsys.readouterr().err
     assert main([*argv[:2], raw, *argv[2:], "--method", "pairwise", "--out", str(out)]) == 2
     assert "--out: pairwise" in capsys.readouterr().err
+
+
+def test_laser_odometry_on_a_local_map_scored_by_relations(capsys, tmp_path):
+    """The first 1,200 scans of the raw Intel log (the relations among them are scored, the
+    rest skipped), matched to a local map of the last 5 scans."""
+    import gzip
+
+    lines, scans = [], 0
+    with gzip.open(shared("slam-benchmark", "intel.clf.gz"), "rt") as f:
+        for line in f:
+            lines.append(line)
+            scans += line.startswith("FLASER")
+            if scans == 1200:
+                break
+    part = tmp_path / "part.clf"
+    part.write_text("".join(lines))
+    relations = str(shared("slam-benchmark", "intel.relations"))
+    out = tmp_path / "lo.txt"
+    argv = ["benchmark", "relations", str(part), "--relations", relations, "--json"]
+    assert main([*argv, "--method", "laser-odometry", "--window", "5", "--out", str(out)]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["window"] == 5 and got["relations"] > 100 and got["ms_per_scan"] > 0
+    assert got["translation_error_m"]["mean"] < 0.05
+    assert np.loadtxt(out).shape == (1200, 4)
+    assert main([*argv, "--method", "laser-odometry", "--window", "0"]) == 2
+    assert "--window: 0" in capsys.readouterr().err

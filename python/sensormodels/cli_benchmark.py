@@ -23,7 +23,7 @@ from .geometry import relative
 from .icp import point_to_line
 from .io.files import atomic
 from .io.log import read_log
-from .matching import match_scans
+from .matching import local_map_odometry, match_scans
 from .scan import key_to_raw, spread
 
 #: The relations the pairwise methods are scored on: those whose odometry guess is within
@@ -82,14 +82,27 @@ def _pairwise(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, A
     return out | {"ms_per_scan": 1e3 * seconds / max(len(local), 1)}
 
 
+def _laser_odometry(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, Any]:
+    """Laser odometry over the whole log (:func:`~sensormodels.matching.local_map_odometry`,
+    ``--window`` scans in its local map; 1: scan to scan), scored by every relation."""
+    start = time.process_time()
+    trajectory = local_map_odometry(log, args.window)
+    seconds = time.process_time() - start
+    _write_trajectory(args.out, log, trajectory)
+    scored = score_relations(log, trajectory, relations)
+    return scored | {"window": args.window, "ms_per_scan": 1e3 * seconds / max(len(log), 1)}
+
+
 def cmd_relations(args: argparse.Namespace) -> dict[str, Any]:
     if args.pairs is not None and args.pairs < 1:
         raise InvalidArgumentError(f"--pairs: {args.pairs}; expected an integer >= 1")
+    if args.window < 1:
+        raise InvalidArgumentError(f"--window: {args.window}; expected an integer >= 1")
     log, relations = read_log_of(args), read_relations(args.relations)
     if args.out is not None and args.method == "pairwise":
         raise InvalidArgumentError("--out: pairwise scores matched pairs; it has no trajectory")
-    method = _reference if args.method == "reference" else _pairwise
-    return {"method": args.method} | method(args, log, relations)
+    methods = {"reference": _reference, "pairwise": _pairwise, "laser-odometry": _laser_odometry}
+    return {"method": args.method} | methods[args.method](args, log, relations)
 
 
 def add_benchmark(sub: Any, run: Any) -> None:
@@ -101,13 +114,17 @@ def add_benchmark(sub: Any, run: Any) -> None:
     p.add_argument("--relations", required=True, help="the benchmark's .relations file")
     p.add_argument(
         "--method",
-        choices=("pairwise", "reference"),
+        choices=("pairwise", "reference", "laser-odometry"),
         default="reference",
         help="reference: the log's poses; pairwise: the scan matcher and point-to-line ICP "
-        "from the odometry guess on the local relations",
+        "from the odometry guess on the local relations; laser-odometry: each scan matched "
+        "to a local map of the last --window scans, chained over the whole log",
     )
+    p.add_argument("--window", type=int, default=10, help="laser-odometry: scans in the local map")
     p.add_argument("--raw", help="the raw log a corrected LOG is keyed to (reference)")
     p.add_argument("--pairs", type=int, help="pairwise: at most this many relations")
-    p.add_argument("--out", help="reference: write the trajectory (ipc_timestamp x y theta)")
+    p.add_argument(
+        "--out", help="reference, laser-odometry: write the trajectory (ipc_timestamp x y theta)"
+    )
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run(cmd_relations))

@@ -26,7 +26,7 @@ import numpy.typing as npt
 from . import _core
 from ._validation import as_pose, positive
 from .errors import InvalidArgumentError
-from .geometry import compose
+from .geometry import compose, relative
 from .grid import OccupancyGrid
 from .models.likelihood_field import LikelihoodFieldModel, LikelihoodFieldParams
 from .scan import BeamClass, LaserScan, ScanLog, robot_end_points
@@ -128,6 +128,17 @@ def local_grid(
     the field would have a pit at every sample and a ridge between them, pulling end points
     along the wall instead of onto it."""
     positive("resolution", resolution)
+    return points_grid(joined_points(scan, sensor_pose, resolution, join), resolution, margin)
+
+
+def joined_points(
+    scan: LaserScan,
+    sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
+    resolution: float = 0.02,
+    join: float = 0.1,
+) -> np.ndarray:
+    """``scan``'s valid end points in its robot frame and, every half ``resolution``, the
+    lines joining consecutive ones (see :func:`local_grid`), ``(P, 2)``."""
     pts, beams = robot_end_points(scan, sensor_pose)
     if beams.size == 0:
         raise InvalidArgumentError("scan: no valid end points to build a reference grid from")
@@ -138,11 +149,16 @@ def local_grid(
         near = gap <= join + 3 * np.abs(scan.angle_increment) * scan.ranges[beams][:-1]
         near &= np.diff(beams) == 1
         segments.append(_joins(a[near], b[near], gap[near], resolution / 2))
-    cells_xy = np.concatenate(segments)
-    low = pts.min(axis=0) - margin
-    size = np.ceil((pts.max(axis=0) + margin - low) / resolution).astype(int)
+    return np.concatenate(segments)
+
+
+def points_grid(points: np.ndarray, resolution: float, margin: float) -> OccupancyGrid:
+    """A grid whose occupied cells hold ``points`` (``(P, 2)``, metres), free elsewhere,
+    ``margin`` m around them."""
+    low = points.min(axis=0) - margin
+    size = np.ceil((points.max(axis=0) + margin - low) / resolution).astype(int)
     data = np.zeros((size[1], size[0]), dtype=np.int8)
-    cells = np.floor((cells_xy - low) / resolution).astype(int)
+    cells = np.floor((points - low) / resolution).astype(int)
     data[cells[:, 1], cells[:, 0]] = 100
     return OccupancyGrid(data, resolution, (float(low[0]), float(low[1]), 0.0))
 
@@ -233,6 +249,59 @@ def laser_odometry(
         if progress is not None:
             progress(k, len(scans) - 1)
     return np.array(poses), results
+
+
+def local_map_odometry(
+    log: ScanLog,
+    window: int = 10,
+    progress: Any = None,
+    resolution: float = 0.02,
+    sigma_hit: float = 0.03,
+    linear: float = 0.3,
+    angular: float = np.radians(15),
+) -> np.ndarray:
+    """Laser odometry on a local map (the local SLAM of Hector and Cartographer, without their
+    maps' probabilities): each scan matched, around the raw odometry motion, against a
+    likelihood field on the joined end points of the last ``window`` scans, each placed at its
+    estimated pose; readings beyond :data:`MATCH_RANGE` are left out. A scan matched against
+    several is less at the mercy of one noisy reference than :func:`laser_odometry`. Returns
+    the (M, 3) trajectory from the log's first pose (or the origin)."""
+    scans = [within(s, MATCH_RANGE) for s in log]
+    motion = log.odometry_motion() if log.odometry_end is not None else None
+    poses = [np.asarray(log.poses[0] if log.poses is not None else np.zeros(3), dtype=float)]
+    recent: list[tuple[np.ndarray, np.ndarray]] = []  # (pose, joined end points in its frame)
+    params = LikelihoodFieldParams(0.95, 0.05, sigma_hit, scans[0].range_max, 0.5)
+    depth = min(max(1, int(np.ceil(np.log2(2 * linear / resolution + 1))) + 1), 8)
+    for k in range(1, len(scans)):
+        recent = [*recent, (poses[-1], _joined(scans[k - 1], log, resolution))][-window:]
+        here = poses[-1]
+        # The last scan's points are in this frame already (relative(here, here) is 1e-16 off).
+        moved = [p if at is here else _moved(p, relative(here, at)) for at, p in recent]
+        local = np.concatenate(moved)
+        if len(local) == 0:  # nothing seen yet: the odometry alone
+            poses.append(compose(here, odometry_guess(motion, k)))
+            continue
+        grid = points_grid(local, resolution, max(1.0, 2 * linear))
+        matcher = ScanMatcher(LikelihoodFieldModel(grid, params), depth=depth)
+        found = matcher.match(scans[k], odometry_guess(motion, k), log.sensor_pose, linear, angular)
+        poses.append(compose(here, found.pose))
+        if progress is not None:
+            progress(k, len(scans) - 1)
+    return np.array(poses)
+
+
+def _joined(scan: LaserScan, log: ScanLog, resolution: float) -> np.ndarray:
+    """``scan``'s joined end points in its robot frame (none without a valid reading)."""
+    try:
+        return joined_points(scan, log.sensor_pose, resolution)
+    except InvalidArgumentError:
+        return np.zeros((0, 2))
+
+
+def _moved(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """``points`` of a frame at ``pose`` in the frame ``pose`` is given in."""
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    return points @ np.array([[c, s], [-s, c]]) + pose[:2]
 
 
 #: Scan matching's search window (m, rad) between scans where there is no odometry to guess from.
