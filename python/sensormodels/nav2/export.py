@@ -22,8 +22,7 @@ z_rand of the field models): for the cube sum the share grows with their scale w
 optimum (towards dropping the constant 1), for the product the scale cancels (and nav2 asserts
 pz <= 1). The search runs L-BFGS-B on the logs of the other numbers from three starts (the
 learned numbers copied, nav2's defaults, and the learned ratios with the Gaussian's
-normalisation moved into z_hit), and keeps the best end; sigma_hit no sharper than the learned
-model's (:func:`bounds_for`). :func:`translate` reports for the copy,
+normalisation moved into z_hit), and keeps the best end. :func:`translate` reports for the copy,
 nav2's defaults and the result the mean log share, the share of scans whose reference scores
 highest, the share of pairs it wins, and the rank correlation between nav2's factor and the
 learned likelihood over the candidates; ``at_bounds`` names numbers the search left on a bound.
@@ -50,7 +49,6 @@ FREE = {
     "likelihood_field_prob": ("z_rand", "sigma_hit", "laser_likelihood_max_dist"),
 }
 #: Where the search may go: weights relative to z_hit, sigma, lambda and the distance cap.
-#: sigma_hit's floor is raised to the learned model's own (:func:`bounds_for`).
 BOUNDS = {
     "z": (1e-4, 1e4),
     "sigma_hit": (0.005, 2.0),
@@ -141,22 +139,11 @@ def faithfulness(laser: Nav2Laser, ranking: RankingSet, learned_ll: np.ndarray) 
     }
 
 
-def bounds_for(learned: BeamParams | LikelihoodFieldParams) -> dict[str, tuple[float, float]]:
-    """:data:`BOUNDS` with sigma_hit no sharper than the learned model's: the ranking
-    objective grows as nav2's factor sharpens, and left to itself the search ended at the
-    5 mm bound (FR079's field, against a learned 3-4 cm), a file so sharp that nav2's particles
-    from a global start settle where the first scans put them (docs/nav2_blends.md)."""
-    low, high = BOUNDS["sigma_hit"]
-    return BOUNDS | {"sigma_hit": (max(low, float(learned.sigma_hit)), high)}
-
-
-def _search(
-    start: Nav2Laser, ranking: RankingSet, limits: dict[str, tuple[float, float]]
-) -> Nav2Laser:
+def _search(start: Nav2Laser, ranking: RankingSet) -> Nav2Laser:
     """L-BFGS-B on the logs of :data:`FREE`'s numbers (z_hit held at 1, the weights normalised
-    in the objective) from ``start``, maximising the mean log share, within ``limits``."""
+    in the objective) from ``start``, maximising the mean log share."""
     names = FREE[start.laser_model_type]
-    bounds = np.log([limits.get(n, limits["z"]) for n in names])
+    bounds = np.log([BOUNDS.get(n, BOUNDS["z"]) for n in names])
     base = start.with_values(
         **{k: getattr(start, k) / start.z_hit for k in weights_of(start.laser_model_type)}
     )
@@ -183,19 +170,18 @@ def translate(
     kind = "beam" if isinstance(learned, BeamParams) else kind
     defaults = Nav2Laser.from_document(presets.NAV2, kind)
     starts = [copied(learned, kind), defaults, ratio_start(learned, kind)]
-    limits = bounds_for(learned)
-    laser = max((_search(s, ranking, limits) for s in starts), key=ranking.mean_log_share)
+    laser = max((_search(s, ranking) for s in starts), key=ranking.mean_log_share)
     learned_ll = learned_log_likelihood(learned, ranking)
     files = (("copied", starts[0]), ("nav2-defaults", defaults), ("translated", laser))
     report = {name: faithfulness(f, ranking, learned_ll) for name, f in files}
-    return Translation(laser, report, _at_bounds(laser, limits))
+    return Translation(laser, report, _at_bounds(laser))
 
 
-def _at_bounds(laser: Nav2Laser, limits: dict[str, tuple[float, float]]) -> tuple[str, ...]:
-    """The numbers of ``laser`` on a bound of ``limits`` (weights relative to z_hit)."""
+def _at_bounds(laser: Nav2Laser) -> tuple[str, ...]:
+    """The numbers of ``laser`` on a bound of :data:`BOUNDS` (weights relative to z_hit)."""
     out = []
     for name in FREE[laser.laser_model_type]:
-        low, high = limits.get(name, limits["z"])
+        low, high = BOUNDS.get(name, BOUNDS["z"])
         value = getattr(laser, name) / (laser.z_hit if name.startswith("z_") else 1.0)
         if value <= low * 1.001 or value >= high / 1.001:
             out.append(name)
