@@ -453,6 +453,8 @@ def test_localize_by_velocities_is_refused_where_the_log_reports_none(tmp_path, 
     assert "reports no velocities (none, or zeros)" in capsys.readouterr().err
     assert main([*argv, "--velocity-scale", "1", "2"]) == 2
     assert "--velocity-scale: of --motion velocity" in capsys.readouterr().err
+    assert main([*argv, "--motion", "velocity", "--velocity-scale", "nan", "1"]) == 2
+    assert "expected two finite factors" in capsys.readouterr().err
     assert main(["log", "info", log, "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["velocities"] == "absent" and "velocity_scale" not in info

@@ -464,6 +464,8 @@ def _motion_source(log: ScanLog, motion: str, scale: list[float] | None = None) 
     its velocities times ``scale``."""
     if scale is not None and motion != "velocity":
         raise InvalidArgumentError("--velocity-scale: of --motion velocity")
+    if scale is not None and not all(np.isfinite(k) and k != 0 for k in scale):
+        raise InvalidArgumentError(f"--velocity-scale: {scale}; expected two finite factors, not 0")
     if motion == "velocity":
         if log.velocity_status() == "absent":
             raise InvalidArgumentError(f"{log.source}: it reports no velocities (none, or zeros)")
