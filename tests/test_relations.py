@@ -117,9 +117,8 @@ def test_benchmark_relations_on_the_command_line(capsys, tmp_path):
     assert "--out: pairwise" in capsys.readouterr().err
 
 
-def test_laser_odometry_on_a_local_map_scored_by_relations(capsys, tmp_path):
-    """The first 1,200 scans of the raw Intel log (the relations among them are scored, the
-    rest skipped), matched to a local map of the last 5 scans."""
+def first_scans(folder, count: int):
+    """The first ``count`` scans of the raw Intel log, as a log file of their own."""
     import gzip
 
     lines, scans = [], 0
@@ -127,10 +126,17 @@ def test_laser_odometry_on_a_local_map_scored_by_relations(capsys, tmp_path):
         for line in f:
             lines.append(line)
             scans += line.startswith("FLASER")
-            if scans == 1200:
+            if scans == count:
                 break
-    part = tmp_path / "part.clf"
+    part = folder / "part.clf"
     part.write_text("".join(lines))
+    return part
+
+
+def test_laser_odometry_on_a_local_map_scored_by_relations(capsys, tmp_path):
+    """The first 1,200 scans of the raw Intel log (the relations among them are scored, the
+    rest skipped), matched to a local map of the last 5 scans."""
+    part = first_scans(tmp_path, 1200)
     relations = str(shared("slam-benchmark", "intel.relations"))
     out = tmp_path / "lo.txt"
     argv = ["benchmark", "relations", str(part), "--relations", relations, "--json"]
@@ -141,3 +147,21 @@ def test_laser_odometry_on_a_local_map_scored_by_relations(capsys, tmp_path):
     assert np.loadtxt(out).shape == (1200, 4)
     assert main([*argv, "--method", "laser-odometry", "--window", "0"]) == 2
     assert "--window: 0" in capsys.readouterr().err
+
+
+def test_localization_on_the_map_scored_by_relations(capsys, tmp_path):
+    """The filter tracking the first 1,200 raw Intel scans on the corrected log's map, from
+    the corrected log's first pose (raw scan 169)."""
+    part = first_scans(tmp_path, 1200)
+    corrected = str(shared("carmen", "intel-corrected.log.gz"))
+    assert main(["map", "build", corrected, "--out", str(tmp_path / "m.yaml")]) == 0
+    capsys.readouterr()
+    relations = str(shared("slam-benchmark", "intel.relations"))
+    argv = ["benchmark", "relations", str(part), "--relations", relations, "--json"]
+    argv += ["--method", "localize", "--map", str(tmp_path / "m.yaml")]
+    assert main([*argv, "--start-from", corrected]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["first_scan"] == 169 and got["relations"] > 100
+    assert got["translation_error_m"]["mean"] < 0.04
+    assert main(argv) == 2
+    assert "needs --map and --start-from" in capsys.readouterr().err

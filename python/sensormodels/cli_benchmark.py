@@ -93,6 +93,33 @@ def _laser_odometry(args: argparse.Namespace, log: Any, relations: Any) -> dict[
     return scored | {"window": args.window, "ms_per_scan": 1e3 * seconds / max(len(log), 1)}
 
 
+def _localize(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, Any]:
+    """The particle filter (``--params``, default the project's tracking settings) tracking
+    every scan of the raw LOG on ``--map`` from the pose of ``--start-from``'s first scan (a
+    corrected log keyed to LOG), scored by every relation."""
+    from .evaluation.localization import track
+    from .grid import OccupancyGrid
+    from .io.amcl import read_amcl
+    from .presets import TRACKING
+
+    if args.map is None or args.start_from is None:
+        raise InvalidArgumentError("--method localize: needs --map and --start-from")
+    grid = OccupancyGrid.from_yaml(args.map)
+    corrected = read_log(args.start_from)
+    keys = key_to_raw(corrected, log)
+    if corrected.poses is None or not (keys >= 0).any():
+        raise InvalidArgumentError(f"--start-from: {args.start_from}: no pose of a scan of LOG")
+    at = int(np.flatnonzero(keys >= 0)[0])
+    # As localize reads a file: keys it leaves out are the project's tracking settings.
+    settings = read_amcl(args.params or "sensormodels-defaults", log.range_max, base=TRACKING)
+    start = time.process_time()
+    trajectory = track(log, grid, corrected.poses[at], int(keys[at]), settings)
+    seconds = time.process_time() - start
+    _write_trajectory(args.out, log, trajectory)
+    scored = score_relations(log, trajectory, relations)
+    return scored | {"first_scan": int(keys[at]), "ms_per_scan": 1e3 * seconds / len(log)}
+
+
 def cmd_relations(args: argparse.Namespace) -> dict[str, Any]:
     if args.pairs is not None and args.pairs < 1:
         raise InvalidArgumentError(f"--pairs: {args.pairs}; expected an integer >= 1")
@@ -101,7 +128,12 @@ def cmd_relations(args: argparse.Namespace) -> dict[str, Any]:
     log, relations = read_log_of(args), read_relations(args.relations)
     if args.out is not None and args.method == "pairwise":
         raise InvalidArgumentError("--out: pairwise scores matched pairs; it has no trajectory")
-    methods = {"reference": _reference, "pairwise": _pairwise, "laser-odometry": _laser_odometry}
+    methods = {
+        "reference": _reference,
+        "pairwise": _pairwise,
+        "laser-odometry": _laser_odometry,
+        "localize": _localize,
+    }
     return {"method": args.method} | methods[args.method](args, log, relations)
 
 
@@ -114,17 +146,26 @@ def add_benchmark(sub: Any, run: Any) -> None:
     p.add_argument("--relations", required=True, help="the benchmark's .relations file")
     p.add_argument(
         "--method",
-        choices=("pairwise", "reference", "laser-odometry"),
+        choices=("pairwise", "reference", "laser-odometry", "localize"),
         default="reference",
         help="reference: the log's poses; pairwise: the scan matcher and point-to-line ICP "
         "from the odometry guess on the local relations; laser-odometry: each scan matched "
-        "to a local map of the last --window scans, chained over the whole log",
+        "to a local map of the last --window scans, chained over the whole log; localize: "
+        "the particle filter on --map from --start-from's first pose",
+    )
+    p.add_argument("--map", help="localize: the map_server MAP.yaml the filter runs on")
+    p.add_argument(
+        "--start-from", help="localize: a corrected log of LOG; the filter starts at its first pose"
+    )
+    p.add_argument(
+        "--params", help="localize: the filter's settings (fit --out, amcl yaml, preset)"
     )
     p.add_argument("--window", type=int, default=10, help="laser-odometry: scans in the local map")
     p.add_argument("--raw", help="the raw log a corrected LOG is keyed to (reference)")
     p.add_argument("--pairs", type=int, help="pairwise: at most this many relations")
     p.add_argument(
-        "--out", help="reference, laser-odometry: write the trajectory (ipc_timestamp x y theta)"
+        "--out",
+        help="reference, laser-odometry, localize: write the trajectory (ipc_timestamp x y theta)",
     )
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run(cmd_relations))

@@ -142,6 +142,42 @@ def run_localization(
     }, est
 
 
+def track(
+    log: ScanLog,
+    grid: OccupancyGrid,
+    start: np.ndarray,
+    first: int = 0,
+    settings: AmclSettings | None = None,
+    particles: int = 3000,
+    rng: int = 0,
+) -> np.ndarray:
+    """The filter tracking ``log`` on ``grid`` from robot pose ``start`` at scan ``first``
+    (a Gaussian of 5 cm / 0.02 rad around it), driven by the log's raw odometry: the (M, 3)
+    estimates refined as :func:`run_localization`'s, NaN before ``first``. No reference poses
+    needed: what the SLAM benchmark's relations score (``benchmark relations --method
+    localize``)."""
+    settings = settings or read_amcl("sensormodels-defaults", log.range_max)
+    mcl = MonteCarloLocalization(
+        grid,
+        settings.laser.bind(grid),
+        settings.motion,
+        particles,
+        sensor_pose=log.sensor_pose,
+        max_beams=settings.max_beams,
+        tempering=settings.tempering,
+        rng=rng,
+    )
+    mcl.initialize(np.asarray(start, dtype=float), np.diag([0.05, 0.05, 0.02]) ** 2)
+    motion, matcher = log.odometry_motion(), refiner(grid, log.range_max)
+    out = np.full((len(log), 3), np.nan)
+    for k in range(first, len(log)):
+        if k > first and np.isfinite(motion[k]).all():
+            mcl.predict(motion[k])
+        mcl.update(log.scan(k))
+        out[k] = refined(matcher, log.scan(k), mcl.estimate()[0], log.sensor_pose)
+    return out
+
+
 def score_trajectory(estimates: np.ndarray, reference: np.ndarray) -> dict[str, Any]:
     """Converged = within 0.2 m and 0.1 rad of the reference and staying there to the end;
     the scan it happened at and the RMSE from there on (None if it never did). Also the first
