@@ -200,7 +200,9 @@ def _fit(
     found: dict[str, Any] = {}
     if sigma_law == "auto":
         sigma_law, found["sigma_law_scores"] = select_field_law(logs[0], grids[0], scans[0])
-    z = np.concatenate([end_point_ranges(x, s) for x, s in zip(logs, scans, strict=True)])
+    z = None  # the readings only the range law learns from
+    if sigma_law == "linear":
+        z = np.concatenate([end_point_ranges(x, s) for x, s in zip(logs, scans, strict=True)])
     floor = min(g.resolution for g in grids) / 2
     top = max(x.range_max for x in logs)
     field = LikelihoodFieldParams.fit(d, top, ranges=z, sigma_law=sigma_law, min_sigma=floor)

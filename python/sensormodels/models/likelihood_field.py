@@ -389,12 +389,11 @@ def _law_step(
     """Fisher scoring of sum r log p over (sigma_hit, slope) from ``law``, sigma_hit held at
     least ``floor`` and the slope at least 0."""
 
-    def q(at: tuple[float, float]) -> float:
-        return float((r * _law_terms(d, z, big, at)[0]).sum())
-
-    current = q(law)
+    # The terms at the law accepted last serve its Q and the next step's gradient.
+    terms = _law_terms(d, z, big, law)
+    current = float((r * terms[0]).sum())
     for _ in range(20):
-        _, g, s = _law_terms(d, z, big, law)
+        _, g, s = terms
         f = 2 * r / s**2
         grad = np.array([(r * g).sum(), (r * g * z).sum()])
         fisher = np.array([[f.sum(), (f * z).sum()], [(f * z).sum(), (f * z * z).sum()]])
@@ -402,14 +401,15 @@ def _law_step(
         t = 1.0
         while t > 1e-3:
             trial = (max(law[0] + t * step[0], floor, 0.5 * law[0]), max(law[1] + t * step[1], 0.0))
-            value = q(trial)
+            tried = _law_terms(d, z, big, trial)
+            value = float((r * tried[0]).sum())
             if value >= current:
                 break
             t *= 0.5
         else:
             return law
         small = abs(trial[0] - law[0]) <= 1e-10 * law[0] and abs(trial[1] - law[1]) <= 1e-12
-        law, current = trial, value
+        law, current, terms = trial, value, tried
         if small:
             break
     return law
