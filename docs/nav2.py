@@ -112,12 +112,11 @@ def tuned(learn: sm.ScanLog, grid: sm.OccupancyGrid) -> dict[str, dict[str, Any]
             laser = tune_laser(tuning, grid, nav2_kind)
             sharp = choose_sharpness(laser, alphas, tuning.tracked, grid, tuning.confident)
             print("sharpness", nav2_kind, sharp.document(), flush=True)
-            shares = f"laser {sharp.laser_share:g}, alphas {sharp.alpha_share:g}"
-            out[f"tune: {nav2_kind} ({shares})"] = sharp.laser.document() | sharp.alphas
-            if (sharp.laser_share, sharp.alpha_share) != (1, 1):
-                out[f"tune: {nav2_kind}, translated (laser 1, alphas 1)"] = (
-                    laser.document() | alphas
-                )
+            out[f"tune: {nav2_kind} (blend {sharp.blend:g})"] = (
+                sharp.laser.document() | sharp.alphas
+            )
+            if sharp.blend < 1:
+                out[f"tune: {nav2_kind}, translated (blend 1)"] = laser.document() | alphas
     return out
 
 

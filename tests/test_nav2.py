@@ -14,9 +14,9 @@ from sensormodels.evaluation.held_out import held_out_split
 from sensormodels.io.amcl import AmclSettings, parameter_document, write_amcl
 from sensormodels.localization import AugmentedMCL
 from sensormodels.mapping import build_map
-from sensormodels.nav2 import Nav2Laser, Nav2LaserModel, ranking_set, sharpness, translate
+from sensormodels.nav2 import Nav2Laser, Nav2LaserModel, ranking_set, translate
 from sensormodels.nav2.filter import nav2_filter
-from sensormodels.nav2.sharpness import blended, blended_alphas, converged, start_windows
+from sensormodels.nav2.sharpness import blended, blended_alphas, converged
 
 
 @pytest.fixture(scope="module")
@@ -178,72 +178,3 @@ def test_a_global_start_has_found_the_robot_when_it_ends_within():
     assert converged(estimates, reference, usable)
     estimates[36:, 2] = 0.3  # turned by 0.3 rad: not within
     assert not converged(estimates, reference, usable)
-
-
-def _straight_log(n: int) -> sm.ScanLog:
-    """A robot driving straight on, 0.1 m a scan: nav2's 0.25 m threshold updates every third."""
-    pose = np.zeros((n, 3))
-    pose[:, 0] = 0.1 * np.arange(n)
-    return sm.ScanLog(
-        ranges=np.ones((n, 2)),
-        angle_min=0.0,
-        angle_increment=0.1,
-        range_min=0.1,
-        range_max=20.0,
-        stamps=np.arange(float(n)),
-        odometry_start=np.vstack([np.full((1, 3), np.nan), pose[:-1]]),
-        odometry_end=pose,
-        poses=pose,
-    )
-
-
-def test_global_start_windows_are_spread_along_the_recording():
-    log = _straight_log(100)  # updates at scans 0, 3, 6, ..., 99: 34 of them
-    windows = start_windows(log, 3, window=10)
-    # First scans at updates 0, 11.5 -> 12 and 23 of 34; each ends on the tenth update after.
-    assert windows == [(0, 31), (36, 67), (69, 100)]
-    assert start_windows(log, 2, window=40) == [(0, 100), (0, 100)]  # shorter than a window
-
-
-def test_the_sharpness_walk_takes_the_first_pair_as_good_as_nav2s_defaults(monkeypatch):
-    laser = Nav2Laser("likelihood_field", 0.9, 0.1, 0.05)
-    alphas = {"alpha1": 0.02, "alpha2": 0.004, "alpha3": 0.006, "alpha4": 0.01}
-    log = _straight_log(30)
-
-    def counts(table):
-        """found_from answering from ``table``: nav2's defaults, then (laser, alphas) shares."""
-
-        def found_from(doc, *_):
-            if not doc:
-                return table["defaults"]
-            t = next(t for t in sharpness.LASER_SHARES if blended(laser, t).z_hit == doc["z_hit"])
-            s = next(
-                s
-                for s in sharpness.ALPHA_SHARES
-                if blended_alphas(alphas, s) == {k: doc[k] for k in alphas}
-            )
-            return table.get((t, s), 0)
-
-        return found_from
-
-    monkeypatch.setattr(
-        sharpness, "found_from", counts({"defaults": 3, (0.5, 1.0): 2, (0.75, 0.75): 3})
-    )
-    chosen = sharpness.choose_sharpness(laser, alphas, log, None, np.ones(30, bool), 12)
-    # All of the learned alphas never reach the defaults' 3: the walk goes on to three quarters.
-    assert (chosen.laser_share, chosen.alpha_share) == (0.75, 0.75)
-    assert chosen.laser == blended(laser, 0.75)
-    assert chosen.alphas == blended_alphas(alphas, 0.75)
-    assert len(chosen.candidates) == len(sharpness.LASER_SHARES) + 2
-    assert chosen.document()["defaults_converged"] == 3
-    # Where no pair reaches the defaults, the one found from the most, the first on ties.
-    monkeypatch.setattr(
-        sharpness, "found_from", counts({"defaults": 9, (0.5, 1.0): 4, (0.0, 0.5): 4})
-    )
-    chosen = sharpness.choose_sharpness(laser, alphas, log, None, np.ones(30, bool), 12)
-    assert (chosen.laser_share, chosen.alpha_share) == (0.5, 1.0)
-    assert len(chosen.candidates) == len(sharpness.LASER_SHARES) * len(sharpness.ALPHA_SHARES)
-    # nav2's defaults finding nothing do not make the first pair good enough: one start at least.
-    monkeypatch.setattr(sharpness, "found_from", counts({"defaults": 0, (0.25, 0.5): 1}))
-    chosen = sharpness.choose_sharpness(laser, alphas, log, None, np.ones(30, bool), 12)
-    assert (chosen.laser_share, chosen.alpha_share) == (0.25, 0.5)

@@ -191,11 +191,9 @@ def test_tune_writes_the_file_and_reports_its_rounds(intel, tmp_path, capsys):
         assert {"z_hit", "z_rand", "sigma_hit", "alpha1", "alpha4"} <= set(r["params"])
     names = {"z_hit", "z_rand", "sigma_hit", "laser_likelihood_max_dist"}
     assert names | {f"alpha{k}" for k in range(1, 5)} <= set(report["params"])
-    # The shares chosen are a pair tried, and the file holds exactly the reported numbers.
+    # The blend chosen is one tried, and the file holds exactly the reported numbers.
     sharpness = report["nav2"]["sharpness"]
-    tried = [(c["laser_share"], c["alpha_share"]) for c in sharpness["candidates"]]
-    assert (sharpness["laser_share"], sharpness["alpha_share"]) in tried
-    assert sharpness["global_starts"] == 1
+    assert sharpness["blend"] in [c["blend"] for c in sharpness["candidates"]]
     written = parameter_document(out)
     assert written["laser_model_type"] == report["params"].pop("laser_model_type")
     for key, value in report["params"].items():

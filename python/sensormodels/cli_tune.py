@@ -111,9 +111,8 @@ def add_tune(sub: Any, run: Any) -> None:
     p.add_argument(
         "--global-starts",
         type=int,
-        default=12,
-        help="global starts in nav2 mode, spread along the recording, that choose how sharp "
-        "the file may be "
+        default=3,
+        help="global starts in nav2 mode that choose how sharp the file may be "
         "(sensormodels.nav2.sharpness; 0: the translated laser and learned alphas as they are, "
         "for tracking only)",
     )

@@ -1,6 +1,6 @@
 """How sharp a nav2 file may be: the blend of the learned file (the translated laser of
 :mod:`.export` and the learned alphas) with nav2's default file that still finds the robot from
-global starts in nav2 mode, on the recording itself.
+a global start in nav2 mode, on the recording itself.
 
 The translation makes nav2's factor as sharp as the learned model says the scans are, and the
 learned alphas make the motion noise as small as the odometry's, which is what tracking wants.
@@ -9,23 +9,13 @@ apart on a large floor, and a factor that sharp gives the one near the robot no 
 than a lucky one elsewhere, while small motion noise keeps the cloud from spreading off a wrong
 place, so the cloud settles there (FR079's second half, files from the one-pass tune of
 2026-12-16: the translated field file with the learned alphas found the robot from 0-4 of 10
-global starts; nav2's defaults, whose alphas are 0.2, from 10 of 10).
-
-The two halves of the file do different things (docs/nav2_blends.md, FR079): the alphas carry
-the tracking (with nav2's own laser, the learned alphas at three quarters take the RMSE from
-107 cm to 24 cm; the learned laser gains at most 4 cm more), and the laser's share is what costs
-global starts. So the laser and the alphas are blended by separate shares,
-``t * learned + (1 - t) * nav2's default`` number by number: the check walks the alphas'
-shares :data:`ALPHA_SHARES`, the most learned first, and at each the laser's
-:data:`LASER_SHARES`, the sharpest first, and takes the first pair that finds the robot
-(:data:`CONVERGED`) from as many of its global starts as nav2's default file does on the same
-starts and seeds (and from one at least); where none does, the pair that finds it from the most
-(the first in the walk on ties). The bar is nav2's defaults, not every start: some places of a
-recording are not found from a global start with any file in a window's time (FR079's first
-half: nav2's defaults found the robot from 3 of 12 windows, the learned alphas at three
-quarters with nav2's laser from 5). The starts are spread along the recording, each a window
-of :data:`WINDOW` nav2 updates with its own seed (the poses ``tune`` tracked the reference):
-one start at the recording's first scan tests one place.
+global starts; nav2's defaults, whose alphas are 0.2, from 10 of 10; the field file blended at
+0.1 with its alphas as learned from 4 of 10, and blended at 0.75 laser and alphas alike from
+10 of 10; docs/nav2.md has the current tune's). The file is therefore the sharpest of the
+blends ``t * learned + (1 - t) * nav2's default``, number by number, laser and alphas,
+``t`` in :data:`BLENDS`, that finds the robot (:data:`CONVERGED`) on every one of a few global
+starts from the recording's first scan, each with its own seed (the poses ``tune`` tracked are
+the reference); where none does, the one that finds it on the most (the sharper on ties).
 """
 
 from __future__ import annotations
@@ -37,24 +27,15 @@ import numpy as np
 
 from .. import presets
 from ..grid import OccupancyGrid
-from ..learning import motion_steps
 from ..scan import ScanLog
 from .filter import follow
 from .scoring import Nav2Laser
 
-#: The shares of the learned alphas tried, the most first. Below a quarter the file is nav2's
-#: alphas (0.2), which on the Intel log's second half track it 8.7 m off (RMSE; within 0.2 m on
-#: 1 % of the updates): the file keeps at least a quarter of the learned motion noise.
-ALPHA_SHARES = (1.0, 0.75, 0.5, 0.25)
-
-#: The shares of the learned laser tried at each alpha share, the sharpest first; 0 is nav2's
-#: default laser, which FR079's global starts can need (docs/nav2_blends.md's row 0 is the only
-#: one with 10 of 10 at the learned alphas' three quarters).
-LASER_SHARES = (1.0, 0.75, 0.5, 0.25, 0.0)
-
-#: nav2 updates a global start runs for: from a global start nav2 mode found the robot after
-#: 20-160 updates on FR079's second half in all but 2 of 30 runs that did (docs/nav2.json).
-WINDOW = 300
+#: The blends tried, sharpest first (1: the learned file). nav2's defaults themselves (0) are
+#: not among them: on the Intel log's first half they found the robot from 3 of 3 global starts
+#: (the blends at 0.75 and 0.5 from 2) and on its second half they track it 8.7 m off (RMSE;
+#: within 0.2 m on 1 % of the updates). The file keeps at least a quarter of what was learned.
+BLENDS = (1.0, 0.9, 0.75, 0.5, 0.25)
 
 #: A global start has found the robot when the estimate is within these (m, rad) of the
 #: reference on this share of the reference's usable scans in the run's last tenth: it has the
@@ -65,29 +46,18 @@ CONVERGED = (0.5, 0.25, 0.75)
 
 @dataclass(frozen=True)
 class Sharpness:
-    """The shares chosen (the learned laser's and the learned alphas'), the file's laser and
-    alphas at them, how many global starts nav2's defaults found the robot from, and each pair
-    tried with its count."""
+    """The blend chosen, its laser and alphas, and each blend tried with its global starts
+    that found the robot."""
 
     laser: Nav2Laser
     alphas: dict[str, float]
-    laser_share: float
-    alpha_share: float
-    defaults_converged: int
-    global_starts: int
+    blend: float
     candidates: list[dict[str, Any]] = field(default_factory=list)
 
     def document(self) -> dict[str, Any]:
-        """The report: the shares, the global starts and how many of them nav2's defaults
-        found the robot from, and the candidates (``laser_share``, ``alpha_share``,
-        ``global_converged``)."""
-        return {
-            "laser_share": self.laser_share,
-            "alpha_share": self.alpha_share,
-            "global_starts": self.global_starts,
-            "defaults_converged": self.defaults_converged,
-            "candidates": self.candidates,
-        }
+        """The report: the blend and the candidates (``blend``, ``global_converged``,
+        ``global_starts``)."""
+        return {"blend": self.blend, "candidates": self.candidates}
 
 
 def blended_alphas(alphas: dict[str, float], t: float) -> dict[str, float]:
@@ -115,72 +85,29 @@ def converged(estimates: np.ndarray, reference: np.ndarray, usable: np.ndarray) 
     return bool(late.any() and good[late].mean() >= share)
 
 
-def start_windows(log: ScanLog, starts: int, window: int = WINDOW) -> list[tuple[int, int]]:
-    """``starts`` windows of ``log`` (first scan, one past the last), each ``window`` nav2
-    updates long (or the whole log where it has fewer), their first scans spread evenly over
-    the updates that leave a whole window after them."""
-    full = presets.NAV2
-    ends = motion_steps(log, full["update_min_d"], full["update_min_a"])[1]
-    scans = np.concatenate([[0], ends]).astype(int)
-    if len(scans) <= window:
-        return [(0, len(log))] * starts
-    firsts = np.linspace(0, len(scans) - 1 - window, starts).round().astype(int)
-    return [(int(scans[f]), int(scans[f + window]) + 1) for f in firsts]
-
-
-def found_from(
-    doc: dict[str, Any],
-    log: ScanLog,
-    grid: OccupancyGrid,
-    usable: np.ndarray,
-    windows: list[tuple[int, int]],
-    rng: int,
-) -> int:
-    """The global starts in nav2 mode with ``doc``, one a window (seed ``rng`` + its index),
-    that found the robot."""
-    assert log.poses is not None
-    count = 0
-    for k, (begin, end) in enumerate(windows):
-        part = log.select(np.arange(begin, end))
-        scans, estimates, _ = follow(part, grid, doc, None, rng + k)
-        count += converged(estimates, log.poses[begin + scans], usable[begin + scans])
-    return count
-
-
 def choose_sharpness(
     laser: Nav2Laser,
     alphas: dict[str, float],
     log: ScanLog,
     grid: OccupancyGrid,
     usable: np.ndarray,
-    starts: int = 12,
+    starts: int = 3,
     rng: int = 0,
 ) -> Sharpness:
-    """The first pair of shares in the walk (alphas, then laser) whose file finds the robot
-    from as many of ``starts`` global starts in nav2 mode along ``log`` (its poses the
-    reference where ``usable``) as nav2's default file does, and from one at least."""
-    windows = start_windows(log, starts)
-    defaults = found_from({}, log, grid, usable, windows, rng)
-    rows: list[dict[str, Any]] = []
-    for s in ALPHA_SHARES:
-        for t in LASER_SHARES:
-            doc = blended(laser, t).document() | blended_alphas(alphas, s)
-            count = found_from(doc, log, grid, usable, windows, rng)
-            rows.append({"laser_share": t, "alpha_share": s, "global_converged": count})
-            if count >= max(defaults, 1):
-                return _chosen(laser, alphas, rows[-1], defaults, starts, rows)
-    # max keeps the first of equals: the sharper in the walk.
-    best = max(rows, key=lambda row: row["global_converged"])
-    return _chosen(laser, alphas, best, defaults, starts, rows)
-
-
-def _chosen(
-    laser: Nav2Laser,
-    alphas: dict[str, float],
-    row: dict[str, Any],
-    defaults: int,
-    starts: int,
-    rows: list[dict[str, Any]],
-) -> Sharpness:
-    t, s = row["laser_share"], row["alpha_share"]
-    return Sharpness(blended(laser, t), blended_alphas(alphas, s), t, s, defaults, starts, rows)
+    """The sharpest blend of ``laser`` and ``alphas`` that finds the robot on all ``starts``
+    global starts in nav2 mode along ``log`` (its poses the reference where ``usable``)."""
+    assert log.poses is not None
+    best, rows = (-1, 0.0), []
+    for t in BLENDS:
+        doc = blended(laser, t).document() | blended_alphas(alphas, t)
+        count = 0
+        for seed in range(starts):
+            scans, estimates, _ = follow(log, grid, doc, None, rng + seed)
+            count += converged(estimates, log.poses[scans], usable[scans])
+        rows.append({"blend": t, "global_converged": count, "global_starts": starts})
+        if count > best[0]:
+            best = (count, t)
+        if count == starts:
+            break
+    t = best[1]
+    return Sharpness(blended(laser, t), blended_alphas(alphas, t), t, rows)
