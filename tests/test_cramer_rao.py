@@ -83,3 +83,79 @@ def test_an_efficient_estimator_approaches_the_bound():
 def test_only_exact_casters_are_differentiated():
     with pytest.raises(sm.InvalidArgumentError, match="exact"):
         pose_bound(sm.RayCaster(room(), "lut", max_range=20.0), gaussian(), [3, 2, 0], [0.0])
+
+
+def box_ranges(walls: np.ndarray, origin: np.ndarray, bearings: np.ndarray) -> np.ndarray:
+    """Ranges from robot pose ``origin`` (in a frame) along ``bearings`` to the inside of a box
+    ``walls`` = (turn, x0, x1, y0, y1): the box's axes turned by ``turn`` in that frame."""
+    turn = walls[0]
+    c, s = np.cos(turn), np.sin(turn)
+    px, py = c * origin[0] + s * origin[1], -s * origin[0] + c * origin[1]
+    heading = origin[2] + bearings - turn
+    dx, dy = np.cos(heading), np.sin(heading)
+    along_x = np.where(dx > 0, (walls[2] - px) / dx, (walls[1] - px) / dx)
+    along_y = np.where(dy > 0, (walls[4] - py) / dy, (walls[3] - py) / dy)
+    return np.minimum(along_x, along_y)
+
+
+def test_scan_to_scan_the_bound_is_what_an_estimator_of_the_walls_too_reaches():
+    # Two scans in the room, the walls unknown to the estimator: joint least squares over the
+    # pose of b in a's frame and the box (its turn and four walls in a's frame) is the
+    # maximum-likelihood estimator; its covariance over many pairs approaches the bound.
+    from sensormodels.cramer_rao import relative_bound
+    from sensormodels.geometry import relative
+
+    caster = sm.RayCaster(room(), "exact", max_range=20.0)
+    pose_a, pose_b = np.array([2.7, 1.9, 0.35]), np.array([3.4, 2.3, 0.6])
+    angles = np.linspace(-np.pi, np.pi, 24, endpoint=False)
+    bound = relative_bound(caster, gaussian(), pose_a, pose_b, angles)
+    truth = relative(pose_a, pose_b)
+    # The box in a's frame: turned by -theta_a, its walls the room's (0.05, 7.95, 0.05, 4.95)
+    # less a's position.
+    x, y = pose_a[:2]
+    box = np.array([-pose_a[2], 0.05 - x, 7.95 - x, 0.05 - y, 4.95 - y])
+    za = caster.cast([pose_a], angles)[0]
+    zb = caster.cast([pose_b], angles)[0]
+    start = np.concatenate([truth, box])
+    np.testing.assert_allclose(box_ranges(box, np.zeros(3), angles), za, atol=1e-9)
+    np.testing.assert_allclose(box_ranges(box, truth, angles), zb, atol=1e-9)
+    rng = np.random.default_rng(7)
+    estimates = []
+    for _ in range(300):
+        a = za + rng.normal(0.0, SIGMA, len(angles))
+        b = zb + rng.normal(0.0, SIGMA, len(angles))
+
+        def residuals(v, a=a, b=b):
+            walls = v[3:]
+            return np.concatenate(
+                [box_ranges(walls, np.zeros(3), angles) - a, box_ranges(walls, v[:3], angles) - b]
+            )
+
+        estimates.append(least_squares(residuals, start, xtol=1e-12).x[:3])
+    sample = np.cov(np.array(estimates).T)
+    np.testing.assert_allclose(np.diag(sample), np.diag(bound), rtol=0.25)
+    # Each scan's own bound alone is well below: both scans' noise counts.
+    own = pose_bound(caster, gaussian(), pose_b, angles)
+    assert (np.diag(bound) > 1.5 * np.diag(own)).all()
+
+
+def test_a_surface_one_scan_cannot_see_does_not_count_for_the_other():
+    from sensormodels.cramer_rao import seen_from
+
+    data = np.asarray(room().data).copy()
+    data[60:70, 100:120] = 100  # a pillar, x 5.0-6.0, y 3.0-3.5
+    caster = sm.RayCaster(sm.OccupancyGrid(data, 0.05, (0.0, 0.0, 0.0)), "exact", max_range=20.0)
+    below, above = [5.5, 1.0, np.pi / 2], [5.5, 4.5, -np.pi / 2]
+    # Eight beams round (bearing 0 is the fifth, pi / 2 the seventh). From below: straight
+    # ahead to the pillar's underside, to the left to the wall at x = 0.05.
+    angles = np.linspace(-np.pi, np.pi, 8, endpoint=False)
+    assert seen_from(caster, below, above, angles)[[4, 6]].tolist() == [False, True]
+    # The other way round: its beam ahead ends on the pillar's top, which below cannot see.
+    assert not seen_from(caster, above, below, angles)[4]
+    # A laser sees only its own bearings' span: beams down to the floor wall are seen from a
+    # laser facing the same way, not from one turned round (its span then looks up).
+    down = np.linspace(-0.3, -np.pi + 0.3, 5)
+    seen = seen_from(caster, [1.0, 1.0, 0.0], [3.0, 1.0, 0.0], down)
+    # ... but for the last, on the wall at x = 0.05, 3.04 rad round from the second: off its span.
+    assert seen.tolist() == [True, True, True, True, False]
+    assert not seen_from(caster, [1.0, 1.0, 0.0], [3.0, 1.0, np.pi], down).any()

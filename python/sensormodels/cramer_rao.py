@@ -13,11 +13,23 @@ the pose ([PR] eq. 6.2), so the scan's information is the sum, and the bound its
 
 Computed numerically: g_k by central differences of an exact ray cast (the expected range of a
 grid map is piecewise linear in the pose: exact away from a cell corner), J by the trapezoid rule
-on a grid of z fine around z* (sigma_hit / 40) and coarse elsewhere, with d p / d z* by a central
-difference. Departure: a max-range reading carries no information here (p_max does not depend
-on z*, and the part of the hit Gaussian beyond the range is neglected). A geometry that does not
+on a grid of z fine around z* (sigma_hit / 40) and coarse elsewhere, with d p / d z* of
+:func:`density_slope` (the hit Gaussian's by a central difference, the short exponential's
+normaliser in closed form). Departures: a max-range reading carries no information here (p_max
+does not depend on z*, and the part of the hit Gaussian beyond the range is neglected); nor
+does the short density's edge at z = z* (see :func:`density_slope`). A geometry that does not
 fix the pose (a long corridor along its axis) has unbounded variance there: the bound is then
 the pseudo-inverse's, with inf on the unfixed directions' diagonal.
+
+Scan to scan (:func:`relative_bound`): the pose of scan b in scan a's frame when both scans are
+noisy and the surface is not known. A surface one scan sees and the other does not says
+nothing about the relative pose (its shape is free), so each scan's information is that of its
+beams ending on surface the other scan sees too (:func:`seen_from`); with that shared surface
+known, each scan fixes its own pose independently (the beams of the two are independent), and
+the relative pose ``relative(x_a, x_b)`` has at least the covariance
+``J_a C_a J_a^T + J_b C_b J_b^T`` (C the bounds of the shared beams, J the relative pose's
+Jacobians). The shared surface itself is not known to a matcher either; on a room whose walls
+the estimator must find too, the bound is reached all the same (tests/test_cramer_rao.py).
 """
 
 from __future__ import annotations
@@ -27,6 +39,7 @@ import numpy.typing as npt
 
 from ._validation import as_pose, as_vector
 from .errors import InvalidArgumentError
+from .geometry import compose, wrap_angle
 from .models.beam import BeamParams
 from .raycast import RayCaster
 
@@ -43,7 +56,6 @@ def range_information(params: BeamParams, z_exp: npt.ArrayLike) -> Array:
     sigma, top = params.sigma_hit, params.max_range
     coarse = np.linspace(0.0, top, 2001)
     out = np.zeros(len(z_exp))
-    h = sigma * 1e-3
     for k, e in enumerate(z_exp):
         if not 0.0 < e < top:
             continue  # a beam that expects no return says nothing about the pose
@@ -51,10 +63,28 @@ def range_information(params: BeamParams, z_exp: npt.ArrayLike) -> Array:
         z = np.unique(np.concatenate([coarse, fine]))
         z = z[z < top]  # the max-range reading: no information (see the module notes)
         p = params.pdf(z, e)
-        dp = (params.pdf(z, e + h) - params.pdf(z, e - h)) / (2 * h)
+        dp = density_slope(params, z, e)
         integrand = np.where(p > 0, dp**2 / np.where(p > 0, p, 1.0), 0.0)
         out[k] = np.trapezoid(integrand, z)
     return out
+
+
+def density_slope(params: BeamParams, z: npt.ArrayLike, e: npt.ArrayLike) -> Array:
+    """d p(z | z*) / d z* at z* = ``e`` (broadcast against ``z``): the hit Gaussian's by a
+    central difference (its mean, its range law and its truncation move with z*), the short
+    exponential's through its normaliser eta = 1 / (1 - exp(-lambda z*)) on z < z*. The short
+    density's edge at z = z* is left out: a jump moving with the parameter is not a regular
+    model's information (a difference across it grows as one over the step), and under the
+    hit Gaussian's peak it is tiny; counting it made FR079's learned bound about 20 % too
+    informative."""
+    z, e = np.broadcast_arrays(np.asarray(z, dtype=float), np.asarray(e, dtype=float))
+    h = params.sigma_hit * 1e-3
+    hit = (params.components(z, e + h)["hit"] - params.components(z, e - h)["hit"]) / (2 * h)
+    lam = params.lambda_short
+    short = params.components(z, e)["short"]  # eta lambda exp(-lambda z) below z*
+    eta = 1.0 / -np.expm1(-lam * e)
+    slope: Array = params.z_hit * hit - params.z_short * short * eta * lam * np.exp(-lam * e)
+    return slope
 
 
 def range_gradients(
@@ -80,18 +110,112 @@ def pose_bound(
 ) -> Array:
     """The Cramér-Rao bound (3, 3) of the pose (x, y, theta) from one scan of beams at bearings
     ``angles`` taken at ``pose`` on the caster's map, under the beam model ``params``."""
+    return _inverse(pose_information(caster, params, pose, angles, sensor_pose))
+
+
+def pose_information(
+    caster: RayCaster,
+    params: BeamParams,
+    pose: npt.ArrayLike,
+    angles: npt.ArrayLike,
+    sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
+    beams: npt.ArrayLike | None = None,
+) -> Array:
+    """The Fisher information (3, 3) about the pose of the scan of :func:`pose_bound`, or of
+    its ``beams`` alone (a boolean mask over ``angles``)."""
     if caster.method not in ("exact", "marching"):
         raise InvalidArgumentError(
             f"caster: {caster.method}; expected an exact one (exact or marching): the bound "
             "differentiates the expected ranges"
         )
     z_exp, g = range_gradients(caster, pose, angles, sensor_pose)
-    information = (g * range_information(params, z_exp)[:, None]).T @ g
+    if beams is not None:
+        z_exp, g = z_exp[np.asarray(beams, dtype=bool)], g[np.asarray(beams, dtype=bool)]
+    information: Array = (g * range_information(params, z_exp)[:, None]).T @ g
+    return information
+
+
+def _inverse(information: Array) -> Array:
+    """The bound of an information matrix: its pseudo-inverse, inf on the diagonal of each
+    coordinate an unfixed direction moves."""
     values, vectors = np.linalg.eigh(information)
     fixed = values > 1e-9 * max(values.max(), 1e-300)
     inverse = np.where(fixed, 1.0 / np.where(fixed, values, 1.0), 0.0)
     bound: Array = (vectors * inverse) @ vectors.T
-    # Unbounded variance of each coordinate the unfixed directions move.
     moved = np.abs(vectors[:, ~fixed]).sum(axis=1) > 1e-6
     bound[np.diag_indices(3)] = np.where(moved, np.inf, np.diag(bound))
     return bound
+
+
+def seen_from(
+    caster: RayCaster,
+    pose: npt.ArrayLike,
+    other: npt.ArrayLike,
+    angles: npt.ArrayLike,
+    sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
+) -> np.ndarray:
+    """Which beams of the scan at ``pose`` end on a surface point the scan at ``other`` sees
+    too: within its bearings' span and range, its own beam toward the point stopping there
+    (within one cell: not hidden behind another wall)."""
+    bearings = as_vector("angles", angles)
+    robot, seer = as_pose("pose", pose), as_pose("other", other)
+    here = compose(robot, as_pose("sensor_pose", sensor_pose))
+    there = compose(seer, as_pose("sensor_pose", sensor_pose))
+    z = caster.cast([robot], bearings, sensor_pose=sensor_pose)[0]
+    heading = here[2] + bearings
+    points = here[:2] + z[:, None] * np.column_stack([np.cos(heading), np.sin(heading)])
+    gap = points - there[:2]
+    distance = np.hypot(gap[:, 0], gap[:, 1])
+    toward = wrap_angle(np.arctan2(gap[:, 1], gap[:, 0]) - there[2])
+    lo, hi = bearings.min(), bearings.max()
+    spanned = (
+        (toward >= lo) & (toward <= hi) if hi - lo < 2 * np.pi - 0.1 else np.ones_like(z, bool)
+    )
+    back = caster.cast([seer], toward, sensor_pose=sensor_pose)[0]
+    tolerance = caster.grid.resolution
+    return (
+        (z < caster.max_range)
+        & spanned
+        & (distance < caster.max_range)
+        & (np.abs(back - distance) < tolerance)
+    )
+
+
+def relative_jacobians(pose_a: npt.ArrayLike, pose_b: npt.ArrayLike) -> tuple[Array, Array]:
+    """The Jacobians (3, 3) of ``relative(pose_a, pose_b)`` (b in a's frame) with respect to
+    ``pose_a`` and to ``pose_b``."""
+    a, b = as_pose("pose_a", pose_a), as_pose("pose_b", pose_b)
+    c, s = np.cos(a[2]), np.sin(a[2])
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    turn = np.array([[c, s], [-s, c]])  # R(-theta_a)
+    of_a = np.zeros((3, 3))
+    of_a[:2, :2] = -turn
+    of_a[:2, 2] = [-s * dx + c * dy, -c * dx - s * dy]
+    of_a[2, 2] = -1.0
+    of_b = np.eye(3)
+    of_b[:2, :2] = turn
+    return of_a, of_b
+
+
+def relative_bound(
+    caster: RayCaster,
+    params: BeamParams,
+    pose_a: npt.ArrayLike,
+    pose_b: npt.ArrayLike,
+    angles: npt.ArrayLike,
+    sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
+) -> Array:
+    """The Cramér-Rao bound (3, 3) of the pose of scan b in scan a's frame, both scans of beams
+    at bearings ``angles`` under ``params``, taken at ``pose_a`` and ``pose_b`` on the caster's
+    map: each scan's information from the beams that end where the other scan sees (see the
+    module notes)."""
+    of_a, of_b = relative_jacobians(pose_a, pose_b)
+    bounds = []
+    for pose, other in ((pose_a, pose_b), (pose_b, pose_a)):
+        both = seen_from(caster, pose, other, angles, sensor_pose)
+        information = pose_information(caster, params, pose, angles, sensor_pose, both)
+        bounds.append(_inverse(information))
+    if not all(np.isfinite(b).all() for b in bounds):
+        return np.full((3, 3), np.inf)
+    out: Array = of_a @ bounds[0] @ of_a.T + of_b @ bounds[1] @ of_b.T
+    return out
