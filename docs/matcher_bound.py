@@ -1,7 +1,8 @@
-"""How close the scan-to-map matcher comes to the Cramér-Rao bound, on simulated scans with exact
-truth. Writes ``docs/matcher_bound.md`` and ``docs/matcher_bound.json``.
+"""How close the matchers come to the Cramér-Rao bound, on simulated scans with exact truth.
+Writes ``docs/matcher_bound.md`` and ``docs/matcher_bound.json``.
 
-Run from the repository root: ``python docs/matcher_bound.py [--scans N]``. For each log (Intel
+Run from the repository root: ``python docs/matcher_bound.py [--scans N] [--seeds S ...]``
+(each seed draws the noise and the starts anew). For each log (Intel
 embedded, Freiburg 079 from ``../shared/data`` when present): the map of its scans, then at N of
 its corrected poses a scan simulated on that map (the exact caster's z* at the log's bearings,
 the log's max range), with noise (a) Gaussian, sigma 1 cm, and (b) the beam model learned on the
@@ -22,7 +23,14 @@ cells' faces, half a cell (2.5 cm) nearer. So the scans are simulated both ways 
 with walls through the cells' centres the matcher's error falls 4-7x (10 scans: Intel 6.05 to
 0.93 cm at 1 cm noise) and what is left is the matcher's own. The column "then on the squares"
 refines the matcher's pose on the signed distance to the occupied squares
-(:class:`sensormodels.square_distance.SquareDistance`), the surface of the faces' truth.
+(:class:`sensormodels.square_distance.SquareDistance`), the surface of the faces' truth; the
+column "beam ML" is :class:`sensormodels.beam_matching.BeamMatcher`, the beam model's maximum
+likelihood from the same start.
+
+Scan to scan: pairs of consecutive corrected poses, both scans simulated, the library's
+scan-to-scan matcher (:func:`sensormodels.matching.match_scans`) and point-to-line ICP from 5 cm
+/ 2 degrees off the true relative pose, against :func:`sensormodels.cramer_rao.relative_bound`
+(each scan's information from the beams ending where the other scan sees).
 """
 
 from __future__ import annotations
@@ -38,8 +46,11 @@ import numpy as np
 
 import sensormodels as sm
 from sensormodels import learning
-from sensormodels.cramer_rao import pose_bound
-from sensormodels.matching import ScanMatcher
+from sensormodels.beam_matching import BeamMatcher
+from sensormodels.cramer_rao import pose_bound, relative_bound
+from sensormodels.geometry import relative
+from sensormodels.icp import point_to_line
+from sensormodels.matching import ScanMatcher, match_scans
 from sensormodels.square_distance import SquareDistance
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -80,13 +91,14 @@ def to_centres(
 
 
 def one_scan(
-    caster: sm.RayCaster, matcher: ScanMatcher, squares: SquareDistance, params: sm.BeamParams,
+    caster: sm.RayCaster, matcher: ScanMatcher, squares: SquareDistance, ml: BeamMatcher,
     log: sm.ScanLog, truth: np.ndarray, rng: np.random.Generator, centres: bool,
-) -> tuple[float, float, float, np.ndarray]:  # fmt: skip
-    """The matcher's translation and rotation errors on one simulated scan, the translation
-    error after the square refinement, and the bound; the walls at the occupied cells' faces
-    (the caster's) or through their centres (the field's)."""
-    angles = log.angles
+) -> tuple[float, float, float, float, float, np.ndarray]:  # fmt: skip
+    """On one simulated scan: the field matcher's translation and rotation errors, the
+    translation error after the square refinement, the beam ML matcher's translation and
+    rotation errors, and the bound; the walls at the occupied cells' faces (the caster's) or
+    through their centres (the field's)."""
+    params, angles = ml.params, log.angles
     expected = caster.cast([truth], angles, sensor_pose=log.sensor_pose)[0]
     if centres:
         sensor = sm.compose(truth, log.sensor_pose)
@@ -95,12 +107,19 @@ def one_scan(
     scan = sm.LaserScan.from_angles(ranges, angles, range_min=0.0, range_max=log.range_max)
     start = truth + rng.choice([-1, 1], 3) * START_OFF
     got = matcher.match(scan, start, log.sensor_pose).pose
-    off = got - truth
-    turn = float(np.abs(np.arctan2(np.sin(off[2]), np.cos(off[2]))))
     reach = max(squares.grid.resolution, 2 * params.sigma_hit)  # a cell, or two sigma of noise
     on_squares = squares.refine(scan, got, log.sensor_pose, reach=reach) - truth
+    best = ml.match(scan, start, log.sensor_pose).pose - truth
     bound = pose_bound(caster, params, truth, angles, log.sensor_pose)
-    return float(np.hypot(off[0], off[1])), turn, float(np.hypot(*on_squares[:2])), bound
+    move, turn = errors(got - truth)
+    return move, turn, float(np.hypot(*on_squares[:2])), *errors(best), bound
+
+
+def errors(off: np.ndarray) -> tuple[float, float]:
+    """Translation and rotation error of a pose difference."""
+    return float(np.hypot(off[0], off[1])), float(
+        np.abs(np.arctan2(np.sin(off[2]), np.cos(off[2])))
+    )
 
 
 def bound_medians(bounds: list[np.ndarray], rng: np.random.Generator) -> tuple[float, float]:
@@ -115,7 +134,7 @@ def bound_medians(bounds: list[np.ndarray], rng: np.random.Generator) -> tuple[f
     return float(np.median(np.concatenate(moves))), float(np.median(np.concatenate(turns)))
 
 
-def rows_for(name: str, scans: int) -> list[dict[str, Any]]:
+def rows_for(name: str, scans: int, seed: int) -> list[dict[str, Any]]:
     log = sm.read_log(LOGS[name])
     grid = sm.build_map(log, 0.05).grid
     caster = sm.RayCaster(grid, "exact", max_range=log.range_max)
@@ -126,17 +145,16 @@ def rows_for(name: str, scans: int) -> list[dict[str, Any]]:
     for walls, label, params in cases:
         field = sm.LikelihoodFieldParams(0.9, 0.1, max(params.sigma_hit, 0.01), log.range_max, 1.0)
         matcher = ScanMatcher(sm.LikelihoodFieldModel(grid, field))
-        rng = np.random.default_rng(0)
-        moves, turns, square_moves, bounds = [], [], [], []
-        for k in picks:
-            move, turn, square_move, bound = one_scan(
-                caster, matcher, squares, params, log, log.poses[k], rng, walls == "cell centres"
-            )
-            moves.append(move)
-            turns.append(turn)
-            square_moves.append(square_move)
-            bounds.append(bound)
-        bound_move, bound_turn = bound_medians(bounds, rng)
+        ml = BeamMatcher(grid, params)
+        rng = np.random.default_rng(seed)
+        runs = [
+            one_scan(caster, matcher, squares, ml, log, log.poses[k], rng, walls == "cell centres")
+            for k in picks
+        ]
+        moves, turns, square_moves, ml_moves, ml_turns = (
+            np.array(c) for c in list(zip(*runs, strict=True))[:5]
+        )
+        bound_move, bound_turn = bound_medians([r[5] for r in runs], rng)
         rows.append(
             {
                 "log": name,
@@ -152,50 +170,141 @@ def rows_for(name: str, scans: int) -> list[dict[str, Any]]:
                 "squares_median_m": float(np.median(square_moves)),
                 "ratio_squares": float(np.median(square_moves)) / bound_move,
                 "ratio_rotation": float(np.median(turns)) / bound_turn,
+                "ml_median_m": float(np.median(ml_moves)),
+                "ml_median_rad": float(np.median(ml_turns)),
+                "ratio_ml": float(np.median(ml_moves)) / bound_move,
+                "ratio_ml_rotation": float(np.median(ml_turns)) / bound_turn,
             }
         )
         print(rows[-1], flush=True)
     return rows
 
 
-def report(rows: list[dict[str, Any]], scans: int) -> None:
+def pair_rows_for(name: str, pairs: int, seed: int) -> list[dict[str, Any]]:
+    """Scan to scan: consecutive corrected poses of the log, both scans simulated (walls at the
+    cells' faces) with the same noise; the library's scan-to-scan matcher and point-to-line ICP
+    from 5 cm / 2 degrees off the true relative pose, against the scan-to-scan bound."""
+    log = sm.read_log(LOGS[name])
+    grid = sm.build_map(log, 0.05).grid
+    caster = sm.RayCaster(grid, "exact", max_range=log.range_max)
+    picks = np.linspace(0, len(log) - 2, pairs).astype(int)
+    rows = []
+    for label, params in noises(log, grid).items():
+        rng = np.random.default_rng(seed)
+        found: dict[str, list[tuple[float, float]]] = {"matcher": [], "icp": []}
+        bounds = []
+        for k in picks:
+            a, b = log.poses[k], log.poses[k + 1]
+            ref, scan = (simulated(caster, params, log, pose, rng) for pose in (a, b))
+            truth = relative(a, b)
+            start = truth + rng.choice([-1, 1], 3) * START_OFF
+            found["matcher"].append(
+                errors(match_scans(ref, scan, start, log.sensor_pose).pose - truth)
+            )
+            found["icp"].append(errors(point_to_line(ref, scan, start, log.sensor_pose) - truth))
+            bounds.append(relative_bound(caster, params, a, b, log.angles, log.sensor_pose))
+        bound_move, bound_turn = bound_medians(bounds, rng)
+        row = {"log": name, "noise": label, "pairs": len(picks), "bound_median_m": bound_move,
+               "bound_median_rad": bound_turn}  # fmt: skip
+        for key, values in found.items():
+            moves, turns = np.array(values).T
+            row |= {f"{key}_median_m": float(np.median(moves)),
+                    f"{key}_median_rad": float(np.median(turns))}  # fmt: skip
+        rows.append(row)
+        print(row, flush=True)
+    return rows
+
+
+def simulated(
+    caster: sm.RayCaster, params: sm.BeamParams, log: sm.ScanLog, pose: np.ndarray,
+    rng: np.random.Generator,
+) -> sm.LaserScan:  # fmt: skip
+    """A scan of ``params``' noise at robot pose ``pose``, walls at the cells' faces."""
+    expected = caster.cast([pose], log.angles, sensor_pose=log.sensor_pose)[0]
+    ranges = params.sample(expected, rng)
+    return sm.LaserScan.from_angles(ranges, log.angles, range_min=0.0, range_max=log.range_max)
+
+
+def report(runs: dict[int, tuple[list[dict[str, Any]], list[dict[str, Any]]]], scans: int) -> None:
+    seeds = " ".join(str(k) for k in runs)
     lines = [
-        "# The scan-to-map matcher against the Cramér-Rao bound",
+        "# Matchers against the Cramér-Rao bound",
         "",
-        f"`python docs/matcher_bound.py --scans {scans}` ({time.strftime('%Y-%m-%d')}; machine: "
-        f"{machine()}). Simulated scans with exact truth at the logs' corrected poses, on the "
-        "maps of their scans; the matcher from 5 cm / 2 degrees off. Median errors over the "
-        "scans; the bound's median is that of draws from each scan's bound (the script's "
-        "notes). Target (relations issue): the matcher's median within 1.3x the bound's.",
-        "",
-        "| log | walls | noise | sigma_hit | scans | matcher cm | bound cm | ratio | then on the "
-        "squares cm | ratio | matcher deg | bound deg | ratio |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        f"`python docs/matcher_bound.py --scans {scans} --seeds {seeds}` "
+        f"({time.strftime('%Y-%m-%d')}; machine: {machine()}). Simulated scans with exact truth "
+        "at the logs' corrected poses, on the maps of their scans; the matchers from 5 cm / 2 "
+        "degrees off. Median errors over the scans; the bound's median is that of draws from "
+        "each scan's bound (the script's notes). Target (relations issue): within 1.3x the "
+        "bound's median, scan to map and scan to scan, at 1 cm noise and the learned noise. "
+        "One table a seed of the noise and the starts.",
+    ]
+    for seed, (rows, pairs) in runs.items():
+        lines += ["", f"## Scan to map, seed {seed}", "", *map_lines(rows)]
+        lines += ["", f"## Scan to scan, seed {seed}", "", *pair_lines(pairs)]
+    OUT.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    document = {str(k): {"scan_to_map": v[0], "scan_to_scan": v[1]} for k, v in runs.items()}
+    OUT.with_suffix(".json").write_text(json.dumps(document, indent=1) + "\n")
+    print("\n".join(lines))
+
+
+def map_lines(rows: list[dict[str, Any]]) -> list[str]:
+    """The scan-to-map table: the field matcher (correlative search and Hector's refinement),
+    its pose refined on the squares, and the beam model's maximum likelihood
+    (:class:`sensormodels.beam_matching.BeamMatcher`)."""
+    lines = [
+        "| log | walls | noise | sigma_hit | scans | bound cm | field matcher cm | ratio | then on "
+        "the squares cm | ratio | beam ML cm | ratio | bound deg | field matcher deg | beam ML "
+        "deg | ratio |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['log']} | {r['walls']} | {r['noise']} | {r['sigma_hit']:.4f} | {r['scans']} | "
-            f"{100 * r['matcher_median_m']:.2f} | {100 * r['bound_median_m']:.2f} | "
+            f"{100 * r['bound_median_m']:.3f} | {100 * r['matcher_median_m']:.2f} | "
             f"{r['ratio_translation']:.2f} | {100 * r['squares_median_m']:.2f} | "
-            f"{r['ratio_squares']:.2f} | {np.degrees(r['matcher_median_rad']):.3f} | "
-            f"{np.degrees(r['bound_median_rad']):.3f} | {r['ratio_rotation']:.2f} |"
+            f"{r['ratio_squares']:.2f} | **{100 * r['ml_median_m']:.3f}** | "
+            f"**{r['ratio_ml']:.2f}** | {np.degrees(r['bound_median_rad']):.4f} | "
+            f"{np.degrees(r['matcher_median_rad']):.3f} | {np.degrees(r['ml_median_rad']):.4f} | "
+            f"{r['ratio_ml_rotation']:.2f} |"
         )
-    OUT.with_suffix(".md").write_text("\n".join(lines) + "\n")
-    OUT.with_suffix(".json").write_text(json.dumps(rows, indent=1) + "\n")
-    print("\n".join(lines))
+    return lines
+
+
+def pair_lines(rows: list[dict[str, Any]]) -> list[str]:
+    """The scan-to-scan table: the library's matcher and point-to-line ICP against the bound."""
+    lines = [
+        "| log | noise | pairs | bound cm | matcher cm | ratio | ICP cm | ratio | bound deg | "
+        "matcher deg | ICP deg |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        b = r["bound_median_m"]
+        lines.append(
+            f"| {r['log']} | {r['noise']} | {r['pairs']} | {100 * b:.3f} | "
+            f"{100 * r['matcher_median_m']:.3f} | {r['matcher_median_m'] / b:.2f} | "
+            f"{100 * r['icp_median_m']:.3f} | {r['icp_median_m'] / b:.2f} | "
+            f"{np.degrees(r['bound_median_rad']):.4f} | "
+            f"{np.degrees(r['matcher_median_rad']):.4f} | {np.degrees(r['icp_median_rad']):.4f} |"
+        )
+    return lines
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--scans", type=int, default=100)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     args = parser.parse_args()
-    rows = []
-    for name, path in LOGS.items():
-        if not path.exists():
-            print(f"{path} absent: {name} skipped")
-            continue
-        rows += rows_for(name, args.scans)
-    report(rows, args.scans)
+    runs = {}
+    for seed in args.seeds:
+        rows, pairs = [], []
+        for name, path in LOGS.items():
+            if not path.exists():
+                print(f"{path} absent: {name} skipped")
+                continue
+            rows += rows_for(name, args.scans, seed)
+            pairs += pair_rows_for(name, args.scans, seed)
+        runs[seed] = (rows, pairs)
+    report(runs, args.scans)
 
 
 if __name__ == "__main__":

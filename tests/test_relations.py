@@ -13,7 +13,9 @@ from conftest import shared
 from sensormodels.cli import main
 from sensormodels.evaluation.relations import (
     Relations,
+    closure_errors,
     key_to_scans,
+    own_error,
     read_relations,
     relation_errors,
     score_relations,
@@ -48,6 +50,41 @@ def test_relation_errors_equal_a_brute_force_computation():
     agree = np.column_stack([exact[:, 0, 2], exact[:, 1, 2], turn])
     t, r = relation_errors(trajectory, i, j, agree)
     assert t.max() < 1e-9 and r.max() < 1e-9
+
+
+def test_the_relations_own_error_from_their_triangles():
+    # Poses of four scans; relations among them, one of them 3 cm and 0.01 rad off.
+    poses = {1.0: [0.0, 0.0, 0.0], 2.0: [1.0, 0.5, 0.4], 3.0: [2.0, -0.3, -0.2], 4.0: [0.5, 2, 1]}
+    pairs = [(1.0, 2.0), (2.0, 3.0), (1.0, 3.0), (3.0, 4.0), (2.0, 4.0), (1.0, 4.0)]
+
+    def motion(a, b):
+        m = np.linalg.solve(matrix(poses[a]), matrix(poses[b]))
+        return [m[0, 2], m[1, 2], np.arctan2(m[1, 0], m[0, 0])]
+
+    moves = np.array([motion(a, b) for a, b in pairs])
+    moves[2] += [0.03, 0.0, 0.01]  # 1 -> 3
+    t1, t2 = (np.array(v) for v in zip(*pairs, strict=True))
+    moved, turned = closure_errors(Relations(t1, t2, moves))
+    # By brute force over every triple of relations: (1 2 3), (1 2 4), (1 3 4), (2 3 4).
+    expected = []
+    for x, (a, b) in enumerate(pairs):
+        for y, (c, d) in enumerate(pairs):
+            if b == c and (a, d) in pairs:
+                chained = matrix(moves[x]) @ matrix(moves[y])
+                e = np.linalg.solve(matrix(moves[pairs.index((a, d))]), chained)
+                expected.append((np.hypot(e[0, 2], e[1, 2]), abs(np.arctan2(e[1, 0], e[0, 0]))))
+    assert len(expected) == len(moved) == 4
+    np.testing.assert_allclose(sorted(moved), sorted(t for t, _ in expected), atol=1e-12)
+    np.testing.assert_allclose(sorted(turned), sorted(r for _, r in expected), atol=1e-12)
+    # The two triangles without the bad relation close; the two with it do not.
+    assert sorted(turned)[:2] == pytest.approx([0, 0], abs=1e-12)
+    assert sorted(turned)[2:] == pytest.approx([0.01, 0.01], abs=1e-12)
+    own = own_error(Relations(t1, t2, moves))
+    assert own["triangles"] == 4
+    assert own["translation_median_m"] == pytest.approx(np.median(moved) / np.sqrt(3))
+    assert own["translation_median_m"] > 0.004  # half the triangles off by cm
+    with pytest.raises(sm.InvalidArgumentError, match="no three relations close a triangle"):
+        own_error(Relations(t1[:2], t2[:2], moves[:2], "two.relations"))
 
 
 def test_relations_key_to_the_nearest_stamp_and_name_bad_lines(tmp_path):

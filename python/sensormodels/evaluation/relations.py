@@ -6,6 +6,13 @@ scan stamped t2 in the frame of the scan stamped t1 (stamps are the raw log's FL
 ipc_timestamps). For a trajectory x, the error of relation (i, j, d) is ``d (-) (x_i^-1 (+)
 x_j)``; its translation and rotation are reported over all relations (mean, std, median, p95,
 max), and Kümmerle's squared form (the mean of the squared errors) beside them.
+
+The relations have errors of their own: where three of them close a triangle (i to j, j to k
+and i to k), the composition of the first two should equal the third, and its closure error
+(:func:`closure_errors`) holds all three's. With independent isotropic errors of one standard
+deviation s per axis, a closure's translation has 3 s^2 a axis, so one relation's median
+translation error is about the closures' median over sqrt(3) (:func:`own_error`): a floor no
+trajectory's relation error can be measured below.
 """
 
 from __future__ import annotations
@@ -17,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import FileFormatError, InvalidArgumentError
-from ..geometry import relative, wrap_angle
+from ..geometry import compose, relative, wrap_angle
 from ..scan import ScanLog
 
 #: How close (s) a relation's stamp must be to a scan's to key it (the files' stamps equal
@@ -134,3 +141,39 @@ def on_raw(poses: np.ndarray, keys: np.ndarray, raw: ScanLog) -> np.ndarray:
     ok = keys >= 0
     trajectory[keys[ok]] = poses[ok]
     return trajectory
+
+
+def closure_errors(relations: Relations) -> tuple[np.ndarray, np.ndarray]:
+    """The translation (m) and rotation (rad) closure errors of every triangle of relations
+    (i to j, j to k, i to k, keyed by their stamps): ``(i to k) (-) ((i to j) (+) (j to k))``."""
+    index = {(a, b): n for n, (a, b) in enumerate(zip(relations.t1, relations.t2, strict=True))}
+    after: dict[float, list[int]] = {}
+    for n, a in enumerate(relations.t1):
+        after.setdefault(float(a), []).append(n)
+    triangles = [
+        (n, m, index[(relations.t1[n], relations.t2[m])])
+        for n, b in enumerate(relations.t2)
+        for m in after.get(float(b), [])
+        if (relations.t1[n], relations.t2[m]) in index
+    ]
+    if not triangles:
+        return np.zeros(0), np.zeros(0)
+    first, second, third = (list(k) for k in zip(*triangles, strict=True))
+    chained = compose(relations.motion[first], relations.motion[second])
+    return motion_errors(chained, relations.motion[third])
+
+
+def own_error(relations: Relations) -> dict[str, float]:
+    """The relations' own error from their triangles' closures (see the module notes):
+    ``triangles``, the closures' median translation and rotation, and one relation's median
+    translation (m) and rotation (rad) error, the closures' over sqrt(3)."""
+    moved, turned = closure_errors(relations)
+    if len(moved) == 0:
+        raise InvalidArgumentError(f"{relations.source}: no three relations close a triangle")
+    return {
+        "triangles": len(moved),
+        "closure_translation_median_m": float(np.median(moved)),
+        "closure_rotation_median_rad": float(np.median(turned)),
+        "translation_median_m": float(np.median(moved) / np.sqrt(3)),
+        "rotation_median_rad": float(np.median(turned) / np.sqrt(3)),
+    }
