@@ -2,10 +2,11 @@
 (Kümmerle et al. 2009's relations). Writes ``docs/relations.md``, ``docs/relations.json`` and
 ``docs/img/relations-error.png``.
 
-Run from the repository root: ``python docs/relations.py`` (needs ``../shared/data``: the raw
-benchmark logs, their relations, FR079's corrected log and the benchmark maps; Intel's
-corrected log is in ``data/``). Every figure is a ``sensormodels benchmark relations`` command,
-run here through the CLI so that the page's commands are the ones measured:
+Run from the repository root: ``python docs/relations.py [--report-only]`` (needs
+``../shared/data``: the raw benchmark logs, their relations, FR079's corrected log and the
+benchmark maps; Intel's corrected log is in ``data/``). Every figure is a ``sensormodels
+benchmark relations`` command, run here through the CLI so that the page's commands are the
+ones measured:
 
 - the relations' own error, from the triangles they close
   (:func:`sensormodels.evaluation.relations.own_error`);
@@ -109,10 +110,10 @@ def along(raw: str, relations: str, trajectories: dict[str, np.ndarray]) -> dict
     log, rel = sm.read_log(raw), read_relations(relations)
     i, j = key_to_scans(rel, log.stamps)
     ok = (i >= 0) & (j >= 0)
-    out: dict[str, Any] = {"t": (log.stamps[i[ok]] - log.stamps[0]).tolist()}
+    out: dict[str, Any] = {"t": np.round(log.stamps[i[ok]] - log.stamps[0], 2).tolist()}
     for key, rows in trajectories.items():
         errors, _ = relation_errors(rows[:, 1:4], i[ok], j[ok], rel.motion[ok])
-        out[key] = errors.tolist()
+        out[key] = np.round(errors, 5).tolist()
     return out
 
 
@@ -156,9 +157,13 @@ def rows(name: str, r: dict[str, Any]) -> list[str]:
         lines.append(
             f"| {name} | {label} | {r[key]['relations']} | {t['mean']:.4f} | "
             f"{100 * t['median']:.2f} | {t['p95']:.3f} | {rot['median']:.4f} | "
-            f"{r[key].get('ms_per_scan', float('nan')):.1f} |"
+            f"{_ms(r[key])} |"
         )
     return lines
+
+
+def _ms(report: dict[str, Any]) -> str:
+    return f"{report['ms_per_scan']:.1f}" if "ms_per_scan" in report else "-"
 
 
 def pair_rows(name: str, r: dict[str, Any]) -> list[str]:
@@ -172,6 +177,41 @@ def pair_rows(name: str, r: dict[str, Any]) -> list[str]:
         f"{turns[0]:.4f} | {turns[1]:.4f} | "
         f"{100 * floor:.2f} | {100 * 0.85 * icp['median']:.2f} |"
     ]
+
+
+def reading(results: dict[str, dict[str, Any]]) -> list[str]:
+    """What the tables say, with their numbers."""
+    out = []
+    for name, r in results.items():
+        own, pair = r["own"], r["pairwise"]
+        odo = r["laser odometry"]["translation_error_m"]
+        loc = r["localize, map of the corrected log"]["translation_error_m"]["mean"]
+        reference = r["reference"]["translation_error_m"]["mean"]
+        half = PUBLISHED[name]["sequential scan matching"] / 2
+        graph = PUBLISHED[name]["graph mapping"]
+        ours, icp = (
+            pair["translation_error_m"]["median"],
+            pair["icp"]["translation_error_m"]["median"],
+        )
+        floor = own["translation_median_m"]
+        out.append(
+            f"- {name}: localization on the map, every relation, mean {loc:.4f} m against graph "
+            f"mapping's {graph:.3f} ({met(loc <= graph)}) and the corrected poses' own "
+            f"{reference:.4f} m (over its {r['reference']['relations']} relations). Laser "
+            f"odometry mean {odo['mean']:.3f} m against the target {half:.3f} "
+            f"({met(odo['mean'] <= half)}): its median is {100 * odo['median']:.1f} cm; the "
+            "mean is the drift of a chained matcher across the loops (the picture's orange "
+            "arcs). Pairwise, the matcher's median "
+            f"{100 * ours:.2f} cm against ICP's {100 * icp:.2f} cm ({met(ours <= 0.85 * icp)}); "
+            f"the relations' own median error {100 * floor:.2f} cm ({own['triangles']} "
+            f"triangles), so the target {100 * 0.85 * icp:.2f} cm is "
+            + ("below what these relations can measure." if 0.85 * icp < floor else "above it.")
+        )
+    return out
+
+
+def met(ok: bool) -> str:
+    return "met" if ok else "not met"
 
 
 def report(results: dict[str, dict[str, Any]]) -> None:
@@ -214,13 +254,18 @@ def report(results: dict[str, dict[str, Any]]) -> None:
     for name, r in results.items():
         lines += pair_rows(name, r)
     lines += ["", "![relation error along each log](img/relations-error.png)", ""]
+    lines += ["## Reading", "", *reading(results), ""]
     OUT.with_suffix(".md").write_text("\n".join(lines))
-    slim = {n: {k: v for k, v in r.items() if k != "along"} for n, r in results.items()}
-    OUT.with_suffix(".json").write_text(json.dumps(slim, indent=1) + "\n")
+    OUT.with_suffix(".json").write_text(json.dumps(results) + "\n")
     print("\n".join(lines))
 
 
 def main() -> None:
+    if "--report-only" in sys.argv:
+        results = json.loads(OUT.with_suffix(".json").read_text())
+        picture(results)
+        report(results)
+        return
     if not (SHARED / "slam-benchmark").exists():
         raise SystemExit(f"{SHARED / 'slam-benchmark'}: absent; this page needs ../shared/data")
     with tempfile.TemporaryDirectory() as tmp:

@@ -25,7 +25,12 @@ jumps where a beam passes a stair-stepped wall's corner), so the climb starts tw
 search's refined pose and from its best candidate, and keeps the likelier end.
 
 Measured (docs/matcher_bound.md, simulated scans at the logs' corrected poses, walls at the
-cells' faces, 100 scans a row): see the table's "beam ML" column.
+cells' faces, 100 scans a row, two seeds): the median translation error over the bound's,
+Intel 1.04 / 1.18x at 1 cm noise and 1.03 / 1.10x at the learned beam model's, FR079 1.14 /
+1.38x and 1.21 / 1.33x (the field's matcher 56-72x and 8-11x). Started at the truth itself the
+climb ends 1.12-1.32x off on FR079: what is left there is the bound's, which takes the
+expected range as smooth where the grid's stair-stepped walls make it jump, not the start.
+About 40 ms a 180-beam Intel scan and 100 ms a 360-beam FR079 scan (CPU, one thread).
 """
 
 from __future__ import annotations
@@ -50,7 +55,7 @@ from .scan import BeamClass, LaserScan
 #: median error fell from 1.29x the bound to 1.14x with both starts (Intel 1.05x either way).
 WIDENING = (4.0, 3.0, 2.0, 1.5, 1.2, 1.0)
 
-#: Gauss-Newton steps a climb at most; a climb ends when no coordinate moves by more than
+#: Fisher-scoring steps a climb at most; a climb ends when no coordinate moves by more than
 #: ``STOP`` (m, m, rad).
 ITERATIONS = 30
 STOP = 1e-7
@@ -58,8 +63,8 @@ STOP = 1e-7
 #: Expected ranges J(z*) is tabulated at (evenly over (0, max_range)).
 TABLE = 256
 
-#: The longest step, in sigma_hit (translation) and sigma_hit per metre (rotation): far from
-#: the maximum the EM weights' curvature is small and a full step would leave the basin.
+#: The longest step, in the climb's sigma_hit (translation) and sigma_hit per metre
+#: (rotation): from far off a full step can leave the basin.
 STEP_CAP = 1.0
 
 
@@ -198,7 +203,8 @@ def _capped(step: np.ndarray, sigma: float) -> np.ndarray:
     Why not a line search: the expected range of a grid map jumps where a beam passes a
     stair-stepped wall's corner, so the likelihood is rough on the scale of a millimetre at
     small noise and a search that refuses every step lowering it stops at the first kink
-    (docs/matcher_bound.md, measured while choosing); a capped Gauss-Newton step steps over
-    them."""
+    (measured while choosing, 100 simulated FR079 scans at 1 cm noise: 1.40x the bound from
+    the search's pose with a halving search, 1.24x with capped steps); a capped step steps
+    over them."""
     move = max(np.hypot(step[0], step[1]) / sigma, abs(step[2]) / sigma) / STEP_CAP
     return step / move if move > 1 else step
