@@ -74,9 +74,9 @@ def density_slope(params: BeamParams, z: npt.ArrayLike, e: npt.ArrayLike) -> Arr
     central difference (its mean, its range law and its truncation move with z*), the short
     exponential's through its normaliser eta = 1 / (1 - exp(-lambda z*)) on z < z*. The short
     density's edge at z = z* is left out: a jump moving with the parameter is not a regular
-    model's information (a difference across it grows as one over the step), and under the
-    hit Gaussian's peak it is tiny; counting it made FR079's learned bound about 20 % too
-    informative."""
+    model's information (a difference across it grows as one over the step). Counted, it made
+    a reading of FR079's learned model carry 2.0 / sigma_hit^2 at 1 m and 0.89 at 3 m against
+    0.74 and 0.77 without (the bound's median over 100 FR079 scans 0.28 cm, now 0.39)."""
     z, e = np.broadcast_arrays(np.asarray(z, dtype=float), np.asarray(e, dtype=float))
     h = params.sigma_hit * 1e-3
     hit = (params.components(z, e + h)["hit"] - params.components(z, e - h)["hit"]) / (2 * h)
@@ -142,6 +142,7 @@ def _inverse(information: Array) -> Array:
     fixed = values > 1e-9 * max(values.max(), 1e-300)
     inverse = np.where(fixed, 1.0 / np.where(fixed, values, 1.0), 0.0)
     bound: Array = (vectors * inverse) @ vectors.T
+    # Unbounded variance of each coordinate the unfixed directions move.
     moved = np.abs(vectors[:, ~fixed]).sum(axis=1) > 1e-6
     bound[np.diag_indices(3)] = np.where(moved, np.inf, np.diag(bound))
     return bound
