@@ -159,3 +159,18 @@ def test_a_surface_one_scan_cannot_see_does_not_count_for_the_other():
     # ... but for the last, on the wall at x = 0.05, 3.04 rad round from the second: off its span.
     assert seen.tolist() == [True, True, True, True, False]
     assert not seen_from(caster, [1.0, 1.0, 0.0], [3.0, 1.0, np.pi], down).any()
+
+
+def test_a_beam_passing_a_walls_end_takes_the_slope_of_its_own_piece():
+    from sensormodels.cramer_rao import range_gradients
+
+    data = np.asarray(room().data).copy()
+    data[60:70, 100:120] = 100  # a pillar, x 5.0-6.0, y 3.0-3.5
+    caster = sm.RayCaster(sm.OccupancyGrid(data, 0.05, (0.0, 0.0, 0.0)), "exact", max_range=20.0)
+    # Straight up, 5 micrometres left of the pillar: the beam passes it to the wall at y = 4.95;
+    # a step of 1e-5 m right puts it on the pillar's underside (2 m nearer). Its own piece, the
+    # far wall, does not move with x; a central difference would say -1e5.
+    z, g = range_gradients(caster, [5.0 - 5e-6, 1.0, np.pi / 2], [0.0], (0.0, 0.0, 0.0))
+    assert z[0] == pytest.approx(3.95)
+    assert g[0, 0] == pytest.approx(0.0, abs=1e-6)
+    assert g[0, 1] == pytest.approx(-1.0, abs=1e-6)  # the far wall comes 1 m nearer a metre up

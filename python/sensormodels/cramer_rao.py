@@ -48,6 +48,9 @@ Array = npt.NDArray[np.float64]
 #: Pose steps of the central differences: metres, metres, radians.
 STEPS = (1e-5, 1e-5, 1e-6)
 
+#: Forward and backward differences this far apart (relative, plus 1e-3) straddle a jump.
+JUMP = 0.05
+
 
 def range_information(params: BeamParams, z_exp: npt.ArrayLike) -> Array:
     """J(z*) of each expected range (1 / m^2): the Fisher information one reading carries about
@@ -91,13 +94,22 @@ def range_gradients(
     caster: RayCaster, pose: npt.ArrayLike, angles: npt.ArrayLike, sensor_pose: npt.ArrayLike
 ) -> tuple[Array, Array]:
     """The expected ranges (K,) of the beams at bearings ``angles`` from robot pose ``pose``, and
-    their gradients (K, 3) with respect to (x, y, theta)."""
+    their gradients (K, 3) with respect to (x, y, theta): central differences, or where a step
+    carries the beam past a wall's end (the forward and backward differences disagree) the
+    one-sided difference of the piece the pose is on, the smaller: a difference across the
+    jump is not a slope (12 of 36,000 beams of 100 FR079 scans; with them the bound's median
+    was 3 % smaller)."""
     x = as_pose("pose", pose)
     bearings = as_vector("angles", angles)
     steps = np.diag(STEPS)
     poses = np.vstack([x, x + steps, x - steps])
     z = caster.cast(poses, bearings, sensor_pose=sensor_pose)
-    gradients = (z[1:4] - z[4:7]).T / (2 * np.array(STEPS))
+    forward = (z[1:4] - z[0]) / np.array(STEPS)[:, None]
+    backward = (z[0] - z[4:7]) / np.array(STEPS)[:, None]
+    central = (forward + backward) / 2
+    jump = np.abs(forward - backward) > JUMP * (np.abs(forward) + np.abs(backward)) + 1e-3
+    piece = np.where(np.abs(forward) < np.abs(backward), forward, backward)
+    gradients = np.where(jump, piece, central).T
     return z[0], gradients
 
 
