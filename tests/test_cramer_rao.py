@@ -8,7 +8,14 @@ import pytest
 from scipy.optimize import least_squares
 
 import sensormodels as sm
-from sensormodels.cramer_rao import pose_bound, range_information
+from sensormodels.cramer_rao import (
+    pose_bound,
+    range_gradients,
+    range_information,
+    relative_bound,
+    seen_from,
+)
+from sensormodels.geometry import relative
 
 SIGMA = 0.02
 
@@ -18,6 +25,13 @@ def room() -> sm.OccupancyGrid:
     7.95, y = 0.05 and 4.95 (their inner faces)."""
     data = np.zeros((100, 160), dtype=np.int8)
     data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    return sm.OccupancyGrid(data, 0.05, (0.0, 0.0, 0.0))
+
+
+def pillar_room() -> sm.OccupancyGrid:
+    """The room with a 1 m x 0.5 m pillar, x 5.0-6.0, y 3.0-3.5."""
+    data = np.asarray(room().data).copy()
+    data[60:70, 100:120] = 100
     return sm.OccupancyGrid(data, 0.05, (0.0, 0.0, 0.0))
 
 
@@ -102,9 +116,6 @@ def test_scan_to_scan_the_bound_is_what_an_estimator_of_the_walls_too_reaches():
     # Two scans in the room, the walls unknown to the estimator: joint least squares over the
     # pose of b in a's frame and the box (its turn and four walls in a's frame) is the
     # maximum-likelihood estimator; its covariance over many pairs approaches the bound.
-    from sensormodels.cramer_rao import relative_bound
-    from sensormodels.geometry import relative
-
     caster = sm.RayCaster(room(), "exact", max_range=20.0)
     pose_a, pose_b = np.array([2.7, 1.9, 0.35]), np.array([3.4, 2.3, 0.6])
     angles = np.linspace(-np.pi, np.pi, 24, endpoint=False)
@@ -140,11 +151,7 @@ def test_scan_to_scan_the_bound_is_what_an_estimator_of_the_walls_too_reaches():
 
 
 def test_a_surface_one_scan_cannot_see_does_not_count_for_the_other():
-    from sensormodels.cramer_rao import seen_from
-
-    data = np.asarray(room().data).copy()
-    data[60:70, 100:120] = 100  # a pillar, x 5.0-6.0, y 3.0-3.5
-    caster = sm.RayCaster(sm.OccupancyGrid(data, 0.05, (0.0, 0.0, 0.0)), "exact", max_range=20.0)
+    caster = sm.RayCaster(pillar_room(), "exact", max_range=20.0)
     below, above = [5.5, 1.0, np.pi / 2], [5.5, 4.5, -np.pi / 2]
     # Eight beams round (bearing 0 is the fifth, pi / 2 the seventh). From below: straight
     # ahead to the pillar's underside, to the left to the wall at x = 0.05.
@@ -162,11 +169,7 @@ def test_a_surface_one_scan_cannot_see_does_not_count_for_the_other():
 
 
 def test_a_beam_passing_a_walls_end_takes_the_slope_of_its_own_piece():
-    from sensormodels.cramer_rao import range_gradients
-
-    data = np.asarray(room().data).copy()
-    data[60:70, 100:120] = 100  # a pillar, x 5.0-6.0, y 3.0-3.5
-    caster = sm.RayCaster(sm.OccupancyGrid(data, 0.05, (0.0, 0.0, 0.0)), "exact", max_range=20.0)
+    caster = sm.RayCaster(pillar_room(), "exact", max_range=20.0)
     # Straight up, 5 micrometres left of the pillar: the beam passes it to the wall at y = 4.95;
     # a step of 1e-5 m right puts it on the pillar's underside (2 m nearer). Its own piece, the
     # far wall, does not move with x; a central difference would say -1e5.
