@@ -26,11 +26,12 @@ search's refined pose and from its best candidate, and keeps the likelier end.
 
 Measured (docs/matcher_bound.md, simulated scans at the logs' corrected poses, walls at the
 cells' faces, 100 scans a row, two seeds): the median translation error over the bound's,
-Intel 1.04 / 1.18x at 1 cm noise and 1.03 / 1.10x at the learned beam model's, FR079 1.14 /
-1.38x and 1.21 / 1.33x (the field's matcher 56-72x and 8-11x). Started at the truth itself the
-climb ends 1.12-1.32x off on FR079: what is left there is the bound's, which takes the
-expected range as smooth where the grid's stair-stepped walls make it jump, not the start.
-About 40 ms a 180-beam Intel scan and 100 ms a 360-beam FR079 scan (CPU, one thread).
+Intel 1.07 / 1.15x at 1 cm noise and 1.05 / 1.10x at the learned beam model's, FR079 1.19 /
+1.38x and 1.15 / 1.29x (the field's matcher 56-72x and 8-11x). Started at the truth itself the
+climb ended 1.12-1.32x off on FR079 (before the bound's one-sided slopes): what is left there
+is mostly the bound's, which takes the expected range as smooth where the grid's
+stair-stepped walls make it jump, not the start. About 40 ms a 180-beam Intel scan and 100 ms
+a 360-beam FR079 scan (CPU, one thread).
 """
 
 from __future__ import annotations
