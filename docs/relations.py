@@ -137,10 +137,6 @@ def picture(results: dict[str, dict[str, Any]]) -> None:
     fig.savefig(IMG / "relations-error.png", dpi=110)
 
 
-def cell(report: dict[str, Any], key: str = "translation_error_m") -> dict[str, float]:
-    return report[key]
-
-
 def rows(name: str, r: dict[str, Any]) -> list[str]:
     own = r["own"]
     lines = [
@@ -153,7 +149,7 @@ def rows(name: str, r: dict[str, Any]) -> list[str]:
         ("localize, map of the corrected log", "localization, map of the corrected log"),
         ("localize, benchmark map", "localization, benchmark map"),
     ):
-        t, rot = cell(r[key]), cell(r[key], "rotation_error_rad")
+        t, rot = r[key]["translation_error_m"], r[key]["rotation_error_rad"]
         lines.append(
             f"| {name} | {label} | {r[key]['relations']} | {t['mean']:.4f} | "
             f"{100 * t['median']:.2f} | {t['p95']:.3f} | {rot['median']:.4f} | "

@@ -142,7 +142,8 @@ def pose_information(
         )
     z_exp, g = range_gradients(caster, pose, angles, sensor_pose)
     if beams is not None:
-        z_exp, g = z_exp[np.asarray(beams, dtype=bool)], g[np.asarray(beams, dtype=bool)]
+        keep = np.asarray(beams, dtype=bool)
+        z_exp, g = z_exp[keep], g[keep]
     information: Array = (g * range_information(params, z_exp)[:, None]).T @ g
     return information
 

@@ -211,9 +211,14 @@ def match_scans(
         0.95, 0.05, sigma_hit, max(reference.range_max, scan.range_max), 0.5
     )
     model = LikelihoodFieldModel(grid, params)
-    depth = max(1, int(np.ceil(np.log2(2 * linear / resolution + 1))) + 1)
-    matcher = ScanMatcher(model, depth=min(depth, 8))
+    matcher = ScanMatcher(model, depth=search_depth(linear, resolution))
     return matcher.match(scan, guess, sensor_pose, linear=linear, angular=angular)
+
+
+def search_depth(linear: float, resolution: float) -> int:
+    """Levels of the max-pooled stack whose widest branch spans a +-``linear`` m window of
+    ``resolution`` m cells (at most 8)."""
+    return min(max(1, int(np.ceil(np.log2(2 * linear / resolution + 1))) + 1), 8)
 
 
 def odometry_guess(motion: np.ndarray | None, k: int | np.integer) -> np.ndarray:
@@ -271,7 +276,7 @@ def local_map_odometry(
     poses = [np.asarray(log.poses[0] if log.poses is not None else np.zeros(3), dtype=float)]
     recent: list[tuple[np.ndarray, np.ndarray]] = []  # (pose, joined end points in its frame)
     params = LikelihoodFieldParams(0.95, 0.05, sigma_hit, scans[0].range_max, 0.5)
-    depth = min(max(1, int(np.ceil(np.log2(2 * linear / resolution + 1))) + 1), 8)
+    depth = search_depth(linear, resolution)
     for k in range(1, len(scans)):
         recent = [*recent, (poses[-1], _joined(scans[k - 1], log, resolution))][-window:]
         here = poses[-1]

@@ -87,7 +87,6 @@ def run_localization(
         raise InvalidArgumentError(f"{log.source}: no velocities to drive the filter")
     motion = log.odometry_motion() if velocity is None else log.velocity_controls()
     settings = settings or read_amcl("sensormodels-defaults", log.range_max)
-    sensor = settings.laser.bind(grid)
     x, y = grid.extent[:2], grid.extent[2:]
     inside = (reference[:, 0] >= x[0]) & (reference[:, 0] <= x[1])
     inside &= (reference[:, 1] >= y[0]) & (reference[:, 1] <= y[1])
@@ -95,15 +94,13 @@ def run_localization(
         raise InvalidArgumentError(
             f"map: {int((~inside).sum())} of the log's {len(log)} poses lie outside it"
         )
-    mcl = MonteCarloLocalization(
+    mcl = settings_filter(
+        settings,
         grid,
-        sensor,
-        settings.motion if velocity is None else velocity,
+        log,
         particles,
-        sensor_pose=log.sensor_pose,
-        max_beams=settings.max_beams,
-        tempering=settings.tempering,
-        rng=rng,
+        rng,
+        motion=velocity,
         kld=kld,
         recovery=recovery,
         min_ess=min_ess,
@@ -142,6 +139,31 @@ def run_localization(
     }, est
 
 
+def settings_filter(
+    settings: AmclSettings,
+    grid: OccupancyGrid,
+    log: ScanLog,
+    particles: int,
+    rng: np.random.Generator | int | None,
+    motion: Any = None,
+    **options: Any,
+) -> MonteCarloLocalization:
+    """The filter ``settings`` describe on ``grid`` for ``log``'s laser: their laser model,
+    beams and tempering, their odometry noise (or ``motion``), ``options`` as
+    :class:`~sensormodels.localization.MonteCarloLocalization` takes them."""
+    return MonteCarloLocalization(
+        grid,
+        settings.laser.bind(grid),
+        settings.motion if motion is None else motion,
+        particles,
+        sensor_pose=log.sensor_pose,
+        max_beams=settings.max_beams,
+        tempering=settings.tempering,
+        rng=rng,
+        **options,
+    )
+
+
 def track(
     log: ScanLog,
     grid: OccupancyGrid,
@@ -157,16 +179,7 @@ def track(
     needed: what the SLAM benchmark's relations score (``benchmark relations --method
     localize``)."""
     settings = settings or read_amcl("sensormodels-defaults", log.range_max)
-    mcl = MonteCarloLocalization(
-        grid,
-        settings.laser.bind(grid),
-        settings.motion,
-        particles,
-        sensor_pose=log.sensor_pose,
-        max_beams=settings.max_beams,
-        tempering=settings.tempering,
-        rng=rng,
-    )
+    mcl = settings_filter(settings, grid, log, particles, rng)
     mcl.initialize(np.asarray(start, dtype=float), np.diag([0.05, 0.05, 0.02]) ** 2)
     motion, matcher = log.odometry_motion(), refiner(grid, log.range_max)
     out = np.full((len(log), 3), np.nan)
