@@ -16,7 +16,7 @@
 
 use rayon::prelude::*;
 
-use super::{check_bins, Obstacles, RayCast, Start};
+use super::{check_bins, Obstacles, OffMap, RayCast, Start};
 use crate::error::{Error, Result};
 use crate::interrupt::Interrupt;
 
@@ -35,13 +35,21 @@ struct Bin {
 }
 
 impl Bin {
-    fn slice(&self, v: f64) -> Option<&[f32]> {
+    /// The slice holding v, or `NO_SLICE` off the slices.
+    fn slice(&self, v: f64) -> u32 {
         let s = (v - self.v_min).floor();
         if s < 0.0 || s as usize + 1 >= self.starts.len() {
-            return None;
+            return NO_SLICE;
         }
-        let s = s as usize;
-        Some(&self.zs[self.starts[s] as usize..self.starts[s + 1] as usize])
+        s as u32
+    }
+
+    /// The entries `zs[lo..hi]` of slice `s` (none for `NO_SLICE`).
+    fn bounds(&self, s: u32) -> (u32, u32) {
+        if s == NO_SLICE {
+            return (0, 0);
+        }
+        (self.starts[s as usize], self.starts[s as usize + 1])
     }
 }
 
@@ -50,6 +58,10 @@ impl Bin {
 pub struct Cddt {
     obstacles: Obstacles,
     bins: Vec<Bin>,
+    /// `max_range` in cells.
+    max_t: f64,
+    /// 1 / (2 bins), for [`Cddt::bin_of`].
+    inv_two_bins: f64,
 }
 
 /// Bytes a transform may need at its peak, over `bins` headings: per heading its slices (a
@@ -103,6 +115,8 @@ impl Cddt {
             })
             .collect::<Result<_>>()?;
         Ok(Cddt {
+            max_t: obstacles.max_cells(),
+            inv_two_bins: 0.5 / bins as f64,
             obstacles,
             bins: built,
         })
@@ -113,24 +127,163 @@ impl Cddt {
         self.bins.iter().map(|b| b.zs.len()).sum()
     }
 
-    /// Range in cells from (gx, gy) at heading theta, or None if no stored obstacle lies ahead.
-    fn lookup(&self, gx: f64, gy: f64, theta: f64) -> Option<f64> {
-        let n = self.bins.len() as i64;
-        let k = ((theta * n as f64 / std::f64::consts::PI).round() as i64).rem_euclid(2 * n);
-        let (bin, forward) = (&self.bins[(k % n) as usize], k < n);
-        let u0 = gx * bin.cos + gy * bin.sin;
-        let zs = bin.slice(-gx * bin.sin + gy * bin.cos)?;
-        let at = zs.partition_point(|&u| f64::from(u) < u0);
-        if forward {
-            zs.get(at).map(|&u| (f64::from(u) - bin.half - u0).max(0.0))
+    /// The bin of a finite heading, and whether the ray runs along the bin's angle (forward)
+    /// or against it: heading k pi / bins, k rounded and wrapped to [0, 2 bins). In floating
+    /// point: integer division by the run-time bin count is a slow instruction on every
+    /// cast's path, and integers below 2^53 are exact in floating point. Far from zero the
+    /// product alone loses the bin (see `Lut::heading_in_bins`), so there the angle is first
+    /// reduced to [0, 2 pi).
+    fn bin_of(&self, theta: f64) -> (usize, bool) {
+        let n = self.bins.len() as f64;
+        let theta = if theta.abs() < 1e6 {
+            theta
         } else {
-            let before = zs.partition_point(|&u| f64::from(u) <= u0);
-            before
-                .checked_sub(1)
-                .map(|i| (u0 - f64::from(zs[i]) - bin.half).max(0.0))
+            theta.rem_euclid(std::f64::consts::TAU)
+        };
+        let k = (theta * n / std::f64::consts::PI).round();
+        let mut w = k - 2.0 * n * (k * self.inv_two_bins).floor();
+        if w < 0.0 {
+            w += 2.0 * n;
+        } else if w >= 2.0 * n {
+            w -= 2.0 * n;
+        }
+        if w < n {
+            (w as usize, true)
+        } else {
+            ((w - n) as usize, false)
         }
     }
+
+    /// Where the ray from (gx, gy) at heading theta looks: its bin's direction and slice.
+    fn query(&self, gx: f64, gy: f64, theta: f64) -> Query {
+        let (b, forward) = self.bin_of(theta);
+        let bin = &self.bins[b];
+        Query {
+            bin: b as u32,
+            forward,
+            u0: gx * bin.cos + gy * bin.sin,
+            slice: bin.slice(-gx * bin.sin + gy * bin.cos),
+        }
+    }
+
+    /// The entries of the query's slice, `zs[lo..hi]` of its bin.
+    fn bounds(&self, q: &Query) -> (u32, u32) {
+        self.bins[q.bin as usize].bounds(q.slice)
+    }
+
+    /// The first step of the search of `q` in `zs[lo..hi]`: the half that holds its answer,
+    /// where `search` gives what it gives on the whole.
+    fn halve(&self, q: &Query, (lo, hi): (u32, u32)) -> (u32, u32) {
+        if hi - lo < 2 {
+            return (lo, hi);
+        }
+        let mid = lo + (hi - lo) / 2;
+        let u = f64::from(self.bins[q.bin as usize].zs[mid as usize]);
+        let right = if q.forward { u < q.u0 } else { u <= q.u0 };
+        // Forward: entries below mid are all < u0 when zs[mid] < u0 (the answer is at or after
+        // mid + 1); else the answer is at or before mid. Backward alike with <=, keeping mid
+        // as the candidate "last <= u0".
+        match (q.forward, right) {
+            (true, true) => (mid + 1, hi),
+            (true, false) => (lo, mid + 1),
+            (false, true) => (mid, hi),
+            (false, false) => (lo, mid),
+        }
+    }
+
+    /// The search of a query in its slice's entries `zs[lo..hi]`: range in cells to the first
+    /// stored obstacle ahead, or None.
+    fn search(&self, q: &Query, (lo, hi): (u32, u32)) -> Option<f64> {
+        let bin = &self.bins[q.bin as usize];
+        let zs = &bin.zs[lo as usize..hi as usize];
+        // One search a ray, for its own direction (the slice's first entry ahead or last behind).
+        if q.forward {
+            let at = zs.partition_point(|&u| f64::from(u) < q.u0);
+            zs.get(at)
+                .map(|&u| (f64::from(u) - bin.half - q.u0).max(0.0))
+        } else {
+            let before = zs.partition_point(|&u| f64::from(u) <= q.u0);
+            before
+                .checked_sub(1)
+                .map(|i| (q.u0 - f64::from(zs[i]) - bin.half).max(0.0))
+        }
+    }
+
+    /// Range in cells from (gx, gy) at heading theta, or None if no stored obstacle lies ahead.
+    fn lookup(&self, gx: f64, gy: f64, theta: f64) -> Option<f64> {
+        let q = self.query(gx, gy, theta);
+        self.search(&q, self.bounds(&q))
+    }
+
+    /// A ray of `cast` that starts in a free cell of the map (most rays), ready for its
+    /// search: the query and the distance to the map's nearest edge. `Err(Some(0))` in a
+    /// blocked cell; `Err(None)` for the rays `cast` settles on its full path.
+    fn on_map(&self, x: f64, y: f64, theta: f64) -> std::result::Result<(Query, f64), Option<f64>> {
+        let spec = self.obstacles.spec();
+        let (gx, gy) = spec.world_to_grid(x, y);
+        let (i, j) = spec.cell_at(gx, gy).ok_or(None)?;
+        if !theta.is_finite() {
+            return Err(None);
+        }
+        if self.obstacles.blocked()[spec.index(i, j)] {
+            return Err(Some(0.0));
+        }
+        let edge = gx
+            .min(gy)
+            .min(spec.width as f64 - gx)
+            .min(spec.height as f64 - gy);
+        Ok((self.query(gx, gy, theta), edge))
+    }
+
+    /// The answer of [`RayCast::cast`] from an on-map start's search, without trigonometry: a
+    /// range nearer than the map's nearest edge lies on the map whatever the heading, and with
+    /// rays that meet nothing ending at `max_range` no clip is needed either. None where the
+    /// clip decides (the full path then answers).
+    fn finish(&self, found: Option<f64>, edge: f64) -> Option<f64> {
+        let cells = match found {
+            Some(t) if t <= edge => t,
+            None if self.obstacles.off_map() == OffMap::MaxRange => f64::INFINITY,
+            _ => return None,
+        };
+        Some(cells.min(self.max_t) * self.obstacles.spec().resolution)
+    }
+
+    /// [`RayCast::cast`] past the on-map shortcut: through [`Obstacles::start`] and the clip.
+    fn cast_full(&self, x: f64, y: f64, theta: f64) -> f64 {
+        let ray = match self.obstacles.start(x, y, theta) {
+            Start::Done(range) => return range,
+            Start::Ray(ray) => ray,
+        };
+        let (sx, sy) = (ray.gx + ray.t_in * ray.dx, ray.gy + ray.t_in * ray.dy);
+        let (i, j) = (sx.floor() as i64, sy.floor() as i64);
+        let cells = if self.obstacles.contains(i, j) && self.obstacles.is_blocked(i, j) {
+            ray.t_in // entering the map into a blocked cell
+        } else {
+            match self.lookup(sx, sy, theta) {
+                Some(t) if ray.t_in + t <= ray.t_out => ray.t_in + t,
+                _ => self.obstacles.miss(&ray),
+            }
+        };
+        cells.min(ray.max_t) * self.obstacles.spec().resolution
+    }
 }
+
+/// A ray's lookup: its bin, direction within the bin, position along the bin's direction, and
+/// its slice.
+#[derive(Debug, Clone, Copy)]
+struct Query {
+    bin: u32,
+    forward: bool,
+    u0: f64,
+    slice: u32,
+}
+
+/// Steps of every search of a batch taken pass by pass (see `cast_many`): 1 measured best
+/// of 0-5 (2 about equal, 3 and more slower).
+const HALVINGS: usize = 1;
+
+/// The slice of a point beyond a bin's slices.
+const NO_SLICE: u32 = u32::MAX;
 
 fn build_bin(angle: f64, edges: &[(f64, f64)], spec: &crate::grid::GridSpec, pruned: bool) -> Bin {
     let (sin, cos) = angle.sin_cos();
@@ -200,20 +353,129 @@ impl RayCast for Cddt {
     }
 
     fn cast(&self, x: f64, y: f64, theta: f64) -> f64 {
-        let ray = match self.obstacles.start(x, y, theta) {
-            Start::Done(range) => return range,
-            Start::Ray(ray) => ray,
-        };
-        let (sx, sy) = (ray.gx + ray.t_in * ray.dx, ray.gy + ray.t_in * ray.dy);
-        let (i, j) = (sx.floor() as i64, sy.floor() as i64);
-        let cells = if self.obstacles.contains(i, j) && self.obstacles.is_blocked(i, j) {
-            ray.t_in // entering the map into a blocked cell
-        } else {
-            match self.lookup(sx, sy, theta) {
-                Some(t) if ray.t_in + t <= ray.t_out => ray.t_in + t,
-                _ => self.obstacles.miss(&ray),
+        match self.on_map(x, y, theta) {
+            Ok((q, edge)) => self.finish(self.search(&q, self.bounds(&q)), edge),
+            Err(answer) => answer,
+        }
+        .unwrap_or_else(|| self.cast_full(x, y, theta))
+    }
+
+    /// A scan's beams through the passes of `cast_many`.
+    fn cast_scan(&self, x: f64, y: f64, theta: f64, angles: &[f64], out: &mut [f64]) {
+        if !self.obstacles.blocked_scan(x, y, theta, angles, out) {
+            let rays: Vec<f64> = angles.iter().flat_map(|a| [x, y, theta + a]).collect();
+            self.cast_many(&rays, out);
+        }
+    }
+
+    /// `cast` in passes over the batch: every ray's query, then its slice bounds, then the
+    /// first step of its search, then the rest. The bounds and the slice's middle entry are
+    /// random loads from tables larger than the caches; one ray at a time waits for each in
+    /// turn, where a pass of independent loads keeps many in flight (1.6-1.9x the one-by-one
+    /// loop on basement_hallways; more first steps in passes measured slower).
+    fn cast_many(&self, rays: &[f64], out: &mut [f64]) {
+        let queries: Vec<_> = rays
+            .chunks_exact(3)
+            .map(|r| self.on_map(r[0], r[1], r[2]))
+            .collect();
+        let mut bounds: Vec<_> = queries
+            .iter()
+            .map(|q| q.as_ref().map_or((0, 0), |(q, _)| self.bounds(q)))
+            .collect();
+        for _ in 0..HALVINGS {
+            for (b, q) in bounds.iter_mut().zip(&queries) {
+                if let Ok((q, _)) = q {
+                    *b = self.halve(q, *b);
+                }
             }
+        }
+        for (((value, q), b), r) in out
+            .iter_mut()
+            .zip(&queries)
+            .zip(bounds)
+            .zip(rays.chunks_exact(3))
+        {
+            *value = match q {
+                Ok((q, edge)) => self.finish(self.search(q, b), *edge),
+                Err(answer) => *answer,
+            }
+            .unwrap_or_else(|| self.cast_full(r[0], r[1], r[2]));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::{Grid, GridSpec};
+    use crate::raycast::Unknown;
+
+    /// The on-map shortcut and the batch passes give `cast_full`'s answer to the bit: rays
+    /// from free, blocked and off-map starts, along and against every bin, both border
+    /// policies, non-finite and far-from-zero headings.
+    #[test]
+    fn shortcut_and_batch_agree_with_the_full_path() {
+        let (w, h) = (60, 45);
+        let mut state = 99u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
         };
-        cells.min(ray.max_t) * self.obstacles.spec().resolution
+        let codes: Vec<u8> = (0..w * h).map(|_| u8::from(next() < 0.04)).collect();
+        let grid = Grid::from_codes(GridSpec::new(w, h, 0.1, -1.0, 2.0).unwrap(), &codes).unwrap();
+        let mut rays = Vec::new();
+        for k in 0..3000 {
+            let (x, y) = (-1.5 + 7.0 * next(), 1.5 + 5.5 * next());
+            let theta = match k % 50 {
+                0 => f64::NAN,
+                1 => 1e9 * next(),
+                _ => 20.0 * next() - 10.0,
+            };
+            rays.extend([x, y, theta]);
+        }
+        for off_map in [OffMap::MaxRange, OffMap::Hit] {
+            for pruned in [false, true] {
+                let obs = Obstacles::new(&grid, 2.5, Unknown::Free, off_map).unwrap();
+                let cddt = Cddt::new(obs, 36, pruned, u64::MAX).unwrap();
+                let mut many = vec![0.0; rays.len() / 3];
+                cddt.cast_many(&rays, &mut many);
+                let mut shortcuts = 0;
+                for (r, got) in rays.chunks_exact(3).zip(&many) {
+                    let full = cddt.cast_full(r[0], r[1], r[2]);
+                    let one = cddt.cast(r[0], r[1], r[2]);
+                    assert_eq!(one.to_bits(), full.to_bits(), "ray {r:?}: {one} vs {full}");
+                    assert_eq!(got.to_bits(), full.to_bits(), "ray {r:?}: {got} vs {full}");
+                    shortcuts += usize::from(cddt.on_map(r[0], r[1], r[2]).is_ok());
+                }
+                assert!(shortcuts > 1500, "only {shortcuts} rays took the shortcut");
+            }
+        }
+    }
+
+    /// The floating-point bin equals the integer rounding and wrapping it replaces, at and
+    /// beside every bin boundary, over several turns either way.
+    #[test]
+    fn bin_of_equals_integer_wrapping() {
+        let grid = Grid::from_codes(GridSpec::new(4, 4, 0.1, 0.0, 0.0).unwrap(), &[0; 16]).unwrap();
+        for bins in [1, 7, 36, 108] {
+            let obs = Obstacles::new(&grid, 1.0, Unknown::Free, OffMap::MaxRange).unwrap();
+            let cddt = Cddt::new(obs, bins, false, u64::MAX).unwrap();
+            let n = bins as i64;
+            for step in -8 * n..8 * n {
+                let edge = (step as f64 + 0.5) * std::f64::consts::PI / n as f64;
+                for theta in [
+                    edge.next_down(),
+                    edge,
+                    edge.next_up(),
+                    edge - 0.3 / n as f64,
+                ] {
+                    let k = ((theta * n as f64 / std::f64::consts::PI).round() as i64)
+                        .rem_euclid(2 * n);
+                    assert_eq!(cddt.bin_of(theta), ((k % n) as usize, k < n), "{theta}");
+                }
+            }
+        }
     }
 }

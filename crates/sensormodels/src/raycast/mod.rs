@@ -222,7 +222,7 @@ impl Obstacles {
     /// `max_range` in cells, rounded down where needed so that it does not come back above
     /// `max_range` in metres (found by fuzzing: 50 m at some resolutions read 50.00000000000001;
     /// every caster's range is at most this many cells times the resolution).
-    fn max_cells(&self) -> f64 {
+    pub fn max_cells(&self) -> f64 {
         let mut cells = self.max_range / self.spec.resolution;
         while cells * self.spec.resolution > self.max_range {
             cells = cells.next_down();
