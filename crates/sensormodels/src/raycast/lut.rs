@@ -270,8 +270,15 @@ impl Lut {
                 *slot = cells.len() as u32;
             }
         }
-        let mut table = vec![0u16; (cells.len() + 1) * theta_bins];
-        fill(&mut table[theta_bins..], &cells, &obstacles, theta_bins)?;
+        // The blocked cells' row of zeros, a row a free cell, and the padding entry of
+        // `assemble`, allocated at once: pushing the padding onto a full table copied it whole
+        // (300 MB on basement_hallways) into a new allocation of twice its size.
+        let rows = (cells.len() + 1) * theta_bins;
+        let mut table = vec![0u16; rows + 1];
+        // Random reads of the table missed the TLB on nearly every ray: huge pages took 7-10 %
+        // off a cast (basement_hallways, 108 headings, both policies), the build unchanged.
+        super::advise_huge(&mut table);
+        fill(&mut table[theta_bins..rows], &cells, &obstacles, theta_bins)?;
         Ok(Lut::assemble(
             Exact::new(obstacles),
             theta_bins,
@@ -280,9 +287,9 @@ impl Lut {
         ))
     }
 
-    fn assemble(exact: Exact, theta_bins: usize, index: Vec<u32>, mut table: Vec<u16>) -> Self {
-        // One entry of padding: a 32-bit gather of the last entry stays inside the allocation.
-        table.push(0);
+    /// The caster from its parts, `table` ending in one entry of padding (a 32-bit gather of
+    /// the last entry stays inside the allocation).
+    fn assemble(exact: Exact, theta_bins: usize, index: Vec<u32>, table: Vec<u16>) -> Self {
         let obs = exact.obstacles();
         Lut {
             quantum: quantum_for(obs.max_range()),
@@ -300,7 +307,7 @@ impl Lut {
         obstacles: Obstacles,
         theta_bins: usize,
         index: Vec<u32>,
-        table: Vec<u16>,
+        mut table: Vec<u16>,
     ) -> Result<Self> {
         check_bins(theta_bins)?;
         check_len("index", &index, obstacles.blocked().len())?;
@@ -317,6 +324,7 @@ impl Lut {
                 "does not match this grid's blocked cells (saved for another map or policy?)",
             ));
         }
+        table.push(0);
         Ok(Lut::assemble(
             Exact::new(obstacles),
             theta_bins,

@@ -199,6 +199,12 @@ impl Obstacles {
         if self.starts_blocked(gx, gy) {
             return Start::Done(0.0);
         }
+        self.start_unblocked(gx, gy, theta)
+    }
+
+    /// [`Obstacles::start`] past its first checks, for a caller that made them: finite input
+    /// at grid position (gx, gy), not in a blocked cell.
+    pub fn start_unblocked(&self, gx: f64, gy: f64, theta: f64) -> Start {
         let (dx, dy) = (theta.cos(), theta.sin());
         match (self.clip(gx, gy, dx, dy), self.off_map) {
             (None, OffMap::Hit) => Start::Done(0.0),
@@ -351,4 +357,28 @@ pub fn cast_rays(caster: &dyn RayCast, rays: &[f64], out: &mut [f64]) -> Result<
             caster.cast_many(r, o);
             Ok(())
         })
+}
+
+/// Asks the kernel to back `data` with huge pages (transparent huge pages in `madvise` mode):
+/// the random reads of large tables then miss the TLB far less. Advice only: nothing changes
+/// where the kernel has none to give, or off Linux.
+pub(crate) fn advise_huge<T>(data: &mut [T]) {
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let start = data.as_mut_ptr() as usize;
+        let end = start + std::mem::size_of_val(data);
+        let (first, last) = (start.div_ceil(HUGE) * HUGE, end / HUGE * HUGE);
+        if last > first {
+            // SAFETY: the range lies inside `data`'s allocation; MADV_HUGEPAGE changes how its
+            // pages are backed, never their contents.
+            unsafe {
+                libc::madvise(
+                    first as *mut libc::c_void,
+                    last - first,
+                    libc::MADV_HUGEPAGE,
+                );
+            }
+        }
+    }
 }

@@ -21,7 +21,7 @@
 
 #[cfg(target_arch = "x86_64")]
 use super::avx512::{wide_available, GROUPS, WIDE};
-use super::lanes::{Bordered, Queue};
+use super::lanes::{Bordered, Queue, BLOCKED};
 use crate::raycast::{GridRay, Obstacles, Start};
 
 impl Bordered {
@@ -60,11 +60,31 @@ impl Bordered {
         ray: impl Fn(usize) -> (f64, f64, f64),
         out: &mut [f64],
     ) {
-        let mut walks = Vec::with_capacity(n);
+        // First every start cell's byte, rays in blocked cells settled: loads independent of
+        // each other, which overlap where the trigonometry between them kept them apart, and
+        // the lane's read of the same byte then hits the cache (1.4x on whole-map rays of
+        // basement_hallways, 1.1x on rays from free cells, measured in one process).
+        let mut open = Vec::with_capacity(n);
         for (k, value) in out.iter_mut().enumerate().take(n) {
             let (x, y, theta) = ray(k);
-            match obs.start(x, y, theta) {
-                Start::Done(range) => *value = range,
+            let finite = x.is_finite() && y.is_finite() && theta.is_finite();
+            let (gx, gy) = obs.spec().world_to_grid(x, y);
+            match obs.spec().cell_at(gx, gy) {
+                Some((i, j)) if finite && self.code(i, j) == BLOCKED => *value = 0.0,
+                Some(_) if finite => open.push((k, gx, gy, theta)),
+                _ => open.push((k, f64::NAN, f64::NAN, f64::NAN)),
+            }
+        }
+        let mut walks = Vec::with_capacity(open.len());
+        for (k, gx, gy, theta) in open {
+            let start = if gx.is_nan() {
+                let (x, y, theta) = ray(k);
+                obs.start(x, y, theta)
+            } else {
+                obs.start_unblocked(gx, gy, theta)
+            };
+            match start {
+                Start::Done(range) => out[k] = range,
                 Start::Ray(r) => walks.push((k, r)),
             }
         }
@@ -97,6 +117,50 @@ mod tests {
     use crate::distance::distance_transform;
     use crate::grid::{Grid, GridSpec};
     use crate::raycast::{OffMap, Unknown};
+
+    /// `cast_many` answers every kind of ray as `Exact::cast` does one by one: free, blocked
+    /// and off-map starts, non-finite coordinates and headings, under both border policies.
+    #[test]
+    fn batch_starts_agree_with_exact() {
+        let (w, h) = (50, 40);
+        let mut state = 777u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let codes: Vec<u8> = (0..w * h).map(|_| u8::from(next() < 0.08)).collect();
+        let grid = Grid::from_codes(GridSpec::new(w, h, 0.1, -2.0, 1.0).unwrap(), &codes).unwrap();
+        let mut rays = Vec::new();
+        for k in 0..4000 {
+            let (mut x, y, mut theta) = (-2.5 + 6.0 * next(), 0.5 + 5.0 * next(), 7.0 * next());
+            match k % 97 {
+                0 => x = f64::NAN,
+                1 => theta = f64::INFINITY,
+                _ => {}
+            }
+            rays.extend([x, y, theta]);
+        }
+        for off_map in [OffMap::MaxRange, OffMap::Hit] {
+            let obs = Obstacles::new(&grid, 2.0, Unknown::Free, off_map).unwrap();
+            let marching = crate::raycast::marching::Marching::new(obs.clone());
+            let exact = crate::raycast::exact::Exact::new(obs);
+            let mut got = vec![0.0; rays.len() / 3];
+            crate::raycast::RayCast::cast_many(&marching, &rays, &mut got);
+            let (mut zeros, mut nans) = (0, 0);
+            for (r, g) in rays.chunks_exact(3).zip(&got) {
+                let want = crate::raycast::RayCast::cast(&exact, r[0], r[1], r[2]);
+                assert!(
+                    (want.is_nan() && g.is_nan()) || (want - g).abs() < 1e-9,
+                    "ray {r:?}: {g} vs {want}"
+                );
+                zeros += usize::from(want == 0.0);
+                nans += usize::from(want.is_nan());
+            }
+            assert!(zeros > 100 && nans >= 80, "{zeros} zeros, {nans} NaN");
+        }
+    }
 
     /// The scalar lanes and the AVX-512 groups (where the CPU has them) give the same ranges on
     /// a cluttered grid, for a batch long enough to fill, refill and park the groups.

@@ -74,6 +74,12 @@ impl Bordered {
         &self.cells
     }
 
+    /// The byte of map cell (i, j).
+    #[inline(always)]
+    pub(crate) fn code(&self, i: usize, j: usize) -> u8 {
+        self.cells[(j + 1) * self.stride + i + 1]
+    }
+
     /// Row-major index step of one row.
     pub(crate) fn stride(&self) -> usize {
         self.stride
