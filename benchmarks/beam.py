@@ -203,7 +203,7 @@ def peer_rows(repeats: int, poses_n: int, console: Console) -> list[dict]:
         if peer is not None:
             row["peer_cpu_s"] = statistics.median(peer_cpu)
             row["peer_within_one_cell"] = within(peer(cells) * grid.resolution)
-            row["ratio"] = row["peer_cpu_s"] / row["ours_cpu_s"]
+            row |= peers.ratio_spread(peer_cpu, ours_cpu)
         rows.append(row)
         console.print(f"like for like {row}")
     return rows
@@ -218,16 +218,19 @@ def peer_lines(rows: list[dict], poses_n: int) -> list[str]:
         "",
         "Ours: fused cast and table density (`BeamModel.log_likelihood`); range_libc: "
         "`calc_range_many` of the same rays alone (its fused call is compiled out of the "
-        "package: a lower bound of its cost). Ratio = range_libc / ours (target >= 2). Within "
+        "package: a lower bound of its cost). Ratio = range_libc / ours (target >= 2), the "
+        "median over interleaved rounds of each round's ratio, with its quartiles. Within "
         f"1 cell: expected ranges against the exact traversal. Peers skipped: {skipped}.",
         "",
-        "| caster | ours CPU s | range_libc CPU s | ratio | ours within 1 cell | "
+        "| caster | ours CPU s | range_libc CPU s | ratio [quartiles] | ours within 1 cell | "
         "range_libc within 1 cell |",
         "|---|---|---|---|---|---|",
     ]
     for r in rows:
         cells = [r["caster"], f"{r['ours_cpu_s']:.3f}", f"{r.get('peer_cpu_s', float('nan')):.3f}"]
-        cells += [f"{r.get('ratio', float('nan')):.2f}", f"{r['ours_within_one_cell']:.3f}"]
+        ratio = f"{r.get('ratio', float('nan')):.2f}"
+        ratio += f" [{r['ratio_q25']:.2f}-{r['ratio_q75']:.2f}]" if "ratio_q25" in r else ""
+        cells += [ratio, f"{r['ours_within_one_cell']:.3f}"]
         cells += [f"{r.get('peer_within_one_cell', float('nan')):.3f}"]
         lines.append("| " + " | ".join(cells) + " |")
     return lines

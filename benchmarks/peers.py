@@ -129,3 +129,12 @@ def _compiled() -> Any:
     lib.cast_many.argtypes += [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long]
     _LIB.append(lib)
     return lib
+
+
+def ratio_spread(peer: list[float], ours: list[float]) -> dict[str, float]:
+    """The ratio peer / ours of each interleaved round, summarised: its median and quartiles.
+    A ratio within a round cancels the machine's slow spells that both casters of the round
+    share (another tenant's load moved whole-run medians by 25-40 %)."""
+    ratios = np.array(peer) / np.array(ours)
+    q25, q50, q75 = np.quantile(ratios, [0.25, 0.5, 0.75])
+    return {"ratio": float(q50), "ratio_q25": float(q25), "ratio_q75": float(q75)}

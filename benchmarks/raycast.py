@@ -9,7 +9,8 @@ Run from the repository root: ``python benchmarks/raycast.py [--quick]``. Writes
   semantics, ``unknown="free"`` with rays from anywhere on the map (the peers' own work) and
   ``unknown="occupied"`` with rays from free cells (AMCL's work), per caster the CPU time of one
   thread (median of interleaved rounds; ``RAYON_NUM_THREADS=1``) for ours and the peer, the
-  ratio (peer / ours: above 1 is faster than the peer), the share of rays within one cell of
+  ratio (peer / ours: above 1 is faster than the peer; the median of the rounds' own ratios,
+  with their quartiles), the share of rays within one cell of
   the exact traversal under the same policy for each, and ours at two threads (a child process
   with ``RAYON_NUM_THREADS=2``: the wall-time speedup over one thread). Headings of cddt, pcddt
   and lut: range_libc's 108 for both.
@@ -125,7 +126,7 @@ def pair(grid: sm.OccupancyGrid, method: str, unknown: str, rays: np.ndarray, ro
     if other is not None:
         row["peer_build_cpu_s"] = peer_build
         row["peer_within_one_cell"] = within(np.asarray(other(cells), float) * grid.resolution)
-        row["ratio"] = row["peer_cpu"] / row["ours_cpu"]
+        row |= peers.ratio_spread(times["peer_cpu"], times["ours_cpu"])
     return row
 
 
@@ -283,7 +284,7 @@ def main() -> None:
     parser.add_argument("--rays", type=int, help=argparse.SUPPRESS)
     parser.add_argument("--rounds", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
-    n, repeats = (100_000, 3) if args.quick else (1_000_000, 5)
+    n, repeats = (100_000, 3) if args.quick else (1_000_000, 9)
     if args.walls:
         print(json.dumps(walls(args.rays, args.rounds)))
         return
@@ -337,8 +338,9 @@ RATIO_TARGETS = {"exact": 3.0, "marching": 3.0, "cddt": 2.0, "pcddt": 2.0, "lut"
 def peer_lines(rows: list[dict]) -> list[str]:
     """The like-for-like table as markdown."""
     head = (
-        "| unknown, rays | caster | peer | ours CPU s | peer CPU s | ratio (target) | ours within "
-        "1 cell | peer within 1 cell | 2 threads: speedup | ours build CPU s | peer build CPU s |"
+        "| unknown, rays | caster | peer | ours CPU s | peer CPU s | ratio [quartiles] (target) "
+        "| ours within 1 cell | peer within 1 cell | 2 threads: speedup | ours build CPU s "
+        "| peer build CPU s |"
     )
     lines = [head, "|" + "---|" * 11]
     names = {"exact": "C exact traversal"} | {
@@ -347,7 +349,10 @@ def peer_lines(rows: list[dict]) -> list[str]:
     }
     for r in rows:
         target = RATIO_TARGETS.get(r["method"])
-        ratio = _fmt(r.get("ratio"), ".2f") + (f" (>= {target:g})" if target else "")
+        ratio = _fmt(r.get("ratio"), ".2f")
+        if "ratio_q25" in r:
+            ratio += f" [{r['ratio_q25']:.2f}-{r['ratio_q75']:.2f}]"
+        ratio += f" (>= {target:g})" if target else ""
         cells = [
             f"{r['unknown']}, {r['rays']}",
             r["method"],
@@ -405,10 +410,11 @@ def report(
         f"## Like for like: {LIKE_FOR_LIKE_MAP}, the peers in the same run",
         "",
         "CPU seconds of one thread for the whole set (median of interleaved rounds); ratio = "
-        "peer / ours (above 1: ours is faster); within 1 cell: share of rays within one cell "
-        "of the exact traversal under the same policy; two threads: our wall time at one "
-        "thread over two (two child processes alike but for RAYON_NUM_THREADS). Semantics: "
-        "unknown free with rays uniform over the whole map (the "
+        "peer / ours (above 1: ours is faster), the median over the rounds of each round's "
+        "ratio, with its quartiles (the spread the shared machine leaves); within 1 cell: "
+        "share of rays within one cell of the exact traversal under the same policy; two "
+        "threads: our wall time at one thread over two (two child processes alike but for "
+        "RAYON_NUM_THREADS). Semantics: unknown free with rays uniform over the whole map (the "
         "peers' work), unknown blocking with rays from free cells (AMCL's). cddt, pcddt, lut "
         f"at {PEER_BINS} headings for both. range_libc's casts take float32 cell coordinates, "
         "the C traversal and ours float64 (ours: world coordinates, converted inside).",
