@@ -183,34 +183,58 @@ def bin_lines(rows: list[dict]) -> list[str]:
     return lines
 
 
-def walls(n: int, rounds: int) -> dict[str, float]:
-    """Ours on the like-for-like queries at the process's RAYON_NUM_THREADS (run as a child):
-    median wall seconds by ``unknown|method``."""
+def serve(n: int) -> None:
+    """A child of :func:`speedups`: for each line ``unknown method`` on stdin, the wall seconds
+    of one cast of that row's query set at the process's RAYON_NUM_THREADS (rayon reads it
+    once), as a line on stdout. Casters are built on first use."""
     grid = sm.OccupancyGrid.from_yaml(ROOT / "data" / "maps" / f"{LIKE_FOR_LIKE_MAP}.yaml")
     sets = query_sets(grid, n, np.random.default_rng(0))
-    out = {}
-    for unknown, set_name in SEMANTICS:
-        for method in sm.raycast.METHODS:
-            cast = ours(grid, method, unknown).cast_rays
-            rays = sets[set_name]
-            times = [cpu_and_wall(lambda c=cast, r=rays: c(r))[1] for _ in range(rounds)]
-            out[f"{unknown}|{method}"] = statistics.median(times)
-    return out
+    policy_set = dict(SEMANTICS)
+    casters: dict[tuple[str, str], sm.RayCaster] = {}
+    for line in sys.stdin:
+        unknown, method = line.split()
+        if (unknown, method) not in casters:
+            casters[unknown, method] = ours(grid, method, unknown)
+        caster = casters[unknown, method]
+        rays = sets[policy_set[unknown]]
+        print(cpu_and_wall(lambda c=caster, r=rays: c.cast_rays(r))[1], flush=True)
 
 
 def speedups(rows: list[dict], n: int, rounds: int) -> None:
     """Adds each row's wall time at one and at two threads and the speedup: two child processes
-    alike but for RAYON_NUM_THREADS, so that neither inherits the other's caches."""
-    args = [sys.executable, __file__, "--walls", "--rays", str(n), "--rounds", str(rounds)]
-    by_threads = {}
-    for threads in (1, 2):
-        env = os.environ | {"RAYON_NUM_THREADS": str(threads)}
-        child = subprocess.run(args, env=env, capture_output=True, text=True, check=True)
-        by_threads[threads] = json.loads(child.stdout.strip().splitlines()[-1])
+    alike but for RAYON_NUM_THREADS, so that neither inherits the other's caches, asked in turn
+    (never at once) for one cast each a round; the speedup is the median of the rounds' own
+    ratios, with its quartiles, as the like-for-like ratio is."""
+    args = [sys.executable, __file__, "--serve", "--rays", str(n)]
+    children = [
+        subprocess.Popen(
+            args,
+            env=os.environ | {"RAYON_NUM_THREADS": str(threads)},
+            text=True,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+        )
+        for threads in (1, 2)
+    ]
+
+    def ask(child: subprocess.Popen, row: dict) -> float:
+        assert child.stdin is not None and child.stdout is not None
+        child.stdin.write(f"{row['unknown']} {row['method']}\n")
+        child.stdin.flush()
+        return float(child.stdout.readline())
+
     for row in rows:
-        key = f"{row['unknown']}|{row['method']}"
-        row["ours_wall_1_thread"], row["ours_wall_2_threads"] = (by_threads[k][key] for k in (1, 2))
-        row["speedup_2_threads"] = row["ours_wall_1_thread"] / row["ours_wall_2_threads"]
+        for child in children:
+            ask(child, row)  # built, and warm
+        one, two = zip(*[[ask(c, row) for c in children] for _ in range(rounds)], strict=True)
+        row["ours_wall_1_thread"], row["ours_wall_2_threads"] = map(statistics.median, (one, two))
+        spread = peers.ratio_spread(list(one), list(two))
+        row["speedup_2_threads"] = spread["ratio"]
+        row["speedup_q25"], row["speedup_q75"] = spread["ratio_q25"], spread["ratio_q75"]
+    for child in children:
+        assert child.stdin is not None
+        child.stdin.close()
+        child.wait()
 
 
 def rate(caster: sm.RayCaster, rays: np.ndarray, repeats: int) -> float:
@@ -280,13 +304,12 @@ def main() -> None:
     parser.add_argument(
         "--quick", action="store_true", help="1e5 rays a set, 3 runs, no scale rows"
     )
-    parser.add_argument("--walls", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--rays", type=int, help=argparse.SUPPRESS)
-    parser.add_argument("--rounds", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
     n, repeats = (100_000, 3) if args.quick else (1_000_000, 9)
-    if args.walls:
-        print(json.dumps(walls(args.rays, args.rounds)))
+    if args.serve:
+        serve(args.rays)
         return
     console = Console()
     load_before = os.getloadavg()
@@ -339,8 +362,8 @@ def peer_lines(rows: list[dict]) -> list[str]:
     """The like-for-like table as markdown."""
     head = (
         "| unknown, rays | caster | peer | ours CPU s | peer CPU s | ratio [quartiles] (target) "
-        "| ours within 1 cell | peer within 1 cell | 2 threads: speedup | ours build CPU s "
-        "| peer build CPU s |"
+        "| ours within 1 cell | peer within 1 cell | 2 threads: speedup [quartiles] "
+        "| ours build CPU s | peer build CPU s |"
     )
     lines = [head, "|" + "---|" * 11]
     names = {"exact": "C exact traversal"} | {
@@ -362,7 +385,8 @@ def peer_lines(rows: list[dict]) -> list[str]:
             ratio,
             _fmt(r["ours_within_one_cell"], ".3f"),
             _fmt(r.get("peer_within_one_cell"), ".3f"),
-            _fmt(r.get("speedup_2_threads"), ".2f"),
+            _fmt(r.get("speedup_2_threads"), ".2f")
+            + (f" [{r['speedup_q25']:.2f}-{r['speedup_q75']:.2f}]" if "speedup_q25" in r else ""),
             _fmt(r["ours_build_cpu_s"], ".2f"),
             _fmt(r.get("peer_build_cpu_s"), ".2f"),
         ]
@@ -414,8 +438,9 @@ def report(
         "ratio, with its quartiles (the spread the shared machine leaves); within 1 cell: "
         "share of rays within one cell of the exact traversal under the same policy; two "
         "threads: our wall time at one thread over two (two child processes alike but for "
-        "RAYON_NUM_THREADS). Semantics: unknown free with rays uniform over the whole map (the "
-        "peers' work), unknown blocking with rays from free cells (AMCL's). cddt, pcddt, lut "
+        "RAYON_NUM_THREADS, asked in turn; the median of the rounds' ratios). Semantics: "
+        "unknown free with rays uniform over the whole map (the peers' work), unknown "
+        "blocking with rays from free cells (AMCL's). cddt, pcddt, lut "
         f"at {PEER_BINS} headings for both. range_libc's casts take float32 cell coordinates, "
         "the C traversal and ours float64 (ours: world coordinates, converted inside).",
         "",
