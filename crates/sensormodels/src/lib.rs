@@ -22,6 +22,8 @@ pub mod raycast;
 pub mod resampling;
 pub mod sonar;
 pub mod special;
+#[cfg(test)]
+mod testing;
 
 pub use error::{Error, Result};
 pub use geometry::{Frame, Pose2};

@@ -409,22 +409,20 @@ mod tests {
     use super::*;
     use crate::grid::{Grid, GridSpec};
     use crate::raycast::Unknown;
+    use crate::testing::{cluttered, Uniform};
 
     /// The on-map shortcut and the batch passes give `cast_full`'s answer to the bit: rays
     /// from free, blocked and off-map starts, along and against every bin, both border
     /// policies, non-finite and far-from-zero headings.
     #[test]
     fn shortcut_and_batch_agree_with_the_full_path() {
-        let (w, h) = (60, 45);
-        let mut state = 99u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let codes: Vec<u8> = (0..w * h).map(|_| u8::from(next() < 0.04)).collect();
-        let grid = Grid::from_codes(GridSpec::new(w, h, 0.1, -1.0, 2.0).unwrap(), &codes).unwrap();
+        let mut random = Uniform::new(99);
+        let grid = cluttered(
+            GridSpec::new(60, 45, 0.1, -1.0, 2.0).unwrap(),
+            0.04,
+            &mut random,
+        );
+        let mut next = || random.next();
         let mut rays = Vec::new();
         for k in 0..3000 {
             let (x, y) = (-1.5 + 7.0 * next(), 1.5 + 5.5 * next());

@@ -149,6 +149,17 @@ fn cast_all(
     }
 }
 
+/// A zeroed table of `entries` and the padding entry of [`Lut::assemble`], allocated at once
+/// (pushing the padding onto a full table copied it, 300 MB on basement_hallways, into a new
+/// allocation of twice its size) and advised to huge pages before its first write: its random
+/// reads missed the TLB on nearly every ray, and huge pages took 7-10 % off a cast
+/// (basement_hallways, 108 headings, both policies; the build unchanged).
+fn padded_table(entries: usize) -> Vec<u16> {
+    let mut table = vec![0u16; entries + 1];
+    super::advise_huge(&mut table);
+    table
+}
+
 /// The index of every blocked cell: table row 0 is all zeros, so that a blocked start needs no
 /// branch.
 const BLOCKED: u32 = 0;
@@ -270,14 +281,9 @@ impl Lut {
                 *slot = cells.len() as u32;
             }
         }
-        // The blocked cells' row of zeros, a row a free cell, and the padding entry of
-        // `assemble`, allocated at once: pushing the padding onto a full table copied it whole
-        // (300 MB on basement_hallways) into a new allocation of twice its size.
+        // The blocked cells' row of zeros, then a row a free cell.
         let rows = (cells.len() + 1) * theta_bins;
-        let mut table = vec![0u16; rows + 1];
-        // Random reads of the table missed the TLB on nearly every ray: huge pages took 7-10 %
-        // off a cast (basement_hallways, 108 headings, both policies), the build unchanged.
-        super::advise_huge(&mut table);
+        let mut table = padded_table(rows);
         fill(&mut table[theta_bins..rows], &cells, &obstacles, theta_bins)?;
         Ok(Lut::assemble(
             Exact::new(obstacles),
@@ -307,7 +313,7 @@ impl Lut {
         obstacles: Obstacles,
         theta_bins: usize,
         index: Vec<u32>,
-        mut table: Vec<u16>,
+        table: Vec<u16>,
     ) -> Result<Self> {
         check_bins(theta_bins)?;
         check_len("index", &index, obstacles.blocked().len())?;
@@ -324,12 +330,13 @@ impl Lut {
                 "does not match this grid's blocked cells (saved for another map or policy?)",
             ));
         }
-        table.push(0);
+        let mut padded = padded_table(table.len());
+        padded[..table.len()].copy_from_slice(&table);
         Ok(Lut::assemble(
             Exact::new(obstacles),
             theta_bins,
             index,
-            table,
+            padded,
         ))
     }
 

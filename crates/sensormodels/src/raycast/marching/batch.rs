@@ -117,21 +117,19 @@ mod tests {
     use crate::distance::distance_transform;
     use crate::grid::{Grid, GridSpec};
     use crate::raycast::{OffMap, Unknown};
+    use crate::testing::{cluttered, Uniform};
 
     /// `cast_many` answers every kind of ray as `Exact::cast` does one by one: free, blocked
     /// and off-map starts, non-finite coordinates and headings, under both border policies.
     #[test]
     fn batch_starts_agree_with_exact() {
-        let (w, h) = (50, 40);
-        let mut state = 777u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let codes: Vec<u8> = (0..w * h).map(|_| u8::from(next() < 0.08)).collect();
-        let grid = Grid::from_codes(GridSpec::new(w, h, 0.1, -2.0, 1.0).unwrap(), &codes).unwrap();
+        let mut random = Uniform::new(777);
+        let grid = cluttered(
+            GridSpec::new(50, 40, 0.1, -2.0, 1.0).unwrap(),
+            0.08,
+            &mut random,
+        );
+        let mut next = || random.next();
         let mut rays = Vec::new();
         for k in 0..4000 {
             let (mut x, y, mut theta) = (-2.5 + 6.0 * next(), 0.5 + 5.0 * next(), 7.0 * next());
