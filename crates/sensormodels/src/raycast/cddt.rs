@@ -360,7 +360,6 @@ impl RayCast for Cddt {
         .unwrap_or_else(|| self.cast_full(x, y, theta))
     }
 
-    /// A scan's beams through the passes of `cast_many`.
     /// A scan's beams through the passes of `cast_many`, the origin's cell read once (1.11x
     /// the beam model's particle scenario over a batch of rays built from the scan).
     fn cast_scan(&self, x: f64, y: f64, theta: f64, angles: &[f64], out: &mut [f64]) {
@@ -432,8 +431,8 @@ mod tests {
     use crate::testing::{cluttered, Uniform};
 
     /// The on-map shortcut, the batch passes and the scans give `cast_full`'s answer to the
-    /// bit: rays from free, blocked and off-map starts, along and against every bin, both border
-    /// policies, non-finite and far-from-zero headings.
+    /// bit: rays from free, blocked and off-map starts, along and against every bin, both
+    /// border policies, non-finite and far-from-zero headings.
     #[test]
     fn shortcut_and_batch_agree_with_the_full_path() {
         let mut random = Uniform::new(99);
