@@ -18,25 +18,18 @@ const REDUCED: f64 = 1e5;
 
 /// `(cos, sin)` of every finite heading of `thetas` into `out`.
 pub fn directions(thetas: &[f64], out: &mut [(f64, f64)]) {
-    let done = directions_wide(thetas, out);
-    for (theta, dir) in thetas[done..].iter().zip(&mut out[done..]) {
-        *dir = (theta.cos(), theta.sin());
-    }
-}
-
-/// The directions of the leading multiple of eight headings where the CPU has AVX-512, and
-/// how many that is (0 elsewhere).
-fn directions_wide(thetas: &[f64], out: &mut [(f64, f64)]) -> usize {
+    let mut done = 0;
     #[cfg(target_arch = "x86_64")]
     if wide_available() {
         for (chunk, dirs) in thetas.chunks_exact(8).zip(out.chunks_exact_mut(8)) {
             // SAFETY: the CPU has the features the function enables (checked above).
             unsafe { sincos8(chunk, dirs) };
+            done += 8;
         }
-        return thetas.len() / 8 * 8;
     }
-    let _ = (thetas, out);
-    0
+    for (theta, dir) in thetas[done..].iter().zip(&mut out[done..]) {
+        *dir = (theta.cos(), theta.sin());
+    }
 }
 
 // pi / 2 in two parts: the first with 33 significant bits, the second the rest (fdlibm's
