@@ -14,7 +14,6 @@
 
 mod avx512;
 pub mod batch;
-mod directions;
 mod lanes;
 
 use crate::distance::distance_transform;
