@@ -29,10 +29,10 @@ from sensormodels.io.landmarks import read_mrclam, read_plaza
 from sensormodels.models.landmark_epochs import disagreeing_landmarks
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _logs import IMG, ROOT, machine
+from _logs import IMG, ROOT, SHARED, machine
 
 PLAZA = ROOT / "data" / "landmarks" / "plaza" / "Plaza1_.mat"
-MRCLAM = ROOT.parent / "shared" / "data" / "landmarks" / "utias-mrclam-dataset1"
+MRCLAM = SHARED / "landmarks" / "utias-mrclam-dataset1"
 OUT = ROOT / "docs" / "landmarks.json"
 
 

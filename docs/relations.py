@@ -46,9 +46,8 @@ from sensormodels.evaluation.relations import (
 )
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _logs import IMG, LOGS, ROOT, machine
+from _logs import IMG, LOGS, ROOT, SHARED, machine
 
-SHARED = ROOT.parent / "shared" / "data"
 OUT = ROOT / "docs" / "relations"
 #: Kümmerle et al. 2009's mean translation errors (m) as the relations issue quotes them.
 PUBLISHED = {

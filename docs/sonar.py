@@ -41,9 +41,9 @@ from sensormodels.presets import GLOBAL_KLD, GLOBAL_START
 from sensormodels.sonar.mapping import build_sonar_map
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _logs import IMG, LOGS, ROOT, machine
+from _logs import IMG, LOGS, ROOT, SHARED, machine
 
-SONAR_DATA = ROOT.parent / "shared" / "data" / "sonar"
+SONAR_DATA = SHARED / "sonar"
 #: The simulated ring's range: 5 m, the Pioneer's and the SCITOS's (the lecture's 10 m makes the
 #: specular cone's table 2.4 times as slow to build: a lost ping searches its whole sector).
 RANGE = 5.0

@@ -33,9 +33,9 @@ from sensormodels.models.beam import fit_beam_em
 from sensormodels.models.likelihood_field import distance_log_likelihood
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _logs import ROOT, machine
+from _logs import ROOT, SHARED, machine
 
-CARMEN = ROOT.parent / "shared" / "data" / "carmen"
+CARMEN = SHARED / "carmen"
 NAMES = {
     "Intel": "intel-corrected",
     "FR079": "freiburg-079-corrected",

@@ -38,9 +38,8 @@ from sensormodels.scan import key_to_raw
 from sensormodels.tuning import log_likelihood_per_beam, nav2_steps, tune
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _logs import ROOT, machine
+from _logs import ROOT, SHARED, machine
 
-SHARED = ROOT.parent / "shared" / "data"
 OUT = ROOT / "docs" / "tune.json"
 
 
