@@ -10,6 +10,9 @@ matched to the map (the trajectory sits in a frame turned by about 1 degree from
 0.1-0.4 m off at the lab's far end). ``fit`` learns the same models from the same scans at the
 reference poses (the laser model on every other scan, the alphas on nav2's steps); ``tune``
 learns them from the scans and the odometry alone, from a global start.
+
+``python docs/tune.py --seeds`` adds, from the json, the corrected log's tune over seeds as the
+test runs it, beside fit at the corrected poses and at them matched to the map.
 """
 
 from __future__ import annotations
@@ -213,9 +216,41 @@ def compare(log: sm.ScanLog, reference: np.ndarray, grid: sm.OccupancyGrid, keye
     return out
 
 
+#: Seeds of the test's run over the corrected log (``--seeds``).
+SEEDS = 4
+
+
+def seeds(log: sm.ScanLog, grid: sm.OccupancyGrid) -> dict:
+    """tune on ``log`` with its poses removed, as ``tests/test_tuning.py`` runs it (from the
+    first reference pose, 3 rounds), once a seed, against fit at the reference and at it
+    matched to the map: how much of tune's distance from fit is the reference's own."""
+    blind = replace(log, poses=None, pose_kind=None)
+    on_map = matched(log, log.poses, grid)
+    out = {}
+    for kind in ("beam", "likelihood_field"):
+        runs = []
+        for seed in range(SEEDS):
+            got = tune(blind, grid, kind, initial_pose=log.poses[0], rounds=3, rng=seed)
+            runs.append(numbers(got.laser, got.motion))
+            print(kind, seed, runs[-1], flush=True)
+        out[kind] = {
+            "fit": numbers(*fit_reference(log, log.poses, grid, kind)),
+            "fit, matched": numbers(*fit_reference(log, on_map, grid, kind)),
+            "tune": runs,
+        }
+    return out
+
+
 def main() -> None:
     if "--report-only" in sys.argv:
         report(json.loads(OUT.read_text()))
+        return
+    if "--seeds" in sys.argv:
+        results = json.loads(OUT.read_text())
+        carmen = sm.read_log(ROOT / "data" / "carmen" / "intel-corrected.log.gz")
+        results["seeds"] = seeds(carmen, sm.build_map(carmen, 0.05).grid)
+        OUT.write_text(json.dumps(results, indent=1))
+        report(results)
         return
     results: dict = {"machine": machine()}
     carmen = sm.read_log(ROOT / "data" / "carmen" / "intel-corrected.log.gz")
@@ -300,7 +335,48 @@ def report(results) -> None:
                 lines.append(f"| {i} | " + " | ".join(f"{v:.4g}" for v in row.values()) + " |")
             lines.append("")
         lines += accuracy_lines(results[case])
+    if "seeds" in results:
+        lines += seed_lines(results["seeds"])
     (ROOT / "docs" / "tune.md").write_text("\n".join(lines) + "\n")
+
+
+def spread(key: str, values: list[float], value: float) -> str:
+    """The range of ``values``' differences from ``value`` (:func:`difference`)."""
+    low, high = min(values), max(values)
+    a, b = difference(key, low, value), difference(key, high, value)
+    return a if a == b else f"{a} .. {b}"
+
+
+def seed_lines(runs: dict) -> list[str]:
+    """The seeds' table (``--seeds``)."""
+    lines = [
+        "## Over seeds: how much of the distance from fit is the reference's own",
+        "",
+        f"`python docs/tune.py --seeds`: the corrected Intel log, its poses removed, tune as "
+        f"`tests/test_tuning.py` runs it (from the first reference pose, 3 rounds), seeds 0-"
+        f"{SEEDS - 1}. fit at the corrected poses, and fit at the same poses each matched to "
+        "the map by the matcher tune refines its own poses with (the reference's pose errors "
+        "taken out; the benchmark's relations put the corrected poses at 3.1 cm median, the "
+        "matched ones at 1.5 cm and tune's at 1.4 cm, table above). The must-show's tolerance: "
+        "weights 0.02, sigma_hit 10 %, alphas 25 %.",
+        "",
+    ]
+    for kind, r in runs.items():
+        lines += [
+            f"### {kind}",
+            "",
+            "| number | fit | fit, matched | the reference's own error (fit - matched) | "
+            "tune - fit, over the seeds | tune - matched, over the seeds |",
+            "|---|---|---|---|---|---|",
+        ]
+        for key, value in r["fit"].items():
+            on_map, got = r["fit, matched"][key], [t[key] for t in r["tune"]]
+            lines.append(
+                f"| {key} | {value:.4g} | {on_map:.4g} | {difference(key, value, on_map)} | "
+                f"{spread(key, got, value)} | {spread(key, got, on_map)} |"
+            )
+        lines.append("")
+    return lines
 
 
 def accuracy_lines(case: dict) -> list[str]:
