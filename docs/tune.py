@@ -37,6 +37,7 @@ from sensormodels.evaluation.relations import (
 from sensormodels.io.ros_odometry import at_stamps
 from sensormodels.learning import update_scans
 from sensormodels.matching import ScanMatcher, refined, refiner
+from sensormodels.models.motion_odometry import OdometryMotionModel
 from sensormodels.scan import key_to_raw
 from sensormodels.tuning import log_likelihood_per_beam, nav2_steps, tune
 
@@ -238,7 +239,23 @@ def seeds(log: sm.ScanLog, grid: sm.OccupancyGrid) -> dict:
             "fit, matched": numbers(*fit_reference(log, on_map, grid, kind)),
             "tune": runs,
         }
+    out["bootstrap"] = bootstrap(log, on_map)
     return out
+
+
+def bootstrap(log: sm.ScanLog, poses: np.ndarray, draws: int = 200) -> dict[str, float]:
+    """How well the log itself determines each alpha: the relative standard deviation of fit's
+    alphas at ``poses`` over ``draws`` resamplings of nav2's steps (with replacement)."""
+    start, end, motion = learning.motion_steps(log)
+    rng = np.random.default_rng(0)
+    values = []
+    for _ in range(draws):
+        k = rng.integers(0, len(start), len(start))
+        fit = OdometryMotionModel.fit(poses[start[k]], poses[end[k]], motion[k])[0]
+        values.append(list(fit.params.document().values()))
+    table = np.array(values)
+    sd = table.std(axis=0) / table.mean(axis=0)
+    return {f"alpha{k + 1}": float(v) for k, v in enumerate(sd)} | {"steps": len(start)}
 
 
 def main() -> None:
@@ -362,6 +379,8 @@ def seed_lines(runs: dict) -> list[str]:
         "",
     ]
     for kind, r in runs.items():
+        if kind == "bootstrap":
+            continue
         lines += [
             f"### {kind}",
             "",
@@ -376,6 +395,24 @@ def seed_lines(runs: dict) -> list[str]:
                 f"{spread(key, got, value)} | {spread(key, got, on_map)} |"
             )
         lines.append("")
+    b = runs["bootstrap"]
+    tuned = [
+        (r["fit, matched"]["alpha1"], t["alpha1"])
+        for k, r in runs.items()
+        if k != "bootstrap"
+        for t in r["tune"]
+    ]
+    within = sum(abs(got / value - 1) <= 0.25 for value, got in tuned)
+    sds = ", ".join(f"{k} {100 * v:.0f} %" for k, v in b.items() if k.startswith("alpha"))
+    lines += [
+        f"How well the log determines the alphas: fit at the matched poses over 200 "
+        f"resamplings of its {b['steps']} nav2 steps, relative standard deviation {sds}. "
+        "alpha1 (a turn's noise from turning) is the least determined: 25 % is about one "
+        "standard deviation of what this log says of it; "
+        f"{within} of tune's {len(tuned)} runs (both models) are within it of fit's at the "
+        "matched poses.",
+        "",
+    ]
     return lines
 
 
