@@ -199,13 +199,12 @@ impl Obstacles {
         if self.starts_blocked(gx, gy) {
             return Start::Done(0.0);
         }
-        self.start_unblocked(gx, gy, theta)
+        self.start_unblocked(gx, gy, theta.cos(), theta.sin())
     }
 
     /// [`Obstacles::start`] past its first checks, for a caller that made them: finite input
-    /// at grid position (gx, gy), not in a blocked cell.
-    pub fn start_unblocked(&self, gx: f64, gy: f64, theta: f64) -> Start {
-        let (dx, dy) = (theta.cos(), theta.sin());
+    /// at grid position (gx, gy), not in a blocked cell, along unit direction (dx, dy).
+    pub fn start_unblocked(&self, gx: f64, gy: f64, dx: f64, dy: f64) -> Start {
         match (self.clip(gx, gy, dx, dy), self.off_map) {
             (None, OffMap::Hit) => Start::Done(0.0),
             (None, OffMap::MaxRange) => Start::Done(self.max_range),

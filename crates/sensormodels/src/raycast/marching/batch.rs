@@ -21,6 +21,7 @@
 
 #[cfg(target_arch = "x86_64")]
 use super::avx512::{wide_available, GROUPS, WIDE};
+use super::directions::directions;
 use super::lanes::{Bordered, Queue, BLOCKED};
 use crate::raycast::{GridRay, Obstacles, Start};
 
@@ -75,13 +76,19 @@ impl Bordered {
                 _ => open.push((k, f64::NAN, f64::NAN, f64::NAN)),
             }
         }
+        let thetas: Vec<f64> = open
+            .iter()
+            .map(|o| if o.1.is_nan() { 0.0 } else { o.3 })
+            .collect();
+        let mut dirs = vec![(0.0, 0.0); open.len()];
+        directions(&thetas, &mut dirs);
         let mut walks = Vec::with_capacity(open.len());
-        for (k, gx, gy, theta) in open {
+        for ((k, gx, gy, _), (dx, dy)) in open.into_iter().zip(dirs) {
             let start = if gx.is_nan() {
                 let (x, y, theta) = ray(k);
                 obs.start(x, y, theta)
             } else {
-                obs.start_unblocked(gx, gy, theta)
+                obs.start_unblocked(gx, gy, dx, dy)
             };
             match start {
                 Start::Done(range) => out[k] = range,

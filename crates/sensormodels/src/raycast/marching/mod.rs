@@ -14,6 +14,7 @@
 
 mod avx512;
 pub mod batch;
+mod directions;
 mod lanes;
 
 use crate::distance::distance_transform;
