@@ -1,12 +1,16 @@
-"""Benchmark: scan-to-scan matching of consecutive scans, its parts, beside point-to-line ICP.
+"""Benchmark: scan-to-scan matching of consecutive scans, beside point-to-line ICP and the same
+match built from the library's objects.
 
 Run from the repository root: ``python benchmarks/matching.py [--pairs N]``. Writes
-``benchmarks/results/matching.json`` and ``matching.md`` with the machine and the load. On the
-embedded Intel log (180 beams), N consecutive pairs from the odometry-free guess (0, 0, 0):
-``sensormodels.matching.match_scans`` (the reference scan's local grid, its likelihood field,
-the max-pooled stack of the correlative matcher, the search and Gauss-Newton) and its parts
-timed apart, and ``sensormodels.icp.point_to_line``; one thread, CPU and wall medians. The
-target of the relations issue: a pair of 360-beam scans, field build included, <= 2 ms.
+``benchmarks/results/matching.json`` and ``matching.md`` with the machine and the load. N
+consecutive pairs from the odometry-free guess (0, 0, 0) of the embedded Intel log (180 beams)
+and, with ``../shared/data``, of the corrected FR079 log (360 beams, the target's):
+``sensormodels.matching.match_scans`` (one call of the core: the reference scan's local field,
+the max-pooled stack, the search and Gauss-Newton), the same match through the library's
+objects (``local_grid``, ``LikelihoodFieldModel``, ``ScanMatcher``: each part timed, the way
+match_scans went before 2026-12-25; the same answer), and
+``sensormodels.icp.point_to_line``; one thread, CPU and wall medians. The target of the
+relations issue: a pair of 360-beam scans, field build included, <= 2 ms.
 """
 
 from __future__ import annotations
@@ -44,31 +48,33 @@ def parts(reference: sm.LaserScan, scan: sm.LaserScan) -> dict[str, float]:
     out = {}
     t = time.perf_counter()
     grid = matching.local_grid(reference, resolution=resolution, margin=max(1.0, 2 * linear))
-    out["local grid"] = time.perf_counter() - t
+    out["objects: local grid"] = time.perf_counter() - t
     t = time.perf_counter()
     field = sm.LikelihoodFieldParams(0.95, 0.05, 0.03, reference.range_max, 0.5)
     model = sm.LikelihoodFieldModel(grid, field)
-    out["likelihood field"] = time.perf_counter() - t
+    out["objects: likelihood field"] = time.perf_counter() - t
     t = time.perf_counter()
     depth = max(1, int(np.ceil(np.log2(2 * linear / resolution + 1))) + 1)
     matcher = matching.ScanMatcher(model, depth=min(depth, 8))
-    out["matcher's stack"] = time.perf_counter() - t
+    out["objects: matcher's stack"] = time.perf_counter() - t
     t = time.perf_counter()
     matcher.match(scan, (0.0, 0.0, 0.0), linear=linear, angular=np.radians(15))
-    out["search and refinement"] = time.perf_counter() - t
+    out["objects: search and refinement"] = time.perf_counter() - t
+    out["objects, whole"] = sum(out.values())
     out["cells of the local grid"] = grid.width * grid.height
     return out
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--pairs", type=int, default=200)
-    args = parser.parse_args()
-    load = tuple(round(v, 2) for v in os.getloadavg())
-    log = sm.read_log(ROOT / "data" / "carmen" / "intel-corrected.log.gz")
-    first = np.linspace(10, len(log) - 2, args.pairs).astype(int)
+LOGS = {
+    "Intel (embedded)": ROOT / "data" / "carmen" / "intel-corrected.log.gz",
+    "FR079": ROOT.parent / "shared" / "data" / "carmen" / "freiburg-079-corrected.log.gz",
+}
+
+
+def medians(log: sm.ScanLog, pairs: int) -> dict[str, float]:
+    """Medians over ``pairs`` consecutive pairs spread along ``log``."""
     rows: dict[str, list[float]] = {}
-    for k in first:
+    for k in np.linspace(10, len(log) - 2, pairs).astype(int):
         a, b = log.scan(int(k)), log.scan(int(k) + 1)
         for name, run in (
             ("match_scans", lambda a=a, b=b: matching.match_scans(a, b)),
@@ -79,20 +85,40 @@ def main() -> None:
             rows.setdefault(f"{name} wall", []).append(wall)
         for name, value in parts(a, b).items():
             rows.setdefault(name, []).append(value)
-    medians = {k: statistics.median(v) for k, v in rows.items()}
+    return {k: statistics.median(v) for k, v in rows.items()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--pairs", type=int, default=200)
+    args = parser.parse_args()
+    load = tuple(round(v, 2) for v in os.getloadavg())
+    results, beams = {}, {}
+    for name, path in LOGS.items():
+        if not path.exists():
+            print(f"{name}: skipped, {path} not found")
+            continue
+        log = sm.read_log(path)
+        results[name], beams[name] = medians(log, args.pairs), log.beams
+    names = list(results)
     lines = [
         f"# Scan-to-scan matching ({time.strftime('%Y-%m-%d')})",
         "",
-        f"`python benchmarks/matching.py --pairs {args.pairs}`: consecutive scans of the "
-        f"embedded Intel log ({log.beams} beams), one thread, medians over the pairs; load "
-        f"average before {load}. Target: a pair of 360-beam scans <= 2 ms, field included.",
+        f"`python benchmarks/matching.py --pairs {args.pairs}`: consecutive scans, one thread, "
+        f"medians over the pairs; load average before {load}, after "
+        f"{tuple(round(v, 2) for v in os.getloadavg())}. Target: a pair of 360-beam scans "
+        "<= 2 ms, field included. The objects' rows: the same match built from the library's "
+        "objects, part by part (the same poses, to the bit).",
         "",
-        "| what | median |",
-        "|---|---|",
+        "| what | " + " | ".join(f"{n} ({beams[n]} beams)" for n in names) + " |",
+        "|---" * (len(names) + 1) + "|",
     ]
-    for k, v in medians.items():
-        lines.append(f"| {k} | {v:,.0f} |" if "cells" in k else f"| {k} | {1000 * v:.2f} ms |")
-    write_results("matching", {"pairs": args.pairs, "medians": medians, "load_before": load}, lines)
+    for key in results[names[0]]:
+        cells = [results[n][key] for n in names]
+        text = [f"{v:,.0f}" if "cells" in key else f"{1000 * v:.2f} ms" for v in cells]
+        lines.append(f"| {key} | " + " | ".join(text) + " |")
+    record = {"pairs": args.pairs, "medians": results, "load_before": load}
+    write_results("matching", record, lines)
 
 
 if __name__ == "__main__":

@@ -252,6 +252,19 @@ class ScanMatcher:
         exhaustive: bool,
     ) -> tuple[list[float], float, list[list[float]], list[float], list[list[float]], int, int]: ...
 
+def match_on_cells(
+    spec: tuple[int, int, float, float, float],
+    blocked: _I64,
+    params: FieldParams,
+    depth: int,
+    angles: _F64,
+    ranges: _F64,
+    guess: list[float],
+    sensor_pose: list[float],
+    window: list[float],
+    iterations: int,
+) -> tuple[list[float], float, list[list[float]], list[float], list[list[float]], int, int]: ...
+
 @final
 class OdometryNoise:
     def __new__(

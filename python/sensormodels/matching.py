@@ -94,24 +94,32 @@ class ScanMatcher:
         res = self.model.grid.resolution
         delta = angular_step(res, scan) if step is None else float(step)
         valid = scan.classify() == BeamClass.VALID
-        coarse, score, cov, fine, fine_cov, steps, scored = self._core.match_scan(
-            np.ascontiguousarray(scan.angles[valid]),
-            np.ascontiguousarray(scan.ranges[valid]),
-            list(as_pose("guess", guess)),
-            list(as_pose("sensor_pose", sensor_pose)),
-            [float(linear), float(angular), delta],
-            30 if refine else 0,
-            bool(exhaustive),
+        return _result(
+            self._core.match_scan(
+                np.ascontiguousarray(scan.angles[valid]),
+                np.ascontiguousarray(scan.ranges[valid]),
+                list(as_pose("guess", guess)),
+                list(as_pose("sensor_pose", sensor_pose)),
+                [float(linear), float(angular), delta],
+                30 if refine else 0,
+                bool(exhaustive),
+            )
         )
-        return MatchResult(
-            np.asarray(fine),
-            np.asarray(fine_cov),
-            float(score),
-            np.asarray(coarse),
-            np.asarray(cov),
-            int(scored),
-            int(steps),
-        )
+
+
+def _result(found: tuple) -> MatchResult:
+    """The core's (coarse pose, score, its covariance, refined pose, its covariance,
+    Gauss-Newton steps, candidates scored)."""
+    coarse, score, cov, fine, fine_cov, steps, scored = found
+    return MatchResult(
+        np.asarray(fine),
+        np.asarray(fine_cov),
+        float(score),
+        np.asarray(coarse),
+        np.asarray(cov),
+        int(scored),
+        int(steps),
+    )
 
 
 def local_grid(
@@ -155,12 +163,20 @@ def joined_points(
 def points_grid(points: np.ndarray, resolution: float, margin: float) -> OccupancyGrid:
     """A grid whose occupied cells hold ``points`` (``(P, 2)``, metres), free elsewhere,
     ``margin`` m around them."""
-    low = points.min(axis=0) - margin
-    size = np.ceil((points.max(axis=0) + margin - low) / resolution).astype(int)
+    low, size, cells = _points_cells(points, resolution, margin)
     data = np.zeros((size[1], size[0]), dtype=np.int8)
-    cells = np.floor((points - low) / resolution).astype(int)
     data[cells[:, 1], cells[:, 0]] = 100
     return OccupancyGrid(data, resolution, (float(low[0]), float(low[1]), 0.0))
+
+
+def _points_cells(
+    points: np.ndarray, resolution: float, margin: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`points_grid`'s lower-left corner (m), size (columns, rows) and the cell
+    (column, row) of each point."""
+    low = points.min(axis=0) - margin
+    size = np.ceil((points.max(axis=0) + margin - low) / resolution).astype(int)
+    return low, size, np.floor((points - low) / resolution).astype(int)
 
 
 def _joins(a: np.ndarray, b: np.ndarray, gap: np.ndarray, step: float) -> np.ndarray:
@@ -206,13 +222,28 @@ def match_scans(
     work of a pair do not grow with the laser's range (:data:`MATCH_RANGE`)."""
     if max_range is not None:
         reference, scan = (within(s, positive("max_range", max_range)) for s in (reference, scan))
-    grid = local_grid(reference, sensor_pose, resolution, margin=max(1.0, 2 * linear))
+    positive("resolution", resolution)
+    points = joined_points(reference, sensor_pose, resolution, join=0.1)
+    low, size, cells = _points_cells(points, resolution, margin=max(1.0, 2 * linear))
     params = LikelihoodFieldParams(
         0.95, 0.05, sigma_hit, max(reference.range_max, scan.range_max), 0.5
     )
-    model = LikelihoodFieldModel(grid, params)
-    matcher = ScanMatcher(model, depth=search_depth(linear, resolution))
-    return matcher.match(scan, guess, sensor_pose, linear=linear, angular=angular)
+    valid = scan.classify() == BeamClass.VALID
+    # The field of local_grid(reference), built and searched in one call of the core: the
+    # grid, the model and the matcher's objects were more than half of a match's time.
+    found = _core.match_on_cells(
+        (int(size[0]), int(size[1]), float(resolution), float(low[0]), float(low[1])),
+        cells[:, 1] * size[0] + cells[:, 0],
+        params.core,
+        search_depth(linear, resolution),
+        np.ascontiguousarray(scan.angles[valid]),
+        np.ascontiguousarray(scan.ranges[valid]),
+        list(as_pose("guess", guess)),
+        list(as_pose("sensor_pose", sensor_pose)),
+        [float(linear), float(angular), angular_step(resolution, scan)],
+        30,
+    )
+    return _result(found)
 
 
 def search_depth(linear: float, resolution: float) -> int:

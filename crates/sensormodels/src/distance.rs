@@ -6,6 +6,8 @@
 
 use rayon::prelude::*;
 
+use crate::rows::min_add;
+
 /// Stands for "no obstacle on this line yet"; finite so that the envelope arithmetic stays exact
 /// (infinity minus infinity would be NaN).
 const FAR: f32 = 1e20;
@@ -98,9 +100,98 @@ pub fn distance_transform(blocked: &[bool], width: usize, height: usize) -> Vec<
     rows
 }
 
+/// Stands for "no obstacle within reach" in [`capped_squares`].
+pub const BEYOND: u16 = u16::MAX;
+
+/// Largest reach of [`capped_squares`]: two of its squares must add up within a u16.
+pub const MOST_REACH: usize = 180;
+
+/// Squared distance in cells from each cell's centre to the nearest `blocked` cell's centre
+/// where it is at most `reach`^2, else [`BEYOND`]; row-major `height x width`, `reach` at most
+/// [`MOST_REACH`]. For a likelihood field that reads distances up to a cap only (scan-to-scan
+/// matching's local grids): the separable minimum over offsets within `reach` on each axis,
+/// first down the columns, then along the rows, each a run of saturating u16 adds and minima
+/// over whole rows ([`min_add`], on the widest vectors the processor has). Exact up to the reach: the squared distance
+/// is the minimum over columns k of k^2 plus the column's nearest squared vertical distance.
+/// On a 566 x 566 local grid at a reach of 26 cells this is several times the speed of the
+/// exact transform, whose envelope passes do not vectorise.
+pub fn capped_squares(blocked: &[bool], width: usize, height: usize, reach: usize) -> Vec<u16> {
+    assert_eq!(
+        blocked.len(),
+        width * height,
+        "blocked mask does not match the grid size"
+    );
+    assert!(reach <= MOST_REACH, "reach {reach} above {MOST_REACH}");
+    let cost: Vec<u16> = blocked
+        .iter()
+        .map(|&b| if b { 0 } else { BEYOND })
+        .collect();
+    let r = reach as isize;
+    // Down the columns: the nearest blocked cell of the same column, squared.
+    let mut column = vec![BEYOND; width * height];
+    column
+        .par_chunks_mut(width)
+        .enumerate()
+        .for_each(|(j, out)| {
+            for l in -r..=r {
+                let row = j as isize + l;
+                if row < 0 || row >= height as isize {
+                    continue;
+                }
+                min_add(out, &cost[row as usize * width..][..width], (l * l) as u16);
+            }
+        });
+    // Along the rows: the nearest over the columns within reach.
+    let cap = (reach * reach) as u16;
+    let mut out = vec![BEYOND; width * height];
+    out.par_chunks_mut(width)
+        .zip(column.par_chunks(width))
+        .for_each(|(out, col)| {
+            for k in -r..=r {
+                let shift = k.unsigned_abs().min(width);
+                let (dst, src) = if k >= 0 {
+                    (&mut out[..width - shift], &col[shift..])
+                } else {
+                    (&mut out[shift..], &col[..width - shift])
+                };
+                min_add(dst, src, (k * k) as u16);
+            }
+            for o in out.iter_mut() {
+                if *o > cap {
+                    *o = BEYOND;
+                }
+            }
+        });
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn capped_squares_equal_the_exact_transform_within_reach() {
+        let mut rng = crate::testing::Uniform::new(11);
+        for (w, h, reach, share) in [
+            (37, 23, 5, 0.02),
+            (64, 50, 12, 0.005),
+            (9, 41, 26, 0.05),
+            (30, 30, 3, 0.0),
+        ] {
+            let blocked: Vec<bool> = (0..w * h).map(|_| rng.next() < share).collect();
+            let exact = distance_transform(&blocked, w, h);
+            let capped = capped_squares(&blocked, w, h, reach);
+            for (k, (&d, &s)) in exact.iter().zip(&capped).enumerate() {
+                let sq = (d * d).round();
+                let want = if sq <= (reach * reach) as f32 {
+                    sq as u16
+                } else {
+                    BEYOND
+                };
+                assert_eq!(s, want, "cell {k} of {w} x {h}, reach {reach}: exact {d}");
+            }
+        }
+    }
 
     fn brute_force(blocked: &[bool], width: usize, height: usize) -> Vec<f32> {
         let obstacles: Vec<(usize, usize)> = (0..width * height)

@@ -20,6 +20,7 @@ pub mod models;
 pub mod motion;
 pub mod raycast;
 pub mod resampling;
+mod rows;
 pub mod sonar;
 pub mod special;
 #[cfg(test)]

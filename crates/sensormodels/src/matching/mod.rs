@@ -7,7 +7,8 @@ pub mod gauss_newton;
 
 use crate::error::{Error, Result};
 use crate::geometry::Pose2;
-use crate::models::likelihood_field::{LikelihoodField, ScanPoints};
+use crate::grid::GridSpec;
+use crate::models::likelihood_field::{FieldParams, LikelihoodField, ScanPoints};
 use correlative::{Discretised, Pyramid, Window};
 
 /// How a scan is matched: the window, exhaustive search or branch and bound, and the
@@ -83,4 +84,27 @@ pub fn match_scan(
         refined,
         candidates,
     })
+}
+
+/// Scan-to-scan matching in one call: the readings `angles`, `ranges` matched as
+/// [`match_scan`] does on the field of a grid of `spec` whose `blocked` cells (a reference
+/// scan's end points) are occupied and everything else free
+/// ([`LikelihoodField::of_blocked`]), with a `depth`-level stack. The field and the stack are
+/// built for this one scan: a local grid's would be more than the match itself.
+#[allow(clippy::too_many_arguments)]
+pub fn match_on_blocked(
+    spec: GridSpec,
+    blocked: &[bool],
+    params: FieldParams,
+    depth: usize,
+    angles: &[f64],
+    ranges: &[f64],
+    guess: Pose2,
+    mount: Pose2,
+    search: &Search,
+) -> Result<Match> {
+    let field = LikelihoodField::of_blocked(spec, blocked, params)?;
+    let pyramid = Pyramid::new(&field, depth);
+    let points = field.scan_points(angles, ranges)?;
+    match_scan(&field, &pyramid, &points, guess, mount, search)
 }

@@ -24,7 +24,7 @@
 
 use rayon::prelude::*;
 
-use crate::distance::distance_transform;
+use crate::distance::{capped_squares, distance_transform, MOST_REACH};
 use crate::error::{check_len, Error, Result};
 use crate::geometry::Pose2;
 use crate::grid::{CellState, Grid, GridSpec};
@@ -253,6 +253,67 @@ impl LikelihoodField {
             table,
             distance,
             law,
+        })
+    }
+
+    /// The field of a grid of `spec` whose `blocked` cells (row-major) are occupied and every
+    /// other cell free, points off it scored as far ([`OffMapPoint::Far`]): the table equal to
+    /// [`Self::new`]'s on that grid, its distances from [`capped_squares`] out to where log p
+    /// is flat (equal to its far value in f32; at 0.95 / 0.05 and sigma 3 cm, from 7 sigma),
+    /// and capped there instead of at max_distance; so that a scan-to-scan match's local
+    /// grid is not put through the whole exact transform (on FR079's 360-beam scans it was 5
+    /// ms of a 20 ms match; its 516,000 cells at a reach of 26 cells 3 ms, at the flat reach
+    /// of 12 about half that). One sigma_hit only; the exact transform where the flat reach is
+    /// more than [`MOST_REACH`] cells.
+    pub fn of_blocked(spec: GridSpec, blocked: &[bool], params: FieldParams) -> Result<Self> {
+        params.validate()?;
+        check_len("blocked", blocked, spec.len())?;
+        if params.sigma_hit_slope > 0.0 {
+            return Err(Error::invalid(
+                "sigma_hit_slope",
+                "expected 0 for a field of cells",
+            ));
+        }
+        let by_square = params.log_density_by_square(spec.resolution);
+        let far = *by_square.last().expect("squares() is at least 2");
+        // The squares below the first from which log p is `far` need their exact distance.
+        let flat = by_square
+            .iter()
+            .rposition(|&v| v != far)
+            .map_or(0, |k| k + 1);
+        let reach = (flat as f64).sqrt().ceil() as usize;
+        if reach > MOST_REACH {
+            let codes: Vec<u8> = blocked.iter().map(|&b| u8::from(b)).collect();
+            let grid = Grid::from_codes(spec, &codes)?;
+            return Self::new(&grid, params, UnknownSpace::Free, OffMapPoint::Far);
+        }
+        let squares = capped_squares(blocked, spec.width, spec.height, reach);
+        // Every square at or past `flat` (BEYOND included) reads `far`: one lookup, no branch.
+        let lookup: Vec<f32> = by_square[..flat].iter().copied().chain([far]).collect();
+        let (cols, rows) = (spec.width + 2, spec.height + 2);
+        let mut table = vec![far; cols * rows];
+        for (line, sq) in table[cols..]
+            .chunks_mut(cols)
+            .zip(squares.chunks(spec.width))
+        {
+            for (v, &q) in line[1..=spec.width].iter_mut().zip(sq) {
+                *v = lookup[usize::from(q).min(flat)];
+            }
+        }
+        let res = spec.resolution as f32;
+        let cap = (params.max_distance as f32).min(reach as f32 * res);
+        let distance = squares
+            .iter()
+            .map(|&q| (f32::from(q).sqrt() * res).min(cap))
+            .collect();
+        Ok(LikelihoodField {
+            params,
+            spec,
+            cols,
+            rows,
+            table,
+            distance,
+            law: None,
         })
     }
 
@@ -577,6 +638,37 @@ mod tests {
             sigma_hit_slope: 0.0,
             max_range: 10.0,
             max_distance: 2.0,
+        }
+    }
+
+    #[test]
+    fn field_of_blocked_cells_equals_the_field_of_their_grid() {
+        let mut rng = crate::testing::Uniform::new(5);
+        for (w, h, res, max_distance) in
+            [(40, 31, 0.02, 0.5), (25, 60, 0.05, 0.12), (7, 9, 0.5, 2.0)]
+        {
+            let spec = GridSpec::new(w, h, res, -0.3, 1.7).unwrap();
+            let grid = crate::testing::cluttered(spec, 0.01, &mut rng);
+            let blocked: Vec<bool> = grid
+                .cells()
+                .iter()
+                .map(|c| *c == CellState::Occupied)
+                .collect();
+            let params = FieldParams {
+                max_distance,
+                sigma_hit: 0.03,
+                ..params()
+            };
+            let want =
+                LikelihoodField::new(&grid, params, UnknownSpace::Free, OffMapPoint::Far).unwrap();
+            let got = LikelihoodField::of_blocked(spec, &blocked, params).unwrap();
+            assert_eq!(got.table(), want.table());
+            // The distances: equal out to where log p is flat, at least that far beyond.
+            let flat = got.distance().iter().copied().fold(0.0f32, f32::max);
+            assert!(flat > 0.0);
+            for (&g, &w) in got.distance().iter().zip(want.distance()) {
+                assert!(g == w || (g == flat && w >= flat), "{g} vs {w}");
+            }
         }
     }
 
