@@ -3,6 +3,13 @@
 //! live in the `sensormodels` package; nothing here holds a model of its own, and every call
 //! goes through [`errors::run`] (errors and panics become exceptions).
 
+/// The extension's allocator: the system's returned each call's large buffers to the kernel
+/// and faulted them in again on the next (a scan-to-scan match's local field and stack, ~9 MB:
+/// 1,200 page faults a call, three quarters of its time); mimalloc keeps them. Measured on
+/// consecutive FR079 / Intel pairs: match_scans 9.1 / 14.1 ms -> 4.7 / 4.8 ms, the same poses.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 mod beam;
 mod beam_em;
 mod errors;

@@ -82,24 +82,28 @@ pub struct Pyramid {
 
 impl Pyramid {
     /// Levels 0 (the table) to `depth - 1`; level h from level h - 1 by the maximum of four
-    /// cells 2^(h-1) apart (the block clipped at the table's edge), as two passes of two: along
-    /// the rows, then between rows, each a loop without the clip
-    /// ([`max_of`], on the widest vectors the processor has; one pass of four clipped loads a
-    /// cell was 4.4 ms of a 20 ms scan-to-scan match).
+    /// cells 2^(h-1) apart (the block clipped at the table's edge): a row of level h is the
+    /// larger of two rows of h - 1 each pooled along itself ([`pool_row`], into two rows of
+    /// scratch that stay in L1), so that a level is read once and written once. Computing
+    /// the pooled rows into a level-sized buffer first was 4x slower per cell once a level
+    /// outgrew the 1 MB L2 cache (FR079 and Intel local grids of 250,000 cells and more), and
+    /// the four clipped loads of a cell before that 4.4 ms of a 20 ms scan-to-scan match.
     pub fn new(field: &LikelihoodField, depth: usize) -> Self {
         let (table, cols, rows) = field.table();
         let mut levels = vec![table.to_vec()];
         for h in 1..depth.max(1) {
             let half = 1usize << (h - 1);
-            let across = pooled_along_rows(&levels[h - 1], cols, half);
+            let below = &levels[h - 1];
             let mut next = vec![0f32; cols * rows];
-            next.par_chunks_mut(cols).enumerate().for_each(|(j, line)| {
-                let (a, b) = (
-                    &across[j * cols..][..cols],
-                    &across[(j + half).min(rows - 1) * cols..][..cols],
-                );
-                max_of(line, a, b);
-            });
+            let scratch = || (vec![0f32; cols], vec![0f32; cols]);
+            next.par_chunks_mut(cols)
+                .enumerate()
+                .for_each_init(scratch, |(a, b), (j, line)| {
+                    let up = (j + half).min(rows - 1);
+                    pool_row(a, &below[j * cols..][..cols], half);
+                    pool_row(b, &below[up * cols..][..cols], half);
+                    max_of(line, a, b);
+                });
             levels.push(next);
         }
         Pyramid { cols, rows, levels }
@@ -125,21 +129,16 @@ impl Pyramid {
     }
 }
 
-/// Each cell of `below` (rows of `cols`) and the cell `half` to its right (the row's last
-/// where that is past the edge), the larger.
-fn pooled_along_rows(below: &[f32], cols: usize, half: usize) -> Vec<f32> {
-    let mut out = vec![0f32; below.len()];
-    out.par_chunks_mut(cols)
-        .zip(below.par_chunks(cols))
-        .for_each(|(out, line)| {
-            let inside = cols.saturating_sub(half);
-            max_of(&mut out[..inside], line, &line[half.min(cols)..]);
-            let last = line[cols - 1];
-            for (v, &x) in out[inside..].iter_mut().zip(&line[inside..]) {
-                *v = x.max(last);
-            }
-        });
-    out
+/// Each cell of `line` and the cell `half` to its right (the row's last where that is past
+/// the edge), the larger, into `out` ([`max_of`], on the widest vectors the processor has).
+fn pool_row(out: &mut [f32], line: &[f32], half: usize) {
+    let cols = line.len();
+    let inside = cols.saturating_sub(half);
+    max_of(&mut out[..inside], line, &line[half.min(cols)..]);
+    let last = line[cols - 1];
+    for (v, &x) in out[inside..].iter_mut().zip(&line[inside..]) {
+        *v = x.max(last);
+    }
 }
 
 /// A scan discretised for the search: per candidate angle, the cell of each end point with the
