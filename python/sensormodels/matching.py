@@ -224,13 +224,29 @@ def match_scans(
         reference, scan = (within(s, positive("max_range", max_range)) for s in (reference, scan))
     positive("resolution", resolution)
     points = joined_points(reference, sensor_pose, resolution, join=0.1)
-    low, size, cells = _points_cells(points, resolution, margin=max(1.0, 2 * linear))
     params = LikelihoodFieldParams(
         0.95, 0.05, sigma_hit, max(reference.range_max, scan.range_max), 0.5
     )
+    return _match_on_points(points, scan, guess, sensor_pose, params, resolution, linear, angular)
+
+
+def _match_on_points(
+    points: np.ndarray,
+    scan: LaserScan,
+    guess: npt.ArrayLike,
+    sensor_pose: npt.ArrayLike,
+    params: LikelihoodFieldParams,
+    resolution: float,
+    linear: float,
+    angular: float,
+) -> MatchResult:
+    """``scan`` matched around ``guess`` on the field ``params`` of :func:`points_grid`'s grid
+    on ``points`` (the margin :func:`match_scans` gives it), as :class:`ScanMatcher` matches
+    on that grid's model (the same pose, to the bit), built and searched in one call of the
+    core: the grid, the model and the matcher's objects were more than half of a match's
+    time."""
+    low, size, cells = _points_cells(points, resolution, margin=max(1.0, 2 * linear))
     valid = scan.classify() == BeamClass.VALID
-    # The field of local_grid(reference), built and searched in one call of the core: the
-    # grid, the model and the matcher's objects were more than half of a match's time.
     found = _core.match_on_cells(
         (int(size[0]), int(size[1]), float(resolution), float(low[0]), float(low[1])),
         cells[:, 1] * size[0] + cells[:, 0],
@@ -307,7 +323,6 @@ def local_map_odometry(
     poses = [np.asarray(log.poses[0] if log.poses is not None else np.zeros(3), dtype=float)]
     recent: list[tuple[np.ndarray, np.ndarray]] = []  # (pose, joined end points in its frame)
     params = LikelihoodFieldParams(0.95, 0.05, sigma_hit, scans[0].range_max, 0.5)
-    depth = search_depth(linear, resolution)
     for k in range(1, len(scans)):
         recent = [*recent, (poses[-1], _joined(scans[k - 1], log, resolution))][-window:]
         here = poses[-1]
@@ -317,9 +332,10 @@ def local_map_odometry(
         if len(local) == 0:  # nothing seen yet: the odometry alone
             poses.append(compose(here, odometry_guess(motion, k)))
             continue
-        grid = points_grid(local, resolution, max(1.0, 2 * linear))
-        matcher = ScanMatcher(LikelihoodFieldModel(grid, params), depth=depth)
-        found = matcher.match(scans[k], odometry_guess(motion, k), log.sensor_pose, linear, angular)
+        guess = odometry_guess(motion, k)
+        found = _match_on_points(
+            local, scans[k], guess, log.sensor_pose, params, resolution, linear, angular
+        )
         poses.append(compose(here, found.pose))
         if progress is not None:
             progress(k, len(scans) - 1)
