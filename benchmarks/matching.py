@@ -9,8 +9,10 @@ and, with ``../shared/data``, of the corrected FR079 log (360 beams, the target'
 the max-pooled stack, the search and Gauss-Newton), the same match through the library's
 objects (``local_grid``, ``LikelihoodFieldModel``, ``ScanMatcher``: each part timed, the way
 match_scans went before 2026-12-25; the same answer), and
-``sensormodels.icp.point_to_line``; one thread, CPU and wall medians. The target of the
-relations issue: a pair of 360-beam scans, field build included, <= 2 ms.
+``sensormodels.icp.point_to_line``; one thread, CPU and wall medians; and scan-to-local-map
+matching (``local_map_odometry``, the last 10 scans) over 60 consecutive scans, CPU a scan.
+The targets of the relations issue: a pair of 360-beam scans, field build included, and a
+scan matched to its local map, each <= 2 ms.
 """
 
 from __future__ import annotations
@@ -85,7 +87,16 @@ def medians(log: sm.ScanLog, pairs: int) -> dict[str, float]:
             rows.setdefault(f"{name} wall", []).append(wall)
         for name, value in parts(a, b).items():
             rows.setdefault(name, []).append(value)
-    return {k: statistics.median(v) for k, v in rows.items()}
+    out = {k: statistics.median(v) for k, v in rows.items()}
+    # Scan to local map: laser odometry on the map of the last 10 scans, over a stretch.
+    stretch = log.select(np.arange(len(log) // 3, len(log) // 3 + LOCAL_SCANS))
+    cpu, _, _ = timed(lambda: matching.local_map_odometry(stretch))
+    out["scan to local map (10 scans), CPU a scan"] = cpu / (LOCAL_SCANS - 1)
+    return out
+
+
+#: Consecutive scans of the local-map row.
+LOCAL_SCANS = 61
 
 
 def main() -> None:
@@ -106,8 +117,9 @@ def main() -> None:
         "",
         f"`python benchmarks/matching.py --pairs {args.pairs}`: consecutive scans, one thread, "
         f"medians over the pairs; load average before {load}, after "
-        f"{tuple(round(v, 2) for v in os.getloadavg())}. Target: a pair of 360-beam scans "
-        "<= 2 ms, field included. The objects' rows: the same match built from the library's "
+        f"{tuple(round(v, 2) for v in os.getloadavg())}. Targets: a pair of 360-beam scans "
+        "<= 2 ms, field included, and a scan matched to its local map <= 2 ms. The objects' "
+        "rows: the same match built from the library's "
         "objects, part by part (the same poses, to the bit).",
         "",
         "| what | " + " | ".join(f"{n} ({beams[n]} beams)" for n in names) + " |",

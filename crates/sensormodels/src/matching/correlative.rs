@@ -114,18 +114,92 @@ impl Pyramid {
         self.levels.len()
     }
 
-    /// Score at `level` of the end-point cells `cells` shifted by (dx, dy), clamped into the
-    /// bordered table (whose border holds the off-map value).
-    fn score(&self, level: usize, cells: &[(i32, i32)], dx: i32, dy: i32) -> f64 {
+    /// Score at `level` of `angle`'s end points shifted by (dx, dy), clamped into the bordered
+    /// table (whose border holds the off-map value): the points that no shift within the
+    /// angle's reach takes past the edge by flat index and without the clamp, in eight sums
+    /// at once (one chain of dependent f64 adds a point was most of the search's time), the
+    /// others clamped.
+    fn score(&self, level: usize, angle: &Angle, dx: i32, dy: i32) -> f64 {
         let grid = &self.levels[level];
+        if dx.abs() > angle.reach || dy.abs() > angle.reach {
+            return self.clamped(grid, angle.cells(self.cols), dx, dy);
+        }
+        let offset = dx as isize + dy as isize * self.cols as isize;
+        let outside = angle.outside.iter().copied();
+        sum_at(grid, &angle.inside, offset) + self.clamped(grid, outside, dx, dy)
+    }
+
+    fn clamped(
+        &self,
+        grid: &[f32],
+        cells: impl Iterator<Item = (i32, i32)>,
+        dx: i32,
+        dy: i32,
+    ) -> f64 {
         let (last_i, last_j) = (self.cols as i32 - 1, self.rows as i32 - 1);
         cells
-            .iter()
-            .map(|&(i, j)| {
+            .map(|(i, j)| {
                 let (i, j) = ((i + dx).clamp(0, last_i), (j + dy).clamp(0, last_j));
                 f64::from(grid[j as usize * self.cols + i as usize])
             })
             .sum()
+    }
+}
+
+/// The sum of `grid` at each of `cells` moved by `offset`, in eight running sums.
+fn sum_at(grid: &[f32], cells: &[u32], offset: isize) -> f64 {
+    let mut sums = [0f64; 8];
+    let chunks = cells.chunks_exact(8);
+    let rest = chunks.remainder();
+    let at = |k: u32| f64::from(grid[(k as isize + offset) as usize]);
+    for chunk in chunks {
+        for (sum, &k) in sums.iter_mut().zip(chunk) {
+            *sum += at(k);
+        }
+    }
+    for (sum, &k) in sums.iter_mut().zip(rest) {
+        *sum += at(k);
+    }
+    sums.iter().sum()
+}
+
+/// Shifts beyond the search window that scoring still takes on its fast path (the
+/// covariance's neighbours of a candidate at the window's edge).
+const SLACK: i32 = 4;
+
+/// One candidate angle's end-point cells with the sensor at the guess, split into those at
+/// least `reach` cells inside the bordered table (as flat indices) and the rest.
+struct Angle {
+    inside: Vec<u32>,
+    outside: Vec<(i32, i32)>,
+    reach: i32,
+}
+
+impl Angle {
+    fn new(cells: impl Iterator<Item = (i32, i32)>, reach: i32, cols: usize, rows: usize) -> Self {
+        let (cols_i, rows_i) = (cols as i32, rows as i32);
+        let (mut inside, mut outside) = (Vec::new(), Vec::new());
+        for (i, j) in cells {
+            if i >= reach && i < cols_i - reach && j >= reach && j < rows_i - reach {
+                inside.push((j as usize * cols + i as usize) as u32);
+            } else {
+                outside.push((i, j));
+            }
+        }
+        Angle {
+            inside,
+            outside,
+            reach,
+        }
+    }
+
+    /// Every cell, as (column, row) of the bordered table of `cols` columns.
+    fn cells(&self, cols: usize) -> impl Iterator<Item = (i32, i32)> + '_ {
+        let of = move |k: u32| ((k as usize % cols) as i32, (k as usize / cols) as i32);
+        self.inside
+            .iter()
+            .map(move |&k| of(k))
+            .chain(self.outside.iter().copied())
     }
 }
 
@@ -144,7 +218,7 @@ fn pool_row(out: &mut [f32], line: &[f32], half: usize) {
 /// A scan discretised for the search: per candidate angle, the cell of each end point with the
 /// sensor at the guess.
 pub struct Discretised {
-    cells: Vec<Vec<(i32, i32)>>,
+    cells: Vec<Angle>,
     angles: Vec<f64>,
     window_cells: i32,
 }
@@ -171,28 +245,26 @@ impl Discretised {
         let angles: Vec<f64> = (-steps..=steps)
             .map(|k| guess.theta + k as f64 * window.angular_step)
             .collect();
+        let window_cells = (window.linear * inv).round() as i32;
+        let (_, cols, rows) = field.table();
         let cells = angles
             .par_iter()
             .map(|&a| {
                 let (c, s) = (a.cos(), a.sin());
-                points
-                    .x
-                    .iter()
-                    .zip(&points.y)
-                    .map(|(&ex, &ey)| {
-                        let (ex, ey) = (f64::from(ex), f64::from(ey));
-                        (
-                            (px + c * ex - s * ey).floor() as i32,
-                            (py + s * ex + c * ey).floor() as i32,
-                        )
-                    })
-                    .collect()
+                let cells = points.x.iter().zip(&points.y).map(|(&ex, &ey)| {
+                    let (ex, ey) = (f64::from(ex), f64::from(ey));
+                    (
+                        (px + c * ex - s * ey).floor() as i32,
+                        (py + s * ex + c * ey).floor() as i32,
+                    )
+                });
+                Angle::new(cells, window_cells + SLACK, cols, rows)
             })
             .collect();
         Ok(Discretised {
             cells,
             angles,
-            window_cells: (window.linear * inv).round() as i32,
+            window_cells,
         })
     }
 
@@ -452,6 +524,35 @@ mod tests {
                         }
                     }
                     assert_eq!(level[j * cols + i], want, "level {h}, cell ({i}, {j})");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn scores_by_flat_index_equal_the_clamped_sum() {
+        let grid = world();
+        let f = field(&grid);
+        let (angles, ranges) = scan_at(&grid, Pose2::new(3.02, 2.51, 0.3));
+        let points = f.scan_points(&angles, &ranges).unwrap();
+        let pyramid = Pyramid::new(&f, 4);
+        let window = Window {
+            linear: 0.4,
+            angular: 0.1,
+            angular_step: 0.05,
+        };
+        // Guesses in the room and at its edge, where some points fall off the table.
+        for guess in [Pose2::new(3.2, 2.3, 0.38), Pose2::new(0.1, 0.2, 0.3)] {
+            let scan = Discretised::new(&f, &points, guess, &window).unwrap();
+            for angle in &scan.cells {
+                assert!(!angle.inside.is_empty());
+                for (dx, dy) in [(0, 0), (-12, 5), (12, -12), (3, 7), (-20, 0), (30, 30)] {
+                    for level in 0..pyramid.depth() {
+                        let got = pyramid.score(level, angle, dx, dy);
+                        let grid = &pyramid.levels[level];
+                        let want = pyramid.clamped(grid, angle.cells(pyramid.cols), dx, dy);
+                        assert!((got - want).abs() <= 1e-9 * want.abs(), "{got} vs {want}");
+                    }
                 }
             }
         }
