@@ -144,6 +144,16 @@ def test_bad_input(matcher, intel_log):
     np.testing.assert_allclose(r.correlative_pose, intel_log.poses[0], atol=1e-12)
     with pytest.raises(sm.InvalidArgumentError, match="model"):
         matching.ScanMatcher("not a model")  # type: ignore[arg-type]
+    # Scan to scan, in one call of the core: the same checks, named.
+    scan = intel_log.scan(0)
+    with pytest.raises(sm.InvalidArgumentError, match="scan: expected a LaserScan"):
+        matching.match_scans(scan, "a scan")  # type: ignore[arg-type]
+    with pytest.raises(sm.InvalidArgumentError, match="no end points"):
+        matching.match_scans(scan, blind)
+    with pytest.raises(sm.InvalidArgumentError, match="resolution"):
+        matching.match_scans(scan, scan, resolution=0.0)
+    with pytest.raises(sm.InvalidArgumentError, match="window linear"):
+        matching.match_scans(scan, scan, linear=-1.0)
 
 
 def test_laser_odometry_on_a_local_map_of_one_scan_is_scan_to_scan(intel_log):

@@ -24,7 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._validation import as_pose, positive
+from ._validation import as_pose, of_type, positive, real
 from .errors import InvalidArgumentError
 from .geometry import compose, relative
 from .grid import OccupancyGrid
@@ -220,6 +220,8 @@ def match_scans(
     around ``guess`` (for instance the odometry's relative motion). Readings of either scan at
     ``max_range`` or beyond are left out (None: every reading), so that the local grid and the
     work of a pair do not grow with the laser's range (:data:`MATCH_RANGE`)."""
+    of_type("reference", reference, LaserScan, "a LaserScan")
+    of_type("scan", scan, LaserScan, "a LaserScan")
     if max_range is not None:
         reference, scan = (within(s, positive("max_range", max_range)) for s in (reference, scan))
     positive("resolution", resolution)
@@ -265,6 +267,9 @@ def _match_on_points(
 def search_depth(linear: float, resolution: float) -> int:
     """Levels of the max-pooled stack whose widest branch spans a +-``linear`` m window of
     ``resolution`` m cells (at most 8)."""
+    linear = real("window linear", linear)
+    if not (np.isfinite(linear) and linear >= 0):
+        raise InvalidArgumentError(f"window linear: {linear}; expected a half-width >= 0")
     return min(max(1, int(np.ceil(np.log2(2 * linear / resolution + 1))) + 1), 8)
 
 
