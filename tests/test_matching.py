@@ -166,3 +166,42 @@ def test_laser_odometry_on_a_local_map_of_one_scan_is_scan_to_scan(intel_log):
     ten = local_map_odometry(part, window=10)
     step = sm.relative(ten[:-1], ten[1:]) - sm.relative(part.poses[:-1], part.poses[1:])
     assert np.median(np.hypot(step[:, 0], step[:, 1])) < 0.03
+
+
+def test_match_scans_equals_the_matcher_on_the_reference_s_local_grid(intel_log):
+    # match_scans builds the local grid's field in the core; the library's objects on
+    # local_grid (NumPy's grid, the exact distance transform) must give the same pose, to the bit.
+    from sensormodels.matching import MATCH_RANGE, local_grid, search_depth, within
+
+    for k in (5, 300, 700):
+        a, b = within(intel_log.scan(k), MATCH_RANGE), within(intel_log.scan(k + 1), MATCH_RANGE)
+        fast = matching.match_scans(a, b)
+        params = sm.LikelihoodFieldParams(0.95, 0.05, 0.03, 20.0, 0.5)
+        model = sm.LikelihoodFieldModel(local_grid(a, margin=1.0), params)
+        slow = matching.ScanMatcher(model, depth=search_depth(0.3, 0.02)).match(
+            b, (0.0, 0.0, 0.0), linear=0.3, angular=np.radians(15)
+        )
+        assert np.array_equal(fast.pose, slow.pose)
+        assert fast.score == slow.score
+        assert np.array_equal(fast.correlative_pose, slow.correlative_pose)
+
+
+def test_joined_points_sample_the_lines_between_neighbouring_beams():
+    # Beams 0-1 and 3-4 are neighbours 1 m out (joined); 2 is no return; 4-5 lie 2 m apart.
+    ranges = np.array([1.0, 1.0, np.inf, 1.0, 1.0, 3.0])
+    scan = sm.LaserScan.from_angles(ranges, 0.01 * np.arange(6), range_min=0.0, range_max=10.0)
+    pts = matching.joined_points(scan, resolution=0.004)
+    ends = np.column_stack([np.cos(scan.angles), np.sin(scan.angles)]) * ranges[:, None]
+    valid = [0, 1, 3, 4, 5]
+    np.testing.assert_allclose(pts[:5], ends[valid], atol=1e-12)
+    joins = pts[5:]
+    for a, b in ((0, 1), (3, 4)):
+        d, r = ends[b] - ends[a], joins - ends[a]
+        on = np.abs(d[0] * r[:, 1] - d[1] * r[:, 0]) < 1e-12
+        t = (joins[on] - ends[a]) @ (ends[b] - ends[a]) / np.sum((ends[b] - ends[a]) ** 2)
+        t = np.sort(t[(t > -1e-9) & (t < 1 + 1e-9)])
+        # Both ends, and every half resolution (2 mm) or closer between them.
+        assert t[0] == pytest.approx(0.0, abs=1e-12) and t[-1] == pytest.approx(1.0)
+        assert np.diff(t).max() * np.linalg.norm(ends[b] - ends[a]) <= 0.002 + 1e-12
+    # Nothing between beams 1 and 3 (not neighbours) or 4 and 5 (too far apart).
+    assert len(joins) == 2 * (int(np.ceil(np.linalg.norm(ends[1] - ends[0]) / 0.002)) + 1)

@@ -252,9 +252,13 @@ class ScanMatcher:
         exhaustive: bool,
     ) -> tuple[list[float], float, list[list[float]], list[float], list[list[float]], int, int]: ...
 
-def match_on_cells(
-    spec: tuple[int, int, float, float, float],
-    blocked: _I64,
+def joined_points(
+    points: _F64, beams: _I64, ranges: _F64, angle_increment: float, join: float, step: float
+) -> _F64: ...
+def match_on_points(
+    points: _F64,
+    resolution: float,
+    margin: float,
     params: FieldParams,
     depth: int,
     angles: _F64,

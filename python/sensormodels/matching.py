@@ -150,43 +150,27 @@ def joined_points(
     pts, beams = robot_end_points(scan, sensor_pose)
     if beams.size == 0:
         raise InvalidArgumentError("scan: no valid end points to build a reference grid from")
-    segments = [pts]
-    if len(pts) > 1:
-        a, b = pts[:-1], pts[1:]
-        gap = np.hypot(*(b - a).T)
-        near = gap <= join + 3 * np.abs(scan.angle_increment) * scan.ranges[beams][:-1]
-        near &= np.diff(beams) == 1
-        segments.append(_joins(a[near], b[near], gap[near], resolution / 2))
-    return np.concatenate(segments)
+    # In the core (its local_grid module): in NumPy the joins were a sixth of a match's time.
+    return _core.joined_points(
+        np.ascontiguousarray(pts),
+        beams.astype(np.int64),
+        np.ascontiguousarray(scan.ranges[beams]),
+        float(scan.angle_increment),
+        float(join),
+        positive("resolution", resolution) / 2,
+    )
 
 
 def points_grid(points: np.ndarray, resolution: float, margin: float) -> OccupancyGrid:
     """A grid whose occupied cells hold ``points`` (``(P, 2)``, metres), free elsewhere,
-    ``margin`` m around them."""
-    low, size, cells = _points_cells(points, resolution, margin)
-    data = np.zeros((size[1], size[0]), dtype=np.int8)
-    data[cells[:, 1], cells[:, 0]] = 100
-    return OccupancyGrid(data, resolution, (float(low[0]), float(low[1]), 0.0))
-
-
-def _points_cells(
-    points: np.ndarray, resolution: float, margin: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`points_grid`'s lower-left corner (m), size (columns, rows) and the cell
-    (column, row) of each point."""
+    ``margin`` m around them (the grid :func:`match_scans` matches on, built there in the
+    core)."""
     low = points.min(axis=0) - margin
     size = np.ceil((points.max(axis=0) + margin - low) / resolution).astype(int)
-    return low, size, np.floor((points - low) / resolution).astype(int)
-
-
-def _joins(a: np.ndarray, b: np.ndarray, gap: np.ndarray, step: float) -> np.ndarray:
-    """Points every ``step`` or closer on each segment a[k] -> b[k] (both ends included), for
-    all segments at once (a loop of one linspace a segment was a third of a match's time)."""
-    n = np.ceil(gap / step).astype(int) + 1
-    segment = np.repeat(np.arange(len(n)), n)
-    first = np.cumsum(n) - n
-    t = (np.arange(n.sum()) - first[segment]) / np.maximum(n[segment] - 1, 1)
-    return a[segment] + t[:, None] * (b - a)[segment]
+    data = np.zeros((size[1], size[0]), dtype=np.int8)
+    cells = np.floor((points - low) / resolution).astype(int)
+    data[cells[:, 1], cells[:, 0]] = 100
+    return OccupancyGrid(data, resolution, (float(low[0]), float(low[1]), 0.0))
 
 
 #: Scan-to-scan matching's reach (m): readings beyond it are left out. Far end points are few
@@ -247,11 +231,11 @@ def _match_on_points(
     on that grid's model (the same pose, to the bit), built and searched in one call of the
     core: the grid, the model and the matcher's objects were more than half of a match's
     time."""
-    low, size, cells = _points_cells(points, resolution, margin=max(1.0, 2 * linear))
     valid = scan.classify() == BeamClass.VALID
-    found = _core.match_on_cells(
-        (int(size[0]), int(size[1]), float(resolution), float(low[0]), float(low[1])),
-        cells[:, 1] * size[0] + cells[:, 0],
+    found = _core.match_on_points(
+        np.ascontiguousarray(points, dtype=float),
+        float(resolution),
+        max(1.0, 2 * linear),
         params.core,
         search_depth(linear, resolution),
         np.ascontiguousarray(scan.angles[valid]),

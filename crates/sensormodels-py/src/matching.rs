@@ -1,10 +1,10 @@
 //! Glue of scan matching on the likelihood field (the search itself is the core's
 //! `matching::match_scan`).
 
-use numpy::PyReadonlyArray1;
+use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
-use sensormodels::grid::GridSpec;
-use sensormodels::matching::{self, correlative};
+use sensormodels::error::check_len;
+use sensormodels::matching::{self, correlative, local_grid};
 use sensormodels::{Error, Pose2};
 
 use crate::errors::{pose, run, run_long};
@@ -114,16 +114,64 @@ fn matched(m: &matching::Match) -> Matched {
     )
 }
 
-/// Scan-to-scan in one call: the readings matched around robot pose `guess` on the field of a
-/// grid `spec` = (width, height, resolution, origin x, origin y) whose cells `blocked` (flat
-/// row-major indices) are occupied, every other cell free; a `depth`-level stack; `window` and
-/// `iterations` as `ScanMatcher.match_scan`'s.
+/// A reference scan's end points (P, 2) with the lines joining consecutive ones sampled every
+/// `step` (the core's `matching::local_grid::joined_points`), (Q, 2).
+#[pyfunction]
+fn joined_points<'py>(
+    py: Python<'py>,
+    points: PyReadonlyArray2<'py, f64>,
+    beams: PyReadonlyArray1<'py, i64>,
+    ranges: PyReadonlyArray1<'py, f64>,
+    angle_increment: f64,
+    join: f64,
+    step: f64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let pts = pairs(&points);
+    let (beams, ranges) = (beams.as_slice()?, ranges.as_slice()?);
+    let out = run(py, || {
+        let pts = pts?;
+        check_len("beams", beams, pts.len())?;
+        check_len("ranges", ranges, pts.len())?;
+        if !(step.is_finite() && step > 0.0) {
+            return Err(Error::invalid(
+                "step",
+                format!("{step}; expected a positive number"),
+            ));
+        }
+        Ok(local_grid::joined_points(
+            &pts,
+            beams,
+            ranges,
+            angle_increment,
+            join,
+            step,
+        ))
+    })?;
+    let flat: Vec<f64> = out.iter().flat_map(|&(x, y)| [x, y]).collect();
+    flat.into_pyarray(py).reshape([out.len(), 2])
+}
+
+/// Rows of a (N, 2) array as pairs.
+fn pairs(points: &PyReadonlyArray2<'_, f64>) -> sensormodels::Result<Vec<(f64, f64)>> {
+    let view = points.as_array();
+    if view.ncols() != 2 {
+        let text = format!("{} columns; expected 2", view.ncols());
+        return Err(Error::invalid("points", text));
+    }
+    Ok(view.rows().into_iter().map(|r| (r[0], r[1])).collect())
+}
+
+/// Scan-to-scan in one call: the readings matched around robot pose `guess` on the field of
+/// the grid `margin` m around `points` (P, 2) at `resolution`, whose cells holding a point are
+/// occupied and every other free; a `depth`-level stack; `window` and `iterations` as
+/// `ScanMatcher.match_scan`'s.
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]
-fn match_on_cells(
+fn match_on_points(
     py: Python<'_>,
-    spec: (usize, usize, f64, f64, f64),
-    blocked: PyReadonlyArray1<'_, i64>,
+    points: PyReadonlyArray2<'_, f64>,
+    resolution: f64,
+    margin: f64,
     params: PyRef<'_, Params>,
     depth: usize,
     angles: PyReadonlyArray1<'_, f64>,
@@ -133,26 +181,18 @@ fn match_on_cells(
     window: [f64; 3],
     iterations: usize,
 ) -> PyResult<Matched> {
-    let (cells, a, r) = (blocked.as_slice()?, angles.as_slice()?, ranges.as_slice()?);
+    let pts = pairs(&points);
+    let (a, r) = (angles.as_slice()?, ranges.as_slice()?);
     let params = params.inner;
-    let m = run_long(py, work(a.len(), window, spec.2), || {
-        let spec = GridSpec::new(spec.0, spec.1, spec.2, spec.3, spec.4)?;
+    let m = run_long(py, work(a.len(), window, resolution), || {
+        let pts = pts?;
         if depth == 0 || depth > 16 {
             return Err(Error::invalid(
                 "depth",
                 format!("{depth}; expected 1 to 16 levels"),
             ));
         }
-        let mut mask = vec![false; spec.len()];
-        for &k in cells {
-            let slot = usize::try_from(k).ok().and_then(|k| mask.get_mut(k));
-            *slot.ok_or_else(|| {
-                Error::invalid(
-                    "blocked",
-                    format!("cell {k}; expected 0 to {}", spec.len() - 1),
-                )
-            })? = true;
-        }
+        let (spec, mask) = local_grid::occupied_cells(&pts, resolution, margin)?;
         let search = search(window, iterations, false);
         matching::match_on_blocked(
             spec,
@@ -171,5 +211,6 @@ fn match_on_cells(
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<ScanMatcher>()?;
-    m.add_function(wrap_pyfunction!(match_on_cells, m)?)
+    m.add_function(wrap_pyfunction!(joined_points, m)?)?;
+    m.add_function(wrap_pyfunction!(match_on_points, m)?)
 }

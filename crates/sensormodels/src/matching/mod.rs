@@ -4,6 +4,7 @@
 
 pub mod correlative;
 pub mod gauss_newton;
+pub mod local_grid;
 
 use crate::error::{Error, Result};
 use crate::geometry::Pose2;
