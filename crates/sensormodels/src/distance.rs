@@ -111,10 +111,10 @@ pub const MOST_REACH: usize = 180;
 /// [`MOST_REACH`]. For a likelihood field that reads distances up to a cap only (scan-to-scan
 /// matching's local grids): the separable minimum over offsets within `reach` on each axis,
 /// first down the columns, then along the rows, each a run of saturating u16 adds and minima
-/// over whole rows ([`min_add`], on the widest vectors the processor has). Exact up to the reach: the squared distance
-/// is the minimum over columns k of k^2 plus the column's nearest squared vertical distance.
-/// On a 566 x 566 local grid at a reach of 26 cells this is several times the speed of the
-/// exact transform, whose envelope passes do not vectorise.
+/// over whole rows ([`min_add`], on the widest vectors the processor has). Exact up to the
+/// reach: the squared distance is the minimum over columns k of k^2 plus the column's nearest
+/// squared vertical distance. On a 700 x 738 grid at a reach of 12 cells, one thread: 2-3 ms
+/// against the exact transform's 15-17 ms, whose envelope passes do not vectorise.
 pub fn capped_squares(blocked: &[bool], width: usize, height: usize, reach: usize) -> Vec<u16> {
     assert_eq!(
         blocked.len(),

@@ -84,10 +84,9 @@ impl Pyramid {
     /// Levels 0 (the table) to `depth - 1`; level h from level h - 1 by the maximum of four
     /// cells 2^(h-1) apart (the block clipped at the table's edge): a row of level h is the
     /// larger of two rows of h - 1 each pooled along itself ([`pool_row`], into two rows of
-    /// scratch that stay in L1), so that a level is read once and written once. Computing
-    /// the pooled rows into a level-sized buffer first was 4x slower per cell once a level
-    /// outgrew the 1 MB L2 cache (FR079 and Intel local grids of 250,000 cells and more), and
-    /// the four clipped loads of a cell before that 4.4 ms of a 20 ms scan-to-scan match.
+    /// scratch that stay in L1), so that a level is read once and written once (pooling into
+    /// a level-sized temporary first wrote each level twice; the four clipped loads of a cell
+    /// before that were 4.4 ms of a 20 ms scan-to-scan match).
     pub fn new(field: &LikelihoodField, depth: usize) -> Self {
         let (table, cols, rows) = field.table();
         let mut levels = vec![table.to_vec()];

@@ -262,9 +262,9 @@ impl LikelihoodField {
     /// is flat (equal to its far value in f32; at 0.95 / 0.05 and sigma 3 cm, from 7 sigma),
     /// and capped there instead of at max_distance; so that a scan-to-scan match's local
     /// grid is not put through the whole exact transform (on FR079's 360-beam scans it was 5
-    /// ms of a 20 ms match; its 516,000 cells at a reach of 26 cells 3 ms, at the flat reach
-    /// of 12 about half that). One sigma_hit only; the exact transform where the flat reach is
-    /// more than [`MOST_REACH`] cells.
+    /// ms of a 20 ms match; the flat reach, 12 cells at 2 cm, is half the 26 of max_distance's
+    /// 0.5 m). One sigma_hit only; the exact transform where the flat reach is more than
+    /// [`MOST_REACH`] cells.
     pub fn of_blocked(spec: GridSpec, blocked: &[bool], params: FieldParams) -> Result<Self> {
         params.validate()?;
         check_len("blocked", blocked, spec.len())?;
