@@ -109,12 +109,13 @@ pub const MOST_REACH: usize = 180;
 /// Squared distance in cells from each cell's centre to the nearest `blocked` cell's centre
 /// where it is at most `reach`^2, else [`BEYOND`]; row-major `height x width`, `reach` at most
 /// [`MOST_REACH`]. For a likelihood field that reads distances up to a cap only (scan-to-scan
-/// matching's local grids): the separable minimum over offsets within `reach` on each axis,
-/// first down the columns, then along the rows, each a run of saturating u16 adds and minima
-/// over whole rows ([`min_add`], on the widest vectors the processor has). Exact up to the
-/// reach: the squared distance is the minimum over columns k of k^2 plus the column's nearest
-/// squared vertical distance. On a 700 x 738 grid at a reach of 12 cells, one thread: 2-3 ms
-/// against the exact transform's 15-17 ms, whose envelope passes do not vectorise.
+/// matching's local grids): separable, first down the columns (each cell's nearest blocked
+/// cell in its column, by a sweep each way), then along the rows (the minimum over columns
+/// k within `reach` of k^2 plus that column's squared vertical distance), each a run of
+/// saturating u16 adds and minima over whole rows ([`min_add`], on the widest vectors the
+/// processor has). Exact up to the reach. On a 700 x 738 grid at a reach of 12 cells, one
+/// thread, with the columns' pass as minima over the 25 rows around each: 2-3 ms against the
+/// exact transform's 15-17 ms, whose envelope passes do not vectorise.
 pub fn capped_squares(blocked: &[bool], width: usize, height: usize, reach: usize) -> Vec<u16> {
     assert_eq!(
         blocked.len(),
@@ -127,20 +128,31 @@ pub fn capped_squares(blocked: &[bool], width: usize, height: usize, reach: usiz
         .map(|&b| if b { 0 } else { BEYOND })
         .collect();
     let r = reach as isize;
-    // Down the columns: the nearest blocked cell of the same column, squared.
-    let mut column = vec![BEYOND; width * height];
-    column
-        .par_chunks_mut(width)
-        .enumerate()
-        .for_each(|(j, out)| {
-            for l in -r..=r {
-                let row = j as isize + l;
-                if row < 0 || row >= height as isize {
-                    continue;
-                }
-                min_add(out, &cost[row as usize * width..][..width], (l * l) as u16);
+    // Down the columns: each cell's distance in rows to the nearest blocked cell above and
+    // below it (a sweep each way, one add and minimum a cell), squared within reach. The
+    // minimum over the 2 reach + 1 rows around each was three quarters of the transform.
+    let mut down = cost.clone();
+    for j in 1..height {
+        let (before, here) = down.split_at_mut(j * width);
+        min_add(&mut here[..width], &before[(j - 1) * width..], 1);
+    }
+    let mut up = cost;
+    for j in (0..height.saturating_sub(1)).rev() {
+        let (here, after) = up.split_at_mut((j + 1) * width);
+        min_add(&mut here[j * width..], &after[..width], 1);
+    }
+    let column: Vec<u16> = down
+        .iter()
+        .zip(&up)
+        .map(|(&a, &b)| {
+            let rows = a.min(b);
+            if usize::from(rows) <= reach {
+                rows * rows
+            } else {
+                BEYOND
             }
-        });
+        })
+        .collect();
     // Along the rows: the nearest over the columns within reach.
     let cap = (reach * reach) as u16;
     let mut out = vec![BEYOND; width * height];

@@ -175,9 +175,14 @@ struct Angle {
 }
 
 impl Angle {
-    fn new(cells: impl Iterator<Item = (i32, i32)>, reach: i32, cols: usize, rows: usize) -> Self {
+    fn new(
+        cells: impl ExactSizeIterator<Item = (i32, i32)>,
+        reach: i32,
+        cols: usize,
+        rows: usize,
+    ) -> Self {
         let (cols_i, rows_i) = (cols as i32, rows as i32);
-        let (mut inside, mut outside) = (Vec::new(), Vec::new());
+        let (mut inside, mut outside) = (Vec::with_capacity(cells.len()), Vec::new());
         for (i, j) in cells {
             if i >= reach && i < cols_i - reach && j >= reach && j < rows_i - reach {
                 inside.push((j as usize * cols + i as usize) as u32);
