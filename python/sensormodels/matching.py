@@ -55,10 +55,20 @@ class MatchResult:
 def angular_step(resolution: float, scan: LaserScan) -> float:
     """Cartographer's angle between candidates: the rotation that moves the scan's farthest
     valid end point by one cell, acos(1 - r^2 / (2 d^2))."""
-    valid = scan.ranges[scan.classify() == BeamClass.VALID]
-    far = float(valid.max()) if valid.size else 1.0
+    return _angular_step(resolution, _readings(scan)[1])
+
+
+def _angular_step(resolution: float, ranges: np.ndarray) -> float:
+    """:func:`angular_step` from the scan's valid ``ranges``."""
+    far = float(ranges.max()) if ranges.size else 1.0
     far = max(far, resolution)
     return float(np.arccos(1 - resolution**2 / (2 * far**2)))
+
+
+def _readings(scan: LaserScan) -> tuple[np.ndarray, np.ndarray]:
+    """The angles and ranges of ``scan``'s valid readings, contiguous, as the core takes them."""
+    valid = scan.classify() == BeamClass.VALID
+    return np.ascontiguousarray(scan.angles[valid]), np.ascontiguousarray(scan.ranges[valid])
 
 
 class ScanMatcher:
@@ -91,13 +101,13 @@ class ScanMatcher:
         branch and bound (the same answer, slower: for checking)."""
         if not isinstance(scan, LaserScan):
             raise InvalidArgumentError(f"scan: expected a LaserScan, got {type(scan).__name__}")
+        angles, ranges = _readings(scan)
         res = self.model.grid.resolution
-        delta = angular_step(res, scan) if step is None else float(step)
-        valid = scan.classify() == BeamClass.VALID
+        delta = _angular_step(res, ranges) if step is None else float(step)
         return _result(
             self._core.match_scan(
-                np.ascontiguousarray(scan.angles[valid]),
-                np.ascontiguousarray(scan.ranges[valid]),
+                angles,
+                ranges,
                 list(as_pose("guess", guess)),
                 list(as_pose("sensor_pose", sensor_pose)),
                 [float(linear), float(angular), delta],
@@ -135,7 +145,6 @@ def local_grid(
     a wall seen at a distance is sampled every range x angle_increment, and without the joins
     the field would have a pit at every sample and a ridge between them, pulling end points
     along the wall instead of onto it."""
-    positive("resolution", resolution)
     return points_grid(joined_points(scan, sensor_pose, resolution, join), resolution, margin)
 
 
@@ -147,6 +156,7 @@ def joined_points(
 ) -> np.ndarray:
     """``scan``'s valid end points in its robot frame and, every half ``resolution``, the
     lines joining consecutive ones (see :func:`local_grid`), ``(P, 2)``."""
+    step = positive("resolution", resolution) / 2
     pts, beams = robot_end_points(scan, sensor_pose)
     if beams.size == 0:
         raise InvalidArgumentError("scan: no valid end points to build a reference grid from")
@@ -157,7 +167,7 @@ def joined_points(
         np.ascontiguousarray(scan.ranges[beams]),
         float(scan.angle_increment),
         float(join),
-        positive("resolution", resolution) / 2,
+        step,
     )
 
 
@@ -208,7 +218,6 @@ def match_scans(
     of_type("scan", scan, LaserScan, "a LaserScan")
     if max_range is not None:
         reference, scan = (within(s, positive("max_range", max_range)) for s in (reference, scan))
-    positive("resolution", resolution)
     points = joined_points(reference, sensor_pose, resolution, join=0.1)
     params = LikelihoodFieldParams(
         0.95, 0.05, sigma_hit, max(reference.range_max, scan.range_max), 0.5
@@ -231,18 +240,18 @@ def _match_on_points(
     on that grid's model (the same pose, to the bit), built and searched in one call of the
     core: the grid, the model and the matcher's objects were more than half of a match's
     time."""
-    valid = scan.classify() == BeamClass.VALID
+    angles, ranges = _readings(scan)
     found = _core.match_on_points(
         np.ascontiguousarray(points, dtype=float),
         float(resolution),
         max(1.0, 2 * linear),
         params.core,
         search_depth(linear, resolution),
-        np.ascontiguousarray(scan.angles[valid]),
-        np.ascontiguousarray(scan.ranges[valid]),
+        angles,
+        ranges,
         list(as_pose("guess", guess)),
         list(as_pose("sensor_pose", sensor_pose)),
-        [float(linear), float(angular), angular_step(resolution, scan)],
+        [float(linear), float(angular), _angular_step(resolution, ranges)],
         30,
     )
     return _result(found)

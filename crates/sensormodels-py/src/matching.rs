@@ -36,12 +36,7 @@ impl ScanMatcher {
     fn new(py: Python<'_>, field: Py<LikelihoodField>, depth: usize) -> PyResult<Self> {
         let shared = &field.get().field;
         let pyramid = run(py, || {
-            if depth == 0 || depth > 16 {
-                return Err(Error::invalid(
-                    "depth",
-                    format!("{depth}; expected 1 to 16 levels"),
-                ));
-            }
+            check_depth(depth)?;
             Ok(correlative::Pyramid::new(shared, depth))
         })?;
         Ok(ScanMatcher { field, pyramid })
@@ -78,6 +73,17 @@ impl ScanMatcher {
         })?;
         Ok(matched(&m))
     }
+}
+
+/// A stack of 1 to 16 levels.
+fn check_depth(depth: usize) -> sensormodels::Result<()> {
+    if depth == 0 || depth > 16 {
+        return Err(Error::invalid(
+            "depth",
+            format!("{depth}; expected 1 to 16 levels"),
+        ));
+    }
+    Ok(())
 }
 
 /// The search of `window` = (linear, angular, angular step), `iterations` Gauss-Newton steps.
@@ -186,12 +192,7 @@ fn match_on_points(
     let params = params.inner;
     let m = run_long(py, work(a.len(), window, resolution), || {
         let pts = pts?;
-        if depth == 0 || depth > 16 {
-            return Err(Error::invalid(
-                "depth",
-                format!("{depth}; expected 1 to 16 levels"),
-            ));
-        }
+        check_depth(depth)?;
         let (spec, mask) = local_grid::occupied_cells(&pts, resolution, margin)?;
         let search = search(window, iterations, false);
         matching::match_on_blocked(
