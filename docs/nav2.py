@@ -98,12 +98,12 @@ def files(fit: Learned) -> dict[str, dict[str, Any]]:
 
 def tuned(learn: sm.ScanLog, grid: sm.OccupancyGrid) -> dict[str, dict[str, Any]]:
     """The files ``tune`` writes from the first half's scans and odometry alone (its poses
-    removed; a global start), for each nav2 model, the laser as sharp as global starts along
-    the first half allow (:mod:`sensormodels.nav2.sharpness`), and the translated laser as it
-    is."""
+    removed; a global start), for each nav2 model, blended with nav2's defaults as its tracking
+    along the first half chose (:mod:`sensormodels.nav2.sharpness`), and the translated laser
+    with the learned alphas as they are."""
     out = {}
     for kind, nav2_kinds in (
-        ("likelihood_field", ("likelihood_field_prob", "likelihood_field")),
+        ("likelihood_field", ("likelihood_field", "likelihood_field_prob")),
         ("beam", ("beam",)),
     ):
         tuning = tune(replace(learn, poses=None, pose_kind=None), grid, kind)
@@ -112,11 +112,10 @@ def tuned(learn: sm.ScanLog, grid: sm.OccupancyGrid) -> dict[str, dict[str, Any]
             laser = tune_laser(tuning, grid, nav2_kind)
             sharp = choose_sharpness(laser, alphas, tuning.tracked, grid, tuning.confident)
             print("sharpness", nav2_kind, sharp.document(), flush=True)
-            out[f"tune: {nav2_kind} (blend {sharp.blend:g})"] = (
-                sharp.laser.document() | sharp.alphas
-            )
-            if sharp.blend < 1:
-                out[f"tune: {nav2_kind}, translated (blend 1)"] = laser.document() | alphas
+            shares = f"laser {sharp.laser_share:g}, alphas {sharp.alphas_share:g}"
+            out[f"tune: {nav2_kind} ({shares})"] = sharp.laser.document() | sharp.alphas
+            if (sharp.laser_share, sharp.alphas_share) != (1.0, 1.0):
+                out[f"tune: {nav2_kind}, translated"] = laser.document() | alphas
     return out
 
 
@@ -178,47 +177,44 @@ def _cell(rows: list[dict[str, Any]]) -> str:
 
 
 READING = [
-    "Reading (10 seeds each, measured 2026-12-17, tune with its two passes, later rounds kept "
-    "only while they track at least 0.75 of the best round's share, and the sharpness check "
-    "blending laser and alphas):",
+    "Reading (10 seeds each, measured 2026-12-25; tune's blend chosen by tracking along the "
+    "first half, sensormodels.nav2.sharpness: the alphas' share s at the learned laser, then "
+    "the laser's share t at that s, each the smallest whose median share of confident scans "
+    "followed within 0.2 m is at least 0.95 of the best):",
     "",
-    "- Tracking: every learned file tracks far better than nav2's defaults, whose alphas (0.2) "
-    "are meant for a robot that reports no odometry worth trusting: on Intel the defaults are "
-    "within 0.2 m on 1 % of the updates (RMSE 8.7 m), the tune prob and beam files at their "
-    "blends on 96 % / 71 % at 10.1 / 21.9 cm, 10/10 converged; on FR079 the defaults end "
-    "within but are off 67 % of the way (RMSE 1.07 m) where the tune prob file (blend 0.75) "
-    "stays within on 99 % at 6.9 cm and the likelihood_field file (blend 0.5) on 70 % at "
-    "24.6 cm, 10/10 converged. Much of it is the alphas: nav2's laser defaults with the learned "
-    "alphas alone reach 24 % / 42 cm (Intel) and 74 % / 25 cm (FR079); docs/nav2_blends.md "
-    "separates the two on FR079.",
-    "- FR079's tune alphas now come from round 1 alone (0.016, 0.008, 0.0024, 0.012; fit at "
-    "the corrected poses: 0.020, 0.0086, 0.0086, 0.017): round 2, tracked with them, was "
-    "confident on 47 % of the steps against round 1's 84 % and learned an alpha1 of 0.11 "
-    "(the file of 2026-12-16 carried it).",
+    "- The issue's target, for the file tune writes by default (nav2's likelihood_field): met on "
+    "both logs (the lines above the reading). FR079: global starts 10/10 as nav2's defaults, "
+    "tracking 24.2 cm against 106.6 cm; Intel: 0/10 as the defaults (nothing with nav2's "
+    "likelihood_field finds the robot there from 2,000 particles), tracking 22.5 cm against "
+    "8.7 m. The check of 2026-12-17 (global starts along the first half, laser and alphas by "
+    "one share) wrote FR079's file at blend 0.5 (9/10) and Intel's at 0.75 (tracking 91 cm).",
+    "- What the check chose and why: on FR079 the alphas at s = 0.75 (0.062, 0.056, 0.052, "
+    "0.059: the learned 0.016, 0.008, 0.002, 0.012 a quarter of the way to nav2's 0.2) follow "
+    "the first half within on 75 % of the scans where the learned alphas do on 55 % and s = "
+    "0.5 on 70 %; at s = 0.75 every laser share scores 0.74-0.76, so the file keeps nav2's own "
+    "laser (t = 0): the learned laser makes no difference to tracking there and costs global "
+    "starts (docs/nav2_blends.md: 8-9/10 with a quarter to three quarters of it). On Intel "
+    "tracking wants the learned numbers: s = 0.9 scores 0.54, s = 0.75 0.23, and t = 0.75 0.52 "
+    "against nav2's laser 0.33. The translated field file itself (sigma_hit at its 5 mm bound) "
+    "tracks about as well (Intel 25.2 cm, FR079 26.9 cm) and finds the robot from 0/10 and "
+    "4/10 global starts.",
     "- Which nav2 model: likelihood_field_prob (the product over the beams, [PR] Table 6.3) "
-    "tracks best on both logs once blended (Intel 10.1 cm, FR079 6.9 cm); unblended it is "
-    "fragile on FR079 (tune 0/10, fit 2/10: a file that loses the robot once does not find it "
-    "again without tempering). The likelihood_field file at Intel's blend 0.75 follows badly "
-    "(36 %, 91 cm): the blend the check chose there is too flat for tracking on that log.",
-    "- Global starts with nav2's 2,000 particles: on Intel nothing converges from the defaults "
-    "(0/10); the tune beam file (blend 0.75) converges on 10/10 and the prob file on 5/10, "
-    "where the unblended files did on 1-2/10. On FR079 the defaults converge on 10/10 by the "
-    "criterion (the last update within; within only 35 % of the time), the tune "
-    "likelihood_field file (blend 0.5) on 9/10 (within 69 % of the time), the beam file on "
-    "4/10 (up from 1/10), the prob file on 1/10: one start short for nav2's default model, "
-    "far short for the others. The check's global starts on FR079's first half have little "
-    "power (nav2's defaults find the robot there from 0-1 of 3), and it blends laser and "
-    "alphas by one share, where on FR079 the cells that converge as often as the defaults "
-    "and track 30 % better are off that diagonal (docs/nav2_blends.md: nav2's laser or a "
-    "quarter of the learned one, with alphas at 0.25-0.75 of the learned).",
+    "tracks closest (Intel 8.8-11.4 cm, FR079 6.9 cm) but finds the robot from few global "
+    "starts whatever its blend (FR079 2/10 at its chosen blend, 0-3/10 at the others measured "
+    "while choosing the check; Intel 3/10): a product of 60 beams is too sharp for 2,000 "
+    "particles and nav2 has no annealing. That is why tune's default is nav2's own "
+    "likelihood_field; --nav2-model likelihood_field_prob is for robots started from a known "
+    "pose. The beam file tracks better than the field on both logs (FR079 14.4 cm at s = 0.25, "
+    "9/10 global; Intel 17.1 cm, 10/10 global against the defaults' 0/10).",
+    "- Tracking: every learned file tracks far better than nav2's defaults, whose alphas (0.2) "
+    "are meant for a robot that reports no odometry worth trusting; much of it is the alphas: "
+    "nav2's laser with the learned alphas alone reaches 41.5 cm (Intel) and 24.5 cm (FR079).",
     "- The objective (table below): the translated files give the reference pose more of nav2's "
     "weight than nav2's defaults and than the copy on every model and log, and track better "
-    "than the copy (Intel prob 8.4 against 11.0 cm). Across models the share does not foresee "
-    "FR079's prob failure (its share is the best there), which is a matter of the whole run, "
-    "not of single scans. Wins over single pairs (and the share of scans where the reference "
-    "is first) favour the defaults for the cube-sum models: files made to win pairs (tried "
-    "while choosing the objective) flatten the factor until the filter stops following the "
-    "scans (Intel: within 1 %).",
+    "than the copy (Intel prob 8.4 against 11.0 cm). Wins over single pairs (and the share of "
+    "scans where the reference is first) favour the defaults for the cube-sum models: files "
+    "made to win pairs (tried while choosing the objective) flatten the factor until the "
+    "filter stops following the scans (Intel: within 1 %).",
 ]
 
 
@@ -244,6 +240,39 @@ def ranking_lines(ranked: list[dict[str, Any]]) -> list[str]:
     return lines
 
 
+def _summary(rows: list[dict[str, Any]], log: str, label: str, start: str) -> tuple[int, float]:
+    """Seeds converged and the median RMSE from the first within (m) of one cell."""
+    cell = [r for r in rows if (r["log"], r["file"], r["start"]) == (log, label, start)]
+    rmse = [r["rmse_after_first_m"] for r in cell if r["rmse_after_first_m"] is not None]
+    return sum(r["converged"] for r in cell), float(np.median(rmse)) if rmse else np.inf
+
+
+def target_lines(rows: list[dict[str, Any]]) -> list[str]:
+    """The issue's target for the file ``tune`` writes by default (nav2's likelihood_field):
+    converged from at least as many global starts as nav2's defaults, a tracking RMSE at
+    least 30 % lower."""
+    lines = [
+        "",
+        "The file `tune` writes by default (nav2's `likelihood_field`) against nav2's:",
+        "",
+    ]
+    for log in dict.fromkeys(r["log"] for r in rows):
+        label = next(
+            f
+            for f in dict.fromkeys(r["file"] for r in rows if r["log"] == log)
+            if f.startswith("tune: likelihood_field (")
+        )
+        ours, theirs = (_summary(rows, log, f, "global")[0] for f in (label, "nav2 defaults"))
+        rmse, base = (_summary(rows, log, f, "tracking")[1] for f in (label, "nav2 defaults"))
+        met = ours >= theirs and rmse <= 0.7 * base
+        lines.append(
+            f"- {log}, {label}: global starts {ours}/10 against {theirs}/10; tracking RMSE "
+            f"{100 * rmse:.1f} cm against {100 * base:.1f} cm ({rmse / base - 1:+.0%}): "
+            + ("met" if met else "not met")
+        )
+    return lines
+
+
 def report(rows: list[dict[str, Any]], ranked: list[dict[str, Any]]) -> None:
     seeds = max(r["seed"] for r in rows) + 1
     lines = [
@@ -254,8 +283,8 @@ def report(rows: list[dict[str, Any]], ranked: list[dict[str, Any]]) -> None:
         "of each log, the filter in nav2 mode (nav2's scoring, odometry model, update "
         "thresholds, KLD resampling at every update, no recovery) on the second half. tune's "
         "files carry the blend of the learned file (translated laser, learned alphas) with "
-        "nav2's defaults that its sharpness check chose (sensormodels.nav2.sharpness), beside "
-        "the learned file itself (translated, blend 1).",
+        "nav2's defaults that its check chose (sensormodels.nav2.sharpness: laser share, "
+        "alphas share), beside the learned file itself (translated).",
         "",
         "Per cell: seeds converged (within 0.2 m / 0.1 rad and staying within to the end) | "
         "median share of updates within from the first within on | median RMSE from the first "
@@ -274,6 +303,7 @@ def report(rows: list[dict[str, Any]], ranked: list[dict[str, Any]]) -> None:
                 for s in ("tracking", "global")
             ]
             lines.append(f"| {log} | {label} | {cells[0]} | {cells[1]} |")
+    lines += target_lines(rows)
     lines += [
         "",
         *READING,
@@ -296,18 +326,24 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--report-only", action="store_true")
+    ap.add_argument("--log", choices=list(LOGS), help="run this log alone (the others' kept)")
     args = ap.parse_args()
-    saved = json.loads(OUT.read_text()) if OUT.exists() else {}
-    rows, ranked = saved.get("runs", []), saved.get("rankings", [])
-    logs = [name for name, path in LOGS.items() if path.is_file()]
+    logs = [name for name, path in LOGS.items() if path.is_file() and args.log in (None, name)]
     if not args.report_only:
-        rows = []
-        for name in logs:
-            rows += runs(name, args.seeds)
-            OUT.write_text(json.dumps({"runs": rows, "rankings": ranked}, indent=1))
-    if not ranked or not args.report_only:
-        ranked = [r for name in logs for r in rankings(name)]
-        OUT.write_text(json.dumps({"runs": rows, "rankings": ranked}, indent=1))
+        # Runs and rankings of each log, merged with the file's others when written: two
+        # processes, one log each, fill one file.
+        new = {"runs": [r for name in logs for r in runs(name, args.seeds)]}
+        new["rankings"] = [r for name in logs for r in rankings(name)]
+        saved = json.loads(OUT.read_text()) if OUT.exists() else {}
+        merged = {
+            k: [r for r in saved.get(k, []) if r["log"] not in logs] + new[k]
+            for k in ("runs", "rankings")
+        }
+        OUT.write_text(json.dumps(merged, indent=1))
+    saved = json.loads(OUT.read_text())
+    order = {name: i for i, name in enumerate(LOGS)}
+    rows = sorted(saved["runs"], key=lambda r: order[r["log"]])
+    ranked = sorted(saved["rankings"], key=lambda r: order[r["log"]])
     report(rows, ranked)
 
 

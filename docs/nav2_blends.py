@@ -42,10 +42,11 @@ READING = [
     "the learned one, 7/10 at 0.9, 6/10 with all of it; and the learned alphas alone (s = 1) "
     "lose most global starts whatever the laser (1-5/10): a cloud that narrow stays where the "
     "first scans put it. The translated laser (sigma_hit at its 5 mm bound, z_rand 1e-4) is far "
-    "sharper than tracking needs. The sharpness check of sensormodels.nav2.sharpness blends "
-    "laser and alphas by one share along this table's diagonal, where no cell meets both "
-    "targets; the cells that do lie off it (nav2's laser, or a quarter of the learned one, "
-    "with alphas at s = 0.5-0.75).",
+    "sharper than tracking needs. The cells that meet both targets lie off the diagonal (nav2's "
+    "laser, or a quarter of the learned one, with alphas at s = 0.5-0.75), where the "
+    "sharpness check of 2026-12-17 blended laser and alphas by one share; the check of "
+    "sensormodels.nav2.sharpness now chooses the two shares apart, by tracking along the "
+    "recording (docs/nav2.md has what it chose).",
 ]
 
 

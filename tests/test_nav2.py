@@ -16,7 +16,7 @@ from sensormodels.localization import AugmentedMCL
 from sensormodels.mapping import build_map
 from sensormodels.nav2 import Nav2Laser, Nav2LaserModel, ranking_set, translate
 from sensormodels.nav2.filter import nav2_filter
-from sensormodels.nav2.sharpness import blended, blended_alphas, converged
+from sensormodels.nav2.sharpness import blended, blended_alphas, flattest, within_share
 
 
 @pytest.fixture(scope="module")
@@ -162,19 +162,21 @@ def test_sharpness_blends_toward_nav2s_default_laser():
     assert blended_alphas(learned, 0.75)["alpha1"] == pytest.approx(0.75 * 0.02 + 0.25 * 0.2)
 
 
-def test_a_global_start_has_found_the_robot_when_it_ends_within():
-    reference = np.zeros((40, 3))
-    usable = np.ones(40, dtype=bool)
+def test_a_blend_is_scored_by_the_usable_scans_it_follows_within_20_cm():
+    reference = np.zeros((10, 3))
     estimates = reference.copy()
-    estimates[:36] = [3.0, 0.0, 0.0]  # lost until the last tenth
-    assert converged(estimates, reference, usable)
-    estimates[36:38] = [0.6, 0.0, 0.0]  # two of the last four off: 50 % within
-    assert not converged(estimates, reference, usable)
-    usable[36] = False  # a scan the reference is not sure of does not count: 67 %
-    assert not converged(estimates, reference, usable)
-    estimates[37] = 0.0  # 3 of 3 usable within
-    assert converged(estimates, reference, usable)
-    estimates[36:, :2] = 0.3  # 0.42 m off: within (it has the robot; tracking is not this)
-    assert converged(estimates, reference, usable)
-    estimates[36:, 2] = 0.3  # turned by 0.3 rad: not within
-    assert not converged(estimates, reference, usable)
+    estimates[:4, 0] = 0.5  # four scans 0.5 m off
+    estimates[4, 1] = 0.15  # 15 cm off: within
+    estimates[5:, 2] = 1.0  # heading off: the score is the position's alone
+    usable = np.ones(10, dtype=bool)
+    assert within_share(estimates, reference, usable) == pytest.approx(0.6)
+    usable[:2] = False  # scans the reference is not sure of do not count
+    assert within_share(estimates, reference, usable) == pytest.approx(6 / 8)
+    assert within_share(estimates, reference, np.zeros(10, dtype=bool)) == 0.0
+
+
+def test_the_flattest_blend_that_tracks_as_well_as_the_best_is_chosen():
+    # 0.5 scores 0.72, within 0.95 of the best 0.75 (0.7125); 0.25 does not.
+    assert flattest({1.0: 0.55, 0.9: 0.72, 0.75: 0.75, 0.5: 0.72, 0.25: 0.70}) == 0.5
+    assert flattest({1.0: 0.54, 0.75: 0.23, 0.5: 0.02}) == 1.0
+    assert flattest({1.0: 0.0, 0.5: 0.0}) == 0.5  # nothing tracks: the flattest

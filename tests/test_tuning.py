@@ -207,9 +207,9 @@ def test_tune_writes_the_file_and_reports_its_rounds(intel, tmp_path, capsys):
     capsys.readouterr()
     pose = [str(v) for v in log.poses[0]]
     args = ["tune", source, "--map", str(grid), "--initial-pose", *pose, "--rounds", "2"]
-    assert main([*args, "--global-starts", "1", "--out", str(out), "--json"]) == 0
+    assert main([*args, "--blend-seeds", "1", "--out", str(out), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert report["laser_model_type"] == "likelihood_field_prob"
+    assert report["laser_model_type"] == "likelihood_field"  # nav2's own
     assert 1 <= len(report["rounds"]) <= 2
     for r in report["rounds"]:
         assert set(r) == {"params", "held_out_log_likelihood_per_beam", "tracked_share"}
@@ -218,13 +218,22 @@ def test_tune_writes_the_file_and_reports_its_rounds(intel, tmp_path, capsys):
     assert names | {f"alpha{k}" for k in range(1, 5)} <= set(report["params"])
     # The blend chosen is one tried, and the file holds exactly the reported numbers.
     sharpness = report["nav2"]["sharpness"]
-    assert sharpness["blend"] in [c["blend"] for c in sharpness["candidates"]]
+    # The alphas' share: the smallest on the learned laser's row whose median share of scans
+    # followed within 0.2 m is 0.95 of the row's best; then the laser's share alike at it.
+    med = {(c["laser"], c["alphas"]): np.median(c["within"]) for c in sharpness["candidates"]}
+    row = {s: v for (t, s), v in med.items() if t == 1.0}
+    column = {t: v for (t, s), v in med.items() if s == sharpness["alphas"]}
+    assert sorted(row) == [0.25, 0.5, 0.75, 0.9, 1.0] and len(column) == 5
+    assert sharpness["alphas"] == min(s for s, v in row.items() if v >= 0.95 * max(row.values()))
+    assert sharpness["laser"] == min(
+        t for t, v in column.items() if v >= 0.95 * max(column.values())
+    )
     written = parameter_document(out)
     assert written["laser_model_type"] == report["params"].pop("laser_model_type")
     for key, value in report["params"].items():
         assert written[key] == pytest.approx(value, rel=1e-9)
-    assert main([*args, "--global-starts", "-1"]) == 2
-    assert "--global-starts: -1" in capsys.readouterr().err
+    assert main([*args, "--blend-seeds", "-1"]) == 2
+    assert "--blend-seeds: -1" in capsys.readouterr().err
 
 
 def test_a_round_tracking_far_less_than_the_best_has_lost_the_robot():

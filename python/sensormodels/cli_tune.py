@@ -45,7 +45,7 @@ def _rounds(tuning: Tuning) -> list[dict[str, Any]]:
 def cmd_tune(args: argparse.Namespace) -> dict[str, Any]:
     for name, value, least in (
         ("--rounds", args.rounds, 1),
-        ("--global-starts", args.global_starts, 0),
+        ("--blend-seeds", args.blend_seeds, 0),
     ):
         if value < least:
             raise InvalidArgumentError(f"{name}: {value}; expected an integer >= {least}")
@@ -66,10 +66,10 @@ def cmd_tune(args: argparse.Namespace) -> dict[str, Any]:
         translation = translate(tuning.laser, ranking, nav2_kind)
         alphas = tuning.motion.document()
         laser, sharpness = translation.laser, None
-        if args.global_starts > 0:
-            bar.update(task, description="global starts in nav2 mode: how sharp the file may be")
+        if args.blend_seeds > 0:
+            bar.update(task, description="following the recording in nav2 mode: the blend")
             sharpness = choose_sharpness(
-                laser, alphas, tuning.tracked, grid, tuning.confident, args.global_starts, args.seed
+                laser, alphas, tuning.tracked, grid, tuning.confident, args.blend_seeds, args.seed
             )
             laser, alphas = sharpness.laser, sharpness.alphas
     if args.out:
@@ -97,8 +97,9 @@ def add_tune(sub: Any, run: Any) -> None:
     p.add_argument(
         "--nav2-model",
         choices=("likelihood_field_prob", "likelihood_field"),
-        default="likelihood_field_prob",
-        help="nav2's model for a field fit (default likelihood_field_prob)",
+        default="likelihood_field",
+        help="nav2's model for a field fit (default likelihood_field, nav2's own: "
+        "likelihood_field_prob tracks closer but finds the robot from fewer global starts)",
     )
     p.add_argument(
         "--initial-pose",
@@ -109,12 +110,12 @@ def add_tune(sub: Any, run: Any) -> None:
     )
     p.add_argument("--rounds", type=int, default=5, help="at most this many rounds")
     p.add_argument(
-        "--global-starts",
+        "--blend-seeds",
         type=int,
         default=3,
-        help="global starts in nav2 mode that choose how sharp the file may be "
-        "(sensormodels.nav2.sharpness; 0: the translated laser and learned alphas as they are, "
-        "for tracking only)",
+        help="runs in nav2 mode along the recording for each blend of the learned file with "
+        "nav2's defaults tried (sensormodels.nav2.sharpness: the flattest that tracks as well "
+        "as the best); 0: the translated laser and learned alphas as they are",
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", help="write the amcl parameter file here")

@@ -1,21 +1,29 @@
 """How sharp a nav2 file may be: the blend of the learned file (the translated laser of
-:mod:`.export` and the learned alphas) with nav2's default file that still finds the robot from
-a global start in nav2 mode, on the recording itself.
+:mod:`.export` and the learned alphas) with nav2's default file, chosen by tracking in nav2
+mode on the recording itself.
 
 The translation makes nav2's factor as sharp as the learned model says the scans are, and the
-learned alphas make the motion noise as small as the odometry's, which is what tracking wants.
-nav2 has no annealing: a global start puts its 2,000 particles about 0.5 m and several degrees
-apart on a large floor, and a factor that sharp gives the one near the robot no more weight
-than a lucky one elsewhere, while small motion noise keeps the cloud from spreading off a wrong
-place, so the cloud settles there (FR079's second half, files from the one-pass tune of
-2026-12-16: the translated field file with the learned alphas found the robot from 0-4 of 10
-global starts; nav2's defaults, whose alphas are 0.2, from 10 of 10; the field file blended at
-0.1 with its alphas as learned from 4 of 10, and blended at 0.75 laser and alphas alike from
-10 of 10; docs/nav2.md has the current tune's). The file is therefore the sharpest of the
-blends ``t * learned + (1 - t) * nav2's default``, number by number, laser and alphas,
-``t`` in :data:`BLENDS`, that finds the robot (:data:`CONVERGED`) on every one of a few global
-starts from the recording's first scan, each with its own seed (the poses ``tune`` tracked are
-the reference); where none does, the one that finds it on the most (the sharper on ties).
+learned alphas make the motion noise as small as the odometry's. A file that sharp finds the
+robot from a global start less often than nav2's defaults: nav2 has no annealing, a global start
+puts its 2,000 particles about 0.5 m and several degrees apart on a large floor, and a sharp
+factor with small motion noise lets the cloud settle on the first place that fits and never
+spread off it (docs/nav2_blends.md, FR079's second half: the learned alphas lose 5-9 of 10
+global starts whatever the laser, nav2's default laser with alphas a quarter of the way back
+to nav2's 0.2 loses none). Tracking, on the other hand, is hardly sharper with the learned
+numbers than with wider ones: the alphas' share ``s`` and the laser's ``t`` of
+``s * learned + (1 - s) * nav2's default`` change FR079's tracking RMSE by a few cm between
+s = 0.75 and 1 and for any laser, while s = 0.25 doubles it and nav2's 0.2 (s = 0) quadruples
+it; on the Intel log tracking wants the learned alphas nearly as they are.
+
+So the file is the flattest blend that tracks as well as the best: the recording is followed in
+nav2 mode from a tracking start at its first tracked pose, a few seeds each, and a blend is
+scored by the median share of the confident scans it follows within 0.2 m of the tracked pose.
+The alphas' share first (the learned laser, ``s`` in :data:`ALPHAS`), then at the share chosen
+the laser's (``t`` in :data:`LASERS`): each time the smallest share scoring at least
+:data:`TIE` of the best, since nothing on the recording tells those apart and the flatter finds
+the robot from more global starts. A global start on the recording itself was the earlier check
+and told nothing on FR079's first half (nav2's defaults found the robot from 2 of 8 starts
+there, the blends that find it from 10 of 10 on the second half from 0-1).
 """
 
 from __future__ import annotations
@@ -31,38 +39,42 @@ from ..scan import ScanLog
 from .filter import follow
 from .scoring import Nav2Laser
 
-#: The blends tried, sharpest first (1: the learned file). nav2's defaults themselves (0) are
-#: not among them: on the Intel log's first half they found the robot from 3 of 3 global starts
-#: (the blends at 0.75 and 0.5 from 2) and on its second half they track it 8.7 m off (RMSE;
-#: within 0.2 m on 1 % of the updates). The file keeps at least a quarter of what was learned.
-BLENDS = (1.0, 0.9, 0.75, 0.5, 0.25)
-
-#: A global start has found the robot when the estimate is within these (m, rad) of the
-#: reference on this share of the reference's usable scans in the run's last tenth: it has the
-#: robot at the end. How closely it then follows is tracking's measure, not this one (nav2 mode
-#: on FR079 is within 0.2 m on about half of the scans even from a tracking start).
-CONVERGED = (0.5, 0.25, 0.75)
+#: The alphas' shares tried (1: the learned alphas; 0, nav2's 0.2, is not among them: on the
+#: Intel log they follow the robot 15 m off).
+ALPHAS = (1.0, 0.9, 0.75, 0.5, 0.25)
+#: The laser's shares tried (0: nav2's default laser).
+LASERS = (1.0, 0.75, 0.5, 0.25, 0.0)
+#: A blend tracks as well as the best when its score is at least this share of the best's: the
+#: medians of three seeds differ by a point or two of the share between runs of one file.
+TIE = 0.95
+#: Within: this far (m) from the tracked pose.
+WITHIN = 0.2
 
 
 @dataclass(frozen=True)
 class Sharpness:
-    """The blend chosen, its laser and alphas, and each blend tried with its global starts
-    that found the robot."""
+    """The blend chosen (the laser's share and the alphas'), its laser and alphas, and each
+    blend tried with its score."""
 
     laser: Nav2Laser
     alphas: dict[str, float]
-    blend: float
+    laser_share: float
+    alphas_share: float
     candidates: list[dict[str, Any]] = field(default_factory=list)
 
     def document(self) -> dict[str, Any]:
-        """The report: the blend and the candidates (``blend``, ``global_converged``,
-        ``global_starts``)."""
-        return {"blend": self.blend, "candidates": self.candidates}
+        """The report: the shares chosen and the candidates (``laser``, ``alphas``, ``within``:
+        each seed's share of the confident scans followed within :data:`WITHIN`)."""
+        return {
+            "laser": self.laser_share,
+            "alphas": self.alphas_share,
+            "candidates": self.candidates,
+        }
 
 
-def blended_alphas(alphas: dict[str, float], t: float) -> dict[str, float]:
-    """``t * alphas + (1 - t) * nav2's default`` for each alpha."""
-    return {k: t * v + (1 - t) * float(presets.NAV2[k]) for k, v in alphas.items()}
+def blended_alphas(alphas: dict[str, float], s: float) -> dict[str, float]:
+    """``s * alphas + (1 - s) * nav2's default`` for each alpha."""
+    return {k: s * v + (1 - s) * float(presets.NAV2[k]) for k, v in alphas.items()}
 
 
 def blended(laser: Nav2Laser, t: float) -> Nav2Laser:
@@ -74,15 +86,17 @@ def blended(laser: Nav2Laser, t: float) -> Nav2Laser:
     )
 
 
-def converged(estimates: np.ndarray, reference: np.ndarray, usable: np.ndarray) -> bool:
-    """Whether ``estimates`` (K, 3) are within :data:`CONVERGED` of ``reference`` on its
-    ``usable`` scans of the last tenth."""
-    metres, radians, share = CONVERGED
-    off = estimates - reference
-    turn = np.abs(np.arctan2(np.sin(off[:, 2]), np.cos(off[:, 2])))
-    good = (np.hypot(off[:, 0], off[:, 1]) < metres) & (turn < radians)
-    late = usable & (np.arange(len(usable)) >= len(usable) - max(len(usable) // 10, 1))
-    return bool(late.any() and good[late].mean() >= share)
+def within_share(estimates: np.ndarray, reference: np.ndarray, usable: np.ndarray) -> float:
+    """The share of the ``usable`` scans where ``estimates`` (K, 3) are within
+    :data:`WITHIN` of ``reference``."""
+    near = np.hypot(*(estimates[:, :2] - reference[:, :2]).T) < WITHIN
+    return float(near[usable].mean()) if usable.any() else 0.0
+
+
+def flattest(scores: dict[float, float]) -> float:
+    """The smallest share whose score is at least :data:`TIE` of the best."""
+    best = max(scores.values())
+    return min(share for share, score in scores.items() if score >= TIE * best)
 
 
 def choose_sharpness(
@@ -91,23 +105,27 @@ def choose_sharpness(
     log: ScanLog,
     grid: OccupancyGrid,
     usable: np.ndarray,
-    starts: int = 3,
+    seeds: int = 3,
     rng: int = 0,
 ) -> Sharpness:
-    """The sharpest blend of ``laser`` and ``alphas`` that finds the robot on all ``starts``
-    global starts in nav2 mode along ``log`` (its poses the reference where ``usable``)."""
+    """The flattest blend of ``laser`` and ``alphas`` that follows ``log`` (its poses the
+    reference where ``usable``) in nav2 mode as well as the best, ``seeds`` runs each."""
     assert log.poses is not None
-    best, rows = (-1, 0.0), []
-    for t in BLENDS:
-        doc = blended(laser, t).document() | blended_alphas(alphas, t)
-        count = 0
-        for seed in range(starts):
-            scans, estimates, _ = follow(log, grid, doc, None, rng + seed)
-            count += converged(estimates, log.poses[scans], usable[scans])
-        rows.append({"blend": t, "global_converged": count, "global_starts": starts})
-        if count > best[0]:
-            best = (count, t)
-        if count == starts:
-            break
-    t = best[1]
-    return Sharpness(blended(laser, t), blended_alphas(alphas, t), t, rows)
+    poses = log.poses
+    rows: list[dict[str, Any]] = []
+
+    def score(t: float, s: float) -> float:
+        done = next((r for r in rows if (r["laser"], r["alphas"]) == (t, s)), None)
+        if done is None:
+            doc = blended(laser, t).document() | blended_alphas(alphas, s)
+            shares = []
+            for seed in range(seeds):
+                scans, estimates, _ = follow(log, grid, doc, poses[0], rng + seed)
+                shares.append(within_share(estimates, poses[scans], usable[scans]))
+            done = {"laser": t, "alphas": s, "within": shares}
+            rows.append(done)
+        return float(np.median(done["within"]))
+
+    s = flattest({s: score(1.0, s) for s in ALPHAS})
+    t = flattest({t: score(t, s) for t in LASERS})
+    return Sharpness(blended(laser, t), blended_alphas(alphas, s), t, s, rows)
