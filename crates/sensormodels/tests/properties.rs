@@ -3,10 +3,10 @@
 use proptest::prelude::*;
 use sensormodels::geometry::{end_points, wrap_angle, Frame, Pose2};
 use sensormodels::grid::{Grid, GridSpec};
-use sensormodels::raycast::exact::Exact;
+use sensormodels::raycast::exact::{walk, Exact};
 use sensormodels::raycast::marching::Marching;
 use sensormodels::raycast::traversal::Traversal;
-use sensormodels::raycast::{Obstacles, OffMap, RayCast, Unknown};
+use sensormodels::raycast::{Obstacles, OffMap, RayCast, Start, Unknown};
 
 proptest! {
     /// Every cell that dense sampling of the segment visits is reported by the traversal, in
@@ -104,5 +104,62 @@ proptest! {
             prop_assert!((scan[k] - want).abs() < 1e-9, "beam {}: {} vs exact {}", k, scan[k], want);
             prop_assert!((many[k] - want).abs() < 1e-9, "ray {}: {} vs exact {}", k, many[k], want);
         }
+    }
+}
+
+/// The range of the plain cell walk ([`walk`] from where the ray enters the map), as `Exact`
+/// cast before it skipped empty blocks.
+fn cell_walk(obs: &Obstacles, x: f64, y: f64, theta: f64) -> f64 {
+    let ray = match obs.start(x, y, theta) {
+        Start::Done(range) => return range,
+        Start::Ray(ray) => ray,
+    };
+    if ray.t_in >= ray.max_t {
+        return ray.max_t * obs.spec().resolution;
+    }
+    let (sx, sy) = (ray.gx + ray.t_in * ray.dx, ray.gy + ray.t_in * ray.dy);
+    let end = ray.t_out.min(ray.max_t) - ray.t_in;
+    let cells = match walk(obs, sx, sy, ray.dx, ray.dy, end) {
+        Some(t) => (ray.t_in + t).min(ray.max_t),
+        None => obs.miss(&ray),
+    };
+    cells * obs.spec().resolution
+}
+
+proptest! {
+    /// Exact's block skipping returns the plain cell walk's ranges: maps of every size (blocks
+    /// reaching past the edge), sparse and crowded, both border policies, rays from cell centres
+    /// and block corners along headings through lattice corners as well as from anywhere along
+    /// any heading, from on and off the map.
+    #[test]
+    fn exact_skipping_empty_blocks_equals_the_cell_walk(
+        (w, h, codes) in (1usize..70, 1usize..70).prop_flat_map(|(w, h)| {
+            let cell = prop_oneof![30 => Just(0u8), 1 => Just(1u8)];
+            (Just(w), Just(h), proptest::collection::vec(cell, w * h))
+        }),
+        start in (-0.2f64..1.2, -0.2f64..1.2),
+        snap in 0u8..3,
+        heading in prop_oneof![
+            -3.2f64..3.2,
+            (-4i32..=4, -4i32..=4).prop_map(|(a, b)| f64::from(b).atan2(f64::from(a))),
+        ],
+        walled in any::<bool>(),
+    ) {
+        let spec = GridSpec::new(w, h, 0.1, 0.0, 0.0).unwrap();
+        let grid = Grid::from_codes(spec, &codes).unwrap();
+        let off_map = if walled { OffMap::Hit } else { OffMap::MaxRange };
+        let obs = Obstacles::new(&grid, 10.0, Unknown::Free, off_map).unwrap();
+        let exact = Exact::new(obs.clone());
+        let (mut gx, mut gy) = (start.0 * w as f64, start.1 * h as f64);
+        if snap == 1 {
+            (gx, gy) = (gx.floor() + 0.5, gy.floor() + 0.5); // a cell's centre
+        } else if snap == 2 {
+            (gx, gy) = ((gx / 8.0).round() * 8.0, (gy / 8.0).round() * 8.0); // a block's corner
+        }
+        let (x, y) = (gx * 0.1, gy * 0.1);
+        let (got, want) = (exact.cast(x, y, heading), cell_walk(&obs, x, y, heading));
+        // The same crossings in the same closed form: the same range to the bit, corners and
+        // all.
+        prop_assert_eq!(got.to_bits(), want.to_bits(), "{} vs the cell walk's {}", got, want);
     }
 }

@@ -1,78 +1,385 @@
 //! The reference ray caster: exact grid traversal (Amanatides & Woo 1987). The range is the
-//! distance along the ray to the boundary of the first blocked cell it enters, exact to the
-//! floating-point rounding of the traversal.
+//! distance along the ray to the boundary of the first blocked cell it enters. Which boundary
+//! the ray crosses next is decided on the crossings' distances in fixed point (2^-36 cells,
+//! exact sums: see `Crossings`), so only a ray passing a corner closer than the rounding of its
+//! first crossing and step (2^-37 cells each, the step's summed: under 1e-8 cells after 1,000
+//! crossings) can be sent through the other cell beside it than exact arithmetic would; the
+//! range is the crossing's distance in floating point.
+//!
+//! [`Exact`] walks two levels: blocks of [`BLOCK`] x [`BLOCK`] cells by the same traversal, and
+//! the cells of a block only where the block holds a blocked cell (a hierarchical grid, as
+//! voxel ray tracers skip empty space). A ray crosses an empty block in one step instead of up
+//! to 2 [`BLOCK`] cell steps, and every cell it can hit is still walked cell by cell: the first
+//! blocked cell of a block is the first of the ray's, because the blocks before it are empty.
 
 use super::{GridRay, Obstacles, RayCast, Start};
 
-/// Distance to the first cell boundary along one axis, the distance between boundaries, and
-/// the step of the cell index.
-fn axis(pos: f64, cell: i64, dir: f64) -> (i64, f64, f64) {
-    if dir > 0.0 {
-        (1, (cell as f64 + 1.0 - pos) / dir, 1.0 / dir)
-    } else if dir < 0.0 {
-        (-1, (pos - cell as f64) / -dir, -1.0 / dir)
-    } else {
-        (0, f64::INFINITY, f64::INFINITY)
+/// Fractional bits of a crossing's distance (cells) in fixed point.
+const FRACTION: i32 = 36;
+/// Distances from this (cells) on are beyond any walk: a crossing there is never taken.
+const FAR: f64 = (1u64 << 24) as f64;
+
+/// A distance (cells, >= 0) in fixed point, [`FAR`] and beyond (and NaN) at `FAR`'s.
+#[inline(always)]
+fn fixed(t: f64) -> i64 {
+    let t = if t < FAR { t } else { FAR };
+    // Rounded half up by truncation (t >= 0): f64::round is a library call on this target.
+    (t * (1u64 << FRACTION) as f64 + 0.5) as i64
+}
+
+/// One axis of a ray's boundary crossings: the k-th (k = 0, 1, ...) at `first + k * delta`.
+/// The walk decides which axis it crosses next on these sums in fixed point, where they are
+/// exact: a crossing has one value however the walk reached it (step by step, or straight to
+/// it across an empty block), so every level of the walk breaks a tie (a corner) alike. The
+/// distance a walk reports is the same crossing in floating point.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Crossings {
+    step: i64,
+    first: i64,
+    delta: i64,
+    first_f: f64,
+    delta_f: f64,
+}
+
+impl Crossings {
+    /// The crossings of a ray at `pos` in cell `cell` moving by `dir` along the axis; none
+    /// (every one at [`FAR`]) where it does not move along it.
+    pub(crate) fn new(pos: f64, cell: i64, dir: f64) -> Self {
+        let (step, first_f, delta_f) = if dir > 0.0 {
+            (1, (cell as f64 + 1.0 - pos) / dir, 1.0 / dir)
+        } else if dir < 0.0 {
+            (-1, (pos - cell as f64) / -dir, -1.0 / dir)
+        } else {
+            (0, f64::INFINITY, 0.0)
+        };
+        let first = fixed(first_f.max(0.0));
+        let delta = if step == 0 { 0 } else { fixed(delta_f) };
+        Crossings {
+            step,
+            first,
+            delta,
+            first_f,
+            delta_f,
+        }
     }
+
+    /// The k-th crossing in fixed point (saturating: a crossing past [`FAR`] stays there).
+    #[inline(always)]
+    fn at(&self, k: i64) -> i64 {
+        self.first.saturating_add(k.saturating_mul(self.delta))
+    }
+
+    /// The k-th crossing's distance (cells).
+    pub(crate) fn distance(&self, k: i64) -> f64 {
+        self.first_f + k as f64 * self.delta_f
+    }
+
+    /// The cell index's step.
+    pub(crate) fn step(&self) -> i64 {
+        self.step
+    }
+
+    /// The crossing at which the ray leaves the cells `lo..=hi` from cell `cell` after `done`
+    /// crossings (i64::MAX where it never does).
+    fn leaving(&self, done: i64, cell: i64, lo: i64, hi: i64) -> i64 {
+        match self.step {
+            1 => done + hi - cell,
+            -1 => done + cell - lo,
+            _ => i64::MAX,
+        }
+    }
+
+    /// The number of crossings before `t` (`inclusive`: at or before it), at least `lo`: the
+    /// quotient in floating point, made exact on the fixed-point sums.
+    fn before(&self, t: i64, inclusive: bool, lo: i64) -> i64 {
+        let counts = |k: i64| {
+            let c = self.at(k);
+            c < t || (inclusive && c == t)
+        };
+        if self.step == 0 || !counts(lo) {
+            return lo;
+        }
+        let mut k = (((t - self.first) as f64 / self.delta as f64) as i64).max(lo);
+        while k > lo && !counts(k) {
+            k -= 1;
+        }
+        while counts(k + 1) {
+            k += 1;
+        }
+        k + 1
+    }
+}
+
+/// The next crossing of a walk that has taken `kx` and `ky`: true for x (x first at a tie).
+#[inline(always)]
+pub(crate) fn x_next(x: &Crossings, y: &Crossings, kx: i64, ky: i64) -> bool {
+    x.at(kx) <= y.at(ky)
+}
+
+/// The distance (cells) at which a walk that has taken `kx` and `ky` crossings entered its
+/// cell: the later of its last crossings (0 before any).
+pub(crate) fn entered(x: &Crossings, y: &Crossings, kx: i64, ky: i64) -> f64 {
+    match (kx, ky) {
+        (0, 0) => 0.0,
+        (0, _) => y.distance(ky - 1),
+        (_, 0) => x.distance(kx - 1),
+        _ if x.at(kx - 1) > y.at(ky - 1) => x.distance(kx - 1),
+        _ => y.distance(ky - 1),
+    }
+}
+
+/// Where a walk is: its cell (and flat index), the crossings taken on each axis, and the next
+/// one on each (summed as it goes: in fixed point the sum is the closed form's, exactly).
+#[derive(Debug, Clone, Copy)]
+struct Cursor {
+    i: i64,
+    j: i64,
+    index: i64,
+    kx: i64,
+    ky: i64,
+    tx: i64,
+    ty: i64,
+}
+
+impl Cursor {
+    /// At cell (i, j) having taken `kx` and `ky` crossings.
+    fn at(x: &Crossings, y: &Crossings, (i, j): (i64, i64), (kx, ky): (i64, i64), w: i64) -> Self {
+        Cursor {
+            i,
+            j,
+            index: j * w + i,
+            kx,
+            ky,
+            tx: x.at(kx),
+            ty: y.at(ky),
+        }
+    }
+}
+
+/// How a stretch of a walk ended.
+enum Walked {
+    /// The ray enters a blocked cell at this distance.
+    Hit(f64),
+    /// It leaves the map or passes `end` first.
+    Miss,
+    /// Its next crossing is the stretch's last (it leaves the block there).
+    Left,
+}
+
+/// The cell walk of [`walk`] from `c` until a hit, a miss, or the next crossing is x crossing
+/// `x_stop` or y crossing `y_stop` (not taken).
+#[inline(always)]
+fn cells(
+    obs: &Obstacles,
+    (x, y): (&Crossings, &Crossings),
+    c: &mut Cursor,
+    end: i64,
+    (x_stop, y_stop): (i64, i64),
+) -> Walked {
+    let blocked = obs.blocked();
+    loop {
+        if blocked[c.index as usize] {
+            return Walked::Hit(entered(x, y, c.kx, c.ky));
+        }
+        let stop = if c.tx <= c.ty {
+            c.kx == x_stop
+        } else {
+            c.ky == y_stop
+        };
+        if stop {
+            return Walked::Left;
+        }
+        if !cross(obs, x, y, c, end) {
+            return Walked::Miss;
+        }
+    }
+}
+
+/// Takes `c`'s next crossing (x first at a tie): false where it leaves the map or passes
+/// `end` (fixed point, as [`fixed`]).
+#[inline(always)]
+fn cross(obs: &Obstacles, x: &Crossings, y: &Crossings, c: &mut Cursor, end: i64) -> bool {
+    let (w, h) = (obs.spec().width as i64, obs.spec().height as i64);
+    // A branch-free (mask arithmetic) step was measured slower: it puts the compare and the
+    // sums on one dependency chain, where the predicted branch speculates.
+    let t = if c.tx <= c.ty {
+        let t = c.tx;
+        c.i += x.step;
+        c.kx += 1;
+        c.tx = c.tx.saturating_add(x.delta);
+        c.index += x.step;
+        if c.i < 0 || c.i >= w {
+            return false;
+        }
+        t
+    } else {
+        let t = c.ty;
+        c.j += y.step;
+        c.ky += 1;
+        c.ty = c.ty.saturating_add(y.delta);
+        c.index += y.step * w;
+        if c.j < 0 || c.j >= h {
+            return false;
+        }
+        t
+    };
+    t <= end
+}
+
+/// The start of a walk from grid position (sx, sy) along (dx, dy): its crossings and cursor.
+fn start(obs: &Obstacles, sx: f64, sy: f64, dx: f64, dy: f64) -> (Crossings, Crossings, Cursor) {
+    let (w, h) = (obs.spec().width as i64, obs.spec().height as i64);
+    let (i, j) = (
+        (sx.floor() as i64).clamp(0, w - 1),
+        (sy.floor() as i64).clamp(0, h - 1),
+    );
+    let (x, y) = (Crossings::new(sx, i, dx), Crossings::new(sy, j, dy));
+    let c = Cursor::at(&x, &y, (i, j), (0, 0), w);
+    (x, y, c)
 }
 
 /// The Amanatides-Woo walk from grid position (sx, sy), which must lie on the map (up to
 /// rounding at its edge), along unit (dx, dy) for at most `end` cells: the distance at which the
 /// ray enters its first blocked cell, or None. The same walk as
-/// [`super::traversal::Traversal`] (x step first at a corner), specialised to carry a flat
-/// cell index: this loop is the hot path of `exact`, `marching` and the `lut` build.
+/// [`super::traversal::Traversal`] (x step first at a corner, the crossings in fixed point):
+/// the walk of `marching`'s finish, and of [`Exact`] through the blocks it does not skip.
 pub fn walk(obs: &Obstacles, sx: f64, sy: f64, dx: f64, dy: f64, end: f64) -> Option<f64> {
-    let spec = obs.spec();
-    let (w, h) = (spec.width as i64, spec.height as i64);
-    let (mut i, mut j) = (
-        (sx.floor() as i64).clamp(0, w - 1),
-        (sy.floor() as i64).clamp(0, h - 1),
-    );
-    let (step_i, mut t_max_x, t_delta_x) = axis(sx, i, dx);
-    let (step_j, mut t_max_y, t_delta_y) = axis(sy, j, dy);
-    let blocked = obs.blocked();
-    let mut index = (j * w + i) as usize;
-    let step_row = step_j * w;
-    let mut t = 0.0;
-    loop {
-        if blocked[index] {
-            return Some(t);
-        }
-        // A branch-free (mask arithmetic) step was measured slower: it puts the float compare,
-        // multiply and add on one dependency chain, where the predicted branch speculates.
-        if t_max_x <= t_max_y {
-            t = t_max_x;
-            i += step_i;
-            if i < 0 || i >= w {
-                return None;
+    let (x, y, mut c) = start(obs, sx, sy, dx, dy);
+    match cells(obs, (&x, &y), &mut c, fixed(end), (i64::MAX, i64::MAX)) {
+        Walked::Hit(t) => Some(t),
+        _ => None,
+    }
+}
+
+/// Side of a block, in cells. On basement_hallways_5cm (1e6 rays, one thread, the CPU time of
+/// the C traversal over ours in the same run): 8 cells 2.25x with unknown free over the whole
+/// map and 1.07x from free cells with unknown blocking; 16 cells 2.36x / 0.99x (the cell walk
+/// alone: 0.95x / 0.75x, benchmarks/results/raycast.md of 2026-12-25).
+pub const BLOCK: usize = 8;
+
+/// Which blocks of [`BLOCK`] x [`BLOCK`] cells hold a blocked cell (row-major; the last row and
+/// column of blocks may reach past the map).
+#[derive(Debug, Clone)]
+struct Blocks {
+    any: Vec<bool>,
+    width: i64,
+}
+
+impl Blocks {
+    fn new(obs: &Obstacles) -> Self {
+        let spec = obs.spec();
+        let width = spec.width.div_ceil(BLOCK);
+        let mut any = vec![false; width * spec.height.div_ceil(BLOCK)];
+        for (k, &b) in obs.blocked().iter().enumerate() {
+            if b {
+                let (i, j) = (k % spec.width, k / spec.width);
+                any[(j / BLOCK) * width + i / BLOCK] = true;
             }
-            index = (index as i64 + step_i) as usize;
-            t_max_x += t_delta_x;
+        }
+        Blocks {
+            any,
+            width: width as i64,
+        }
+    }
+
+    /// Whether the block of cell (i, j) holds a blocked cell.
+    #[inline(always)]
+    fn holds(&self, i: i64, j: i64) -> bool {
+        self.any(i / BLOCK as i64, j / BLOCK as i64)
+    }
+
+    /// Whether block (bi, bj) (on the map) holds a blocked cell.
+    #[inline(always)]
+    fn any(&self, bi: i64, bj: i64) -> bool {
+        self.any[(bj * self.width + bi) as usize]
+    }
+
+    /// The cells across block `k` of a map `n` cells across (0 off the map).
+    #[inline(always)]
+    fn across(&self, k: i64, n: i64) -> i64 {
+        let lo = k * BLOCK as i64;
+        if k < 0 || lo >= n {
+            0
         } else {
-            t = t_max_y;
-            j += step_j;
-            if j < 0 || j >= h {
-                return None;
-            }
-            index = (index as i64 + step_row) as usize;
-            t_max_y += t_delta_y;
-        }
-        if t > end {
-            return None;
+            (n - lo).min(BLOCK as i64)
         }
     }
 }
 
-/// Amanatides-Woo ray casting on an [`Obstacles`] view.
+/// Amanatides-Woo ray casting on an [`Obstacles`] view, skipping empty blocks.
 #[derive(Debug, Clone)]
 pub struct Exact {
     obstacles: Obstacles,
+    blocks: Blocks,
 }
 
 impl Exact {
     /// The caster for `obstacles`.
     pub fn new(obstacles: Obstacles) -> Self {
-        Exact { obstacles }
+        let blocks = Blocks::new(&obstacles);
+        Exact { obstacles, blocks }
+    }
+
+    /// [`walk`]'s range, block by block: through a block holding a blocked cell the cell walk
+    /// itself; across empty ones the traversal of the blocks, whose crossings are every
+    /// [`BLOCK`]-th of the cells' (summed in fixed point: exactly the cell walk's), and where it
+    /// enters a block holding a blocked cell, the cell it enters with the other axis's
+    /// crossings the cell walk would have taken by then (those before it; at a tie x first).
+    fn skip_walk(&self, sx: f64, sy: f64, dx: f64, dy: f64, end: f64) -> Option<f64> {
+        let obs = &self.obstacles;
+        let (w, h) = (obs.spec().width as i64, obs.spec().height as i64);
+        let end = fixed(end);
+        let (x, y, mut c) = start(obs, sx, sy, dx, dy);
+        let span = |cell: i64, n: i64| {
+            let lo = cell / BLOCK as i64 * BLOCK as i64;
+            (lo, (lo + BLOCK as i64).min(n) - 1)
+        };
+        loop {
+            let ((xlo, xhi), (ylo, yhi)) = (span(c.i, w), span(c.j, h));
+            let mut x_out = x.leaving(c.kx, c.i, xlo, xhi);
+            let mut y_out = y.leaving(c.ky, c.j, ylo, yhi);
+            if self.blocks.holds(c.i, c.j) {
+                match cells(obs, (&x, &y), &mut c, end, (x_out, y_out)) {
+                    Walked::Hit(t) => return Some(t),
+                    Walked::Miss => return None,
+                    Walked::Left => {}
+                }
+                if !cross(obs, &x, &y, &mut c, end) {
+                    return None;
+                }
+                continue;
+            }
+            // Empty blocks: from crossing to crossing of the blocks' edges.
+            let (mut bi, mut bj) = (c.i / BLOCK as i64, c.j / BLOCK as i64);
+            let (mut tx, mut ty) = (x.at(x_out), y.at(y_out));
+            let (kx, ky) = loop {
+                if tx <= ty {
+                    bi += x.step;
+                    let cells_across = self.blocks.across(bi, w);
+                    if tx > end || cells_across == 0 {
+                        return None;
+                    }
+                    if self.blocks.any(bi, bj) {
+                        break (x_out + 1, y.before(tx, false, c.ky));
+                    }
+                    x_out += cells_across;
+                    tx = x.at(x_out);
+                } else {
+                    bj += y.step;
+                    let cells_across = self.blocks.across(bj, h);
+                    if ty > end || cells_across == 0 {
+                        return None;
+                    }
+                    if self.blocks.any(bi, bj) {
+                        break (x.before(ty, true, c.kx), y_out + 1);
+                    }
+                    y_out += cells_across;
+                    ty = y.at(y_out);
+                }
+            };
+            let cell = (c.i + x.step * (kx - c.kx), c.j + y.step * (ky - c.ky));
+            c = Cursor::at(&x, &y, cell, (kx, ky), w);
+        }
     }
 
     /// The grid view this caster reads.
@@ -87,7 +394,7 @@ impl Exact {
         }
         let (sx, sy) = (ray.gx + ray.t_in * ray.dx, ray.gy + ray.t_in * ray.dy);
         let end = ray.t_out.min(ray.max_t) - ray.t_in;
-        match walk(&self.obstacles, sx, sy, ray.dx, ray.dy, end) {
+        match self.skip_walk(sx, sy, ray.dx, ray.dy, end) {
             Some(t) => (ray.t_in + t).min(ray.max_t),
             None => self.obstacles.miss(ray),
         }
@@ -104,7 +411,7 @@ impl RayCast for Exact {
     }
 
     fn bytes(&self) -> usize {
-        self.obstacles.bytes()
+        self.obstacles.bytes() + self.blocks.any.len()
     }
 
     fn cast(&self, x: f64, y: f64, theta: f64) -> f64 {

@@ -3,6 +3,8 @@
 //! enters and leaves it. Works in grid units (one cell = 1), so callers divide metres by the
 //! resolution first.
 
+use super::exact::{x_next, Crossings};
+
 /// One cell crossed by a ray, with the ray parameter (distance in cells) at entry and exit.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Crossing {
@@ -25,43 +27,26 @@ pub struct Crossing {
 pub struct Traversal {
     i: i64,
     j: i64,
-    step_i: i64,
-    step_j: i64,
-    t_max_x: f64,
-    t_max_y: f64,
-    t_delta_x: f64,
-    t_delta_y: f64,
+    x: Crossings,
+    y: Crossings,
+    kx: i64,
+    ky: i64,
     t: f64,
     t_end: f64,
-}
-
-/// Distance along one axis to the first cell boundary, and between boundaries.
-fn axis_setup(pos: f64, dir: f64) -> (i64, f64, f64) {
-    let cell = pos.floor();
-    if dir > 0.0 {
-        (1, (cell + 1.0 - pos) / dir, 1.0 / dir)
-    } else if dir < 0.0 {
-        (-1, (pos - cell) / -dir, -1.0 / dir)
-    } else {
-        (0, f64::INFINITY, f64::INFINITY)
-    }
 }
 
 impl Traversal {
     /// A traversal from grid position `(gx, gy)` along the unit vector `(dx, dy)` to distance
     /// `t_end` (cells). The start position must be finite.
     pub fn new(gx: f64, gy: f64, dx: f64, dy: f64, t_end: f64) -> Self {
-        let (step_i, t_max_x, t_delta_x) = axis_setup(gx, dx);
-        let (step_j, t_max_y, t_delta_y) = axis_setup(gy, dy);
+        let (i, j) = (gx.floor() as i64, gy.floor() as i64);
         Traversal {
-            i: gx.floor() as i64,
-            j: gy.floor() as i64,
-            step_i,
-            step_j,
-            t_max_x,
-            t_max_y,
-            t_delta_x,
-            t_delta_y,
+            i,
+            j,
+            x: Crossings::new(gx, i, dx),
+            y: Crossings::new(gy, j, dy),
+            kx: 0,
+            ky: 0,
             t: 0.0,
             t_end,
         }
@@ -77,17 +62,19 @@ impl Iterator for Traversal {
             return None;
         }
         let (i, j, t_enter) = (self.i, self.j, self.t);
-        let t_exit = if self.t_max_x <= self.t_max_y {
-            let t = self.t_max_x;
-            self.i += self.step_i;
-            self.t_max_x += self.t_delta_x;
-            t
+        // The crossings and the choice between them are exact's walk's
+        // (super::exact::Crossings): the two break a tie at a corner alike.
+        let t_exit = if x_next(&self.x, &self.y, self.kx, self.ky) {
+            self.i += self.x.step();
+            self.kx += 1;
+            self.x.distance(self.kx - 1)
         } else {
-            let t = self.t_max_y;
-            self.j += self.step_j;
-            self.t_max_y += self.t_delta_y;
-            t
+            self.j += self.y.step();
+            self.ky += 1;
+            self.y.distance(self.ky - 1)
         };
+        // At a tie the two distances may differ in their last bits: never backwards.
+        let t_exit = t_exit.max(t_enter);
         self.t = t_exit;
         Some(Crossing {
             i,
