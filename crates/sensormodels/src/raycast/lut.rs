@@ -438,6 +438,8 @@ impl Lut {
 
 /// A ray of a batch that the table cannot answer (see `cast_many`).
 const NO_KEY: (usize, usize) = (usize::MAX, usize::MAX);
+/// Rays a pass of `cast_many` (32 KB of keys).
+const CHUNK: usize = 2048;
 
 impl RayCast for Lut {
     fn as_any(&self) -> &dyn std::any::Any {
@@ -474,23 +476,28 @@ impl RayCast for Lut {
         }
     }
 
-    /// Three passes: every ray's cell and bin, then the index reads, then the table reads. Both
-    /// reads are independent random loads from arrays larger than the caches; with no branch
-    /// between them the processor keeps many in flight, where `cast` in a loop waits for each.
+    /// Three passes a chunk of [`CHUNK`] rays: every ray's cell and bin, then the index reads,
+    /// then the table reads. Both reads are independent random loads from arrays larger than
+    /// the caches; with no branch between them the processor keeps many in flight, where
+    /// `cast` in a loop waits for each. The keys of a chunk stay in L1, where the keys of a
+    /// whole batch (16 MB for 1e6 rays) were fresh pages to fault in on every call.
     fn cast_many(&self, rays: &[f64], out: &mut [f64]) {
-        let mut keys: Vec<(usize, usize)> = rays
-            .chunks_exact(3)
-            .map(|r| self.cell_and_bin(r[0], r[1], r[2]).unwrap_or(NO_KEY))
-            .collect();
-        for key in keys.iter_mut().filter(|k| **k != NO_KEY) {
-            key.0 = self.slot(key.0, key.1);
-        }
-        for ((value, &(slot, _)), ray) in out.iter_mut().zip(&keys).zip(rays.chunks_exact(3)) {
-            *value = if slot == NO_KEY.0 {
-                self.exact.cast(ray[0], ray[1], ray[2])
-            } else {
-                self.value(slot)
-            };
+        let mut keys = [NO_KEY; CHUNK];
+        for (rays, out) in rays.chunks(3 * CHUNK).zip(out.chunks_mut(CHUNK)) {
+            let keys = &mut keys[..out.len()];
+            for (key, r) in keys.iter_mut().zip(rays.chunks_exact(3)) {
+                *key = self.cell_and_bin(r[0], r[1], r[2]).unwrap_or(NO_KEY);
+            }
+            for key in keys.iter_mut().filter(|k| **k != NO_KEY) {
+                key.0 = self.slot(key.0, key.1);
+            }
+            for ((value, &(slot, _)), ray) in out.iter_mut().zip(&*keys).zip(rays.chunks_exact(3)) {
+                *value = if slot == NO_KEY.0 {
+                    self.exact.cast(ray[0], ray[1], ray[2])
+                } else {
+                    self.value(slot)
+                };
+            }
         }
     }
 }
