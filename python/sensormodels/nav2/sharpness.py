@@ -44,8 +44,9 @@ from .scoring import Nav2Laser
 ALPHAS = (1.0, 0.9, 0.75, 0.5, 0.25)
 #: The laser's shares tried (0: nav2's default laser).
 LASERS = (1.0, 0.75, 0.5, 0.25, 0.0)
-#: A blend tracks as well as the best when its score is at least this share of the best's: the
-#: medians of three seeds differ by a point or two of the share between runs of one file.
+#: A blend tracks as well as the best when its score is at least this share of the best's: three
+#: seeds of one blend spread by 1-4 points of the share on FR079's first half where it holds the
+#: robot (0.73-0.76 at s = 0.75), more where a seed loses it.
 TIE = 0.95
 #: Within: this far (m) from the tracked pose.
 WITHIN = 0.2
