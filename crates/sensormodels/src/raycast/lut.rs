@@ -479,8 +479,8 @@ impl RayCast for Lut {
     /// Three passes a chunk of [`CHUNK`] rays: every ray's cell and bin, then the index reads,
     /// then the table reads. Both reads are independent random loads from arrays larger than
     /// the caches; with no branch between them the processor keeps many in flight, where
-    /// `cast` in a loop waits for each. The keys of a chunk stay in L1, where the keys of a
-    /// whole batch (16 MB for 1e6 rays) were fresh pages to fault in on every call.
+    /// `cast` in a loop waits for each. The keys live on the stack (32 KB, in L1): no heap
+    /// allocation per call (`cast_rays` hands over 2,048 rays a call already).
     fn cast_many(&self, rays: &[f64], out: &mut [f64]) {
         let mut keys = [NO_KEY; CHUNK];
         for (rays, out) in rays.chunks(3 * CHUNK).zip(out.chunks_mut(CHUNK)) {
