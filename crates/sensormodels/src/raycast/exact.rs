@@ -294,15 +294,15 @@ impl Blocks {
         self.any[(bj * self.width + bi) as usize]
     }
 
-    /// The cells across block `k` of a map `n` cells across (0 off the map).
+    /// The first and last cell along one axis of block `k` on a map `n` cells across (the
+    /// last block stops at the map's edge; a block off the map has its last before its first).
     #[inline(always)]
-    fn across(&self, k: i64, n: i64) -> i64 {
-        let lo = k * BLOCK as i64;
-        if k < 0 || lo >= n {
-            0
-        } else {
-            (n - lo).min(BLOCK as i64)
+    fn cells(k: i64, n: i64) -> (i64, i64) {
+        if k < 0 {
+            return (0, -1);
         }
+        let lo = k * BLOCK as i64;
+        (lo, (lo + BLOCK as i64).min(n) - 1)
     }
 }
 
@@ -330,12 +330,9 @@ impl Exact {
         let (w, h) = (obs.spec().width as i64, obs.spec().height as i64);
         let end = fixed(end);
         let (x, y, mut c) = start(obs, sx, sy, dx, dy);
-        let span = |cell: i64, n: i64| {
-            let lo = cell / BLOCK as i64 * BLOCK as i64;
-            (lo, (lo + BLOCK as i64).min(n) - 1)
-        };
+        let b = BLOCK as i64;
         loop {
-            let ((xlo, xhi), (ylo, yhi)) = (span(c.i, w), span(c.j, h));
+            let ((xlo, xhi), (ylo, yhi)) = (Blocks::cells(c.i / b, w), Blocks::cells(c.j / b, h));
             let mut x_out = x.leaving(c.kx, c.i, xlo, xhi);
             let mut y_out = y.leaving(c.ky, c.j, ylo, yhi);
             if self.blocks.holds(c.i, c.j) {
@@ -350,30 +347,30 @@ impl Exact {
                 continue;
             }
             // Empty blocks: from crossing to crossing of the blocks' edges.
-            let (mut bi, mut bj) = (c.i / BLOCK as i64, c.j / BLOCK as i64);
+            let (mut bi, mut bj) = (c.i / b, c.j / b);
             let (mut tx, mut ty) = (x.at(x_out), y.at(y_out));
             let (kx, ky) = loop {
                 if tx <= ty {
                     bi += x.step;
-                    let cells_across = self.blocks.across(bi, w);
-                    if tx > end || cells_across == 0 {
+                    let (lo, hi) = Blocks::cells(bi, w);
+                    if tx > end || hi < lo {
                         return None;
                     }
                     if self.blocks.any(bi, bj) {
                         break (x_out + 1, y.before(tx, false, c.ky));
                     }
-                    x_out += cells_across;
+                    x_out += hi - lo + 1;
                     tx = x.at(x_out);
                 } else {
                     bj += y.step;
-                    let cells_across = self.blocks.across(bj, h);
-                    if ty > end || cells_across == 0 {
+                    let (lo, hi) = Blocks::cells(bj, h);
+                    if ty > end || hi < lo {
                         return None;
                     }
                     if self.blocks.any(bi, bj) {
                         break (x.before(ty, true, c.kx), y_out + 1);
                     }
-                    y_out += cells_across;
+                    y_out += hi - lo + 1;
                     ty = y.at(y_out);
                 }
             };

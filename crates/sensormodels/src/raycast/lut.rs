@@ -16,7 +16,7 @@ use rayon::prelude::*;
 use super::exact::Exact;
 use super::marching::{Marching, BLOCKED as BLOCKED_CODE, OFF_MAP};
 use super::traversal::Traversal;
-use super::{check_bins, Obstacles, OffMap, RayCast};
+use super::{check_bins, Obstacles, OffMap, RayCast, CHUNK};
 use crate::error::{check_len, Error, Result};
 use crate::interrupt::Interrupt;
 
@@ -438,8 +438,6 @@ impl Lut {
 
 /// A ray of a batch that the table cannot answer (see `cast_many`).
 const NO_KEY: (usize, usize) = (usize::MAX, usize::MAX);
-/// Rays a pass of `cast_many` (32 KB of keys).
-const CHUNK: usize = 2048;
 
 impl RayCast for Lut {
     fn as_any(&self) -> &dyn std::any::Any {
@@ -476,11 +474,11 @@ impl RayCast for Lut {
         }
     }
 
-    /// Three passes a chunk of [`CHUNK`] rays: every ray's cell and bin, then the index reads,
+    /// Three passes a chunk of `CHUNK` rays: every ray's cell and bin, then the index reads,
     /// then the table reads. Both reads are independent random loads from arrays larger than
     /// the caches; with no branch between them the processor keeps many in flight, where
     /// `cast` in a loop waits for each. The keys live on the stack (32 KB, in L1): no heap
-    /// allocation per call (`cast_rays` hands over 2,048 rays a call already).
+    /// allocation per call (`cast_rays` hands over `CHUNK` rays a call already).
     fn cast_many(&self, rays: &[f64], out: &mut [f64]) {
         let mut keys = [NO_KEY; CHUNK];
         for (rays, out) in rays.chunks(3 * CHUNK).zip(out.chunks_mut(CHUNK)) {

@@ -307,8 +307,9 @@ impl Obstacles {
     }
 }
 
-/// Rays in batches of this many per parallel task: large enough to amortise scheduling.
-const CHUNK: usize = 2048;
+/// Rays in batches of this many per parallel task: large enough to amortise scheduling (and
+/// the size of `Lut::cast_many`'s key buffer on the stack).
+pub(crate) const CHUNK: usize = 2048;
 
 /// Ranges `(N, K)` of K beams (bearings `angles` in the sensor frame) from N robot poses, the
 /// sensor's mounting pose composed first. NaN in a pose gives NaN ranges for that pose.

@@ -65,13 +65,15 @@ impl Iterator for Traversal {
         // The crossings and the choice between them are exact's walk's
         // (super::exact::Crossings): the two break a tie at a corner alike.
         let t_exit = if x_next(&self.x, &self.y, self.kx, self.ky) {
+            let t = self.x.distance(self.kx);
             self.i += self.x.step();
             self.kx += 1;
-            self.x.distance(self.kx - 1)
+            t
         } else {
+            let t = self.y.distance(self.ky);
             self.j += self.y.step();
             self.ky += 1;
-            self.y.distance(self.ky - 1)
+            t
         };
         // At a tie the two distances may differ in their last bits: never backwards.
         let t_exit = t_exit.max(t_enter);
