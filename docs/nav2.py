@@ -166,14 +166,24 @@ def runs(name: str, seeds: int) -> list[dict[str, Any]]:
     return rows
 
 
-def _cell(rows: list[dict[str, Any]]) -> str:
+def _runs(rows: list[dict[str, Any]], log: str, label: str, start: str) -> list[dict[str, Any]]:
+    """The seeds' runs of one file on one log from one kind of start."""
+    return [r for r in rows if (r["log"], r["file"], r["start"]) == (log, label, start)]
+
+
+def _summary(runs: list[dict[str, Any]]) -> tuple[int, float | None]:
+    """Seeds converged and the median RMSE from the first within (m; None if none was)."""
+    rmse = [r["rmse_after_first_m"] for r in runs if r["rmse_after_first_m"] is not None]
+    return sum(r["converged"] for r in runs), float(np.median(rmse)) if rmse else None
+
+
+def _cell(runs: list[dict[str, Any]]) -> str:
     """converged seeds, median RMSE after the first within (cm), median jumps."""
-    converged = sum(r["converged"] for r in rows)
-    rmse = [r["rmse_after_first_m"] for r in rows if r["rmse_after_first_m"] is not None]
-    within = np.median([r["within_after_first"] or 0.0 for r in rows])
-    cm = f"{100 * np.median(rmse):.1f}" if rmse else "-"
-    jumps = np.median([r["jumps"] for r in rows])
-    return f"{converged}/{len(rows)} | {within:.0%} | {cm} | {jumps:.0f}"
+    converged, rmse = _summary(runs)
+    within = np.median([r["within_after_first"] or 0.0 for r in runs])
+    cm = "-" if rmse is None else f"{100 * rmse:.1f}"
+    jumps = np.median([r["jumps"] for r in runs])
+    return f"{converged}/{len(runs)} | {within:.0%} | {cm} | {jumps:.0f}"
 
 
 READING = [
@@ -240,11 +250,10 @@ def ranking_lines(ranked: list[dict[str, Any]]) -> list[str]:
     return lines
 
 
-def _summary(rows: list[dict[str, Any]], log: str, label: str, start: str) -> tuple[int, float]:
-    """Seeds converged and the median RMSE from the first within (m) of one cell."""
-    cell = [r for r in rows if (r["log"], r["file"], r["start"]) == (log, label, start)]
-    rmse = [r["rmse_after_first_m"] for r in cell if r["rmse_after_first_m"] is not None]
-    return sum(r["converged"] for r in cell), float(np.median(rmse)) if rmse else np.inf
+def _tracking_rmse(rows: list[dict[str, Any]], log: str, label: str) -> float:
+    """The median tracking RMSE of one file (m; infinite where no seed came within)."""
+    rmse = _summary(_runs(rows, log, label, "tracking"))[1]
+    return np.inf if rmse is None else rmse
 
 
 def target_lines(rows: list[dict[str, Any]]) -> list[str]:
@@ -262,12 +271,15 @@ def target_lines(rows: list[dict[str, Any]]) -> list[str]:
             for f in dict.fromkeys(r["file"] for r in rows if r["log"] == log)
             if f.startswith("tune: likelihood_field (")
         )
-        ours, theirs = (_summary(rows, log, f, "global")[0] for f in (label, "nav2 defaults"))
-        rmse, base = (_summary(rows, log, f, "tracking")[1] for f in (label, "nav2 defaults"))
+        (ours, rmse), (theirs, base) = (
+            (_summary(_runs(rows, log, f, "global"))[0], _tracking_rmse(rows, log, f))
+            for f in (label, "nav2 defaults")
+        )
+        seeds = len(_runs(rows, log, label, "global"))
         met = ours >= theirs and rmse <= 0.7 * base
         lines.append(
-            f"- {log}, {label}: global starts {ours}/10 against {theirs}/10; tracking RMSE "
-            f"{100 * rmse:.1f} cm against {100 * base:.1f} cm ({rmse / base - 1:+.0%}): "
+            f"- {log}, {label}: global starts {ours}/{seeds} against {theirs}/{seeds}; tracking "
+            f"RMSE {100 * rmse:.1f} cm against {100 * base:.1f} cm ({rmse / base - 1:+.0%}): "
             + ("met" if met else "not met")
         )
     return lines
@@ -298,10 +310,7 @@ def report(rows: list[dict[str, Any]], ranked: list[dict[str, Any]]) -> None:
     ]
     for log in dict.fromkeys(r["log"] for r in rows):
         for label in dict.fromkeys(r["file"] for r in rows if r["log"] == log):
-            cells = [
-                _cell([r for r in rows if (r["log"], r["file"], r["start"]) == (log, label, s)])
-                for s in ("tracking", "global")
-            ]
+            cells = [_cell(_runs(rows, log, label, s)) for s in ("tracking", "global")]
             lines.append(f"| {log} | {label} | {cells[0]} | {cells[1]} |")
     lines += target_lines(rows)
     lines += [
