@@ -10,7 +10,7 @@ the max-pooled stack, the search and Gauss-Newton), the same match through the l
 objects (``local_grid``, ``LikelihoodFieldModel``, ``ScanMatcher``: each part timed, the way
 match_scans went before 2026-12-25; the same answer), and
 ``sensormodels.icp.point_to_line``; one thread, CPU and wall medians; and scan-to-local-map
-matching (``local_map_odometry``, the last 10 scans) over 60 consecutive scans, CPU a scan.
+matching (``local_map_odometry``, its default keyframes) over 60 consecutive scans, CPU a scan.
 The targets of the relations issue: a pair of 360-beam scans, field build included, and a
 scan matched to its local map, each <= 2 ms.
 """
@@ -88,10 +88,10 @@ def medians(log: sm.ScanLog, pairs: int) -> dict[str, float]:
         for name, value in parts(a, b).items():
             rows.setdefault(name, []).append(value)
     out = {k: statistics.median(v) for k, v in rows.items()}
-    # Scan to local map: laser odometry on the map of the last 10 scans, over a stretch.
+    # Scan to local map: laser odometry on its default local map, over a stretch.
     stretch = log.select(np.arange(len(log) // 3, len(log) // 3 + LOCAL_SCANS))
     cpu, _, _ = timed(lambda: matching.local_map_odometry(stretch))
-    out["scan to local map (10 scans), CPU a scan"] = cpu / (LOCAL_SCANS - 1)
+    out["scan to local map (default keyframes), CPU a scan"] = cpu / (LOCAL_SCANS - 1)
     return out
 
 

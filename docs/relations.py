@@ -13,7 +13,8 @@ ones measured:
 - ``--method reference``: the corrected log's poses (GMapping's), keyed to the raw scans;
 - ``--method pairwise``: the scan-to-scan matcher and point-to-line ICP on every local relation
   (its odometry guess within 0.3 m / 10 degrees), from that guess;
-- ``--method laser-odometry``: each raw scan matched to a local map of the last 10, chained;
+- ``--method laser-odometry``: each raw scan matched to a local map of its last 30 keyframes
+  (a scan is one 0.5 m or 20 degrees from the last), chained;
 - ``--method localize``: the particle filter tracking every raw scan on the map built from the
   corrected log, and on the benchmark's map_server map, from the corrected log's first pose
   (FR079 with ``alpha3: 4.0``, docs/localization.md).
@@ -144,7 +145,7 @@ def rows(name: str, r: dict[str, Any]) -> list[str]:
     ]
     for key, label in (
         ("reference", "corrected poses (GMapping's)"),
-        ("laser odometry", "laser odometry, local map of 10"),
+        ("laser odometry", "laser odometry, local map of 30 keyframes"),
         ("localize, map of the corrected log", "localization, map of the corrected log"),
         ("localize, benchmark map", "localization, benchmark map"),
     ):

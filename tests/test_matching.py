@@ -156,16 +156,52 @@ def test_bad_input(matcher, intel_log):
         matching.match_scans(scan, scan, linear=-1.0)
 
 
-def test_laser_odometry_on_a_local_map_of_one_scan_is_scan_to_scan(intel_log):
+def test_laser_odometry_on_a_local_map_from_the_origin_starts_as_scan_to_scan(intel_log):
+    # From the origin the world frame is the first scan's: the first match is match_scans's
+    # on the same grid (to rounding: laser_odometry composes it with the origin).
+    from dataclasses import replace
+
     from sensormodels.matching import laser_odometry, local_map_odometry
 
     part = intel_log.select(range(40))
-    one = local_map_odometry(part, window=1)
-    np.testing.assert_allclose(one, laser_odometry(part)[0], atol=1e-9)
-    # Ten scans in the map: each step within a few cm of the reference's.
-    ten = local_map_odometry(part, window=10)
-    step = sm.relative(ten[:-1], ten[1:]) - sm.relative(part.poses[:-1], part.poses[1:])
+    origin = replace(part, poses=part.poses - part.poses[0])
+    one = local_map_odometry(origin, 1, keyframe_distance=0.0, keyframe_angle=0.0)
+    np.testing.assert_allclose(one[1], laser_odometry(origin)[0][1], rtol=0, atol=1e-12)
+    # The default keyframes: each step within a few cm of the reference's.
+    kept = local_map_odometry(part)
+    step = sm.relative(kept[:-1], kept[1:]) - sm.relative(part.poses[:-1], part.poses[1:])
     assert np.median(np.hypot(step[:, 0], step[:, 1])) < 0.03
+
+
+def test_the_local_map_keeps_the_scans_that_moved_far_enough():
+    from sensormodels.matching import _LocalMap
+
+    params = sm.LikelihoodFieldParams(0.95, 0.05, 0.03, 20.0, 0.5)
+    local = _LocalMap(2, 0.5, np.radians(20), params, 0.02, 0.3)
+    wall = np.column_stack([np.full(50, 1.0), np.linspace(-0.5, 0.5, 50)])
+    local.offer(np.zeros(3), np.zeros((0, 2)))
+    assert local.matcher is None and local.wants(np.zeros(3))  # no point yet: any scan
+    local.offer(np.zeros(3), wall)
+    assert not local.wants(np.array([0.49, 0.0, np.radians(19)]))
+    assert local.wants(np.array([0.5, 0.0, 0.0])) and local.wants(np.array([0, 0, -0.35]))
+    local.offer(np.array([0.0, 1.0, np.pi / 2]), wall)
+    local.offer(np.array([2.0, 0.0, 0.0]), wall[:1])
+    # Two kept, the oldest gone, in the world frame: the wall from (0, 1) facing +y is y = 2.
+    (_, first), (_, second) = local.frames
+    np.testing.assert_allclose(first[:, 1], 2.0, atol=1e-12)
+    np.testing.assert_allclose(second, [[3.0, -0.5]], atol=1e-12)
+
+
+def test_local_map_odometry_names_a_bad_keyframe_setting(intel_log):
+    from sensormodels.matching import local_map_odometry
+
+    part = intel_log.select(range(3))
+    with pytest.raises(sm.InvalidArgumentError, match="keyframes: 0"):
+        local_map_odometry(part, 0)
+    with pytest.raises(sm.InvalidArgumentError, match="keyframe_distance"):
+        local_map_odometry(part, keyframe_distance=-1.0)
+    with pytest.raises(sm.InvalidArgumentError, match="keyframe_distance, keyframe_angle"):
+        local_map_odometry(part, keyframe_angle=float("nan"))
 
 
 def test_match_scans_equals_the_matcher_on_the_reference_s_local_grid(intel_log):

@@ -172,18 +172,18 @@ def first_scans(folder, count: int):
 
 def test_laser_odometry_on_a_local_map_scored_by_relations(capsys, tmp_path):
     """The first 1,200 scans of the raw Intel log (the relations among them are scored, the
-    rest skipped), matched to a local map of the last 5 scans."""
+    rest skipped), matched to a local map of its last 5 keyframes."""
     part = first_scans(tmp_path, 1200)
     relations = str(shared("slam-benchmark", "intel.relations"))
     out = tmp_path / "lo.txt"
     argv = ["benchmark", "relations", str(part), "--relations", relations, "--json"]
-    assert main([*argv, "--method", "laser-odometry", "--window", "5", "--out", str(out)]) == 0
+    assert main([*argv, "--method", "laser-odometry", "--keyframes", "5", "--out", str(out)]) == 0
     got = json.loads(capsys.readouterr().out)
-    assert got["window"] == 5 and got["relations"] > 100 and got["ms_per_scan"] > 0
+    assert got["keyframes"] == 5 and got["relations"] > 100 and got["ms_per_scan"] > 0
     assert got["translation_error_m"]["mean"] < 0.05
     assert np.loadtxt(out).shape == (1200, 4)
-    assert main([*argv, "--method", "laser-odometry", "--window", "0"]) == 2
-    assert "--window: 0" in capsys.readouterr().err
+    assert main([*argv, "--method", "laser-odometry", "--keyframes", "0"]) == 2
+    assert "--keyframes: 0" in capsys.readouterr().err
 
 
 def test_localization_on_the_map_scored_by_relations(capsys, tmp_path):

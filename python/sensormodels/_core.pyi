@@ -255,6 +255,9 @@ class ScanMatcher:
 def joined_points(
     points: _F64, beams: _I64, ranges: _F64, angle_increment: float, join: float, step: float
 ) -> _F64: ...
+def field_on_points(
+    points: _F64, resolution: float, margin: float, params: FieldParams
+) -> LikelihoodField: ...
 def match_on_points(
     points: _F64,
     resolution: float,

@@ -23,7 +23,7 @@ from .geometry import relative
 from .icp import point_to_line
 from .io.files import atomic
 from .io.log import read_log
-from .matching import local_map_odometry, match_scans
+from .matching import KEYFRAMES, local_map_odometry, match_scans
 from .scan import key_to_raw, spread
 
 #: The relations the pairwise methods are scored on: those whose odometry guess is within
@@ -84,13 +84,13 @@ def _pairwise(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, A
 
 def _laser_odometry(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, Any]:
     """Laser odometry over the whole log (:func:`~sensormodels.matching.local_map_odometry`,
-    ``--window`` scans in its local map; 1: scan to scan), scored by every relation."""
+    ``--keyframes`` in its local map), scored by every relation."""
     start = time.process_time()
-    trajectory = local_map_odometry(log, args.window)
+    trajectory = local_map_odometry(log, args.keyframes)
     seconds = time.process_time() - start
     _write_trajectory(args.out, log, trajectory)
     scored = score_relations(log, trajectory, relations)
-    return scored | {"window": args.window, "ms_per_scan": 1e3 * seconds / max(len(log), 1)}
+    return scored | {"keyframes": args.keyframes, "ms_per_scan": 1e3 * seconds / max(len(log), 1)}
 
 
 def _localize(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, Any]:
@@ -123,8 +123,8 @@ def _localize(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, A
 def cmd_relations(args: argparse.Namespace) -> dict[str, Any]:
     if args.pairs is not None and args.pairs < 1:
         raise InvalidArgumentError(f"--pairs: {args.pairs}; expected an integer >= 1")
-    if args.window < 1:
-        raise InvalidArgumentError(f"--window: {args.window}; expected an integer >= 1")
+    if args.keyframes < 1:
+        raise InvalidArgumentError(f"--keyframes: {args.keyframes}; expected an integer >= 1")
     log, relations = read_log_of(args), read_relations(args.relations)
     if args.out is not None and args.method == "pairwise":
         raise InvalidArgumentError("--out: pairwise scores matched pairs; it has no trajectory")
@@ -150,7 +150,7 @@ def add_benchmark(sub: Any, run: Any) -> None:
         default="reference",
         help="reference: the log's poses; pairwise: the scan matcher and point-to-line ICP "
         "from the odometry guess on the local relations; laser-odometry: each scan matched "
-        "to a local map of the last --window scans, chained over the whole log; localize: "
+        "to a local map of its last --keyframes keyframes, chained over the whole log; localize: "
         "the particle filter on --map from --start-from's first pose",
     )
     p.add_argument("--map", help="localize: the map_server MAP.yaml the filter runs on")
@@ -160,7 +160,13 @@ def add_benchmark(sub: Any, run: Any) -> None:
     p.add_argument(
         "--params", help="localize: the filter's settings (fit --out, amcl yaml, preset)"
     )
-    p.add_argument("--window", type=int, default=10, help="laser-odometry: scans in the local map")
+    p.add_argument(
+        "--keyframes",
+        type=int,
+        default=KEYFRAMES[0],
+        help="laser-odometry: keyframes in the local map (a scan is one 0.5 m or 20 degrees "
+        "from the last)",
+    )
     p.add_argument("--raw", help="the raw log a corrected LOG is keyed to (reference)")
     p.add_argument("--pairs", type=int, help="pairwise: at most this many relations")
     p.add_argument(

@@ -301,43 +301,110 @@ def laser_odometry(
     return np.array(poses), results
 
 
+#: Laser odometry's local map (:func:`local_map_odometry`): the last 30 keyframes, a scan
+#: becoming one 0.5 m or 20 degrees from the last. Matched to a map of the last few scans the
+#: chained heading drifts (a scan is pulled towards scans taken from nearly its own pose:
+#: docs/laser_odometry.md); over the raw benchmark logs' relations the mean error fell from
+#: 0.36 / 0.87 m (Intel / FR079, the last 10 scans) to 0.09 / 0.06 m here, and on the ACES
+#: and CSAIL logs, not looked at when choosing, from 0.39 / 0.19 m to 0.31 / 0.13 m.
+KEYFRAMES = (30, 0.5, float(np.radians(20)))
+
+
 def local_map_odometry(
     log: ScanLog,
-    window: int = 10,
+    keyframes: int = KEYFRAMES[0],
     progress: Any = None,
     resolution: float = 0.02,
     sigma_hit: float = 0.03,
     linear: float = 0.3,
     angular: float = np.radians(15),
+    keyframe_distance: float = KEYFRAMES[1],
+    keyframe_angle: float = KEYFRAMES[2],
 ) -> np.ndarray:
     """Laser odometry on a local map (the local SLAM of Hector and Cartographer, without their
-    maps' probabilities): each scan matched, around the raw odometry motion, against a
-    likelihood field on the joined end points of the last ``window`` scans, each placed at its
-    estimated pose; readings beyond :data:`MATCH_RANGE` are left out. A scan matched against
-    several is less at the mercy of one noisy reference than :func:`laser_odometry`. Returns
-    the (M, 3) trajectory from the log's first pose (or the origin)."""
+    maps' probabilities): each scan matched, around the raw odometry motion from the last
+    scan's pose, against a likelihood field on the joined end points of the last
+    ``keyframes`` keyframes, each placed at its estimated pose, in the world frame. The first
+    scan is a keyframe, and so is each scan whose pose is ``keyframe_distance`` m or
+    ``keyframe_angle`` rad or more from the last keyframe's (0 and 0: every scan; with
+    ``keyframes=1`` that is scan to scan, :func:`laser_odometry` but for the grid's axes). The
+    field is built when a keyframe comes, not every scan. Readings beyond :data:`MATCH_RANGE`
+    are left out. Returns the (M, 3) trajectory from the log's first pose (or the origin)."""
+    if not (isinstance(keyframes, int | np.integer) and keyframes >= 1):
+        raise InvalidArgumentError(f"keyframes: {keyframes!r}; expected an integer >= 1")
+    spacing = (real("keyframe_distance", keyframe_distance), real("keyframe_angle", keyframe_angle))
+    if not all(np.isfinite(v) and v >= 0 for v in spacing):
+        raise InvalidArgumentError(
+            f"keyframe_distance, keyframe_angle: {spacing}; expected finite numbers >= 0"
+        )
     scans = [within(s, MATCH_RANGE) for s in log]
     motion = log.odometry_motion() if log.odometry_end is not None else None
     poses = [np.asarray(log.poses[0] if log.poses is not None else np.zeros(3), dtype=float)]
-    recent: list[tuple[np.ndarray, np.ndarray]] = []  # (pose, joined end points in its frame)
     params = LikelihoodFieldParams(0.95, 0.05, sigma_hit, scans[0].range_max, 0.5)
+    local = _LocalMap(keyframes, *spacing, params, resolution, linear)
+    local.offer(poses[0], _joined(scans[0], log, resolution))
     for k in range(1, len(scans)):
-        recent = [*recent, (poses[-1], _joined(scans[k - 1], log, resolution))][-window:]
-        here = poses[-1]
-        # The last scan's points are in this frame already (relative(here, here) is 1e-16 off).
-        moved = [p if at is here else _moved(p, relative(here, at)) for at, p in recent]
-        local = np.concatenate(moved)
-        if len(local) == 0:  # nothing seen yet: the odometry alone
-            poses.append(compose(here, odometry_guess(motion, k)))
-            continue
-        guess = odometry_guess(motion, k)
-        found = _match_on_points(
-            local, scans[k], guess, log.sensor_pose, params, resolution, linear, angular
-        )
-        poses.append(compose(here, found.pose))
+        guess = compose(poses[-1], odometry_guess(motion, k))
+        pose = local.match(scans[k], guess, log.sensor_pose, angular)
+        poses.append(pose)
+        if local.wants(pose):
+            local.offer(pose, _joined(scans[k], log, resolution))
         if progress is not None:
             progress(k, len(scans) - 1)
     return np.array(poses)
+
+
+class _LocalMap:
+    """The keyframes of :func:`local_map_odometry` and the matcher on their field, in the world
+    frame (made anew when a keyframe comes or goes)."""
+
+    def __init__(
+        self,
+        keep: int,
+        distance: float,
+        angle: float,
+        params: LikelihoodFieldParams,
+        resolution: float,
+        linear: float,
+    ) -> None:
+        self.keep, self.distance, self.angle = keep, distance, angle
+        self.params, self.resolution, self.linear = params, resolution, linear
+        self.frames: list[tuple[np.ndarray, np.ndarray]] = []  # (pose, world points)
+        self.matcher: _core.ScanMatcher | None = None  # None: no point seen yet
+
+    def wants(self, pose: np.ndarray) -> bool:
+        """Whether a scan at ``pose`` is far enough from the last keyframe to be one (any scan
+        while the map holds no point)."""
+        d = relative(self.frames[-1][0], pose)
+        far = np.hypot(d[0], d[1]) >= self.distance or abs(d[2]) >= self.angle
+        return bool(far or self.matcher is None)
+
+    def offer(self, pose: np.ndarray, points: np.ndarray) -> None:
+        """A keyframe at ``pose`` with its joined end points in its robot frame."""
+        self.frames = [*self.frames, (pose, _moved(points, pose))][-self.keep :]
+        world = np.concatenate([p for _, p in self.frames])
+        if len(world) == 0:
+            self.matcher = None
+            return
+        # match_scans' grid: its margin and stack depth for the same window.
+        field = _core.field_on_points(
+            world, self.resolution, max(1.0, 2 * self.linear), self.params.core
+        )
+        self.matcher = _core.ScanMatcher(field, search_depth(self.linear, self.resolution))
+
+    def match(
+        self, scan: LaserScan, guess: np.ndarray, sensor_pose: np.ndarray, angular: float
+    ) -> np.ndarray:
+        """``scan``'s world pose matched around ``guess`` (the guess itself on an empty map)."""
+        if self.matcher is None:
+            return guess
+        angles, ranges = _readings(scan)
+        window = [float(self.linear), float(angular), _angular_step(self.resolution, ranges)]
+        found = self.matcher.match_scan(
+            angles, ranges, list(guess), list(as_pose("sensor_pose", sensor_pose)), window, 30,
+            False,
+        )  # fmt: skip
+        return np.array(found[3])
 
 
 def _joined(scan: LaserScan, log: ScanLog, resolution: float) -> np.ndarray:

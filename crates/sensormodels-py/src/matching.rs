@@ -210,8 +210,29 @@ fn match_on_points(
     Ok(matched(&m))
 }
 
+/// The likelihood field `match_on_points` matches on, kept for many matches (a local map's,
+/// with `ScanMatcher`): the grid `margin` m around `points` (P, 2) at `resolution`, the cells
+/// holding a point occupied and every other free.
+#[pyfunction]
+fn field_on_points(
+    py: Python<'_>,
+    points: PyReadonlyArray2<'_, f64>,
+    resolution: f64,
+    margin: f64,
+    params: PyRef<'_, Params>,
+) -> PyResult<LikelihoodField> {
+    let pts = pairs(&points);
+    let params = params.inner;
+    let field = run(py, || {
+        let (spec, mask) = local_grid::occupied_cells(&pts?, resolution, margin)?;
+        sensormodels::models::likelihood_field::LikelihoodField::of_blocked(spec, &mask, params)
+    })?;
+    Ok(LikelihoodField { field })
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<ScanMatcher>()?;
     m.add_function(wrap_pyfunction!(joined_points, m)?)?;
+    m.add_function(wrap_pyfunction!(field_on_points, m)?)?;
     m.add_function(wrap_pyfunction!(match_on_points, m)?)
 }
