@@ -18,6 +18,13 @@ ones measured:
 - ``--method localize``: the particle filter tracking every raw scan on the map built from the
   corrected log, and on the benchmark's map_server map, from the corrected log's first pose
   (FR079 with ``alpha3: 4.0``, docs/localization.md).
+
+The relations are motions of the robot pose the raw logs' FLASER records write; in FR079's the
+laser is 4 cm behind it (``sensormodels.io.carmen`` reads that pose and the mount), while the
+corrected FR079 log writes the laser's pose: its poses are carried to the raw log's robot
+(``sensormodels.scan.raw_robot_poses``). Scored as the laser's motions instead (before
+2026-12-25), FR079's figures were 0.3-1.2 cm worse: the matcher's median 2.37 cm against 2.10,
+the corrected poses' 4.70 against 3.87.
 """
 
 from __future__ import annotations

@@ -133,6 +133,54 @@ def test_param_offset_robotlaser_and_skipped_records(tmp_path):
     assert flaser.pose_kind == "odometry"
 
 
+def _flaser(laser: tuple[float, float, float], robot: tuple[float, float, float], t: float) -> str:
+    return f"FLASER 2 1.0 2.0 {' '.join(map(str, laser + robot))} {t} h {t}\n"
+
+
+def test_a_flaser_log_holding_its_laser_at_one_place_on_the_robot_reads_the_robots_poses(
+    tmp_path,
+):
+    # The laser 0.1 m behind the robot, at headings 0 and pi / 2 (the raw FR079 log's layout).
+    path = tmp_path / "a.log"
+    path.write_text(
+        _flaser((0.9, 0.0, 0.0), (1.0, 0.0, 0.0), 1.0)
+        + _flaser((2.0, 0.9, np.pi / 2), (2.0, 1.0, np.pi / 2), 2.0)
+    )
+    log = sm.read_log(path)
+    np.testing.assert_allclose(log.poses, [[1.0, 0.0, 0.0], [2.0, 1.0, np.pi / 2]])
+    np.testing.assert_allclose(log.sensor_pose, [-0.1, 0.0, 0.0], atol=1e-12)
+    # Given an offset, the laser's poses and that mount, as before.
+    given = sm.read_log(path, laser_offset=0.0)
+    np.testing.assert_allclose(given.poses[:, :2], [[0.9, 0.0], [2.0, 0.9]])
+    np.testing.assert_allclose(given.sensor_pose, 0.0)
+    # Not one place (the second record's laser 0.2 m behind): the laser's poses.
+    path.write_text(
+        _flaser((0.9, 0.0, 0.0), (1.0, 0.0, 0.0), 1.0)
+        + _flaser((2.0, 0.8, np.pi / 2), (2.0, 1.0, np.pi / 2), 2.0)
+    )
+    loose = sm.read_log(path)
+    np.testing.assert_allclose(loose.poses[:, :2], [[0.9, 0.0], [2.0, 0.8]])
+    np.testing.assert_allclose(loose.sensor_pose, 0.0)
+
+
+def test_the_raw_fr079_log_puts_its_laser_where_its_records_do():
+    raw = sm.read_log(real("slam-benchmark", "fr079.clf.gz"))
+    np.testing.assert_allclose(raw.sensor_pose, [-0.04, 0.0, 0.0])
+    with gzip.open(real("slam-benchmark", "fr079.clf.gz"), "rt") as f:
+        first = next(line.split() for line in f if line.startswith("FLASER"))
+    laser = np.array(first[2 + 360 : 2 + 363], dtype=float)
+    np.testing.assert_allclose(sm.compose(raw.poses[0], raw.sensor_pose), laser, atol=2e-6)
+    # Its corrected log writes the laser's pose: carried to the raw log's robot, the same laser.
+    from sensormodels.scan import key_to_raw, raw_robot_poses
+
+    corrected = sm.read_log(real("carmen", "freiburg-079-corrected.log.gz"))
+    keys = key_to_raw(corrected, raw)
+    robot = raw_robot_poses(corrected, raw)
+    back = sm.relative(corrected.poses, sm.compose(robot, raw.sensor_pose))
+    np.testing.assert_allclose(back, 0.0, atol=1e-9)
+    assert np.hypot(*(robot - corrected.poses)[keys >= 0, :2].T) == pytest.approx(0.04)
+
+
 @pytest.mark.parametrize(
     ("line", "match"),
     [

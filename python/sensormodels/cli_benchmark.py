@@ -24,7 +24,7 @@ from .icp import point_to_line
 from .io.files import atomic
 from .io.log import read_log
 from .matching import KEYFRAMES, local_map_odometry, match_scans
-from .scan import key_to_raw, spread
+from .scan import key_to_raw, raw_robot_poses, spread
 
 #: The relations the pairwise methods are scored on: those whose odometry guess is within
 #: these (m, rad) of the relation (local ones, inside a matcher's search window).
@@ -40,7 +40,7 @@ def _reference(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, 
         return score_relations(log, log.poses, relations)
     raw = read_log(args.raw)
     keys = key_to_raw(log, raw)
-    trajectory = on_raw(log.poses, keys, raw)
+    trajectory = on_raw(raw_robot_poses(log, raw), keys, raw)
     _write_trajectory(args.out, raw, trajectory)
     return score_relations(raw, trajectory, relations) | {"keyed_scans": int((keys >= 0).sum())}
 
@@ -113,7 +113,8 @@ def _localize(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, A
     # As localize reads a file: keys it leaves out are the project's tracking settings.
     settings = read_amcl(args.params or "sensormodels-defaults", log.range_max, base=TRACKING)
     start = time.process_time()
-    trajectory = track(log, grid, corrected.poses[at], int(keys[at]), settings)
+    start_pose = raw_robot_poses(corrected, log)[at]
+    trajectory = track(log, grid, start_pose, int(keys[at]), settings)
     seconds = time.process_time() - start
     _write_trajectory(args.out, log, trajectory)
     scored = score_relations(log, trajectory, relations)

@@ -12,7 +12,7 @@ import numpy.typing as npt
 
 from ._validation import as_float_array, as_floats, as_vector, count, positive, real
 from .errors import InvalidArgumentError, ShapeError
-from .geometry import end_points, relative
+from .geometry import compose, end_points, inverse, relative
 
 
 class BeamClass(enum.IntEnum):
@@ -380,10 +380,21 @@ def key_to_raw(corrected: ScanLog, raw: ScanLog) -> np.ndarray:
     return out
 
 
+def raw_robot_poses(corrected: ScanLog, raw: ScanLog) -> np.ndarray:
+    """``corrected``'s poses (M, 3) as poses of ``raw``'s robot: each scan's laser where the
+    corrected log puts it, carried on the raw log's mount. The two can differ: the corrected
+    Freiburg 079 log writes the laser's pose, its raw log the robot's with the laser 4 cm
+    behind (``sensormodels.io.carmen``)."""
+    if corrected.poses is None:
+        raise InvalidArgumentError(f"{corrected.source}: no poses")
+    return compose(compose(corrected.poses, corrected.sensor_pose), inverse(raw.sensor_pose))
+
+
 def with_poses_of(raw: ScanLog, corrected: ScanLog) -> ScanLog:
     """The scans of ``raw`` (a log with odometry only, as a robot recorded it) that ``corrected``
-    also holds (:func:`key_to_raw`), with the corrected log's poses: what a raw log can be
-    learned from. An error if none is shared."""
+    also holds (:func:`key_to_raw`), with the corrected log's poses (on the raw log's robot,
+    :func:`raw_robot_poses`): what a raw log can be learned from. An error if none is
+    shared."""
     if corrected.poses is None or corrected.pose_kind != "corrected":
         raise InvalidArgumentError(
             f"{corrected.source}: not a corrected log (poses: {corrected.pose_kind})"
@@ -396,4 +407,5 @@ def with_poses_of(raw: ScanLog, corrected: ScanLog) -> ScanLog:
         )
     out = raw.select(keys[kept])
     skipped = {**out.skipped, "scans without a corrected pose": len(raw) - int(kept.sum())}
-    return replace(out, poses=corrected.poses[kept], pose_kind="corrected", skipped=skipped)
+    poses = raw_robot_poses(corrected, raw)[kept]
+    return replace(out, poses=poses, pose_kind="corrected", skipped=skipped)
