@@ -106,6 +106,43 @@ pub const BEYOND: u16 = u16::MAX;
 /// Largest reach of [`capped_squares`]: two of its squares must add up within a u16.
 pub const MOST_REACH: usize = 180;
 
+/// Down the columns of a `width` x `height` grid whose `cost` is 0 at blocked cells: each
+/// cell's distance in rows to the nearest blocked cell above and below it (a sweep each way,
+/// one add and minimum a cell), squared within `reach`, else [`BEYOND`]. The minimum over the
+/// 2 reach + 1 rows around each was three quarters of the transform. The two sweeps are
+/// independent: one a thread where there are two.
+fn column_squares(cost: &[u16], width: usize, height: usize, reach: usize) -> Vec<u16> {
+    let (down, up) = rayon::join(
+        || {
+            let mut down = cost.to_vec();
+            for j in 1..height {
+                let (before, here) = down.split_at_mut(j * width);
+                min_add(&mut here[..width], &before[(j - 1) * width..], 1);
+            }
+            down
+        },
+        || {
+            let mut up = cost.to_vec();
+            for j in (0..height.saturating_sub(1)).rev() {
+                let (here, after) = up.split_at_mut((j + 1) * width);
+                min_add(&mut here[j * width..], &after[..width], 1);
+            }
+            up
+        },
+    );
+    down.iter()
+        .zip(&up)
+        .map(|(&a, &b)| {
+            let rows = a.min(b);
+            if usize::from(rows) <= reach {
+                rows * rows
+            } else {
+                BEYOND
+            }
+        })
+        .collect()
+}
+
 /// Squared distance in cells from each cell's centre to the nearest `blocked` cell's centre
 /// where it is at most `reach`^2, else [`BEYOND`]; row-major `height x width`, `reach` at most
 /// [`MOST_REACH`]. For a likelihood field that reads distances up to a cap only (scan-to-scan
@@ -128,31 +165,7 @@ pub fn capped_squares(blocked: &[bool], width: usize, height: usize, reach: usiz
         .map(|&b| if b { 0 } else { BEYOND })
         .collect();
     let r = reach as isize;
-    // Down the columns: each cell's distance in rows to the nearest blocked cell above and
-    // below it (a sweep each way, one add and minimum a cell), squared within reach. The
-    // minimum over the 2 reach + 1 rows around each was three quarters of the transform.
-    let mut down = cost.clone();
-    for j in 1..height {
-        let (before, here) = down.split_at_mut(j * width);
-        min_add(&mut here[..width], &before[(j - 1) * width..], 1);
-    }
-    let mut up = cost;
-    for j in (0..height.saturating_sub(1)).rev() {
-        let (here, after) = up.split_at_mut((j + 1) * width);
-        min_add(&mut here[j * width..], &after[..width], 1);
-    }
-    let column: Vec<u16> = down
-        .iter()
-        .zip(&up)
-        .map(|(&a, &b)| {
-            let rows = a.min(b);
-            if usize::from(rows) <= reach {
-                rows * rows
-            } else {
-                BEYOND
-            }
-        })
-        .collect();
+    let column = column_squares(&cost, width, height, reach);
     // Along the rows: the nearest over the columns within reach.
     let cap = (reach * reach) as u16;
     let mut out = vec![BEYOND; width * height];

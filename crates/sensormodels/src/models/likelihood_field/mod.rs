@@ -292,18 +292,18 @@ impl LikelihoodField {
         let lookup: Vec<f32> = by_square[..flat].iter().copied().chain([far]).collect();
         let (cols, rows) = (spec.width + 2, spec.height + 2);
         let mut table = vec![far; cols * rows];
-        for (line, sq) in table[cols..]
-            .chunks_mut(cols)
-            .zip(squares.chunks(spec.width))
-        {
-            for (v, &q) in line[1..=spec.width].iter_mut().zip(sq) {
-                *v = lookup[usize::from(q).min(flat)];
-            }
-        }
+        table[cols..]
+            .par_chunks_mut(cols)
+            .zip(squares.par_chunks(spec.width))
+            .for_each(|(line, sq)| {
+                for (v, &q) in line[1..=spec.width].iter_mut().zip(sq) {
+                    *v = lookup[usize::from(q).min(flat)];
+                }
+            });
         let res = spec.resolution as f32;
         let cap = (params.max_distance as f32).min(reach as f32 * res);
         let distance = squares
-            .iter()
+            .par_iter()
             .map(|&q| (f32::from(q).sqrt() * res).min(cap))
             .collect();
         Ok(LikelihoodField {
