@@ -192,6 +192,21 @@ def test_the_local_map_keeps_the_scans_that_moved_far_enough():
     np.testing.assert_allclose(second, [[3.0, -0.5]], atol=1e-12)
 
 
+def test_laser_odometry_carries_a_blind_scan_on_the_odometry(intel_log):
+    from dataclasses import replace
+
+    from sensormodels.matching import local_map_odometry
+
+    part = intel_log.select(range(6))
+    ranges = part.ranges.copy()
+    ranges[3] = np.inf  # no return on any beam
+    blind = replace(part, ranges=ranges)
+    got = local_map_odometry(blind)
+    motion = blind.odometry_motion()
+    np.testing.assert_allclose(got[3], sm.compose(got[2], motion[3]), atol=1e-12)
+    assert np.isfinite(got).all()
+
+
 def test_local_map_odometry_names_a_bad_keyframe_setting(intel_log):
     from sensormodels.matching import local_map_odometry
 

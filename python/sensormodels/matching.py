@@ -395,10 +395,11 @@ class _LocalMap:
     def match(
         self, scan: LaserScan, guess: np.ndarray, sensor_pose: np.ndarray, angular: float
     ) -> np.ndarray:
-        """``scan``'s world pose matched around ``guess`` (the guess itself on an empty map)."""
-        if self.matcher is None:
-            return guess
+        """``scan``'s world pose matched around ``guess`` (the guess itself on an empty map or
+        for a scan without a valid reading)."""
         angles, ranges = _readings(scan)
+        if self.matcher is None or ranges.size == 0:
+            return guess
         window = [float(self.linear), float(angular), _angular_step(self.resolution, ranges)]
         found = self.matcher.match_scan(
             angles, ranges, list(guess), list(as_pose("sensor_pose", sensor_pose)), window, 30,

@@ -48,6 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FileFormatError, InvalidArgumentError
+from ..geometry import relative
 from ..scan import ScanLog
 from .files import as_file_error
 
@@ -381,12 +382,9 @@ def _on_the_robot(
     motions of the laser. Otherwise (the corrected logs write the laser's pose in both fields;
     fields of zeros) the laser's poses and ``mount``, as before."""
     robots = np.stack([r.robot if r.robot is not None else np.full(3, np.nan) for r in records])
-    if not np.isfinite(robots).all():
+    if not (np.isfinite(robots).all() and np.isfinite(poses).all()):
         return poses, mount
-    c, s = np.cos(robots[:, 2]), np.sin(robots[:, 2])
-    d = poses[:, :2] - robots[:, :2]
-    turn = np.angle(np.exp(1j * (poses[:, 2] - robots[:, 2])))
-    mounts = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], turn])
+    mounts = relative(robots, poses)
     held = np.round(np.median(mounts, axis=0), 6)  # the fields' six decimals
     rigid = np.abs(mounts - held).max(axis=0) <= 1e-3
     if not rigid.all() or np.abs(held).max() <= 1e-9:

@@ -11,6 +11,7 @@
 //! returns exactly what the exhaustive search returns.
 
 use rayon::prelude::*;
+use std::sync::Arc;
 
 use crate::error::{Error, Result};
 use crate::geometry::Pose2;
@@ -77,7 +78,8 @@ struct Descent<'a> {
 pub struct Pyramid {
     cols: usize,
     rows: usize,
-    levels: Vec<Vec<f32>>,
+    /// Level 0 is the field's own table, shared.
+    levels: Vec<Arc<Vec<f32>>>,
 }
 
 impl Pyramid {
@@ -88,8 +90,8 @@ impl Pyramid {
     /// a level-sized temporary first wrote each level twice; the four clipped loads of a cell
     /// before that were 4.4 ms of a 20 ms scan-to-scan match).
     pub fn new(field: &LikelihoodField, depth: usize) -> Self {
-        let (table, cols, rows) = field.table();
-        let mut levels = vec![table.to_vec()];
+        let (_, cols, rows) = field.table();
+        let mut levels = vec![field.shared_table()];
         for h in 1..depth.max(1) {
             let half = 1usize << (h - 1);
             let below = &levels[h - 1];
@@ -103,7 +105,7 @@ impl Pyramid {
                     pool_row(b, &below[up * cols..][..cols], half);
                     max_of(line, a, b);
                 });
-            levels.push(next);
+            levels.push(Arc::new(next));
         }
         Pyramid { cols, rows, levels }
     }

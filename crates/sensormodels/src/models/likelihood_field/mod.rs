@@ -23,6 +23,7 @@
 //! clamped into it, so an end point anywhere reads a valid entry with no branch.
 
 use rayon::prelude::*;
+use std::sync::Arc;
 
 use crate::distance::{capped_squares, distance_transform, MOST_REACH};
 use crate::error::{check_len, Error, Result};
@@ -164,7 +165,9 @@ pub struct LikelihoodField {
     /// Width and height of the bordered table.
     cols: usize,
     rows: usize,
-    table: Vec<f32>,
+    /// Shared with a scan matcher's stack, whose first level it is (a copy was 6.5 MB a
+    /// keyframe of laser odometry's local map).
+    table: Arc<Vec<f32>>,
     /// Distance to the nearest occupied cell, metres, capped at max_distance (unbordered).
     distance: Vec<f32>,
     /// The range law's field (None for one sigma_hit).
@@ -250,7 +253,7 @@ impl LikelihoodField {
             spec,
             cols,
             rows,
-            table,
+            table: Arc::new(table),
             distance,
             law,
         })
@@ -311,7 +314,7 @@ impl LikelihoodField {
             spec,
             cols,
             rows,
-            table,
+            table: Arc::new(table),
             distance,
             law: None,
         })
@@ -340,6 +343,11 @@ impl LikelihoodField {
     /// The log p table, bordered: (height + 2) rows of (width + 2), row 0 at the bottom.
     pub fn table(&self) -> (&[f32], usize, usize) {
         (&self.table, self.cols, self.rows)
+    }
+
+    /// The table itself, shared (a scan matcher's stack takes it as its first level).
+    pub(crate) fn shared_table(&self) -> Arc<Vec<f32>> {
+        Arc::clone(&self.table)
     }
 
     /// Distance (metres, capped) from each cell's centre to the nearest occupied cell's.
