@@ -49,10 +49,17 @@ SETTINGS = [
     (30, 0.3, 15.0),
     (30, 0.7, 30.0),
 ]
+#: The default setting as SETTINGS writes it.
+DEFAULT = (KEYFRAMES[0], KEYFRAMES[1], round(float(np.degrees(KEYFRAMES[2])), 1))
 BENCHMARK = {"Intel": "intel", "FR079": "fr079"}
+#: Half of Kümmerle et al. 2009's sequential scan matching (m), the relations issue's targets.
+TARGETS = {"Intel": 0.110, "FR079": 0.129}
 HELD_OUT = {"ACES": "aces-corrected.log.gz", "CSAIL": "csail-corrected.log.gz"}
 #: The held-out logs' relations: pairs of scans at most this far apart (m).
 NEAR = 1.0
+#: First scans of the default's chains over the benchmark logs: a chain's mean moves with
+#: where it starts (the relations before it are skipped, none of Intel's or FR079's).
+STARTS = [0, 1, 2, 3, 5, 8]
 
 
 def near_pairs(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -62,13 +69,15 @@ def near_pairs(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return i, j
 
 
-def one(job: tuple[str, tuple[int, float, float]]) -> dict[str, Any]:
-    """One log at one setting: the trajectory's relation error and its CPU ms a scan."""
+def one(job: tuple[str, tuple[int, float, float]], first: int = 0) -> dict[str, Any]:
+    """One log at one setting, the chain from scan ``first``: the trajectory's relation error
+    and its CPU ms a scan."""
     name, (keep, distance, angle) = job
     if name in BENCHMARK:
         log = sm.read_log(SHARED / "slam-benchmark" / f"{BENCHMARK[name]}.clf.gz")
     else:
         log = sm.read_log(SHARED / "carmen" / HELD_OUT[name])
+    log = log.select(np.arange(first, len(log)))
     start = time.process_time()
     trajectory = local_map_odometry(
         log, keep, keyframe_distance=distance, keyframe_angle=np.radians(angle)
@@ -89,13 +98,20 @@ def one(job: tuple[str, tuple[int, float, float]]) -> dict[str, Any]:
             "translation_error_m": summary(t),
             "rotation_error_rad": summary(r),
         }
-    print(name, keep, distance, angle, f"{scored['translation_error_m']['mean']:.4f}", flush=True)
-    return {"log": name, "setting": [keep, distance, angle], "ms_per_scan": ms} | scored
+    mean = scored["translation_error_m"]["mean"]
+    print(name, keep, distance, angle, first, f"{mean:.4f}", flush=True)
+    head = {"log": name, "setting": [keep, distance, angle], "first": first, "ms_per_scan": ms}
+    return head | scored
 
 
-def report(rows: list[dict[str, Any]]) -> None:
+def started(job: tuple[str, int]) -> dict[str, Any]:
+    """The default setting on benchmark log ``job[0]``, the chain from scan ``job[1]``."""
+    return one((job[0], DEFAULT), job[1])
+
+
+def report(rows: list[dict[str, Any]], starts: list[dict[str, Any]]) -> None:
     names = [*BENCHMARK, *HELD_OUT]
-    default = [KEYFRAMES[0], KEYFRAMES[1], round(float(np.degrees(KEYFRAMES[2])), 1)]
+    default = list(DEFAULT)
     lines = [
         "# Laser odometry's local map",
         "",
@@ -121,6 +137,26 @@ def report(rows: list[dict[str, Any]]) -> None:
             + f" | {cells['Intel']['ms_per_scan']:.1f} |"
         )
     relations = {r["log"]: r["relations"] for r in rows}
+    lines += ["", "## Where the chain starts", "",
+              "The default, its chain started at each of these scans of the raw log (the "
+              "relations' stamps all come later): mean translation error (m) over every "
+              "relation.", "",
+              "| log | " + " | ".join(f"from scan {k}" for k in STARTS) + " | median | target |",
+              "|---|" + "---|" * (len(STARTS) + 2)]  # fmt: skip
+    spread = []
+    for name in BENCHMARK:
+        means = [next(r for r in starts if r["log"] == name and r["first"] == k)
+                 ["translation_error_m"]["mean"] for k in STARTS]  # fmt: skip
+        lines.append(
+            f"| {name} | "
+            + " | ".join(f"{m:.3f}" for m in means)
+            + f" | {np.median(means):.3f} | {TARGETS[name]:.3f} |"
+        )
+        below = sum(m <= TARGETS[name] for m in means)
+        spread.append(f"{name} {below} of {len(means)} at or below its target")
+    lines += ["", "Over the starts: " + "; ".join(spread) + ". Where a chain starts changes "
+              "where its keyframes fall and so every later match a little: the spread is what "
+              "one run's mean can say."]  # fmt: skip
     lines += [
         "",
         "Relations: " + ", ".join(f"{n} {relations[n]}" for n in names) + ".",
@@ -154,9 +190,11 @@ def main() -> None:
     jobs = [(name, s) for s in SETTINGS for name in [*BENCHMARK, *HELD_OUT]]
     with ProcessPoolExecutor(2) as pool:
         rows = list(pool.map(one, jobs))
+        starts = list(pool.map(started, [(n, k) for n in BENCHMARK for k in STARTS]))
     path = ROOT / "docs" / "laser_odometry.json"
-    path.write_text(json.dumps({"machine": machine(), "rows": rows}, indent=1) + "\n")
-    report(rows)
+    record = {"machine": machine(), "rows": rows, "starts": starts}
+    path.write_text(json.dumps(record, indent=1) + "\n")
+    report(rows, starts)
 
 
 if __name__ == "__main__":
