@@ -10,6 +10,8 @@ different scan" (lecture, "Scan Matching").
   scan's end points (a local grid).
 - :func:`laser_odometry`: sequential scan-to-scan matching over a log, optionally guided by the
   log's odometry.
+- :func:`local_map_odometry`: laser odometry on a local map, the last keyframes' field in the
+  world frame (:data:`KEYFRAMES`).
 
 Scoring the matches against a log's reference poses is evaluation
 (:mod:`sensormodels.evaluation.matching`).
