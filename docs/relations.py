@@ -12,7 +12,8 @@ ones measured:
   (:func:`sensormodels.evaluation.relations.own_error`);
 - ``--method reference``: the corrected log's poses (GMapping's), keyed to the raw scans;
 - ``--method pairwise``: the scan-to-scan matcher and point-to-line ICP on every local relation
-  (its odometry guess within 0.3 m / 10 degrees), from that guess;
+  (its odometry guess within 0.3 m / 10 degrees), from that guess, and the fitted-line ICP
+  from the matcher's pose;
 - ``--method laser-odometry``: each raw scan matched to a local map of its last 30 keyframes
   (a scan is one 0.5 m or 20 degrees from the last), chained;
 - ``--method localize``: the particle filter tracking every raw scan on the map built from the
@@ -174,10 +175,11 @@ def pair_rows(name: str, r: dict[str, Any]) -> list[str]:
     ours, icp = p["translation_error_m"], p["icp"]["translation_error_m"]
     turns = p["rotation_error_rad"]["median"], p["icp"]["rotation_error_rad"]["median"]
     floor = r["own"]["translation_median_m"]
+    fitted = p["fitted_line_icp"]["translation_error_m"]["median"]
     return [
         f"| {name} | {p['relations']} | {100 * ours['median']:.2f} | "
         f"{100 * icp['median']:.2f} | {ours['median'] / icp['median']:.2f} | "
-        f"{turns[0]:.4f} | {turns[1]:.4f} | "
+        f"{100 * fitted:.2f} | {turns[0]:.4f} | {turns[1]:.4f} | "
         f"{100 * floor:.2f} | {100 * 0.85 * icp['median']:.2f} |"
     ]
 
@@ -227,7 +229,9 @@ def report(results: dict[str, dict[str, Any]]) -> None:
         "",
         "## Trajectories over the whole raw logs, every relation",
         "",
-        "Translation error: mean (m), median (cm), p95 (m); rotation median (rad); CPU ms a scan.",
+        "Translation error: mean (m), median (cm), p95 (m); rotation median (rad); CPU ms a scan "
+        "(it moves with the shared machine's other work: 1.7-2.8 ms on a quieter run of the same "
+        "code, when point-to-line ICP's pair took 2.8 ms against 4.6 an hour later).",
         "",
         "| log | trajectory | relations | mean m | median cm | p95 m | rotation median rad | "
         "ms a scan |",
@@ -249,11 +253,17 @@ def report(results: dict[str, dict[str, Any]]) -> None:
         "",
         "From the odometry guess, every relation whose guess is within 0.3 m / 10 degrees. The "
         "relations' own median error (from their triangles) is the floor no matcher's error "
-        "can be measured below; the target is 0.85x ICP's median.",
+        "can be measured below; the target is 0.85x ICP's median. A third estimator beside "
+        "them: symmetric ICP on lines fitted to each scan's neighbourhoods "
+        "(`sensormodels.icp.point_to_fitted_line`, 10 cm), refining the matcher's pose: where "
+        "three estimators this different agree (FR079's 360-beam scans), what is left is in "
+        "the pairs, not in any one of them; on Intel's 1-degree scans a 10 cm neighbourhood "
+        "holds few points at range and the fitted lines do worse.",
         "",
-        "| log | relations | matcher median cm | ICP median cm | ratio | matcher rotation rad | "
-        "ICP rotation rad | the relations' own cm | target cm |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| log | relations | matcher median cm | ICP median cm | ratio | fitted-line ICP "
+        "median cm | matcher rotation rad | ICP rotation rad | the relations' own cm | "
+        "target cm |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in results.items():
         lines += pair_rows(name, r)

@@ -102,6 +102,29 @@ def test_icp_baseline_agrees_on_a_simulated_pair():
     assert np.hypot(err[0], err[1]) < 0.02 and abs(err[2]) < np.radians(0.5)
 
 
+def box_room() -> sm.OccupancyGrid:
+    """A 6 m x 4 m room of 5 cm cells, walls one cell thick, a pillar in it."""
+    data = np.zeros((80, 120), dtype=np.int8)
+    data[[0, -1], :] = data[:, [0, -1]] = 100
+    data[30:40, 70:80] = 100
+    return sm.OccupancyGrid(data, 0.05, (0.0, 0.0, 0.0))
+
+
+def test_fitted_line_icp_recovers_the_motion_in_a_room_of_straight_walls():
+    grid, rng = box_room(), np.random.default_rng(5)
+    a, motion = np.array([2.0, 1.5, 0.3]), np.array([0.12, -0.04, 0.05])
+    start = motion + np.array([0.03, 0.02, 0.01])
+    for sigma, most in ((0.0, 1e-4), (0.01, 0.005), (0.01, 0.005)):
+        ref, new = simulated_pair(grid, a, sm.compose(a, motion), rng, sigma=sigma)
+        err = sm.relative(motion, icp.point_to_fitted_line(ref, new, start))
+        assert np.hypot(err[0], err[1]) < most and abs(err[2]) < np.radians(0.2)
+    with pytest.raises(sm.InvalidArgumentError, match="fitted line"):
+        few = sm.LaserScan.from_angles(np.array([1.0, 2.0, 3.0]), np.array([0.0, 1.0, 2.0]))
+        icp.point_to_fitted_line(few, few)
+    with pytest.raises(sm.InvalidArgumentError, match="radius"):
+        icp.point_to_fitted_line(ref, new, start, radius=0.0)
+
+
 def test_scan_to_map_tells_the_basin_from_the_reference_error(intel_map, intel_log):
     # Real scans on the map they helped build: matched from their reference pose or from
     # 0.3 m / 10 deg off, they land on the same pose (the basin). With every reference pose

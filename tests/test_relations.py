@@ -145,9 +145,10 @@ def test_benchmark_relations_on_the_command_line(capsys, tmp_path):
     assert main([*argv[:2], raw, *argv[2:], "--method", "pairwise", "--pairs", "20"]) == 0
     pairwise = json.loads(capsys.readouterr().out)
     assert pairwise["relations"] == 20 and pairwise["ms_per_scan"] > 0
-    for part in (pairwise, pairwise["icp"]):
+    for part in (pairwise, pairwise["icp"], pairwise["fitted_line_icp"]):
         assert set(part["translation_error_m"]) >= {"mean", "std", "median", "p95", "max"}
         assert part["translation_error_m"]["median"] < 0.05
+    assert pairwise["fitted_line_icp"]["unfitted"] == 0
     assert main([*argv[:2], raw, *argv[2:], "--method", "pairwise", "--pairs", "0"]) == 2
     assert "--pairs: 0" in capsys.readouterr().err
     assert main([*argv[:2], raw, *argv[2:], "--method", "pairwise", "--out", str(out)]) == 2

@@ -20,10 +20,10 @@ from .evaluation.relations import (
     summary,
 )
 from .geometry import relative
-from .icp import point_to_line
+from .icp import point_to_fitted_line, point_to_line
 from .io.files import atomic
 from .io.log import read_log
-from .matching import KEYFRAMES, local_map_odometry, match_scans
+from .matching import KEYFRAMES, MATCH_RANGE, local_map_odometry, match_scans, within
 from .scan import key_to_raw, raw_robot_poses, spread
 
 #: The relations the pairwise methods are scored on: those whose odometry guess is within
@@ -57,7 +57,8 @@ def _write_trajectory(path: str | None, log: Any, trajectory: np.ndarray) -> Non
 
 def _pairwise(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, Any]:
     """The matcher and point-to-line ICP from the odometry guess on the local relations (up
-    to ``--pairs`` of them, spread evenly)."""
+    to ``--pairs`` of them, spread evenly), and the fitted-line ICP from the matcher's pose (the
+    matcher's pose kept where a scan has too few points on lines: counted)."""
     if log.poses is None:
         raise InvalidArgumentError(f"{log.source}: no odometry poses to guess from")
     i, j = key_to_scans(relations, log.stamps)
@@ -67,18 +68,26 @@ def _pairwise(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, A
     local = np.flatnonzero((t_off < LOCAL[0]) & (r_off < LOCAL[1]))
     if args.pairs is not None:
         local, _ = spread(local, args.pairs)
-    ours, icp, seconds = [], [], 0.0
+    ours, icp, fitted, seconds, unfitted = [], [], [], 0.0, 0
     for k in local:
         a, b = log.scan(int(i[ok[k]])), log.scan(int(j[ok[k]]))
         t = time.process_time()
         ours.append(match_scans(a, b, guesses[k], log.sensor_pose).pose)
         seconds += time.process_time() - t
         icp.append(point_to_line(a, b, guesses[k], log.sensor_pose))
+        # From the matcher's pose: a refinement, within its reach only.
+        near = (within(a, MATCH_RANGE), within(b, MATCH_RANGE))
+        try:
+            fitted.append(point_to_fitted_line(*near, ours[-1], log.sensor_pose))
+        except InvalidArgumentError:
+            fitted.append(ours[-1])
+            unfitted += 1
     out: dict[str, Any] = {"relations": len(local)}
-    for name, poses in (("matcher", ours), ("icp", icp)):
+    for name, poses in (("matcher", ours), ("icp", icp), ("fitted_line_icp", fitted)):
         t_err, r_err = motion_errors(np.array(poses), relations.motion[ok[local]])
         part = {"translation_error_m": summary(t_err), "rotation_error_rad": summary(r_err)}
-        out |= part if name == "matcher" else {"icp": part}
+        out |= part if name == "matcher" else {name: part}
+    out["fitted_line_icp"]["unfitted"] = unfitted
     return out | {"ms_per_scan": 1e3 * seconds / max(len(local), 1)}
 
 
