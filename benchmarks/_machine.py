@@ -1,13 +1,17 @@
-"""The machine a benchmark ran on, recorded next to its results, and the timing helper."""
+"""The machine a benchmark ran on, recorded next to its results, the timing helper, and a
+benchmark's child process with a pool of its own size."""
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 import statistics
 import subprocess
+import sys
 import time
 from collections.abc import Callable
+from typing import Any
 
 
 def machine() -> dict[str, str | int | None]:
@@ -33,6 +37,16 @@ def machine() -> dict[str, str | int | None]:
         "python": platform.python_version(),
         "rustc": rustc,
     }
+
+
+def in_pool(script: str, threads: int, *args: str) -> Any:
+    """What ``script`` run with ``args`` prints as JSON on its last line, in a process whose
+    pool has ``threads`` threads (rayon reads RAYON_NUM_THREADS once, at the pool's first use,
+    so a second pool size needs a second process)."""
+    env = os.environ | {"RAYON_NUM_THREADS": str(threads)}
+    argv = [sys.executable, script, *args]
+    out = subprocess.run(argv, env=env, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def median_seconds(

@@ -18,17 +18,16 @@ import argparse
 import json
 import os
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
 
-os.environ.setdefault("RAYON_NUM_THREADS", "1")  # a child's pool: child() sets it
+os.environ.setdefault("RAYON_NUM_THREADS", "1")  # a child's pool: in_pool sets it
 
 sys.path.insert(0, str(Path(__file__).parent))
 import peers
 import sensormodels as sm
-from _machine import write_results
+from _machine import in_pool, write_results
 from raycast import MAX_RANGE_CELLS, PEER_BINS, ROOT, cpu_and_wall
 
 MAPS = ["basement_hallways_5cm", "synthetic.map"]
@@ -57,10 +56,8 @@ def ours(name: str, unknown: str, rounds: int) -> dict[str, float]:
 
 def child(threads: int, rounds: int) -> dict[str, dict[str, float]]:
     """:func:`ours` on every map and policy in a process with a pool of ``threads``."""
-    env = os.environ | {"RAYON_NUM_THREADS": str(threads)}
-    argv = [sys.executable, __file__, "--rounds", str(rounds), "--child"]
-    out = subprocess.run(argv, env=env, capture_output=True, text=True, check=True)
-    rows: dict[str, dict[str, float]] = json.loads(out.stdout.strip().splitlines()[-1])
+    args = ("--rounds", str(rounds), "--child")
+    rows: dict[str, dict[str, float]] = in_pool(__file__, threads, *args)
     return rows
 
 

@@ -24,18 +24,17 @@ import argparse
 import json
 import os
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
 
-os.environ.setdefault("RAYON_NUM_THREADS", "1")  # a child's pool: in_child sets it
+os.environ.setdefault("RAYON_NUM_THREADS", "1")  # a child's pool: in_pool sets it
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 import sensormodels as sm
-from _machine import write_results
+from _machine import in_pool, write_results
 from sensormodels import matching
 from sensormodels.icp import point_to_line
 
@@ -184,10 +183,8 @@ def main() -> None:
 def in_child(threads: int, pairs: int) -> dict[str, dict[str, float]]:
     """:func:`threaded`'s rows from a process whose pool has ``threads`` threads (a pool's size
     is fixed at its first use)."""
-    env = os.environ | {"RAYON_NUM_THREADS": str(threads)}
-    argv = [sys.executable, __file__, "--pairs", str(pairs), "--threads", str(threads)]
-    out = subprocess.run(argv, env=env, capture_output=True, text=True, check=True)
-    rows: dict[str, dict[str, float]] = json.loads(out.stdout.strip().splitlines()[-1])
+    args = ("--pairs", str(pairs), "--threads", str(threads))
+    rows: dict[str, dict[str, float]] = in_pool(__file__, threads, *args)
     return rows
 
 
