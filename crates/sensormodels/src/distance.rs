@@ -111,18 +111,18 @@ pub const MOST_REACH: usize = 180;
 /// one add and minimum a cell), squared within `reach`, else [`BEYOND`]. The minimum over the
 /// 2 reach + 1 rows around each was three quarters of the transform. The two sweeps are
 /// independent: one a thread where there are two.
-fn column_squares(cost: &[u16], width: usize, height: usize, reach: usize) -> Vec<u16> {
+fn column_squares(cost: Vec<u16>, width: usize, height: usize, reach: usize) -> Vec<u16> {
+    let mut up = cost.clone();
     let (down, up) = rayon::join(
-        || {
-            let mut down = cost.to_vec();
+        move || {
+            let mut down = cost;
             for j in 1..height {
                 let (before, here) = down.split_at_mut(j * width);
                 min_add(&mut here[..width], &before[(j - 1) * width..], 1);
             }
             down
         },
-        || {
-            let mut up = cost.to_vec();
+        move || {
             for j in (0..height.saturating_sub(1)).rev() {
                 let (here, after) = up.split_at_mut((j + 1) * width);
                 min_add(&mut here[j * width..], &after[..width], 1);
@@ -165,7 +165,7 @@ pub fn capped_squares(blocked: &[bool], width: usize, height: usize, reach: usiz
         .map(|&b| if b { 0 } else { BEYOND })
         .collect();
     let r = reach as isize;
-    let column = column_squares(&cost, width, height, reach);
+    let column = column_squares(cost, width, height, reach);
     // Along the rows: the nearest over the columns within reach.
     let cap = (reach * reach) as u16;
     let mut out = vec![BEYOND; width * height];
