@@ -17,6 +17,7 @@ Run from the repository root: ``python docs/laser_odometry.py`` (needs ``../shar
 
 from __future__ import annotations
 
+import functools
 import json
 import sys
 import time
@@ -69,14 +70,19 @@ def near_pairs(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return i, j
 
 
+@functools.cache
+def read(name: str) -> sm.ScanLog:
+    """Log ``name``, read once a process (each worker runs it at several settings)."""
+    if name in BENCHMARK:
+        return sm.read_log(SHARED / "slam-benchmark" / f"{BENCHMARK[name]}.clf.gz")
+    return sm.read_log(SHARED / "carmen" / HELD_OUT[name])
+
+
 def one(job: tuple[str, tuple[int, float, float]], first: int = 0) -> dict[str, Any]:
     """One log at one setting, the chain from scan ``first``: the trajectory's relation error
     and its CPU ms a scan."""
     name, (keep, distance, angle) = job
-    if name in BENCHMARK:
-        log = sm.read_log(SHARED / "slam-benchmark" / f"{BENCHMARK[name]}.clf.gz")
-    else:
-        log = sm.read_log(SHARED / "carmen" / HELD_OUT[name])
+    log = read(name)
     log = log.select(np.arange(first, len(log)))
     start = time.process_time()
     trajectory = local_map_odometry(

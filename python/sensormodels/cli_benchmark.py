@@ -174,8 +174,8 @@ def add_benchmark(sub: Any, run: Any) -> None:
         "--keyframes",
         type=int,
         default=KEYFRAMES[0],
-        help="laser-odometry: keyframes in the local map (a scan is one 0.5 m or 20 degrees "
-        "from the last)",
+        help=f"laser-odometry: keyframes in the local map (a scan is one {KEYFRAMES[1]} m or "
+        f"{np.degrees(KEYFRAMES[2]):.0f} degrees from the last)",
     )
     p.add_argument("--raw", help="the raw log a corrected LOG is keyed to (reference)")
     p.add_argument("--pairs", type=int, help="pairwise: at most this many relations")

@@ -345,9 +345,10 @@ def local_map_odometry(
     params = LikelihoodFieldParams(0.95, 0.05, sigma_hit, scans[0].range_max, 0.5)
     local = _LocalMap(keyframes, *spacing, params, resolution, linear)
     local.offer(poses[0], _joined(scans[0], log, resolution))
+    mount = list(as_pose("sensor_pose", log.sensor_pose))  # checked once, not every scan
     for k in range(1, len(scans)):
         guess = compose(poses[-1], odometry_guess(motion, k))
-        pose = local.match(scans[k], guess, log.sensor_pose, angular)
+        pose = local.match(scans[k], guess, mount, angular)
         poses.append(pose)
         if local.wants(pose):
             local.offer(pose, _joined(scans[k], log, resolution))
@@ -395,16 +396,16 @@ class _LocalMap:
         self.matcher = _core.ScanMatcher(field, search_depth(self.linear, self.resolution))
 
     def match(
-        self, scan: LaserScan, guess: np.ndarray, sensor_pose: np.ndarray, angular: float
+        self, scan: LaserScan, guess: np.ndarray, sensor_pose: list[float], angular: float
     ) -> np.ndarray:
         """``scan``'s world pose matched around ``guess`` (the guess itself on an empty map or
-        for a scan without a valid reading)."""
+        for a scan without a valid reading); ``sensor_pose`` checked, as the core takes it."""
         angles, ranges = _readings(scan)
         if self.matcher is None or ranges.size == 0:
             return guess
         window = [float(self.linear), float(angular), _angular_step(self.resolution, ranges)]
         found = self.matcher.match_scan(
-            angles, ranges, list(guess), list(as_pose("sensor_pose", sensor_pose)), window, 30,
+            angles, ranges, list(guess), sensor_pose, window, 30,
             False,
         )  # fmt: skip
         return np.array(found[3])
