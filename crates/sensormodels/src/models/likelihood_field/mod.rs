@@ -23,7 +23,7 @@
 //! clamped into it, so an end point anywhere reads a valid entry with no branch.
 
 use rayon::prelude::*;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use crate::distance::{capped_squares, distance_transform, MOST_REACH};
 use crate::error::{check_len, Error, Result};
@@ -168,10 +168,45 @@ pub struct LikelihoodField {
     /// Shared with a scan matcher's stack, whose first level it is (a copy was 6.5 MB a
     /// keyframe of laser odometry's local map).
     table: Arc<Vec<f32>>,
-    /// Distance to the nearest occupied cell, metres, capped at max_distance (unbordered).
-    distance: Vec<f32>,
+    /// Distance to the nearest occupied cell, metres, capped (unbordered): see [`Distance`].
+    distance: Distance,
     /// The range law's field (None for one sigma_hit).
     law: Option<Law>,
+}
+
+/// Each cell's distance to the nearest occupied cell, metres, capped. A field of blocked cells
+/// ([`LikelihoodField::of_blocked`]) keeps its squared cell distances and takes their roots
+/// when first asked: matching reads only the table, and the roots (1.6 M square roots and
+/// 6.4 MB written a FR079 keyframe of laser odometry's local map) took about 1 ms of the 6 a
+/// keyframe's field and stack took on two threads.
+#[derive(Debug, Clone)]
+struct Distance {
+    metres: OnceLock<Vec<f32>>,
+    /// The squared distances in cells the metres are taken from (capped_squares', BEYOND past
+    /// the reach), the cell size and the cap; None where the metres were given.
+    squares: Option<(Vec<u16>, f32, f32)>,
+}
+
+impl Distance {
+    fn of_metres(metres: Vec<f32>) -> Self {
+        Distance {
+            metres: OnceLock::from(metres),
+            squares: None,
+        }
+    }
+
+    fn metres(&self) -> &[f32] {
+        self.metres.get_or_init(|| {
+            let (squares, res, cap) = self
+                .squares
+                .as_ref()
+                .expect("a Distance without its metres holds its squares");
+            squares
+                .par_iter()
+                .map(|&q| (f32::from(q).sqrt() * res).min(*cap))
+                .collect()
+        })
+    }
 }
 
 /// A cell scored by the uniform 1 / z_max in the range law's squares (an unknown cell, or
@@ -254,7 +289,7 @@ impl LikelihoodField {
             cols,
             rows,
             table: Arc::new(table),
-            distance,
+            distance: Distance::of_metres(distance),
             law,
         })
     }
@@ -305,10 +340,10 @@ impl LikelihoodField {
             });
         let res = spec.resolution as f32;
         let cap = (params.max_distance as f32).min(reach as f32 * res);
-        let distance = squares
-            .par_iter()
-            .map(|&q| (f32::from(q).sqrt() * res).min(cap))
-            .collect();
+        let distance = Distance {
+            metres: OnceLock::new(),
+            squares: Some((squares, res, cap)),
+        };
         Ok(LikelihoodField {
             params,
             spec,
@@ -352,7 +387,7 @@ impl LikelihoodField {
 
     /// Distance (metres, capped) from each cell's centre to the nearest occupied cell's.
     pub fn distance(&self) -> &[f32] {
-        &self.distance
+        self.distance.metres()
     }
 
     /// End points `(ex, ey)` in the sensor frame, in cells, of the readings to score: max-range

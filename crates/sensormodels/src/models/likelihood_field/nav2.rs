@@ -39,6 +39,7 @@ pub fn nav2_weights(
         .filter(|(_, z)| !z.is_nan() && *z < prm.max_range)
         .collect();
     let spec = field.spec;
+    let distance = field.distance();
     let denominator = 2.0 * prm.sigma_hit * prm.sigma_hit;
     let stop = Interrupt::current();
     out.par_iter_mut().enumerate().try_for_each(|(n, o)| {
@@ -51,7 +52,7 @@ pub fn nav2_weights(
             let i = ((hx - spec.origin_x) / spec.resolution + 0.5).floor() as i64;
             let j = ((hy - spec.origin_y) / spec.resolution + 0.5).floor() as i64;
             let d = if spec.contains(i, j) {
-                f64::from(field.distance[spec.index(i as usize, j as usize)])
+                f64::from(distance[spec.index(i as usize, j as usize)])
             } else {
                 prm.max_distance
             };
