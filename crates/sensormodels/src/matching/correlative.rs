@@ -11,7 +11,8 @@
 //! returns exactly what the exhaustive search returns.
 
 use rayon::prelude::*;
-use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
 use crate::error::{Error, Result};
 use crate::geometry::Pose2;
@@ -66,10 +67,67 @@ pub struct Candidate {
     pub score: f64,
 }
 
-/// Branch and bound's state through the descent: the best leaf so far and the count scored.
+impl Candidate {
+    /// Where [`Discretised::exhaustive`] meets it (angle, then dy, then dx): of two candidates
+    /// that tie, the first wins.
+    fn order(&self) -> (usize, i32, i32) {
+        (self.angle, self.dy, self.dx)
+    }
+
+    fn none() -> Self {
+        Candidate {
+            angle: 0,
+            dx: 0,
+            dy: 0,
+            score: f64::NEG_INFINITY,
+        }
+    }
+}
+
+/// The best leaf branch and bound's threads have found, shared: its score is read without the
+/// lock to prune on.
+struct Best {
+    score: AtomicU64,
+    leaf: Mutex<Candidate>,
+}
+
+impl Best {
+    fn new() -> Self {
+        Best {
+            score: AtomicU64::new(f64::NEG_INFINITY.to_bits()),
+            leaf: Mutex::new(Candidate::none()),
+        }
+    }
+
+    fn score(&self) -> f64 {
+        f64::from_bits(self.score.load(Ordering::Relaxed))
+    }
+
+    fn leaf(&self) -> MutexGuard<'_, Candidate> {
+        self.leaf.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Whether a branch bounded by `c.score`, whose leaves all come at or after `c` in the
+    /// exhaustive order, can hold a leaf that wins over the best: a higher score, or a tie met
+    /// earlier (so the winner does not depend on which thread found what first).
+    fn may_lose_to(&self, c: &Candidate) -> bool {
+        let score = self.score();
+        c.score > score || (c.score == score && c.order() < self.leaf().order())
+    }
+
+    fn offer(&self, leaf: Candidate) {
+        let mut best = self.leaf();
+        if leaf.score > best.score || (leaf.score == best.score && leaf.order() < best.order()) {
+            *best = leaf;
+            self.score.store(leaf.score.to_bits(), Ordering::Relaxed);
+        }
+    }
+}
+
+/// One thread's state through the descent: the count it scored, the shared best.
 struct Descent<'a> {
-    best: &'a mut Candidate,
-    scored: &'a mut usize,
+    scored: usize,
+    best: &'a Best,
     stop: Interrupt,
 }
 
@@ -299,9 +357,7 @@ impl Discretised {
                 stop.check()?;
                 let mut best = Candidate {
                     angle: a,
-                    dx: 0,
-                    dy: 0,
-                    score: f64::NEG_INFINITY,
+                    ..Candidate::none()
                 };
                 for dy in -w..=w {
                     for dx in -w..=w {
@@ -318,20 +374,48 @@ impl Discretised {
                 }
                 Ok(best)
             })
-            .try_reduce(
-                || Candidate {
-                    angle: 0,
-                    dx: 0,
-                    dy: 0,
-                    score: f64::NEG_INFINITY,
-                },
-                |a, b| Ok(if b.score > a.score { b } else { a }),
-            )
+            .try_reduce(Candidate::none, |a, b| {
+                Ok(if b.score > a.score { b } else { a })
+            })
     }
 
-    /// Branch and bound from the top level of `pyramid`: the best full-resolution candidate,
-    /// and how many candidates were scored at any level.
+    /// Branch and bound from the top level of `pyramid`: the best full-resolution candidate
+    /// (the exhaustive search's, ties included), and how many candidates were scored at any
+    /// level. The roots are taken best first by every thread of the pool from one queue, each
+    /// pruning on the best leaf any has found (one thread's descent was half of a FR079
+    /// local-map match, with the other core idle); a branch whose bound ties the best is
+    /// descended where it may hold a tie met earlier in the exhaustive order, so the winner
+    /// does not depend on which thread came first.
     pub fn branch_and_bound(&self, pyramid: &Pyramid) -> Result<(Candidate, usize)> {
+        let mut roots = self.roots(pyramid)?;
+        roots.sort_by(|a, b| b.score.total_cmp(&a.score));
+        let (best, next) = (Best::new(), AtomicUsize::new(0));
+        let stop = Interrupt::current();
+        let top = pyramid.depth() - 1;
+        let threads = rayon::current_num_threads().clamp(1, roots.len().max(1));
+        let scored = (0..threads)
+            .into_par_iter()
+            .map(|_| {
+                let mut search = Descent {
+                    scored: 0,
+                    best: &best,
+                    stop: stop.clone(),
+                };
+                while let Some(&root) = roots.get(next.fetch_add(1, Ordering::Relaxed)) {
+                    if root.score < best.score() {
+                        break; // best first: no later root can hold a better leaf
+                    }
+                    self.descend(pyramid, top, vec![root], &mut search)?;
+                }
+                Ok(search.scored)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let found = *best.leaf();
+        Ok((found, roots.len() + scored.iter().sum::<usize>()))
+    }
+
+    /// The top level's candidates over the window, scored.
+    fn roots(&self, pyramid: &Pyramid) -> Result<Vec<Candidate>> {
         let top = pyramid.depth() - 1;
         let (w, step) = (self.window_cells, 1i32 << top);
         let mut roots = Vec::new();
@@ -357,20 +441,7 @@ impl Discretised {
             c.score = pyramid.score(top, &self.cells[c.angle], c.dx, c.dy);
             Ok(())
         })?;
-        let mut best = Candidate {
-            angle: 0,
-            dx: 0,
-            dy: 0,
-            score: f64::NEG_INFINITY,
-        };
-        let mut scored = roots.len();
-        let mut search = Descent {
-            best: &mut best,
-            scored: &mut scored,
-            stop,
-        };
-        self.descend(pyramid, top, roots, &mut search)?;
-        Ok((best, scored))
+        Ok(roots)
     }
 
     fn descend(
@@ -382,13 +453,16 @@ impl Discretised {
     ) -> Result<()> {
         candidates.sort_by(|a, b| b.score.total_cmp(&a.score));
         for c in candidates {
-            // Sorted best first: once a bound does not beat the best, none after it can.
-            if c.score <= search.best.score {
+            // Sorted best first: once a bound is below the best, none after it can win.
+            if c.score < search.best.score() {
                 return Ok(());
+            }
+            if !search.best.may_lose_to(&c) {
+                continue;
             }
             search.stop.check()?;
             if level == 0 {
-                *search.best = c;
+                search.best.offer(c);
                 continue;
             }
             let half = 1i32 << (level - 1);
@@ -405,7 +479,7 @@ impl Discretised {
                     });
                 }
             }
-            *search.scored += children.len();
+            search.scored += children.len();
             self.descend(pyramid, level - 1, children, search)?;
         }
         Ok(())
@@ -576,21 +650,77 @@ mod tests {
             angular: 0.2,
             angular_step: 0.01,
         };
-        for depth in [1, 3, 5] {
+        for (depth, threads) in [(1, 1), (3, 1), (5, 1), (3, 2), (5, 2), (5, 3)] {
             let pyramid = Pyramid::new(&f, depth);
             for guess in [Pose2::new(3.2, 2.3, 0.38), Pose2::new(2.9, 2.7, 0.15)] {
                 let scan = Discretised::new(&f, &points, guess, &window).unwrap();
                 let reference = scan.exhaustive(&pyramid).unwrap();
-                let (found, scored) = scan.branch_and_bound(&pyramid).unwrap();
-                assert_eq!(
-                    (found.angle, found.dx, found.dy),
-                    (reference.angle, reference.dx, reference.dy)
-                );
+                let (found, scored) = in_pool(threads, || scan.branch_and_bound(&pyramid));
+                assert_eq!(found.order(), reference.order(), "{threads} threads");
                 assert_eq!(found.score, reference.score);
                 let all = scan.angle_count() * 17 * 17;
                 if depth == 5 {
                     assert!(scored < all / 4, "{scored} of {all} scored");
                 }
+            }
+        }
+    }
+
+    fn in_pool<T: Send>(threads: usize, run: impl FnOnce() -> Result<T> + Send) -> T {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads);
+        pool.build().unwrap().install(run).unwrap()
+    }
+
+    #[test]
+    fn the_shared_best_keeps_the_first_tie_whichever_comes_first() {
+        let at = |angle, dx, dy, score| Candidate {
+            angle,
+            dx,
+            dy,
+            score,
+        };
+        let best = Best::new();
+        best.offer(at(3, -2, 1, -5.0));
+        best.offer(at(1, 4, 4, -6.0)); // lower: ignored
+        assert_eq!(best.leaf().order(), (3, 1, -2));
+        // A tied branch met earlier may still win, one met later may not; a higher one may.
+        assert!(best.may_lose_to(&at(2, 7, 7, -5.0)));
+        assert!(best.may_lose_to(&at(3, -3, 1, -5.0)));
+        assert!(!best.may_lose_to(&at(3, -2, 1, -5.0)));
+        assert!(!best.may_lose_to(&at(3, 0, 1, -5.0)));
+        assert!(!best.may_lose_to(&at(0, 0, 0, -5.5)));
+        assert!(best.may_lose_to(&at(9, 9, 9, -4.0)));
+        best.offer(at(3, 0, 0, -5.0)); // tied, earlier (dy 0 < 1): wins
+        best.offer(at(5, 0, 0, -5.0)); // tied, later: does not
+        assert_eq!((best.leaf().order(), best.score()), ((3, 0, 0), -5.0));
+    }
+
+    #[test]
+    fn branch_and_bound_breaks_ties_as_the_exhaustive_search_on_any_pool() {
+        // No occupied cell: every candidate scores the same, and the first in the exhaustive
+        // order (the lowest angle, dy, dx) must win however the threads meet the ties, without
+        // descending every tied branch.
+        let spec = GridSpec::new(80, 60, 0.05, 0.0, 0.0).unwrap();
+        let empty = Grid::from_codes(spec, &vec![0u8; spec.len()]).unwrap();
+        let (f, world) = (field(&empty), world());
+        let (angles, ranges) = scan_at(&world, Pose2::new(3.02, 2.51, 0.3));
+        let points = f.scan_points(&angles, &ranges).unwrap();
+        let window = Window {
+            linear: 0.4,
+            angular: 0.2,
+            angular_step: 0.01,
+        };
+        let pyramid = Pyramid::new(&f, 5);
+        let scan = Discretised::new(&f, &points, Pose2::new(2.0, 1.5, 0.3), &window).unwrap();
+        let reference = scan.exhaustive(&pyramid).unwrap();
+        assert_eq!(reference.order(), (0, -8, -8));
+        for threads in [1, 2, 4] {
+            for _ in 0..20 {
+                let (found, scored) = in_pool(threads, || scan.branch_and_bound(&pyramid));
+                assert_eq!(found.order(), reference.order(), "{threads} threads");
+                assert_eq!(found.score, reference.score);
+                let all = scan.angle_count() * 17 * 17;
+                assert!(scored < all / 10, "{scored} of {all} scored");
             }
         }
     }
