@@ -13,7 +13,7 @@ ones measured:
 - ``--method reference``: the corrected log's poses (GMapping's), keyed to the raw scans;
 - ``--method pairwise``: the scan-to-scan matcher and point-to-line ICP on every local relation
   (its odometry guess within 0.3 m / 10 degrees), from that guess, and the fitted-line ICP
-  from the matcher's pose;
+  from the matcher's pose; how far the matcher's and ICP's estimates are apart, pair by pair;
 - ``--method laser-odometry``: each raw scan matched to a local map of its last 30 keyframes
   (a scan is one 0.5 m or 20 degrees from the last), chained;
 - ``--method localize``: the particle filter tracking every raw scan on the map built from the
@@ -176,10 +176,11 @@ def pair_rows(name: str, r: dict[str, Any]) -> list[str]:
     turns = p["rotation_error_rad"]["median"], p["icp"]["rotation_error_rad"]["median"]
     floor = r["own"]["translation_median_m"]
     fitted = p["fitted_line_icp"]["translation_error_m"]["median"]
+    apart = p["matcher_vs_icp"]["translation_m"]["median"]
     return [
         f"| {name} | {p['relations']} | {100 * ours['median']:.2f} | "
         f"{100 * icp['median']:.2f} | {ours['median'] / icp['median']:.2f} | "
-        f"{100 * fitted:.2f} | {turns[0]:.4f} | {turns[1]:.4f} | "
+        f"{100 * fitted:.2f} | {100 * apart:.2f} | {turns[0]:.4f} | {turns[1]:.4f} | "
         f"{100 * floor:.2f} | {100 * 0.85 * icp['median']:.2f} |"
     ]
 
@@ -199,6 +200,7 @@ def reading(results: dict[str, dict[str, Any]]) -> list[str]:
             pair["icp"]["translation_error_m"]["median"],
         )
         floor = own["translation_median_m"]
+        apart = pair["matcher_vs_icp"]["translation_m"]["median"]
         out.append(
             f"- {name}: localization on the map, every relation, mean {loc:.4f} m against graph "
             f"mapping's {graph:.3f} ({met(loc <= graph)}) and the corrected poses' own "
@@ -211,7 +213,13 @@ def reading(results: dict[str, dict[str, Any]]) -> list[str]:
             f"{100 * ours:.2f} cm against ICP's {100 * icp:.2f} cm ({met(ours <= 0.85 * icp)}); "
             f"the relations' own median error {100 * floor:.2f} cm ({own['triangles']} "
             f"triangles), so the target {100 * 0.85 * icp:.2f} cm is "
-            + ("below what these relations can measure." if 0.85 * icp < floor else "above it.")
+            + ("below what these relations can measure" if 0.85 * icp < floor else "above it")
+            + f"; the matcher and ICP are {100 * apart:.2f} cm apart (median a pair), "
+            + (
+                "a fraction of the error each has against the relations: an error they share."
+                if apart < 0.5 * ours
+                else "as far as each is from the relations."
+            )
         )
     return out
 
@@ -260,10 +268,15 @@ def report(results: dict[str, dict[str, Any]]) -> None:
         "the pairs, not in any one of them; on Intel's 1-degree scans a 10 cm neighbourhood "
         "holds few points at range and the fitted lines do worse.",
         "",
+        "The matcher and ICP apart: the median distance between their two estimates of each "
+        "pair. Where it is a fraction of their error against the relations, that error is one "
+        "they share: an estimator that met 0.85x ICP's median would have to land, pair by "
+        "pair, farther from ICP than the two are from each other, towards the relations.",
+        "",
         "| log | relations | matcher median cm | ICP median cm | ratio | fitted-line ICP "
-        "median cm | matcher rotation rad | ICP rotation rad | the relations' own cm | "
-        "target cm |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "median cm | matcher and ICP apart, median cm | matcher rotation rad | ICP rotation "
+        "rad | the relations' own cm | target cm |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in results.items():
         lines += pair_rows(name, r)

@@ -149,6 +149,9 @@ def test_benchmark_relations_on_the_command_line(capsys, tmp_path):
         assert set(part["translation_error_m"]) >= {"mean", "std", "median", "p95", "max"}
         assert part["translation_error_m"]["median"] < 0.05
     assert pairwise["fitted_line_icp"]["unfitted"] == 0
+    # The two estimators, independent in method, agree closer than either to the relations.
+    apart = pairwise["matcher_vs_icp"]["translation_m"]["median"]
+    assert 0 < apart < pairwise["translation_error_m"]["median"]
     assert main([*argv[:2], raw, *argv[2:], "--method", "pairwise", "--pairs", "0"]) == 2
     assert "--pairs: 0" in capsys.readouterr().err
     assert main([*argv[:2], raw, *argv[2:], "--method", "pairwise", "--out", str(out)]) == 2

@@ -58,7 +58,8 @@ def _write_trajectory(path: str | None, log: Any, trajectory: np.ndarray) -> Non
 def _pairwise(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, Any]:
     """The matcher and point-to-line ICP from the odometry guess on the local relations (up
     to ``--pairs`` of them, spread evenly), and the fitted-line ICP from the matcher's pose (the
-    matcher's pose kept where a scan has too few points on lines: counted)."""
+    matcher's pose kept where a scan has too few points on lines: counted); how far the matcher
+    and ICP are apart, pair by pair."""
     if log.poses is None:
         raise InvalidArgumentError(f"{log.source}: no odometry poses to guess from")
     i, j = key_to_scans(relations, log.stamps)
@@ -88,6 +89,10 @@ def _pairwise(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, A
         part = {"translation_error_m": summary(t_err), "rotation_error_rad": summary(r_err)}
         out |= part if name == "matcher" else {name: part}
     out["fitted_line_icp"]["unfitted"] = unfitted
+    # How far the two estimators are apart, pair by pair: where that is a fraction of their
+    # error against the relations, the error is one they share, in the pairs or the relations.
+    apart = motion_errors(np.array(ours), np.array(icp))
+    out["matcher_vs_icp"] = {"translation_m": summary(apart[0]), "rotation_rad": summary(apart[1])}
     return out | {"ms_per_scan": 1e3 * seconds / max(len(local), 1)}
 
 

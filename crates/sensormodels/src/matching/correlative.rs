@@ -68,12 +68,6 @@ pub struct Candidate {
 }
 
 impl Candidate {
-    /// Where [`Discretised::exhaustive`] meets it (angle, then dy, then dx): of two candidates
-    /// that tie, the first wins.
-    fn order(&self) -> (usize, i32, i32) {
-        (self.angle, self.dy, self.dx)
-    }
-
     fn none() -> Self {
         Candidate {
             angle: 0,
@@ -84,18 +78,28 @@ impl Candidate {
     }
 }
 
-/// The best leaf branch and bound's threads have found, shared: its score is read without the
-/// lock to prune on.
+/// Where a candidate stands among those that tie with it, first first: the nearest the guess
+/// (the angle's steps from the window's middle, then the squared shift in cells), then the
+/// lowest angle, dy, dx. Where the scan cannot tell candidates apart (along a corridor whose
+/// ends it does not see, every shift scores the same), the search keeps to the guess instead
+/// of a corner of its window.
+type Standing = (usize, i64, usize, i32, i32);
+
+/// Behind every standing.
+const LAST: Standing = (usize::MAX, i64::MAX, usize::MAX, i32::MAX, i32::MAX);
+
+/// The best leaf branch and bound's threads have found, shared, with its standing: its score
+/// is read without the lock to prune on.
 struct Best {
     score: AtomicU64,
-    leaf: Mutex<Candidate>,
+    leaf: Mutex<(Candidate, Standing)>,
 }
 
 impl Best {
     fn new() -> Self {
         Best {
             score: AtomicU64::new(f64::NEG_INFINITY.to_bits()),
-            leaf: Mutex::new(Candidate::none()),
+            leaf: Mutex::new((Candidate::none(), LAST)),
         }
     }
 
@@ -103,25 +107,30 @@ impl Best {
         f64::from_bits(self.score.load(Ordering::Relaxed))
     }
 
-    fn leaf(&self) -> MutexGuard<'_, Candidate> {
+    fn leaf(&self) -> MutexGuard<'_, (Candidate, Standing)> {
         self.leaf.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
-    /// Whether a branch bounded by `c.score`, whose leaves all come at or after `c` in the
-    /// exhaustive order, can hold a leaf that wins over the best: a higher score, or a tie met
-    /// earlier (so the winner does not depend on which thread found what first).
-    fn may_lose_to(&self, c: &Candidate) -> bool {
+    /// Whether a branch bounded by `bound`, none of whose leaves stands before `first`, can
+    /// hold a leaf that wins over the best: a higher score, or a tie that stands before it (so
+    /// that the winner does not depend on which thread found what first).
+    fn may_lose_to(&self, bound: f64, first: Standing) -> bool {
         let score = self.score();
-        c.score > score || (c.score == score && c.order() < self.leaf().order())
+        bound > score || (bound == score && first < self.leaf().1)
     }
 
-    fn offer(&self, leaf: Candidate) {
+    fn offer(&self, leaf: Candidate, standing: Standing) {
         let mut best = self.leaf();
-        if leaf.score > best.score || (leaf.score == best.score && leaf.order() < best.order()) {
-            *best = leaf;
+        if wins((leaf, standing), *best) {
+            *best = (leaf, standing);
             self.score.store(leaf.score.to_bits(), Ordering::Relaxed);
         }
     }
+}
+
+/// Whether `a` wins over `b`: the higher score, or a tie and the standing first.
+fn wins(a: (Candidate, Standing), b: (Candidate, Standing)) -> bool {
+    a.0.score > b.0.score || (a.0.score == b.0.score && a.1 < b.1)
 }
 
 /// One thread's state through the descent: the count it scored, the shared best.
@@ -347,51 +356,69 @@ impl Discretised {
         self.angles.len()
     }
 
-    /// Every candidate scored at full resolution: the reference branch and bound must equal.
+    /// Every candidate scored at full resolution: the reference branch and bound must equal
+    /// (ties won by the [`Standing`] first).
     pub fn exhaustive(&self, pyramid: &Pyramid) -> Result<Candidate> {
         let w = self.window_cells;
         let stop = Interrupt::current();
-        (0..self.angles.len())
+        let best = (0..self.angles.len())
             .into_par_iter()
-            .map(|a| {
+            .map(|angle| {
                 stop.check()?;
-                let mut best = Candidate {
-                    angle: a,
-                    ..Candidate::none()
-                };
+                let mut best = (Candidate::none(), LAST);
                 for dy in -w..=w {
                     for dx in -w..=w {
-                        let score = pyramid.score(0, &self.cells[a], dx, dy);
-                        if score > best.score {
-                            best = Candidate {
-                                angle: a,
-                                dx,
-                                dy,
-                                score,
-                            };
+                        let score = pyramid.score(0, &self.cells[angle], dx, dy);
+                        let c = Candidate {
+                            angle,
+                            dx,
+                            dy,
+                            score,
+                        };
+                        let here = (c, self.standing(&c, 1));
+                        if wins(here, best) {
+                            best = here;
                         }
                     }
                 }
                 Ok(best)
             })
-            .try_reduce(Candidate::none, |a, b| {
-                Ok(if b.score > a.score { b } else { a })
+            .try_reduce(
+                || (Candidate::none(), LAST),
+                |a, b| Ok(if wins(b, a) { b } else { a }),
+            )?;
+        Ok(best.0)
+    }
+
+    /// The first [`Standing`] of the full-resolution candidates in the branch of `c` that
+    /// spans `span` cells from (c.dx, c.dy) up in each axis.
+    fn standing(&self, c: &Candidate, span: i32) -> Standing {
+        let nearest = |low: i32| {
+            let high = low + span - 1;
+            i64::from(if low <= 0 && high >= 0 {
+                0
+            } else {
+                low.abs().min(high.abs())
             })
+        };
+        let (x, y) = (nearest(c.dx), nearest(c.dy));
+        let steps = c.angle.abs_diff(self.angles.len() / 2);
+        (steps, x * x + y * y, c.angle, c.dy, c.dx)
     }
 
     /// Branch and bound from the top level of `pyramid`: the best full-resolution candidate
-    /// (the exhaustive search's, ties included), and how many candidates were scored at any
-    /// level. The roots are taken best first by every thread of the pool from one queue, each
-    /// pruning on the best leaf any has found (one thread's descent was half of a FR079
+    /// (the exhaustive search's, ties included: [`Standing`]), and how many candidates were
+    /// scored at any level. The roots are taken best first by every thread of the pool from
+    /// one queue, each pruning on the best leaf any has found (one thread's descent was half of a FR079
     /// local-map match, with the other core idle); a branch whose bound ties the best is
-    /// descended where it may hold a tie met earlier in the exhaustive order, so the winner
-    /// does not depend on which thread came first.
+    /// descended where it may hold a tie that stands before the best, so the winner does not
+    /// depend on which thread came first.
     pub fn branch_and_bound(&self, pyramid: &Pyramid) -> Result<(Candidate, usize)> {
+        let top = pyramid.depth() - 1;
         let mut roots = self.roots(pyramid)?;
-        roots.sort_by(|a, b| b.score.total_cmp(&a.score));
+        self.best_first(&mut roots, 1 << top);
         let (best, next) = (Best::new(), AtomicUsize::new(0));
         let stop = Interrupt::current();
-        let top = pyramid.depth() - 1;
         let threads = rayon::current_num_threads().clamp(1, roots.len().max(1));
         let scored = (0..threads)
             .into_par_iter()
@@ -410,8 +437,17 @@ impl Discretised {
                 Ok(search.scored)
             })
             .collect::<Result<Vec<_>>>()?;
-        let found = *best.leaf();
+        let found = best.leaf().0;
         Ok((found, roots.len() + scored.iter().sum::<usize>()))
+    }
+
+    /// `candidates` (branches of `span` cells a side) by score, the highest first, ties by
+    /// [`Standing`]: among ties, the branch that may hold the winner is descended first.
+    fn best_first(&self, candidates: &mut [Candidate], span: i32) {
+        candidates.sort_by(|a, b| {
+            let standing = |c| self.standing(c, span);
+            (b.score.total_cmp(&a.score)).then_with(|| standing(a).cmp(&standing(b)))
+        });
     }
 
     /// The top level's candidates over the window, scored.
@@ -451,18 +487,21 @@ impl Discretised {
         mut candidates: Vec<Candidate>,
         search: &mut Descent,
     ) -> Result<()> {
-        candidates.sort_by(|a, b| b.score.total_cmp(&a.score));
+        self.best_first(&mut candidates, 1 << level);
         for c in candidates {
             // Sorted best first: once a bound is below the best, none after it can win.
             if c.score < search.best.score() {
                 return Ok(());
             }
-            if !search.best.may_lose_to(&c) {
+            if !search
+                .best
+                .may_lose_to(c.score, self.standing(&c, 1 << level))
+            {
                 continue;
             }
             search.stop.check()?;
             if level == 0 {
-                search.best.offer(c);
+                search.best.offer(c, self.standing(&c, 1));
                 continue;
             }
             let half = 1i32 << (level - 1);
@@ -656,7 +695,8 @@ mod tests {
                 let scan = Discretised::new(&f, &points, guess, &window).unwrap();
                 let reference = scan.exhaustive(&pyramid).unwrap();
                 let (found, scored) = in_pool(threads, || scan.branch_and_bound(&pyramid));
-                assert_eq!(found.order(), reference.order(), "{threads} threads");
+                let key = |c: Candidate| (c.angle, c.dx, c.dy);
+                assert_eq!(key(found), key(reference), "{threads} threads");
                 assert_eq!(found.score, reference.score);
                 let all = scan.angle_count() * 17 * 17;
                 if depth == 5 {
@@ -672,7 +712,7 @@ mod tests {
     }
 
     #[test]
-    fn the_shared_best_keeps_the_first_tie_whichever_comes_first() {
+    fn the_shared_best_keeps_the_tie_that_stands_first_whichever_comes_first() {
         let at = |angle, dx, dy, score| Candidate {
             angle,
             dx,
@@ -680,25 +720,60 @@ mod tests {
             score,
         };
         let best = Best::new();
-        best.offer(at(3, -2, 1, -5.0));
-        best.offer(at(1, 4, 4, -6.0)); // lower: ignored
-        assert_eq!(best.leaf().order(), (3, 1, -2));
-        // A tied branch met earlier may still win, one met later may not; a higher one may.
-        assert!(best.may_lose_to(&at(2, 7, 7, -5.0)));
-        assert!(best.may_lose_to(&at(3, -3, 1, -5.0)));
-        assert!(!best.may_lose_to(&at(3, -2, 1, -5.0)));
-        assert!(!best.may_lose_to(&at(3, 0, 1, -5.0)));
-        assert!(!best.may_lose_to(&at(0, 0, 0, -5.5)));
-        assert!(best.may_lose_to(&at(9, 9, 9, -4.0)));
-        best.offer(at(3, 0, 0, -5.0)); // tied, earlier (dy 0 < 1): wins
-        best.offer(at(5, 0, 0, -5.0)); // tied, later: does not
-        assert_eq!((best.leaf().order(), best.score()), ((3, 0, 0), -5.0));
+        best.offer(at(3, -2, 1, -5.0), (1, 5, 3, 1, -2));
+        best.offer(at(1, 4, 4, -6.0), (0, 0, 1, 4, 4)); // lower: ignored
+        assert_eq!(best.leaf().0.angle, 3);
+        // A tied branch standing first may still win, one standing after may not; higher may.
+        assert!(best.may_lose_to(-5.0, (0, 9, 9, 9, 9)));
+        assert!(best.may_lose_to(-5.0, (1, 4, 9, 9, 9)));
+        assert!(!best.may_lose_to(-5.0, (1, 5, 3, 1, -2)));
+        assert!(!best.may_lose_to(-5.0, (2, 0, 0, 0, 0)));
+        assert!(!best.may_lose_to(-5.5, (0, 0, 0, 0, 0)));
+        assert!(best.may_lose_to(-4.0, LAST));
+        best.offer(at(4, 0, 0, -5.0), (1, 0, 4, 0, 0)); // tied, nearer the guess: wins
+        best.offer(at(2, 0, 0, -5.0), (1, 0, 2, 0, 0)); // tied, as near, lower angle: wins
+        best.offer(at(5, 1, 0, -5.0), (2, 1, 5, 0, 1)); // tied, farther: does not
+        assert_eq!((best.leaf().0.angle, best.score()), (2, -5.0));
+    }
+
+    #[test]
+    fn a_branch_stands_where_its_first_candidate_can() {
+        let grid = world();
+        let f = field(&grid);
+        let (angles, ranges) = scan_at(&grid, Pose2::new(3.02, 2.51, 0.3));
+        let points = f.scan_points(&angles, &ranges).unwrap();
+        let window = Window {
+            linear: 0.4,
+            angular: 0.2,
+            angular_step: 0.01,
+        };
+        let scan = Discretised::new(&f, &points, Pose2::new(3.2, 2.3, 0.38), &window).unwrap();
+        let at = |angle, dx, dy| Candidate {
+            angle,
+            dx,
+            dy,
+            score: 0.0,
+        };
+        // 41 angles: the 20th is the guess's.
+        assert_eq!(scan.standing(&at(20, 0, 0), 1), (0, 0, 20, 0, 0));
+        assert_eq!(scan.standing(&at(17, -3, 2), 1), (3, 13, 17, 2, -3));
+        // A branch of 4 x 4 from (-3, 2): x reaches 0, y is 2 at the nearest.
+        assert_eq!(scan.standing(&at(22, -3, 2), 4), (2, 4, 22, 2, -3));
+        // Brute force: no leaf of a branch stands before the branch.
+        for (c, span) in [(at(3, -8, -8), 16), (at(30, 1, -5), 4), (at(20, -4, 3), 8)] {
+            for dy in c.dy..c.dy + span {
+                for dx in c.dx..c.dx + span {
+                    let leaf = scan.standing(&at(c.angle, dx, dy), 1);
+                    assert!(scan.standing(&c, span) <= leaf, "{dx}, {dy}");
+                }
+            }
+        }
     }
 
     #[test]
     fn branch_and_bound_breaks_ties_as_the_exhaustive_search_on_any_pool() {
-        // No occupied cell: every candidate scores the same, and the first in the exhaustive
-        // order (the lowest angle, dy, dx) must win however the threads meet the ties, without
+        // No occupied cell: every candidate scores the same, and the one at the guess (the
+        // middle angle, no shift) must win however the threads meet the ties, without
         // descending every tied branch.
         let spec = GridSpec::new(80, 60, 0.05, 0.0, 0.0).unwrap();
         let empty = Grid::from_codes(spec, &vec![0u8; spec.len()]).unwrap();
@@ -713,11 +788,11 @@ mod tests {
         let pyramid = Pyramid::new(&f, 5);
         let scan = Discretised::new(&f, &points, Pose2::new(2.0, 1.5, 0.3), &window).unwrap();
         let reference = scan.exhaustive(&pyramid).unwrap();
-        assert_eq!(reference.order(), (0, -8, -8));
+        assert_eq!((reference.angle, reference.dx, reference.dy), (20, 0, 0));
         for threads in [1, 2, 4] {
             for _ in 0..20 {
                 let (found, scored) = in_pool(threads, || scan.branch_and_bound(&pyramid));
-                assert_eq!(found.order(), reference.order(), "{threads} threads");
+                assert_eq!((found.angle, found.dx, found.dy), (20, 0, 0), "{threads}");
                 assert_eq!(found.score, reference.score);
                 let all = scan.angle_count() * 17 * 17;
                 assert!(scored < all / 10, "{scored} of {all} scored");
