@@ -409,10 +409,10 @@ impl Discretised {
     /// Branch and bound from the top level of `pyramid`: the best full-resolution candidate
     /// (the exhaustive search's, ties included: [`Standing`]), and how many candidates were
     /// scored at any level. The roots are taken best first by every thread of the pool from
-    /// one queue, each pruning on the best leaf any has found (one thread's descent was half of a FR079
-    /// local-map match, with the other core idle); a branch whose bound ties the best is
-    /// descended where it may hold a tie that stands before the best, so the winner does not
-    /// depend on which thread came first.
+    /// one queue, each pruning on the best leaf any has found (one thread's descent was half
+    /// of a FR079 local-map match, with the other core idle); a branch whose bound ties the
+    /// best is descended where it may hold a tie that stands before the best, so the winner
+    /// does not depend on which thread came first.
     pub fn branch_and_bound(&self, pyramid: &Pyramid) -> Result<(Candidate, usize)> {
         let top = pyramid.depth() - 1;
         let mut roots = self.roots(pyramid)?;
