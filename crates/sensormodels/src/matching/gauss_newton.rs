@@ -4,6 +4,14 @@
 //! over the end points S_i(x); each step solves (J^T J) dx = J^T r, with a Levenberg damping
 //! added when a step would not lower the residual. The covariance is (J^T J)^-1 times the
 //! residual variance.
+//!
+//! Departure from Hector: the start (the correlative search's pose) anchors the pose with the
+//! weight of one end point ([`Anchor`]). Along a direction the scan does not fix (a corridor
+//! whose ends it does not see) J^T J is nearly singular and an unanchored step follows the
+//! noise. Measured on laser odometry's mean relation error, the median over six starts of
+//! each raw benchmark log: Intel 0.115 -> 0.100 m, FR079 0.055 -> 0.051; held out, ACES 0.313
+//! -> 0.302, CSAIL 0.133 -> 0.127 (anchors of 0.4-1.7 points' weight gave Intel 0.090-0.094,
+//! of 7-40 points' 0.114-0.125: the start is one point's worth, not a prior to tune).
 
 use crate::geometry::Pose2;
 use crate::models::likelihood_field::{LikelihoodField, ScanPoints};
@@ -19,13 +27,58 @@ pub struct Refined {
     pub iterations: usize,
 }
 
+/// The pull of the start on the refined pose: the information one end point carries, where
+/// the field's M = exp(f - f_max) is steepest (about e^-1 / sigma_hit^2 per m^2 at one sigma
+/// from a wall), in translation, and in rotation the same at the scan's root-mean-square range.
+struct Anchor {
+    start: Pose2,
+    translation: f64,
+    rotation: f64,
+}
+
+impl Anchor {
+    fn new(field: &LikelihoodField, points: &ScanPoints, start: Pose2) -> Self {
+        let sigma = field.params().sigma_hit;
+        let translation = (-1.0f64).exp() / (sigma * sigma);
+        let res = field.spec().resolution;
+        let squares = points.x.iter().zip(&points.y);
+        let sum: f64 = squares.map(|(&x, &y)| f64::from(x * x + y * y)).sum();
+        let mean_square = sum * res * res / points.len().max(1) as f64;
+        Anchor {
+            start,
+            translation,
+            rotation: translation * mean_square,
+        }
+    }
+
+    /// `(sse, J^T J, J^T r)` of the scan at `pose` with the anchor's residual added.
+    fn add(&self, pose: Pose2, (sse, h, g): Equations) -> Equations {
+        let d = [
+            self.start.x - pose.x,
+            self.start.y - pose.y,
+            self.start.theta - pose.theta,
+        ];
+        let w = [self.translation, self.translation, self.rotation];
+        let (mut sse, mut h, mut g) = (sse, h, g);
+        for k in 0..3 {
+            sse += w[k] * d[k] * d[k];
+            h[k][k] += w[k];
+            g[k] += w[k] * d[k];
+        }
+        (sse, h, g)
+    }
+}
+
+/// Residuals' sum of squares, J^T J and J^T r.
+type Equations = (f64, [[f64; 3]; 3], [f64; 3]);
+
 /// Residuals sum of squares, J^T J and J^T r at a robot pose.
 fn normal_equations(
     field: &LikelihoodField,
     points: &ScanPoints,
     pose: Pose2,
     mount: Pose2,
-) -> (f64, [[f64; 3]; 3], [f64; 3]) {
+) -> Equations {
     let f_max = field.peak();
     let (mut sse, mut h, mut g) = (0.0, [[0.0; 3]; 3], [0.0; 3]);
     field.for_each_point(points, pose, mount, |f, grad| {
@@ -81,7 +134,9 @@ pub fn refine(
     max_iterations: usize,
 ) -> Refined {
     let mut pose = start;
-    let (mut sse, mut h, mut g) = normal_equations(field, points, pose, mount);
+    let anchor = Anchor::new(field, points, start);
+    let at = |p: Pose2| anchor.add(p, normal_equations(field, points, p, mount));
+    let (mut sse, mut h, mut g) = at(pose);
     let mut damping = 0.0;
     let mut iterations = 0;
     while iterations < max_iterations {
@@ -92,7 +147,7 @@ pub fn refine(
         }
         let Some(step) = solve(a, g) else { break };
         let next = Pose2::new(pose.x + step[0], pose.y + step[1], pose.theta + step[2]);
-        let (sse2, h2, g2) = normal_equations(field, points, next, mount);
+        let (sse2, h2, g2) = at(next);
         if sse2 <= sse {
             (pose, sse, h, g) = (next, sse2, h2, g2);
             damping *= 0.1;
