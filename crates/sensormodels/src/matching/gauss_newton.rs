@@ -173,3 +173,66 @@ pub fn refine(
         iterations,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::GridSpec;
+    use crate::models::likelihood_field::FieldParams;
+
+    /// A corridor along x (walls at rows 10 and 30 of 0.05 m cells), sigma_hit 4 cm.
+    fn corridor() -> LikelihoodField {
+        let spec = GridSpec::new(200, 41, 0.05, 0.0, 0.0).unwrap();
+        let blocked: Vec<bool> = (0..spec.len())
+            .map(|k| k / 200 == 10 || k / 200 == 30)
+            .collect();
+        let params = FieldParams {
+            z_hit: 0.95,
+            z_rand: 0.05,
+            sigma_hit: 0.04,
+            sigma_hit_slope: 0.0,
+            max_range: 20.0,
+            max_distance: 1.0,
+        };
+        LikelihoodField::of_blocked(spec, &blocked, params).unwrap()
+    }
+
+    #[test]
+    fn the_anchor_weighs_one_end_point() {
+        let field = corridor();
+        // Two points, 3 m and 4 m from the sensor (cells of 0.05 m): rms range^2 12.5 m^2.
+        let points = field.scan_points(&[0.0, 1.0], &[3.0, 4.0]).unwrap();
+        let anchor = Anchor::new(&field, &points, Pose2::new(1.0, 2.0, 0.5));
+        let translation = (-1.0f64).exp() / (0.04 * 0.04);
+        assert!((anchor.translation - translation).abs() < 1e-9 * translation);
+        assert!((anchor.rotation - 12.5 * translation).abs() < 1e-4 * anchor.rotation);
+        // Its residual at a pose off the start: the weighted squares, pulling back to it.
+        let (sse, h, g) = anchor.add(Pose2::new(1.1, 2.0, 0.4), (0.0, [[0.0; 3]; 3], [0.0; 3]));
+        let want = translation * 0.01 + anchor.rotation * 0.01;
+        assert!((sse - want).abs() < 1e-9 * want);
+        assert_eq!((h[0][0], h[2][2]), (translation, anchor.rotation));
+        assert!(g[0] < 0.0 && g[1] == 0.0 && g[2] > 0.0);
+    }
+
+    #[test]
+    fn a_scan_of_walls_along_x_leaves_x_where_the_search_put_it() {
+        // End points on both walls, none on an end: x is free to the scan (J^T J singular:
+        // unanchored, the refinement stopped at its start). From a start 3 cm off in y, the
+        // anchored one finds y and keeps x at the start's.
+        let field = corridor();
+        let angles: Vec<f64> = (0..40).map(|k| 0.3 + 0.06 * k as f64).collect();
+        let (x0, y0) = (5.0, 1.0);
+        let ranges: Vec<f64> = angles
+            .iter()
+            .map(|a: &f64| {
+                let wall = if a.sin() > 0.0 { 1.525 } else { 0.525 }; // the cells' centres
+                (wall - y0) / a.sin()
+            })
+            .collect();
+        let points = field.scan_points(&angles, &ranges).unwrap();
+        let start = Pose2::new(x0 + 0.013, y0 + 0.03, 0.0);
+        let fine = refine(&field, &points, start, Pose2::new(0.0, 0.0, 0.0), 30);
+        assert!((fine.pose.y - y0).abs() < 0.005, "{:?}", fine.pose);
+        assert!((fine.pose.x - start.x).abs() < 1e-3, "{:?}", fine.pose);
+    }
+}
