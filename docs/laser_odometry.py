@@ -163,6 +163,7 @@ def report(rows: list[dict[str, Any]], starts: list[dict[str, Any]]) -> None:
     lines += ["", "Over the starts: " + "; ".join(spread) + ". Where a chain starts changes "
               "where its keyframes fall and so every later match a little: the spread is what "
               "one run's mean can say."]  # fmt: skip
+    intel = [r["translation_error_m"]["mean"] for r in rows if r["log"] == "Intel"]
     lines += [
         "",
         "Relations: " + ", ".join(f"{n} {relations[n]}" for n in names) + ".",
@@ -181,9 +182,10 @@ def report(rows: list[dict[str, Any]], starts: list[dict[str, Any]]) -> None:
         "point to an error of the beams' angles. (These figures from scripts not kept; the "
         "table's from this one.)",
         "",
-        "The mean of a chained trajectory moves with small changes: Intel's spans 0.07-0.18 m "
-        "over the settings around the default. It is the drift across loops: at the default, "
-        "Intel's 830 relations between scans over 3,000 apart hold 69 % of the summed error "
+        "The mean of a chained trajectory moves with small changes: Intel's spans "
+        f"{min(intel):.3f}-{max(intel):.3f} m over the settings of the table. It is the drift "
+        "across loops: at the default as of 2026-12-25 (before the refinement's anchor), "
+        "Intel's 830 relations between scans over 3,000 apart held 69 % of the summed error "
         "(mean 0.22 m), its 1,770 within 50 scans 10 % (mean 1.5 cm); the medians "
         "(2-5 cm) barely move.",
     ]
