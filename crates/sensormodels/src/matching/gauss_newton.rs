@@ -3,7 +3,8 @@
 //! (0, 1], f the bilinear log p ([PR] Table 6.3), the pose minimises sum_i (1 - M(S_i(x)))^2
 //! over the end points S_i(x); each step solves (J^T J) dx = J^T r, with a Levenberg damping
 //! added when a step would not lower the residual. The covariance is (J^T J)^-1 times the
-//! residual variance.
+//! residual variance, the anchor below included (finite along a direction the scan does not
+//! fix, which the anchor alone holds).
 //!
 //! Departure from Hector: the start (the correlative search's pose) anchors the pose with the
 //! weight of one end point ([`Anchor`]). Along a direction the scan does not fix (a corridor
