@@ -3,9 +3,11 @@ different scan" (lecture, "Scan Matching").
 
 - :class:`ScanMatcher` (scan-to-map): a correlative search over a window of poses (Olson 2009)
   with branch and bound on a stack of max-pooled fields, exactly the pose the exhaustive search
-  at full resolution finds (Olson 2015; Cartographer's fast correlative matcher), a covariance
-  from the score distribution around it, then Gauss-Newton refinement on the interpolated field
-  (Hector SLAM's method) with a covariance from its Hessian; in the Rust core.
+  at full resolution finds (Olson 2015; Cartographer's fast correlative matcher; of candidates
+  that tie, the one nearest the guess), a covariance from the score distribution around it,
+  then Gauss-Newton refinement on the interpolated field (Hector SLAM's method, anchored at the
+  search's pose with the weight of one end point) with a covariance from its Hessian; in the
+  Rust core.
 - :func:`match_scans` (scan-to-scan): the same on a likelihood field built from a reference
   scan's end points (a local grid).
 - :func:`laser_odometry`: sequential scan-to-scan matching over a log, optionally guided by the
