@@ -29,8 +29,22 @@ likelihood from the same start.
 
 Scan to scan: pairs of consecutive corrected poses, both scans simulated, the library's
 scan-to-scan matcher (:func:`sensormodels.matching.match_scans`) and point-to-line ICP from 5 cm
-/ 2 degrees off the true relative pose, against :func:`sensormodels.cramer_rao.relative_bound`
-(each scan's information from the beams ending where the other scan sees).
+/ 2 degrees off the true relative pose, and the matcher's pose refined on the two scans'
+polylines (:func:`sensormodels.icp.point_to_polyline`); against two bounds:
+:func:`sensormodels.cramer_rao.relative_bound` (the walls known, each scan's information from
+the beams ending where the other scan sees) and
+:func:`sensormodels.cramer_rao.unknown_walls_bound` (each straight run of cell faces a line
+of unknown offset and turn, as a matcher must learn the walls from the scans). A control world
+beside the logs' maps: boxes along the grid (no staircases: every wall a long straight run),
+poses drawn in its free space, motions up to 10 cm / 3 degrees, the Intel log's beams and
+learned noise.
+
+Measured first (2026-12-25, Intel, 60 pairs, 1 cm noise): with the reference scan noise-free
+and only the new scan noisy, the polyline refinement's median error was 2.4 mm against 0.9 mm,
+the new scan's own bound against the known map: the map's diagonal walls are staircases of
+5 cm cells, which a scan's samples (one a degree) do not resolve; the bound with the walls known
+counts the steps' faces. In the control world of straight walls the same refinement came to
+1.18x the bound (match_scans 2.64x).
 """
 
 from __future__ import annotations
@@ -43,13 +57,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy import ndimage
 
 import sensormodels as sm
 from sensormodels import learning
 from sensormodels.beam_matching import BeamMatcher
-from sensormodels.cramer_rao import pose_bound, relative_bound
+from sensormodels.cramer_rao import WallRuns, pose_bound, relative_bound, unknown_walls_bound
 from sensormodels.geometry import relative
-from sensormodels.icp import point_to_line
+from sensormodels.icp import point_to_line, point_to_polyline
 from sensormodels.matching import ScanMatcher, match_scans
 from sensormodels.square_distance import SquareDistance
 
@@ -182,30 +197,75 @@ def rows_for(name: str, scans: int, seed: int) -> list[dict[str, Any]]:
 
 def pair_rows_for(name: str, pairs: int, seed: int) -> list[dict[str, Any]]:
     """Scan to scan: consecutive corrected poses of the log, both scans simulated (walls at the
-    cells' faces) with the same noise; the library's scan-to-scan matcher and point-to-line ICP
-    from 5 cm / 2 degrees off the true relative pose, against the scan-to-scan bound."""
+    cells' faces) with the same noise (:func:`pair_rows`)."""
     log = sm.read_log(LOGS[name])
     grid = sm.build_map(log, 0.05).grid
-    caster = sm.RayCaster(grid, "exact", max_range=log.range_max)
     picks = np.linspace(0, len(log) - 2, pairs).astype(int)
+    poses = [(log.poses[k], log.poses[k + 1]) for k in picks]
+    return pair_rows(name, log, grid, noises(log, grid), poses, seed)
+
+
+def box_rows(pairs: int, seed: int) -> list[dict[str, Any]]:
+    """Scan to scan in the control world (:func:`boxes`), the Intel log's beams and noises."""
+    log = sm.read_log(LOGS["Intel"])
+    world, rng = boxes(), np.random.default_rng(seed)
+    free = np.argwhere(ndimage.minimum_filter(world.state, size=13) == sm.CellState.FREE)
+    poses = []
+    for r, c in free[rng.choice(len(free), pairs, replace=False)]:
+        a = np.array([(c + 0.5) * world.resolution, (r + 0.5) * world.resolution,
+                      rng.uniform(-np.pi, np.pi)])  # fmt: skip
+        motion = rng.uniform(-1, 1, 3) * np.array([0.1, 0.1, np.radians(3)])
+        poses.append((a, sm.compose(a, motion)))
+    learned = noises(log, sm.build_map(log, 0.05).grid)
+    return pair_rows("boxes (control)", log, world, learned, poses, seed)
+
+
+def boxes() -> sm.OccupancyGrid:
+    """The control world: 20 m x 20 m of 5 cm cells, walls three cells thick around 25 boxes
+    (0.2-2 m a side) placed at random (seed 5): every wall along the grid."""
+    data = np.zeros((400, 400), dtype=np.int8)
+    data[:3, :] = data[-3:, :] = data[:, :3] = data[:, -3:] = 100
+    rng = np.random.default_rng(5)
+    for _ in range(25):
+        x, y = rng.integers(20, 360, 2)
+        w, h = rng.integers(4, 40, 2)
+        data[y : y + h, x : x + w] = 100
+    return sm.OccupancyGrid(data, 0.05, (0.0, 0.0, 0.0))
+
+
+def pair_rows(
+    name: str, log: sm.ScanLog, grid: sm.OccupancyGrid, cases: dict[str, sm.BeamParams],
+    poses: list[tuple[np.ndarray, np.ndarray]], seed: int,
+) -> list[dict[str, Any]]:  # fmt: skip
+    """Both scans of each pair of ``poses`` simulated on ``grid`` (walls at the cells' faces)
+    with each noise of ``cases``; the library's scan-to-scan matcher and point-to-line ICP from
+    5 cm / 2 degrees off the true relative pose, the matcher's pose refined on the polylines;
+    against both scan-to-scan bounds."""
+    caster = sm.RayCaster(grid, "exact", max_range=log.range_max)
+    runs = WallRuns(caster)
     rows = []
-    for label, params in noises(log, grid).items():
+    for label, params in cases.items():
         rng = np.random.default_rng(seed)
-        found: dict[str, list[tuple[float, float]]] = {"matcher": [], "icp": []}
-        bounds = []
-        for k in picks:
-            a, b = log.poses[k], log.poses[k + 1]
+        found: dict[str, list[tuple[float, float]]] = {"matcher": [], "icp": [], "polyline": []}
+        known, unknown = [], []
+        for a, b in poses:
             ref, scan = (simulated(caster, params, log, pose, rng) for pose in (a, b))
             truth = relative(a, b)
             start = truth + rng.choice([-1, 1], 3) * START_OFF
-            found["matcher"].append(
-                errors(match_scans(ref, scan, start, log.sensor_pose).pose - truth)
-            )
+            matched = match_scans(ref, scan, start, log.sensor_pose).pose
+            found["matcher"].append(errors(matched - truth))
             found["icp"].append(errors(point_to_line(ref, scan, start, log.sensor_pose) - truth))
-            bounds.append(relative_bound(caster, params, a, b, log.angles, log.sensor_pose))
-        bound_move, bound_turn = bound_medians(bounds, rng)
-        row = {"log": name, "noise": label, "pairs": len(picks), "bound_median_m": bound_move,
-               "bound_median_rad": bound_turn}  # fmt: skip
+            refined = point_to_polyline(ref, scan, matched, log.sensor_pose)
+            found["polyline"].append(errors(refined - truth))
+            known.append(relative_bound(caster, params, a, b, log.angles, log.sensor_pose))
+            unknown.append(
+                unknown_walls_bound(caster, params, a, b, log.angles, log.sensor_pose, runs)
+            )
+        bound_move, bound_turn = bound_medians(known, rng)
+        walls_move, walls_turn = bound_medians(unknown, rng)
+        row = {"log": name, "noise": label, "pairs": len(poses), "bound_median_m": bound_move,
+               "bound_median_rad": bound_turn, "unknown_walls_median_m": walls_move,
+               "unknown_walls_median_rad": walls_turn}  # fmt: skip
         for key, values in found.items():
             moves, turns = np.array(values).T
             row |= {f"{key}_median_m": float(np.median(moves)),
@@ -237,6 +297,15 @@ def report(runs: dict[int, tuple[list[dict[str, Any]], list[dict[str, Any]]]], s
         "each scan's bound (the script's notes). Target (relations issue): within 1.3x the "
         "bound's median, scan to map and scan to scan, at 1 cm noise and the learned noise. "
         "One table a seed of the noise and the starts.",
+        "",
+        "Scan to scan has two bounds: the walls known (each scan's information from the beams "
+        "ending where the other sees: `cramer_rao.relative_bound`), and the walls unknown, as "
+        "they are to a matcher (`cramer_rao.unknown_walls_bound`: each straight run of cell "
+        "faces a line whose offset and turn are estimated with the pose). On the logs' maps "
+        "the second is the larger by the steps of the diagonal walls (staircases of 5 cm "
+        "cells) that a beam or two of each scan sees; in the control world (boxes along the "
+        "grid, long straight walls) the two nearly agree. The ratio columns give the "
+        "matchers' medians over each (known / unknown).",
     ]
     for seed, (rows, pairs) in runs.items():
         lines += ["", f"## Scan to map, seed {seed}", "", *map_lines(rows)]
@@ -271,20 +340,28 @@ def map_lines(rows: list[dict[str, Any]]) -> list[str]:
 
 
 def pair_lines(rows: list[dict[str, Any]]) -> list[str]:
-    """The scan-to-scan table: the library's matcher and point-to-line ICP against the bound."""
+    """The scan-to-scan table: the library's matcher, point-to-line ICP and the matcher's pose
+    refined on the polylines, against both bounds (walls known, walls unknown)."""
     lines = [
-        "| log | noise | pairs | bound cm | matcher cm | ratio | ICP cm | ratio | bound deg | "
-        "matcher deg | ICP deg |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| log | noise | pairs | bound cm, walls known | walls unknown | matcher cm | ratio "
+        "(known / unknown) | ICP cm | ratio | then on the polylines cm | ratio | bound deg, "
+        "walls known | walls unknown | matcher deg | ICP deg | polylines deg |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        b = r["bound_median_m"]
+        b, u = r["bound_median_m"], r["unknown_walls_median_m"]
+
+        def cells(key: str, r: dict[str, Any] = r, b: float = b, u: float = u) -> str:
+            m = r[f"{key}_median_m"]
+            return f"{100 * m:.3f} | {m / b:.2f} / {m / u:.2f}"
+
         lines.append(
-            f"| {r['log']} | {r['noise']} | {r['pairs']} | {100 * b:.3f} | "
-            f"{100 * r['matcher_median_m']:.3f} | {r['matcher_median_m'] / b:.2f} | "
-            f"{100 * r['icp_median_m']:.3f} | {r['icp_median_m'] / b:.2f} | "
+            f"| {r['log']} | {r['noise']} | {r['pairs']} | {100 * b:.3f} | {100 * u:.3f} | "
+            f"{cells('matcher')} | {cells('icp')} | **{cells('polyline')}** | "
             f"{np.degrees(r['bound_median_rad']):.4f} | "
-            f"{np.degrees(r['matcher_median_rad']):.4f} | {np.degrees(r['icp_median_rad']):.4f} |"
+            f"{np.degrees(r['unknown_walls_median_rad']):.4f} | "
+            f"{np.degrees(r['matcher_median_rad']):.4f} | {np.degrees(r['icp_median_rad']):.4f} | "
+            f"{np.degrees(r['polyline_median_rad']):.4f} |"
         )
     return lines
 
@@ -303,6 +380,7 @@ def main() -> None:
                 continue
             rows += rows_for(name, args.scans, seed)
             pairs += pair_rows_for(name, args.scans, seed)
+        pairs += box_rows(args.scans, seed)
         runs[seed] = (rows, pairs)
     report(runs, args.scans)
 

@@ -176,11 +176,13 @@ def pair_rows(name: str, r: dict[str, Any]) -> list[str]:
     turns = p["rotation_error_rad"]["median"], p["icp"]["rotation_error_rad"]["median"]
     floor = r["own"]["translation_median_m"]
     fitted = p["fitted_line_icp"]["translation_error_m"]["median"]
+    polyline = p["polyline_icp"]["translation_error_m"]["median"]
     apart = p["matcher_vs_icp"]["translation_m"]["median"]
     return [
         f"| {name} | {p['relations']} | {100 * ours['median']:.2f} | "
         f"{100 * icp['median']:.2f} | {ours['median'] / icp['median']:.2f} | "
-        f"{100 * fitted:.2f} | {100 * apart:.2f} | {turns[0]:.4f} | {turns[1]:.4f} | "
+        f"{100 * fitted:.2f} | {100 * polyline:.2f} | {polyline / icp['median']:.2f} | "
+        f"{100 * apart:.2f} | {turns[0]:.4f} | {turns[1]:.4f} | "
         f"{100 * floor:.2f} | {100 * 0.85 * icp['median']:.2f} |"
     ]
 
@@ -201,6 +203,7 @@ def reading(results: dict[str, dict[str, Any]]) -> list[str]:
         )
         floor = own["translation_median_m"]
         apart = pair["matcher_vs_icp"]["translation_m"]["median"]
+        polyline = pair["polyline_icp"]["translation_error_m"]["median"]
         out.append(
             f"- {name}: localization on the map, every relation, mean {loc:.4f} m against graph "
             f"mapping's {graph:.3f} ({met(loc <= graph)}) and the corrected poses' own "
@@ -210,7 +213,8 @@ def reading(results: dict[str, dict[str, Any]]) -> list[str]:
             "mean is the drift of a chained matcher across the loops (the picture's orange "
             "arcs), and one chain's: docs/laser_odometry.md has its spread over where the "
             "chain starts. Pairwise, the matcher's median "
-            f"{100 * ours:.2f} cm against ICP's {100 * icp:.2f} cm ({met(ours <= 0.85 * icp)}); "
+            f"{100 * ours:.2f} cm against ICP's {100 * icp:.2f} cm ({met(ours <= 0.85 * icp)}), "
+            f"refined on the polylines {100 * polyline:.2f} cm ({polyline / icp:.2f}x ICP's); "
             f"the relations' own median error {100 * floor:.2f} cm ({own['triangles']} "
             f"triangles), so the target {100 * 0.85 * icp:.2f} cm is "
             + ("below what these relations can measure" if 0.85 * icp < floor else "above it")
@@ -266,7 +270,10 @@ def report(results: dict[str, dict[str, Any]]) -> None:
         "(`sensormodels.icp.point_to_fitted_line`, 10 cm), refining the matcher's pose: where "
         "three estimators this different agree (FR079's 360-beam scans), what is left is in "
         "the pairs, not in any one of them; on Intel's 1-degree scans a 10 cm neighbourhood "
-        "holds few points at range and the fitted lines do worse.",
+        "holds few points at range and the fitted lines do worse. A fourth: symmetric ICP "
+        "on each scan's polyline (`sensormodels.icp.point_to_polyline`) from the matcher's "
+        "pose, the refinement that comes nearest the noise bound on simulated scans of 1 cm "
+        "noise (docs/matcher_bound.md).",
         "",
         "The matcher and ICP apart: the median distance between their two estimates of each "
         "pair. Where it is a fraction of their error against the relations, that error is one "
@@ -274,9 +281,9 @@ def report(results: dict[str, dict[str, Any]]) -> None:
         "pair, farther from ICP than the two are from each other, towards the relations.",
         "",
         "| log | relations | matcher median cm | ICP median cm | ratio | fitted-line ICP "
-        "median cm | matcher and ICP apart, median cm | matcher rotation rad | ICP rotation "
-        "rad | the relations' own cm | target cm |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "median cm | polyline ICP median cm | ratio to ICP | matcher and ICP apart, median cm "
+        "| matcher rotation rad | ICP rotation rad | the relations' own cm | target cm |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in results.items():
         lines += pair_rows(name, r)

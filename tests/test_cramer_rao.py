@@ -9,11 +9,13 @@ from scipy.optimize import least_squares
 
 import sensormodels as sm
 from sensormodels.cramer_rao import (
+    WallRuns,
     pose_bound,
     range_gradients,
     range_information,
     relative_bound,
     seen_from,
+    unknown_walls_bound,
 )
 from sensormodels.geometry import relative
 
@@ -177,3 +179,129 @@ def test_a_beam_passing_a_walls_end_takes_the_slope_of_its_own_piece():
     assert z[0] == pytest.approx(3.95)
     assert g[0, 0] == pytest.approx(0.0, abs=1e-6)
     assert g[0, 1] == pytest.approx(-1.0, abs=1e-6)  # the far wall comes 1 m nearer a metre up
+
+
+def staircase() -> sm.OccupancyGrid:
+    """A 10 x 10 grid of 0.1 m cells: a wall along the bottom row, and three steps going up
+    from (5, 1): cells (5, 1), (6, 1), (6, 2), (7, 2), (7, 3)."""
+    data = np.zeros((10, 10), dtype=np.int8)
+    data[0, :] = 100
+    for i, j in ((5, 1), (6, 1), (6, 2), (7, 2), (7, 3)):
+        data[j, i] = 100
+    return sm.OccupancyGrid(data, 0.1, (0.0, 0.0, 0.0))
+
+
+def test_wall_runs_are_the_straight_runs_of_cell_faces():
+    runs = WallRuns(sm.RayCaster(staircase(), "exact", max_range=5.0))
+    up = runs.labels["y+"]  # faces with the blocked cell below, free above: on line j
+    # The floor's top face runs from x = 0 to 0.5 (cells 0-4), broken by the first step.
+    assert len({up[1, i] for i in range(5)}) == 1 and up[1, 4] > 0
+    assert up[1, 5] == -1  # above row 0 at column 5 is the step's cell: no face
+    assert up[2, 5] > 0 and up[2, 5] != up[2, 6] + 1000  # the first step's top, one cell
+    assert up[2, 6] == -1 and up[3, 6] > 0 and up[3, 6] != up[2, 5]
+    # Middles along the line, in cells: the floor's top 0-5 (its own run), a step 5-6.
+    assert runs.middles[up[1, 0]] == pytest.approx(2.5)
+    assert runs.middles[up[2, 5]] == pytest.approx(5.5)
+    # Off the map is free: the floor's bottom face is a run of all 10 cells.
+    assert runs.middles[runs.labels["y-"][0, 0]] == pytest.approx(5.0)
+
+
+def test_a_beam_is_keyed_to_the_run_it_ends_on_with_its_slopes():
+    caster = sm.RayCaster(staircase(), "exact", max_range=5.0)
+    runs = WallRuns(caster)
+    # Straight down from (0.4, 0.45) onto the floor's top (y = 0.1), and at 45 degrees
+    # down-left, both on the floor's top: at x = 0.4 and 0.05.
+    run, g, h, info = runs.beams(gaussian(5.0), np.array([0.4, 0.45, 0.0]),
+                                 [-np.pi / 2, -3 * np.pi / 4], (0.0, 0.0, 0.0))  # fmt: skip
+    assert run.tolist() == [runs.labels["y+"][1, 0]] * 2
+    # The range grows by 1 / |u_y| per metre the face moves down: the offset is the face's y,
+    # and the beams go down (u_y < 0), so dz / dy_face = 1 / u_y.
+    np.testing.assert_allclose(h[:, 0], [-1.0, -np.sqrt(2)], rtol=1e-9)
+    # A turn about the run's middle (x = 0.25) moves the face at the hit by its arm.
+    np.testing.assert_allclose(h[:, 1], h[:, 0] * np.array([0.15, -0.20]), atol=1e-9)
+    np.testing.assert_allclose(info, 1 / SIGMA**2, rtol=1e-3)
+    np.testing.assert_allclose(g[0], [0.0, 1.0, 0.0], atol=1e-6)
+
+
+def line_ranges(lines: np.ndarray, origin: np.ndarray, bearings: np.ndarray) -> np.ndarray:
+    """Ranges from ``origin`` along ``bearings`` to the nearest of ``lines`` (rows: the normal's
+    angle and the distance from the frame's origin, n . p = d) in front: a convex room."""
+    normals = np.column_stack([np.cos(lines[:, 0]), np.sin(lines[:, 0])])
+    heading = origin[2] + bearings
+    u = np.column_stack([np.cos(heading), np.sin(heading)])
+    along = (lines[:, 1] - normals @ origin[:2])[None, :] / (u @ normals.T)
+    return np.where(along > 0, along, np.inf).min(axis=1)
+
+
+def test_scan_to_scan_with_each_wall_unknown_an_estimator_of_the_walls_reaches_the_bound():
+    # The room's four walls each a line of its own (offset and turn) unknown to the estimator:
+    # joint least squares over b's pose in a's frame and the four lines, the maximum-likelihood
+    # estimator, reaches unknown_walls_bound.
+    caster = sm.RayCaster(room(), "exact", max_range=20.0)
+    pose_a, pose_b = np.array([2.7, 1.9, 0.35]), np.array([3.4, 2.3, 0.6])
+    angles = np.linspace(-np.pi, np.pi, 24, endpoint=False)
+    bound = unknown_walls_bound(caster, gaussian(), pose_a, pose_b, angles)
+    truth = relative(pose_a, pose_b)
+    # The walls in a's frame: normals pointing out of the room, n . p = d.
+    c, s = np.cos(pose_a[2]), np.sin(pose_a[2])
+    inner = np.array([[np.pi, -0.05], [0.0, 7.95], [-np.pi / 2, -0.05], [np.pi / 2, 4.95]])
+    normals = np.column_stack([np.cos(inner[:, 0]), np.sin(inner[:, 0])])
+    lines = np.column_stack([inner[:, 0] - pose_a[2], inner[:, 1] - normals @ pose_a[:2]])
+    za, zb = (caster.cast([p], angles)[0] for p in (pose_a, pose_b))
+    np.testing.assert_allclose(line_ranges(lines, np.zeros(3), angles), za, atol=1e-9)
+    np.testing.assert_allclose(line_ranges(lines, truth, angles), zb, atol=1e-9)
+    assert c and s  # the frame is turned: the walls are not along its axes
+    rng = np.random.default_rng(11)
+    estimates = []
+    for _ in range(300):
+        a = za + rng.normal(0.0, SIGMA, len(angles))
+        b = zb + rng.normal(0.0, SIGMA, len(angles))
+
+        def residuals(v, a=a, b=b):
+            walls = v[3:].reshape(4, 2)
+            return np.concatenate(
+                [line_ranges(walls, np.zeros(3), angles) - a, line_ranges(walls, v[:3], angles) - b]
+            )
+
+        start = np.concatenate([truth, lines.ravel()])
+        estimates.append(least_squares(residuals, start, xtol=1e-12).x[:3])
+    sample = np.cov(np.array(estimates).T)
+    np.testing.assert_allclose(np.diag(sample), np.diag(bound), rtol=0.25)
+
+    # And it is the bound of that model computed by brute force: the information of both
+    # scans' ranges over (b's pose, the four lines) by central differences, the lines
+    # eliminated.
+    def ranges(v: np.ndarray) -> np.ndarray:
+        walls = v[3:].reshape(4, 2)
+        return np.concatenate(
+            [line_ranges(walls, np.zeros(3), angles), line_ranges(walls, v[:3], angles)]
+        )
+
+    v0, step = np.concatenate([truth, lines.ravel()]), 1e-7
+    jac = np.column_stack(
+        [(ranges(v0 + step * e) - ranges(v0 - step * e)) / (2 * step) for e in np.eye(11)]
+    )
+    full = np.linalg.inv(jac.T @ jac / SIGMA**2)
+    np.testing.assert_allclose(bound, full[:3, :3], rtol=1e-4, atol=1e-12)
+
+
+def test_a_staircase_step_seen_by_a_beam_of_each_scan_adds_nothing():
+    # Two scans of the staircase's floor and of its first step's top: against the known map
+    # the step's beam adds to what the floor's say; with the walls unknown, a one-cell run seen
+    # by one beam of each scan fixes its own line and nothing of the pose.
+    caster = sm.RayCaster(staircase(), "exact", max_range=5.0)
+    pose_a, pose_b = np.array([0.3, 0.6, 0.0]), np.array([0.32, 0.61, 0.01])
+    down = np.array([-np.pi / 2 - 0.3, -np.pi / 2, -np.pi / 2 + 0.3, np.arctan2(-0.4, 0.25)])
+    for pose in (pose_a, pose_b):
+        heading = pose[2] + down[3]
+        ends = caster.cast([pose], down)[0]
+        assert ends[3] * np.sin(heading) + pose[1] == pytest.approx(0.2)  # the step's top
+        assert 0.5 < ends[3] * np.cos(heading) + pose[0] < 0.6
+    runs = WallRuns(caster)
+    floor_only = unknown_walls_bound(caster, gaussian(5.0), pose_a, pose_b, down[:3], runs=runs)
+    with_step = unknown_walls_bound(caster, gaussian(5.0), pose_a, pose_b, down, runs=runs)
+    assert np.isfinite(floor_only[1, 1])
+    np.testing.assert_allclose(with_step[1:, 1:], floor_only[1:, 1:], rtol=1e-6)
+    known_floor = pose_bound(caster, gaussian(5.0), pose_b, down[:3])
+    known_step = pose_bound(caster, gaussian(5.0), pose_b, down)
+    assert known_step[1, 1] < 0.9 * known_floor[1, 1]

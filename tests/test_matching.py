@@ -279,3 +279,43 @@ def test_joined_points_sample_the_lines_between_neighbouring_beams():
         assert np.diff(t).max() * np.linalg.norm(ends[b] - ends[a]) <= 0.002 + 1e-12
     # Nothing between beams 1 and 3 (not neighbours) or 4 and 5 (too far apart).
     assert len(joins) == 2 * (int(np.ceil(np.linalg.norm(ends[1] - ends[0]) / 0.002)) + 1)
+
+
+def test_polyline_icp_recovers_the_motion_in_a_room_of_straight_walls():
+    grid, rng = box_room(), np.random.default_rng(5)
+    a, motion = np.array([2.0, 1.5, 0.3]), np.array([0.12, -0.04, 0.05])
+    start = motion + np.array([0.03, 0.02, 0.01])
+    # Noise-free, straight walls: the polylines lie on them but for the chords cutting the
+    # room's and the pillar's corners; the motion comes back to micrometres.
+    ref, new = simulated_pair(grid, a, sm.compose(a, motion), rng, sigma=0.0)
+    err = sm.relative(motion, icp.point_to_polyline(ref, new, start))
+    assert np.hypot(err[0], err[1]) < 2e-5 and abs(err[2]) < 2e-5
+    for _ in range(2):
+        ref, new = simulated_pair(grid, a, sm.compose(a, motion), rng, sigma=0.01)
+        err = sm.relative(motion, icp.point_to_polyline(ref, new, start))
+        assert np.hypot(err[0], err[1]) < 0.003 and abs(err[2]) < np.radians(0.1)
+
+
+def test_polyline_icp_is_symmetric_in_its_two_scans():
+    # Both scans' points against the other's polyline: swapped, the same residuals, so the
+    # pose found is the inverse.
+    grid, rng = box_room(), np.random.default_rng(9)
+    a, motion = np.array([2.0, 1.5, 0.3]), np.array([0.12, -0.04, 0.05])
+    ref, new = simulated_pair(grid, a, sm.compose(a, motion), rng, sigma=0.01)
+    there = icp.point_to_polyline(ref, new, motion)
+    back = icp.point_to_polyline(new, ref, sm.relative(motion, np.zeros(3)))
+    np.testing.assert_allclose(sm.compose(there, back), np.zeros(3), atol=1e-7)
+
+
+def test_polyline_icp_names_bad_input():
+    few = sm.LaserScan.from_angles(np.array([1.0, 2.0, 3.0]), np.array([0.0, 1.0, 2.0]))
+    with pytest.raises(sm.InvalidArgumentError, match="segments"):
+        icp.point_to_polyline(few, few)
+    ref, new = simulated_pair(
+        box_room(), [2.0, 1.5, 0.3], [2.1, 1.5, 0.3], np.random.default_rng(1)
+    )
+    for name, options in (("join", {"join": 0.0}), ("max_distance", {"max_distance": -1.0})):
+        with pytest.raises(sm.InvalidArgumentError, match=name):
+            icp.point_to_polyline(ref, new, **options)
+    with pytest.raises(sm.InvalidArgumentError, match="guess"):
+        icp.point_to_polyline(ref, new, [0.0, np.nan, 0.0])

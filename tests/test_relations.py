@@ -145,10 +145,10 @@ def test_benchmark_relations_on_the_command_line(capsys, tmp_path):
     assert main([*argv[:2], raw, *argv[2:], "--method", "pairwise", "--pairs", "20"]) == 0
     pairwise = json.loads(capsys.readouterr().out)
     assert pairwise["relations"] == 20 and pairwise["ms_per_scan"] > 0
-    for part in (pairwise, pairwise["icp"], pairwise["fitted_line_icp"]):
+    for part in (pairwise, *(pairwise[k] for k in ("icp", "fitted_line_icp", "polyline_icp"))):
         assert set(part["translation_error_m"]) >= {"mean", "std", "median", "p95", "max"}
         assert part["translation_error_m"]["median"] < 0.05
-    assert pairwise["fitted_line_icp"]["unfitted"] == 0
+    assert pairwise["fitted_line_icp"]["unfitted"] == pairwise["polyline_icp"]["unfitted"] == 0
     # The two estimators, independent in method, agree closer than either to the relations.
     apart = pairwise["matcher_vs_icp"]["translation_m"]["median"]
     assert 0 < apart < pairwise["translation_error_m"]["median"]

@@ -20,7 +20,7 @@ from .evaluation.relations import (
     summary,
 )
 from .geometry import relative
-from .icp import point_to_fitted_line, point_to_line
+from .icp import point_to_fitted_line, point_to_line, point_to_polyline
 from .io.files import atomic
 from .io.log import read_log
 from .matching import KEYFRAMES, MATCH_RANGE, local_map_odometry, match_scans, within
@@ -55,11 +55,16 @@ def _write_trajectory(path: str | None, log: Any, trajectory: np.ndarray) -> Non
         np.savetxt(tmp, rows, fmt="%.6f")
 
 
+#: The refinements of the matcher's pose ``benchmark relations --method pairwise`` scores
+#: beside it (:mod:`sensormodels.icp`).
+REFINEMENTS = {"fitted_line_icp": point_to_fitted_line, "polyline_icp": point_to_polyline}
+
+
 def _pairwise(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, Any]:
     """The matcher and point-to-line ICP from the odometry guess on the local relations (up
-    to ``--pairs`` of them, spread evenly), and the fitted-line ICP from the matcher's pose (the
-    matcher's pose kept where a scan has too few points on lines: counted); how far the matcher
-    and ICP are apart, pair by pair."""
+    to ``--pairs`` of them, spread evenly), and the refinements from the matcher's pose (the
+    matcher's pose kept where a scan has too few points on lines or segments: counted); how far
+    the matcher and ICP are apart, pair by pair."""
     if log.poses is None:
         raise InvalidArgumentError(f"{log.source}: no odometry poses to guess from")
     i, j = key_to_scans(relations, log.stamps)
@@ -69,29 +74,34 @@ def _pairwise(args: argparse.Namespace, log: Any, relations: Any) -> dict[str, A
     local = np.flatnonzero((t_off < LOCAL[0]) & (r_off < LOCAL[1]))
     if args.pairs is not None:
         local, _ = spread(local, args.pairs)
-    ours, icp, fitted, seconds, unfitted = [], [], [], 0.0, 0
+    found: dict[str, list[np.ndarray]] = {k: [] for k in ("matcher", "icp", *REFINEMENTS)}
+    unfitted = dict.fromkeys(REFINEMENTS, 0)
+    seconds = 0.0
     for k in local:
         a, b = log.scan(int(i[ok[k]])), log.scan(int(j[ok[k]]))
         t = time.process_time()
-        ours.append(match_scans(a, b, guesses[k], log.sensor_pose).pose)
+        ours = match_scans(a, b, guesses[k], log.sensor_pose).pose
         seconds += time.process_time() - t
-        icp.append(point_to_line(a, b, guesses[k], log.sensor_pose))
-        # From the matcher's pose: a refinement, within its reach only.
+        found["matcher"].append(ours)
+        found["icp"].append(point_to_line(a, b, guesses[k], log.sensor_pose))
+        # From the matcher's pose: refinements, within its reach only.
         near = (within(a, MATCH_RANGE), within(b, MATCH_RANGE))
-        try:
-            fitted.append(point_to_fitted_line(*near, ours[-1], log.sensor_pose))
-        except InvalidArgumentError:
-            fitted.append(ours[-1])
-            unfitted += 1
+        for name, refine in REFINEMENTS.items():
+            try:
+                found[name].append(refine(*near, ours, log.sensor_pose))
+            except InvalidArgumentError:
+                found[name].append(ours)
+                unfitted[name] += 1
     out: dict[str, Any] = {"relations": len(local)}
-    for name, poses in (("matcher", ours), ("icp", icp), ("fitted_line_icp", fitted)):
+    for name, poses in found.items():
         t_err, r_err = motion_errors(np.array(poses), relations.motion[ok[local]])
         part = {"translation_error_m": summary(t_err), "rotation_error_rad": summary(r_err)}
         out |= part if name == "matcher" else {name: part}
-    out["fitted_line_icp"]["unfitted"] = unfitted
+    for name, count in unfitted.items():
+        out[name]["unfitted"] = count
     # How far the two estimators are apart, pair by pair: where that is a fraction of their
     # error against the relations, the error is one they share, in the pairs or the relations.
-    apart = motion_errors(np.array(ours), np.array(icp))
+    apart = motion_errors(np.array(found["matcher"]), np.array(found["icp"]))
     out["matcher_vs_icp"] = {"translation_m": summary(apart[0]), "rotation_rad": summary(apart[1])}
     return out | {"ms_per_scan": 1e3 * seconds / max(len(local), 1)}
 

@@ -30,6 +30,17 @@ the relative pose ``relative(x_a, x_b)`` has at least the covariance
 ``J_a C_a J_a^T + J_b C_b J_b^T`` (C the bounds of the shared beams, J the relative pose's
 Jacobians). The shared surface itself is not known to a matcher either; on a room whose walls
 the estimator must find too, the bound is reached all the same (tests/test_cramer_rao.py).
+
+Scan to scan with the walls unknown (:func:`unknown_walls_bound`): the surface as nuisance
+parameters. A grid map's surface is made of straight runs of cell faces (a wall along the grid
+is one run; a diagonal wall a staircase of runs one or two cells long); each run a line of
+unknown offset and orientation, estimated with the relative pose from both scans. The bound is
+the pose block of the inverse of the joint information (the runs eliminated by their Schur
+complement), the gauge fixed by pose a. A run one scan alone sees drops out by itself, and a
+run seen by a beam or two of each scan (a step of a staircase) gives little: what a matcher
+that learns the surface from the scans can reach, where :func:`relative_bound` assumes the
+steps known. Knowing where each run starts and ends is still more than a matcher knows: this
+bound too is below what any of them can do.
 """
 
 from __future__ import annotations
@@ -135,17 +146,21 @@ def pose_information(
 ) -> Array:
     """The Fisher information (3, 3) about the pose of the scan of :func:`pose_bound`, or of
     its ``beams`` alone (a boolean mask over ``angles``)."""
-    if caster.method not in ("exact", "marching"):
-        raise InvalidArgumentError(
-            f"caster: {caster.method}; expected an exact one (exact or marching): the bound "
-            "differentiates the expected ranges"
-        )
+    _require_exact(caster)
     z_exp, g = range_gradients(caster, pose, angles, sensor_pose)
     if beams is not None:
         keep = np.asarray(beams, dtype=bool)
         z_exp, g = z_exp[keep], g[keep]
     information: Array = (g * range_information(params, z_exp)[:, None]).T @ g
     return information
+
+
+def _require_exact(caster: RayCaster) -> None:
+    if caster.method not in ("exact", "marching"):
+        raise InvalidArgumentError(
+            f"caster: {caster.method}; expected an exact one (exact or marching): the bound "
+            "differentiates the expected ranges"
+        )
 
 
 def _inverse(information: Array) -> Array:
@@ -233,3 +248,143 @@ def relative_bound(
         return np.full((3, 3), np.inf)
     out: Array = of_a @ bounds[0] @ of_a.T + of_b @ bounds[1] @ of_b.T
     return out
+
+
+def unknown_walls_bound(
+    caster: RayCaster,
+    params: BeamParams,
+    pose_a: npt.ArrayLike,
+    pose_b: npt.ArrayLike,
+    angles: npt.ArrayLike,
+    sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0),
+    runs: WallRuns | None = None,
+) -> Array:
+    """The Cramér-Rao bound (3, 3) of the pose of scan b in scan a's frame as
+    :func:`relative_bound`, with each straight run of cell faces a line of unknown offset and
+    orientation estimated from both scans (see the module notes). ``runs``: the caster's
+    :class:`WallRuns`, to label the map once for many pairs."""
+    runs = WallRuns(caster) if runs is None else runs
+    pose_a, pose_b = as_pose("pose_a", pose_a), as_pose("pose_b", pose_b)
+    shares = [runs.beams(params, pose, angles, sensor_pose) for pose in (pose_a, pose_b)]
+    count = runs.count + 1
+    # Information of the runs (offset, turn) and between them and pose b: scan a's beams see
+    # the runs only (its pose fixes the gauge), scan b's the runs and its pose.
+    of_runs = np.zeros((count, 2, 2))
+    between = np.zeros((count, 3, 2))
+    pose = np.zeros((3, 3))
+    for scan, (run, g, h, info) in enumerate(shares):
+        np.add.at(of_runs, run, info[:, None, None] * h[:, :, None] * h[:, None, :])
+        if scan == 1:
+            pose += (g * info[:, None]).T @ g
+            np.add.at(between, run, info[:, None, None] * g[:, :, None] * h[:, None, :])
+    seen = np.unique(np.concatenate([shares[0][0], shares[1][0]]))
+    b, a = between[seen], np.linalg.pinv(of_runs[seen], rcond=1e-9, hermitian=True)
+    reduced = pose - np.einsum("fij,fjk,flk->il", b, a, b)
+    # Into the relative pose's coordinates as information (its inverse then keeps inf on a
+    # direction neither scan fixes, as pose_bound's does).
+    _, of_b = relative_jacobians(pose_a, pose_b)
+    back = np.linalg.inv(of_b)
+    return _inverse(back.T @ reduced @ back)
+
+
+class WallRuns:
+    """The straight runs of cell faces of a caster's map: for each of the four kinds of face
+    (on a vertical grid line facing -x or +x, on a horizontal one facing -y or +y) a label a
+    face (-1: none), consecutive faces of a kind along one line a run; and where each run's
+    middle is along its line. Cells are blocked as the caster blocks them (its unknown
+    policy); off the map they are free, or blocked for a caster whose rays end at the border."""
+
+    def __init__(self, caster: RayCaster) -> None:
+        _require_exact(caster)
+        grid = caster.grid
+        state = np.asarray(grid.state)
+        blocked = state == 1 if caster.unknown == "free" else state != 0
+        pad = np.pad(blocked, 1, constant_values=caster.off_map == "hit")
+        self.grid, self.caster = grid, caster
+        left, right = pad[1:-1, :-1], pad[1:-1, 1:]  # either side of vertical line i: (h, w + 1)
+        below, above = pad[:-1, 1:-1], pad[1:, 1:-1]  # either side of horizontal line j
+        self.labels: dict[str, np.ndarray] = {}
+        self.count = 0
+        for kind, faces, axis in (
+            ("x-", right & ~left, 0),
+            ("x+", left & ~right, 0),
+            ("y-", above & ~below, 1),
+            ("y+", below & ~above, 1),
+        ):
+            self.labels[kind] = self._label(faces, axis)
+        self.middles = self._middles()
+
+    def _label(self, faces: np.ndarray, axis: int) -> np.ndarray:
+        """Runs of ``faces`` along ``axis`` (0: along a vertical line's rows), labelled from
+        ``self.count + 1`` on."""
+        lines = faces if axis == 0 else faces.T
+        before = np.vstack([np.zeros((1, lines.shape[1]), bool), lines[:-1]])
+        starts = lines & ~before
+        ids = np.cumsum(starts.ravel(order="F")).reshape(lines.shape, order="F") + self.count
+        self.count = int(ids.max(initial=self.count))
+        out = np.where(lines, ids, -1)
+        return out if axis == 0 else out.T
+
+    def _middles(self) -> np.ndarray:
+        """Each run's middle along its line, in cells (index 0, no run, at 0)."""
+        low = np.full(self.count + 1, np.inf)
+        high = np.full(self.count + 1, -np.inf)
+        for kind, label in self.labels.items():
+            j, i = np.nonzero(label >= 0)
+            along = j if kind[0] == "x" else i
+            np.minimum.at(low, label[j, i], along)
+            np.maximum.at(high, label[j, i], along + 1)
+        low[0] = high[0] = 0.0
+        return (low + high) / 2
+
+    def beams(
+        self,
+        params: BeamParams,
+        pose: np.ndarray,
+        angles: npt.ArrayLike,
+        sensor_pose: npt.ArrayLike,
+    ) -> tuple[np.ndarray, Array, Array, Array]:
+        """The beams of a scan at ``pose`` that end on a run: the run's label, the gradient of
+        the expected range with respect to the pose (K, 3) and to the run's offset and turn
+        (K, 2), and the information each reading carries (1 / m^2)."""
+        z, g = range_gradients(self.caster, pose, angles, sensor_pose)
+        info = range_information(params, z)
+        sensor = compose(pose, as_pose("sensor_pose", sensor_pose))
+        heading = sensor[2] + as_vector("angles", angles)
+        u = np.column_stack([np.cos(heading), np.sin(heading)])
+        res, origin = self.grid.resolution, np.asarray(self.grid.origin[:2])
+        cell = (sensor[:2] + z[:, None] * u - origin) / res
+        near = np.abs(cell - np.round(cell))
+        # The grid line the end point is nearer to; where that holds no face (an end point on
+        # a cell's corner, or on a line through a wall's inside), the other.
+        vertical = self._face(cell, u, info, True)
+        horizontal = self._face(cell, u, info, False)
+        on_x = np.where(near[:, 0] < near[:, 1], vertical >= 0, horizontal < 0)
+        run = np.where(on_x, vertical, horizontal)
+        normal = np.where(on_x, u[:, 0], u[:, 1])  # the beam along the face's normal axis
+        keep = run > 0
+        run = run[keep]
+        along = np.where(on_x, cell[:, 1], cell[:, 0])[keep]
+        slope = 1.0 / normal[keep]  # dz / d offset: the face moved along its axis
+        arm = (along - self.middles[run]) * res  # a turn about the middle moves it by arm
+        h = slope[:, None] * np.column_stack([np.ones_like(arm), arm])
+        return run, g[keep], h, info[keep]
+
+    def _face(
+        self, cell: np.ndarray, u: np.ndarray, info: np.ndarray, vertical: bool
+    ) -> np.ndarray:
+        """The run of the face on a vertical (or horizontal) grid line each end point
+        ``cell`` (grid coordinates) of a beam along ``u`` with information ``info`` is on, or
+        -1."""
+        axis = 0 if vertical else 1
+        line = np.round(cell[:, axis]).astype(int)
+        across = np.floor(cell[:, 1 - axis]).astype(int)
+        toward_more = u[:, axis] > 0  # it meets the face of a cell at larger x (or y)
+        out = np.full(len(cell), -1)
+        for kind, more in (("-", True), ("+", False)):
+            label = self.labels[("x" if vertical else "y") + kind]
+            j, i = (across, line) if vertical else (line, across)
+            mine = (toward_more == more) & (info > 0)
+            mine &= (j >= 0) & (j < label.shape[0]) & (i >= 0) & (i < label.shape[1])
+            out[mine] = label[j[mine], i[mine]]
+        return out
