@@ -51,6 +51,7 @@ import numpy.typing as npt
 from ._validation import as_pose, as_vector
 from .errors import InvalidArgumentError
 from .geometry import compose, wrap_angle
+from .grid import CellState
 from .models.beam import BeamParams
 from .raycast import RayCaster
 
@@ -266,20 +267,20 @@ def unknown_walls_bound(
     runs = WallRuns(caster) if runs is None else runs
     pose_a, pose_b = as_pose("pose_a", pose_a), as_pose("pose_b", pose_b)
     shares = [runs.beams(params, pose, angles, sensor_pose) for pose in (pose_a, pose_b)]
-    count = runs.count + 1
+    seen, which = np.unique(np.concatenate([shares[0][0], shares[1][0]]), return_inverse=True)
+    columns = np.split(which, [len(shares[0][0])])  # each beam's run among those seen
     # Information of the runs (offset, turn) and between them and pose b: scan a's beams see
     # the runs only (its pose fixes the gauge), scan b's the runs and its pose.
-    of_runs = np.zeros((count, 2, 2))
-    between = np.zeros((count, 3, 2))
+    of_runs = np.zeros((len(seen), 2, 2))
+    between = np.zeros((len(seen), 3, 2))
     pose = np.zeros((3, 3))
-    for scan, (run, g, h, info) in enumerate(shares):
-        np.add.at(of_runs, run, info[:, None, None] * h[:, :, None] * h[:, None, :])
+    for scan, ((_, g, h, info), column) in enumerate(zip(shares, columns, strict=True)):
+        np.add.at(of_runs, column, info[:, None, None] * h[:, :, None] * h[:, None, :])
         if scan == 1:
             pose += (g * info[:, None]).T @ g
-            np.add.at(between, run, info[:, None, None] * g[:, :, None] * h[:, None, :])
-    seen = np.unique(np.concatenate([shares[0][0], shares[1][0]]))
-    b, a = between[seen], np.linalg.pinv(of_runs[seen], rcond=1e-9, hermitian=True)
-    reduced = pose - np.einsum("fij,fjk,flk->il", b, a, b)
+            np.add.at(between, column, info[:, None, None] * g[:, :, None] * h[:, None, :])
+    turned = np.linalg.pinv(of_runs, rcond=1e-9, hermitian=True)
+    reduced = pose - np.einsum("fij,fjk,flk->il", between, turned, between)
     # Into the relative pose's coordinates as information (its inverse then keeps inf on a
     # direction neither scan fixes, as pose_bound's does).
     _, of_b = relative_jacobians(pose_a, pose_b)
@@ -298,7 +299,10 @@ class WallRuns:
         _require_exact(caster)
         grid = caster.grid
         state = np.asarray(grid.state)
-        blocked = state == 1 if caster.unknown == "free" else state != 0
+        if caster.unknown == "free":
+            blocked = state == CellState.OCCUPIED
+        else:
+            blocked = state != CellState.FREE
         pad = np.pad(blocked, 1, constant_values=caster.off_map == "hit")
         self.grid, self.caster = grid, caster
         left, right = pad[1:-1, :-1], pad[1:-1, 1:]  # either side of vertical line i: (h, w + 1)
@@ -349,6 +353,7 @@ class WallRuns:
         (K, 2), and the information each reading carries (1 / m^2)."""
         z, g = range_gradients(self.caster, pose, angles, sensor_pose)
         info = range_information(params, z)
+        z = np.where(info > 0, z, 0.0)  # a beam with no return ends nowhere
         sensor = compose(pose, as_pose("sensor_pose", sensor_pose))
         heading = sensor[2] + as_vector("angles", angles)
         u = np.column_stack([np.cos(heading), np.sin(heading)])

@@ -217,7 +217,10 @@ def match_scans(
     field on the reference's end points (:func:`local_grid`, sigma_hit ``sigma_hit``), searched
     around ``guess`` (for instance the odometry's relative motion). Readings of either scan at
     ``max_range`` or beyond are left out (None: every reading), so that the local grid and the
-    work of a pair do not grow with the laser's range (:data:`MATCH_RANGE`)."""
+    work of a pair do not grow with the laser's range (:data:`MATCH_RANGE`). For a laser whose
+    noise is small against the spacing of its end points, refine the pose on the two scans'
+    polylines (:func:`sensormodels.icp.point_to_polyline`): on simulated scans of 1 cm noise it
+    comes nearer the noise bound (docs/matcher_bound.md)."""
     of_type("reference", reference, LaserScan, "a LaserScan")
     of_type("scan", scan, LaserScan, "a LaserScan")
     if max_range is not None:
