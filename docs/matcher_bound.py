@@ -44,7 +44,9 @@ and only the new scan noisy, the polyline refinement's median error was 2.4 mm a
 the new scan's own bound against the known map: the map's diagonal walls are staircases of
 5 cm cells, which a scan's samples (one a degree) do not resolve; the bound with the walls known
 counts the steps' faces. In the control world of straight walls the same refinement came to
-1.18x the bound (match_scans 2.64x).
+1.11-1.18x the bound on samples of 60 pairs (match_scans 2.64x), but to 1.53-1.66x on the tables'
+100 pairs (seeds 0 and 1): the median over pairs moves this much with the poses drawn, and the
+straight walls do not bring the refinement to the bound.
 """
 
 from __future__ import annotations
