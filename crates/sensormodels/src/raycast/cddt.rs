@@ -16,7 +16,7 @@
 
 use rayon::prelude::*;
 
-use super::{check_bins, Obstacles, OffMap, RayCast, Start};
+use super::{check_bins, prefetch, Obstacles, OffMap, RayCast, Start};
 use crate::error::{Error, Result};
 use crate::interrupt::Interrupt;
 
@@ -191,6 +191,13 @@ impl Cddt {
         }
     }
 
+    /// Starts loading the middle entry of `zs[lo..hi]`, the next step's read.
+    fn prefetch_middle(&self, q: &Query, (lo, hi): (u32, u32)) {
+        if hi > lo {
+            prefetch(&self.bins[q.bin as usize].zs, (lo + (hi - lo) / 2) as usize);
+        }
+    }
+
     /// The search of a query in its slice's entries `zs[lo..hi]`: range in cells to the first
     /// stored obstacle ahead, or None.
     fn search(&self, q: &Query, (lo, hi): (u32, u32)) -> Option<f64> {
@@ -278,9 +285,9 @@ struct Query {
     slice: u32,
 }
 
-/// Steps of every search of a batch taken pass by pass (see `cast_many`): 1 measured best
-/// of 0-5 (2 about equal, 3 and more slower).
-const HALVINGS: usize = 1;
+/// The searches of a batch are halved pass by pass (see `cast_queries`) until each has at most
+/// this many entries left: 16 f32, one cache line (two where unaligned), read at once.
+const LINE: u32 = 16;
 
 /// The slice of a point beyond a bin's slices.
 const NO_SLICE: u32 = u32::MAX;
@@ -380,8 +387,16 @@ impl RayCast for Cddt {
         self.cast_queries(&queries, |k| self.cast_full(x, y, theta + angles[k]), out);
     }
 
-    /// `cast` of a batch of rays through the passes of [`Cddt::cast_queries`].
+    /// `cast` of a batch of rays through the passes of [`Cddt::cast_queries`], each start
+    /// cell's blocked flag prefetched first: `on_map` waited on it (65 % of its time).
     fn cast_many(&self, rays: &[f64], out: &mut [f64]) {
+        let spec = self.obstacles.spec();
+        for r in rays.chunks_exact(3) {
+            let (gx, gy) = spec.world_to_grid(r[0], r[1]);
+            if let Some((i, j)) = spec.cell_at(gx, gy) {
+                prefetch(self.obstacles.blocked(), spec.index(i, j));
+            }
+        }
         let queries: Vec<_> = rays
             .chunks_exact(3)
             .map(|r| self.on_map(r[0], r[1], r[2]))
@@ -393,29 +408,66 @@ impl RayCast for Cddt {
 
 impl Cddt {
     /// The answers of a batch's rays, each ray's [`Cddt::on_map`], in passes: the slice
-    /// bounds of every query, then the first step of every search, then the rest. The bounds
-    /// and the slice's middle entry are random loads from tables larger than the caches; one
-    /// ray at a time waits for each in turn, where a pass of independent loads keeps many in
-    /// flight (1.6-1.9x the one-by-one loop on basement_hallways; more first steps in passes
-    /// measured slower). `full(k)` answers ray k where the shortcut cannot.
+    /// bounds of every query, then halving steps of every search until each has a cache line
+    /// of entries left (`LINE`), then the rest. The bounds and the entries are random loads
+    /// from tables larger than the caches; one ray at a time waits for each in turn, where a
+    /// pass of independent loads keeps many in flight (1.6-1.9x the one-by-one loop on
+    /// basement_hallways). Each pass is preceded by a pass of prefetches of the lines it
+    /// reads: the loads alone filled the processor's window (1.5-2.1x on 1e6 rays of
+    /// basement_hallways against one halving and no prefetch; the benchmark's rays, both
+    /// policies, in one process). `full(k)` answers ray k where the shortcut cannot.
     fn cast_queries(&self, queries: &[OnMap], full: impl Fn(usize) -> f64, out: &mut [f64]) {
-        let mut bounds: Vec<_> = queries
-            .iter()
-            .map(|q| q.as_ref().map_or((0, 0), |(q, _)| self.bounds(q)))
-            .collect();
-        for _ in 0..HALVINGS {
-            for (b, q) in bounds.iter_mut().zip(queries) {
-                if let Ok((q, _)) = q {
-                    *b = self.halve(q, *b);
-                }
-            }
-        }
+        let mut bounds = self.slice_bounds(queries);
+        self.narrow(queries, &mut bounds);
         for (k, ((value, q), b)) in out.iter_mut().zip(queries).zip(bounds).enumerate() {
             *value = match q {
                 Ok((q, edge)) => self.finish(self.search(q, b), *edge),
                 Err(answer) => *answer,
             }
             .unwrap_or_else(|| full(k));
+        }
+    }
+
+    /// Every query's slice bounds (none for a ray settled without a search), the slices'
+    /// starts prefetched in a pass first.
+    fn slice_bounds(&self, queries: &[OnMap]) -> Vec<(u32, u32)> {
+        for (q, _) in queries.iter().flatten() {
+            if q.slice != NO_SLICE {
+                prefetch(&self.bins[q.bin as usize].starts, q.slice as usize);
+            }
+        }
+        queries
+            .iter()
+            .map(|q| q.as_ref().map_or((0, 0), |(q, _)| self.bounds(q)))
+            .collect()
+    }
+
+    /// Halves the searches `bounds` pass by pass until each has at most `LINE` entries left,
+    /// the middle entries a pass reads prefetched in a pass before it; then prefetches the
+    /// lines left to each search.
+    fn narrow(&self, queries: &[OnMap], bounds: &mut [(u32, u32)]) {
+        let mut wide: Vec<usize> = (0..bounds.len())
+            .filter(|&k| queries[k].is_ok() && bounds[k].1 - bounds[k].0 > LINE)
+            .collect();
+        while !wide.is_empty() {
+            for &k in &wide {
+                if let Ok((q, _)) = &queries[k] {
+                    self.prefetch_middle(q, bounds[k]);
+                }
+            }
+            for &k in &wide {
+                if let Ok((q, _)) = &queries[k] {
+                    bounds[k] = self.halve(q, bounds[k]);
+                }
+            }
+            wide.retain(|&k| bounds[k].1 - bounds[k].0 > LINE);
+        }
+        for (b, q) in bounds.iter().zip(queries) {
+            if let (Ok((q, _)), true) = (q, b.1 > b.0) {
+                let zs = &self.bins[q.bin as usize].zs;
+                prefetch(zs, b.0 as usize);
+                prefetch(zs, b.1 as usize - 1);
+            }
         }
     }
 }

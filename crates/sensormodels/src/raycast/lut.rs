@@ -16,7 +16,7 @@ use rayon::prelude::*;
 use super::exact::Exact;
 use super::marching::{Marching, BLOCKED as BLOCKED_CODE, OFF_MAP};
 use super::traversal::Traversal;
-use super::{check_bins, Obstacles, OffMap, RayCast, CHUNK};
+use super::{check_bins, prefetch, Obstacles, OffMap, RayCast, CHUNK};
 use crate::error::{check_len, Error, Result};
 use crate::interrupt::Interrupt;
 
@@ -477,7 +477,9 @@ impl RayCast for Lut {
     /// Three passes a chunk of `CHUNK` rays: every ray's cell and bin, then the index reads,
     /// then the table reads. Both reads are independent random loads from arrays larger than
     /// the caches; with no branch between them the processor keeps many in flight, where
-    /// `cast` in a loop waits for each. The keys live on the stack (32 KB, in L1): no heap
+    /// `cast` in a loop waits for each. Each pass prefetches what the next reads: the loads
+    /// alone filled the processor's window (1.8x on 1e6 rays of basement_hallways, both
+    /// policies, in one process). The keys live on the stack (32 KB, in L1): no heap
     /// allocation per call (`cast_rays` hands over `CHUNK` rays a call already).
     fn cast_many(&self, rays: &[f64], out: &mut [f64]) {
         let mut keys = [NO_KEY; CHUNK];
@@ -485,9 +487,11 @@ impl RayCast for Lut {
             let keys = &mut keys[..out.len()];
             for (key, r) in keys.iter_mut().zip(rays.chunks_exact(3)) {
                 *key = self.cell_and_bin(r[0], r[1], r[2]).unwrap_or(NO_KEY);
+                prefetch(&self.index, key.0);
             }
             for key in keys.iter_mut().filter(|k| **k != NO_KEY) {
                 key.0 = self.slot(key.0, key.1);
+                prefetch(&self.table, key.0);
             }
             for ((value, &(slot, _)), ray) in out.iter_mut().zip(&*keys).zip(rays.chunks_exact(3)) {
                 *value = if slot == NO_KEY.0 {

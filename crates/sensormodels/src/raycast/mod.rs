@@ -359,6 +359,21 @@ pub fn cast_rays(caster: &dyn RayCast, rays: &[f64], out: &mut [f64]) -> Result<
         })
 }
 
+/// Starts loading the cache line of `data[i]` without waiting for it (a hint: out of range or
+/// off x86_64 it does nothing). A load in a loop holds its place in the processor's window until
+/// the line arrives, so a batch of random loads from a table larger than the caches keeps only
+/// as many in flight as that window has room for; a prefetch retires at once.
+#[inline(always)]
+pub(crate) fn prefetch<T>(data: &[T], i: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(item) = data.get(i) {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        // SAFETY: a prefetch reads nothing architecturally and never faults; the pointer is
+        // to an element of `data`.
+        unsafe { _mm_prefetch::<_MM_HINT_T0>((item as *const T).cast::<i8>()) };
+    }
+}
+
 /// Asks the kernel to back `data` with huge pages (transparent huge pages in `madvise` mode):
 /// the random reads of large tables then miss the TLB far less. Advice only: nothing changes
 /// where the kernel has none to give, or off Linux.
