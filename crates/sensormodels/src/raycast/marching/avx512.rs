@@ -105,6 +105,7 @@ struct Regs {
 
 /// What a group's step leaves for the lanes that stop: which stop, and the walk's values.
 #[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
 struct Stops {
     stop: u8,
     jumping: u8,
@@ -235,9 +236,19 @@ impl Bordered {
         };
         // Once the queue runs dry the lanes park one by one; the last few finish alone.
         while live > WIDE / 2 {
-            let mut regs: [Regs; GROUPS] = std::array::from_fn(|g| Regs::load(&wide[g]));
-            let stops: [Stops; GROUPS] = loop {
-                let stops = std::array::from_fn(|g| regs[g].step(&c));
+            // Plain loops over the groups, not `array::from_fn`: a closure given to a generic
+            // function is inlined here or not as the build's codegen units fall, and a change
+            // elsewhere in the crate once left the step's closure out of line (the registers
+            // through memory every step: 0.83x).
+            let mut regs = [Regs::load(&wide[0]); GROUPS];
+            for g in 1..GROUPS {
+                regs[g] = Regs::load(&wide[g]);
+            }
+            let stops = loop {
+                let mut stops = [regs[0].step(&c); GROUPS];
+                for g in 1..GROUPS {
+                    stops[g] = regs[g].step(&c);
+                }
                 if stops.iter().any(|s| s.stop != 0) {
                     break stops;
                 }
