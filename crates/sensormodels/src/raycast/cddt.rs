@@ -487,10 +487,18 @@ mod tests {
     /// border policies, non-finite and far-from-zero headings.
     #[test]
     fn shortcut_and_batch_agree_with_the_full_path() {
+        // Sparse clutter, and dense clutter whose slices hold many times `LINE` entries (the
+        // batch's searches then take several halving passes).
+        for density in [0.04, 0.45] {
+            agree_with_the_full_path(density);
+        }
+    }
+
+    fn agree_with_the_full_path(density: f64) {
         let mut random = Uniform::new(99);
         let grid = cluttered(
             GridSpec::new(60, 45, 0.1, -1.0, 2.0).unwrap(),
-            0.04,
+            density,
             &mut random,
         );
         let mut next = || random.next();
@@ -508,6 +516,17 @@ mod tests {
             for pruned in [false, true] {
                 let obs = Obstacles::new(&grid, 2.5, Unknown::Free, off_map).unwrap();
                 let cddt = Cddt::new(obs, 36, pruned, u64::MAX).unwrap();
+                let longest = cddt
+                    .bins
+                    .iter()
+                    .flat_map(|b| b.starts.windows(2))
+                    .map(|w| w[1] - w[0]);
+                if density > 0.4 && !pruned {
+                    assert!(
+                        longest.max().unwrap() > 2 * LINE,
+                        "no slice longer than 2 LINE"
+                    );
+                }
                 let mut many = vec![0.0; rays.len() / 3];
                 cddt.cast_many(&rays, &mut many);
                 let mut shortcuts = 0;
@@ -518,7 +537,9 @@ mod tests {
                     assert_eq!(got.to_bits(), full.to_bits(), "ray {r:?}: {got} vs {full}");
                     shortcuts += usize::from(cddt.on_map(r[0], r[1], r[2]).is_ok());
                 }
-                assert!(shortcuts > 1500, "only {shortcuts} rays took the shortcut");
+                // Fewer rays start free in the dense clutter.
+                let least = if density < 0.1 { 1500 } else { 800 };
+                assert!(shortcuts > least, "only {shortcuts} rays took the shortcut");
                 let angles: Vec<f64> = (0..90).map(|k| -3.0 + 0.07 * k as f64).collect();
                 let mut scan = vec![0.0; angles.len()];
                 for r in rays.chunks_exact(3).take(300) {
