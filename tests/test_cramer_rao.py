@@ -114,6 +114,21 @@ def box_ranges(walls: np.ndarray, origin: np.ndarray, bearings: np.ndarray) -> n
     return np.minimum(along_x, along_y)
 
 
+def joint_least_squares_covariance(model, start: np.ndarray, za, zb, seed: int) -> np.ndarray:
+    """The sample covariance of b's pose over 300 noisy pairs of scans (za, zb plus Gaussian
+    noise), each estimated by joint least squares over v = (b's pose in a's frame, the walls)
+    from ``start``: the maximum-likelihood estimator when ``model(v)`` gives both scans'
+    ranges."""
+    rng = np.random.default_rng(seed)
+    estimates = []
+    for _ in range(300):
+        a = za + rng.normal(0.0, SIGMA, len(za))
+        b = zb + rng.normal(0.0, SIGMA, len(zb))
+        z = np.concatenate([a, b])
+        estimates.append(least_squares(lambda v, z=z: model(v) - z, start, xtol=1e-12).x[:3])
+    return np.cov(np.array(estimates).T)
+
+
 def test_scan_to_scan_the_bound_is_what_an_estimator_of_the_walls_too_reaches():
     # Two scans in the room, the walls unknown to the estimator: joint least squares over the
     # pose of b in a's frame and the box (its turn and four walls in a's frame) is the
@@ -132,20 +147,14 @@ def test_scan_to_scan_the_bound_is_what_an_estimator_of_the_walls_too_reaches():
     start = np.concatenate([truth, box])
     np.testing.assert_allclose(box_ranges(box, np.zeros(3), angles), za, atol=1e-9)
     np.testing.assert_allclose(box_ranges(box, truth, angles), zb, atol=1e-9)
-    rng = np.random.default_rng(7)
-    estimates = []
-    for _ in range(300):
-        a = za + rng.normal(0.0, SIGMA, len(angles))
-        b = zb + rng.normal(0.0, SIGMA, len(angles))
 
-        def residuals(v, a=a, b=b):
-            walls = v[3:]
-            return np.concatenate(
-                [box_ranges(walls, np.zeros(3), angles) - a, box_ranges(walls, v[:3], angles) - b]
-            )
+    def ranges(v: np.ndarray) -> np.ndarray:
+        walls = v[3:]
+        return np.concatenate(
+            [box_ranges(walls, np.zeros(3), angles), box_ranges(walls, v[:3], angles)]
+        )
 
-        estimates.append(least_squares(residuals, start, xtol=1e-12).x[:3])
-    sample = np.cov(np.array(estimates).T)
+    sample = joint_least_squares_covariance(ranges, start, za, zb, seed=7)
     np.testing.assert_allclose(np.diag(sample), np.diag(bound), rtol=0.25)
     # Each scan's own bound alone is well below: both scans' noise counts.
     own = pose_bound(caster, gaussian(), pose_b, angles)
@@ -251,33 +260,20 @@ def test_scan_to_scan_with_each_wall_unknown_an_estimator_of_the_walls_reaches_t
     np.testing.assert_allclose(line_ranges(lines, np.zeros(3), angles), za, atol=1e-9)
     np.testing.assert_allclose(line_ranges(lines, truth, angles), zb, atol=1e-9)
     assert c and s  # the frame is turned: the walls are not along its axes
-    rng = np.random.default_rng(11)
-    estimates = []
-    for _ in range(300):
-        a = za + rng.normal(0.0, SIGMA, len(angles))
-        b = zb + rng.normal(0.0, SIGMA, len(angles))
 
-        def residuals(v, a=a, b=b):
-            walls = v[3:].reshape(4, 2)
-            return np.concatenate(
-                [line_ranges(walls, np.zeros(3), angles) - a, line_ranges(walls, v[:3], angles) - b]
-            )
-
-        start = np.concatenate([truth, lines.ravel()])
-        estimates.append(least_squares(residuals, start, xtol=1e-12).x[:3])
-    sample = np.cov(np.array(estimates).T)
-    np.testing.assert_allclose(np.diag(sample), np.diag(bound), rtol=0.25)
-
-    # And it is the bound of that model computed by brute force: the information of both
-    # scans' ranges over (b's pose, the four lines) by central differences, the lines
-    # eliminated.
     def ranges(v: np.ndarray) -> np.ndarray:
         walls = v[3:].reshape(4, 2)
         return np.concatenate(
             [line_ranges(walls, np.zeros(3), angles), line_ranges(walls, v[:3], angles)]
         )
 
-    v0, step = np.concatenate([truth, lines.ravel()]), 1e-7
+    v0 = np.concatenate([truth, lines.ravel()])
+    sample = joint_least_squares_covariance(ranges, v0, za, zb, seed=11)
+    np.testing.assert_allclose(np.diag(sample), np.diag(bound), rtol=0.25)
+    # And it is the bound of that model computed by brute force: the information of both
+    # scans' ranges over (b's pose, the four lines) by central differences, the lines
+    # eliminated.
+    step = 1e-7
     jac = np.column_stack(
         [(ranges(v0 + step * e) - ranges(v0 - step * e)) / (2 * step) for e in np.eye(11)]
     )
