@@ -304,7 +304,7 @@ class WallRuns:
         else:
             blocked = state != CellState.FREE
         pad = np.pad(blocked, 1, constant_values=caster.off_map == "hit")
-        self.grid, self.caster = grid, caster
+        self.caster = caster
         left, right = pad[1:-1, :-1], pad[1:-1, 1:]  # either side of vertical line i: (h, w + 1)
         below, above = pad[:-1, 1:-1], pad[1:, 1:-1]  # either side of horizontal line j
         self.labels: dict[str, np.ndarray] = {}
@@ -357,7 +357,8 @@ class WallRuns:
         sensor = compose(pose, as_pose("sensor_pose", sensor_pose))
         heading = sensor[2] + as_vector("angles", angles)
         u = np.column_stack([np.cos(heading), np.sin(heading)])
-        res, origin = self.grid.resolution, np.asarray(self.grid.origin[:2])
+        grid = self.caster.grid
+        res, origin = grid.resolution, np.asarray(grid.origin[:2])
         cell = (sensor[:2] + z[:, None] * u - origin) / res
         near = np.abs(cell - np.round(cell))
         # The grid line the end point is nearer to; where that holds no face (an end point on

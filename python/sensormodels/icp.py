@@ -185,7 +185,7 @@ def _polyline(scan: LaserScan, sensor_pose: npt.ArrayLike, join: float) -> tuple
     points, beams = robot_end_points(scan, sensor_pose)
     gap = np.linalg.norm(np.diff(points, axis=0), axis=1)
     reach = join + 3 * scan.ranges[beams[:-1]] * abs(scan.angle_increment)
-    joined = (np.diff(beams) == 1) & (gap < reach)
+    joined = (np.diff(beams) == 1) & (gap <= reach)
     return points, points[:-1][joined], points[1:][joined]
 
 
