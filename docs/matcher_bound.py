@@ -52,6 +52,7 @@ straight walls do not bring the refinement to the bound.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 import time
@@ -79,6 +80,17 @@ OUT = ROOT / "docs" / "matcher_bound"
 #: from scans puts end points anywhere in a cell, on average at its centre).
 WALLS = ("cell faces", "cell centres")
 START_OFF = (0.05, 0.05, np.radians(2.0))
+
+
+@functools.cache
+def log_map_noises(
+    name: str,
+) -> tuple[sm.ScanLog, sm.OccupancyGrid, dict[str, sm.BeamParams]]:
+    """The log ``name``, the map of its scans and its noises (:func:`noises`), read, built and
+    learned once for every table and seed that uses them."""
+    log = sm.read_log(LOGS[name])
+    grid = sm.build_map(log, 0.05).grid
+    return log, grid, noises(log, grid)
 
 
 def noises(log: sm.ScanLog, grid: sm.OccupancyGrid) -> dict[str, sm.BeamParams]:
@@ -152,13 +164,12 @@ def bound_medians(bounds: list[np.ndarray], rng: np.random.Generator) -> tuple[f
 
 
 def rows_for(name: str, scans: int, seed: int) -> list[dict[str, Any]]:
-    log = sm.read_log(LOGS[name])
-    grid = sm.build_map(log, 0.05).grid
+    log, grid, learned = log_map_noises(name)
     caster = sm.RayCaster(grid, "exact", max_range=log.range_max)
     squares = SquareDistance(grid)
     picks = np.linspace(0, len(log) - 1, scans).astype(int)
     rows = []
-    cases = [(w, label, params) for w in WALLS for label, params in noises(log, grid).items()]
+    cases = [(w, label, params) for w in WALLS for label, params in learned.items()]
     for walls, label, params in cases:
         field = sm.LikelihoodFieldParams(0.9, 0.1, max(params.sigma_hit, 0.01), log.range_max, 1.0)
         matcher = ScanMatcher(sm.LikelihoodFieldModel(grid, field))
@@ -200,16 +211,15 @@ def rows_for(name: str, scans: int, seed: int) -> list[dict[str, Any]]:
 def pair_rows_for(name: str, pairs: int, seed: int) -> list[dict[str, Any]]:
     """Scan to scan: consecutive corrected poses of the log, both scans simulated (walls at the
     cells' faces) with the same noise (:func:`pair_rows`)."""
-    log = sm.read_log(LOGS[name])
-    grid = sm.build_map(log, 0.05).grid
+    log, grid, learned = log_map_noises(name)
     picks = np.linspace(0, len(log) - 2, pairs).astype(int)
     poses = [(log.poses[k], log.poses[k + 1]) for k in picks]
-    return pair_rows(name, log, grid, noises(log, grid), poses, seed)
+    return pair_rows(name, log, grid, learned, poses, seed)
 
 
 def box_rows(pairs: int, seed: int) -> list[dict[str, Any]]:
     """Scan to scan in the control world (:func:`boxes`), the Intel log's beams and noises."""
-    log = sm.read_log(LOGS["Intel"])
+    log, _, learned = log_map_noises("Intel")
     world, rng = boxes(), np.random.default_rng(seed)
     free = np.argwhere(ndimage.minimum_filter(world.state, size=13) == sm.CellState.FREE)
     poses = []
@@ -218,7 +228,6 @@ def box_rows(pairs: int, seed: int) -> list[dict[str, Any]]:
                       rng.uniform(-np.pi, np.pi)])  # fmt: skip
         motion = rng.uniform(-1, 1, 3) * np.array([0.1, 0.1, np.radians(3)])
         poses.append((a, sm.compose(a, motion)))
-    learned = noises(log, sm.build_map(log, 0.05).grid)
     return pair_rows("boxes (control)", log, world, learned, poses, seed)
 
 
