@@ -245,7 +245,7 @@ impl Cddt {
     /// The answer of [`RayCast::cast`] from an on-map start's search, without trigonometry: a
     /// range nearer than the map's nearest edge lies on the map whatever the heading, and with
     /// rays that meet nothing ending at `max_range` no clip is needed either. None where the
-    /// clip decides (the full path then answers).
+    /// clip decides ([`Cddt::clipped`] then answers).
     fn finish(&self, found: Option<f64>, edge: f64) -> Option<f64> {
         let cells = match found {
             Some(t) if t <= edge => t,
@@ -253,6 +253,27 @@ impl Cddt {
             _ => return None,
         };
         Some(cells.min(self.max_t) * self.obstacles.spec().resolution)
+    }
+
+    /// The answer of [`RayCast::cast`] for a ray from a free cell of the map whose search found
+    /// `found` and whose clip decides: [`Cddt::cast_full`]'s, whose ray starts where this one
+    /// does (t_in 0) and so searches the same slice again. Reusing the search halves the work
+    /// of the rays that reach past the map's nearest edge (58 % of range_libc's particle
+    /// scenario on basement_hallways).
+    fn clipped(&self, x: f64, y: f64, theta: f64, found: Option<f64>) -> f64 {
+        let (gx, gy) = self.obstacles.spec().world_to_grid(x, y);
+        let ray = match self
+            .obstacles
+            .start_unblocked(gx, gy, theta.cos(), theta.sin())
+        {
+            Start::Done(range) => return range,
+            Start::Ray(ray) => ray,
+        };
+        let cells = match found {
+            Some(t) if ray.t_in + t <= ray.t_out => ray.t_in + t,
+            _ => self.obstacles.miss(&ray),
+        };
+        cells.min(ray.max_t) * self.obstacles.spec().resolution
     }
 
     /// [`RayCast::cast`] past the on-map shortcut: through [`Obstacles::start`] and the clip.
@@ -361,10 +382,13 @@ impl RayCast for Cddt {
 
     fn cast(&self, x: f64, y: f64, theta: f64) -> f64 {
         match self.on_map(x, y, theta) {
-            Ok((q, edge)) => self.finish(self.search(&q, self.bounds(&q)), edge),
-            Err(answer) => answer,
+            Ok((q, edge)) => {
+                let found = self.search(&q, self.bounds(&q));
+                self.finish(found, edge)
+                    .unwrap_or_else(|| self.clipped(x, y, theta, found))
+            }
+            Err(answer) => answer.unwrap_or_else(|| self.cast_full(x, y, theta)),
         }
-        .unwrap_or_else(|| self.cast_full(x, y, theta))
     }
 
     /// A scan's beams through the passes of `cast_many`, the origin's cell read once (1.11x
@@ -384,7 +408,7 @@ impl RayCast for Cddt {
                 _ => self.on_map(x, y, theta + a),
             })
             .collect();
-        self.cast_queries(&queries, |k| self.cast_full(x, y, theta + angles[k]), out);
+        self.cast_queries(&queries, |k| (x, y, theta + angles[k]), out);
     }
 
     /// `cast` of a batch of rays through the passes of [`Cddt::cast_queries`], each start
@@ -401,8 +425,8 @@ impl RayCast for Cddt {
             .chunks_exact(3)
             .map(|r| self.on_map(r[0], r[1], r[2]))
             .collect();
-        let full = |k: usize| self.cast_full(rays[3 * k], rays[3 * k + 1], rays[3 * k + 2]);
-        self.cast_queries(&queries, full, out);
+        let ray = |k: usize| (rays[3 * k], rays[3 * k + 1], rays[3 * k + 2]);
+        self.cast_queries(&queries, ray, out);
     }
 }
 
@@ -415,16 +439,30 @@ impl Cddt {
     /// basement_hallways). Each pass is preceded by a pass of prefetches of the lines it
     /// reads: the loads alone filled the processor's window (1.5-2.1x on 1e6 rays of
     /// basement_hallways against one halving and no prefetch; the benchmark's rays, both
-    /// policies, in one process). `full(k)` answers ray k where the shortcut cannot.
-    fn cast_queries(&self, queries: &[OnMap], full: impl Fn(usize) -> f64, out: &mut [f64]) {
+    /// policies, in one process). `ray(k)` is ray k's (x, y, theta), for the rays the
+    /// shortcut cannot answer.
+    fn cast_queries(
+        &self,
+        queries: &[OnMap],
+        ray: impl Fn(usize) -> (f64, f64, f64),
+        out: &mut [f64],
+    ) {
         let mut bounds = self.slice_bounds(queries);
         self.narrow(queries, &mut bounds);
         for (k, ((value, q), b)) in out.iter_mut().zip(queries).zip(bounds).enumerate() {
             *value = match q {
-                Ok((q, edge)) => self.finish(self.search(q, b), *edge),
-                Err(answer) => *answer,
-            }
-            .unwrap_or_else(|| full(k));
+                Ok((q, edge)) => {
+                    let found = self.search(q, b);
+                    self.finish(found, *edge).unwrap_or_else(|| {
+                        let (x, y, theta) = ray(k);
+                        self.clipped(x, y, theta, found)
+                    })
+                }
+                Err(answer) => answer.unwrap_or_else(|| {
+                    let (x, y, theta) = ray(k);
+                    self.cast_full(x, y, theta)
+                }),
+            };
         }
     }
 
