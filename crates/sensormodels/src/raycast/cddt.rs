@@ -156,7 +156,11 @@ impl Cddt {
 
     /// Where the ray from (gx, gy) at heading theta looks: its bin's direction and slice.
     fn query(&self, gx: f64, gy: f64, theta: f64) -> Query {
-        let (b, forward) = self.bin_of(theta);
+        self.query_in(self.bin_of(theta), gx, gy)
+    }
+
+    /// [`Cddt::query`] in bin `b`, forward or not (the bin of its heading).
+    fn query_in(&self, (b, forward): (usize, bool), gx: f64, gy: f64) -> Query {
         let bin = &self.bins[b];
         Query {
             bin: b as u32,
@@ -391,27 +395,47 @@ impl RayCast for Cddt {
         }
     }
 
-    /// A scan's beams through the passes of `cast_many`, the origin's cell read once (1.11x
-    /// the beam model's particle scenario over a batch of rays built from the scan).
+    /// A scan's beams through the passes of `cast_many`, the origin's cell read once and one
+    /// search for each run of beams in the same bin and direction: they share its slice and
+    /// its answer, and a scan's beams are denser than the bins (range_libc's scenario: 360
+    /// beams over 216 bin directions; a UST-10LX: 1,081 beams over 162 in its 270 degrees).
     fn cast_scan(&self, x: f64, y: f64, theta: f64, angles: &[f64], out: &mut [f64]) {
         if self.obstacles.blocked_scan(x, y, theta, angles, out) {
             return;
         }
+        let Ok((_, edge)) = self.on_map(x, y, theta) else {
+            for (value, a) in out.iter_mut().zip(angles) {
+                *value = self.cast(x, y, theta + a);
+            }
+            return;
+        };
         let (gx, gy) = self.obstacles.spec().world_to_grid(x, y);
-        let origin = self.on_map(x, y, theta);
-        let queries: Vec<_> = angles
+        let mut runs: Vec<OnMap> = Vec::new();
+        let mut last = None;
+        let run_of: Vec<Option<usize>> = angles
             .iter()
-            .map(|a| match origin {
-                Ok((_, edge)) if (theta + a).is_finite() => {
-                    Ok((self.query(gx, gy, theta + a), edge))
-                }
-                _ => self.on_map(x, y, theta + a),
+            .map(|a| {
+                let heading = theta + a;
+                heading.is_finite().then(|| {
+                    let key = self.bin_of(heading);
+                    if last != Some(key) {
+                        runs.push(Ok((self.query_in(key, gx, gy), edge)));
+                        last = Some(key);
+                    }
+                    runs.len() - 1
+                })
             })
             .collect();
-        self.cast_queries(&queries, |k| (x, y, theta + angles[k]), out);
+        let found = self.searches(&runs);
+        for ((value, a), run) in out.iter_mut().zip(angles).zip(run_of) {
+            *value = match run {
+                Some(r) => self.answer(&runs[r], found[r], || (x, y, theta + a)),
+                None => self.cast(x, y, theta + a),
+            };
+        }
     }
 
-    /// `cast` of a batch of rays through the passes of [`Cddt::cast_queries`], each start
+    /// `cast` of a batch of rays through the passes of [`Cddt::searches`], each start
     /// cell's blocked flag prefetched first: `on_map` waited on it (65 % of its time).
     fn cast_many(&self, rays: &[f64], out: &mut [f64]) {
         let spec = self.obstacles.spec();
@@ -425,44 +449,47 @@ impl RayCast for Cddt {
             .chunks_exact(3)
             .map(|r| self.on_map(r[0], r[1], r[2]))
             .collect();
-        let ray = |k: usize| (rays[3 * k], rays[3 * k + 1], rays[3 * k + 2]);
-        self.cast_queries(&queries, ray, out);
+        let found = self.searches(&queries);
+        for (k, (value, q)) in out.iter_mut().zip(&queries).enumerate() {
+            *value = self.answer(q, found[k], || {
+                (rays[3 * k], rays[3 * k + 1], rays[3 * k + 2])
+            });
+        }
     }
 }
 
 impl Cddt {
-    /// The answers of a batch's rays, each ray's [`Cddt::on_map`], in passes: the slice
-    /// bounds of every query, then halving steps of every search until each has a cache line
-    /// of entries left (`LINE`), then the rest. The bounds and the entries are random loads
-    /// from tables larger than the caches; one ray at a time waits for each in turn, where a
-    /// pass of independent loads keeps many in flight (1.6-1.9x the one-by-one loop on
-    /// basement_hallways). Each pass is preceded by a pass of prefetches of the lines it
-    /// reads: the loads alone filled the processor's window (1.5-2.1x on 1e6 rays of
-    /// basement_hallways against one halving and no prefetch; the benchmark's rays, both
-    /// policies, in one process). `ray(k)` is ray k's (x, y, theta), for the rays the
-    /// shortcut cannot answer.
-    fn cast_queries(
-        &self,
-        queries: &[OnMap],
-        ray: impl Fn(usize) -> (f64, f64, f64),
-        out: &mut [f64],
-    ) {
+    /// The searches of a batch's rays, each ray's [`Cddt::on_map`] (None for a ray settled
+    /// without one), in passes: the slice bounds of every query, then halving steps of every
+    /// search until each has a cache line of entries left (`LINE`), then the rest. The bounds
+    /// and the entries are random loads from tables larger than the caches; one ray at a time
+    /// waits for each in turn, where a pass of independent loads keeps many in flight (1.6-1.9x
+    /// the one-by-one loop on basement_hallways). Each pass is preceded by a pass of
+    /// prefetches of the lines it reads: the loads alone filled the processor's window
+    /// (1.5-2.1x on 1e6 rays of basement_hallways against one halving and no prefetch; the
+    /// benchmark's rays, both policies, in one process).
+    fn searches(&self, queries: &[OnMap]) -> Vec<Option<f64>> {
         let mut bounds = self.slice_bounds(queries);
         self.narrow(queries, &mut bounds);
-        for (k, ((value, q), b)) in out.iter_mut().zip(queries).zip(bounds).enumerate() {
-            *value = match q {
-                Ok((q, edge)) => {
-                    let found = self.search(q, b);
-                    self.finish(found, *edge).unwrap_or_else(|| {
-                        let (x, y, theta) = ray(k);
-                        self.clipped(x, y, theta, found)
-                    })
-                }
-                Err(answer) => answer.unwrap_or_else(|| {
-                    let (x, y, theta) = ray(k);
-                    self.cast_full(x, y, theta)
-                }),
-            };
+        queries
+            .iter()
+            .zip(bounds)
+            .map(|(q, b)| q.as_ref().ok().and_then(|(q, _)| self.search(q, b)))
+            .collect()
+    }
+
+    /// The answer of a ray from its [`Cddt::on_map`] and its search `found`; `ray()` is its
+    /// (x, y, theta), for the rays the shortcut cannot answer.
+    fn answer(&self, q: &OnMap, found: Option<f64>, ray: impl FnOnce() -> (f64, f64, f64)) -> f64 {
+        match q {
+            Ok((_, edge)) => self.finish(found, *edge).unwrap_or_else(|| {
+                let (x, y, theta) = ray();
+                self.clipped(x, y, theta, found)
+            }),
+            Err(answer) => answer.unwrap_or_else(|| {
+                let (x, y, theta) = ray();
+                self.cast_full(x, y, theta)
+            }),
         }
     }
 
@@ -578,13 +605,19 @@ mod tests {
                 // Fewer rays start free in the dense clutter.
                 let least = if density < 0.1 { 1500 } else { 800 };
                 assert!(shortcuts > least, "only {shortcuts} rays took the shortcut");
-                let angles: Vec<f64> = (0..90).map(|k| -3.0 + 0.07 * k as f64).collect();
-                let mut scan = vec![0.0; angles.len()];
-                for r in rays.chunks_exact(3).take(300) {
-                    cddt.cast_scan(r[0], r[1], r[2], &angles, &mut scan);
-                    for (a, got) in angles.iter().zip(&scan) {
-                        let full = cddt.cast_full(r[0], r[1], r[2] + a);
-                        assert_eq!(got.to_bits(), full.to_bits(), "scan {r:?} + {a}");
+                // Beams sparser than the bins, and dense ones (about nine a bin, in runs that
+                // share a search), with a bearing that is not finite.
+                let sparse: Vec<f64> = (0..90).map(|k| -3.0 + 0.07 * k as f64).collect();
+                let mut dense: Vec<f64> = (0..300).map(|k| -1.5 + 0.01 * k as f64).collect();
+                dense[150] = f64::INFINITY;
+                for angles in [sparse, dense] {
+                    let mut scan = vec![0.0; angles.len()];
+                    for r in rays.chunks_exact(3).take(300) {
+                        cddt.cast_scan(r[0], r[1], r[2], &angles, &mut scan);
+                        for (a, got) in angles.iter().zip(&scan) {
+                            let full = cddt.cast_full(r[0], r[1], r[2] + a);
+                            assert_eq!(got.to_bits(), full.to_bits(), "scan {r:?} + {a}");
+                        }
                     }
                 }
             }
