@@ -247,13 +247,15 @@ impl Cddt {
     }
 
     /// The answer of [`RayCast::cast`] from an on-map start's search, without trigonometry: a
-    /// range nearer than the map's nearest edge lies on the map whatever the heading, and with
-    /// rays that meet nothing ending at `max_range` no clip is needed either. None where the
-    /// clip decides ([`Cddt::clipped`] then answers).
+    /// range nearer than the map's nearest edge lies on the map whatever the heading, and where
+    /// rays that leave the map end at `max_range`, neither a ray that meets nothing nor one
+    /// whose obstacle lies at or past `max_range` needs the clip (it ends at `max_range` on the
+    /// map or off it). None where the clip decides ([`Cddt::clipped`] then answers).
     fn finish(&self, found: Option<f64>, edge: f64) -> Option<f64> {
+        let unclipped = self.obstacles.off_map() == OffMap::MaxRange;
         let cells = match found {
-            Some(t) if t <= edge => t,
-            None if self.obstacles.off_map() == OffMap::MaxRange => f64::INFINITY,
+            Some(t) if t <= edge || (unclipped && t >= self.max_t) => t,
+            None if unclipped => f64::INFINITY,
             _ => return None,
         };
         Some(cells.min(self.max_t) * self.obstacles.spec().resolution)
