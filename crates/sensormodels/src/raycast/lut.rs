@@ -392,6 +392,24 @@ impl Lut {
             .map(|cell| self.index[cell] as usize * self.theta_bins)
     }
 
+    /// Starts loading the index entry of the cell holding (x, y), which [`Lut::row_start`]
+    /// reads (a hint: nothing off the map).
+    pub fn prefetch_index(&self, x: f64, y: f64) {
+        if let Some(cell) = self.cell_of(x, y) {
+            super::prefetch(&self.index, cell);
+        }
+    }
+
+    /// Starts loading the table row starting at `row` (from [`Lut::row_start`]), every cache
+    /// line of it.
+    pub fn prefetch_row(&self, row: usize) {
+        const PER_LINE: usize = 64 / std::mem::size_of::<u16>();
+        for entry in (row..row + self.theta_bins).step_by(PER_LINE) {
+            super::prefetch(&self.table, entry);
+        }
+        super::prefetch(&self.table, row + self.theta_bins - 1);
+    }
+
     /// All entries, cell-major, followed by one u16 of padding (so a 32-bit gather of the last
     /// entry stays in bounds).
     pub fn entries(&self) -> &[u16] {

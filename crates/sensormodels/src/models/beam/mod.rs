@@ -216,7 +216,10 @@ impl BeamSkip {
 /// The lookup table and the density table fused: per pose one table row of z* (a few cache
 /// lines), per beam a heading bin, one u16 and two adjacent f32 reads
 /// ([`BeamTable::score_lut_row`]). Poses off the map, and scans the fused loop cannot take, go
-/// the general way.
+/// the general way. A task takes [`POSES`] poses in passes: their cells' index entries
+/// prefetched, then their rows, then the scoring: the index and the rows are random loads
+/// from tables larger than the caches, two in turn for every pose where a pose at a time
+/// waits for them.
 fn lut_table_scores(lut: &Lut, table: &BeamTable, scan: &Scan, out: &mut [f64]) -> Result<()> {
     let (angles, ranges) = (scan.angles, scan.ranges);
     let keys = table.scan_keys(angles, ranges, lut.bins_per_radian());
@@ -226,31 +229,48 @@ fn lut_table_scores(lut: &Lut, table: &BeamTable, scan: &Scan, out: &mut [f64]) 
     };
     let general: Vec<Key> = ranges.iter().map(|&z| table.key(z)).collect();
     let stop = Interrupt::current();
-    out.par_iter_mut().enumerate().try_for_each(|(n, o)| {
-        stop.check()?;
-        let sensor = scan.sensor(n);
-        let row = lut.row_start(sensor.x, sensor.y);
-        *o = match (&keys, row) {
-            (Some(keys), Some(row)) if sensor.theta.is_finite() => table.score_lut_row(
-                keys,
-                lut.entries(),
-                row,
-                shape,
-                lut.heading_in_bins(sensor.theta),
-            ),
-            _ => {
-                let mut z_exp = vec![0.0; angles.len()];
-                lut.cast_scan(sensor.x, sensor.y, sensor.theta, angles, &mut z_exp);
-                general
-                    .iter()
-                    .zip(&z_exp)
-                    .map(|(&key, &e)| table.lookup(key, e))
-                    .sum()
+    out.par_chunks_mut(POSES)
+        .enumerate()
+        .try_for_each(|(chunk, outs)| {
+            stop.check()?;
+            let sensors: Vec<Pose2> = (0..outs.len())
+                .map(|k| scan.sensor(chunk * POSES + k))
+                .collect();
+            for s in &sensors {
+                lut.prefetch_index(s.x, s.y);
             }
-        };
-        Ok(())
-    })
+            let rows: Vec<Option<usize>> =
+                sensors.iter().map(|s| lut.row_start(s.x, s.y)).collect();
+            for &row in rows.iter().flatten() {
+                lut.prefetch_row(row);
+            }
+            for ((o, sensor), row) in outs.iter_mut().zip(&sensors).zip(rows) {
+                *o = match (&keys, row) {
+                    (Some(keys), Some(row)) if sensor.theta.is_finite() => table.score_lut_row(
+                        keys,
+                        lut.entries(),
+                        row,
+                        shape,
+                        lut.heading_in_bins(sensor.theta),
+                    ),
+                    _ => {
+                        let mut z_exp = vec![0.0; angles.len()];
+                        lut.cast_scan(sensor.x, sensor.y, sensor.theta, angles, &mut z_exp);
+                        general
+                            .iter()
+                            .zip(&z_exp)
+                            .map(|(&key, &e)| table.lookup(key, e))
+                            .sum()
+                    }
+                };
+            }
+            Ok(())
+        })
 }
+
+/// Poses a task of [`lut_table_scores`] takes: their rows (a few hundred bytes each) stay in
+/// the first-level cache between the prefetch and the scoring.
+const POSES: usize = 32;
 
 fn check_skip(skip: &BeamSkip) -> Result<()> {
     if !(skip.distance.is_finite() && skip.distance >= 0.0) {
