@@ -205,11 +205,27 @@ impl BeamTable {
     }
 
     /// Sum over a scan's beams of log p(z_k | z*_k) for cast ranges `z_exp` (metres); NaN if
-    /// any z* is NaN (a NaN pose).
+    /// any z* is NaN (a NaN pose). Four beams at a time with AVX2 gathers where the processor
+    /// has them (checked at run time), else one at a time: the same interpolation, summed in
+    /// another order and with fused multiply-adds (a few ulps of the sum apart).
     pub fn score_ranges(&self, rows: &ScanRows, z_exp: &[f64]) -> f64 {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: the features are present; columns are clamped to the table's rows.
+                return unsafe { self.score_ranges_avx2(rows, z_exp) };
+            }
+        }
+        self.score_ranges_scalar(rows, z_exp, 0)
+    }
+
+    /// [`Self::score_ranges`] one beam at a time from beam `first` on.
+    fn score_ranges_scalar(&self, rows: &ScanRows, z_exp: &[f64], first: usize) -> f64 {
         let max_column = (self.cols - 2) as f64;
         let mut total = 0.0;
-        for (&start, &e) in rows.starts.iter().zip(z_exp) {
+        for (&start, &e) in rows.starts.iter().zip(z_exp).skip(first) {
             if e.is_nan() {
                 return f64::NAN;
             }
@@ -221,6 +237,42 @@ impl BeamTable {
             total += lo + f * (hi - lo);
         }
         total
+    }
+
+    /// [`Self::score_ranges_scalar`] four beams at a time, the rest by it: each beam's two
+    /// adjacent entries in one 64-bit gather (the scalar loop waited on them, 17 % of cddt's
+    /// particle scenario).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn score_ranges_avx2(&self, rows: &ScanRows, z_exp: &[f64]) -> f64 {
+        use std::arch::x86_64::*;
+        let n = z_exp.len().min(rows.starts.len()) / 4 * 4;
+        let inv_delta = _mm256_set1_pd(self.inv_delta);
+        let zero = _mm256_setzero_pd();
+        let max_column = _mm256_set1_pd((self.cols - 2) as f64);
+        // Lows (even f32) of the four pairs to the low half, highs (odd) to the high half.
+        let split = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
+        let (mut acc, mut nan) = (zero, zero);
+        for k in (0..n).step_by(4) {
+            let e = _mm256_loadu_pd(z_exp.as_ptr().add(k));
+            nan = _mm256_or_pd(nan, _mm256_cmp_pd::<_CMP_UNORD_Q>(e, e));
+            let t = _mm256_min_pd(_mm256_max_pd(_mm256_mul_pd(e, inv_delta), zero), max_column);
+            let j = _mm256_cvttpd_epi32(t);
+            let f = _mm256_sub_pd(t, _mm256_cvtepi32_pd(j));
+            let starts = _mm_loadu_si128(rows.starts.as_ptr().add(k) as *const __m128i);
+            let i = _mm_add_epi32(starts, j);
+            let pairs = _mm256_i32gather_epi64::<4>(rows.rows.as_ptr() as *const i64, i);
+            let sorted = _mm256_permutevar8x32_ps(_mm256_castsi256_ps(pairs), split);
+            let lo = _mm256_cvtps_pd(_mm256_castps256_ps128(sorted));
+            let hi = _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(sorted));
+            acc = _mm256_add_pd(acc, _mm256_fmadd_pd(f, _mm256_sub_pd(hi, lo), lo));
+        }
+        if _mm256_movemask_pd(nan) != 0 {
+            return f64::NAN;
+        }
+        let mut lanes = [0.0f64; 4];
+        _mm256_storeu_pd(lanes.as_mut_ptr(), acc);
+        lanes.iter().sum::<f64>() + self.score_ranges_scalar(rows, z_exp, n)
     }
 
     /// The keys of a scan's readings at bearings `angles`, or None when the fused loop cannot
@@ -401,6 +453,39 @@ mod tests {
             for z_exp in [0.0, 5.0, 10.0] {
                 let max = t.lookup(t.key(f64::INFINITY), z_exp);
                 assert!((max - p.logpdf(f64::INFINITY, z_exp)).abs() < 1e-5);
+            }
+        }
+    }
+
+    /// The four-beam loop gives the one-beam loop's sum (each beam its own pair and fraction:
+    /// random ranges over the whole table, beyond it and below 0, scans of 4 to 13 beams so the
+    /// tail runs too), and NaN for a NaN range in the vector part or the tail.
+    #[test]
+    fn score_ranges_equals_the_loop_one_beam_at_a_time() {
+        let p = params(MaxRange::Uniform(0.05));
+        let t = BeamTable::new(&p, 0.05, 1 << 30).unwrap();
+        let mut random = crate::testing::Uniform::new(5);
+        for trial in 0..200 {
+            let n = 4 + trial % 10;
+            let ranges: Vec<f64> = (0..n).map(|_| -0.5 + 6.0 * random.next()).collect();
+            let rows = t.scan_rows(&ranges.iter().map(|z| z.max(0.0)).collect::<Vec<_>>());
+            let rows = rows.unwrap();
+            let z_exp: Vec<f64> = (0..n).map(|_| -0.5 + 6.0 * random.next()).collect();
+            let (got, want) = (
+                t.score_ranges(&rows, &z_exp),
+                t.score_ranges_scalar(&rows, &z_exp, 0),
+            );
+            assert!(
+                (got - want).abs() < 1e-9 * (1.0 + want.abs()),
+                "{got} vs {want}"
+            );
+            for nan_at in [0, n - 1] {
+                let mut bad = z_exp.clone();
+                bad[nan_at] = f64::NAN;
+                assert!(
+                    t.score_ranges(&rows, &bad).is_nan(),
+                    "NaN at {nan_at} of {n}"
+                );
             }
         }
     }
