@@ -305,7 +305,9 @@ def main() -> None:
     console = Console()
     em = em_rows(repeats, console)
     scoring = scoring_rows(repeats, poses_n, console)
-    like = peer_rows(repeats, poses_n, console)
+    # More rounds for the ratios: on the shared machine a method's seven rounds could all
+    # fall in one busy spell (lut's ratio read 1.59 and 2.55 in two runs minutes apart).
+    like = peer_rows(3 * repeats, poses_n, console)
     report(em, scoring, like, poses_n, console)
 
 
