@@ -134,6 +134,11 @@ impl Cddt {
     /// product alone loses the bin (see `Lut::heading_in_bins`), so there the angle is first
     /// reduced to [0, 2 pi).
     fn bin_of(&self, theta: f64) -> (usize, bool) {
+        self.unkey(self.key_of(theta))
+    }
+
+    /// [`Cddt::bin_of`] as one number: the wrapped k in [0, 2 bins), forward below `bins`.
+    fn key_of(&self, theta: f64) -> u32 {
         let n = self.bins.len() as f64;
         let theta = if theta.abs() < 1e6 {
             theta
@@ -147,10 +152,17 @@ impl Cddt {
         } else if w >= 2.0 * n {
             w -= 2.0 * n;
         }
+        w as u32
+    }
+
+    /// The bin and direction of a key of [`Cddt::key_of`].
+    fn unkey(&self, key: u32) -> (usize, bool) {
+        let n = self.bins.len();
+        let w = key as usize;
         if w < n {
-            (w as usize, true)
+            (w, true)
         } else {
-            ((w - n) as usize, false)
+            (w - n, false)
         }
     }
 
@@ -319,6 +331,12 @@ const LINE: u32 = 16;
 /// The slice of a point beyond a bin's slices.
 const NO_SLICE: u32 = u32::MAX;
 
+/// [`Cddt::cast_scan`]'s key of a beam whose heading is not finite (keys are below 2 bins).
+const NOT_FINITE: u32 = u32::MAX - 1;
+
+/// A key no beam has, before a scan's first beam.
+const NO_KEY: u32 = u32::MAX;
+
 fn build_bin(angle: f64, edges: &[(f64, f64)], spec: &crate::grid::GridSpec, pruned: bool) -> Bin {
     let (sin, cos) = angle.sin_cos();
     let half = 0.5 * (cos.abs() + sin.abs());
@@ -412,28 +430,41 @@ impl RayCast for Cddt {
             return;
         };
         let (gx, gy) = self.obstacles.spec().world_to_grid(x, y);
-        let mut runs: Vec<OnMap> = Vec::new();
-        let mut last = None;
-        let run_of: Vec<Option<usize>> = angles
+        // Every beam's key first, then the runs without a branch on whether a beam starts one:
+        // with beams about as dense as the bins that is a coin toss, and each miss stalled the
+        // keys' long chains of arithmetic in flight behind it.
+        let keys: Vec<u32> = angles
             .iter()
             .map(|a| {
                 let heading = theta + a;
-                heading.is_finite().then(|| {
-                    let key = self.bin_of(heading);
-                    if last != Some(key) {
-                        runs.push(Ok((self.query_in(key, gx, gy), edge)));
-                        last = Some(key);
-                    }
-                    runs.len() - 1
-                })
+                if heading.is_finite() {
+                    self.key_of(heading)
+                } else {
+                    NOT_FINITE
+                }
+            })
+            .collect();
+        let mut run_keys = vec![0u32; keys.len()];
+        let (mut count, mut last) = (0, NO_KEY);
+        let run_of: Vec<usize> = keys
+            .iter()
+            .map(|&key| {
+                count += usize::from(key != last);
+                run_keys[count - 1] = key;
+                last = key;
+                count - 1
+            })
+            .collect();
+        let runs: Vec<OnMap> = run_keys[..count]
+            .iter()
+            .map(|&key| match key {
+                NOT_FINITE => Err(None),
+                _ => Ok((self.query_in(self.unkey(key), gx, gy), edge)),
             })
             .collect();
         let found = self.searches(&runs);
-        for ((value, a), run) in out.iter_mut().zip(angles).zip(run_of) {
-            *value = match run {
-                Some(r) => self.answer(&runs[r], found[r], || (x, y, theta + a)),
-                None => self.cast(x, y, theta + a),
-            };
+        for ((value, a), r) in out.iter_mut().zip(angles).zip(run_of) {
+            *value = self.answer(&runs[r], found[r], || (x, y, theta + a));
         }
     }
 
