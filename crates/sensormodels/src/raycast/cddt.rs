@@ -14,6 +14,8 @@
 //! pi / (2 bins) in heading) and the slice model places an obstacle at its centre's projection
 //! minus half its extent, so ranges are approximate; the benchmark prints the error.
 
+use std::f64::consts::FRAC_PI_2;
+
 use rayon::prelude::*;
 
 use super::{check_bins, prefetch, Obstacles, OffMap, RayCast, Start};
@@ -29,6 +31,9 @@ struct Bin {
     v_min: f64,
     /// Half a cell's extent along the bin's direction: (|cos| + |sin|) / 2.
     half: f64,
+    /// The map edges (x = 0, x = width, y = 0, y = height) that no ray of the bin heading
+    /// along its angle can reach first, at +inf, the others at 0: see [`Cddt::edge`].
+    behind: [f64; 4],
     /// Slice s holds `zs[starts[s]..starts[s + 1]]`, sorted.
     starts: Vec<u32>,
     zs: Vec<f32>,
@@ -111,7 +116,7 @@ impl Cddt {
             .map(|b| {
                 stop.check()?;
                 let theta = b as f64 * std::f64::consts::PI / bins as f64;
-                Ok(build_bin(theta, &edges, &spec, pruned))
+                Ok(build_bin(theta, bins, &edges, &spec, pruned))
             })
             .collect::<Result<_>>()?;
         Ok(Cddt {
@@ -140,7 +145,7 @@ impl Cddt {
     /// [`Cddt::bin_of`] as one number: the wrapped k in [0, 2 bins), forward below `bins`.
     fn key_of(&self, theta: f64) -> u32 {
         let n = self.bins.len() as f64;
-        let theta = if theta.abs() < 1e6 {
+        let theta = if theta.abs() < NEAR {
             theta
         } else {
             theta.rem_euclid(std::f64::consts::TAU)
@@ -258,6 +263,25 @@ impl Cddt {
         Ok((self.query(gx, gy, theta), edge))
     }
 
+    /// A distance (cells) within which a ray of query `q` from (gx, gy) stays on the map: the
+    /// nearest of the edges it heads for, as a unit direction takes at least as long to reach
+    /// an edge as the distance to it; in floating point too, the clip's quotient of that
+    /// distance by a component at most 1 rounding to no less. The edges it cannot head for
+    /// follow from its bin's angle (`Bin::behind`); the heading must be below [`NEAR`].
+    fn edge(&self, gx: f64, gy: f64, q: &Query) -> f64 {
+        let spec = self.obstacles.spec();
+        let [x0, xw, y0, yh] = self.bins[q.bin as usize].behind;
+        let [x0, xw, y0, yh] = if q.forward {
+            [x0, xw, y0, yh]
+        } else {
+            [xw, x0, yh, y0]
+        };
+        (gx + x0)
+            .min(spec.width as f64 - gx + xw)
+            .min(gy + y0)
+            .min(spec.height as f64 - gy + yh)
+    }
+
     /// The answer of [`RayCast::cast`] from an on-map start's search, without trigonometry: a
     /// range nearer than the map's nearest edge lies on the map whatever the heading, and where
     /// rays that leave the map end at `max_range`, neither a ray that meets nothing nor one
@@ -273,13 +297,19 @@ impl Cddt {
         Some(cells.min(self.max_t) * self.obstacles.spec().resolution)
     }
 
-    /// The answer of [`RayCast::cast`] for a ray from a free cell of the map whose search found
-    /// `found` and whose clip decides: [`Cddt::cast_full`]'s, whose ray starts where this one
-    /// does (t_in 0) and so searches the same slice again. Reusing the search halves the work
-    /// of the rays that reach past the map's nearest edge (58 % of range_libc's particle
-    /// scenario on basement_hallways).
-    fn clipped(&self, x: f64, y: f64, theta: f64, found: Option<f64>) -> f64 {
+    /// The answer of [`RayCast::cast`] for a ray from a free cell of the map whose search `q`
+    /// found `found` and whose clip decides: [`Cddt::finish`]'s within the edges the ray heads
+    /// for (most of the rays that reach past the nearest edge head away from it), else
+    /// [`Cddt::cast_full`]'s, whose ray starts where this one does (t_in 0) and so searches the
+    /// same slice again: the search is reused (58 % of range_libc's particle scenario on
+    /// basement_hallways reached past the nearest edge).
+    fn clipped(&self, (x, y, theta): (f64, f64, f64), q: &Query, found: Option<f64>) -> f64 {
         let (gx, gy) = self.obstacles.spec().world_to_grid(x, y);
+        if theta.abs() < NEAR {
+            if let Some(range) = self.finish(found, self.edge(gx, gy, q)) {
+                return range;
+            }
+        }
         let ray = match self
             .obstacles
             .start_unblocked(gx, gy, theta.cos(), theta.sin())
@@ -334,12 +364,38 @@ const NO_SLICE: u32 = u32::MAX;
 /// [`Cddt::cast_scan`]'s key of a beam whose heading is not finite (keys are below 2 bins).
 const NOT_FINITE: u32 = u32::MAX - 1;
 
+/// Headings below this in magnitude (radians) are binned as they are; beyond it they are
+/// first reduced to [0, 2 pi) (see [`Cddt::bin_of`]), which can move them far from their bin.
+const NEAR: f64 = 1e6;
+
 /// A key no beam has, before a scan's first beam.
 const NO_KEY: u32 = u32::MAX;
 
-fn build_bin(angle: f64, edges: &[(f64, f64)], spec: &crate::grid::GridSpec, pruned: bool) -> Bin {
+/// The bin at `angle`, one of `bins`.
+fn build_bin(
+    angle: f64,
+    bins: usize,
+    edges: &[(f64, f64)],
+    spec: &crate::grid::GridSpec,
+    pruned: bool,
+) -> Bin {
     let (sin, cos) = angle.sin_cos();
     let half = 0.5 * (cos.abs() + sin.abs());
+    // A heading binned here is within half a bin of `angle` (and rounding, far below 1e-6 rad
+    // for headings under `NEAR`): its direction's components have their signs where the
+    // bin's are farther than that from zero.
+    let reach = (FRAC_PI_2 / bins as f64 + 1e-6).min(FRAC_PI_2).sin();
+    let inf = |c: bool| if c { f64::INFINITY } else { 0.0 };
+    let behind = if reach < 1.0 {
+        [
+            inf(cos > reach),
+            inf(cos < -reach),
+            inf(sin > reach),
+            inf(sin < -reach),
+        ]
+    } else {
+        [0.0; 4]
+    };
     let (w, h) = (spec.width as f64, spec.height as f64);
     let corners_v = [0.0, w * -sin, h * cos, -w * sin + h * cos];
     let v_min = corners_v.iter().copied().fold(f64::INFINITY, f64::min);
@@ -381,6 +437,7 @@ fn build_bin(angle: f64, edges: &[(f64, f64)], spec: &crate::grid::GridSpec, pru
         sin,
         v_min,
         half,
+        behind,
         starts,
         zs,
     }
@@ -409,7 +466,7 @@ impl RayCast for Cddt {
             Ok((q, edge)) => {
                 let found = self.search(&q, self.bounds(&q));
                 self.finish(found, edge)
-                    .unwrap_or_else(|| self.clipped(x, y, theta, found))
+                    .unwrap_or_else(|| self.clipped((x, y, theta), &q, found))
             }
             Err(answer) => answer.unwrap_or_else(|| self.cast_full(x, y, theta)),
         }
@@ -515,10 +572,9 @@ impl Cddt {
     /// (x, y, theta), for the rays the shortcut cannot answer.
     fn answer(&self, q: &OnMap, found: Option<f64>, ray: impl FnOnce() -> (f64, f64, f64)) -> f64 {
         match q {
-            Ok((_, edge)) => self.finish(found, *edge).unwrap_or_else(|| {
-                let (x, y, theta) = ray();
-                self.clipped(x, y, theta, found)
-            }),
+            Ok((q, edge)) => self
+                .finish(found, *edge)
+                .unwrap_or_else(|| self.clipped(ray(), q, found)),
             Err(answer) => answer.unwrap_or_else(|| {
                 let (x, y, theta) = ray();
                 self.cast_full(x, y, theta)
@@ -652,6 +708,50 @@ mod tests {
                             assert_eq!(got.to_bits(), full.to_bits(), "scan {r:?} + {a}");
                         }
                     }
+                }
+            }
+        }
+    }
+
+    /// Rays within half a bin of the axes from near each edge of the map, where a bin's
+    /// component is zero but for rounding and a heading's has either sign: the edges a ray
+    /// can reach first (`Cddt::edge`) keep `cast_full`'s answer to the bit.
+    #[test]
+    fn rays_along_the_axes_agree_with_the_full_path() {
+        use std::f64::consts::PI;
+        let mut random = Uniform::new(3);
+        let spec = GridSpec::new(60, 45, 0.1, -1.0, 2.0).unwrap();
+        let grid = cluttered(spec, 0.05, &mut random);
+        for bins in [2, 36, 37] {
+            let half = PI / (2 * bins) as f64;
+            let mut rays = Vec::new();
+            for k in 0..4 {
+                for f in [-0.999, -0.5, -0.01, 0.01, 0.5, 0.999] {
+                    let theta = k as f64 * FRAC_PI_2 + f * half;
+                    for _ in 0..40 {
+                        // A point within half a cell of an edge, anywhere along it.
+                        let (along, off) = (random.next(), 0.05 * random.next());
+                        let (x, y) = match (random.next() * 4.0) as usize {
+                            0 => (-1.0 + off, 2.0 + 4.5 * along),
+                            1 => (5.0 - off, 2.0 + 4.5 * along),
+                            2 => (-1.0 + 6.0 * along, 2.0 + off),
+                            _ => (-1.0 + 6.0 * along, 6.5 - off),
+                        };
+                        rays.extend([x, y, theta]);
+                    }
+                }
+            }
+            for off_map in [OffMap::MaxRange, OffMap::Hit] {
+                let obs = Obstacles::new(&grid, 10.0, Unknown::Free, off_map).unwrap();
+                let cddt = Cddt::new(obs, bins, false, u64::MAX).unwrap();
+                let mut many = vec![0.0; rays.len() / 3];
+                cddt.cast_many(&rays, &mut many);
+                for (r, got) in rays.chunks_exact(3).zip(&many) {
+                    let full = cddt.cast_full(r[0], r[1], r[2]);
+                    assert_eq!(got.to_bits(), full.to_bits(), "{bins} bins, ray {r:?}");
+                    let mut one = [0.0];
+                    cddt.cast_scan(r[0], r[1], 0.0, &[r[2]], &mut one);
+                    assert_eq!(one[0].to_bits(), full.to_bits(), "{bins} bins, scan {r:?}");
                 }
             }
         }
