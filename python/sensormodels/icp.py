@@ -20,6 +20,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
+from . import _core
 from ._validation import as_pose, positive
 from .errors import InvalidArgumentError
 from .geometry import compose
@@ -180,13 +181,18 @@ def _symmetric(
 
 def _polyline(scan: LaserScan, sensor_pose: npt.ArrayLike, join: float) -> tuple[np.ndarray, ...]:
     """``scan``'s valid end points in its robot frame, and the segments joining consecutive
-    ones closer than ``join`` plus three beam spacings at their range (the joins of
-    :func:`sensormodels.matching.local_grid`): their starts and ends ``(S, 2)``."""
+    ones closer than ``join`` plus three beam spacings at their range (the core's joins, those
+    of :func:`sensormodels.matching.local_grid`): their starts and ends ``(S, 2)``."""
     points, beams = robot_end_points(scan, sensor_pose)
-    gap = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    reach = join + 3 * scan.ranges[beams[:-1]] * abs(scan.angle_increment)
-    joined = (np.diff(beams) == 1) & (gap <= reach)
-    return points, points[:-1][joined], points[1:][joined]
+    points = np.ascontiguousarray(points)
+    ends = _core.joins(
+        points,
+        beams.astype(np.int64),
+        np.ascontiguousarray(scan.ranges[beams]),
+        float(scan.angle_increment),
+        float(join),
+    )
+    return points, points[ends - 1], points[ends]
 
 
 def _on_polyline(

@@ -1,7 +1,7 @@
 //! Glue of scan matching on the likelihood field (the search itself is the core's
 //! `matching::match_scan`).
 
-use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use sensormodels::error::check_len;
 use sensormodels::matching::{self, correlative, local_grid};
@@ -120,6 +120,35 @@ fn matched(m: &matching::Match) -> Matched {
     )
 }
 
+/// The joins of a scan's end points (P, 2): each k (int64) whose end point and the one before
+/// it are joined (the core's `matching::local_grid::joins`).
+#[pyfunction]
+fn joins<'py>(
+    py: Python<'py>,
+    points: PyReadonlyArray2<'py, f64>,
+    beams: PyReadonlyArray1<'py, i64>,
+    ranges: PyReadonlyArray1<'py, f64>,
+    angle_increment: f64,
+    join: f64,
+) -> PyResult<Bound<'py, PyArray1<i64>>> {
+    let pts = pairs(&points);
+    let (beams, ranges) = (beams.as_slice()?, ranges.as_slice()?);
+    let out = run(py, || {
+        let pts = pts?;
+        check_len("beams", beams, pts.len())?;
+        check_len("ranges", ranges, pts.len())?;
+        Ok(local_grid::joins(
+            &pts,
+            beams,
+            ranges,
+            angle_increment,
+            join,
+        ))
+    })?;
+    let out: Vec<i64> = out.into_iter().map(|k| k as i64).collect();
+    Ok(out.into_pyarray(py))
+}
+
 /// A reference scan's end points (P, 2) with the lines joining consecutive ones sampled every
 /// `step` (the core's `matching::local_grid::joined_points`), (Q, 2).
 #[pyfunction]
@@ -232,6 +261,7 @@ fn field_on_points(
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<ScanMatcher>()?;
+    m.add_function(wrap_pyfunction!(joins, m)?)?;
     m.add_function(wrap_pyfunction!(joined_points, m)?)?;
     m.add_function(wrap_pyfunction!(field_on_points, m)?)?;
     m.add_function(wrap_pyfunction!(match_on_points, m)?)

@@ -8,10 +8,30 @@
 use crate::error::{Error, Result};
 use crate::grid::GridSpec;
 
-/// The end points `points` (robot frame, metres, in beam order; `beams` their beam indices,
-/// `ranges` their readings) and, every `step` or closer, the points of each line joining two
-/// consecutive beams' end points closer than `join` plus three beam spacings at the first's
-/// range (both ends included): the end points first, then the joins.
+/// The joins of a reference scan's end points `points` (robot frame, metres, in beam order;
+/// `beams` their beam indices, `ranges` their readings): each k whose end point and the one
+/// before it are consecutive beams' and closer than `join` plus three beam spacings at the
+/// first's range. The one rule of every joined scan: this grid's lines and the polylines of
+/// `sensormodels.icp`.
+pub fn joins(
+    points: &[(f64, f64)],
+    beams: &[i64],
+    ranges: &[f64],
+    angle_increment: f64,
+    join: f64,
+) -> Vec<usize> {
+    let spacing = 3.0 * angle_increment.abs();
+    (1..points.len())
+        .filter(|&k| {
+            let ((ax, ay), (bx, by)) = (points[k - 1], points[k]);
+            let gap = (bx - ax).hypot(by - ay);
+            gap <= join + spacing * ranges[k - 1] && beams[k] - beams[k - 1] == 1
+        })
+        .collect()
+}
+
+/// The end points `points` (as [`joins`] takes them) and, every `step` or closer, the points of
+/// each line of [`joins`] (both ends included): the end points first, then the joins.
 pub fn joined_points(
     points: &[(f64, f64)],
     beams: &[i64],
@@ -21,13 +41,9 @@ pub fn joined_points(
     step: f64,
 ) -> Vec<(f64, f64)> {
     let mut out = points.to_vec();
-    let spacing = 3.0 * angle_increment.abs();
-    for k in 1..points.len() {
+    for k in joins(points, beams, ranges, angle_increment, join) {
         let ((ax, ay), (bx, by)) = (points[k - 1], points[k]);
         let gap = (bx - ax).hypot(by - ay);
-        if !(gap <= join + spacing * ranges[k - 1] && beams[k] - beams[k - 1] == 1) {
-            continue;
-        }
         let n = (gap / step).ceil() as usize + 1;
         let last = (n - 1).max(1) as f64;
         for s in 0..n {
@@ -85,6 +101,28 @@ pub fn occupied_cells(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn joins_of_consecutive_close_beams() {
+        // 0.01 rad a beam, readings 1 m: the reach is join 0.1 plus 0.03 m. End points 0.12 m
+        // apart (joined), 0.20 m (too far), beams 3 and 5 (not consecutive), then a gap of
+        // the reach at a reading of 2 m (0.1 + 0.06: joined, the rule is <=).
+        let points = [
+            (1.0, 0.0),
+            (1.0, 0.12),
+            (1.0, 0.32),
+            (1.0, 0.33),
+            (2.0, 0.0),
+            (2.0, 0.16),
+        ];
+        let beams = [0, 1, 2, 3, 5, 6];
+        let ranges = [1.0, 1.0, 1.0, 1.0, 2.0, 2.0];
+        let got = joins(&points, &beams, &ranges, -0.01, 0.1);
+        assert_eq!(got, vec![1, 3, 5]);
+        // Every joined segment's ends are among the joined points, sampled between them.
+        let sampled = joined_points(&points, &beams, &ranges, 0.01, 0.1, 0.05);
+        assert_eq!(sampled.len(), 6 + (3 + 1) + (1 + 1) + (4 + 1));
+    }
 
     #[test]
     fn cells_of_points_with_a_margin() {
