@@ -131,12 +131,10 @@ fn joins<'py>(
     angle_increment: f64,
     join: f64,
 ) -> PyResult<Bound<'py, PyArray1<i64>>> {
-    let pts = pairs(&points);
     let (beams, ranges) = (beams.as_slice()?, ranges.as_slice()?);
+    let pts = scan_points(&points, beams, ranges);
     let out = run(py, || {
         let pts = pts?;
-        check_len("beams", beams, pts.len())?;
-        check_len("ranges", ranges, pts.len())?;
         Ok(local_grid::joins(
             &pts,
             beams,
@@ -161,12 +159,10 @@ fn joined_points<'py>(
     join: f64,
     step: f64,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let pts = pairs(&points);
     let (beams, ranges) = (beams.as_slice()?, ranges.as_slice()?);
+    let pts = scan_points(&points, beams, ranges);
     let out = run(py, || {
         let pts = pts?;
-        check_len("beams", beams, pts.len())?;
-        check_len("ranges", ranges, pts.len())?;
         if !(step.is_finite() && step > 0.0) {
             return Err(Error::invalid(
                 "step",
@@ -194,6 +190,18 @@ fn pairs(points: &PyReadonlyArray2<'_, f64>) -> sensormodels::Result<Vec<(f64, f
         return Err(Error::invalid("points", text));
     }
     Ok(view.rows().into_iter().map(|r| (r[0], r[1])).collect())
+}
+
+/// A scan's end points (P, 2) as pairs, its beams' indices and readings one a point.
+fn scan_points(
+    points: &PyReadonlyArray2<'_, f64>,
+    beams: &[i64],
+    ranges: &[f64],
+) -> sensormodels::Result<Vec<(f64, f64)>> {
+    let pts = pairs(points)?;
+    check_len("beams", beams, pts.len())?;
+    check_len("ranges", ranges, pts.len())?;
+    Ok(pts)
 }
 
 /// Scan-to-scan in one call: the readings matched around robot pose `guess` on the field of
