@@ -371,6 +371,25 @@ const NEAR: f64 = 1e6;
 /// A key no beam has, before a scan's first beam.
 const NO_KEY: u32 = u32::MAX;
 
+/// `Bin::behind` of the bin of direction (cos, sin), one of `bins`. A heading binned there is
+/// within half a bin of its angle (and rounding, far below 1e-6 rad for headings under
+/// [`NEAR`]): its direction's components have the bin's signs where those are farther than
+/// that from zero.
+fn behind(cos: f64, sin: f64, bins: usize) -> [f64; 4] {
+    let reach = (FRAC_PI_2 / bins as f64 + 1e-6).min(FRAC_PI_2).sin();
+    let inf = |c: bool| if c { f64::INFINITY } else { 0.0 };
+    if reach < 1.0 {
+        [
+            inf(cos > reach),
+            inf(cos < -reach),
+            inf(sin > reach),
+            inf(sin < -reach),
+        ]
+    } else {
+        [0.0; 4]
+    }
+}
+
 /// The bin at `angle`, one of `bins`.
 fn build_bin(
     angle: f64,
@@ -381,21 +400,6 @@ fn build_bin(
 ) -> Bin {
     let (sin, cos) = angle.sin_cos();
     let half = 0.5 * (cos.abs() + sin.abs());
-    // A heading binned here is within half a bin of `angle` (and rounding, far below 1e-6 rad
-    // for headings under `NEAR`): its direction's components have their signs where the
-    // bin's are farther than that from zero.
-    let reach = (FRAC_PI_2 / bins as f64 + 1e-6).min(FRAC_PI_2).sin();
-    let inf = |c: bool| if c { f64::INFINITY } else { 0.0 };
-    let behind = if reach < 1.0 {
-        [
-            inf(cos > reach),
-            inf(cos < -reach),
-            inf(sin > reach),
-            inf(sin < -reach),
-        ]
-    } else {
-        [0.0; 4]
-    };
     let (w, h) = (spec.width as f64, spec.height as f64);
     let corners_v = [0.0, w * -sin, h * cos, -w * sin + h * cos];
     let v_min = corners_v.iter().copied().fold(f64::INFINITY, f64::min);
@@ -437,7 +441,7 @@ fn build_bin(
         sin,
         v_min,
         half,
-        behind,
+        behind: behind(cos, sin, bins),
         starts,
         zs,
     }
