@@ -125,23 +125,32 @@ struct Consts {
 
 #[cfg(target_arch = "x86_64")]
 impl Regs {
+    /// The group's lanes into registers. Inlined, and its rows a plain loop: out of line,
+    /// with `array::from_fn` for the rows, it cost marching 0.83-0.89x after an unrelated
+    /// change to the crate (cddt's, a76900c) moved the build's inlining.
+    #[inline]
     #[target_feature(enable = "avx512f,avx512dq")]
     unsafe fn load(wide: &Wide) -> Regs {
         use std::arch::x86_64::*;
         let f = |row: usize| _mm512_load_pd(wide.f[row].as_ptr());
         let int = |row: usize| _mm512_load_si512(wide.i[row].as_ptr() as *const _);
+        let mut rows = [_mm512_setzero_pd(); 13];
+        for (k, row) in rows.iter_mut().enumerate() {
+            *row = f(k + 3);
+        }
         Regs {
             t: f(0),
             t_max_x: f(1),
             t_max_y: f(2),
             index: int(0),
             code: int(1),
-            f: std::array::from_fn(|k| f(k + 3)),
+            f: rows,
             step_x: int(2),
             step_y: int(3),
         }
     }
 
+    #[inline]
     #[target_feature(enable = "avx512f,avx512dq")]
     unsafe fn store(&self, wide: &mut Wide) {
         use std::arch::x86_64::*;
