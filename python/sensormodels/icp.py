@@ -20,10 +20,10 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
-from . import _core
 from ._validation import as_pose, positive
 from .errors import InvalidArgumentError
 from .geometry import compose
+from .matching import joins
 from .scan import LaserScan, robot_end_points
 
 
@@ -181,17 +181,9 @@ def _symmetric(
 
 def _polyline(scan: LaserScan, sensor_pose: npt.ArrayLike, join: float) -> tuple[np.ndarray, ...]:
     """``scan``'s valid end points in its robot frame, and the segments joining consecutive
-    ones closer than ``join`` plus three beam spacings at their range (the core's joins, those
-    of :func:`sensormodels.matching.local_grid`): their starts and ends ``(S, 2)``."""
-    points, beams = robot_end_points(scan, sensor_pose)
-    points = np.ascontiguousarray(points)
-    ends = _core.joins(
-        points,
-        beams.astype(np.int64),
-        np.ascontiguousarray(scan.ranges[beams]),
-        float(scan.angle_increment),
-        float(join),
-    )
+    ones closer than ``join`` plus three beam spacings at their range
+    (:func:`sensormodels.matching.joins`): their starts and ends ``(S, 2)``."""
+    points, ends = joins(scan, sensor_pose, join)
     return points, points[ends - 1], points[ends]
 
 

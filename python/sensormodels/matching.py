@@ -161,17 +161,33 @@ def joined_points(
     """``scan``'s valid end points in its robot frame and, every half ``resolution``, the
     lines joining consecutive ones (see :func:`local_grid`), ``(P, 2)``."""
     step = positive("resolution", resolution) / 2
-    pts, beams = robot_end_points(scan, sensor_pose)
-    if beams.size == 0:
+    end_points = _end_points(scan, sensor_pose)
+    if end_points[1].size == 0:
         raise InvalidArgumentError("scan: no valid end points to build a reference grid from")
     # In the core (its local_grid module): in NumPy the joins were a sixth of a match's time.
-    return _core.joined_points(
+    return _core.joined_points(*end_points, float(join), step)
+
+
+def joins(
+    scan: LaserScan, sensor_pose: npt.ArrayLike = (0.0, 0.0, 0.0), join: float = 0.1
+) -> tuple[np.ndarray, np.ndarray]:
+    """``scan``'s valid end points in its robot frame ``(P, 2)``, and each k whose end point is
+    joined to the one before it (the rule of :func:`local_grid`)."""
+    end_points = _end_points(scan, sensor_pose)
+    return end_points[0], _core.joins(*end_points, float(join))
+
+
+def _end_points(
+    scan: LaserScan, sensor_pose: npt.ArrayLike
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """The core's view of a scan for its joins: the valid end points (robot frame), their beams,
+    their readings, and the angle increment."""
+    pts, beams = robot_end_points(scan, sensor_pose)
+    return (
         np.ascontiguousarray(pts),
         beams.astype(np.int64),
         np.ascontiguousarray(scan.ranges[beams]),
         float(scan.angle_increment),
-        float(join),
-        step,
     )
 
 
