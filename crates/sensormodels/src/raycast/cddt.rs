@@ -247,6 +247,18 @@ impl Cddt {
     /// search: the query and the distance to the map's nearest edge. `Err(Some(0))` in a
     /// blocked cell; `Err(None)` for the rays `cast` settles on its full path.
     fn on_map(&self, x: f64, y: f64, theta: f64) -> OnMap {
+        let (gx, gy, edge) = self.origin(x, y, theta)?;
+        Ok((self.query(gx, gy, theta), edge))
+    }
+
+    /// [`Cddt::on_map`] before the query: the start's grid position and the distance to the
+    /// map's nearest edge.
+    fn origin(
+        &self,
+        x: f64,
+        y: f64,
+        theta: f64,
+    ) -> std::result::Result<(f64, f64, f64), Option<f64>> {
         let spec = self.obstacles.spec();
         let (gx, gy) = spec.world_to_grid(x, y);
         let (i, j) = spec.cell_at(gx, gy).ok_or(None)?;
@@ -260,7 +272,7 @@ impl Cddt {
             .min(gy)
             .min(spec.width as f64 - gx)
             .min(spec.height as f64 - gy);
-        Ok((self.query(gx, gy, theta), edge))
+        Ok((gx, gy, edge))
     }
 
     /// A distance (cells) within which a ray of query `q` from (gx, gy) stays on the map: the
@@ -484,13 +496,12 @@ impl RayCast for Cddt {
         if self.obstacles.blocked_scan(x, y, theta, angles, out) {
             return;
         }
-        let Ok((_, edge)) = self.on_map(x, y, theta) else {
+        let Ok((gx, gy, edge)) = self.origin(x, y, theta) else {
             for (value, a) in out.iter_mut().zip(angles) {
                 *value = self.cast(x, y, theta + a);
             }
             return;
         };
-        let (gx, gy) = self.obstacles.spec().world_to_grid(x, y);
         // Every beam's key first, then the runs without a branch on whether a beam starts one:
         // with beams about as dense as the bins that is a coin toss, and each miss stalled the
         // keys' long chains of arithmetic in flight behind it.

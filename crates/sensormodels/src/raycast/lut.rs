@@ -396,7 +396,7 @@ impl Lut {
     /// reads (a hint: nothing off the map).
     pub fn prefetch_index(&self, x: f64, y: f64) {
         if let Some(cell) = self.cell_of(x, y) {
-            super::prefetch(&self.index, cell);
+            prefetch(&self.index, cell);
         }
     }
 
@@ -405,9 +405,9 @@ impl Lut {
     pub fn prefetch_row(&self, row: usize) {
         const PER_LINE: usize = 64 / std::mem::size_of::<u16>();
         for entry in (row..row + self.theta_bins).step_by(PER_LINE) {
-            super::prefetch(&self.table, entry);
+            prefetch(&self.table, entry);
         }
-        super::prefetch(&self.table, row + self.theta_bins - 1);
+        prefetch(&self.table, row + self.theta_bins - 1);
     }
 
     /// All entries, cell-major, followed by one u16 of padding (so a 32-bit gather of the last
